@@ -1,0 +1,35 @@
+# Self-sufficient targets: each creates or reuses .venv and installs what it needs.
+PYTHON ?= python3
+VENV   := .venv
+PY     := $(VENV)/bin/python
+STAMP  := $(VENV)/.installed
+
+.PHONY: install test test-all demo lint clean
+
+$(STAMP): pyproject.toml
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	# CPU torch first: an unpinned torch would pull a multi-GB CUDA build.
+	$(PY) -m pip install --quiet torch==2.13.0
+	$(PY) -m pip install --quiet -e ".[dev]"
+	touch $(STAMP)
+
+install: $(STAMP)
+
+## test: the default suite (fast; slow tests excluded). Fails on zero collected tests.
+test: $(STAMP)
+	$(PY) -m pytest -q
+
+## test-all: include the slow tests too
+test-all: $(STAMP)
+	$(PY) -m pytest -q -m ""
+
+## demo: the main job (see README)
+demo: $(STAMP)
+	$(PY) -m offroad_sim.demo
+
+lint: $(STAMP)
+	$(PY) -m ruff check .
+
+clean:
+	rm -rf $(VENV) .pytest_cache .ruff_cache *.egg-info

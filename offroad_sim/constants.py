@@ -1,0 +1,32 @@
+"""Names and paths shared across offroad_sim (MuJoCo Playground style: one place for magic strings)."""
+
+from pathlib import Path
+
+PACKAGE_DIR = Path(__file__).resolve().parent
+ASSETS_DIR = PACKAGE_DIR / "assets"
+VEHICLE_XML = ASSETS_DIR / "vehicle.xml"
+REPO_DIR = PACKAGE_DIR.parent
+POLICIES_DIR = REPO_DIR / "policies"
+
+ENV_ID = "offroad_sim/OffroadNav-v0"
+
+TERRAIN_HFIELD = "terrain"
+TERRAIN_GEOM = "terrain"
+TERRAIN_BASE_DEPTH = 0.2
+"""Thickness of the heightfield's solid base below elevation 0 (metres)."""
+
+CHASSIS_BODY = "chassis"
+ROOT_JOINT = "root"
+WHEELS = ("fl", "fr", "rl", "rr")
+STEER_ACTUATORS = ("fl_steer", "fr_steer")
+DRIVE_ACTUATORS = tuple(f"{w}_drive" for w in WHEELS)
+WHEEL_GEOMS = tuple(f"{w}_wheel" for w in WHEELS)
+
+WHEEL_RADIUS = 0.055
+"""Wheel radius (metres); must match vehicle.xml."""
+WHEELBASE = 0.32
+"""Front-to-rear axle distance (metres); must match vehicle.xml."""
+TRACK = 0.26
+"""Left-to-right wheel distance (metres); must match vehicle.xml."""
+MAX_STEER = 0.5
+"""Largest steering angle of the virtual centre wheel (radians)."""

@@ -1,0 +1,51 @@
+"""A scripted pure-pursuit driver: the stand-in for the paper's manual driving."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from offroad_sim import constants as C
+from offroad_sim.encoder import CODE_DIM
+
+
+class ScriptedDriver:
+    """Pure pursuit toward the goal, computed from the observation alone.
+
+    The goal direction comes from obs[16] (heading error / pi). Pure pursuit with lookahead L steers
+    along an arc of curvature 2 sin(alpha) / L through the lookahead point; the steering angle is
+    atan(wheelbase * curvature), normalised by MAX_STEER. The speed action is constant. Optional
+    Gaussian noise (std in action units) is added to both actions, then they are clipped to [-1, 1].
+
+    Args:
+        speed: speed action in [-1, 1] (0.36 commands about 1.2 m/s with the default config).
+        lookahead: pure-pursuit lookahead distance, metres.
+        noise_std: standard deviation of the action noise (action units).
+        seed: seed of the noise generator.
+    """
+
+    def __init__(self, speed: float = 0.36, lookahead: float = 1.0, noise_std: float = 0.0,
+                 seed: int | None = None) -> None:
+        if not -1.0 <= speed <= 1.0:
+            raise ValueError(f"speed must be an action in [-1, 1], got {speed}")
+        if lookahead <= 0 or noise_std < 0:
+            raise ValueError("lookahead must be positive and noise_std non-negative")
+        self.speed, self.lookahead, self.noise_std = speed, lookahead, noise_std
+        self.rng = np.random.default_rng(seed)
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        """The action (float32, shape (2,)) for one observation."""
+        alpha = float(obs[CODE_DIM]) * math.pi
+        curvature = 2.0 * math.sin(alpha) / self.lookahead
+        steer = math.atan(C.WHEELBASE * curvature) / C.MAX_STEER
+        action = np.array([steer, self.speed])
+        if self.noise_std > 0:
+            action = action + self.rng.normal(0.0, self.noise_std, size=2)
+        return np.clip(action, -1.0, 1.0).astype(np.float32)
+
+    def predict(self, obs: np.ndarray, state=None, episode_start=None, deterministic: bool = True):
+        """SB3-style `predict` so the driver plugs into code written for policies (batched or single)."""
+        obs = np.asarray(obs)
+        actions = np.stack([self.act(o) for o in obs]) if obs.ndim == 2 else self.act(obs)
+        return actions, state

@@ -1,0 +1,271 @@
+"""OffroadNav: drive a 1/10-scale 4WD car from a start to a goal across a procedural terrain."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+
+from offroad_sim import rewards
+from offroad_sim.config import OffroadNavConfig
+from offroad_sim.encoder import CODE_DIM, BlockStatsEncoder, TerrainEncoder
+from offroad_sim.footprint import HeightmapSampler
+from offroad_sim.scene import build_model, set_terrain
+from offroad_sim.vehicle import Vehicle
+from offroad_sim import constants as C
+from terrains import HeightmapCache, TerrainPreset, TerrainSpec, generate, get_preset
+
+_DIVERGENCE_WARNINGS = [int(w) for w in (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
+                                         mujoco.mjtWarning.mjWARN_BADQACC)]
+REWARD_TERMS = ("progress", "tilt", "goal", "rollover", "off_map", "timeout", "diverged")
+
+
+def wrap_angle(angle: float) -> float:
+    """`angle` (radians) wrapped to [-pi, pi)."""
+    return (angle + math.pi) % (2 * math.pi) - math.pi
+
+
+class OffroadNavEnv(gym.Env):
+    """Off-road point-to-point navigation on a MuJoCo heightfield.
+
+    ## Action Space
+    `Box(-1, 1, (2,), float32)`: action[0] steering (+1 = full left, MAX_STEER = 0.5 rad of the virtual
+    centre wheel, split Ackermann-style between the front wheels); action[1] target speed, mapped linearly
+    from [-1, 1] to [v_min, v_max] = [-0.5, 2.0] m/s and tracked by torque-limited wheel speed servos.
+    Non-finite actions raise ValueError; finite ones are clipped to [-1, 1].
+
+    ## Observation Space
+    `Box(float32, (18,))`, see `observation_structure`:
+    obs[0:16] terrain code in [-1, 1] of the 32 x 32 footprint (0.1 m spacing, 0.8 m behind to 2.3 m
+    ahead, heading-aligned; see offroad_sim.footprint) from the terrain encoder; obs[16] heading error / pi
+    in [-1, 1] (angle from the car's heading to the goal direction, positive = goal on the left);
+    obs[17] forward speed / v_max, clipped to [-2, 2].
+
+    ## Rewards
+    reward = sum over terms of scale * term (scales in `OffroadNavConfig.rewards`), each reported as
+    `info["reward_<term>"]`: progress (metres gained toward the goal), tilt (radians of |roll| and
+    |pitch| beyond 30 degrees), goal, rollover, off_map, timeout, diverged (1 on the step they happen).
+
+    ## Starting State
+    Per episode: friction drawn from the preset's range (fixed presets: constant); a start on level-enough
+    ground at least `map_margin` from the edge; a goal 6-10 m away; a heading within +-60 degrees of the
+    goal direction; the car dropped onto the terrain and settled for 0.5 s. A new terrain geometry (seed
+    drawn from the preset's pool) every `terrain_resample_every` episodes and on every seeded reset.
+
+    ## Episode End
+    Terminated on success (within `goal_radius` = 0.5 m of the goal), rollover (|roll| or |pitch| > 70
+    degrees), leaving the map, or physics divergence (MuJoCo's auto-reset detected through its warning
+    counters; the last valid observation is returned and `info["physics_diverged"]` is True).
+    Truncated at `time_limit` = 30 s (300 steps); the env owns this limit because it pays the timeout term.
+
+    ## Arguments
+    terrain: preset name ("concrete", "grass", "rock") or a full TerrainSpec (fixed geometry).
+    friction: overrides the friction of every episode (dimensionless, in (0, 2]).
+    config: OffroadNavConfig. encoder: TerrainEncoder (default BlockStatsEncoder).
+    terrain_cache_dir: optional folder for an on-disk heightmap cache.
+    """
+
+    metadata = {"render_modes": []}
+    observation_structure = {"terrain_code": slice(0, CODE_DIM), "heading_error": CODE_DIM,
+                             "speed": CODE_DIM + 1}
+
+    def __init__(
+        self,
+        terrain: str | TerrainSpec = "grass",
+        friction: float | None = None,
+        config: OffroadNavConfig | None = None,
+        encoder: TerrainEncoder | None = None,
+        terrain_cache_dir: str | None = None,
+    ) -> None:
+        self.config = config or OffroadNavConfig()
+        if isinstance(terrain, TerrainSpec):
+            self.preset: TerrainPreset | None = None
+            layout = terrain
+        else:
+            self.preset = get_preset(terrain)
+            layout = self.preset.spec(seed=self.preset.seeds[0])
+        if friction is not None:
+            layout = layout.replace(friction=float(friction))  # validates the range
+        self._fixed_spec = terrain if isinstance(terrain, TerrainSpec) else None
+        self.friction_override = friction
+        self.encoder = encoder or BlockStatsEncoder()
+        self._cache = HeightmapCache(terrain_cache_dir) if terrain_cache_dir else None
+
+        self.model = build_model(layout, np.zeros(layout.shape, dtype=np.float32))
+        self.data = mujoco.MjData(self.model)
+        self.vehicle = Vehicle(self.model, self.data)
+        self.n_substeps = round(1.0 / (self.config.control_hz * self.model.opt.timestep))
+        self.half_extent = (layout.size_x / 2, layout.size_y / 2)
+
+        self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+        high = np.ones(CODE_DIM + 2, dtype=np.float32)
+        high[-1] = 2.0
+        self.observation_space = gym.spaces.Box(-high, high, dtype=np.float32)
+
+        self.terrain_spec: TerrainSpec | None = None
+        self._sampler: HeightmapSampler | None = None
+        self._episodes_on_terrain = 0
+        self.goal = np.zeros(2)
+        self._distance = 0.0
+        self._steps = 0
+        self._last_obs: np.ndarray | None = None
+
+    # ----------------------------------------------------------------------------------------- terrain
+    def _heights(self, spec: TerrainSpec) -> np.ndarray:
+        return self._cache.get(spec) if self._cache else generate(spec)
+
+    def _draw_terrain(self, new_geometry: bool) -> None:
+        """Choose this episode's terrain spec; regenerate the heightfield if the geometry changes."""
+        rng = self.np_random
+        if self._fixed_spec is not None:
+            spec = self._fixed_spec
+        elif new_geometry or self.terrain_spec is None:
+            spec = self.preset.sample_spec(rng)
+        else:
+            spec = self.terrain_spec
+        if self.preset is not None:  # friction: per episode from the preset's range
+            low, high = self.preset.friction_range
+            spec = spec.replace(friction=low if low == high else float(rng.uniform(low, high)))
+        if self.friction_override is not None:
+            spec = spec.replace(friction=float(self.friction_override))
+        if self.terrain_spec is None or spec.geometry_key() != self.terrain_spec.geometry_key():
+            heights = self._heights(spec)
+            set_terrain(self.model, spec, heights)
+            self._sampler = HeightmapSampler(heights, spec.cell_size)
+        else:
+            self.model.geom_friction[self.model.geom(C.TERRAIN_GEOM).id, 0] = spec.friction
+        self.terrain_spec = spec
+
+    def _draw_start_goal(self) -> tuple[np.ndarray, np.ndarray]:
+        rng, cfg = self.np_random, self.config
+        if cfg.start_goal_pairs:
+            x0, y0, xg, yg = cfg.start_goal_pairs[int(rng.integers(len(cfg.start_goal_pairs)))]
+            return np.array([x0, y0]), np.array([xg, yg])
+        limit = np.array(self.half_extent) - cfg.map_margin
+        for _ in range(100):
+            start = rng.uniform(-limit, limit)
+            angle = rng.uniform(-math.pi, math.pi)
+            goal = start + rng.uniform(*cfg.goal_distance) * np.array([math.cos(angle), math.sin(angle)])
+            if np.all(np.abs(goal) <= limit) and self._is_level(start):
+                return start, goal
+        return start, goal  # a rough start after 100 tries is still a valid episode
+
+    def _is_level(self, xy: np.ndarray, radius: float = 0.35, max_range: float = 0.08) -> bool:
+        """True when the ground within `radius` metres varies by less than `max_range` metres."""
+        offsets = np.linspace(-radius, radius, 5)
+        gx, gy = np.meshgrid(xy[0] + offsets, xy[1] + offsets)
+        h = self._sampler.height(gx, gy)
+        return float(h.max() - h.min()) < max_range
+
+    # ----------------------------------------------------------------------------------------- gym API
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        every = self.config.terrain_resample_every
+        self._draw_terrain(new_geometry=seed is not None or self._episodes_on_terrain >= every)
+        self._episodes_on_terrain = 1 if seed is not None or self._episodes_on_terrain >= every else (
+            self._episodes_on_terrain + 1)
+
+        start, self.goal = self._draw_start_goal()
+        to_goal = math.atan2(*(self.goal - start)[::-1])
+        heading = to_goal + float(self.np_random.uniform(-1, 1)) * self.config.start_heading_spread
+        mujoco.mj_resetData(self.model, self.data)
+        offsets = np.linspace(-0.3, 0.3, 5)
+        gx, gy = np.meshgrid(start[0] + offsets, start[1] + offsets)
+        ground = float(self._sampler.height(gx, gy).max())
+        self.vehicle.place(start[0], start[1], ground + C.WHEEL_RADIUS + 0.07, heading)
+        self.vehicle.apply(0.0, 0.0)
+        mujoco.mj_step(self.model, self.data, nstep=round(self.config.settle_time / self.model.opt.timestep))
+        self.data.time = 0.0
+
+        self._steps = 0
+        self._distance = self._goal_distance()
+        obs = self._observation()
+        self._last_obs = obs
+        return obs, self._info(diverged=False)
+
+    def step(self, action):
+        action = np.asarray(action, dtype=np.float64)
+        if action.shape != (2,):
+            raise ValueError(f"action must have shape (2,), got {action.shape}")
+        if not np.all(np.isfinite(action)):
+            raise ValueError(f"action must be finite, got {action.tolist()}")
+        steer, throttle = np.clip(action, -1.0, 1.0)
+        cfg = self.config
+        speed = cfg.v_min + (throttle + 1.0) / 2.0 * (cfg.v_max - cfg.v_min)
+        self.vehicle.apply(steer * C.MAX_STEER, speed)
+
+        warnings_before = int(self.data.warning.number[_DIVERGENCE_WARNINGS].sum())
+        mujoco.mj_step(self.model, self.data, nstep=self.n_substeps)
+        self._steps += 1
+        diverged = (int(self.data.warning.number[_DIVERGENCE_WARNINGS].sum()) > warnings_before
+                    or not np.all(np.isfinite(self.data.qpos)))
+
+        terms = dict.fromkeys(REWARD_TERMS, 0.0)
+        truncated = self._steps >= cfg.max_episode_steps
+        if diverged:
+            obs, terminated, success = self._last_obs, True, False
+            terms["diverged"] = 1.0
+        else:
+            obs = self._observation()
+            distance = self._goal_distance()
+            roll, pitch, _ = self.vehicle.euler()
+            success = distance < cfg.goal_radius
+            rolled = max(abs(roll), abs(pitch)) > cfg.rollover_limit
+            x, y, _ = self.vehicle.position
+            off_map = (abs(x) > self.half_extent[0] - cfg.off_map_margin
+                       or abs(y) > self.half_extent[1] - cfg.off_map_margin)
+            terminated = success or rolled or off_map
+            terms.update(progress=rewards.progress(self._distance, distance), tilt=rewards.tilt(roll, pitch),
+                         goal=rewards.indicator(success), rollover=rewards.indicator(rolled),
+                         off_map=rewards.indicator(off_map))
+            self._distance = distance
+        truncated = truncated and not terminated
+        terms["timeout"] = rewards.indicator(truncated)
+
+        scales = cfg.rewards
+        weighted = {name: getattr(scales, name) * value for name, value in terms.items()}
+        self._last_obs = obs
+        info = self._info(diverged=diverged, success=success)
+        info.update({f"reward_{name}": value for name, value in weighted.items()})
+        return obs, float(sum(weighted.values())), terminated, truncated, info
+
+    # ----------------------------------------------------------------------------------------- helpers
+    def _goal_distance(self) -> float:
+        return float(np.hypot(*(self.vehicle.position[:2] - self.goal)))
+
+    def heading_error(self) -> float:
+        """Angle from the car's heading to the direction of the goal, radians in [-pi, pi)."""
+        dx, dy = self.goal - self.vehicle.position[:2]
+        return wrap_angle(math.atan2(dy, dx) - self.vehicle.heading)
+
+    def _observation(self) -> np.ndarray:
+        x, y, _ = self.vehicle.position
+        patch = self._sampler.footprints(np.array([x]), np.array([y]), np.array([self.vehicle.heading]),
+                                         self.encoder.layout)
+        obs = np.empty(CODE_DIM + 2, dtype=np.float32)
+        obs[:CODE_DIM] = self.encoder.encode(patch)[0]
+        obs[CODE_DIM] = self.heading_error() / math.pi
+        obs[CODE_DIM + 1] = np.clip(self.vehicle.speed / self.config.v_max, -2.0, 2.0)
+        return obs
+
+    def _info(self, diverged: bool, success: bool = False) -> dict[str, Any]:
+        roll, pitch, heading = self.vehicle.euler()
+        spec = self.terrain_spec
+        return {
+            "is_success": bool(success),
+            "roll": math.degrees(roll),
+            "pitch": math.degrees(pitch),
+            "distance_to_goal": self._distance,
+            "friction": spec.friction,
+            "terrain_kind": spec.kind,
+            "terrain_seed": spec.seed,
+            "physics_diverged": bool(diverged),
+            "speed": self.vehicle.speed,
+            "heading": heading,
+            "position": self.vehicle.position,
+            "goal": self.goal.copy(),
+            "sim_time": self._steps / self.config.control_hz,
+        }

@@ -1,0 +1,106 @@
+"""Named physics getters and control mapping for the car (dm_control style: physics apart from the task)."""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+
+from offroad_sim import constants as C
+
+
+class Vehicle:
+    """Reads the car's sensors and writes its controls on a (model, data) pair.
+
+    Angles are radians, distances metres, speeds m/s, in the world frame unless stated.
+    """
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+        self.model, self.data = model, data
+        self._root_qpos = model.joint(C.ROOT_JOINT).qposadr[0]
+        self._root_qvel = model.joint(C.ROOT_JOINT).dofadr[0]
+        self._sensor = {
+            name: slice(model.sensor(name).adr[0], model.sensor(name).adr[0] + model.sensor(name).dim[0])
+            for name in ("gyro", "accelerometer", "velocimeter", "orientation", "position")
+        }
+        self._steer_ids = [model.actuator(name).id for name in C.STEER_ACTUATORS]
+        self._drive_ids = [model.actuator(name).id for name in C.DRIVE_ACTUATORS]
+
+    def _read(self, name: str) -> np.ndarray:
+        return self.data.sensordata[self._sensor[name]]
+
+    @property
+    def position(self) -> np.ndarray:
+        """Chassis centre (x, y, z), metres."""
+        return self._read("position").copy()
+
+    @property
+    def quaternion(self) -> np.ndarray:
+        """Chassis orientation as a unit quaternion (w, x, y, z), MuJoCo order."""
+        return self._read("orientation").copy()
+
+    @property
+    def speed(self) -> float:
+        """Forward (body-x) speed, m/s; negative when reversing."""
+        return float(self._read("velocimeter")[0])
+
+    @property
+    def yaw_rate(self) -> float:
+        """Angular velocity about the body z axis, rad/s (positive turning left)."""
+        return float(self._read("gyro")[2])
+
+    @property
+    def acceleration(self) -> np.ndarray:
+        """Accelerometer reading in the body frame, m/s^2 (includes gravity: +9.81 on z at rest)."""
+        return self._read("accelerometer").copy()
+
+    def euler(self) -> tuple[float, float, float]:
+        """(roll, pitch, heading) in radians, intrinsic z-y-x: heading is the yaw about world z."""
+        w, x, y, z = self._read("orientation")
+        roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+        pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
+        heading = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+        return roll, pitch, heading
+
+    @property
+    def roll(self) -> float:
+        """Roll angle, radians (positive: left side up)."""
+        return self.euler()[0]
+
+    @property
+    def pitch(self) -> float:
+        """Pitch angle, radians (positive: nose down, the z-y-x convention)."""
+        return self.euler()[1]
+
+    @property
+    def heading(self) -> float:
+        """Yaw of the body x axis about world z, radians in (-pi, pi]."""
+        return self.euler()[2]
+
+    def place(self, x: float, y: float, z: float, heading: float) -> None:
+        """Put the chassis at (x, y, z) with the given heading, level and at rest."""
+        qpos = self.data.qpos
+        qpos[self._root_qpos:self._root_qpos + 3] = (x, y, z)
+        qpos[self._root_qpos + 3:self._root_qpos + 7] = (math.cos(heading / 2), 0.0, 0.0, math.sin(heading / 2))
+        self.data.qvel[self._root_qvel:self._root_qvel + 6] = 0.0
+
+    def apply(self, steer: float, speed: float) -> None:
+        """Command a steering angle of the virtual centre wheel (radians, positive left) and a target
+        forward speed (m/s).
+
+        Ackermann split: each front wheel steers toward the common turning centre; an electronic
+        differential gives each side its speed about that centre, so wheels roll without scrubbing.
+        """
+        steer = max(-C.MAX_STEER, min(C.MAX_STEER, steer))
+        ctrl = self.data.ctrl
+        if abs(steer) < 1e-4:
+            ctrl[self._steer_ids] = 0.0
+            ctrl[self._drive_ids] = speed / C.WHEEL_RADIUS
+            return
+        radius = C.WHEELBASE / math.tan(steer)  # signed: positive turns left
+        half_track = C.TRACK / 2
+        ctrl[self._steer_ids[0]] = math.atan(C.WHEELBASE / (radius - half_track))  # left front
+        ctrl[self._steer_ids[1]] = math.atan(C.WHEELBASE / (radius + half_track))  # right front
+        left, right = speed * (1 - half_track / radius), speed * (1 + half_track / radius)
+        ctrl[self._drive_ids] = np.array([left, right, left, right]) / C.WHEEL_RADIUS

@@ -1,0 +1,196 @@
+"""Pure, seeded heightmap generators: one function per terrain kind.
+
+Every generator maps a `TerrainSpec` to a float32 array of shape `spec.shape` (rows along y, columns
+along x) holding elevations in metres inside [0, spec.height_scale], with the minimum at 0. They use only
+numpy and a generator seeded from (spec.seed, kind), so the same spec gives a bitwise-identical map.
+"""
+
+from __future__ import annotations
+
+import zlib
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from terrains.spec import TerrainSpec
+
+Heightmap = np.ndarray
+"""float32 array (ny, nx) of elevations in metres."""
+
+
+@dataclass(frozen=True)
+class Generator:
+    """A generator function and its default shape parameters (names and units in its docstring)."""
+
+    fn: Callable[[TerrainSpec, dict[str, float], np.random.Generator], np.ndarray]
+    defaults: dict[str, float]
+
+
+def _rng(spec: TerrainSpec) -> np.random.Generator:
+    return np.random.default_rng([spec.seed, zlib.crc32(spec.kind.encode())])
+
+
+def _grid(spec: TerrainSpec) -> tuple[np.ndarray, np.ndarray]:
+    """World x (columns) and y (rows) coordinates of every sample, in metres."""
+    ny, nx = spec.shape
+    x = np.linspace(-spec.size_x / 2, spec.size_x / 2, nx)
+    y = np.linspace(-spec.size_y / 2, spec.size_y / 2, ny)
+    return np.meshgrid(x, y)
+
+
+def undulation(
+    spec: TerrainSpec, rng: np.random.Generator, std: float, wavelength_min: float, wavelength_max: float,
+    n_modes: int = 8,
+) -> np.ndarray:
+    """Smooth rolling topography: a sum of plane waves with random direction, wavelength and phase.
+
+    Args:
+        std: standard deviation of the resulting elevation (metres).
+        wavelength_min, wavelength_max: wavelength range of the waves (metres).
+        n_modes: number of plane waves.
+    """
+    xx, yy = _grid(spec)
+    heading = rng.uniform(0, np.pi, n_modes)
+    wavelength = rng.uniform(wavelength_min, wavelength_max, n_modes)
+    phase = rng.uniform(0, 2 * np.pi, n_modes)
+    weight = rng.uniform(0.5, 1.0, n_modes)
+    h = np.zeros_like(xx)
+    for th, lam, ph, w in zip(heading, wavelength, phase, weight, strict=True):
+        h += w * np.sin(2 * np.pi * (xx * np.cos(th) + yy * np.sin(th)) / lam + ph)
+    # The std of a sum of independent sines with weights w is sqrt(sum w^2 / 2).
+    return h * (std / np.sqrt(np.sum(weight**2) / 2))
+
+
+def smooth_noise(spec: TerrainSpec, rng: np.random.Generator, std: float, correlation: float) -> np.ndarray:
+    """Gaussian random field: white noise low-passed with a Gaussian of width `correlation` (metres),
+    rescaled to standard deviation `std` (metres)."""
+    ny, nx = spec.shape
+    white = rng.standard_normal((ny, nx))
+    ky = np.fft.fftfreq(ny, d=spec.cell_size)
+    kx = np.fft.rfftfreq(nx, d=spec.cell_size)
+    k2 = ky[:, None] ** 2 + kx[None, :] ** 2
+    field = np.fft.irfft2(np.fft.rfft2(white) * np.exp(-2 * (np.pi * correlation) ** 2 * k2), s=(ny, nx))
+    return field * (std / max(field.std(), 1e-12))
+
+
+def stamp_rocks(
+    spec: TerrainSpec, rng: np.random.Generator, h: np.ndarray, count: int, radius: tuple[float, float],
+    height: tuple[float, float],
+) -> None:
+    """Place `count` rocks on `h` in place. Each rock is a rotated elliptic dome whose top is `height`
+    (metres, uniform in the range) above the ground at its centre; semi-axes are uniform in `radius`
+    (metres) and elongated up to 1.8:1. Rocks merge with the ground and each other by maximum."""
+    ny, nx = spec.shape
+    cell = spec.cell_size
+    for _ in range(count):
+        cx, cy = rng.uniform(0, nx - 1), rng.uniform(0, ny - 1)
+        a = rng.uniform(*radius) / cell
+        b = a / rng.uniform(1.0, 1.8)
+        top = rng.uniform(*height)
+        angle = rng.uniform(0, np.pi)
+        sharpness = rng.uniform(0.5, 1.0)
+        r = int(np.ceil(a)) + 1
+        c0, c1 = max(int(cx) - r, 0), min(int(cx) + r + 1, nx)
+        r0, r1 = max(int(cy) - r, 0), min(int(cy) + r + 1, ny)
+        if c0 >= c1 or r0 >= r1:
+            continue
+        cols, rows = np.meshgrid(np.arange(c0, c1) - cx, np.arange(r0, r1) - cy)
+        u = cols * np.cos(angle) + rows * np.sin(angle)
+        v = -cols * np.sin(angle) + rows * np.cos(angle)
+        q = 1.0 - (u / a) ** 2 - (v / b) ** 2
+        dome = top * np.clip(q, 0.0, None) ** sharpness
+        base = h[int(np.clip(round(cy), 0, ny - 1)), int(np.clip(round(cx), 0, nx - 1))]
+        window = h[r0:r1, c0:c1]
+        np.maximum(window, np.where(q > 0, base + dome, -np.inf), out=window)
+
+
+def stamp_slabs(spec: TerrainSpec, rng: np.random.Generator, h: np.ndarray, count: int, height: tuple[float, float],
+                ramp: float) -> None:
+    """Add `count` rotated rectangular slabs (2-5 m by 1-3 m, `height` metres tall) with linear ramps of
+    horizontal length `ramp` metres on every edge, the concrete kind's ramps and platforms."""
+    xx, yy = _grid(spec)
+    for _ in range(count):
+        cx = rng.uniform(-spec.size_x / 2, spec.size_x / 2)
+        cy = rng.uniform(-spec.size_y / 2, spec.size_y / 2)
+        half_l, half_w = rng.uniform(1.0, 2.5), rng.uniform(0.5, 1.5)
+        angle = rng.uniform(0, np.pi)
+        top = rng.uniform(*height)
+        u = np.abs((xx - cx) * np.cos(angle) + (yy - cy) * np.sin(angle)) - half_l
+        v = np.abs(-(xx - cx) * np.sin(angle) + (yy - cy) * np.cos(angle)) - half_w
+        inside = 1.0 - np.clip(np.maximum(u, v) / ramp, 0.0, 1.0)
+        h += top * inside
+
+
+def _finish(spec: TerrainSpec, h: np.ndarray) -> np.ndarray:
+    """Shift the minimum to 0 and clip to the representable range [0, height_scale]."""
+    h = h - h.min()
+    return np.minimum(h, spec.height_scale).astype(np.float32)
+
+
+def rock(spec: TerrainSpec, p: dict[str, float], rng: np.random.Generator) -> np.ndarray:
+    """Rock-and-boulder field on an uneven base (the stand-in for the paper's real-world testbed).
+
+    Parameters (metres unless noted): base_std, base_wavelength_min/max (rolling base), rough_std and
+    rough_correlation (small-scale unevenness), rocks_per_100m2 (count density, dimensionless) with
+    rock_radius_min/max and rock_height_min/max, boulders_per_100m2 with boulder_radius_min/max and
+    boulder_height_min/max (large enough to force detours or cause high roll and pitch).
+    """
+    h = undulation(spec, rng, p["base_std"], p["base_wavelength_min"], p["base_wavelength_max"])
+    h += smooth_noise(spec, rng, p["rough_std"], p["rough_correlation"])
+    area = spec.size_x * spec.size_y / 100.0
+    stamp_rocks(spec, rng, h, round(p["boulders_per_100m2"] * area),
+                (p["boulder_radius_min"], p["boulder_radius_max"]), (p["boulder_height_min"], p["boulder_height_max"]))
+    stamp_rocks(spec, rng, h, round(p["rocks_per_100m2"] * area),
+                (p["rock_radius_min"], p["rock_radius_max"]), (p["rock_height_min"], p["rock_height_max"]))
+    return _finish(spec, h)
+
+
+def grass(spec: TerrainSpec, p: dict[str, float], rng: np.random.Generator) -> np.ndarray:
+    """Undulating topography with gentle small-scale bumps.
+
+    Parameters (metres): hill_std, hill_wavelength_min/max (rolling hills), bump_std, bump_correlation.
+    """
+    h = undulation(spec, rng, p["hill_std"], p["hill_wavelength_min"], p["hill_wavelength_max"])
+    h += smooth_noise(spec, rng, p["bump_std"], p["bump_correlation"])
+    return _finish(spec, h)
+
+
+def concrete(spec: TerrainSpec, p: dict[str, float], rng: np.random.Generator) -> np.ndarray:
+    """Undulating topography with smooth surfaces and a few ramps and slabs.
+
+    Parameters: hill_std, hill_wavelength_min/max (metres), slabs_per_100m2 (dimensionless density),
+    slab_height_min/max and slab_ramp (horizontal ramp length), in metres.
+    """
+    h = undulation(spec, rng, p["hill_std"], p["hill_wavelength_min"], p["hill_wavelength_max"])
+    count = round(p["slabs_per_100m2"] * spec.size_x * spec.size_y / 100.0)
+    stamp_slabs(spec, rng, h, count, (p["slab_height_min"], p["slab_height_max"]), p["slab_ramp"])
+    return _finish(spec, h)
+
+
+GENERATORS: dict[str, Generator] = {
+    "rock": Generator(rock, {
+        "base_std": 0.08, "base_wavelength_min": 3.0, "base_wavelength_max": 9.0,
+        "rough_std": 0.01, "rough_correlation": 0.1,
+        "rocks_per_100m2": 80.0, "rock_radius_min": 0.06, "rock_radius_max": 0.2,
+        "rock_height_min": 0.02, "rock_height_max": 0.08,
+        "boulders_per_100m2": 6.0, "boulder_radius_min": 0.3, "boulder_radius_max": 0.7,
+        "boulder_height_min": 0.15, "boulder_height_max": 0.4,
+    }),
+    "grass": Generator(grass, {
+        "hill_std": 0.15, "hill_wavelength_min": 3.0, "hill_wavelength_max": 10.0,
+        "bump_std": 0.012, "bump_correlation": 0.12,
+    }),
+    "concrete": Generator(concrete, {
+        "hill_std": 0.15, "hill_wavelength_min": 3.0, "hill_wavelength_max": 10.0,
+        "slabs_per_100m2": 1.5, "slab_height_min": 0.05, "slab_height_max": 0.15, "slab_ramp": 0.4,
+    }),
+}
+"""Registered terrain kinds. Add a kind by writing a generator and registering it here."""
+
+
+def generate(spec: TerrainSpec) -> Heightmap:
+    """The heightmap of `spec` (float32, metres, shape `spec.shape`, values in [0, spec.height_scale])."""
+    return GENERATORS[spec.kind].fn(spec, spec.resolved_params(), _rng(spec))
