@@ -47,12 +47,14 @@ class BlockStatsEncoder:
         if layout.rows % 4 or layout.cols % 2:
             raise ValueError(f"footprint {layout.rows} x {layout.cols} does not split into 4 x 2 blocks")
         self.layout = layout
+        # Averaging matrix (rows*cols, 8): column k averages block k (forward-major, then left/right).
+        block = (np.arange(layout.rows)[:, None] * 4 // layout.rows) * 2 + np.arange(layout.cols)[None] * 2 // layout.cols
+        self._average = (np.eye(8)[block.ravel()] / (layout.rows * layout.cols / 8)).astype(np.float64)
 
     def encode(self, patches: np.ndarray) -> np.ndarray:
         """(N, rows, cols) patches -> (N, 16) float32 codes in [-1, 1]."""
-        patches = np.asarray(patches, dtype=np.float32)
-        n, rows, cols = patches.shape
-        blocks = patches.reshape(n, 4, rows // 4, 2, cols // 2).transpose(0, 1, 3, 2, 4).reshape(n, 8, -1)
-        mean = np.tanh(blocks.mean(axis=2) / self.MEAN_SCALE)
-        spread = 2 * np.tanh(blocks.std(axis=2) / self.STD_SCALE) - 1
-        return np.concatenate([mean, spread], axis=1).astype(np.float32)
+        flat = np.asarray(patches, dtype=np.float64).reshape(len(patches), -1)
+        mean = flat @ self._average
+        std = np.sqrt(np.maximum((flat * flat) @ self._average - mean * mean, 0.0))
+        code = np.concatenate([np.tanh(mean / self.MEAN_SCALE), 2 * np.tanh(std / self.STD_SCALE) - 1], axis=1)
+        return code.astype(np.float32)

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, NamedTuple
 
 import gymnasium as gym
 import mujoco
@@ -21,6 +21,20 @@ from terrains import HeightmapCache, TerrainPreset, TerrainSpec, generate, get_p
 _DIVERGENCE_WARNINGS = [int(w) for w in (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
                                          mujoco.mjtWarning.mjWARN_BADQACC)]
 REWARD_TERMS = ("progress", "tilt", "goal", "rollover", "off_map", "timeout", "diverged")
+
+
+class _Pose(NamedTuple):
+    """The car's state as the task sees it (metres, radians, m/s)."""
+
+    x: float
+    y: float
+    z: float
+    roll: float
+    pitch: float
+    heading: float
+    speed: float
+    distance: float
+    heading_error: float
 
 
 def wrap_angle(angle: float) -> float:
@@ -112,6 +126,7 @@ class OffroadNavEnv(gym.Env):
         self._distance = 0.0
         self._steps = 0
         self._last_obs: np.ndarray | None = None
+        self._last_pose: _Pose | None = None
 
     # ----------------------------------------------------------------------------------------- terrain
     def _heights(self, spec: TerrainSpec) -> np.ndarray:
@@ -181,10 +196,11 @@ class OffroadNavEnv(gym.Env):
         self.data.time = 0.0
 
         self._steps = 0
-        self._distance = self._goal_distance()
-        obs = self._observation()
-        self._last_obs = obs
-        return obs, self._info(diverged=False)
+        pose = self._pose()
+        self._distance = pose.distance
+        obs = self._observation(pose)
+        self._last_obs, self._last_pose = obs, pose
+        return obs, self._info(pose, diverged=False)
 
     def step(self, action):
         action = np.asarray(action, dtype=np.float64)
@@ -205,67 +221,65 @@ class OffroadNavEnv(gym.Env):
 
         terms = dict.fromkeys(REWARD_TERMS, 0.0)
         truncated = self._steps >= cfg.max_episode_steps
-        if diverged:
-            obs, terminated, success = self._last_obs, True, False
+        if diverged:  # MuJoCo has reset the state: report the last valid one
+            obs, pose, terminated, success = self._last_obs, self._last_pose, True, False
             terms["diverged"] = 1.0
         else:
-            obs = self._observation()
-            distance = self._goal_distance()
-            roll, pitch, _ = self.vehicle.euler()
+            pose = self._pose()
+            obs = self._observation(pose)
+            x, y, roll, pitch = pose.x, pose.y, pose.roll, pose.pitch
+            distance = pose.distance
             success = distance < cfg.goal_radius
             rolled = max(abs(roll), abs(pitch)) > cfg.rollover_limit
-            x, y, _ = self.vehicle.position
             off_map = (abs(x) > self.half_extent[0] - cfg.off_map_margin
                        or abs(y) > self.half_extent[1] - cfg.off_map_margin)
-            terminated = success or rolled or off_map
+            terminated = bool(success or rolled or off_map)
             terms.update(progress=rewards.progress(self._distance, distance), tilt=rewards.tilt(roll, pitch),
                          goal=rewards.indicator(success), rollover=rewards.indicator(rolled),
                          off_map=rewards.indicator(off_map))
             self._distance = distance
-        truncated = truncated and not terminated
+        truncated = bool(truncated and not terminated)
         terms["timeout"] = rewards.indicator(truncated)
 
         scales = cfg.rewards
         weighted = {name: getattr(scales, name) * value for name, value in terms.items()}
-        self._last_obs = obs
-        info = self._info(diverged=diverged, success=success)
+        self._last_obs, self._last_pose = obs, pose
+        info = self._info(pose, diverged=diverged, success=success)
         info.update({f"reward_{name}": value for name, value in weighted.items()})
         return obs, float(sum(weighted.values())), terminated, truncated, info
 
     # ----------------------------------------------------------------------------------------- helpers
-    def _goal_distance(self) -> float:
-        return float(np.hypot(*(self.vehicle.position[:2] - self.goal)))
+    def _pose(self) -> _Pose:
+        position = self.vehicle.position
+        roll, pitch, heading = self.vehicle.euler()
+        dx, dy = self.goal[0] - position[0], self.goal[1] - position[1]
+        return _Pose(position[0], position[1], position[2], roll, pitch, heading, self.vehicle.speed,
+                     math.hypot(dx, dy), wrap_angle(math.atan2(dy, dx) - heading))
 
-    def heading_error(self) -> float:
-        """Angle from the car's heading to the direction of the goal, radians in [-pi, pi)."""
-        dx, dy = self.goal - self.vehicle.position[:2]
-        return wrap_angle(math.atan2(dy, dx) - self.vehicle.heading)
-
-    def _observation(self) -> np.ndarray:
-        x, y, _ = self.vehicle.position
-        patch = self._sampler.footprints(np.array([x]), np.array([y]), np.array([self.vehicle.heading]),
+    def _observation(self, pose: _Pose) -> np.ndarray:
+        patch = self._sampler.footprints(np.array([pose.x]), np.array([pose.y]), np.array([pose.heading]),
                                          self.encoder.layout)
         obs = np.empty(CODE_DIM + 2, dtype=np.float32)
         obs[:CODE_DIM] = self.encoder.encode(patch)[0]
-        obs[CODE_DIM] = self.heading_error() / math.pi
-        obs[CODE_DIM + 1] = np.clip(self.vehicle.speed / self.config.v_max, -2.0, 2.0)
+        obs[CODE_DIM] = pose.heading_error / math.pi
+        obs[CODE_DIM + 1] = min(2.0, max(-2.0, pose.speed / self.config.v_max))
         return obs
 
-    def _info(self, diverged: bool, success: bool = False) -> dict[str, Any]:
-        roll, pitch, heading = self.vehicle.euler()
+    def _info(self, pose: _Pose, diverged: bool, success: bool = False) -> dict[str, Any]:
         spec = self.terrain_spec
         return {
             "is_success": bool(success),
-            "roll": math.degrees(roll),
-            "pitch": math.degrees(pitch),
+            "roll": math.degrees(pose.roll),
+            "pitch": math.degrees(pose.pitch),
             "distance_to_goal": self._distance,
             "friction": spec.friction,
             "terrain_kind": spec.kind,
             "terrain_seed": spec.seed,
             "physics_diverged": bool(diverged),
-            "speed": self.vehicle.speed,
-            "heading": heading,
-            "position": self.vehicle.position,
+            "speed": pose.speed,
+            "heading": pose.heading,
+            "heading_error": pose.heading_error,
+            "position": np.array([pose.x, pose.y, pose.z]),
             "goal": self.goal.copy(),
             "sim_time": self._steps / self.config.control_hz,
         }

@@ -8,6 +8,7 @@ car's left). Elevations are bilinear samples of the heightmap; points off the ma
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -45,6 +46,14 @@ FOOTPRINT = FootprintLayout()
 car's centre and 1.55 m to each side (a 0.48 m car at up to 2 m/s sees about a second ahead)."""
 
 
+@functools.cache
+def _offsets(layout: FootprintLayout) -> tuple[np.ndarray, np.ndarray]:
+    """(forward, lateral) offsets, metres, each (rows * cols + 1,): the samples in row-major order, then
+    the car's own position (0, 0) whose elevation is the reference."""
+    forward, lateral = np.meshgrid(layout.forward, layout.lateral, indexing="ij")
+    return np.append(forward.ravel(), 0.0), np.append(lateral.ravel(), 0.0)
+
+
 class HeightmapSampler:
     """Bilinear elevation lookup on a heightmap whose centre is the world origin.
 
@@ -55,7 +64,7 @@ class HeightmapSampler:
     """
 
     def __init__(self, heights: np.ndarray, cell_size: float) -> None:
-        self.heights = np.asarray(heights, dtype=np.float32)
+        self.heights = np.ascontiguousarray(heights, dtype=np.float32)
         self.cell_size = float(cell_size)
         ny, nx = self.heights.shape
         self.half_extent = np.array([(nx - 1) * cell_size / 2, (ny - 1) * cell_size / 2])
@@ -63,15 +72,15 @@ class HeightmapSampler:
     def height(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """Elevation (metres) at world points (x, y), any matching shapes; clamped at the map's edge."""
         ny, nx = self.heights.shape
-        u = np.clip((np.asarray(x) + self.half_extent[0]) / self.cell_size, 0, nx - 1)
-        v = np.clip((np.asarray(y) + self.half_extent[1]) / self.cell_size, 0, ny - 1)
-        j0 = np.minimum(u.astype(np.intp), nx - 2)
-        i0 = np.minimum(v.astype(np.intp), ny - 2)
+        u = np.minimum(np.maximum((np.asarray(x) + self.half_extent[0]) / self.cell_size, 0.0), nx - 1.0001)
+        v = np.minimum(np.maximum((np.asarray(y) + self.half_extent[1]) / self.cell_size, 0.0), ny - 1.0001)
+        j0, i0 = u.astype(np.intp), v.astype(np.intp)
         fu, fv = u - j0, v - i0
-        h = self.heights
-        top = h[i0, j0] * (1 - fu) + h[i0, j0 + 1] * fu
-        bottom = h[i0 + 1, j0] * (1 - fu) + h[i0 + 1, j0 + 1] * fu
-        return top * (1 - fv) + bottom * fv
+        flat = self.heights.ravel()
+        index = i0 * nx + j0
+        h00, h01 = flat[index], flat[index + 1]
+        h10, h11 = flat[index + nx], flat[index + nx + 1]
+        return (h00 + (h01 - h00) * fu) * (1 - fv) + (h10 + (h11 - h10) * fu) * fv
 
     def footprints(
         self, x: np.ndarray, y: np.ndarray, heading: np.ndarray, layout: FootprintLayout = FOOTPRINT
@@ -79,12 +88,10 @@ class HeightmapSampler:
         """Footprint patches for N poses: (N, rows, cols) float32 elevations relative to the ground at
         each pose. `x`, `y` in metres, `heading` in radians (yaw about world z), all shape (N,)."""
         x, y, heading = (np.atleast_1d(np.asarray(a, dtype=np.float64)) for a in (x, y, heading))
-        fwd, lat = np.meshgrid(layout.forward, layout.lateral, indexing="ij")
-        cos, sin = np.cos(heading)[:, None, None], np.sin(heading)[:, None, None]
-        wx = x[:, None, None] + cos * fwd - sin * lat
-        wy = y[:, None, None] + sin * fwd + cos * lat
-        ground = self.height(x, y)[:, None, None]
-        return (self.height(wx, wy) - ground).astype(np.float32)
+        fwd, lat = _offsets(layout)
+        cos, sin = np.cos(heading)[:, None], np.sin(heading)[:, None]
+        h = self.height(x[:, None] + cos * fwd - sin * lat, y[:, None] + sin * fwd + cos * lat)
+        return (h[:, :-1] - h[:, -1:]).reshape(len(x), layout.rows, layout.cols).astype(np.float32)
 
     def footprint(self, x: float, y: float, heading: float, layout: FootprintLayout = FOOTPRINT) -> np.ndarray:
         """One footprint patch (rows, cols) for a single pose; see `footprints`."""

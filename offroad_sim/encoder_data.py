@@ -1,0 +1,124 @@
+"""Footprint datasets for the terrain encoder: patches at random poses on many seeded terrains.
+
+A dataset is a set of (N, rows, cols) float32 footprint patches (relative elevations in metres, exactly what
+`OffroadNavEnv` feeds its encoder, see `offroad_sim.footprint`) with the terrain kind and geometry seed of
+each. Every terrain kind in `terrains.GENERATORS` contributes the same number of seeds and poses.
+
+Seeds: the encoder only ever sees `terrains.TRAINING_SEEDS`. Inside that range the training split uses seeds
+`TRAIN_SEED_START + i` and the encoder's own held-out split (validation, PCA comparison, kind classification)
+uses `VALIDATION_SEED_START + i`, so no terrain geometry is shared between the two splits and none comes from
+`terrains.HELDOUT_SEEDS` (reserved for policy evaluation).
+
+Poses: positions are uniform on the map shrunk by `margin` metres on every side (the footprint reaches
+at most ~2.8 m from the car, so with the default 3 m margin no sample falls off the map), headings uniform in
+[-pi, pi). The pose generator is seeded from (pose_seed, kind, terrain seed), so a dataset is a pure function
+of its arguments.
+"""
+
+from __future__ import annotations
+
+import zlib
+from dataclasses import dataclass
+
+import numpy as np
+
+from offroad_sim.footprint import FOOTPRINT, FootprintLayout, HeightmapSampler
+from terrains import GENERATORS, TRAINING_SEEDS, TerrainSpec, generate
+
+TRAIN_SEED_START = 0
+"""First geometry seed of the encoder's training split (inside TRAINING_SEEDS)."""
+
+VALIDATION_SEED_START = 500_000
+"""First geometry seed of the encoder's held-out split (inside TRAINING_SEEDS, disjoint from training)."""
+
+KINDS: tuple[str, ...] = tuple(sorted(GENERATORS))
+"""Terrain kinds in a dataset, in label order (label i is KINDS[i])."""
+
+
+@dataclass(frozen=True)
+class FootprintDataset:
+    """Patches with their provenance.
+
+    Attributes:
+        patches: (N, rows, cols) float32 relative elevations, metres.
+        labels: (N,) int64 index into `kinds`.
+        seeds: (N,) int64 geometry seed of the terrain each patch comes from.
+        kinds: kind name of each label.
+    """
+
+    patches: np.ndarray
+    labels: np.ndarray
+    seeds: np.ndarray
+    kinds: tuple[str, ...] = KINDS
+
+    def __len__(self) -> int:
+        return len(self.patches)
+
+    def of_kind(self, kind: str) -> np.ndarray:
+        """The patches of one kind."""
+        return self.patches[self.labels == self.kinds.index(kind)]
+
+    def save(self, path: str) -> None:
+        """Write the dataset as a compressed .npz."""
+        np.savez_compressed(path, patches=self.patches, labels=self.labels, seeds=self.seeds,
+                            kinds=np.array(self.kinds))
+
+    @classmethod
+    def load(cls, path: str) -> FootprintDataset:
+        """Read a dataset written by `save`."""
+        with np.load(path) as f:
+            return cls(f["patches"], f["labels"], f["seeds"], tuple(str(k) for k in f["kinds"]))
+
+
+def split_seeds(split: str, n_seeds: int) -> range:
+    """The geometry seeds of split "train" or "validation" with `n_seeds` seeds per kind."""
+    start = {"train": TRAIN_SEED_START, "validation": VALIDATION_SEED_START}.get(split)
+    if start is None:
+        raise ValueError(f"unknown split {split!r}; choose 'train' or 'validation'")
+    seeds = range(start, start + n_seeds)
+    if n_seeds < 1 or seeds.stop > TRAINING_SEEDS.stop or (split == "train" and seeds.stop > VALIDATION_SEED_START):
+        raise ValueError(f"{n_seeds} {split} seeds from {start} leave the encoder's share of TRAINING_SEEDS")
+    return seeds
+
+
+def sample_poses(spec: TerrainSpec, n: int, pose_seed: int, margin: float = 3.0) -> tuple[np.ndarray, ...]:
+    """(x, y, heading) arrays of `n` random poses on `spec`'s map (see module docstring)."""
+    rng = np.random.default_rng([pose_seed, zlib.crc32(spec.kind.encode()), spec.seed])
+    hx, hy = spec.size_x / 2 - margin, spec.size_y / 2 - margin
+    if hx <= 0 or hy <= 0:
+        raise ValueError(f"map {spec.size_x} x {spec.size_y} m is too small for a {margin} m margin")
+    return rng.uniform(-hx, hx, n), rng.uniform(-hy, hy, n), rng.uniform(-np.pi, np.pi, n)
+
+
+def build_dataset(
+    seeds: range,
+    poses_per_terrain: int,
+    pose_seed: int = 0,
+    kinds: tuple[str, ...] = KINDS,
+    layout: FootprintLayout = FOOTPRINT,
+    progress: bool = False,
+) -> FootprintDataset:
+    """Footprints at `poses_per_terrain` random poses on every (kind, seed) terrain, default map size.
+
+    Seeds must lie in TRAINING_SEEDS (ValueError otherwise): the encoder never sees held-out geometry.
+    """
+    if seeds.start < TRAINING_SEEDS.start or seeds.stop > TRAINING_SEEDS.stop:
+        raise ValueError(f"encoder seeds {seeds} must lie inside TRAINING_SEEDS {TRAINING_SEEDS}")
+    jobs = [(k, s) for k in kinds for s in seeds]
+    iterator = jobs
+    if progress:
+        from tqdm import tqdm
+
+        iterator = tqdm(jobs, desc=f"terrains {seeds.start}..{seeds.stop - 1}", unit="map", leave=False)
+    patches = np.empty((len(jobs) * poses_per_terrain, layout.rows, layout.cols), dtype=np.float32)
+    labels = np.empty(len(patches), dtype=np.int64)
+    seed_of = np.empty(len(patches), dtype=np.int64)
+    for i, (kind, seed) in enumerate(iterator):
+        spec = TerrainSpec(kind=kind, seed=seed)
+        sampler = HeightmapSampler(generate(spec), spec.cell_size)
+        x, y, heading = sample_poses(spec, poses_per_terrain, pose_seed)
+        block = slice(i * poses_per_terrain, (i + 1) * poses_per_terrain)
+        patches[block] = sampler.footprints(x, y, heading, layout)
+        labels[block] = kinds.index(kind)
+        seed_of[block] = seed
+    return FootprintDataset(patches, labels, seed_of, tuple(kinds))

@@ -1,0 +1,189 @@
+"""OffroadNav: the Gymnasium contract, determinism, rewards, robustness."""
+
+import os
+import pickle
+import subprocess
+import sys
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import offroad_sim  # noqa: F401  (registers the env id)
+from offroad_sim.config import OffroadNavConfig
+from offroad_sim.env import REWARD_TERMS, OffroadNavEnv
+from terrains import HELDOUT_SEEDS, TRAINING_SEEDS, TerrainSpec
+
+PRESETS = ("concrete", "grass", "rock")
+
+
+@pytest.mark.parametrize("terrain", PRESETS)
+def test_gymnasium_and_sb3_env_checkers_pass(terrain):
+    from gymnasium.utils.env_checker import check_env
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    env = gym.make(offroad_sim.ENV_ID, terrain=terrain)
+    check_env(env.unwrapped, skip_render_check=True)
+    sb3_check_env(OffroadNavEnv(terrain=terrain), warn=True)
+
+
+def _rollout(env, seed, steps=200):
+    obs, info = env.reset(seed=seed)
+    rng = np.random.default_rng(0)
+    trace = [(obs.copy(), 0.0, info["distance_to_goal"])]
+    for _ in range(steps):
+        obs, reward, terminated, truncated, info = env.step(rng.uniform(-1, 1, 2))
+        trace.append((obs.copy(), reward, info["distance_to_goal"], info["roll"], info["pitch"]))
+        if terminated or truncated:
+            obs, info = env.reset()
+    return trace
+
+
+def test_same_seed_same_trajectory_different_seed_different_start():
+    first = _rollout(OffroadNavEnv(terrain="grass"), seed=42)
+    second = _rollout(OffroadNavEnv(terrain="grass"), seed=42)
+    for a, b in zip(first, second, strict=True):
+        np.testing.assert_array_equal(a[0], b[0])
+        assert a[1:] == b[1:]
+    env = OffroadNavEnv(terrain="grass")
+    _, info_a = env.reset(seed=1)
+    _, info_b = env.reset(seed=2)
+    assert not np.allclose(info_a["position"], info_b["position"])
+
+
+def test_seeded_reset_is_independent_of_history():
+    env = OffroadNavEnv(terrain="rock")
+    obs_fresh, info_fresh = env.reset(seed=9)
+    for _ in range(25):
+        env.step(env.action_space.sample())
+    env.reset()
+    obs_again, info_again = env.reset(seed=9)
+    np.testing.assert_array_equal(obs_fresh, obs_again)
+    assert info_fresh["terrain_seed"] == info_again["terrain_seed"]
+    assert info_fresh["friction"] == info_again["friction"]
+
+
+def test_reward_terms_sum_to_reward_and_info_is_complete():
+    env = OffroadNavEnv(terrain="rock")
+    env.reset(seed=3)
+    seen = set()
+    for _ in range(150):
+        _, reward, terminated, truncated, info = env.step(env.action_space.sample())
+        terms = [info[f"reward_{t}"] for t in REWARD_TERMS]
+        assert reward == pytest.approx(sum(terms))
+        seen |= {t for t in REWARD_TERMS if info[f"reward_{t}"] != 0}
+        for key in ("is_success", "roll", "pitch", "distance_to_goal", "friction", "terrain_kind",
+                    "physics_diverged"):
+            assert key in info
+        assert 0.57 <= info["friction"] <= 0.73 and info["terrain_kind"] == "rock"
+        if terminated or truncated:
+            env.reset()
+    assert "progress" in seen
+
+
+def test_presets_draw_geometry_from_their_seed_pools():
+    for terrain, pool in (("grass", TRAINING_SEEDS), ("rock", HELDOUT_SEEDS)):
+        env = OffroadNavEnv(terrain=terrain)
+        seeds = {env.reset(seed=s)[1]["terrain_seed"] for s in range(5)}
+        assert all(s in pool for s in seeds) and len(seeds) == 5
+
+
+def test_friction_override_and_full_spec():
+    env = gym.make(offroad_sim.ENV_ID, terrain="grass", friction=0.6)
+    assert env.reset(seed=0)[1]["friction"] == 0.6
+    spec = TerrainSpec(kind="rock", seed=123, friction=0.5)
+    env = OffroadNavEnv(terrain=spec)
+    for s in range(3):
+        info = env.reset(seed=s)[1]
+        assert (info["terrain_seed"], info["friction"], info["terrain_kind"]) == (123, 0.5, "rock")
+    with pytest.raises(ValueError, match="friction"):
+        OffroadNavEnv(terrain="grass", friction=3.0)
+    with pytest.raises(ValueError, match="choose one of"):
+        OffroadNavEnv(terrain="lava")
+
+
+@pytest.mark.parametrize("bad", [[np.nan, 0.0], [0.0, np.inf], [0.5]])
+def test_bad_actions_raise(bad):
+    env = OffroadNavEnv(terrain="concrete")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="action"):
+        env.step(np.array(bad))
+
+
+def test_divergence_is_detected_and_never_silently_reset():
+    env = OffroadNavEnv(terrain="concrete")
+    obs, _ = env.reset(seed=0)
+    env.data.qvel[:] = 1e12  # beyond mjMAXVAL: MuJoCo warns and resets the state inside mj_step
+    obs_after, reward, terminated, truncated, info = env.step(np.zeros(2))
+    assert info["physics_diverged"] and terminated and not truncated
+    assert info["reward_diverged"] == env.config.rewards.diverged
+    np.testing.assert_array_equal(obs_after, obs)  # the last valid observation, not the teleported state
+
+
+def test_goal_reached_is_a_success():
+    env = OffroadNavEnv(terrain="concrete", config=OffroadNavConfig(goal_radius=50.0))
+    env.reset(seed=0)
+    _, reward, terminated, _, info = env.step(np.zeros(2))
+    assert terminated and info["is_success"] and info["reward_goal"] == env.config.rewards.goal
+
+
+def test_time_limit_truncates_with_timeout_term():
+    env = OffroadNavEnv(terrain="concrete", config=OffroadNavConfig(time_limit=0.5))
+    env.reset(seed=0)
+    for step in range(5):
+        _, _, terminated, truncated, info = env.step(np.array([0.0, -1.0]))
+    assert truncated and not terminated and info["reward_timeout"] == env.config.rewards.timeout
+
+
+def test_env_pickles_and_continues_identically():
+    env = OffroadNavEnv(terrain="grass")
+    env.reset(seed=5)
+    clone = pickle.loads(pickle.dumps(env))
+    for _ in range(10):
+        a = env.step(np.array([0.3, 0.5]))
+        b = clone.step(np.array([0.3, 0.5]))
+        np.testing.assert_array_equal(a[0], b[0])
+        assert a[1] == b[1]
+
+
+def test_works_in_subproc_vec_env():
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    def make(rank):
+        return lambda: OffroadNavEnv(terrain="grass")
+
+    sub = SubprocVecEnv([make(0), make(1)])
+    dummy = DummyVecEnv([make(0), make(1)])
+    try:
+        sub.seed(7)
+        dummy.seed(7)
+        np.testing.assert_array_equal(sub.reset(), dummy.reset())
+        actions = np.array([[0.2, 0.4], [-0.2, 0.8]], dtype=np.float32)
+        for _ in range(5):
+            obs_s, rew_s, _, _ = sub.step(actions)
+            obs_d, rew_d, _, _ = dummy.step(actions)
+        np.testing.assert_array_equal(obs_s, obs_d)
+        np.testing.assert_array_equal(rew_s.astype(np.float32), rew_d)  # DummyVecEnv buffers in float32
+    finally:
+        sub.close()
+
+
+def test_import_has_no_side_effects(tmp_path):
+    code = ("import offroad_sim, offroad_sim.env; env = offroad_sim.env.OffroadNavEnv('rock'); env.reset(seed=0); "
+            "env.data.qvel[:] = 1e12; env.step([0, 0])")
+    subprocess.run([sys.executable, "-c", code], cwd=tmp_path, check=True, capture_output=True,
+                   env={**os.environ, "PYTHONPATH": os.getcwd()})
+    assert list(tmp_path.iterdir()) == []  # in particular no MUJOCO_LOG.TXT despite a warning
+
+
+def test_no_physics_warnings_under_random_driving():
+    for terrain in PRESETS:
+        env = OffroadNavEnv(terrain=terrain)
+        env.reset(seed=0)
+        rng = np.random.default_rng(1)
+        for _ in range(600):
+            _, _, terminated, truncated, info = env.step(rng.uniform(-1, 1, 2))
+            assert not info["physics_diverged"]
+            if terminated or truncated:
+                env.reset()
+        assert env.data.warning.number.sum() == 0, (terrain, env.data.warning.number)

@@ -1,0 +1,124 @@
+"""Vehicle, scene and heightfield behaviour below the task level."""
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from offroad_sim import constants as C
+from offroad_sim.footprint import FOOTPRINT, HeightmapSampler
+from offroad_sim.scene import build_model, set_terrain
+from offroad_sim.vehicle import Vehicle
+from terrains import TerrainSpec
+
+
+def slope_heightmap(spec: TerrainSpec, degrees: float, start_x: float) -> np.ndarray:
+    """Flat ground that turns into a planar incline rising along +x from x = start_x (metres)."""
+    ny, nx = spec.shape
+    x = np.linspace(-spec.size_x / 2, spec.size_x / 2, nx)
+    return np.tile(np.clip(x - start_x, 0, None) * math.tan(math.radians(degrees)), (ny, 1)).astype(np.float32)
+
+
+def _settled(spec, heights, x=0.0, y=0.0, heading=0.0):
+    model = build_model(spec, heights)
+    data = mujoco.MjData(model)
+    car = Vehicle(model, data)
+    ground = HeightmapSampler(heights, spec.cell_size).height(np.array(x), np.array(y))
+    car.place(x, y, float(ground) + 0.12, heading)
+    car.apply(0.0, 0.0)
+    mujoco.mj_step(model, data, nstep=200)
+    return model, data, car
+
+
+def _drive_up(spec, heights, friction, seconds=4.0):
+    spec = spec.replace(friction=friction)
+    model, data, car = _settled(spec, heights, x=-2.8)
+    start = car.position
+    car.apply(0.0, 1.5)
+    mujoco.mj_step(model, data, nstep=round(seconds / model.opt.timestep))
+    drive = [model.joint(f"{w}_drive").dofadr[0] for w in C.WHEELS]
+    wheel_surface_speed = float(np.mean(np.abs(data.qvel[drive]))) * C.WHEEL_RADIUS
+    return car.position - start, car.speed, wheel_surface_speed
+
+
+def test_terrain_geom_owns_tire_friction(slope_spec):
+    heights = np.zeros(slope_spec.shape, dtype=np.float32)
+    for mu in (0.4, 0.9):
+        model, data, _ = _settled(slope_spec.replace(friction=mu), heights)
+        wheel_geoms = {model.geom(g).id for g in C.WHEEL_GEOMS}
+        wheel_contacts = [c for c in data.contact[: data.ncon] if {c.geom1, c.geom2} & wheel_geoms]
+        assert wheel_contacts, "the settled car must rest on its wheels"
+        # The wheels' own friction (MJCF default 1.0) loses to the terrain's by priority.
+        assert all(math.isclose(c.friction[0], mu) for c in wheel_contacts)
+
+
+def test_friction_decides_whether_the_car_climbs_a_25_degree_slope(slope_spec):
+    heights = slope_heightmap(slope_spec, degrees=25.0, start_x=-2.0)
+    moved_low, speed_low, wheel_low = _drive_up(slope_spec, heights, friction=0.4)
+    moved_high, speed_high, wheel_high = _drive_up(slope_spec, heights, friction=0.9)
+    # Same open-loop command: at 0.9 the car climbs well up the ramp; at 0.4 it stalls and slides back
+    # with its wheels spinning at the commanded speed.
+    assert moved_high[2] > 1.0 and speed_high > 1.0
+    assert moved_low[2] < 0.5 and speed_low < 0.3
+    assert wheel_low - speed_low > 1.0  # slip: wheel surface speed far above ground speed
+    assert moved_high[0] > 2 * moved_low[0]
+
+
+def test_raised_cell_is_where_sampler_and_mj_ray_say(slope_spec):
+    heights = np.zeros(slope_spec.shape, dtype=np.float32)
+    row, col = 30, 120  # y = -2 + 30 * 0.05 = -0.5, x = -4 + 120 * 0.05 = 2.0
+    heights[row - 1:row + 2, col - 1:col + 2] = 0.5
+    model = build_model(slope_spec, heights)
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    x, y = -4 + col * 0.05, -2 + row * 0.05
+    geomid = np.zeros(1, dtype=np.int32)
+
+    def ray_height(px, py):
+        dist = mujoco.mj_ray(model, data, np.array([px, py, 3.0]), np.array([0, 0, -1.0]), None, 1, -1, geomid)
+        return 3.0 - dist
+
+    assert ray_height(x, y) == pytest.approx(0.5, abs=1e-4)
+    assert ray_height(-x, -y) == pytest.approx(0.0, abs=1e-4)  # the mirrored point is flat
+    sampler = HeightmapSampler(heights, slope_spec.cell_size)
+    assert float(sampler.height(np.array(x), np.array(y))) == pytest.approx(0.5)
+    # A car 1 m west of the bump facing east (+x) sees it ahead in the upper half of its footprint.
+    patch = sampler.footprint(x - 1.0, y, 0.0)
+    r, c = np.unravel_index(np.argmax(patch), patch.shape)
+    assert FOOTPRINT.forward[r] == pytest.approx(1.0, abs=0.06)
+    assert FOOTPRINT.lateral[c] == pytest.approx(0.0, abs=0.06)
+    # Facing north (+y) instead, the same bump lies to the car's right (negative lateral offset).
+    patch = sampler.footprint(x - 1.0, y - 1.0, math.pi / 2)
+    r, c = np.unravel_index(np.argmax(patch), patch.shape)
+    assert FOOTPRINT.forward[r] == pytest.approx(1.0, abs=0.06)
+    assert FOOTPRINT.lateral[c] == pytest.approx(-1.0, abs=0.06)
+
+
+def test_vehicle_getters_on_flat_ground(slope_spec):
+    heights = np.zeros(slope_spec.shape, dtype=np.float32)
+    model, data, car = _settled(slope_spec, heights, heading=0.7)
+    roll, pitch, heading = car.euler()
+    assert heading == pytest.approx(0.7, abs=0.01)
+    assert abs(roll) < 0.01 and abs(pitch) < 0.01
+    assert car.acceleration[2] == pytest.approx(9.81, abs=0.2)
+    car.apply(0.3, 1.0)  # steer left while driving forward
+    mujoco.mj_step(model, data, nstep=300)
+    assert car.speed == pytest.approx(1.0, abs=0.15)
+    assert car.yaw_rate > 0.5
+    assert car.heading > 0.7 + 0.3
+
+
+def test_ackermann_split_steers_the_inner_wheel_more(slope_spec):
+    model, data, car = _settled(slope_spec, np.zeros(slope_spec.shape, dtype=np.float32))
+    car.apply(0.4, 1.0)
+    left, right = (data.ctrl[model.actuator(n).id] for n in C.STEER_ACTUATORS)
+    assert left > 0.4 > right > 0  # left turn: the left wheel is the inner one
+    drive = [data.ctrl[model.actuator(n).id] for n in C.DRIVE_ACTUATORS]
+    assert drive[0] < drive[1] and drive[2] < drive[3]  # inner side rolls slower
+
+
+def test_set_terrain_rejects_a_mismatched_heightmap(slope_spec):
+    model = build_model(slope_spec, np.zeros(slope_spec.shape, dtype=np.float32))
+    with pytest.raises(ValueError, match="does not match"):
+        set_terrain(model, slope_spec, np.zeros((10, 10), dtype=np.float32))

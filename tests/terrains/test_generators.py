@@ -1,0 +1,76 @@
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from terrains import GENERATORS, HeightmapCache, TerrainSpec, generate
+
+KINDS = sorted(GENERATORS)
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_heightmap_contract(kind):
+    spec = TerrainSpec(kind=kind, seed=3)
+    h = generate(spec)
+    assert h.dtype == np.float32 and h.shape == spec.shape
+    assert h.min() == 0.0 and h.max() <= spec.height_scale
+    assert np.all(np.isfinite(h))
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_same_spec_bitwise_identical_other_seed_differs(kind):
+    spec = TerrainSpec(kind=kind, seed=11)
+    assert generate(spec).tobytes() == generate(TerrainSpec(kind=kind, seed=11)).tobytes()
+    assert not np.array_equal(generate(spec), generate(spec.replace(seed=12)))
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_default_parameters_never_clip_at_height_scale(kind):
+    for seed in range(12):
+        spec = TerrainSpec(kind=kind, seed=seed)
+        assert generate(spec).max() < spec.height_scale, f"{kind} seed {seed} reaches the clip"
+
+
+def _slopes_deg(spec):
+    gy, gx = np.gradient(generate(spec).astype(np.float64), spec.cell_size)
+    return np.degrees(np.arctan(np.hypot(gx, gy)))
+
+
+def test_kinds_have_their_character():
+    rock, grass, concrete = (_slopes_deg(TerrainSpec(kind=k, seed=4)) for k in ("rock", "grass", "concrete"))
+    # Rock fields have steep rock faces that rolling grass and concrete lack.
+    assert (rock > 35).mean() > 5 * max((grass > 35).mean(), (concrete > 35).mean(), 1e-4)
+    # Grass carries small bumps: its surface is rougher at cell scale than the smooth concrete.
+    def roughness(kind):
+        h = generate(TerrainSpec(kind=kind, seed=4)).astype(np.float64)
+        return np.abs(np.diff(h, n=2, axis=1)).mean()
+    assert roughness("grass") > 1.5 * roughness("concrete")
+
+
+def test_rock_field_has_hundreds_of_rocks_and_some_boulders():
+    spec = TerrainSpec(kind="rock", seed=9)
+    p = spec.resolved_params()
+    area = spec.size_x * spec.size_y / 100
+    assert p["rocks_per_100m2"] * area >= 200
+    h = generate(spec)
+    base = generate(spec.replace(params={"rocks_per_100m2": 0.0, "boulders_per_100m2": 0.0}))
+    # Boulders stand well above the base: tall enough to force a 1/10-scale car around them.
+    assert (h - base).max() > 0.25
+
+
+def test_cache_round_trip(tmp_path):
+    cache = HeightmapCache(tmp_path)
+    spec = TerrainSpec(kind="grass", seed=5, friction=0.4)
+    first = cache.get(spec)
+    assert cache.path(spec).exists()
+    assert np.array_equal(first, generate(spec))
+    assert np.array_equal(cache.get(spec.replace(friction=0.9)), first)  # friction does not change geometry
+    assert len(list(tmp_path.iterdir())) == 1
+
+
+def test_terrains_imports_neither_offroad_sim_nor_carol():
+    code = ("import sys, terrains; terrains.generate(terrains.TerrainSpec(kind='rock')); "
+            "bad = [m for m in sys.modules if m.split('.')[0] in ('offroad_sim', 'carol')]; "
+            "assert not bad, bad")
+    subprocess.run([sys.executable, "-c", code], check=True)
