@@ -1,0 +1,102 @@
+"""Publish a trained PPO model as a CARoL source: policy zip + transition model + model card.
+
+Used by `python -m offroad_sim.train --export policies/<name>` and `python -m offroad_sim.context fit`.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+from stable_baselines3 import PPO
+
+from carol import Source, fit_transition_model, save_source
+from offroad_sim.context_data import CONTEXT_HIDDEN, CONTEXT_TARGET_DIMS, source_context_data
+from offroad_sim.env import OffroadNavEnv
+from offroad_sim.episodes import run_episode, summarise
+from offroad_sim.runinfo import git_commit, prepare_output_dir, versions, write_json
+from terrains import PRESETS
+
+CONTEXT_SEED_OFFSET = 20_000
+"""Context-data episodes use reset seeds CONTEXT_SEED_OFFSET + i (disjoint from training evaluation)."""
+CARD_EVAL_EPISODES = 50
+"""Episodes per terrain in a model card's evaluation (reset seeds 0..49)."""
+
+
+def deterministic(model: PPO):
+    return lambda obs: model.predict(obs, deterministic=True)[0]
+
+
+def evaluate_on_presets(act, episodes: int = CARD_EVAL_EPISODES, friction: dict[str, float] | None = None,
+                        progress: bool = True) -> dict[str, dict[str, Any]]:
+    """Summary (success, roll, pitch, time) of `act` on every preset over reset seeds 0..episodes-1."""
+    from tqdm import tqdm
+
+    table = {}
+    for name in PRESETS:
+        env = OffroadNavEnv(terrain=name, friction=(friction or {}).get(name))
+        results = [run_episode(env, act, seed) for seed in tqdm(range(episodes), desc=f"eval {name}", leave=False,
+                                                                    disable=not progress)]
+        table[name] = summarise(results)
+    return table
+
+
+def fit_context(model: PPO | None, terrain: str, friction: float | None, seed: int, episodes: int = 60,
+                epochs: int = 60, progress: bool = True):
+    """Collect context data on `terrain` and fit the source's transition model (carol)."""
+    env = OffroadNavEnv(terrain=terrain, friction=friction)
+    data = source_context_data(env, deterministic(model) if model is not None else None, episodes,
+                               CONTEXT_SEED_OFFSET + seed * 1000, progress=progress)
+    transition, report = fit_transition_model(data.obs, data.actions, data.next_obs, hidden=CONTEXT_HIDDEN,
+                                              target_dims=CONTEXT_TARGET_DIMS, epochs=epochs, seed=seed)
+    return transition, report, len(data)
+
+
+def export_source(model_path: Path, terrain: str, out_dir: Path, seed: int = 0, force: bool = False,
+                  train_config: Path | None = None, friction: float | None = None, progress: bool = True,
+                  eval_episodes: int = CARD_EVAL_EPISODES, context_episodes: int = 60) -> Path:
+    """Write `out_dir`/{model.zip, transition.pt, source.json, model_card.json}; returns `out_dir`.
+
+    The card's evaluation runs `eval_episodes` per preset; the transition model is fitted on
+    `context_episodes` episodes on `terrain`."""
+    started = time.perf_counter()
+    prepare_output_dir(out_dir, force)
+    model = PPO.load(model_path, device="cpu")
+    transition, report, n_samples = fit_context(model, terrain, friction, seed, episodes=context_episodes,
+                                                progress=progress)
+    save_source(Source(out_dir.name, model, transition), out_dir)
+    evaluation = evaluate_on_presets(deterministic(model), episodes=eval_episodes, progress=progress)
+
+    run = model_path.parent
+    train_info = json.loads(train_config.read_text()) if train_config and train_config.is_file() else {}
+    summary = json.loads((run / "summary.json").read_text()) if (run / "summary.json").is_file() else {}
+    card = {
+        "name": out_dir.name,
+        "algorithm": "PPO (stable-baselines3)",
+        "terrain": terrain,
+        "friction": friction if friction is not None else PRESETS[terrain].friction_range[0],
+        "train_command": train_info.get("command"),
+        "seed": seed,
+        "timesteps": int(model.num_timesteps),
+        "train_wall_time_s": summary.get("wall_time_s"),
+        "ppo": train_info.get("ppo"),
+        "observation": "raw OffroadNav-v0 observation (18-d); no normalisation statistics",
+        "evaluation": {"episodes_per_terrain": eval_episodes, "reset_seeds": f"0..{eval_episodes - 1}",
+                       "deterministic": True, "results": evaluation},
+        "transition_model": {
+            "file": "transition.pt", "hidden": list(CONTEXT_HIDDEN), "target_dims": list(CONTEXT_TARGET_DIMS),
+            "samples": n_samples, "val_mse": report.val_mse, "val_nochange_mse": report.val_nochange_mse,
+            "val_mse_per_dim": report.val_mse_per_dim,
+            "data": "half the episodes: the policy + N(0, 0.3) action noise; half: scripted driver + N(0, 0.3)",
+        },
+        "versions": versions(),
+        "git_commit": git_commit(),
+        "export_wall_time_s": round(time.perf_counter() - started, 1),
+    }
+    write_json(out_dir / "model_card.json", card)
+    own = evaluation[terrain]
+    print(f"exported {out_dir}: success {own['success_rate']:.2f} on {terrain}, transition val mse "
+          f"{report.val_mse:.4g} (no-change baseline {report.val_nochange_mse:.4g})")
+    return out_dir

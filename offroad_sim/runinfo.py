@@ -1,0 +1,80 @@
+"""What every run folder and model card records: package versions, git commit, atomic writes, CLI errors."""
+
+from __future__ import annotations
+
+import importlib.metadata
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any, NoReturn
+
+from offroad_sim.constants import REPO_DIR
+
+PACKAGES = ("mujoco", "stable-baselines3", "torch", "gymnasium", "numpy")
+
+
+class UsageError(Exception):
+    """A user mistake on the command line: reported in one line, exit code 2."""
+
+
+def fail(message: str) -> NoReturn:
+    """Print `error: message` to stderr and exit with code 2 (bad arguments or input)."""
+    print(f"error: {message}", file=sys.stderr)
+    raise SystemExit(2)
+
+
+def versions() -> dict[str, str]:
+    """Installed versions of the packages that change numerics, plus Python."""
+    found = {"python": sys.version.split()[0]}
+    for name in PACKAGES:
+        try:
+            found[name] = importlib.metadata.version(name)
+        except importlib.metadata.PackageNotFoundError:
+            found[name] = "not installed"
+    return found
+
+
+def git_commit() -> str:
+    """HEAD of the repository (with '-dirty' when tracked files changed), or 'unknown' outside git."""
+    try:
+        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=REPO_DIR, capture_output=True, text=True, check=True)
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=REPO_DIR,
+                               capture_output=True, text=True, check=True)
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+    return head.stdout.strip() + ("-dirty" if dirty.stdout.strip() else "")
+
+
+def atomic_write(path: Path, write: Callable[[Path], None]) -> None:
+    """Write a file through `write(tmp_path)` into a temp file in the same folder, fsync, then rename."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.close(fd)
+    tmp_path = Path(tmp)
+    try:
+        write(tmp_path)
+        with open(tmp_path, "rb+") as handle:
+            os.fsync(handle.fileno())
+        os.replace(tmp_path, path)
+    finally:
+        tmp_path.unlink(missing_ok=True)
+
+
+def write_json(path: Path, data: Any) -> None:
+    """Atomically write `data` as indented JSON."""
+    atomic_write(path, lambda tmp: tmp.write_text(json.dumps(data, indent=2, default=str) + "\n"))
+
+
+def prepare_output_dir(path: Path, force: bool) -> Path:
+    """Create `path`; an existing non-empty folder is refused unless `force` (then it is emptied)."""
+    if path.exists() and (not path.is_dir() or any(path.iterdir())):
+        if not force:
+            raise UsageError(f"output folder {path} already exists; pass --force to overwrite it")
+        shutil.rmtree(path) if path.is_dir() else path.unlink()
+    path.mkdir(parents=True, exist_ok=True)
+    return path

@@ -1,0 +1,73 @@
+"""The training command: bad input, a 2,048-step smoke run, resume, and export."""
+
+import csv
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from stable_baselines3 import PPO
+
+from offroad_sim.train import main
+
+
+def _cli(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "offroad_sim.train", *args], capture_output=True, text=True, cwd=cwd)
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--terrain", "lava"], "choose one of: concrete, grass, rock"),
+        (["--terrain", "grass", "--timesteps", "0"], "--timesteps must be positive"),
+        (["--terrain", "grass", "--resume", "does/not/exist.zip"], "cannot read resume checkpoint"),
+        (["--terrain", "grass", "--friction", "5"], "--friction must lie in"),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_code_2(args, message):
+    result = _cli(*args)
+    assert result.returncode == 2
+    assert message in result.stderr and "Traceback" not in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1
+
+
+def test_existing_output_folder_is_refused_without_force(tmp_path):
+    (tmp_path / "run").mkdir()
+    (tmp_path / "run" / "keep.txt").write_text("precious")
+    result = _cli("--terrain", "grass", "--out", str(tmp_path / "run"))
+    assert result.returncode == 2 and "--force" in result.stderr
+    assert (tmp_path / "run" / "keep.txt").read_text() == "precious"
+
+
+def test_smoke_run_resume_and_export(tmp_path):
+    run = tmp_path / "run"
+    common = ["--terrain", "grass", "--n-envs", "1", "--eval-every", "1024", "--eval-episodes", "1",
+              "--checkpoint-every", "1024", "--no-progress"]
+    main([*common, "--timesteps", "2048", "--out", str(run)])
+    for name in ("config.json", "progress.csv", "eval.csv", "final_model.zip", "checkpoints/latest.zip", "summary.json"):
+        assert (run / name).is_file(), name
+    config = json.loads((run / "config.json").read_text())
+    assert config["args"]["seed"] == 0 and "mujoco" in config["versions"] and config["git_commit"]
+    assert json.loads((run / "summary.json").read_text())["timesteps"] == 2048
+    first_rows = len(list(csv.DictReader(open(run / "eval.csv"))))
+
+    main([*common, "--timesteps", "3072", "--resume", str(run / "checkpoints" / "latest.zip")])
+    resumed = PPO.load(run / "final_model.zip")
+    assert resumed.num_timesteps == 3072  # the step count carried on
+    assert len(list(csv.DictReader(open(run / "eval.csv")))) > first_rows  # the log was appended, not reset
+
+    from offroad_sim.export import export_source
+
+    out = export_source(run / "final_model.zip", "grass", tmp_path / "grass", eval_episodes=1, context_episodes=2,
+                        progress=False, train_config=run / "config.json")
+    card = json.loads((out / "model_card.json").read_text())
+    assert set(card["evaluation"]["results"]) == {"concrete", "grass", "rock"}
+    assert card["timesteps"] == 3072 and card["transition_model"]["val_mse"] is not None
+    assert card["train_command"].startswith("python -m offroad_sim.train")
+    from carol import load_source
+
+    source = load_source(out)
+    obs = np.zeros((1, 18), dtype=np.float32)
+    assert source.transition_model.predict(obs, np.zeros((1, 2), np.float32)).shape == (1, 2)
+    assert PPO.load(out / "model.zip").predict(obs[0], deterministic=True)[0].shape == (2,)
