@@ -1,0 +1,81 @@
+"""The held-out adaptation command: bad input, and a tiny end-to-end run."""
+
+import json
+import subprocess
+import sys
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from stable_baselines3 import PPO
+
+from carol import Source, fit_transition_model, save_source
+from offroad_sim.adapt import main
+from offroad_sim.context_data import CONTEXT_TARGET_DIMS, collect_episodes
+from offroad_sim.driver import ScriptedDriver
+from offroad_sim.env import OffroadNavEnv
+
+
+@pytest.fixture(scope="module")
+def tiny_sources(tmp_path_factory):
+    """Two untrained PPO policies (different seeds) on different terrains, with fitted transition models."""
+    root = tmp_path_factory.mktemp("sources")
+    folders = []
+    for name, terrain, seed in (("concrete", "concrete", 1), ("grass", "grass", 2)):
+        env = OffroadNavEnv(terrain=terrain)
+        model = PPO("MlpPolicy", env, seed=seed, n_steps=64, device="cpu")
+        data, _ = collect_episodes(env, ScriptedDriver(noise_std=0.3, seed=seed).act, [0, 1], progress=False)
+        transition, _ = fit_transition_model(data.obs, data.actions, data.next_obs, target_dims=CONTEXT_TARGET_DIMS,
+                                             epochs=3, seed=seed)
+        folders.append(save_source(Source(name, model, transition), root / name))
+    return folders
+
+
+def _run(capsys, *args):
+    """Run the CLI in-process; returns (exit code, stderr)."""
+    with pytest.raises(SystemExit) as exit_info:
+        main(list(args))
+    return exit_info.value.code, capsys.readouterr().err
+
+
+def test_bad_input_exits_2_with_one_line(tiny_sources, tmp_path, capsys):
+    sources = ["--sources", *map(str, tiny_sources)]
+    for args, message in (
+        (["--target", "moon", *sources], "choose one of"),
+        (["--sources", str(tmp_path / "missing")], "has no model.zip"),
+        (["--iterations", "0", *sources], "--iterations must be positive"),
+        (["--episodes-per-iteration", "0", *sources], "must be positive"),
+    ):
+        code, err = _run(capsys, *args)
+        assert code == 2, (args, err)
+        assert message in err and len(err.strip().splitlines()) == 1
+    result = subprocess.run([sys.executable, "-m", "offroad_sim.adapt", "--target", "moon"], capture_output=True,
+                            text=True)
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+
+
+def test_sources_with_mismatched_spaces_are_rejected(tiny_sources, tmp_path, capsys):
+    pendulum = PPO("MlpPolicy", gym.make("Pendulum-v1"), n_steps=64, device="cpu")
+    data = (np.zeros((4, 3), np.float32), np.zeros((4, 1), np.float32), np.zeros((4, 3), np.float32))
+    transition, _ = fit_transition_model(*data, epochs=1, val_fraction=0.0)
+    odd = save_source(Source("pendulum", pendulum, transition), tmp_path / "pendulum")
+    code, err = _run(capsys, "--sources", str(tiny_sources[0]), str(odd))
+    assert code == 2 and "pendulum" in err and "space" in err
+
+
+def test_tiny_end_to_end_run(tiny_sources, tmp_path, capsys):
+    out = tmp_path / "run"
+    main(["--sources", *map(str, tiny_sources), "--context-trials", "2", "--iterations", "1",
+          "--episodes-per-iteration", "1", "--eval-episodes", "2", "--out", str(out), "--no-progress"])
+    for name in ("config.json", "weights.json", "results.json", "episodes.csv", "summary.md", "curves.png"):
+        assert (out / name).is_file(), name
+    weights = json.loads((out / "weights.json").read_text())[0]["weights"]
+    assert len(weights) == 2 and sum(weights) == pytest.approx(1.0)
+    summary = json.loads((out / "results.json").read_text())[0]["summary"]
+    assert set(summary) == {"SK concrete", "SK grass", "CARoL", "CARoL+", "PD", "LfS"}
+    assert all(s["episodes"] == 2 for s in summary.values())
+    target = PPO.load(out / "models" / "CARoL-seed0.zip")
+    assert [layer.out_features for layer in target.policy.mlp_extractor.policy_net if hasattr(layer, "out_features")] == [32, 32]
+    assert "| CARoL |" in (out / "summary.md").read_text()
+    code, err = _run(capsys, "--sources", *map(str, tiny_sources), "--out", str(out))
+    assert code == 2 and "--force" in err
