@@ -180,11 +180,11 @@ GENERATORS: dict[str, Generator] = {
         "boulder_height_min": 0.15, "boulder_height_max": 0.4,
     }),
     "grass": Generator(grass, {
-        "hill_std": 0.15, "hill_wavelength_min": 3.0, "hill_wavelength_max": 10.0,
+        "hill_std": 0.2, "hill_wavelength_min": 3.0, "hill_wavelength_max": 10.0,
         "bump_std": 0.012, "bump_correlation": 0.12,
     }),
     "concrete": Generator(concrete, {
-        "hill_std": 0.15, "hill_wavelength_min": 3.0, "hill_wavelength_max": 10.0,
+        "hill_std": 0.2, "hill_wavelength_min": 3.0, "hill_wavelength_max": 10.0,
         "slabs_per_100m2": 1.5, "slab_height_min": 0.05, "slab_height_max": 0.15, "slab_ramp": 0.4,
     }),
 }

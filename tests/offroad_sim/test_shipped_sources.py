@@ -1,0 +1,44 @@
+"""The shipped sources load as plain SB3 zips and carry complete model cards."""
+
+import json
+
+import numpy as np
+import pytest
+from stable_baselines3 import PPO
+
+from carol import load_source
+from offroad_sim.constants import POLICIES_DIR
+from offroad_sim.context_data import CONTEXT_TARGET_DIMS
+from offroad_sim.env import OffroadNavEnv
+
+SHIPPED = ("concrete", "grass")
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_shipped_source_loads_and_acts_on_raw_observations(name):
+    folder = POLICIES_DIR / name
+    model = PPO.load(folder / "model.zip", device="cpu")
+    env = OffroadNavEnv(terrain=name)
+    obs, _ = env.reset(seed=0)
+    action, _ = model.predict(obs, deterministic=True)
+    assert action.shape == (2,)
+    assert model.observation_space == env.observation_space
+    source = load_source(folder)
+    assert tuple(source.transition_model.target_dims) == CONTEXT_TARGET_DIMS
+    prediction = source.transition_model.predict(obs[None], action[None].astype(np.float32))
+    assert prediction.shape == (1, len(CONTEXT_TARGET_DIMS)) and np.all(np.isfinite(prediction))
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_model_card_is_complete(name):
+    folder = POLICIES_DIR / name
+    card = json.loads((folder / "model_card.json").read_text())
+    for key in ("train_command", "seed", "timesteps", "train_wall_time_s", "evaluation", "transition_model",
+                "versions", "git_commit"):
+        assert card.get(key) is not None, key
+    results = card["evaluation"]["results"]
+    assert set(results) == {"concrete", "grass", "rock"}
+    assert card["evaluation"]["episodes_per_terrain"] >= 50
+    assert card["versions"]["mujoco"].startswith("4.0") and card["versions"]["stable-baselines3"].startswith("2.9")
+    for path in folder.iterdir():
+        assert path.stat().st_size < 5 * 1024 * 1024, f"{path} is too large to ship"
