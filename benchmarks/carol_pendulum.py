@@ -32,7 +32,11 @@ def get_source(g: float, steps: int, cache: Path, seed: int) -> carol.Source:
         return carol.load_source(directory)
     env = make_env(g)
     model = TD3(
-        "MlpPolicy", env, seed=seed, learning_starts=1000, policy_kwargs={"net_arch": [64, 64]},
+        "MlpPolicy",
+        env,
+        seed=seed,
+        learning_starts=1000,
+        policy_kwargs={"net_arch": [64, 64]},
         action_noise=NormalActionNoise(np.zeros(1), 0.1 * np.ones(1)),
     )
     model.learn(steps)
@@ -54,9 +58,16 @@ def run_method(
     }[name]
     use_sources = sources if settings["knowledge_coef"] > 0 else []
     model = carol.CarolTD3(
-        "MlpPolicy", make_env(args.target_g), sources=use_sources, weights=weights if use_sources else [],
-        beta=1.0, learning_rate=1e-3, learning_starts=args.learning_starts, seed=seed,
-        policy_kwargs={"net_arch": [48, 96, 48]}, action_noise=NormalActionNoise(np.zeros(1), 0.1 * np.ones(1)),
+        "MlpPolicy",
+        make_env(args.target_g),
+        sources=use_sources,
+        weights=weights if use_sources else [],
+        beta=1.0,
+        learning_rate=1e-3,
+        learning_starts=args.learning_starts,
+        seed=seed,
+        policy_kwargs={"net_arch": [48, 96, 48]},
+        action_noise=NormalActionNoise(np.zeros(1), 0.1 * np.ones(1)),
         **settings,
     )
     eval_env = make_env(args.target_g)
@@ -78,16 +89,20 @@ def run_method(
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--source-g", type=float, nargs="+", default=[10.0, 4.0])
     parser.add_argument("--source-steps", type=int, default=10_000)
     parser.add_argument("--target-g", type=float, default=11.0)
-    parser.add_argument("--budget", type=int, default=12_000, help="env steps per method")
-    parser.add_argument("--eval-every", type=int, default=1000)
+    parser.add_argument("--budget", type=int, default=8_000, help="env steps per method")
+    parser.add_argument("--eval-every", type=int, default=500)
     parser.add_argument("--eval-episodes", type=int, default=5)
     parser.add_argument("--learning-starts", type=int, default=500)
-    parser.add_argument("--threshold", type=float, default=-300.0, help="mean return to reach")
-    parser.add_argument("--temperature", type=float, default=0.1, help="similarity temperature (mean, normalized)")
+    parser.add_argument("--threshold", type=float, default=-200.0, help="mean return to reach")
+    parser.add_argument(
+        "--temperature", type=float, default=0.1, help="similarity temperature (mean, normalized)"
+    )
     parser.add_argument("--seeds", type=int, nargs="+", default=[0])
     parser.add_argument("--cache", type=Path, default=Path("runs/carol_pendulum"))
     args = parser.parse_args()
@@ -107,7 +122,12 @@ def main() -> None:
         "prediction_errors": [round(float(e), 4) for e in errors],
         "weights": [round(float(w), 4) for w in weights],
         "sk_return_on_target": {
-            s.name: round(carol.evaluate_source(s, make_env(args.target_g), n_episodes=10, seed=7)[0], 1)
+            s.name: round(
+                carol.evaluate_source(s, make_env(args.target_g), n_episodes=args.eval_episodes, seed=1000)[
+                    0
+                ],
+                1,
+            )
             for s in sources
         },
         "methods": {},

@@ -1,0 +1,75 @@
+"""CARoL: Context-aware Adaptation for Robot Learning (env-agnostic library).
+
+Context: :func:`fit_transition_model` per source; similarity: :func:`prediction_errors` +
+:func:`similarity_weights` (or :func:`context_weights`); adaptation: :func:`adapt_policy` (Algorithm 1, PPO),
+:func:`adapt_value` (Algorithm 2, DQN), :func:`adapt_actor_critic` (Algorithm 3, TD3); ``rl_coef > 0`` gives
+CARoL+. Baselines: :func:`evaluate_source` (SK), :func:`policy_distillation` (PD), :func:`learn_from_scratch`
+(LfS). See docs/carol.md.
+"""
+
+from carol.actor_critic_adaptation import CarolTD3, adapt_actor_critic
+from carol.baselines import evaluate_source, learn_from_scratch, policy_distillation, uniform_weights
+from carol.data import Transitions, collect_transitions
+from carol.knowledge import (
+    Source,
+    SourceLoadError,
+    SpaceMismatchError,
+    check_sources,
+    load_source,
+    save_source,
+)
+from carol.losses import (
+    action_divergence,
+    policy_divergence,
+    weighted_action_loss,
+    weighted_bootstrap_target,
+    weighted_critic_loss,
+    weighted_policy_loss,
+)
+from carol.policy_adaptation import CarolPPO, adapt_policy
+from carol.similarity import context_weights, prediction_errors, similarity_weights
+from carol.transition import (
+    PAPER_TRANSITION_HIDDEN,
+    TransitionFitReport,
+    TransitionModel,
+    TransitionModelLoadError,
+    fit_transition_model,
+    load_transition_model,
+)
+from carol.value_adaptation import CarolDQN, adapt_value
+
+__all__ = [
+    "PAPER_TRANSITION_HIDDEN",
+    "CarolDQN",
+    "CarolPPO",
+    "CarolTD3",
+    "Source",
+    "SourceLoadError",
+    "SpaceMismatchError",
+    "TransitionFitReport",
+    "TransitionModel",
+    "TransitionModelLoadError",
+    "Transitions",
+    "action_divergence",
+    "adapt_actor_critic",
+    "adapt_policy",
+    "adapt_value",
+    "check_sources",
+    "collect_transitions",
+    "context_weights",
+    "evaluate_source",
+    "fit_transition_model",
+    "learn_from_scratch",
+    "load_source",
+    "load_transition_model",
+    "policy_distillation",
+    "policy_divergence",
+    "prediction_errors",
+    "save_source",
+    "similarity_weights",
+    "uniform_weights",
+    "weighted_action_loss",
+    "weighted_bootstrap_target",
+    "weighted_critic_loss",
+    "weighted_policy_loss",
+]

@@ -1,0 +1,262 @@
+"""Algorithm 3 (actor-critic CARoL) and CARoL+ on top of SB3 TD3, with TD3 or SAC sources."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import Any, Literal
+
+import gymnasium as gym
+import numpy as np
+import torch as th
+from stable_baselines3 import SAC, TD3
+from stable_baselines3.common.noise import ActionNoise, NormalActionNoise
+from stable_baselines3.common.utils import polyak_update
+from stable_baselines3.common.vec_env import VecEnv
+from torch.nn import functional as F
+from tqdm.auto import tqdm
+
+from carol._common import EpisodeMetricsCallback, MetricsCallback, make_state
+from carol.knowledge import Source
+from carol.losses import ActionDivergence, weighted_action_loss, weighted_critic_loss
+
+__all__ = ["CarolTD3", "adapt_actor_critic", "source_actor", "source_critic"]
+
+CriticChoice = Literal["auto", "first", "min"]
+
+
+def source_actor(model: TD3 | SAC) -> Callable[[th.Tensor], th.Tensor]:
+    """Deterministic action in [-1, 1] of a TD3 actor or a SAC actor (mean action, squashed)."""
+    if isinstance(model, SAC):
+        return lambda obs: model.actor(obs, deterministic=True)
+    return model.actor
+
+
+def source_critic(
+    model: TD3 | SAC, critic: CriticChoice = "auto"
+) -> Callable[[th.Tensor, th.Tensor], th.Tensor]:
+    """Q(s, a) of a source's twin critics: the first one, or the min of the twins.
+
+    ``"auto"`` follows the source algorithm's own actor loss: the first critic for TD3, the min for SAC.
+    """
+    if critic == "auto":
+        critic = "min" if isinstance(model, SAC) else "first"
+    if critic == "first":
+        return model.critic.q1_forward
+    if critic == "min":
+        return lambda obs, act: th.min(th.cat(model.critic(obs, act), dim=1), dim=1, keepdim=True).values
+    raise ValueError(f"critic must be 'auto', 'first' or 'min', got {critic!r}")
+
+
+class CarolTD3(TD3):
+    """TD3 whose actor minimises ``rl_coef * L_TD3 + knowledge_coef * (L_P + beta * L_C)`` (eqs. 5, 9, 10).
+
+    L_P compares deterministic actions with ``action_divergence`` (``"mse"`` default, or eq. 6 ``"softmax"``);
+    L_C uses the frozen source critics at the target's action. ``rl_coef=0`` is CARoL (Algorithm 3: no
+    parameterised critic is trained and the actor is updated every gradient step); ``rl_coef>0`` adds the
+    TD3 critic and actor losses (CARoL+, with TD3's delayed actor updates); no sources with ``rl_coef=1``
+    is plain TD3. States come from the replay buffer of states the target visited.
+    """
+
+    def __init__(
+        self,
+        policy: str | type,
+        env: gym.Env | VecEnv | str,
+        *,
+        sources: Sequence[Source] = (),
+        weights: Sequence[float] | np.ndarray | None = None,
+        knowledge_coef: float = 1.0,
+        rl_coef: float = 0.0,
+        beta: float = 1.0,
+        action_divergence: ActionDivergence = "mse",
+        temperature: float = 1.0,
+        critic: CriticChoice = "auto",
+        **td3_kwargs: Any,
+    ) -> None:
+        super().__init__(policy, env, **td3_kwargs)
+        # CARoL: validate and freeze the sources, keep the adaptation settings.
+        loading = not td3_kwargs.get("_init_setup_model", True)  # SB3 load(): continue as plain RL
+        self.carol = make_state(
+            sources,
+            weights,
+            knowledge_coef,
+            rl_coef,
+            getattr(self, "observation_space", None),  # unset while SB3 load() builds the shell
+            getattr(self, "action_space", None),
+            loading=loading,
+        )
+        for src in self.carol.sources:
+            if not isinstance(src.model, TD3 | SAC):
+                raise TypeError(
+                    f"source {src.name!r} is {type(src.model).__name__}; actor-critic CARoL needs TD3/SAC"
+                )
+        if beta < 0:
+            raise ValueError(f"beta must be >= 0, got {beta}")
+        if action_divergence not in ("mse", "softmax"):
+            raise ValueError(f"action_divergence must be 'mse' or 'softmax', got {action_divergence!r}")
+        if action_divergence == "softmax" and self.action_space.shape[-1] < 2:  # type: ignore[index]
+            raise ValueError("the eq. 6 softmax divergence is identically zero for a 1-D action; use 'mse'")
+        if critic not in ("auto", "first", "min"):
+            raise ValueError(f"critic must be 'auto', 'first' or 'min', got {critic!r}")
+        self.beta, self.action_divergence, self.temperature = (
+            float(beta),
+            action_divergence,
+            float(temperature),
+        )
+        self.critic_choice: CriticChoice = critic
+
+    def _excluded_save_params(self) -> list[str]:
+        # CARoL: the sources and CARoL settings are not part of the saved (plain TD3) model.
+        return [
+            *super()._excluded_save_params(),
+            "carol",
+            "beta",
+            "action_divergence",
+            "temperature",
+            "critic_choice",
+        ]
+
+    def knowledge_loss(self, obs: th.Tensor, actions: th.Tensor | None = None) -> tuple[th.Tensor, th.Tensor]:
+        """(L_P, L_C) at the target actor's actions; gradients reach only the target actor."""
+        sources, weights = self.carol.contributing()
+        weights = weights.to(obs.device)
+        actions = self.actor(obs) if actions is None else actions
+        with th.no_grad():
+            source_actions = [source_actor(src.model)(obs) for src in sources]  # type: ignore[arg-type]
+        policy_loss = weighted_action_loss(
+            source_actions, actions, weights, kind=self.action_divergence, temperature=self.temperature
+        )
+        critics = [source_critic(src.model, self.critic_choice) for src in sources]  # type: ignore[arg-type]
+        critic_loss = weighted_critic_loss([q(obs, actions) for q in critics], weights)
+        return policy_loss, critic_loss
+
+    def train(self, gradient_steps: int, batch_size: int = 100) -> None:
+        """TD3.train with the CARoL actor loss (changes marked ``# CARoL:``)."""
+        self.policy.set_training_mode(True)
+        self._update_learning_rate([self.actor.optimizer, self.critic.optimizer])
+
+        actor_losses, critic_losses = [], []
+        knowledge_losses, rl_losses = [], []  # CARoL: extra logs
+        for _ in range(gradient_steps):
+            self._n_updates += 1
+            replay_data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
+            discounts = replay_data.discounts if replay_data.discounts is not None else self.gamma
+
+            # CARoL: the target's own critic is trained only for CARoL+ (pure CARoL uses the source critics).
+            if self.carol.rl_coef > 0:
+                with th.no_grad():
+                    noise = replay_data.actions.clone().data.normal_(0, self.target_policy_noise)
+                    noise = noise.clamp(-self.target_noise_clip, self.target_noise_clip)
+                    next_actions = (self.actor_target(replay_data.next_observations) + noise).clamp(-1, 1)
+                    next_q_values = th.cat(
+                        self.critic_target(replay_data.next_observations, next_actions), dim=1
+                    )
+                    next_q_values, _ = th.min(next_q_values, dim=1, keepdim=True)
+                    target_q_values = (
+                        replay_data.rewards + (1 - replay_data.dones) * discounts * next_q_values
+                    )
+
+                current_q_values = self.critic(replay_data.observations, replay_data.actions)
+                critic_loss = sum(F.mse_loss(current_q, target_q_values) for current_q in current_q_values)
+                assert isinstance(critic_loss, th.Tensor)
+                critic_losses.append(critic_loss.item())
+
+                self.critic.optimizer.zero_grad()
+                critic_loss.backward()
+                self.critic.optimizer.step()
+
+            # CARoL: without the RL loss the actor is updated every step (no critic to wait for).
+            if self.carol.rl_coef == 0 or self._n_updates % self.policy_delay == 0:
+                actions_pi = self.actor(replay_data.observations)
+                actor_loss = th.zeros((), device=self.device)
+                if self.carol.rl_coef > 0:
+                    rl_loss = -self.critic.q1_forward(replay_data.observations, actions_pi).mean()
+                    rl_losses.append(rl_loss.item())
+                    actor_loss = self.carol.rl_coef * rl_loss
+                # CARoL: add knowledge_coef * (L_P + beta * L_C), eq. 10.
+                if self.carol.active:
+                    policy_loss, source_critic_loss = self.knowledge_loss(
+                        replay_data.observations, actions_pi
+                    )
+                    knowledge_loss = policy_loss + self.beta * source_critic_loss
+                    knowledge_losses.append(knowledge_loss.item())
+                    actor_loss = actor_loss + self.carol.knowledge_coef * knowledge_loss
+                actor_losses.append(actor_loss.item())
+
+                self.actor.optimizer.zero_grad()
+                actor_loss.backward()
+                self.actor.optimizer.step()
+
+                polyak_update(self.critic.parameters(), self.critic_target.parameters(), self.tau)
+                polyak_update(self.actor.parameters(), self.actor_target.parameters(), self.tau)
+                polyak_update(self.critic_batch_norm_stats, self.critic_batch_norm_stats_target, 1.0)
+                polyak_update(self.actor_batch_norm_stats, self.actor_batch_norm_stats_target, 1.0)
+
+        self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
+        if len(actor_losses) > 0:
+            self.logger.record("train/actor_loss", np.mean(actor_losses))
+        if critic_losses:  # CARoL: no critic loss in pure CARoL
+            self.logger.record("train/critic_loss", np.mean(critic_losses))
+        # CARoL: knowledge/RL loss for logs and per-episode metrics.
+        self.carol.train_metrics = {
+            "knowledge_loss": float(np.mean(knowledge_losses)) if knowledge_losses else float("nan"),
+            "rl_loss": float(np.mean(rl_losses)) if rl_losses else float("nan"),
+        }
+        if knowledge_losses:
+            self.logger.record("train/knowledge_loss", self.carol.train_metrics["knowledge_loss"])
+
+    def adapt(
+        self, total_timesteps: int, *, callback: MetricsCallback | None = None, progress_bar: bool = False
+    ) -> CarolTD3:
+        """Run Algorithm 3 for ``total_timesteps`` env steps; ``callback`` gets a metrics dict per episode."""
+        with tqdm(
+            total=total_timesteps, desc="CARoL actor-critic adaptation", disable=not progress_bar
+        ) as bar:
+            return self.learn(total_timesteps, callback=EpisodeMetricsCallback(self.carol, callback, bar))
+
+
+def adapt_actor_critic(
+    env: gym.Env | VecEnv,
+    sources: Sequence[Source],
+    weights: Sequence[float] | np.ndarray | None,
+    *,
+    total_timesteps: int,
+    rl_coef: float = 0.0,
+    knowledge_coef: float = 1.0,
+    beta: float = 1.0,
+    action_divergence: ActionDivergence = "mse",
+    critic: CriticChoice = "auto",
+    net_arch: Sequence[int] = (48, 96, 48),
+    learning_rate: float = 4e-4,
+    action_noise: ActionNoise | None = None,
+    exploration_std: float = 0.1,
+    seed: int = 0,
+    callback: MetricsCallback | None = None,
+    progress_bar: bool = False,
+    **td3_kwargs: Any,
+) -> CarolTD3:
+    """Build a :class:`CarolTD3` target and run :meth:`CarolTD3.adapt`.
+
+    Defaults follow the paper's LunarLander setup (target actor/critic {48, 96, 48}, lr 4e-4); exploration
+    is Gaussian with ``exploration_std`` (in [-1, 1] action units) unless ``action_noise`` is given.
+    """
+    policy_kwargs = {"net_arch": list(net_arch), **td3_kwargs.pop("policy_kwargs", {})}
+    n_act = int(np.prod(env.action_space.shape))  # type: ignore[arg-type]
+    if action_noise is None and exploration_std > 0:
+        action_noise = NormalActionNoise(np.zeros(n_act), exploration_std * np.ones(n_act))
+    model = CarolTD3(
+        "MlpPolicy",
+        env,
+        sources=sources,
+        weights=weights,
+        knowledge_coef=knowledge_coef,
+        rl_coef=rl_coef,
+        beta=beta,
+        action_divergence=action_divergence,
+        critic=critic,
+        learning_rate=learning_rate,
+        action_noise=action_noise,
+        seed=seed,
+        policy_kwargs=policy_kwargs,
+        **td3_kwargs,
+    )
+    return model.adapt(total_timesteps, callback=callback, progress_bar=progress_bar)

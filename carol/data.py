@@ -1,0 +1,64 @@
+"""Transition data: the (s, a, s') triples that context is built from."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import gymnasium as gym
+import numpy as np
+
+__all__ = ["Transitions", "collect_transitions"]
+
+
+@dataclass(frozen=True)
+class Transitions:
+    """A batch of (s, a, s') triples; ``actions`` is (N,) for discrete actions, else (N, act_dim)."""
+
+    obs: np.ndarray
+    actions: np.ndarray
+    next_obs: np.ndarray
+
+    def __post_init__(self) -> None:
+        n = len(self.obs)
+        if len(self.actions) != n or len(self.next_obs) != n:
+            raise ValueError(
+                f"Transitions need equal lengths, got obs {len(self.obs)}, actions {len(self.actions)}, "
+                f"next_obs {len(self.next_obs)}"
+            )
+        if np.shape(self.obs) != np.shape(self.next_obs):
+            raise ValueError(f"obs shape {np.shape(self.obs)} != next_obs shape {np.shape(self.next_obs)}")
+
+    def __len__(self) -> int:
+        return len(self.obs)
+
+    @classmethod
+    def coerce(cls, data: Transitions | tuple[np.ndarray, np.ndarray, np.ndarray]) -> Transitions:
+        """Accept a ``Transitions`` or an ``(obs, actions, next_obs)`` tuple."""
+        if isinstance(data, Transitions):
+            return data
+        obs, actions, next_obs = data
+        return cls(np.asarray(obs), np.asarray(actions), np.asarray(next_obs))
+
+
+def collect_transitions(
+    env: gym.Env,
+    n_steps: int,
+    *,
+    policy: Callable[[np.ndarray], np.ndarray] | None = None,
+    seed: int = 0,
+) -> Transitions:
+    """Step ``env`` for ``n_steps`` with ``policy`` (uniform random actions if None) and record (s, a, s').
+
+    ``s'`` is the true next observation, also at episode ends (never the reset observation).
+    """
+    env.action_space.seed(seed)
+    obs, _ = env.reset(seed=seed)
+    rows: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+    for _ in range(n_steps):
+        action = env.action_space.sample() if policy is None else np.asarray(policy(obs))
+        next_obs, _, terminated, truncated, _ = env.step(action)
+        rows.append((np.asarray(obs), np.asarray(action), np.asarray(next_obs)))
+        obs = env.reset()[0] if (terminated or truncated) else next_obs
+    obs_a, act_a, next_a = (np.stack(col) for col in zip(*rows, strict=True))
+    return Transitions(obs_a.astype(np.float32), act_a, next_a.astype(np.float32))

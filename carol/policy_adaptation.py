@@ -1,0 +1,341 @@
+"""Algorithm 1 (policy-based CARoL) and CARoL+ on top of SB3 PPO."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import torch as th
+from gymnasium import spaces
+from stable_baselines3 import PPO
+from stable_baselines3.common.buffers import RolloutBuffer
+from stable_baselines3.common.policies import ActorCriticPolicy
+from stable_baselines3.common.utils import explained_variance, obs_as_tensor
+from stable_baselines3.common.vec_env import VecEnv
+from torch.nn import functional as F
+from tqdm.auto import tqdm
+
+from carol._common import (
+    EpisodeTracker,
+    MetricsCallback,
+    StepTrackerCallback,
+    iteration_metrics,
+    make_state,
+)
+from carol.knowledge import Source
+from carol.losses import Divergence, weighted_policy_loss
+
+__all__ = ["CarolPPO", "adapt_policy"]
+
+
+class CarolPPO(PPO):
+    """PPO whose update minimises ``rl_coef * L_PPO + knowledge_coef * L_P`` (eq. 5).
+
+    ``rl_coef=0`` is CARoL (Algorithm 1: only the weighted divergence to the sources); ``rl_coef>0`` is
+    CARoL+ (Remark 1); no sources with ``rl_coef=1`` is plain PPO. ``divergence`` picks D: ``"kl"`` (exact
+    KL(pi_i || pi_g), default) or ``"softmax"`` (eq. 6 with ``temperature``). Saved zips are plain PPO zips.
+    """
+
+    def __init__(
+        self,
+        policy: str | type[ActorCriticPolicy],
+        env: gym.Env | VecEnv | str,
+        *,
+        sources: Sequence[Source] = (),
+        weights: Sequence[float] | np.ndarray | None = None,
+        knowledge_coef: float = 1.0,
+        rl_coef: float = 0.0,
+        divergence: Divergence = "kl",
+        temperature: float = 1.0,
+        **ppo_kwargs: Any,
+    ) -> None:
+        super().__init__(policy, env, **ppo_kwargs)
+        # CARoL: validate and freeze the sources, keep the adaptation settings.
+        loading = not ppo_kwargs.get("_init_setup_model", True)  # SB3 load(): continue as plain RL
+        self.carol = make_state(
+            sources,
+            weights,
+            knowledge_coef,
+            rl_coef,
+            getattr(self, "observation_space", None),  # unset while SB3 load() builds the shell
+            getattr(self, "action_space", None),
+            loading=loading,
+        )
+        for src in self.carol.sources:
+            if not isinstance(src.model.policy, ActorCriticPolicy):
+                raise TypeError(
+                    f"source {src.name!r} is {type(src.model).__name__}; policy-based CARoL needs PPO/A2C"
+                )
+        if divergence not in ("kl", "softmax"):
+            raise ValueError(f"divergence must be 'kl' or 'softmax', got {divergence!r}")
+        if (
+            divergence == "softmax"
+            and isinstance(self.action_space, spaces.Box)
+            and self.action_space.shape[-1] < 2
+        ):
+            raise ValueError("the eq. 6 softmax divergence is identically zero for a 1-D action; use 'kl'")
+        self.divergence, self.temperature = divergence, float(temperature)
+
+    def _excluded_save_params(self) -> list[str]:
+        # CARoL: the sources and CARoL settings are not part of the saved (plain PPO) model.
+        return [*super()._excluded_save_params(), "carol", "divergence", "temperature"]
+
+    def knowledge_loss(self, obs: th.Tensor) -> th.Tensor:
+        """L_P on a batch of observations; gradients reach only the target policy."""
+        sources, weights = self.carol.contributing()
+        with th.no_grad():
+            source_dists = [src.model.policy.get_distribution(obs) for src in sources]
+        return weighted_policy_loss(
+            source_dists,
+            self.policy.get_distribution(obs),
+            weights.to(obs.device),
+            kind=self.divergence,
+            temperature=self.temperature,
+        )
+
+    def train(self) -> None:
+        """PPO.train with the CARoL knowledge term added (changes marked ``# CARoL:``)."""
+        self.policy.set_training_mode(True)
+        self._update_learning_rate(self.policy.optimizer)
+        clip_range = self.clip_range(self._current_progress_remaining)  # type: ignore[operator]
+        if self.clip_range_vf is not None:
+            clip_range_vf = self.clip_range_vf(self._current_progress_remaining)  # type: ignore[operator]
+
+        entropy_losses = []
+        pg_losses, value_losses = [], []
+        clip_fractions = []
+        knowledge_losses, rl_losses = [], []  # CARoL: extra logs
+
+        continue_training = True
+        for epoch in range(self.n_epochs):
+            approx_kl_divs = []
+            for rollout_data in self.rollout_buffer.get(self.batch_size):
+                actions = rollout_data.actions
+                if isinstance(self.action_space, spaces.Discrete):
+                    actions = rollout_data.actions.long().flatten()
+
+                values, log_prob, entropy = self.policy.evaluate_actions(rollout_data.observations, actions)
+                values = values.flatten()
+                advantages = rollout_data.advantages
+                if self.normalize_advantage and len(advantages) > 1:
+                    advantages = (advantages - advantages.mean()) / (advantages.std() + 1e-8)
+
+                ratio = th.exp(log_prob - rollout_data.old_log_prob)
+                policy_loss_1 = advantages * ratio
+                policy_loss_2 = advantages * th.clamp(ratio, 1 - clip_range, 1 + clip_range)
+                policy_loss = -th.min(policy_loss_1, policy_loss_2).mean()
+
+                pg_losses.append(policy_loss.item())
+                clip_fraction = th.mean((th.abs(ratio - 1) > clip_range).float()).item()
+                clip_fractions.append(clip_fraction)
+
+                if self.clip_range_vf is None:
+                    values_pred = values
+                else:
+                    values_pred = rollout_data.old_values + th.clamp(
+                        values - rollout_data.old_values, -clip_range_vf, clip_range_vf
+                    )
+                value_loss = F.mse_loss(rollout_data.returns, values_pred)
+                value_losses.append(value_loss.item())
+
+                if entropy is None:
+                    entropy_loss = -th.mean(-log_prob)
+                else:
+                    entropy_loss = -th.mean(entropy)
+                entropy_losses.append(entropy_loss.item())
+
+                loss = policy_loss + self.ent_coef * entropy_loss + self.vf_coef * value_loss
+                # CARoL: weight the PPO loss by rl_coef (0 for pure CARoL) and add the knowledge term L_P.
+                if self.carol.rl_coef > 0:
+                    rl_losses.append(loss.item())
+                loss = self.carol.rl_coef * loss
+                if self.carol.active:
+                    knowledge_loss = self.knowledge_loss(rollout_data.observations)
+                    knowledge_losses.append(knowledge_loss.item())
+                    loss = loss + self.carol.knowledge_coef * knowledge_loss
+
+                with th.no_grad():
+                    log_ratio = log_prob - rollout_data.old_log_prob
+                    approx_kl_div = th.mean((th.exp(log_ratio) - 1) - log_ratio).cpu().numpy()
+                    approx_kl_divs.append(approx_kl_div)
+
+                if self.target_kl is not None and approx_kl_div > 1.5 * self.target_kl:
+                    continue_training = False
+                    if self.verbose >= 1:
+                        print(f"Early stopping at step {epoch} due to reaching max kl: {approx_kl_div:.2f}")
+                    break
+
+                self.policy.optimizer.zero_grad()
+                loss.backward()
+                th.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)
+                self.policy.optimizer.step()
+
+            self._n_updates += 1
+            if not continue_training:
+                break
+
+        explained_var = explained_variance(
+            self.rollout_buffer.values.flatten(), self.rollout_buffer.returns.flatten()
+        )
+
+        self.logger.record("train/entropy_loss", np.mean(entropy_losses))
+        self.logger.record("train/policy_gradient_loss", np.mean(pg_losses))
+        self.logger.record("train/value_loss", np.mean(value_losses))
+        self.logger.record("train/approx_kl", np.mean(approx_kl_divs))
+        self.logger.record("train/clip_fraction", np.mean(clip_fractions))
+        self.logger.record("train/loss", loss.item())
+        self.logger.record("train/explained_variance", explained_var)
+        if hasattr(self.policy, "log_std"):
+            self.logger.record("train/std", th.exp(self.policy.log_std).mean().item())
+        self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
+        self.logger.record("train/clip_range", clip_range)
+        if self.clip_range_vf is not None:
+            self.logger.record("train/clip_range_vf", clip_range_vf)
+        # CARoL: knowledge/RL loss for logs and per-iteration metrics.
+        self.carol.train_metrics = {
+            "knowledge_loss": float(np.mean(knowledge_losses)) if knowledge_losses else float("nan"),
+            "rl_loss": float(np.mean(rl_losses)) if rl_losses else float("nan"),
+        }
+        if knowledge_losses:
+            self.logger.record("train/knowledge_loss", self.carol.train_metrics["knowledge_loss"])
+
+    def adapt(
+        self,
+        iterations: int,
+        *,
+        episodes_per_iteration: int | None = None,
+        callback: MetricsCallback | None = None,
+        progress_bar: bool = False,
+        reset_num_timesteps: bool = True,
+    ) -> CarolPPO:
+        """Run ``iterations`` of collect-then-update (Algorithm 1's outer loop).
+
+        Each iteration collects ``episodes_per_iteration`` complete episodes with the current policy (with
+        several envs, unfinished episodes continue into the next iteration), or ``n_steps`` per env when
+        None, then runs :meth:`train`. ``callback`` gets one metrics dict per iteration.
+        """
+        if iterations < 1 or (episodes_per_iteration is not None and episodes_per_iteration < 1):
+            raise ValueError("iterations and episodes_per_iteration must be >= 1")
+        tracker = EpisodeTracker(self.n_envs)
+        budget = iterations * self.n_steps * self.n_envs
+        _, sb3_callback = self._setup_learn(
+            budget, StepTrackerCallback(tracker), reset_num_timesteps, "CarolPPO"
+        )
+        sb3_callback.on_training_start(locals(), globals())
+        assert self.env is not None
+        with tqdm(total=iterations, desc="CARoL policy adaptation", disable=not progress_bar) as bar:
+            for iteration in range(1, iterations + 1):
+                if episodes_per_iteration is None:
+                    if not self.collect_rollouts(self.env, sb3_callback, self.rollout_buffer, self.n_steps):
+                        break
+                else:
+                    self._collect_episodes(self.env, episodes_per_iteration, tracker)
+                self._current_progress_remaining = 1.0 - iteration / iterations
+                self.train()
+                self.logger.dump(step=self.num_timesteps)
+                metrics = iteration_metrics(
+                    iteration, self.num_timesteps, tracker, tracker.pop_returns(), self.carol
+                )
+                bar.update(1)
+                bar.set_postfix(reward=f"{metrics['mean_reward']:.1f}")
+                if callback is not None and callback(metrics) is False:
+                    break
+        sb3_callback.on_training_end()
+        return self
+
+    def _collect_episodes(self, env: VecEnv, n_episodes: int, tracker: EpisodeTracker) -> None:
+        """``collect_rollouts`` until ``n_episodes`` episodes end; replaces ``self.rollout_buffer``."""
+        self.policy.set_training_mode(False)
+        if self.use_sde:
+            self.policy.reset_noise(env.num_envs)
+        steps: list[tuple[Any, ...]] = []
+        finished = 0
+        while finished < n_episodes:
+            with th.no_grad():
+                actions, values, log_probs = self.policy(obs_as_tensor(self._last_obs, self.device))  # type: ignore[arg-type]
+            actions = actions.cpu().numpy()
+            clipped_actions = actions
+            if isinstance(self.action_space, spaces.Box):
+                if self.policy.squash_output:
+                    clipped_actions = self.policy.unscale_action(clipped_actions)
+                else:
+                    clipped_actions = np.clip(actions, self.action_space.low, self.action_space.high)
+            new_obs, rewards, dones, infos = env.step(clipped_actions)
+            self.num_timesteps += env.num_envs
+            self._update_info_buffer(infos, dones)
+            finished += tracker.update(rewards, dones)
+            if isinstance(self.action_space, spaces.Discrete):
+                actions = actions.reshape(-1, 1)
+            for idx, done in enumerate(dones):  # bootstrap time-outs with the value function, as SB3 does
+                if (
+                    done
+                    and infos[idx].get("terminal_observation") is not None
+                    and infos[idx].get("TimeLimit.truncated", False)
+                ):
+                    terminal_obs = self.policy.obs_to_tensor(infos[idx]["terminal_observation"])[0]
+                    with th.no_grad():
+                        rewards[idx] += self.gamma * self.policy.predict_values(terminal_obs)[0]  # type: ignore[arg-type]
+            steps.append((self._last_obs, actions, rewards, self._last_episode_starts, values, log_probs))
+            self._last_obs, self._last_episode_starts = new_obs, dones
+        buffer = RolloutBuffer(
+            len(steps),
+            self.observation_space,
+            self.action_space,
+            device=self.device,
+            gamma=self.gamma,
+            gae_lambda=self.gae_lambda,
+            n_envs=env.num_envs,
+        )
+        for step in steps:
+            buffer.add(*step)
+        with th.no_grad():
+            last_values = self.policy.predict_values(obs_as_tensor(new_obs, self.device))  # type: ignore[arg-type]
+        buffer.compute_returns_and_advantage(last_values=last_values, dones=dones)
+        self.rollout_buffer = buffer
+
+
+def adapt_policy(
+    env: gym.Env | VecEnv,
+    sources: Sequence[Source],
+    weights: Sequence[float] | np.ndarray | None,
+    *,
+    iterations: int,
+    episodes_per_iteration: int | None = None,
+    rl_coef: float = 0.0,
+    knowledge_coef: float = 1.0,
+    divergence: Divergence = "kl",
+    temperature: float = 1.0,
+    net_arch: Sequence[int] = (32, 32),
+    learning_rate: float = 1e-3,
+    seed: int = 0,
+    callback: MetricsCallback | None = None,
+    progress_bar: bool = False,
+    **ppo_kwargs: Any,
+) -> CarolPPO:
+    """Build a :class:`CarolPPO` target (MLP ``net_arch``, actor and critic) and run :meth:`CarolPPO.adapt`.
+
+    Defaults follow the paper's off-road setup ({32, 32} target, lr 1e-3). ``rl_coef=1`` gives CARoL+.
+    """
+    policy_kwargs = {"net_arch": list(net_arch), **ppo_kwargs.pop("policy_kwargs", {})}
+    model = CarolPPO(
+        "MlpPolicy",
+        env,
+        sources=sources,
+        weights=weights,
+        knowledge_coef=knowledge_coef,
+        rl_coef=rl_coef,
+        divergence=divergence,
+        temperature=temperature,
+        learning_rate=learning_rate,
+        seed=seed,
+        policy_kwargs=policy_kwargs,
+        **ppo_kwargs,
+    )
+    return model.adapt(
+        iterations,
+        episodes_per_iteration=episodes_per_iteration,
+        callback=callback,
+        progress_bar=progress_bar,
+    )

@@ -1,0 +1,94 @@
+"""Contextual similarity (paper eqs. 3-4): source transition-model errors on target data -> weights."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Literal
+
+import numpy as np
+import torch
+
+from carol.data import Transitions
+from carol.transition import TransitionModel
+
+__all__ = ["context_weights", "prediction_errors", "similarity_weights"]
+
+Reduction = Literal["sum", "mean"]
+Space = Literal["raw", "normalized"]
+
+
+def prediction_errors(
+    models: Sequence[TransitionModel],
+    transitions: Transitions | tuple[np.ndarray, np.ndarray, np.ndarray],
+    *,
+    reduction: Reduction = "mean",
+    space: Space = "normalized",
+) -> np.ndarray:
+    """Y_i of eq. 3 for each source model on target transitions, shape (n_models,).
+
+    Per sample: squared prediction error of s' summed over the predicted dims. ``reduction="sum"``
+    sums over samples as eq. 3 is written (weights then sharpen with the sample count); ``"mean"``
+    averages (independent of the sample count). ``space="raw"`` measures error in the observation's own
+    units (as written); ``"normalized"`` divides each dim by the variance of the observed change s' - s
+    over these transitions, a scale shared by all sources, so error 1.0 means "as bad as predicting the
+    average change" and no dimension dominates by its units.
+    """
+    if not models:
+        raise ValueError("prediction_errors needs at least one model")
+    if reduction not in ("sum", "mean"):
+        raise ValueError(f"reduction must be 'sum' or 'mean', got {reduction!r}")
+    if space not in ("raw", "normalized"):
+        raise ValueError(f"space must be 'raw' or 'normalized', got {space!r}")
+    dims = models[0].target_dims
+    if any(m.target_dims != dims for m in models):
+        raise ValueError("all transition models must predict the same target_dims to be comparable")
+    data = Transitions.coerce(transitions)
+    if len(data) == 0:
+        raise ValueError("prediction_errors needs at least one transition")
+    obs = torch.as_tensor(np.asarray(data.obs, dtype=np.float32)).reshape(len(data), -1)
+    nxt = torch.as_tensor(np.asarray(data.next_obs, dtype=np.float32)).reshape(obs.shape)
+    actions = torch.as_tensor(np.asarray(data.actions))
+    true_next = nxt[:, list(dims)]
+    if space == "normalized":
+        var = (true_next - obs[:, list(dims)]).var(0, unbiased=False)
+        scale = torch.where(var < 1e-12, torch.ones_like(var), var)
+    else:
+        scale = torch.ones(len(dims))
+    errors = []
+    with torch.no_grad():
+        for model in models:
+            per_sample = (((model(obs, actions) - true_next) ** 2) / scale).sum(1).double()
+            errors.append(per_sample.sum() if reduction == "sum" else per_sample.mean())
+    return torch.stack(errors).numpy()
+
+
+def similarity_weights(errors: Sequence[float] | np.ndarray, temperature: float = 1.0) -> np.ndarray:
+    """Eq. 4 with a temperature: ``softmax(-Y / temperature)``, computed stably (max-shifted, float64).
+
+    ``temperature=1`` is eq. 4 as written. Mean-reduced errors with temperature ``1/m`` equal
+    sum-reduced errors over ``m`` samples with temperature 1.
+    """
+    y = np.asarray(errors, dtype=np.float64)
+    if y.ndim != 1 or y.size == 0:
+        raise ValueError(f"errors must be a non-empty 1-D sequence, got shape {y.shape}")
+    if not np.all(np.isfinite(y)):
+        raise ValueError(f"errors must be finite, got {y}")
+    if not (np.isfinite(temperature) and temperature > 0):
+        raise ValueError(f"temperature must be a positive finite number, got {temperature}")
+    logits = -y / temperature
+    z = np.exp(logits - logits.max())
+    return z / z.sum()
+
+
+def context_weights(
+    models: Sequence[TransitionModel],
+    transitions: Transitions | tuple[np.ndarray, np.ndarray, np.ndarray],
+    *,
+    reduction: Reduction = "mean",
+    space: Space = "normalized",
+    temperature: float = 0.1,
+) -> np.ndarray:
+    """:func:`prediction_errors` followed by :func:`similarity_weights`."""
+    return similarity_weights(
+        prediction_errors(models, transitions, reduction=reduction, space=space), temperature
+    )

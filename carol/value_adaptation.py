@@ -1,0 +1,161 @@
+"""Algorithm 2 (value-based CARoL) and CARoL+ on top of SB3 DQN."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import torch as th
+from stable_baselines3 import DQN
+from stable_baselines3.common.vec_env import VecEnv
+from torch.nn import functional as F
+from tqdm.auto import tqdm
+
+from carol._common import EpisodeMetricsCallback, MetricsCallback, make_state
+from carol.knowledge import Source
+from carol.losses import weighted_bootstrap_target
+
+__all__ = ["CarolDQN", "adapt_value"]
+
+
+class CarolDQN(DQN):
+    """DQN whose update minimises ``rl_coef * L_TD + knowledge_coef * L_Q`` (eqs. 7-8).
+
+    L_Q regresses Q_g(s, a) (squared error, as eq. 8) toward ``r + gamma sum_i w_i max_a' Q_i(s', a')`` from
+    frozen source DQNs instead of Q_g's own target network. ``rl_coef=0`` is CARoL (Algorithm 2),
+    ``rl_coef>0`` adds SB3's usual Huber TD loss (CARoL+), no sources with ``rl_coef=1`` is plain DQN.
+    """
+
+    def __init__(
+        self,
+        policy: str | type,
+        env: gym.Env | VecEnv | str,
+        *,
+        sources: Sequence[Source] = (),
+        weights: Sequence[float] | np.ndarray | None = None,
+        knowledge_coef: float = 1.0,
+        rl_coef: float = 0.0,
+        **dqn_kwargs: Any,
+    ) -> None:
+        super().__init__(policy, env, **dqn_kwargs)
+        # CARoL: validate and freeze the sources, keep the adaptation settings.
+        loading = not dqn_kwargs.get("_init_setup_model", True)  # SB3 load(): continue as plain RL
+        self.carol = make_state(
+            sources,
+            weights,
+            knowledge_coef,
+            rl_coef,
+            getattr(self, "observation_space", None),  # unset while SB3 load() builds the shell
+            getattr(self, "action_space", None),
+            loading=loading,
+        )
+        for src in self.carol.sources:
+            if not isinstance(src.model, DQN):
+                raise TypeError(
+                    f"source {src.name!r} is {type(src.model).__name__}; value-based CARoL needs DQN"
+                )
+
+    def _excluded_save_params(self) -> list[str]:
+        # CARoL: the sources and CARoL settings are not part of the saved (plain DQN) model.
+        return [*super()._excluded_save_params(), "carol"]
+
+    def knowledge_target(
+        self, rewards: th.Tensor, dones: th.Tensor, next_obs: th.Tensor, discounts: float | th.Tensor
+    ) -> th.Tensor:
+        """The eq. 7-8 target for a batch, shape (N, 1) (no gradient)."""
+        sources, weights = self.carol.contributing()
+        with th.no_grad():
+            next_q = [src.model.q_net(next_obs) for src in sources]
+            return weighted_bootstrap_target(rewards, dones, next_q, weights.to(next_obs.device), discounts)
+
+    def train(self, gradient_steps: int, batch_size: int = 100) -> None:
+        """DQN.train with the CARoL target added (changes marked ``# CARoL:``)."""
+        self.policy.set_training_mode(True)
+        self._update_learning_rate(self.policy.optimizer)
+
+        losses = []
+        knowledge_losses, rl_losses = [], []  # CARoL: extra logs
+        for _ in range(gradient_steps):
+            replay_data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
+            discounts = replay_data.discounts if replay_data.discounts is not None else self.gamma
+
+            with th.no_grad():
+                next_q_values = self.q_net_target(replay_data.next_observations)
+                next_q_values, _ = next_q_values.max(dim=1)
+                next_q_values = next_q_values.reshape(-1, 1)
+                target_q_values = replay_data.rewards + (1 - replay_data.dones) * discounts * next_q_values
+
+            current_q_values = self.q_net(replay_data.observations)
+            current_q_values = th.gather(current_q_values, dim=1, index=replay_data.actions.long())
+
+            loss = F.smooth_l1_loss(current_q_values, target_q_values)
+            # CARoL: weight the TD loss by rl_coef (0 for pure CARoL) and add L_Q toward the eq. 7 target.
+            if self.carol.rl_coef > 0:
+                rl_losses.append(loss.item())
+            loss = self.carol.rl_coef * loss
+            if self.carol.active:
+                carol_target = self.knowledge_target(
+                    replay_data.rewards, replay_data.dones, replay_data.next_observations, discounts
+                )
+                knowledge_loss = F.mse_loss(current_q_values, carol_target)
+                knowledge_losses.append(knowledge_loss.item())
+                loss = loss + self.carol.knowledge_coef * knowledge_loss
+            losses.append(loss.item())
+
+            self.policy.optimizer.zero_grad()
+            loss.backward()
+            th.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)
+            self.policy.optimizer.step()
+
+        self._n_updates += gradient_steps
+
+        self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
+        self.logger.record("train/loss", np.mean(losses))
+        # CARoL: knowledge/RL loss for logs and per-episode metrics.
+        self.carol.train_metrics = {
+            "knowledge_loss": float(np.mean(knowledge_losses)) if knowledge_losses else float("nan"),
+            "rl_loss": float(np.mean(rl_losses)) if rl_losses else float("nan"),
+        }
+        if knowledge_losses:
+            self.logger.record("train/knowledge_loss", self.carol.train_metrics["knowledge_loss"])
+
+    def adapt(
+        self, total_timesteps: int, *, callback: MetricsCallback | None = None, progress_bar: bool = False
+    ) -> CarolDQN:
+        """Run Algorithm 2 for ``total_timesteps`` env steps; ``callback`` gets a metrics dict per episode."""
+        with tqdm(total=total_timesteps, desc="CARoL value adaptation", disable=not progress_bar) as bar:
+            return self.learn(total_timesteps, callback=EpisodeMetricsCallback(self.carol, callback, bar))
+
+
+def adapt_value(
+    env: gym.Env | VecEnv,
+    sources: Sequence[Source],
+    weights: Sequence[float] | np.ndarray | None,
+    *,
+    total_timesteps: int,
+    rl_coef: float = 0.0,
+    knowledge_coef: float = 1.0,
+    net_arch: Sequence[int] = (32, 32),
+    learning_rate: float = 1e-3,
+    seed: int = 0,
+    callback: MetricsCallback | None = None,
+    progress_bar: bool = False,
+    **dqn_kwargs: Any,
+) -> CarolDQN:
+    """Build a :class:`CarolDQN` target (MLP ``net_arch``) and run :meth:`CarolDQN.adapt`."""
+    policy_kwargs = {"net_arch": list(net_arch), **dqn_kwargs.pop("policy_kwargs", {})}
+    model = CarolDQN(
+        "MlpPolicy",
+        env,
+        sources=sources,
+        weights=weights,
+        knowledge_coef=knowledge_coef,
+        rl_coef=rl_coef,
+        learning_rate=learning_rate,
+        seed=seed,
+        policy_kwargs=policy_kwargs,
+        **dqn_kwargs,
+    )
+    return model.adapt(total_timesteps, callback=callback, progress_bar=progress_bar)

@@ -1,0 +1,111 @@
+"""Sources: save/load round trip, algorithm detection, load errors, space checks, weight validation."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+from stable_baselines3 import DQN, PPO, SAC, TD3
+
+from carol import (
+    CarolDQN,
+    CarolPPO,
+    CarolTD3,
+    Source,
+    SourceLoadError,
+    SpaceMismatchError,
+    collect_transitions,
+    fit_transition_model,
+    load_source,
+    save_source,
+)
+from carol.knowledge import validate_weights
+
+
+def test_save_and_load_source_round_trip(tmp_path: Path, ppo_source, pendulum_obs):
+    src = ppo_source(0.7, name="grass")
+    d = collect_transitions(gym.make("Pendulum-v1"), 100, seed=0)
+    src = Source(src.name, src.model, fit_transition_model(d.obs, d.actions, d.next_obs, epochs=1)[0])
+    save_source(src, tmp_path / "grass")
+    loaded = load_source(tmp_path / "grass")
+    assert loaded.name == "grass" and isinstance(loaded.model, PPO)
+    obs = pendulum_obs.numpy()
+    np.testing.assert_array_equal(
+        loaded.model.predict(obs, deterministic=True)[0], src.model.predict(obs, deterministic=True)[0]
+    )
+    np.testing.assert_array_equal(
+        loaded.transition_model.predict(d.obs, d.actions), src.transition_model.predict(d.obs, d.actions)
+    )
+
+
+@pytest.mark.parametrize(
+    "cls,env_id", [(PPO, "Pendulum-v1"), (DQN, "CartPole-v1"), (TD3, "Pendulum-v1"), (SAC, "Pendulum-v1")]
+)
+def test_algorithm_is_detected_from_a_bare_zip(tmp_path: Path, cls, env_id):
+    cls("MlpPolicy", gym.make(env_id), seed=0).save(tmp_path / "m.zip")
+    src = load_source((tmp_path / "m.zip", None), name="x")
+    assert type(src.model) is cls and src.transition_model is None and src.name == "x"
+
+
+def test_load_errors_name_the_file(tmp_path: Path):
+    with pytest.raises(FileNotFoundError, match="nowhere"):
+        load_source(tmp_path / "nowhere")
+    with pytest.raises(FileNotFoundError, match="missing.zip"):
+        load_source((tmp_path / "missing.zip", None))
+    (tmp_path / "bad.zip").write_bytes(b"garbage")
+    with pytest.raises(SourceLoadError, match="bad.zip"):
+        load_source((tmp_path / "bad.zip", None))
+    with pytest.raises(SourceLoadError, match="bad.zip"):
+        load_source((tmp_path / "bad.zip", None), algorithm="PPO")
+    (tmp_path / "d").mkdir()
+    with pytest.raises(FileNotFoundError, match="model.zip"):
+        load_source(tmp_path / "d")
+
+
+def test_space_mismatch_is_rejected_naming_source_and_spaces(ppo_source):
+    wrong_obs = ppo_source(0.0, name="car", env_id="MountainCarContinuous-v0")  # obs 2-d, action Box(-1, 1)
+    with pytest.raises(SpaceMismatchError, match="car") as info:
+        CarolPPO("MlpPolicy", gym.make("Pendulum-v1"), sources=[wrong_obs], weights=[1.0])
+    message = str(info.value)
+    assert "observation" in message and "(2,)" in message and "(3,)" in message
+    assert isinstance(info.value, ValueError)
+
+
+def test_action_space_mismatch_is_rejected(td3_source):
+    class Rescaled(gym.ActionWrapper):
+        def __init__(self, env):
+            super().__init__(env)
+            self.action_space = gym.spaces.Box(-1.0, 1.0, (1,), np.float32)
+
+        def action(self, action):
+            return 2.0 * action
+
+    with pytest.raises(SpaceMismatchError, match="action space") as info:
+        CarolTD3("MlpPolicy", Rescaled(gym.make("Pendulum-v1")), sources=[td3_source(0.5)], weights=[1.0])
+    assert "td3+0.5" in str(info.value) and "-2.0" in str(info.value)
+
+
+def test_wrong_source_algorithm_is_rejected(ppo_source, dqn_source):
+    with pytest.raises(TypeError, match="needs DQN"):
+        CarolDQN(
+            "MlpPolicy",
+            gym.make("CartPole-v1"),
+            sources=[ppo_source(0.0, env_id="CartPole-v1")],
+            weights=[1.0],
+        )
+    with pytest.raises(TypeError, match="PPO/A2C"):
+        CarolPPO("MlpPolicy", gym.make("CartPole-v1"), sources=[dqn_source((0.0, 0.0))], weights=[1.0])
+
+
+def test_weight_validation(ppo_source):
+    torch.testing.assert_close(validate_weights([0.25, 0.75], 2), torch.tensor([0.25, 0.75]))
+    for bad in ([1.0], [0.5, 0.6], [-0.5, 1.5], [np.nan, 1.0]):
+        with pytest.raises(ValueError, match="weights"):
+            validate_weights(bad, 2)
+    with pytest.raises(ValueError, match="weights are required"):
+        CarolPPO("MlpPolicy", gym.make("Pendulum-v1"), sources=[ppo_source(0.0)])
+    with pytest.raises(ValueError, match="nothing to learn"):
+        CarolPPO("MlpPolicy", gym.make("Pendulum-v1"))

@@ -1,0 +1,134 @@
+"""Similarity: prediction errors (eq. 3: sum/mean, raw/normalized), weights (eq. 4), the sanity check."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from carol import Transitions, collect_transitions, context_weights, fit_transition_model, prediction_errors
+from carol import similarity_weights as sw
+
+
+@pytest.mark.parametrize(
+    "errors", [[0.0, 1e6], [1e6, 1e6 + 1.0], [1e6, 1e6, 1e6], [3.0, 1.0, 2.0, 0.5], [0.0], [-5.0, 5.0]]
+)
+@pytest.mark.parametrize("temperature", [1.0, 1e-3, 100.0])
+def test_weights_are_finite_normalised_and_ordered(errors, temperature):
+    w = sw(errors, temperature)
+    assert np.all(np.isfinite(w)) and np.all(w >= 0)
+    assert w.sum() == pytest.approx(1.0, abs=1e-12)
+    order = np.argsort(errors, kind="stable")
+    assert np.all(np.diff(w[order]) <= 1e-15)  # smaller error, larger weight
+
+
+def test_weights_ties_uniform_and_known_values():
+    np.testing.assert_allclose(sw([1e6, 1e6, 1e6, 1e6]), 0.25)
+    np.testing.assert_allclose(sw([0.0, np.log(3.0)]), [0.75, 0.25])
+    np.testing.assert_allclose(
+        sw([0.0, 1.0], temperature=0.5), [1 / (1 + np.exp(-2)), np.exp(-2) / (1 + np.exp(-2))]
+    )
+    assert sw([0.0, 1e6])[0] == 1.0
+
+
+def test_weights_permutation_equivariant():
+    rng = np.random.default_rng(0)
+    errors = rng.exponential(size=6) * 10
+    perm = rng.permutation(6)
+    np.testing.assert_allclose(sw(errors[perm], 0.7), sw(errors, 0.7)[perm])
+
+
+@pytest.mark.parametrize("bad", [[], [np.nan, 1.0], [np.inf], [[1.0, 2.0]]])
+def test_weights_reject_bad_errors(bad):
+    with pytest.raises(ValueError):
+        sw(bad)
+
+
+def test_weights_reject_bad_temperature():
+    for t in (0.0, -1.0, np.inf):
+        with pytest.raises(ValueError, match="temperature"):
+            sw([1.0, 2.0], t)
+
+
+@pytest.fixture(scope="module")
+def gravity_models():
+    """Transition models fitted on Pendulum with g=5 and g=15 (differently parameterised versions)."""
+    models = []
+    for i, g in enumerate((5.0, 15.0)):
+        d = collect_transitions(gym.make("Pendulum-v1", g=g), 2000, seed=i)
+        models.append(fit_transition_model(d.obs, d.actions, d.next_obs, epochs=40, seed=0)[0])
+    return models
+
+
+@pytest.mark.parametrize("k,g", [(0, 5.0), (1, 15.0)])
+@pytest.mark.parametrize(
+    "options",
+    [
+        {"reduction": "mean", "space": "normalized", "temperature": 0.1},  # context_weights' defaults
+        {"reduction": "sum", "space": "raw", "temperature": 1.0},  # eqs. 3-4 as written
+    ],
+)
+def test_sanity_check_data_from_version_k_gives_wk_above_09(gravity_models, k, g, options):
+    data = collect_transitions(gym.make("Pendulum-v1", g=g), 400, seed=100 + k)
+    w = context_weights(gravity_models, data, **options)
+    assert w[k] > 0.9
+
+
+def test_context_weights_defaults(gravity_models):
+    data = collect_transitions(gym.make("Pendulum-v1", g=5.0), 400, seed=7)
+    np.testing.assert_allclose(
+        context_weights(gravity_models, data), sw(prediction_errors(gravity_models, data), temperature=0.1)
+    )
+
+
+def test_sum_scales_with_samples_mean_does_not(gravity_models):
+    d = collect_transitions(gym.make("Pendulum-v1", g=10.0), 300, seed=3)
+    doubled = Transitions(*(np.concatenate([x, x]) for x in (d.obs, d.actions, d.next_obs)))
+    mean1 = prediction_errors(gravity_models, d, reduction="mean")
+    np.testing.assert_allclose(prediction_errors(gravity_models, doubled, reduction="mean"), mean1, rtol=1e-6)
+    np.testing.assert_allclose(prediction_errors(gravity_models, d, reduction="sum"), 300 * mean1, rtol=1e-6)
+    np.testing.assert_allclose(
+        prediction_errors(gravity_models, doubled, reduction="sum"), 600 * mean1, rtol=1e-6
+    )
+
+
+def test_raw_vs_normalized_space(gravity_models):
+    d = collect_transitions(gym.make("Pendulum-v1", g=10.0), 300, seed=4)
+    raw = prediction_errors(gravity_models, (d.obs, d.actions, d.next_obs), space="raw")
+    manual = [((m.predict(d.obs, d.actions) - d.next_obs) ** 2).sum(1).mean() for m in gravity_models]
+    np.testing.assert_allclose(raw, manual, rtol=1e-5)
+    var = (d.next_obs - d.obs).var(0)
+    normalized = prediction_errors(gravity_models, d, space="normalized")
+    manual_n = [
+        (((m.predict(d.obs, d.actions) - d.next_obs) ** 2) / var).sum(1).mean() for m in gravity_models
+    ]
+    np.testing.assert_allclose(normalized, manual_n, rtol=1e-4)
+
+
+def test_normalized_errors_do_not_depend_on_units():
+    """Rescaling one state dimension (a change of units) leaves normalized errors unchanged, not raw ones."""
+    scale = np.array([1.0, 1.0, 100.0], dtype=np.float32)
+    errs = {"raw": [], "normalized": []}
+    for s in (np.ones(3, dtype=np.float32), scale):
+        models = []
+        for i, g in enumerate((5.0, 15.0)):
+            d = collect_transitions(gym.make("Pendulum-v1", g=g), 800, seed=i)
+            models.append(fit_transition_model(d.obs * s, d.actions, d.next_obs * s, epochs=10, seed=0)[0])
+        t = collect_transitions(gym.make("Pendulum-v1", g=10.0), 300, seed=9)
+        for space in errs:
+            errs[space].append(prediction_errors(models, (t.obs * s, t.actions, t.next_obs * s), space=space))
+    np.testing.assert_allclose(errs["normalized"][0], errs["normalized"][1], rtol=2e-3)
+    assert not np.allclose(errs["raw"][0], errs["raw"][1], rtol=0.5)
+
+
+def test_prediction_errors_input_checks(gravity_models):
+    d = collect_transitions(gym.make("Pendulum-v1"), 10, seed=0)
+    other, _ = fit_transition_model(d.obs, d.actions, d.next_obs, target_dims=[2], epochs=1)
+    with pytest.raises(ValueError, match="target_dims"):
+        prediction_errors([gravity_models[0], other], d)
+    with pytest.raises(ValueError, match="reduction"):
+        prediction_errors(gravity_models, d, reduction="median")  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="space"):
+        prediction_errors(gravity_models, d, space="whitened")  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="at least one model"):
+        prediction_errors([], d)
