@@ -26,14 +26,25 @@ def _fail(message: str) -> NoReturn:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="python -m terrains.export", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("out", type=Path, help=f"output file; the extension picks the format: {', '.join(FORMATS)}")
+    parser = argparse.ArgumentParser(
+        prog="python -m terrains.export",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument(
+        "out", type=Path, help=f"output file; the extension picks the format: {', '.join(FORMATS)}"
+    )
     parser.add_argument("--terrain", required=True, help=f"terrain preset: {', '.join(PRESETS)}")
-    parser.add_argument("--seed", type=int, default=0, help="geometry seed, a non-negative integer (default 0)")
-    parser.add_argument("--stride", type=int, default=1,
-                        help="keep every STRIDE-th heightfield row and column (default 1: full resolution, "
-                             "0.05 m; 4 gives a 0.2 m grid with 1/16 of the triangles)")
+    parser.add_argument(
+        "--seed", type=int, default=0, help="geometry seed, a non-negative integer (default 0)"
+    )
+    parser.add_argument(
+        "--stride",
+        type=int,
+        default=1,
+        help="keep every STRIDE-th heightfield row and column (default 1: full resolution, "
+        "0.05 m; 4 gives a 0.2 m grid with 1/16 of the triangles)",
+    )
     parser.add_argument("--force", action="store_true", help="overwrite OUT if it exists")
     return parser
 
@@ -55,7 +66,10 @@ def main(argv: list[str] | None = None) -> None:
     if args.stride < 1:
         _fail(f"--stride must be a positive integer, got {args.stride}")
     if args.out.suffix.lower() not in FORMATS:
-        _fail(f"unknown extension {args.out.suffix or '(none)'!r} of {args.out}; use one of: {', '.join(FORMATS)}")
+        _fail(
+            f"unknown extension {args.out.suffix or '(none)'!r} of {args.out}; "
+            f"use one of: {', '.join(FORMATS)}"
+        )
     if args.out.exists() and not args.force:
         _fail(f"{args.out} already exists; pass --force to overwrite it")
     export(args.terrain, args.seed, args.out, args.stride)

@@ -53,8 +53,13 @@ class HeightfieldMesh:
         """The same mesh as a trimesh.Trimesh (vertex order kept), e.g. to `.export()` as glb, obj or ply."""
         import trimesh
 
-        return trimesh.Trimesh(vertices=self.vertices, faces=self.faces, vertex_normals=self.normals,
-                               vertex_colors=self.colors, process=False)
+        return trimesh.Trimesh(
+            vertices=self.vertices,
+            faces=self.faces,
+            vertex_normals=self.normals,
+            vertex_colors=self.colors,
+            process=False,
+        )
 
 
 def grid_indices(n: int, stride: int) -> np.ndarray:
@@ -76,8 +81,9 @@ def vertex_colors(kind: str, z: np.ndarray) -> np.ndarray:
     return np.concatenate([rgb, np.full((len(z), 1), 255.0)], axis=1).round().astype(np.uint8)
 
 
-def heightfield_mesh(heights: np.ndarray, size_x: float, size_y: float, stride: int = 1,
-                     kind: str = "") -> HeightfieldMesh:
+def heightfield_mesh(
+    heights: np.ndarray, size_x: float, size_y: float, stride: int = 1, kind: str = ""
+) -> HeightfieldMesh:
     """The top surface of a heightfield as a Trimesh.
 
     Args:
