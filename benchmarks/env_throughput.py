@@ -5,7 +5,8 @@
 env_steps_per_s: OffroadNavEnv.step with random actions in one process, resets included (footprint and
 terrain code computed every step). physics_limit_steps_per_s: mj_step on the same model and state,
 replayed from the exact states and controls the env visited in the same run (mj_setState, then the
-same mj_step(nstep=n_substeps) call, only that timed), divided by n_substeps. ratio = env / physics limit (target >= 0.8).
+same mj_step(nstep=n_substeps) call, only that timed), divided by n_substeps.
+ratio = env / physics limit (target >= 0.8).
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """Random-action stress test of the physics: warnings and divergences per terrain, printed as JSON.
 
-    python -m benchmarks.physics_stability [--steps 100000] [--terrains concrete grass rock]
+python -m benchmarks.physics_stability [--steps 100000] [--terrains concrete grass rock]
 """
 
 from __future__ import annotations
@@ -31,9 +31,19 @@ def stress(terrain: str, steps: int, seed: int) -> dict[str, object]:
             env.reset()
             episodes += 1
     warnings += env.data.warning.number
-    return {"steps": steps, "episodes": episodes, "diverged": diverged, "seconds": round(time.perf_counter() - start, 1),
-            "warnings": dict(zip(["inertia", "contactfull", "cnstrfull", "badqpos", "badqvel", "badqacc", "badctrl"],
-                                 warnings.tolist(), strict=True))}
+    return {
+        "steps": steps,
+        "episodes": episodes,
+        "diverged": diverged,
+        "seconds": round(time.perf_counter() - start, 1),
+        "warnings": dict(
+            zip(
+                ["inertia", "contactfull", "cnstrfull", "badqpos", "badqvel", "badqacc", "badctrl"],
+                warnings.tolist(),
+                strict=True,
+            )
+        ),
+    }
 
 
 def main(argv: list[str] | None = None) -> None:

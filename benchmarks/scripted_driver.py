@@ -20,8 +20,13 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--episodes", type=int, default=50, help="episodes per terrain (seeds 0..N-1)")
     parser.add_argument("--noise", type=float, default=0.0, help="std of the driver's action noise")
-    parser.add_argument("--terrains", nargs="+", choices=sorted(PRESETS), default=["concrete", "grass", "rock"],
-                        help="terrain presets to drive")
+    parser.add_argument(
+        "--terrains",
+        nargs="+",
+        choices=sorted(PRESETS),
+        default=["concrete", "grass", "rock"],
+        help="terrain presets to drive",
+    )
     args = parser.parse_args(argv)
     if args.episodes <= 0 or args.noise < 0:
         parser.error("--episodes must be positive and --noise non-negative")

@@ -100,14 +100,14 @@ def explorer_policy(cfg: AdaptConfig, sources: list[Source], seed: int) -> Calla
     return noisy(lambda obs: model.predict(obs, deterministic=True)[0], cfg.explorer_noise, seed)
 
 
-def context_weights(cfg: AdaptConfig, sources: list[Source], seed: int, progress: bool = True
-                    ) -> tuple[np.ndarray, np.ndarray, int]:
+def context_weights(
+    cfg: AdaptConfig, sources: list[Source], seed: int, progress: bool = True
+) -> tuple[np.ndarray, np.ndarray, int]:
     """(errors, weights, number of transitions) from `cfg.context_trials` explorer episodes on the target."""
     env = OffroadNavEnv(terrain=cfg.target, friction=cfg.friction)
     seeds = [CONTEXT_SEEDS + 1000 * seed + i for i in range(cfg.context_trials)]
     data, _ = collect_episodes(env, explorer_policy(cfg, sources, seed), seeds, "context trials", progress)
-    errors = prediction_errors([s.transition_model for s in sources], data, reduction=cfg.reduction,
-                               space=cfg.space)
+    errors = prediction_errors([s.transition_model for s in sources], data, reduction=cfg.reduction, space=cfg.space)
     return errors, similarity_weights(errors, cfg.temperature), len(data)
 
 
@@ -123,8 +123,16 @@ def methods(cfg: AdaptConfig, n_sources: int, weights: np.ndarray) -> dict[str, 
     return table
 
 
-def adapt_one(cfg: AdaptConfig, sources: list[Source], spec: dict[str, Any], seed: int, progress: bool = True):
-    """Adapt one target policy; returns (model, curve rows: iteration, episodes, env_steps, success, reward)."""
+def adapt_one(
+    cfg: AdaptConfig,
+    sources: list[Source],
+    spec: dict[str, Any],
+    seed: int,
+    progress: bool = True,
+    on_iteration: Callable[[dict[str, float]], None] | None = None,
+):
+    """Adapt one target policy; returns (model, curve rows: iteration, episodes, env_steps, success, reward).
+    `on_iteration` receives each curve row as it is made."""
     logged = OutcomeLog(OffroadNavEnv(terrain=cfg.target, friction=cfg.friction))
     venv = DummyVecEnv([lambda: logged])
     venv.seed(ADAPT_SEEDS + 1000 * seed)
@@ -135,49 +143,102 @@ def adapt_one(cfg: AdaptConfig, sources: list[Source], spec: dict[str, Any], see
         nonlocal done_before
         new = logged.episodes[done_before:]
         done_before = len(logged.episodes)
-        curve.append({"iteration": metrics["iteration"], "episodes": len(logged.episodes),
-                      "env_steps": metrics["env_steps"], "success": float(np.mean([s for s, _ in new])) if new else np.nan,
-                      "reward": float(np.mean([r for _, r in new])) if new else np.nan})
+        curve.append(
+            {
+                "iteration": metrics["iteration"],
+                "episodes": len(logged.episodes),
+                "env_steps": metrics["env_steps"],
+                "success": float(np.mean([s for s, _ in new])) if new else np.nan,
+                "reward": float(np.mean([r for _, r in new])) if new else np.nan,
+            }
+        )
+        if on_iteration is not None:
+            on_iteration(curve[-1])
 
     model = adapt_policy(
-        venv, sources if spec["weights"] is not None else [], spec["weights"] if spec["weights"] is not None else [],
-        iterations=cfg.iterations * spec["budget"], episodes_per_iteration=cfg.episodes_per_iteration,
-        rl_coef=spec["rl_coef"], knowledge_coef=1.0 if spec["weights"] is not None else 0.0,
-        divergence=cfg.divergence, net_arch=cfg.net_arch, learning_rate=cfg.learning_rate, seed=seed,
-        callback=record, progress_bar=progress,
+        venv,
+        sources if spec["weights"] is not None else [],
+        spec["weights"] if spec["weights"] is not None else [],
+        iterations=cfg.iterations * spec["budget"],
+        episodes_per_iteration=cfg.episodes_per_iteration,
+        rl_coef=spec["rl_coef"],
+        knowledge_coef=1.0 if spec["weights"] is not None else 0.0,
+        divergence=cfg.divergence,
+        net_arch=cfg.net_arch,
+        learning_rate=cfg.learning_rate,
+        seed=seed,
+        callback=record,
+        progress_bar=progress,
     )
     return model, curve
 
 
-def evaluate(cfg: AdaptConfig, act: Callable[[np.ndarray], np.ndarray], seed: int, desc: str,
-             progress: bool = True) -> list[EpisodeResult]:
-    """`cfg.eval_episodes` held-out episodes, the same for every method (reset seeds EVAL_SEEDS + ...)."""
+def evaluate(
+    cfg: AdaptConfig,
+    act: Callable[[np.ndarray], np.ndarray],
+    seed: int,
+    desc: str,
+    progress: bool = True,
+    recorder=None,
+) -> list[EpisodeResult]:
+    """`cfg.eval_episodes` held-out episodes, the same for every method (reset seeds EVAL_SEEDS + ...).
+    With an offroad_sim.viz.EpisodeRecorder, the first episode is recorded under `desc`."""
     env = OffroadNavEnv(terrain=cfg.target, friction=cfg.friction)
     seeds = [EVAL_SEEDS + 1000 * seed + i for i in range(cfg.eval_episodes)]
-    return [run_episode(env, act, s) for s in tqdm(seeds, desc=f"eval {desc}", leave=False, disable=not progress)]
+    results = []
+    for i, s in enumerate(tqdm(seeds, desc=f"eval {desc}", leave=False, disable=not progress)):
+        if recorder is not None and i == 0:
+            from offroad_sim.viz import record_episode
+
+            results.append(record_episode(env, act, s, recorder, label=f"{desc}-seed{s}"))
+        else:
+            results.append(run_episode(env, act, s))
+    return results
 
 
-def run_pipeline(cfg: AdaptConfig, sources: list[Source], seed: int, progress: bool = True) -> dict[str, Any]:
-    """The whole pipeline for one seed: weights, adapted models, curves, evaluation results, timings."""
+def run_pipeline(
+    cfg: AdaptConfig, sources: list[Source], seed: int, progress: bool = True, recorder=None
+) -> dict[str, Any]:
+    """The whole pipeline for one seed: weights, adapted models, curves, evaluation results, timings.
+    An offroad_sim.viz.EpisodeRecorder, if given, receives the weights, the CARoL curve and one
+    evaluation episode per method."""
     timings: dict[str, float] = {}
     started = time.perf_counter()
     errors, weights, n_context = context_weights(cfg, sources, seed, progress)
     timings["context_s"] = time.perf_counter() - started
+    if recorder is not None:
+        recorder.log_weights([s.name for s in sources], weights)
 
     models, curves, results = {}, {}, {}
     for source in sources:
         model = source.model
-        results[f"SK {source.name}"] = evaluate(cfg, lambda o, m=model: m.predict(o, deterministic=True)[0],
-                                                seed, f"SK {source.name}", progress)
+        results[f"SK {source.name}"] = evaluate(
+            cfg, lambda o, m=model: m.predict(o, deterministic=True)[0], seed, f"SK {source.name}", progress, recorder
+        )
     for name, spec in methods(cfg, len(sources), weights).items():
         t0 = time.perf_counter()
-        models[name], curves[name] = adapt_one(cfg, sources, spec, seed, progress)
+        log = None
+        if recorder is not None:
+
+            def log(row, name=name):
+                recorder.log_iteration(
+                    int(row["iteration"]), {f"{name} {k}": v for k, v in row.items() if k in ("success", "reward")}
+                )
+
+        models[name], curves[name] = adapt_one(cfg, sources, spec, seed, progress, log)
         timings[f"adapt_{name}_s"] = time.perf_counter() - t0
-        results[name] = evaluate(cfg, lambda o, m=models[name]: m.predict(o, deterministic=True)[0], seed, name,
-                                 progress)
+        results[name] = evaluate(
+            cfg, lambda o, m=models[name]: m.predict(o, deterministic=True)[0], seed, name, progress, recorder
+        )
     timings["total_s"] = time.perf_counter() - started
     return {
-        "seed": seed, "errors": errors.tolist(), "weights": weights.tolist(), "context_transitions": n_context,
-        "models": models, "curves": curves, "results": results,
-        "summary": {name: summarise(r) for name, r in results.items()}, "timings": timings,
+        "seed": seed,
+        "errors": errors.tolist(),
+        "weights": weights.tolist(),
+        "context_transitions": n_context,
+        "models": models,
+        "curves": curves,
+        "results": results,
+        "summary": {name: summarise(r) for name, r in results.items()},
+        "timings": timings,
     }

@@ -24,8 +24,9 @@ DEFAULT_FRICTIONS = (0.2, 0.4, 0.6, 0.8, 1.0, 1.2)
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="python -m offroad_sim.context", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        prog="python -m offroad_sim.context", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     sub = parser.add_subparsers(dest="command", required=True)
     fit = sub.add_parser("fit", help="fit a source's transition model")
     fit.add_argument("--source", required=True, help=f"source terrain preset ({', '.join(PRESETS)})")
@@ -35,11 +36,17 @@ def build_parser() -> argparse.ArgumentParser:
     fit.add_argument("--seed", type=int, default=0, help="seed of data collection and fitting")
     fit.add_argument("--force", action="store_true", help="replace an existing transition.pt")
     weights = sub.add_parser("weights", help="print the weights table over target terrains x frictions")
-    weights.add_argument("--sources", nargs="+", type=Path,
-                         default=[POLICIES_DIR / "concrete", POLICIES_DIR / "grass"], help="source folders")
+    weights.add_argument(
+        "--sources",
+        nargs="+",
+        type=Path,
+        default=[POLICIES_DIR / "concrete", POLICIES_DIR / "grass"],
+        help="source folders",
+    )
     weights.add_argument("--terrains", nargs="+", default=["grass", "rock"], help="target terrain presets")
-    weights.add_argument("--frictions", nargs="+", type=float, default=list(DEFAULT_FRICTIONS),
-                         help="target frictions, each in (0, 2]")
+    weights.add_argument(
+        "--frictions", nargs="+", type=float, default=list(DEFAULT_FRICTIONS), help="target frictions, each in (0, 2]"
+    )
     weights.add_argument("--trials", type=int, default=20, help="scripted context episodes per target")
     weights.add_argument("--temperature", type=float, default=0.1, help="softmax temperature of eq. 4")
     weights.add_argument("--reduction", choices=("mean", "sum"), default="mean", help="eq. 3 over samples")
@@ -64,8 +71,16 @@ def run_fit(args: argparse.Namespace) -> None:
     source = load_source(folder)
     transition, report, n = fit_context(source.model, args.source, None, args.seed, args.episodes, args.epochs)
     transition.save(folder / "transition.pt")
-    print(json.dumps({"source": str(folder), "samples": n, "val_mse": report.val_mse,
-                      "val_nochange_mse": report.val_nochange_mse}))
+    print(
+        json.dumps(
+            {
+                "source": str(folder),
+                "samples": n,
+                "val_mse": report.val_mse,
+                "val_nochange_mse": report.val_nochange_mse,
+            }
+        )
+    )
 
 
 def run_weights(args: argparse.Namespace) -> None:
@@ -90,16 +105,26 @@ def run_weights(args: argparse.Namespace) -> None:
         for friction in args.frictions:
             env = OffroadNavEnv(terrain=terrain, friction=friction)
             seeds = [CONTEXT_SEEDS + 1000 * args.seed + i for i in range(args.trials)]
-            data, _ = collect_episodes(env, ScriptedDriver(noise_std=0.3, seed=args.seed).act, seeds,
-                                       f"{terrain} {friction}")
+            data, _ = collect_episodes(
+                env, ScriptedDriver(noise_std=0.3, seed=args.seed).act, seeds, f"{terrain} {friction}"
+            )
             errors = prediction_errors([s.transition_model for s in sources], data, reduction=args.reduction)
             weights = similarity_weights(errors, args.temperature)
-            rows.append({"terrain": terrain, "friction": friction, "errors": errors.tolist(),
-                         "weights": weights.tolist()})
+            rows.append(
+                {"terrain": terrain, "friction": friction, "errors": errors.tolist(), "weights": weights.tolist()}
+            )
             print(f"| {terrain} | {friction:.2f} | " + " | ".join(f"{w:.2f}" for w in weights) + " |")
     if args.json:
-        write_json(args.json, {"sources": names, "temperature": args.temperature, "reduction": args.reduction,
-                               "trials": args.trials, "rows": rows})
+        write_json(
+            args.json,
+            {
+                "sources": names,
+                "temperature": args.temperature,
+                "reduction": args.reduction,
+                "trials": args.trials,
+                "rows": rows,
+            },
+        )
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -25,8 +25,9 @@ CONTEXT_HIDDEN = (16, 32, 16)
 """The paper's 4-layer transition MLP {16, 32, 16, out}."""
 
 
-def collect_episodes(env, act: Callable[[np.ndarray], np.ndarray], seeds: list[int], desc: str = "collect",
-                     progress: bool = True) -> tuple[Transitions, list[dict]]:
+def collect_episodes(
+    env, act: Callable[[np.ndarray], np.ndarray], seeds: list[int], desc: str = "collect", progress: bool = True
+) -> tuple[Transitions, list[dict]]:
     """Run one episode per reset seed with `act` and return all (s, a, s') plus each episode's last info."""
     obs_rows, act_rows, next_rows, finals = [], [], [], []
     for seed in tqdm(seeds, desc=desc, leave=False, disable=not progress):
@@ -42,8 +43,9 @@ def collect_episodes(env, act: Callable[[np.ndarray], np.ndarray], seeds: list[i
             next_rows.append(next_obs)
             obs, done = next_obs, terminated or truncated
         finals.append(info)
-    data = Transitions(np.asarray(obs_rows, np.float32), np.asarray(act_rows, np.float32),
-                       np.asarray(next_rows, np.float32))
+    data = Transitions(
+        np.asarray(obs_rows, np.float32), np.asarray(act_rows, np.float32), np.asarray(next_rows, np.float32)
+    )
     return data, finals
 
 
@@ -53,8 +55,14 @@ def noisy(act: Callable[[np.ndarray], np.ndarray], std: float, seed: int) -> Cal
     return lambda obs: np.clip(np.asarray(act(obs)) + rng.normal(0.0, std, 2), -1.0, 1.0)
 
 
-def source_context_data(env, policy_act: Callable[[np.ndarray], np.ndarray] | None, episodes: int, seed: int,
-                        noise_std: float = 0.3, progress: bool = True) -> Transitions:
+def source_context_data(
+    env,
+    policy_act: Callable[[np.ndarray], np.ndarray] | None,
+    episodes: int,
+    seed: int,
+    noise_std: float = 0.3,
+    progress: bool = True,
+) -> Transitions:
     """Context data for a source: half the episodes with the trained policy plus exploration noise, half
     with the noisy scripted driver, so the model also covers states the policy avoids. Reset seeds are
     seed, seed + 1, ...; with no policy, all episodes use the driver."""
@@ -65,5 +73,6 @@ def source_context_data(env, policy_act: Callable[[np.ndarray], np.ndarray] | No
     half = episodes // 2
     a, _ = collect_episodes(env, noisy(policy_act, noise_std, seed), seeds[:half], "context (policy)", progress)
     b, _ = collect_episodes(env, driver.act, seeds[half:], "context (driver)", progress)
-    return Transitions(np.concatenate([a.obs, b.obs]), np.concatenate([a.actions, b.actions]),
-                       np.concatenate([a.next_obs, b.next_obs]))
+    return Transitions(
+        np.concatenate([a.obs, b.obs]), np.concatenate([a.actions, b.actions]), np.concatenate([a.next_obs, b.next_obs])
+    )

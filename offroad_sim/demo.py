@@ -33,14 +33,15 @@ def main(argv: list[str] | None = None) -> None:
     for name, preset in PRESETS.items():
         env = OffroadNavEnv(terrain=name)
         driver = ScriptedDriver(noise_std=args.noise, seed=0)
-        results = [run_episode(env, driver.act, seed)
-                   for seed in tqdm(range(args.episodes), desc=name, leave=False)]
+        results = [run_episode(env, driver.act, seed) for seed in tqdm(range(args.episodes), desc=name, leave=False)]
         s = summarise(results)
         low, high = preset.friction_range
         table.add_row(
-            name, f"{low}" if low == high else f"{low}-{high}",
+            name,
+            f"{low}" if low == high else f"{low}-{high}",
             f"{sum(r.success for r in results)}/{len(results)}",
-            f"{s['roll_mean']:.2f} +- {s['roll_std']:.2f}", f"{s['pitch_mean']:.2f} +- {s['pitch_std']:.2f}",
+            f"{s['roll_mean']:.2f} +- {s['roll_std']:.2f}",
+            f"{s['pitch_mean']:.2f} +- {s['pitch_std']:.2f}",
             f"{s['time_mean']:.2f} +- {s['time_std']:.2f}",
         )
     Console().print(table)

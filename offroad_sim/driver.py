@@ -25,8 +25,9 @@ class ScriptedDriver:
         seed: seed of the noise generator.
     """
 
-    def __init__(self, speed: float = 0.36, lookahead: float = 1.0, noise_std: float = 0.0,
-                 seed: int | None = None) -> None:
+    def __init__(
+        self, speed: float = 0.36, lookahead: float = 1.0, noise_std: float = 0.0, seed: int | None = None
+    ) -> None:
         if not -1.0 <= speed <= 1.0:
             raise ValueError(f"speed must be an action in [-1, 1], got {speed}")
         if lookahead <= 0 or noise_std < 0:

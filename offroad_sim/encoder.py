@@ -48,7 +48,8 @@ class BlockStatsEncoder:
             raise ValueError(f"footprint {layout.rows} x {layout.cols} does not split into 4 x 2 blocks")
         self.layout = layout
         # Averaging matrix (rows*cols, 8): column k averages block k (forward-major, then left/right).
-        block = (np.arange(layout.rows)[:, None] * 4 // layout.rows) * 2 + np.arange(layout.cols)[None] * 2 // layout.cols
+        forward_block = np.arange(layout.rows)[:, None] * 4 // layout.rows
+        block = forward_block * 2 + np.arange(layout.cols)[None] * 2 // layout.cols
         self._average = (np.eye(8)[block.ravel()] / (layout.rows * layout.cols / 8)).astype(np.float64)
 
     def encode(self, patches: np.ndarray) -> np.ndarray:
@@ -58,3 +59,9 @@ class BlockStatsEncoder:
         std = np.sqrt(np.maximum((flat * flat) @ self._average - mean * mean, 0.0))
         code = np.concatenate([np.tanh(mean / self.MEAN_SCALE), 2 * np.tanh(std / self.STD_SCALE) - 1], axis=1)
         return code.astype(np.float32)
+
+
+if __name__ == "__main__":  # `python -m offroad_sim.encoder {train,evaluate}`; the CLI lives in encoder_cli
+    from offroad_sim.encoder_cli import main
+
+    raise SystemExit(main())

@@ -9,17 +9,19 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
+from offroad_sim import constants as C
 from offroad_sim import rewards
 from offroad_sim.config import OffroadNavConfig
 from offroad_sim.encoder import CODE_DIM, BlockStatsEncoder, TerrainEncoder
 from offroad_sim.footprint import HeightmapSampler
 from offroad_sim.scene import build_model, set_terrain
 from offroad_sim.vehicle import Vehicle
-from offroad_sim import constants as C
 from terrains import HeightmapCache, TerrainPreset, TerrainSpec, generate, get_preset
 
-_DIVERGENCE_WARNINGS = [int(w) for w in (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
-                                         mujoco.mjtWarning.mjWARN_BADQACC)]
+_DIVERGENCE_WARNINGS = [
+    int(w)
+    for w in (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC)
+]
 REWARD_TERMS = ("progress", "tilt", "goal", "rollover", "off_map", "timeout", "diverged")
 
 
@@ -83,8 +85,7 @@ class OffroadNavEnv(gym.Env):
     """
 
     metadata = {"render_modes": []}
-    observation_structure = {"terrain_code": slice(0, CODE_DIM), "heading_error": CODE_DIM,
-                             "speed": CODE_DIM + 1}
+    observation_structure = {"terrain_code": slice(0, CODE_DIM), "heading_error": CODE_DIM, "speed": CODE_DIM + 1}
 
     def __init__(
         self,
@@ -180,8 +181,9 @@ class OffroadNavEnv(gym.Env):
         super().reset(seed=seed)
         every = self.config.terrain_resample_every
         self._draw_terrain(new_geometry=seed is not None or self._episodes_on_terrain >= every)
-        self._episodes_on_terrain = 1 if seed is not None or self._episodes_on_terrain >= every else (
-            self._episodes_on_terrain + 1)
+        self._episodes_on_terrain = (
+            1 if seed is not None or self._episodes_on_terrain >= every else (self._episodes_on_terrain + 1)
+        )
 
         start, self.goal = self._draw_start_goal()
         to_goal = math.atan2(*(self.goal - start)[::-1])
@@ -216,8 +218,9 @@ class OffroadNavEnv(gym.Env):
         warnings_before = int(self.data.warning.number[_DIVERGENCE_WARNINGS].sum())
         mujoco.mj_step(self.model, self.data, nstep=self.n_substeps)
         self._steps += 1
-        diverged = (int(self.data.warning.number[_DIVERGENCE_WARNINGS].sum()) > warnings_before
-                    or not np.all(np.isfinite(self.data.qpos)))
+        diverged = int(self.data.warning.number[_DIVERGENCE_WARNINGS].sum()) > warnings_before or not np.all(
+            np.isfinite(self.data.qpos)
+        )
 
         terms = dict.fromkeys(REWARD_TERMS, 0.0)
         truncated = self._steps >= cfg.max_episode_steps
@@ -231,12 +234,17 @@ class OffroadNavEnv(gym.Env):
             distance = pose.distance
             success = distance < cfg.goal_radius
             rolled = max(abs(roll), abs(pitch)) > cfg.rollover_limit
-            off_map = (abs(x) > self.half_extent[0] - cfg.off_map_margin
-                       or abs(y) > self.half_extent[1] - cfg.off_map_margin)
+            off_map = (
+                abs(x) > self.half_extent[0] - cfg.off_map_margin or abs(y) > self.half_extent[1] - cfg.off_map_margin
+            )
             terminated = bool(success or rolled or off_map)
-            terms.update(progress=rewards.progress(self._distance, distance), tilt=rewards.tilt(roll, pitch),
-                         goal=rewards.indicator(success), rollover=rewards.indicator(rolled),
-                         off_map=rewards.indicator(off_map))
+            terms.update(
+                progress=rewards.progress(self._distance, distance),
+                tilt=rewards.tilt(roll, pitch),
+                goal=rewards.indicator(success),
+                rollover=rewards.indicator(rolled),
+                off_map=rewards.indicator(off_map),
+            )
             self._distance = distance
         truncated = bool(truncated and not terminated)
         terms["timeout"] = rewards.indicator(truncated)
@@ -253,12 +261,22 @@ class OffroadNavEnv(gym.Env):
         position = self.vehicle.position
         roll, pitch, heading = self.vehicle.euler()
         dx, dy = self.goal[0] - position[0], self.goal[1] - position[1]
-        return _Pose(position[0], position[1], position[2], roll, pitch, heading, self.vehicle.speed,
-                     math.hypot(dx, dy), wrap_angle(math.atan2(dy, dx) - heading))
+        return _Pose(
+            position[0],
+            position[1],
+            position[2],
+            roll,
+            pitch,
+            heading,
+            self.vehicle.speed,
+            math.hypot(dx, dy),
+            wrap_angle(math.atan2(dy, dx) - heading),
+        )
 
     def _observation(self, pose: _Pose) -> np.ndarray:
-        patch = self._sampler.footprints(np.array([pose.x]), np.array([pose.y]), np.array([pose.heading]),
-                                         self.encoder.layout)
+        patch = self._sampler.footprints(
+            np.array([pose.x]), np.array([pose.y]), np.array([pose.heading]), self.encoder.layout
+        )
         obs = np.empty(CODE_DIM + 2, dtype=np.float32)
         obs[:CODE_DIM] = self.encoder.encode(patch)[0]
         obs[CODE_DIM] = pose.heading_error / math.pi

@@ -57,10 +57,18 @@ def run_episode(env, policy: Policy, seed: int) -> EpisodeResult:
         total += reward
         steps += 1
     return EpisodeResult(
-        seed=seed, success=bool(info["is_success"]), outcome=outcome_of(info, terminated, truncated), steps=steps,
-        time=info["sim_time"], episode_return=total, mean_abs_roll=float(np.mean(rolls)),
-        mean_abs_pitch=float(np.mean(pitches)), max_abs_roll=float(np.max(rolls)), max_abs_pitch=float(np.max(pitches)),
-        friction=info["friction"], terrain_seed=info["terrain_seed"],
+        seed=seed,
+        success=bool(info["is_success"]),
+        outcome=outcome_of(info, terminated, truncated),
+        steps=steps,
+        time=info["sim_time"],
+        episode_return=total,
+        mean_abs_roll=float(np.mean(rolls)),
+        mean_abs_pitch=float(np.mean(pitches)),
+        max_abs_roll=float(np.max(rolls)),
+        max_abs_pitch=float(np.max(pitches)),
+        friction=info["friction"],
+        terrain_seed=info["terrain_seed"],
     )
 
 

@@ -29,34 +29,65 @@ def deterministic(model: PPO):
     return lambda obs: model.predict(obs, deterministic=True)[0]
 
 
-def evaluate_on_presets(act, episodes: int = CARD_EVAL_EPISODES, friction: dict[str, float] | None = None,
-                        progress: bool = True) -> dict[str, dict[str, Any]]:
+def evaluate_on_presets(
+    act, episodes: int = CARD_EVAL_EPISODES, friction: dict[str, float] | None = None, progress: bool = True
+) -> dict[str, dict[str, Any]]:
     """Summary (success, roll, pitch, time) of `act` on every preset over reset seeds 0..episodes-1."""
     from tqdm import tqdm
 
     table = {}
     for name in PRESETS:
         env = OffroadNavEnv(terrain=name, friction=(friction or {}).get(name))
-        results = [run_episode(env, act, seed) for seed in tqdm(range(episodes), desc=f"eval {name}", leave=False,
-                                                                    disable=not progress)]
+        results = [
+            run_episode(env, act, seed)
+            for seed in tqdm(range(episodes), desc=f"eval {name}", leave=False, disable=not progress)
+        ]
         table[name] = summarise(results)
     return table
 
 
-def fit_context(model: PPO | None, terrain: str, friction: float | None, seed: int, episodes: int = 60,
-                epochs: int = 60, progress: bool = True):
+def fit_context(
+    model: PPO | None,
+    terrain: str,
+    friction: float | None,
+    seed: int,
+    episodes: int = 60,
+    epochs: int = 60,
+    progress: bool = True,
+):
     """Collect context data on `terrain` and fit the source's transition model (carol)."""
     env = OffroadNavEnv(terrain=terrain, friction=friction)
-    data = source_context_data(env, deterministic(model) if model is not None else None, episodes,
-                               CONTEXT_SEED_OFFSET + seed * 1000, progress=progress)
-    transition, report = fit_transition_model(data.obs, data.actions, data.next_obs, hidden=CONTEXT_HIDDEN,
-                                              target_dims=CONTEXT_TARGET_DIMS, epochs=epochs, seed=seed)
+    data = source_context_data(
+        env,
+        deterministic(model) if model is not None else None,
+        episodes,
+        CONTEXT_SEED_OFFSET + seed * 1000,
+        progress=progress,
+    )
+    transition, report = fit_transition_model(
+        data.obs,
+        data.actions,
+        data.next_obs,
+        hidden=CONTEXT_HIDDEN,
+        target_dims=CONTEXT_TARGET_DIMS,
+        epochs=epochs,
+        seed=seed,
+    )
     return transition, report, len(data)
 
 
-def export_source(model_path: Path, terrain: str, out_dir: Path, seed: int = 0, force: bool = False,
-                  train_config: Path | None = None, friction: float | None = None, progress: bool = True,
-                  eval_episodes: int = CARD_EVAL_EPISODES, context_episodes: int = 60) -> Path:
+def export_source(
+    model_path: Path,
+    terrain: str,
+    out_dir: Path,
+    seed: int = 0,
+    force: bool = False,
+    train_config: Path | None = None,
+    friction: float | None = None,
+    progress: bool = True,
+    eval_episodes: int = CARD_EVAL_EPISODES,
+    context_episodes: int = 60,
+) -> Path:
     """Write `out_dir`/{model.zip, transition.pt, source.json, model_card.json}; returns `out_dir`.
 
     The card's evaluation runs `eval_episodes` per preset; the transition model is fitted on
@@ -64,8 +95,9 @@ def export_source(model_path: Path, terrain: str, out_dir: Path, seed: int = 0, 
     started = time.perf_counter()
     prepare_output_dir(out_dir, force)
     model = PPO.load(model_path, device="cpu")
-    transition, report, n_samples = fit_context(model, terrain, friction, seed, episodes=context_episodes,
-                                                progress=progress)
+    transition, report, n_samples = fit_context(
+        model, terrain, friction, seed, episodes=context_episodes, progress=progress
+    )
     save_source(Source(out_dir.name, model, transition), out_dir)
     evaluation = evaluate_on_presets(deterministic(model), episodes=eval_episodes, progress=progress)
 
@@ -83,11 +115,19 @@ def export_source(model_path: Path, terrain: str, out_dir: Path, seed: int = 0, 
         "train_wall_time_s": summary.get("wall_time_s"),
         "ppo": train_info.get("ppo"),
         "observation": "raw OffroadNav-v0 observation (18-d); no normalisation statistics",
-        "evaluation": {"episodes_per_terrain": eval_episodes, "reset_seeds": f"0..{eval_episodes - 1}",
-                       "deterministic": True, "results": evaluation},
+        "evaluation": {
+            "episodes_per_terrain": eval_episodes,
+            "reset_seeds": f"0..{eval_episodes - 1}",
+            "deterministic": True,
+            "results": evaluation,
+        },
         "transition_model": {
-            "file": "transition.pt", "hidden": list(CONTEXT_HIDDEN), "target_dims": list(CONTEXT_TARGET_DIMS),
-            "samples": n_samples, "val_mse": report.val_mse, "val_nochange_mse": report.val_nochange_mse,
+            "file": "transition.pt",
+            "hidden": list(CONTEXT_HIDDEN),
+            "target_dims": list(CONTEXT_TARGET_DIMS),
+            "samples": n_samples,
+            "val_mse": report.val_mse,
+            "val_nochange_mse": report.val_nochange_mse,
             "val_mse_per_dim": report.val_mse_per_dim,
             "data": "half the episodes: the policy + N(0, 0.3) action noise; half: scripted driver + N(0, 0.3)",
         },
@@ -97,6 +137,8 @@ def export_source(model_path: Path, terrain: str, out_dir: Path, seed: int = 0, 
     }
     write_json(out_dir / "model_card.json", card)
     own = evaluation[terrain]
-    print(f"exported {out_dir}: success {own['success_rate']:.2f} on {terrain}, transition val mse "
-          f"{report.val_mse:.4g} (no-change baseline {report.val_nochange_mse:.4g})")
+    print(
+        f"exported {out_dir}: success {own['success_rate']:.2f} on {terrain}, transition val mse "
+        f"{report.val_mse:.4g} (no-change baseline {report.val_nochange_mse:.4g})"
+    )
     return out_dir

@@ -15,15 +15,21 @@ def weights_table(source_names: list[str], runs: list[dict[str, Any]]) -> str:
     """Markdown: one row per pipeline seed, prediction error and weight per source."""
     head = "| seed | " + " | ".join(f"error {n} | weight {n}" for n in source_names) + " |"
     rule = "|---" * (1 + 2 * len(source_names)) + "|"
-    rows = [f"| {r['seed']} | " + " | ".join(f"{e:.4f} | {w:.3f}" for e, w in zip(r["errors"], r["weights"], strict=True))
-            + " |" for r in runs]
+    rows = [
+        f"| {r['seed']} | "
+        + " | ".join(f"{e:.4f} | {w:.3f}" for e, w in zip(r["errors"], r["weights"], strict=True))
+        + " |"
+        for r in runs
+    ]
     return "\n".join([head, rule, *rows])
 
 
 def comparison_table(runs: list[dict[str, Any]]) -> str:
     """Markdown: success with 95% CI (pooled over seeds), roll, pitch (degrees) and time (s) per method."""
-    lines = ["| method | success | 95% CI | |roll| deg | |pitch| deg | time s (successes) | per-seed success |",
-             "|---|---|---|---|---|---|---|"]
+    lines = [
+        "| method | success | 95% CI | |roll| deg | |pitch| deg | time s (successes) | per-seed success |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for name in runs[0]["results"]:
         pooled: list[EpisodeResult] = [e for r in runs for e in r["results"][name]]
         s = summarise(pooled)

@@ -65,5 +65,5 @@ def set_terrain(model: mujoco.MjModel, spec: TerrainSpec, heights: np.ndarray) -
     if not np.isclose(model.hfield_size[hfield_id, 2], spec.height_scale):
         raise ValueError("the terrain's height_scale differs from the model's; rebuild the model")
     start = model.hfield_adr[hfield_id]
-    model.hfield_data[start:start + nrow * ncol] = np.clip(heights / spec.height_scale, 0.0, 1.0).ravel()
+    model.hfield_data[start : start + nrow * ncol] = np.clip(heights / spec.height_scale, 0.0, 1.0).ravel()
     model.geom_friction[model.geom(C.TERRAIN_GEOM).id, 0] = spec.friction

@@ -41,23 +41,39 @@ class PPOConfig:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="python -m offroad_sim.train", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        prog="python -m offroad_sim.train", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--terrain", required=True, help=f"terrain preset to train on: {', '.join(PRESETS)}")
     parser.add_argument("--timesteps", type=int, default=300_000, help="total env steps (default 300000)")
     parser.add_argument("--seed", type=int, default=0, help="seed of PPO and the envs (default 0)")
     parser.add_argument("--n-envs", type=int, default=None, help="parallel env processes (default: one per core)")
     parser.add_argument("--out", type=Path, default=None, help="run folder (default runs/train-<terrain>-seed<seed>)")
     parser.add_argument("--force", action="store_true", help="overwrite an existing run folder / export folder")
-    parser.add_argument("--resume", type=Path, default=None,
-                        help="continue from a checkpoint zip; the step count carries on up to --timesteps")
+    parser.add_argument(
+        "--resume",
+        type=Path,
+        default=None,
+        help="continue from a checkpoint zip; the step count carries on up to --timesteps",
+    )
     parser.add_argument("--friction", type=float, default=None, help="override the preset's friction, in (0, 2]")
     parser.add_argument("--eval-every", type=int, default=25_000, help="env steps between evaluations")
     parser.add_argument("--eval-episodes", type=int, default=20, help="episodes per periodic evaluation")
     parser.add_argument("--checkpoint-every", type=int, default=25_000, help="env steps between checkpoints")
-    parser.add_argument("--export", type=Path, default=None,
-                        help="after training, publish the model as a source in this folder (e.g. policies/grass): "
-                             "fits its transition model and writes a model card")
+    parser.add_argument(
+        "--export",
+        type=Path,
+        default=None,
+        help="after training, publish the model as a source in this folder (e.g. policies/grass): "
+        "fits its transition model and writes a model card",
+    )
+    parser.add_argument(
+        "--rerun",
+        default=None,
+        metavar="PATH.rrd|spawn",
+        help="record the first episode of every evaluation to a Rerun .rrd (or 'spawn' a viewer "
+        "when a display exists; otherwise saved under runs/rerun/); see docs/viz.md",
+    )
     parser.add_argument("--no-progress", action="store_true", help="disable the progress bar")
     return parser
 
@@ -75,6 +91,8 @@ def check_args(args: argparse.Namespace) -> None:
     for name in ("eval_every", "eval_episodes", "checkpoint_every"):
         if getattr(args, name) <= 0:
             raise UsageError(f"--{name.replace('_', '-')} must be positive")
+    if args.rerun is not None and args.rerun != "spawn" and not str(args.rerun).endswith(".rrd"):
+        raise UsageError(f"--rerun takes a path ending in .rrd or 'spawn', got {args.rerun!r}")
     if args.resume is not None:
         if not args.resume.is_file():
             raise UsageError(f"cannot read resume checkpoint {args.resume}: no such file")
@@ -88,8 +106,11 @@ def main(argv: list[str] | None = None) -> None:
     args = build_parser().parse_args(argv)
     try:
         check_args(args)
-        out = args.out or (args.resume.parent.parent if args.resume and args.resume.parent.name == "checkpoints"
-                           else Path("runs") / f"train-{args.terrain}-seed{args.seed}")
+        out = args.out or (
+            args.resume.parent.parent
+            if args.resume and args.resume.parent.name == "checkpoints"
+            else Path("runs") / f"train-{args.terrain}-seed{args.seed}"
+        )
         if args.resume is None:
             prepare_output_dir(out, args.force)
         if args.export is not None and args.export.exists() and any(args.export.iterdir()) and not args.force:
@@ -102,8 +123,15 @@ def main(argv: list[str] | None = None) -> None:
     if args.export is not None:
         from offroad_sim.export import export_source
 
-        export_source(model_path, terrain=args.terrain, out_dir=args.export, seed=args.seed, force=True,
-                      train_config=out / "config.json", friction=args.friction)
+        export_source(
+            model_path,
+            terrain=args.terrain,
+            out_dir=args.export,
+            seed=args.seed,
+            force=True,
+            train_config=out / "config.json",
+            friction=args.friction,
+        )
 
 
 def eval_row_writer(path: Path):
@@ -126,14 +154,17 @@ def eval_row_writer(path: Path):
 def record_config(out: Path, args: argparse.Namespace, ppo: PPOConfig) -> None:
     from offroad_sim.config import OffroadNavConfig
 
-    write_json(out / "config.json", {
-        "command": "python -m offroad_sim.train " + " ".join(sys.argv[1:]),
-        "args": {k: (str(v) if isinstance(v, Path) else v) for k, v in vars(args).items()},
-        "ppo": dataclasses.asdict(ppo),
-        "env": dataclasses.asdict(OffroadNavConfig()),
-        "versions": versions(),
-        "git_commit": git_commit(),
-    })
+    write_json(
+        out / "config.json",
+        {
+            "command": "python -m offroad_sim.train " + " ".join(sys.argv[1:]),
+            "args": {k: (str(v) if isinstance(v, Path) else v) for k, v in vars(args).items()},
+            "ppo": dataclasses.asdict(ppo),
+            "env": dataclasses.asdict(OffroadNavConfig()),
+            "versions": versions(),
+            "git_commit": git_commit(),
+        },
+    )
 
 
 if __name__ == "__main__":

@@ -81,9 +81,9 @@ class Vehicle:
     def place(self, x: float, y: float, z: float, heading: float) -> None:
         """Put the chassis at (x, y, z) with the given heading, level and at rest."""
         qpos = self.data.qpos
-        qpos[self._root_qpos:self._root_qpos + 3] = (x, y, z)
-        qpos[self._root_qpos + 3:self._root_qpos + 7] = (math.cos(heading / 2), 0.0, 0.0, math.sin(heading / 2))
-        self.data.qvel[self._root_qvel:self._root_qvel + 6] = 0.0
+        qpos[self._root_qpos : self._root_qpos + 3] = (x, y, z)
+        qpos[self._root_qpos + 3 : self._root_qpos + 7] = (math.cos(heading / 2), 0.0, 0.0, math.sin(heading / 2))
+        self.data.qvel[self._root_qvel : self._root_qvel + 6] = 0.0
 
     def apply(self, steer: float, speed: float) -> None:
         """Command a steering angle of the virtual centre wheel (radians, positive left) and a target

@@ -2,10 +2,26 @@
 
 from terrains.cache import HeightmapCache
 from terrains.generators import GENERATORS, generate
-from terrains.presets import FRICTION_PRIORS, HELDOUT_SEEDS, PRESETS, TRAINING_SEEDS, TerrainPreset, get_preset
+from terrains.presets import (
+    FRICTION_PRIORS,
+    HELDOUT_SEEDS,
+    PRESETS,
+    TRAINING_SEEDS,
+    TerrainPreset,
+    get_preset,
+)
 from terrains.spec import TerrainSpec, TerrainSpecError
 
 __all__ = [
-    "FRICTION_PRIORS", "GENERATORS", "HELDOUT_SEEDS", "PRESETS", "TRAINING_SEEDS", "HeightmapCache",
-    "TerrainPreset", "TerrainSpec", "TerrainSpecError", "generate", "get_preset",
+    "FRICTION_PRIORS",
+    "GENERATORS",
+    "HELDOUT_SEEDS",
+    "PRESETS",
+    "TRAINING_SEEDS",
+    "HeightmapCache",
+    "TerrainPreset",
+    "TerrainSpec",
+    "TerrainSpecError",
+    "generate",
+    "get_preset",
 ]

@@ -31,13 +31,9 @@ def build_parser() -> argparse.ArgumentParser:
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    parser.add_argument(
-        "out", type=Path, help=f"output file; the extension picks the format: {', '.join(FORMATS)}"
-    )
+    parser.add_argument("out", type=Path, help=f"output file; the extension picks the format: {', '.join(FORMATS)}")
     parser.add_argument("--terrain", required=True, help=f"terrain preset: {', '.join(PRESETS)}")
-    parser.add_argument(
-        "--seed", type=int, default=0, help="geometry seed, a non-negative integer (default 0)"
-    )
+    parser.add_argument("--seed", type=int, default=0, help="geometry seed, a non-negative integer (default 0)")
     parser.add_argument(
         "--stride",
         type=int,
@@ -66,10 +62,7 @@ def main(argv: list[str] | None = None) -> None:
     if args.stride < 1:
         _fail(f"--stride must be a positive integer, got {args.stride}")
     if args.out.suffix.lower() not in FORMATS:
-        _fail(
-            f"unknown extension {args.out.suffix or '(none)'!r} of {args.out}; "
-            f"use one of: {', '.join(FORMATS)}"
-        )
+        _fail(f"unknown extension {args.out.suffix or '(none)'!r} of {args.out}; use one of: {', '.join(FORMATS)}")
     if args.out.exists() and not args.force:
         _fail(f"{args.out} already exists; pass --force to overwrite it")
     export(args.terrain, args.seed, args.out, args.stride)

@@ -42,7 +42,11 @@ def _grid(spec: TerrainSpec) -> tuple[np.ndarray, np.ndarray]:
 
 
 def undulation(
-    spec: TerrainSpec, rng: np.random.Generator, std: float, wavelength_min: float, wavelength_max: float,
+    spec: TerrainSpec,
+    rng: np.random.Generator,
+    std: float,
+    wavelength_min: float,
+    wavelength_max: float,
     n_modes: int = 8,
 ) -> np.ndarray:
     """Smooth rolling topography: a sum of plane waves with random direction, wavelength and phase.
@@ -77,7 +81,11 @@ def smooth_noise(spec: TerrainSpec, rng: np.random.Generator, std: float, correl
 
 
 def stamp_rocks(
-    spec: TerrainSpec, rng: np.random.Generator, h: np.ndarray, count: int, radius: tuple[float, float],
+    spec: TerrainSpec,
+    rng: np.random.Generator,
+    h: np.ndarray,
+    count: int,
+    radius: tuple[float, float],
     height: tuple[float, float],
 ) -> None:
     """Place `count` rocks on `h` in place. Each rock is a rotated elliptic dome whose top is `height`
@@ -107,8 +115,9 @@ def stamp_rocks(
         np.maximum(window, np.where(q > 0, base + dome, -np.inf), out=window)
 
 
-def stamp_slabs(spec: TerrainSpec, rng: np.random.Generator, h: np.ndarray, count: int, height: tuple[float, float],
-                ramp: float) -> None:
+def stamp_slabs(
+    spec: TerrainSpec, rng: np.random.Generator, h: np.ndarray, count: int, height: tuple[float, float], ramp: float
+) -> None:
     """Add `count` rotated rectangular slabs (2-5 m by 1-3 m, `height` metres tall) with linear ramps of
     horizontal length `ramp` metres on every edge, the concrete kind's ramps and platforms."""
     xx, yy = _grid(spec)
@@ -141,10 +150,22 @@ def rock(spec: TerrainSpec, p: dict[str, float], rng: np.random.Generator) -> np
     h = undulation(spec, rng, p["base_std"], p["base_wavelength_min"], p["base_wavelength_max"])
     h += smooth_noise(spec, rng, p["rough_std"], p["rough_correlation"])
     area = spec.size_x * spec.size_y / 100.0
-    stamp_rocks(spec, rng, h, round(p["boulders_per_100m2"] * area),
-                (p["boulder_radius_min"], p["boulder_radius_max"]), (p["boulder_height_min"], p["boulder_height_max"]))
-    stamp_rocks(spec, rng, h, round(p["rocks_per_100m2"] * area),
-                (p["rock_radius_min"], p["rock_radius_max"]), (p["rock_height_min"], p["rock_height_max"]))
+    stamp_rocks(
+        spec,
+        rng,
+        h,
+        round(p["boulders_per_100m2"] * area),
+        (p["boulder_radius_min"], p["boulder_radius_max"]),
+        (p["boulder_height_min"], p["boulder_height_max"]),
+    )
+    stamp_rocks(
+        spec,
+        rng,
+        h,
+        round(p["rocks_per_100m2"] * area),
+        (p["rock_radius_min"], p["rock_radius_max"]),
+        (p["rock_height_min"], p["rock_height_max"]),
+    )
     return _finish(spec, h)
 
 
@@ -171,22 +192,48 @@ def concrete(spec: TerrainSpec, p: dict[str, float], rng: np.random.Generator) -
 
 
 GENERATORS: dict[str, Generator] = {
-    "rock": Generator(rock, {
-        "base_std": 0.08, "base_wavelength_min": 3.0, "base_wavelength_max": 9.0,
-        "rough_std": 0.01, "rough_correlation": 0.1,
-        "rocks_per_100m2": 80.0, "rock_radius_min": 0.06, "rock_radius_max": 0.2,
-        "rock_height_min": 0.02, "rock_height_max": 0.08,
-        "boulders_per_100m2": 6.0, "boulder_radius_min": 0.3, "boulder_radius_max": 0.7,
-        "boulder_height_min": 0.15, "boulder_height_max": 0.4,
-    }),
-    "grass": Generator(grass, {
-        "hill_std": 0.2, "hill_wavelength_min": 3.0, "hill_wavelength_max": 10.0,
-        "bump_std": 0.012, "bump_correlation": 0.12,
-    }),
-    "concrete": Generator(concrete, {
-        "hill_std": 0.2, "hill_wavelength_min": 3.0, "hill_wavelength_max": 10.0,
-        "slabs_per_100m2": 1.5, "slab_height_min": 0.05, "slab_height_max": 0.15, "slab_ramp": 0.4,
-    }),
+    "rock": Generator(
+        rock,
+        {
+            "base_std": 0.08,
+            "base_wavelength_min": 3.0,
+            "base_wavelength_max": 9.0,
+            "rough_std": 0.01,
+            "rough_correlation": 0.1,
+            "rocks_per_100m2": 80.0,
+            "rock_radius_min": 0.06,
+            "rock_radius_max": 0.2,
+            "rock_height_min": 0.02,
+            "rock_height_max": 0.08,
+            "boulders_per_100m2": 6.0,
+            "boulder_radius_min": 0.3,
+            "boulder_radius_max": 0.7,
+            "boulder_height_min": 0.15,
+            "boulder_height_max": 0.4,
+        },
+    ),
+    "grass": Generator(
+        grass,
+        {
+            "hill_std": 0.2,
+            "hill_wavelength_min": 3.0,
+            "hill_wavelength_max": 10.0,
+            "bump_std": 0.012,
+            "bump_correlation": 0.12,
+        },
+    ),
+    "concrete": Generator(
+        concrete,
+        {
+            "hill_std": 0.2,
+            "hill_wavelength_min": 3.0,
+            "hill_wavelength_max": 10.0,
+            "slabs_per_100m2": 1.5,
+            "slab_height_min": 0.05,
+            "slab_height_max": 0.15,
+            "slab_ramp": 0.4,
+        },
+    ),
 }
 """Registered terrain kinds. Add a kind by writing a generator and registering it here."""
 

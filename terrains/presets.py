@@ -48,7 +48,9 @@ class TerrainPreset:
     def __post_init__(self) -> None:
         low, high = self.friction_range
         if not 0 < low <= high:
-            raise ValueError(f"preset {self.name!r}: friction range must satisfy 0 < low <= high, got {self.friction_range}")
+            raise ValueError(
+                f"preset {self.name!r}: friction range must satisfy 0 < low <= high, got {self.friction_range}"
+            )
 
     @property
     def heldout(self) -> bool:
@@ -72,12 +74,23 @@ class TerrainPreset:
 PRESETS: dict[str, TerrainPreset] = {
     p.name: p
     for p in (
-        TerrainPreset("concrete", "concrete", (0.9, 0.9), TRAINING_SEEDS,
-                      "source task: undulating concrete with ramps and slabs, friction 0.9"),
-        TerrainPreset("grass", "grass", (0.4, 0.4), TRAINING_SEEDS,
-                      "source task: undulating grass with small bumps, friction 0.4"),
-        TerrainPreset("rock", "rock", (0.57, 0.73), HELDOUT_SEEDS,
-                      "held-out target (the 'real world'): rocks and boulders, friction U[0.57, 0.73]"),
+        TerrainPreset(
+            "concrete",
+            "concrete",
+            (0.9, 0.9),
+            TRAINING_SEEDS,
+            "source task: undulating concrete with ramps and slabs, friction 0.9",
+        ),
+        TerrainPreset(
+            "grass", "grass", (0.4, 0.4), TRAINING_SEEDS, "source task: undulating grass with small bumps, friction 0.4"
+        ),
+        TerrainPreset(
+            "rock",
+            "rock",
+            (0.57, 0.73),
+            HELDOUT_SEEDS,
+            "held-out target (the 'real world'): rocks and boulders, friction U[0.57, 0.73]",
+        ),
     )
 }
 """The named presets. `rock` is held out: its geometry seeds never appear in training."""

@@ -12,13 +12,18 @@ def test_carol_source_never_imports_offroad_sim_or_terrains():
     offenders = []
     for path in (ROOT / "carol").rglob("*.py"):
         for node in ast.walk(ast.parse(path.read_text())):
-            names = [a.name for a in node.names] if isinstance(node, ast.Import) else (
-                [node.module or ""] if isinstance(node, ast.ImportFrom) else [])
+            names = (
+                [a.name for a in node.names]
+                if isinstance(node, ast.Import)
+                else ([node.module or ""] if isinstance(node, ast.ImportFrom) else [])
+            )
             offenders += [f"{path.name}: {n}" for n in names if n.split(".")[0] in ("offroad_sim", "terrains")]
     assert not offenders, offenders
 
 
 def test_importing_carol_loads_neither_package():
-    code = ("import sys, carol; bad = [m for m in sys.modules if m.split('.')[0] in ('offroad_sim', 'terrains')]; "
-            "assert not bad, bad")
+    code = (
+        "import sys, carol; bad = [m for m in sys.modules if m.split('.')[0] in ('offroad_sim', 'terrains')]; "
+        "assert not bad, bad"
+    )
     subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT)

@@ -25,8 +25,9 @@ def tiny_sources(tmp_path_factory):
         env = OffroadNavEnv(terrain=terrain)
         model = PPO("MlpPolicy", env, seed=seed, n_steps=64, device="cpu")
         data, _ = collect_episodes(env, ScriptedDriver(noise_std=0.3, seed=seed).act, [0, 1], progress=False)
-        transition, _ = fit_transition_model(data.obs, data.actions, data.next_obs, target_dims=CONTEXT_TARGET_DIMS,
-                                             epochs=3, seed=seed)
+        transition, _ = fit_transition_model(
+            data.obs, data.actions, data.next_obs, target_dims=CONTEXT_TARGET_DIMS, epochs=3, seed=seed
+        )
         folders.append(save_source(Source(name, model, transition), root / name))
     return folders
 
@@ -49,8 +50,9 @@ def test_bad_input_exits_2_with_one_line(tiny_sources, tmp_path, capsys):
         code, err = _run(capsys, *args)
         assert code == 2, (args, err)
         assert message in err and len(err.strip().splitlines()) == 1
-    result = subprocess.run([sys.executable, "-m", "offroad_sim.adapt", "--target", "moon"], capture_output=True,
-                            text=True)
+    result = subprocess.run(
+        [sys.executable, "-m", "offroad_sim.adapt", "--target", "moon"], capture_output=True, text=True
+    )
     assert result.returncode == 2 and "Traceback" not in result.stderr
 
 
@@ -65,8 +67,23 @@ def test_sources_with_mismatched_spaces_are_rejected(tiny_sources, tmp_path, cap
 
 def test_tiny_end_to_end_run(tiny_sources, tmp_path, capsys):
     out = tmp_path / "run"
-    main(["--sources", *map(str, tiny_sources), "--context-trials", "2", "--iterations", "1",
-          "--episodes-per-iteration", "1", "--eval-episodes", "2", "--out", str(out), "--no-progress"])
+    main(
+        [
+            "--sources",
+            *map(str, tiny_sources),
+            "--context-trials",
+            "2",
+            "--iterations",
+            "1",
+            "--episodes-per-iteration",
+            "1",
+            "--eval-episodes",
+            "2",
+            "--out",
+            str(out),
+            "--no-progress",
+        ]
+    )
     for name in ("config.json", "weights.json", "results.json", "episodes.csv", "summary.md", "curves.png"):
         assert (out / name).is_file(), name
     weights = json.loads((out / "weights.json").read_text())[0]["weights"]
@@ -75,7 +92,9 @@ def test_tiny_end_to_end_run(tiny_sources, tmp_path, capsys):
     assert set(summary) == {"SK concrete", "SK grass", "CARoL", "CARoL+", "PD", "LfS"}
     assert all(s["episodes"] == 2 for s in summary.values())
     target = PPO.load(out / "models" / "CARoL-seed0.zip")
-    assert [layer.out_features for layer in target.policy.mlp_extractor.policy_net if hasattr(layer, "out_features")] == [32, 32]
+    assert [
+        layer.out_features for layer in target.policy.mlp_extractor.policy_net if hasattr(layer, "out_features")
+    ] == [32, 32]
     assert "| CARoL |" in (out / "summary.md").read_text()
     code, err = _run(capsys, "--sources", *map(str, tiny_sources), "--out", str(out))
     assert code == 2 and "--force" in err

@@ -72,8 +72,7 @@ def test_reward_terms_sum_to_reward_and_info_is_complete():
         terms = [info[f"reward_{t}"] for t in REWARD_TERMS]
         assert reward == pytest.approx(sum(terms))
         seen |= {t for t in REWARD_TERMS if info[f"reward_{t}"] != 0}
-        for key in ("is_success", "roll", "pitch", "distance_to_goal", "friction", "terrain_kind",
-                    "physics_diverged"):
+        for key in ("is_success", "roll", "pitch", "distance_to_goal", "friction", "terrain_kind", "physics_diverged"):
             assert key in info
         assert 0.57 <= info["friction"] <= 0.73 and info["terrain_kind"] == "rock"
         if terminated or truncated:
@@ -130,7 +129,7 @@ def test_goal_reached_is_a_success():
 def test_time_limit_truncates_with_timeout_term():
     env = OffroadNavEnv(terrain="concrete", config=OffroadNavConfig(time_limit=0.5))
     env.reset(seed=0)
-    for step in range(5):
+    for _ in range(5):
         _, _, terminated, truncated, info = env.step(np.array([0.0, -1.0]))
     assert truncated and not terminated and info["reward_timeout"] == env.config.rewards.timeout
 
@@ -169,10 +168,17 @@ def test_works_in_subproc_vec_env():
 
 
 def test_import_has_no_side_effects(tmp_path):
-    code = ("import offroad_sim, offroad_sim.env; env = offroad_sim.env.OffroadNavEnv('rock'); env.reset(seed=0); "
-            "env.data.qvel[:] = 1e12; env.step([0, 0])")
-    subprocess.run([sys.executable, "-c", code], cwd=tmp_path, check=True, capture_output=True,
-                   env={**os.environ, "PYTHONPATH": os.getcwd()})
+    code = (
+        "import offroad_sim, offroad_sim.env; env = offroad_sim.env.OffroadNavEnv('rock'); env.reset(seed=0); "
+        "env.data.qvel[:] = 1e12; env.step([0, 0])"
+    )
+    subprocess.run(
+        [sys.executable, "-c", code],
+        cwd=tmp_path,
+        check=True,
+        capture_output=True,
+        env={**os.environ, "PYTHONPATH": os.getcwd()},
+    )
     assert list(tmp_path.iterdir()) == []  # in particular no MUJOCO_LOG.TXT despite a warning
 
 

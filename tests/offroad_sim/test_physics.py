@@ -68,7 +68,7 @@ def test_friction_decides_whether_the_car_climbs_a_25_degree_slope(slope_spec):
 def test_raised_cell_is_where_sampler_and_mj_ray_say(slope_spec):
     heights = np.zeros(slope_spec.shape, dtype=np.float32)
     row, col = 30, 120  # y = -2 + 30 * 0.05 = -0.5, x = -4 + 120 * 0.05 = 2.0
-    heights[row - 1:row + 2, col - 1:col + 2] = 0.5
+    heights[row - 1 : row + 2, col - 1 : col + 2] = 0.5
     model = build_model(slope_spec, heights)
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)

@@ -33,8 +33,16 @@ def test_shipped_source_loads_and_acts_on_raw_observations(name):
 def test_model_card_is_complete(name):
     folder = POLICIES_DIR / name
     card = json.loads((folder / "model_card.json").read_text())
-    for key in ("train_command", "seed", "timesteps", "train_wall_time_s", "evaluation", "transition_model",
-                "versions", "git_commit"):
+    for key in (
+        "train_command",
+        "seed",
+        "timesteps",
+        "train_wall_time_s",
+        "evaluation",
+        "transition_model",
+        "versions",
+        "git_commit",
+    ):
         assert card.get(key) is not None, key
     results = card["evaluation"]["results"]
     assert set(results) == {"concrete", "grass", "rock"}

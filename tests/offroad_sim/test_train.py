@@ -42,10 +42,28 @@ def test_existing_output_folder_is_refused_without_force(tmp_path):
 
 def test_smoke_run_resume_and_export(tmp_path):
     run = tmp_path / "run"
-    common = ["--terrain", "grass", "--n-envs", "1", "--eval-every", "1024", "--eval-episodes", "1",
-              "--checkpoint-every", "1024", "--no-progress"]
+    common = [
+        "--terrain",
+        "grass",
+        "--n-envs",
+        "1",
+        "--eval-every",
+        "1024",
+        "--eval-episodes",
+        "1",
+        "--checkpoint-every",
+        "1024",
+        "--no-progress",
+    ]
     main([*common, "--timesteps", "2048", "--out", str(run)])
-    for name in ("config.json", "progress.csv", "eval.csv", "final_model.zip", "checkpoints/latest.zip", "summary.json"):
+    for name in (
+        "config.json",
+        "progress.csv",
+        "eval.csv",
+        "final_model.zip",
+        "checkpoints/latest.zip",
+        "summary.json",
+    ):
         assert (run / name).is_file(), name
     config = json.loads((run / "config.json").read_text())
     assert config["args"]["seed"] == 0 and "mujoco" in config["versions"] and config["git_commit"]
@@ -59,8 +77,15 @@ def test_smoke_run_resume_and_export(tmp_path):
 
     from offroad_sim.export import export_source
 
-    out = export_source(run / "final_model.zip", "grass", tmp_path / "grass", eval_episodes=1, context_episodes=2,
-                        progress=False, train_config=run / "config.json")
+    out = export_source(
+        run / "final_model.zip",
+        "grass",
+        tmp_path / "grass",
+        eval_episodes=1,
+        context_episodes=2,
+        progress=False,
+        train_config=run / "config.json",
+    )
     card = json.loads((out / "model_card.json").read_text())
     assert set(card["evaluation"]["results"]) == {"concrete", "grass", "rock"}
     assert card["timesteps"] == 3072 and card["transition_model"]["val_mse"] is not None

@@ -41,10 +41,12 @@ def test_kinds_have_their_character():
     rock, grass, concrete = (_slopes_deg(TerrainSpec(kind=k, seed=4)) for k in ("rock", "grass", "concrete"))
     # Rock fields have steep rock faces that rolling grass and concrete lack.
     assert (rock > 35).mean() > 5 * max((grass > 35).mean(), (concrete > 35).mean(), 1e-4)
+
     # Grass carries small bumps: its surface is rougher at cell scale than the smooth concrete.
     def roughness(kind):
         h = generate(TerrainSpec(kind=kind, seed=4)).astype(np.float64)
         return np.abs(np.diff(h, n=2, axis=1)).mean()
+
     assert roughness("grass") > 1.5 * roughness("concrete")
 
 
@@ -70,7 +72,9 @@ def test_cache_round_trip(tmp_path):
 
 
 def test_terrains_imports_neither_offroad_sim_nor_carol():
-    code = ("import sys, terrains; terrains.generate(terrains.TerrainSpec(kind='rock')); "
-            "bad = [m for m in sys.modules if m.split('.')[0] in ('offroad_sim', 'carol')]; "
-            "assert not bad, bad")
+    code = (
+        "import sys, terrains; terrains.generate(terrains.TerrainSpec(kind='rock')); "
+        "bad = [m for m in sys.modules if m.split('.')[0] in ('offroad_sim', 'carol')]; "
+        "assert not bad, bad"
+    )
     subprocess.run([sys.executable, "-c", code], check=True)

@@ -47,9 +47,7 @@ def test_colours_by_kind_and_height():
     assert rock.dtype == np.uint8 and rock.shape == (3, 4) and (rock[:, 3] == 255).all()
     assert not np.array_equal(rock, grass)
     assert rock[2, :3].sum() > rock[0, :3].sum(), "higher ground is lighter"
-    assert (
-        heightfield_mesh(np.zeros((3, 3)), 1.0, 1.0).colors[:, :3] == vertex_colors("", np.zeros(1))[0, :3]
-    ).all()
+    assert (heightfield_mesh(np.zeros((3, 3)), 1.0, 1.0).colors[:, :3] == vertex_colors("", np.zeros(1))[0, :3]).all()
 
 
 @pytest.mark.parametrize("ext", ["glb", "obj", "ply"])
