@@ -19,7 +19,15 @@ from pathlib import Path
 
 from offroad_sim.adaptation import AdaptConfig
 from offroad_sim.constants import POLICIES_DIR
-from offroad_sim.runinfo import UsageError, fail, git_commit, prepare_output_dir, versions, write_json
+from offroad_sim.runinfo import (
+    UsageError,
+    check_rerun_target,
+    fail,
+    git_commit,
+    prepare_output_dir,
+    versions,
+    write_json,
+)
 from terrains import PRESETS
 
 DEFAULT_SOURCES = (POLICIES_DIR / "concrete", POLICIES_DIR / "grass")
@@ -99,8 +107,7 @@ def config_from_args(args: argparse.Namespace) -> AdaptConfig:
         raise UsageError("--temperature must be positive; --explorer-noise and --lfs-multiplier non-negative")
     if len(args.sources) < 1:
         raise UsageError("give at least one source")
-    if args.rerun is not None and args.rerun != "spawn" and not str(args.rerun).endswith(".rrd"):
-        raise UsageError(f"--rerun takes a path ending in .rrd or 'spawn', got {args.rerun!r}")
+    check_rerun_target(args.rerun)
     for source in args.sources:
         if not (source / "model.zip").is_file():
             raise UsageError(f"source {source} has no model.zip (train and export one: see README)")

@@ -20,8 +20,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from offroad_sim.episodes import EpisodeResult, Policy, run_episode, summarise
-from offroad_sim.runinfo import UsageError, fail
-from offroad_sim.viz import MESH_CELL, SPAWN, EpisodeRecorder, record_episode
+from offroad_sim.runinfo import UsageError, check_rerun_target, fail
+from offroad_sim.viz import MESH_CELL, EpisodeRecorder, record_episode
 from terrains import PRESETS
 
 if TYPE_CHECKING:
@@ -39,9 +39,7 @@ def add_run_arguments(parser: argparse.ArgumentParser, episodes: int) -> None:
         f"or '{SCRIPTED}' for the scripted pure-pursuit driver",
     )
     parser.add_argument("--terrain", required=True, help=f"terrain preset: {', '.join(PRESETS)}")
-    parser.add_argument(
-        "--episodes", type=int, default=episodes, help=f"number of episodes (default {episodes})"
-    )
+    parser.add_argument("--episodes", type=int, default=episodes, help=f"number of episodes (default {episodes})")
     parser.add_argument(
         "--seed-offset",
         type=int,
@@ -76,9 +74,7 @@ def check_run_args(args: argparse.Namespace) -> None:
         raise UsageError(f"--friction must lie in (0, 2], got {args.friction}")
     if not args.mesh_cell > 0:
         raise UsageError(f"--mesh-cell must be positive (metres), got {args.mesh_cell}")
-    if args.rerun is not None:
-        if args.rerun != SPAWN and Path(args.rerun).suffix != ".rrd":
-            raise UsageError(f"--rerun takes a path ending in .rrd or '{SPAWN}', got {args.rerun!r}")
+    check_rerun_target(args.rerun)
     policy_path(args.policy)
 
 
@@ -147,8 +143,7 @@ def report(args: argparse.Namespace, results: list[EpisodeResult]) -> dict[str, 
     """The JSON-ready summary of a run: its arguments, `episodes.summarise` and every episode."""
     summary = summarise(results)
     summary = {
-        key: (None if isinstance(value, float) and math.isnan(value) else value)
-        for key, value in summary.items()
+        key: (None if isinstance(value, float) and math.isnan(value) else value) for key, value in summary.items()
     }
     return {
         "policy": args.policy,
@@ -166,24 +161,18 @@ def print_table(data: dict[str, Any]) -> None:
     from rich.table import Table
 
     n, first, results = data["episodes"], data["seed_offset"], data["results"]
-    table = Table(
-        title=f"{data['policy']} on {data['terrain']}, {n} episodes (reset seeds {first}..{first + n - 1})"
-    )
+    table = Table(title=f"{data['policy']} on {data['terrain']}, {n} episodes (reset seeds {first}..{first + n - 1})")
     table.add_column("metric")
     table.add_column("value")
     frictions = sorted({r["friction"] for r in results})
     low, high = data["success_ci95"]
     rows = {
-        "friction": f"{frictions[0]:.2f}"
-        if len(frictions) == 1
-        else f"{frictions[0]:.2f} to {frictions[-1]:.2f}",
+        "friction": f"{frictions[0]:.2f}" if len(frictions) == 1 else f"{frictions[0]:.2f} to {frictions[-1]:.2f}",
         "success rate": f"{data['success_rate']:.2f} ({sum(r['success'] for r in results)}/{n}), "
         f"95% CI [{low:.2f}, {high:.2f}]",
         "|roll| deg": f"{data['roll_mean']:.2f} +- {data['roll_std']:.2f}",
         "|pitch| deg": f"{data['pitch_mean']:.2f} +- {data['pitch_std']:.2f}",
-        "time to goal s": "-"
-        if data["time_mean"] is None
-        else f"{data['time_mean']:.2f} +- {data['time_std']:.2f}",
+        "time to goal s": "-" if data["time_mean"] is None else f"{data['time_mean']:.2f} +- {data['time_std']:.2f}",
         "outcomes": ", ".join(f"{k} {v}" for k, v in sorted(data["outcomes"].items())),
     }
     for metric, value in rows.items():

@@ -28,6 +28,16 @@ def fail(message: str) -> NoReturn:
     raise SystemExit(2)
 
 
+RERUN_SPAWN = "spawn"
+"""The --rerun value that opens a viewer instead of writing a .rrd file."""
+
+
+def check_rerun_target(target: str | None) -> None:
+    """UsageError unless `target` is None, 'spawn' or a path ending in .rrd (the --rerun flag)."""
+    if target is not None and target != RERUN_SPAWN and not str(target).endswith(".rrd"):
+        raise UsageError(f"--rerun takes a path ending in .rrd or '{RERUN_SPAWN}', got {target!r}")
+
+
 def versions() -> dict[str, str]:
     """Installed versions of the packages that change numerics, plus Python."""
     found = {"python": sys.version.split()[0]}

@@ -17,7 +17,15 @@ import dataclasses
 import sys
 from pathlib import Path
 
-from offroad_sim.runinfo import UsageError, fail, git_commit, prepare_output_dir, versions, write_json
+from offroad_sim.runinfo import (
+    UsageError,
+    check_rerun_target,
+    fail,
+    git_commit,
+    prepare_output_dir,
+    versions,
+    write_json,
+)
 from terrains import PRESETS
 
 EVAL_SEED_OFFSET = 10_000
@@ -91,8 +99,7 @@ def check_args(args: argparse.Namespace) -> None:
     for name in ("eval_every", "eval_episodes", "checkpoint_every"):
         if getattr(args, name) <= 0:
             raise UsageError(f"--{name.replace('_', '-')} must be positive")
-    if args.rerun is not None and args.rerun != "spawn" and not str(args.rerun).endswith(".rrd"):
-        raise UsageError(f"--rerun takes a path ending in .rrd or 'spawn', got {args.rerun!r}")
+    check_rerun_target(args.rerun)
     if args.resume is not None:
         if not args.resume.is_file():
             raise UsageError(f"cannot read resume checkpoint {args.resume}: no such file")

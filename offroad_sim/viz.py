@@ -35,13 +35,14 @@ import numpy as np
 
 from offroad_sim import constants as C
 from offroad_sim.episodes import EpisodeResult, Policy, run_episode
+from offroad_sim.runinfo import RERUN_SPAWN
 from terrains.mesh import terrain_mesh
 
 if TYPE_CHECKING:
     from offroad_sim.env import OffroadNavEnv
 
 APPLICATION_ID = "offroad_sim"
-SPAWN = "spawn"
+SPAWN = RERUN_SPAWN
 """The `--rerun` value that opens a viewer instead of naming a file."""
 DEFAULT_RECORDING_DIR = Path("runs") / "rerun"
 """Where `--rerun spawn` saves its recording when no display exists."""
@@ -77,9 +78,7 @@ def rerun_quaternion(wxyz: np.ndarray) -> np.ndarray:
 
 def has_display() -> bool:
     """True when a viewer window can open (an X11 or Wayland display, or macOS / Windows)."""
-    return sys.platform in ("darwin", "win32") or bool(
-        os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
-    )
+    return sys.platform in ("darwin", "win32") or bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
 def default_recording_path(name: str) -> Path:
@@ -218,17 +217,13 @@ class EpisodeRecorder:
             ],
             axis=1,
         )
-        self.rec.log(
-            f"{root}/goal/radius", rr.LineStrips3D([circle], radii=0.015, colors=(40, 200, 80)), static=True
-        )
+        self.rec.log(f"{root}/goal/radius", rr.LineStrips3D([circle], radii=0.015, colors=(40, 200, 80)), static=True)
         self._log_vehicle_body(env, f"{root}/vehicle")
 
         back, up = CHASE_CAMERA
         direction = (goal - start_ground) / max(float(np.linalg.norm(goal - start_ground)), 1e-9)
         eye = start_ground - back * direction + [0.0, 0.0, up]
-        self._views.append(
-            EpisodeView(root, terrain, tuple(eye.tolist()), tuple(((start_ground + goal) / 2).tolist()))
-        )
+        self._views.append(EpisodeView(root, terrain, tuple(eye.tolist()), tuple(((start_ground + goal) / 2).tolist())))
         self._layout_changed()
         self._episode = _Episode(label)
         self._append(env, 0, 0.0)
@@ -292,9 +287,7 @@ class EpisodeRecorder:
         )
 
     # ------------------------------------------------------------------------------------------ adaptation
-    def log_weights(
-        self, names: Sequence[str], weights: Sequence[float] | np.ndarray, iteration: int = 0
-    ) -> None:
+    def log_weights(self, names: Sequence[str], weights: Sequence[float] | np.ndarray, iteration: int = 0) -> None:
         """The similarity weight of each source at adaptation `iteration`: a bar chart (sources in the
         order of `names`), one time series per source and a log line naming them."""
         rr = self._rr
@@ -448,9 +441,7 @@ def default_blueprint(views: Sequence[EpisodeView], metrics: Sequence[str] = (),
             name=v.root.rsplit("/", 1)[1],
             origin="/",
             contents=[f"{v.terrain}/**", f"{v.root}/**"],
-            eye_controls=rrb.EyeControls3D(
-                position=v.eye, look_target=v.target, tracking_entity=f"{v.root}/vehicle"
-            ),
+            eye_controls=rrb.EyeControls3D(position=v.eye, look_target=v.target, tracking_entity=f"{v.root}/vehicle"),
         )
         for v in views
     ]
@@ -465,9 +456,7 @@ def default_blueprint(views: Sequence[EpisodeView], metrics: Sequence[str] = (),
             )
         )
     plots = [rrb.TimeSeriesView(name=title, origin=f"/plots/{name}") for name, title in PLOTS.items()]
-    side = rrb.Vertical(
-        *plots, rrb.TextLogView(name="events", origin="/events"), row_shares=[1] * len(plots) + [1.5]
-    )
+    side = rrb.Vertical(*plots, rrb.TextLogView(name="events", origin="/events"), row_shares=[1] * len(plots) + [1.5])
     main = rrb.Tabs(*tabs, name="episodes") if tabs else rrb.Spatial3DView(origin="/")
     return rrb.Blueprint(
         rrb.Horizontal(main, side, column_shares=[3, 2]),

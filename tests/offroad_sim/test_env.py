@@ -193,3 +193,12 @@ def test_no_physics_warnings_under_random_driving():
             if terminated or truncated:
                 env.reset()
         assert env.data.warning.number.sum() == 0, (terrain, env.data.warning.number)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("terrain", PRESETS)
+def test_no_physics_warnings_in_100k_random_steps(terrain):
+    from benchmarks.physics_stability import stress
+
+    report = stress(terrain, 100_000, seed=0)
+    assert report["diverged"] == 0 and sum(report["warnings"].values()) == 0, report
