@@ -17,6 +17,9 @@ of its arguments.
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
+import json
 import zlib
 from dataclasses import dataclass
 
@@ -68,6 +71,18 @@ class FootprintDataset:
         """Read a dataset written by `save`."""
         with np.load(path) as f:
             return cls(f["patches"], f["labels"], f["seeds"], tuple(str(k) for k in f["kinds"]))
+
+
+def generator_fingerprint(kinds: tuple[str, ...] = KINDS, layout: FootprintLayout = FOOTPRINT) -> str:
+    """Short hex digest of everything that shapes a dataset besides seeds and poses: each kind's generator
+    parameters (`TerrainSpec(kind).geometry_key()` at seed 0 covers map size, cell size, height_scale and the
+    resolved defaults) and the footprint layout. Part of the dataset cache key, so a change of the terrain
+    generator (e.g. hill_std 0.15 -> 0.2) never reuses stale cached patches."""
+    fields = {
+        "specs": {k: TerrainSpec(kind=k, seed=0).geometry_key() for k in kinds},
+        "layout": dataclasses.asdict(layout),
+    }
+    return hashlib.sha256(json.dumps(fields, sort_keys=True, default=str).encode()).hexdigest()[:12]
 
 
 def split_seeds(split: str, n_seeds: int) -> range:

@@ -12,9 +12,10 @@ import numpy as np
 from offroad_sim import constants as C
 from offroad_sim import rewards
 from offroad_sim.config import OffroadNavConfig
-from offroad_sim.encoder import CODE_DIM, BlockStatsEncoder, TerrainEncoder
+from offroad_sim.encoder import CODE_DIM, TerrainEncoder
 from offroad_sim.footprint import HeightmapSampler
 from offroad_sim.scene import build_model, set_terrain
+from offroad_sim.swae import load_shipped_encoder
 from offroad_sim.vehicle import Vehicle
 from terrains import HeightmapCache, TerrainPreset, TerrainSpec, generate, get_preset
 
@@ -56,7 +57,7 @@ class OffroadNavEnv(gym.Env):
     ## Observation Space
     `Box(float32, (18,))`, see `observation_structure`:
     obs[0:16] terrain code in [-1, 1] of the 32 x 32 footprint (0.1 m spacing, 0.8 m behind to 2.3 m
-    ahead, heading-aligned; see offroad_sim.footprint) from the terrain encoder; obs[16] heading error / pi
+    ahead, heading-aligned; see offroad_sim.footprint) from the terrain encoder (the shipped SWAE); obs[16] heading error / pi
     in [-1, 1] (angle from the car's heading to the goal direction, positive = goal on the left);
     obs[17] forward speed / v_max, clipped to [-2, 2].
 
@@ -80,7 +81,7 @@ class OffroadNavEnv(gym.Env):
     ## Arguments
     terrain: preset name ("concrete", "grass", "rock") or a full TerrainSpec (fixed geometry).
     friction: overrides the friction of every episode (dimensionless, in (0, 2]).
-    config: OffroadNavConfig. encoder: TerrainEncoder (default BlockStatsEncoder).
+    config: OffroadNavConfig. encoder: TerrainEncoder (default: the shipped SWAE, policies/swae/).
     terrain_cache_dir: optional folder for an on-disk heightmap cache.
     """
 
@@ -106,7 +107,7 @@ class OffroadNavEnv(gym.Env):
             layout = layout.replace(friction=float(friction))  # validates the range
         self._fixed_spec = terrain if isinstance(terrain, TerrainSpec) else None
         self.friction_override = friction
-        self.encoder = encoder or BlockStatsEncoder()
+        self.encoder = encoder or load_shipped_encoder()
         self._cache = HeightmapCache(terrain_cache_dir) if terrain_cache_dir else None
 
         self.model = build_model(layout, np.zeros(layout.shape, dtype=np.float32))

@@ -1,24 +1,34 @@
 """Sliced-Wasserstein Autoencoder (Kolouri et al. 2018) terrain encoder: footprint patch -> 16-d code.
 
-The model (see docs/swae.md for the reasoning behind every choice):
+A PCA-initialised residual SWAE (see docs/swae.md for the reasoning behind every choice):
 
 * Input: a (32, 32) footprint patch (`offroad_sim.footprint.FOOTPRINT`) of relative elevations in metres,
-  divided by the fixed `INPUT_SCALE` = 0.25 m (patches span roughly -0.5..+0.5 m, so inputs are O(1)).
-* Encoder: three 4x4 stride-2 convolutions (1 -> 8 -> 16 -> 32 channels, padding 1, ReLU; 32 -> 16 -> 8 -> 4
-  pixels), flatten (512), one linear layer to 16, then tanh. The tanh output *is* the terrain code: no
-  other layer sits between the trained encoder and the observation.
-* Prior: uniform on [-1, 1]^16. The SW term pulls the distribution of codes toward it, so codes fill the
-  env's [-1, 1] range evenly, and tanh guarantees the range for any input.
-* Decoder (training and evaluation only): linear 16 -> 256 -> 512 (ReLU), reshape 32 x 4 x 4, three 4x4
-  stride-2 transposed convolutions (32 -> 32 -> 16 -> 8, ReLU) and a 3x3 convolution to one channel.
-* Loss: mean squared reconstruction error (+ `l1_weight` x mean absolute error), in `INPUT_SCALE` units,
-  plus `lam` x SW_2^2(codes, prior samples) over `n_projections` random unit directions, each 1-D problem
-  solved exactly by sorting both projected sets.
+  divided by the fixed `input_scale` = 0.25 m, so inputs are O(1).
+* PCA part (fit on the training patches by `train_swae`, stored in the weights as frozen buffers): mean
+  mu (1024), the 16 leading components V (16 x 1024) and the standard deviation s_k of each coefficient.
+* Encoder: z = tanh(a * V (x - mu) / s + r(x) + W_t t(x)). `a` is a trained per-dimension gain initialised to 0.851
+  (tanh(0.851 u) ~ 2 Phi(u) - 1, so standard-normal PCA coefficients map to roughly uniform codes, the
+  prior); r(x) is a small convolutional residual: conv 4x4 stride 4 (1 -> 16, 32x32 -> 8x8) ReLU, conv 2x2
+  stride 2 (16 -> 32, 8x8 -> 4x4) ReLU, flatten (512), linear 512 -> 16 initialised to zero. The tanh
+  output *is* the terrain code: no other layer sits between the trained encoder and the observation.
+  t(x) are 4 fixed, parameter-free quadrant texture features (`texture_features`), W_t (16 x 4) is trained and
+  initialised to zero.
+* Decoder (training and evaluation only): x_hat = mu + V^T (s * atanh(clip(z)) / a) + h(z), h an MLP
+  16 -> 256 -> 256 -> 1024 (ReLU) whose last layer is initialised to zero.
+  At initialisation decode(encode(x)) is therefore exactly the PCA-16 reconstruction (up to the clip at
+  |z| <= 1 - code_clip), so training starts from PCA's error and every improvement is measured from it.
+* Prior: uniform on [-1, 1]^16.
+* Loss: mean squared reconstruction error (optionally kind-balanced, see `train_swae`; + `l1_weight` x mean
+  absolute error), in `input_scale` units, plus `lam` x SW_2^2(codes, prior samples) over `n_projections`
+  random unit directions (each 1-D problem solved exactly by sorting both projected sets), plus
+  `roughness_weight` x the error of a training-only head that predicts the patch's block roughness
+  (`roughness_target`) from the code.
 
-Inference in the env uses `SWAEEncoder`, a pure-numpy re-implementation of the encoder (im2col convolutions
-on float32 weights) that matches the torch encoder to ~1e-6 and costs tens of microseconds per patch. It
-does not import torch. Weights live in one .npz file (`save_weights` / `load_weights`), loaded with
-`allow_pickle=False`; the shipped file is `policies/swae/swae.npz` (`load_shipped_encoder`).
+Inference in the env uses `SWAEEncoder`, a pure-numpy re-implementation of the encoder (stride == kernel
+convolutions as reshape/transpose + one matmul each, float32, scale/gain/mean folded into the weights) that
+matches the torch encoder to ~1e-5 and costs a few tens of microseconds per patch. It does not import torch.
+Weights live in one .npz file (`save_weights` / `load_weights`), loaded with `allow_pickle=False`; the
+shipped file is `policies/swae/swae.npz` (`load_shipped_encoder`).
 """
 
 from __future__ import annotations
@@ -32,7 +42,6 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from numpy.lib.stride_tricks import as_strided
 
 from offroad_sim.encoder import CODE_DIM
 from offroad_sim.footprint import FOOTPRINT, FootprintLayout
@@ -46,8 +55,12 @@ SHIPPED_DIR = Path(__file__).resolve().parent.parent / "policies" / "swae"
 SHIPPED_WEIGHTS = SHIPPED_DIR / "swae.npz"
 """The weights the env loads by default."""
 
-FORMAT_VERSION = 1
-"""Version of the .npz weight layout written by `save_weights`."""
+FORMAT_VERSION = 2
+"""Version of the .npz weight layout written by `save_weights` (2: PCA-initialised residual SWAE)."""
+
+GAIN_INIT = 0.851
+"""Initial per-dimension gain a: tanh(0.851 u) approximates 2 Phi(u) - 1 (max error ~0.01 on u ~ N(0, 1)),
+so whitened PCA coefficients become roughly U[-1, 1] codes, the prior."""
 
 
 class SWAEWeightsError(OSError):
@@ -60,39 +73,98 @@ class SWAEConfig:
 
     Attributes:
         rows, cols: patch size (must match the footprint layout; divisible by 8).
-        channels: output channels of the three stride-2 encoder convolutions.
-        decoder_hidden: width of the decoder's first linear layer.
-        latent_dim: code length (the env needs CODE_DIM = 16).
+        res_channels: output channels of the residual branch's two convolutions (4x4/4, then 2x2/2).
+        decoder_hidden: width of the two hidden layers of the decoder's residual MLP h.
+        roughness_blocks: the training-only roughness head predicts blocks x blocks roughness values.
+        latent_dim: code length (the env needs CODE_DIM = 16); also the number of PCA components.
         input_scale: metres of relative elevation that map to 1.0 at the network input.
+        code_clip: the decoder inverts tanh on clip(z, -1 + code_clip, 1 - code_clip).
+        texture_features: feed the 4 fixed quadrant texture features (`texture_features`) to the residual
+            branch through their own zero-initialised linear layer.
         prior: latent prior; only "uniform" (U[-1, 1]^latent_dim) is implemented.
     """
 
     rows: int = FOOTPRINT.rows
     cols: int = FOOTPRINT.cols
-    channels: tuple[int, int, int] = (8, 16, 32)
+    res_channels: tuple[int, int] = (16, 32)
     decoder_hidden: int = 256
+    roughness_blocks: int = 2
     latent_dim: int = CODE_DIM
     input_scale: float = 0.25
+    code_clip: float = 1e-6
+    texture_features: bool = True
     prior: str = "uniform"
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "channels", tuple(int(c) for c in self.channels))
+        object.__setattr__(self, "res_channels", tuple(int(c) for c in self.res_channels))
         if self.rows % 8 or self.cols % 8 or self.rows < 8 or self.cols < 8:
             raise ValueError(f"patch {self.rows} x {self.cols} must be a positive multiple of 8 on each side")
-        if len(self.channels) != 3 or min(self.channels) < 1:
-            raise ValueError(f"channels must be three positive ints, got {self.channels}")
+        if len(self.res_channels) != 2 or min(self.res_channels) < 1:
+            raise ValueError(f"res_channels must be two positive ints, got {self.res_channels}")
         if self.prior != "uniform":
             raise ValueError(f"unknown prior {self.prior!r}; only 'uniform' (U[-1,1]^d) is implemented")
         if not self.input_scale > 0 or self.latent_dim < 1 or self.decoder_hidden < 1:
             raise ValueError("input_scale, latent_dim and decoder_hidden must be positive")
+        if not 0 < self.code_clip < 0.5:
+            raise ValueError(f"code_clip must lie in (0, 0.5), got {self.code_clip}")
+        if self.latent_dim > self.rows * self.cols:
+            raise ValueError("latent_dim cannot exceed the number of patch samples (PCA components)")
 
     @property
-    def bottleneck(self) -> tuple[int, int, int]:
-        """(channels, rows, cols) of the last encoder feature map."""
-        return self.channels[2], self.rows // 8, self.cols // 8
+    def pixels(self) -> int:
+        return self.rows * self.cols
+
+    @property
+    def residual_features(self) -> int:
+        """Inputs of the residual branch's linear layer: c2 x (rows / 8) x (cols / 8)."""
+        return self.res_channels[1] * (self.rows // 8) * (self.cols // 8)
 
     def to_dict(self) -> dict[str, Any]:
-        return {**dataclasses.asdict(self), "channels": list(self.channels)}
+        return {**dataclasses.asdict(self), "res_channels": list(self.res_channels)}
+
+
+TEXTURE_EPS = 1e-6
+"""Added to the mean squared de-planed residual (input_scale units) before the log in `texture_features`."""
+
+
+@functools.cache
+def _deplane_projector() -> np.ndarray:
+    """(16, 16) float64 projector removing the best-fit plane a + b i + c j from a 4 x 4 block (row-major)."""
+    i, j = np.meshgrid(np.arange(4.0), np.arange(4.0), indexing="ij")
+    basis = np.stack([np.ones(16), i.ravel() - 1.5, j.ravel() - 1.5], axis=1)
+    return np.eye(16) - basis @ np.linalg.pinv(basis)
+
+
+def texture_features(patches: np.ndarray, input_scale: float = 0.25) -> np.ndarray:
+    """Fixed texture features of (N, rows, cols) patches in metres: (N, 4) float32.
+
+    Each 4 x 4 block of the patch (the residual branch's first convolution sees the same blocks) minus its
+    best-fit plane; the mean square of these residuals (input_scale units) over each quadrant (2 x 2,
+    forward-major) gives f = 0.25 ln(ms + TEXTURE_EPS) + 2: about -1.5 on smooth concrete, +0.5 on grass
+    bumps, higher on rocks. Parameter-free; the numpy encoder computes it from its block matrix directly.
+    """
+    x = np.asarray(patches, dtype=np.float32)
+    n, rows, cols = x.shape
+    blocks = x.reshape(n, rows // 4, 4, cols // 4, 4).transpose(0, 1, 3, 2, 4).reshape(-1, 16)
+    return _texture_from_blocks(blocks, n, rows, cols, np.float32(1.0 / input_scale ** 2), _projector32())
+
+
+@functools.cache
+def _projector32() -> np.ndarray:
+    return np.ascontiguousarray(_deplane_projector(), dtype=np.float32)
+
+
+def _texture_from_blocks(blocks: np.ndarray, n: int, rows: int, cols: int, inv_scale2: np.float32,
+                         projector: np.ndarray) -> np.ndarray:
+    r = blocks @ projector
+    r *= r
+    ms = r.reshape(n, 2, rows // 8, 2, (cols // 8) * 16).sum(axis=(2, 4)).reshape(n, 4)
+    ms *= inv_scale2 / np.float32(rows * cols / 4)
+    ms += np.float32(TEXTURE_EPS)
+    out = np.log(ms, out=ms)
+    out *= np.float32(0.25)
+    out += np.float32(2.0)
+    return out
 
 
 # ------------------------------------------------------------------------------------------ torch model
@@ -103,39 +175,79 @@ def _net_class() -> type:
     from torch import nn
 
     class SWAENet(nn.Module):
-        """Encoder + decoder; `encode` gives codes in (-1, 1), `decode` patches in INPUT_SCALE units."""
+        """Encoder + decoder; `encode` gives codes in (-1, 1), `decode` patches in input_scale units."""
 
         def __init__(self, config: SWAEConfig) -> None:
             super().__init__()
             self.config = config
-            c1, c2, c3 = config.channels
-            self.encoder = nn.Sequential(
-                nn.Conv2d(1, c1, 4, stride=2, padding=1), nn.ReLU(),
-                nn.Conv2d(c1, c2, 4, stride=2, padding=1), nn.ReLU(),
-                nn.Conv2d(c2, c3, 4, stride=2, padding=1), nn.ReLU(),
+            c1, c2 = config.res_channels
+            d, p = config.latent_dim, config.pixels
+            # PCA part (frozen buffers; `set_pca` fills them from training data). Placeholder until then:
+            # zero mean, the first d pixel axes as components, unit std.
+            self.register_buffer("pca_mean", torch.zeros(p))
+            self.register_buffer("pca_components", torch.eye(d, p))
+            self.register_buffer("pca_std", torch.ones(d))
+            self.gain = nn.Parameter(torch.full((d,), GAIN_INIT))
+            # Residual branch r(x): stride == kernel convolutions (cheap in numpy), zero-initialised output.
+            self.res_conv = nn.Sequential(
+                nn.Conv2d(1, c1, 4, stride=4), nn.ReLU(),
+                nn.Conv2d(c1, c2, 2, stride=2), nn.ReLU(),
                 nn.Flatten(),
-                nn.Linear(c3 * (config.rows // 8) * (config.cols // 8), config.latent_dim),
-                nn.Tanh(),
             )
-            self.decoder_fc = nn.Sequential(
-                nn.Linear(config.latent_dim, config.decoder_hidden), nn.ReLU(),
-                nn.Linear(config.decoder_hidden, c3 * (config.rows // 8) * (config.cols // 8)), nn.ReLU(),
+            self.res_fc = nn.Linear(config.residual_features, d)
+            nn.init.zeros_(self.res_fc.weight)
+            nn.init.zeros_(self.res_fc.bias)
+            if config.texture_features:
+                self.res_texture = nn.Linear(4, d, bias=False)
+                nn.init.zeros_(self.res_texture.weight)
+                self.register_buffer("deplane", torch.from_numpy(_deplane_projector().astype(np.float32)),
+                                     persistent=False)
+            # Decoder residual h(z), zero-initialised output.
+            hdn = config.decoder_hidden
+            self.decoder_mlp = nn.Sequential(
+                nn.Linear(d, hdn), nn.ReLU(), nn.Linear(hdn, hdn), nn.ReLU(), nn.Linear(hdn, p),
             )
-            self.decoder_conv = nn.Sequential(
-                nn.ConvTranspose2d(c3, c3, 4, stride=2, padding=1), nn.ReLU(),
-                nn.ConvTranspose2d(c3, c2, 4, stride=2, padding=1), nn.ReLU(),
-                nn.ConvTranspose2d(c2, c1, 4, stride=2, padding=1), nn.ReLU(),
-                nn.Conv2d(c1, 1, 3, padding=1),
+            nn.init.zeros_(self.decoder_mlp[4].weight)
+            nn.init.zeros_(self.decoder_mlp[4].bias)
+            # Auxiliary head (training only): the patch's block roughness map (`roughness_target`) from the code.
+            self.roughness_head = nn.Sequential(
+                nn.Linear(d, 64), nn.ReLU(), nn.Linear(64, config.roughness_blocks ** 2),
             )
+
+        def set_pca(self, mean: np.ndarray, components: np.ndarray, std: np.ndarray) -> None:
+            """Install a PCA fit (scaled units): mean (pixels,), components (d, pixels), coefficient std (d,)."""
+            with torch.no_grad():
+                self.pca_mean.copy_(torch.as_tensor(np.asarray(mean, dtype=np.float32)))
+                self.pca_components.copy_(torch.as_tensor(np.asarray(components, dtype=np.float32)))
+                self.pca_std.copy_(torch.as_tensor(np.asarray(std, dtype=np.float32)))
+
+        def pre_activation(self, x: torch.Tensor) -> torch.Tensor:
+            """a * V (x - mu) / s + r(x) for (N, rows, cols) scaled patches."""
+            u = (x.flatten(1) - self.pca_mean) @ self.pca_components.T
+            out = self.gain * u / self.pca_std + self.res_fc(self.res_conv(x[:, None]))
+            if self.config.texture_features:
+                out = out + self.res_texture(self.texture(x))
+            return out
+
+        def texture(self, x: torch.Tensor) -> torch.Tensor:
+            """`texture_features` of (N, rows, cols) scaled patches (torch)."""
+            n, rows, cols = x.shape
+            blocks = x.reshape(n, rows // 4, 4, cols // 4, 4).permute(0, 1, 3, 2, 4).reshape(n, -1, 16)
+            r = (blocks @ self.deplane).square().reshape(n, 2, rows // 8, 2, (cols // 8) * 16)
+            ms = r.sum(dim=(2, 4)).reshape(n, 4) / (rows * cols / 4)
+            return 0.25 * torch.log(ms + TEXTURE_EPS) + 2.0
 
         def encode(self, x: torch.Tensor) -> torch.Tensor:
             """(N, rows, cols) scaled patches -> (N, latent_dim) codes."""
-            return self.encoder(x[:, None])
+            return torch.tanh(self.pre_activation(x))
 
         def decode(self, z: torch.Tensor) -> torch.Tensor:
             """(N, latent_dim) codes -> (N, rows, cols) scaled patches."""
-            h = self.decoder_fc(z).view(len(z), *self.config.bottleneck)
-            return self.decoder_conv(h)[:, 0]
+            c = self.config
+            eps = c.code_clip
+            coeff = self.pca_std * torch.atanh(z.clamp(-1 + eps, 1 - eps)) / self.gain
+            flat = self.pca_mean + coeff @ self.pca_components + self.decoder_mlp(z)
+            return flat.view(len(z), c.rows, c.cols)
 
         def forward(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
             z = self.encode(x)
@@ -144,13 +256,29 @@ def _net_class() -> type:
     return SWAENet
 
 
-def build_net(config: SWAEConfig | None = None, seed: int = 0) -> Any:
-    """A freshly initialised torch SWAE (initialisation seeded by `seed`)."""
+def pca_coefficient_fit(scaled_patches: np.ndarray, n_components: int) -> tuple[np.ndarray, ...]:
+    """(mean, components, coefficient std) of PCA on (N, rows, cols) scaled patches (float64 fit)."""
+    mean, comp = pca_fit(scaled_patches, n_components)
+    coeff = (scaled_patches.reshape(len(scaled_patches), -1).astype(np.float64) - mean) @ comp.T
+    return mean, comp, np.maximum(coeff.std(axis=0), 1e-6)
+
+
+def build_net(config: SWAEConfig | None = None, seed: int = 0, patches: np.ndarray | None = None) -> Any:
+    """A freshly initialised torch SWAE (initialisation seeded by `seed`).
+
+    With `patches` (N, rows, cols) in metres, the PCA part is fit on them (as `train_swae` does); without,
+    it holds a placeholder (zero mean, first pixel axes, unit std), e.g. for tests.
+    """
     import torch
 
+    config = config or SWAEConfig()
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(seed)
-        return _net_class()(config or SWAEConfig())
+        net = _net_class()(config)
+    if patches is not None:
+        net.set_pca(*pca_coefficient_fit(np.asarray(patches, dtype=np.float32) / config.input_scale,
+                                         config.latent_dim))
+    return net
 
 
 def sample_prior(n: int, dim: int, generator: torch.Generator | None = None) -> torch.Tensor:
@@ -181,18 +309,52 @@ def sliced_wasserstein(z: torch.Tensor, prior: torch.Tensor, directions: torch.T
     return ((pz - pp) ** 2).mean()
 
 
+def roughness_target(patches: np.ndarray, blocks: int = 2) -> np.ndarray:
+    """Block roughness map of (N, rows, cols) patches in metres: (N, blocks * blocks) float32.
+
+    The 5-point Laplacian of the patch (interior samples, metres per sample^2) is cut into blocks x blocks
+    tiles (forward-major); each entry is ln(RMS Laplacian of the tile + 1e-4 m) + 5, i.e. O(1) numbers that
+    tell smooth (concrete ~ -1), bumpy (grass ~ +0.4) and rocky (~ +1) ground apart.
+    """
+    p = np.asarray(patches, dtype=np.float64)
+    lap = 4 * p[:, 1:-1, 1:-1] - p[:, :-2, 1:-1] - p[:, 2:, 1:-1] - p[:, 1:-1, :-2] - p[:, 1:-1, 2:]
+    n, h, w = lap.shape
+    th, tw = h // blocks, w // blocks
+    tiles = lap[:, :th * blocks, :tw * blocks].reshape(n, blocks, th, blocks, tw)
+    rms = np.sqrt((tiles**2).mean(axis=(2, 4))).reshape(n, -1)
+    return (np.log(rms + 1e-4) + 5.0).astype(np.float32)
+
+
 def swae_loss(
     net: Any, x: torch.Tensor, lam: float, n_projections: int, l1_weight: float = 0.0,
-    generator: torch.Generator | None = None,
+    generator: torch.Generator | None = None, roughness: torch.Tensor | None = None,
+    roughness_weight: float = 0.0, sample_weights: torch.Tensor | None = None,
 ) -> tuple[torch.Tensor, dict[str, float]]:
-    """Total SWAE loss on a batch of scaled patches and its terms (floats, for logging)."""
+    """Total SWAE loss on a batch of scaled patches and its terms (floats, for logging).
+
+    total = wMSE(recon, x) + l1_weight * L1(recon, x) + lam * SW_2^2(codes, prior)
+            + roughness_weight * MSE(roughness_head(codes), roughness)   (last term only if given)
+
+    wMSE is the plain MSE, or with `sample_weights` (N,) the mean over patches of weight x patch MSE
+    (reported as "wmse"; "mse" stays the plain MSE).
+    """
     z, recon = net(x)
-    mse = ((recon - x) ** 2).mean()
+    per_patch = ((recon - x) ** 2).flatten(1).mean(dim=1)
+    mse = per_patch.mean()
+    wmse = mse if sample_weights is None else (sample_weights * per_patch).mean()
     l1 = (recon - x).abs().mean()
     prior = sample_prior(len(z), z.shape[1], generator)
     sw = sliced_wasserstein(z, prior, random_directions(n_projections, z.shape[1], generator))
-    total = mse + l1_weight * l1 + lam * sw
-    return total, {"loss": float(total), "mse": float(mse), "l1": float(l1), "sw": float(sw)}
+    total = wmse + l1_weight * l1 + lam * sw
+    terms = {"mse": mse.item(), "l1": l1.item(), "sw": sw.item()}
+    if sample_weights is not None:
+        terms["wmse"] = wmse.item()
+    if roughness is not None and roughness_weight > 0:
+        rough = ((net.roughness_head(z) - roughness) ** 2).mean()
+        total = total + roughness_weight * rough
+        terms["roughness"] = rough.item()
+    terms["loss"] = total.item()
+    return total, terms
 
 
 def reconstruct(net: Any, patches: np.ndarray, batch: int = 2048) -> tuple[np.ndarray, np.ndarray]:
@@ -209,6 +371,90 @@ def reconstruct(net: Any, patches: np.ndarray, batch: int = 2048) -> tuple[np.nd
             codes.append(z.numpy())
             recons.append(r.numpy() * scale)
     return np.concatenate(codes), np.concatenate(recons)
+
+
+def train_swae(
+    patches: np.ndarray,
+    config: SWAEConfig | None = None,
+    epochs: int = 20,
+    batch_size: int = 256,
+    lr: float = 1e-3,
+    lam: float = 0.1,
+    n_projections: int = 64,
+    l1_weight: float = 0.0,
+    roughness_weight: float = 0.0,
+    seed: int = 0,
+    progress: bool = False,
+    callback: Any = None,
+    labels: np.ndarray | None = None,
+) -> tuple[Any, list[dict[str, float]]]:
+    """Train a SWAE on (N, rows, cols) patches in metres; returns (net in eval mode, per-epoch mean terms).
+
+    The PCA part is fit on `patches` first (frozen afterwards); the gain, the residual branches and the
+    roughness head are trained with Adam and a cosine learning-rate decay to 5% of `lr`. Every random draw
+    (initialisation, shuffling, prior samples, projection directions) comes from generators seeded by
+    `seed`, so a run is reproducible on the same machine and library versions. `callback(epoch, terms, net)`
+    runs after each epoch (net in eval mode; it is put back in training mode afterwards); if it returns a
+    dict, that dict is merged into the epoch's history entry.
+
+    `labels` (N,) ints (terrain kind of each patch), if given, turn on the kind-balanced reconstruction
+    loss: each patch's MSE is weighted by 1 / (PCA-16 training MSE of its kind), normalised to mean 1, i.e.
+    the loss is the sum over kinds of each kind's error *relative to PCA-16*. Without it the rock kind
+    (about 9x the PCA error of concrete) dominates the gradient and the smooth kinds are traded away.
+    Labels are used by the loss only; the encoder never sees them.
+    """
+    import torch
+
+    config = config or SWAEConfig()
+    net = build_net(config, seed, patches)
+    data = torch.from_numpy(np.ascontiguousarray(patches, dtype=np.float32)) / config.input_scale
+    rough_all = torch.from_numpy(roughness_target(patches, config.roughness_blocks)) if roughness_weight > 0 else None
+    weights_all = None
+    if labels is not None:
+        labels = np.asarray(labels)
+        with torch.no_grad():
+            _, recon0 = net(data)  # at initialisation: the PCA-16 reconstruction
+            err0 = ((recon0 - data) ** 2).flatten(1).mean(dim=1).numpy()
+        per_kind = {int(k): float(err0[labels == k].mean()) for k in np.unique(labels)}
+        w = np.array([1.0 / per_kind[int(k)] for k in labels])
+        weights_all = torch.from_numpy((w / w.mean()).astype(np.float32))
+    gen = torch.Generator().manual_seed(seed + 1)
+    opt = torch.optim.Adam([p for p in net.parameters() if p.requires_grad], lr=lr)
+    steps_per_epoch = max(1, len(data) // batch_size)
+    sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=epochs * steps_per_epoch, eta_min=0.05 * lr)
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=epochs * steps_per_epoch, desc="train SWAE", unit="batch")
+    history: list[dict[str, float]] = []
+    for epoch in range(epochs):
+        net.train()
+        order = torch.randperm(len(data), generator=gen)
+        sums: dict[str, float] = {}
+        for step in range(steps_per_epoch):
+            idx = order[step * batch_size:(step + 1) * batch_size]
+            rough = rough_all[idx] if rough_all is not None else None
+            sw_ = weights_all[idx] if weights_all is not None else None
+            loss, terms = swae_loss(net, data[idx], lam, n_projections, l1_weight, gen, rough, roughness_weight, sw_)
+            opt.zero_grad(set_to_none=True)
+            loss.backward()
+            opt.step()
+            sched.step()
+            for k, v in terms.items():
+                sums[k] = sums.get(k, 0.0) + v
+            if bar is not None:
+                bar.update()
+                if step % 20 == 0:
+                    bar.set_postfix(epoch=epoch + 1, mse=f"{terms['mse']:.5f}", sw=f"{terms['sw']:.4f}")
+        history.append({"epoch": epoch + 1, **{k: v / steps_per_epoch for k, v in sums.items()}})
+        if callback is not None:
+            extra = callback(epoch + 1, history[-1], net.eval())
+            if isinstance(extra, dict):
+                history[-1].update(extra)
+    if bar is not None:
+        bar.close()
+    return net.eval(), history
 
 
 # ------------------------------------------------------------------------------------------ weight files
@@ -250,20 +496,20 @@ def load_weights(path: str | Path) -> tuple[SWAEConfig, dict[str, np.ndarray], d
 
 @functools.cache
 def _expected_shapes_cached(config: SWAEConfig) -> dict[str, tuple[int, ...]]:
-    c1, c2, c3 = config.channels
-    flat = c3 * (config.rows // 8) * (config.cols // 8)
-    d, hdn = config.latent_dim, config.decoder_hidden
+    c1, c2 = config.res_channels
+    d, hdn, p = config.latent_dim, config.decoder_hidden, config.pixels
     return {
-        "encoder.0.weight": (c1, 1, 4, 4), "encoder.0.bias": (c1,),
-        "encoder.2.weight": (c2, c1, 4, 4), "encoder.2.bias": (c2,),
-        "encoder.4.weight": (c3, c2, 4, 4), "encoder.4.bias": (c3,),
-        "encoder.7.weight": (d, flat), "encoder.7.bias": (d,),
-        "decoder_fc.0.weight": (hdn, d), "decoder_fc.0.bias": (hdn,),
-        "decoder_fc.2.weight": (flat, hdn), "decoder_fc.2.bias": (flat,),
-        "decoder_conv.0.weight": (c3, c3, 4, 4), "decoder_conv.0.bias": (c3,),
-        "decoder_conv.2.weight": (c3, c2, 4, 4), "decoder_conv.2.bias": (c2,),
-        "decoder_conv.4.weight": (c2, c1, 4, 4), "decoder_conv.4.bias": (c1,),
-        "decoder_conv.6.weight": (1, c1, 3, 3), "decoder_conv.6.bias": (1,),
+        "pca_mean": (p,), "pca_components": (d, p), "pca_std": (d,), "gain": (d,),
+        "res_conv.0.weight": (c1, 1, 4, 4), "res_conv.0.bias": (c1,),
+        "res_conv.2.weight": (c2, c1, 2, 2), "res_conv.2.bias": (c2,),
+        "res_fc.weight": (d, config.residual_features), "res_fc.bias": (d,),
+        **({"res_texture.weight": (d, 4)} if config.texture_features else {}),
+        "decoder_mlp.0.weight": (hdn, d), "decoder_mlp.0.bias": (hdn,),
+        "decoder_mlp.2.weight": (hdn, hdn), "decoder_mlp.2.bias": (hdn,),
+        "decoder_mlp.4.weight": (p, hdn), "decoder_mlp.4.bias": (p,),
+        "roughness_head.0.weight": (64, d), "roughness_head.0.bias": (64,),
+        "roughness_head.2.weight": (config.roughness_blocks ** 2, 64),
+        "roughness_head.2.bias": (config.roughness_blocks ** 2,),
     }
 
 
@@ -282,25 +528,16 @@ def load_net(path: str | Path) -> Any:
 
 
 # ------------------------------------------------------------------------------------------ numpy inference
-def _conv4s2(x: np.ndarray, weight: np.ndarray, bias: np.ndarray) -> np.ndarray:
-    """ReLU(conv 4x4, stride 2, zero padding 1) of channels-last (N, H, W, C) x; weight (16*C, C_out)."""
-    n, h, w, c = x.shape
-    padded = np.zeros((n, h + 2, w + 2, c), dtype=np.float32)
-    padded[:, 1:-1, 1:-1] = x
-    sn, sh, sw, sc = padded.strides
-    ho, wo = h // 2, w // 2
-    cols = as_strided(padded, (n, ho, wo, 4, 4, c), (sn, 2 * sh, 2 * sw, sh, sw, sc), writeable=False)
-    out = cols.reshape(n * ho * wo, 16 * c) @ weight
-    out += bias
-    np.maximum(out, 0.0, out=out)
-    return out.reshape(n, ho, wo, -1)
-
-
 class SWAEEncoder:
     """The trained SWAE encoder as a `TerrainEncoder`: numpy only, deterministic, picklable.
 
     `encode(patches)` maps (N, rows, cols) float32 relative elevations (metres) to (N, 16) float32 codes in
     [-1, 1] (tanh output; the training prior is U[-1, 1]^16). Batched: one call encodes all N patches.
+
+    The input scale, PCA mean, components, coefficient std and gain are folded into one (pixels, d) matrix
+    and a bias at load time, and the input scale into the first convolution, so an encode is: one matmul
+    (PCA part), two stride == kernel convolutions as reshape/transpose + matmul + ReLU, one matmul, tanh;
+    about 15 numpy calls (~50 us for one patch on the development machine, 2 shared cores).
 
     Args:
         config: the architecture the weights belong to.
@@ -316,18 +553,44 @@ class SWAEEncoder:
                              f"{layout.rows} x {layout.cols}")
         self.config, self.layout, self.source = config, layout, source
         f32 = functools.partial(np.ascontiguousarray, dtype=np.float32)
-        # Convolutions: torch (C_out, C_in, kh, kw) -> (kh * kw * C_in, C_out), matching the im2col order.
-        self._convs = [
-            (f32(state[f"encoder.{i}.weight"].transpose(2, 3, 1, 0).reshape(-1, state[f"encoder.{i}.weight"].shape[0])),
-             f32(state[f"encoder.{i}.bias"]))
-            for i in (0, 2, 4)
-        ]
-        # Linear: torch flattens (C, H, W); the numpy path holds (H, W, C).
-        c3, h3, w3 = config.bottleneck
-        fc = state["encoder.7.weight"].reshape(config.latent_dim, c3, h3, w3).transpose(0, 2, 3, 1)
-        self._fc_weight = f32(fc.reshape(config.latent_dim, -1).T)
-        self._fc_bias = f32(state["encoder.7.bias"])
-        self._inv_scale = np.float32(1.0 / config.input_scale)
+        f64 = functools.partial(np.asarray, dtype=np.float64)
+        inv_scale = 1.0 / config.input_scale
+        d = config.latent_dim
+        c1, c2 = config.res_channels
+        # PCA part: a * V (x / scale - mu) / s = x @ w_pca + b_pca (folded in float64, stored float32).
+        g = f64(state["gain"]) / f64(state["pca_std"])
+        comp = f64(state["pca_components"])
+        self._w_pca = f32(comp.T * g * inv_scale)
+        b_pca = -(f64(state["pca_mean"]) @ comp.T) * g
+        # conv 4x4/4: torch (c1, 1, 4, 4) -> (16 [kh, kw], c1), input scale folded in.
+        self._w1 = f32(f64(state["res_conv.0.weight"]).reshape(c1, 16).T * inv_scale)
+        self._b1 = f32(state["res_conv.0.bias"])
+        # conv 2x2/2: torch (c2, c1, 2, 2) -> (4 * c1 [kh, kw, c_in], c2).
+        self._w2 = f32(state["res_conv.2.weight"].transpose(2, 3, 1, 0).reshape(4 * c1, c2))
+        self._b2 = f32(state["res_conv.2.bias"])
+        # Linear: torch flattens the (c2, H, W) map; the numpy path holds (H, W, c2).
+        h3, w3 = config.rows // 8, config.cols // 8
+        fc = state["res_fc.weight"].reshape(d, c2, h3, w3).transpose(0, 2, 3, 1).reshape(d, -1)
+        self._w_fc = f32(fc.T)
+        self._bias = f32(b_pca + f64(state["res_fc.bias"]))
+        self._w_tex = self._agg = None
+        if config.texture_features:
+            # texture = 0.25 ln(ms + eps) + 2, ms = squared de-planed blocks summed per quadrant / count:
+            # the quadrant sums (with 1 / (count * scale^2)) are one matmul, the affine map folds into the
+            # linear layer (0.25 W) and the bias (2 W 1).
+            w_tex = f64(state["res_texture.weight"]).T
+            self._w_tex = f32(0.25 * w_tex)
+            self._bias = f32(f64(self._bias) + (2.0 + 0.25 * np.log(TEXTURE_EPS)) * w_tex.sum(axis=0))
+            br, bc = np.meshgrid(np.arange(rows_b := config.rows // 4), np.arange(cols_b := config.cols // 4),
+                                 indexing="ij")
+            quadrant = ((br // (rows_b // 2)) * 2 + bc // (cols_b // 2)).ravel()
+            agg = np.repeat(np.eye(4)[quadrant], 16, axis=0) * inv_scale ** 2 / (config.pixels / 4) / TEXTURE_EPS
+            self._agg = f32(agg)
+            self._projector = _projector32()
+        self._zero = np.float32(0.0)
+        self._ones1 = np.ones((1, 1), dtype=np.float32)
+        blocks_w = [self._w_pca, self._w_fc] + ([self._w_tex] if self._w_tex is not None else []) + [self._bias[None]]
+        self._w_all = f32(np.concatenate(blocks_w, axis=0))
 
     @classmethod
     def from_file(cls, path: str | Path, layout: FootprintLayout = FOOTPRINT) -> SWAEEncoder:
@@ -338,17 +601,39 @@ class SWAEEncoder:
     def encode(self, patches: np.ndarray) -> np.ndarray:
         """(N, rows, cols) patches in metres -> (N, 16) float32 codes in [-1, 1]."""
         x = np.asarray(patches, dtype=np.float32)
-        if x.ndim != 3 or x.shape[1:] != (self.config.rows, self.config.cols):
-            raise ValueError(f"expected (N, {self.config.rows}, {self.config.cols}) patches, got {x.shape}")
-        h = (x * self._inv_scale)[..., None]
-        for weight, bias in self._convs:
-            h = _conv4s2(h, weight, bias)
-        z = h.reshape(len(x), -1) @ self._fc_weight
-        z += self._fc_bias
+        rows, cols = self.config.rows, self.config.cols
+        if x.ndim != 3 or x.shape[1:] != (rows, cols):
+            raise ValueError(f"expected (N, {rows}, {cols}) patches, got {x.shape}")
+        n = len(x)
+        zero = self._zero
+        # 4 x 4 blocks: (N, R/4, 4, C/4, 4) -> (N, R/4, C/4, 4, 4) -> rows of 16 taps, one row per block.
+        blocks = x.reshape(n, rows // 4, 4, cols // 4, 4).transpose(0, 1, 3, 2, 4).reshape(-1, 16)
+        # conv 4x4 stride 4 (input scale folded into the weights), ReLU.
+        h = blocks @ self._w1
+        h += self._b1
+        np.maximum(h, zero, out=h)
+        # conv 2x2 stride 2 on the channels-last (N, R/4, C/4, c1) map, ReLU.
+        c1 = h.shape[1]
+        h = h.reshape(n, rows // 8, 2, cols // 8, 2, c1).transpose(0, 1, 3, 2, 4, 5).reshape(-1, 4 * c1) @ self._w2
+        h += self._b2
+        np.maximum(h, zero, out=h)
+        ones = self._ones1 if n == 1 else np.ones((n, 1), dtype=np.float32)  # the bias is _w_all's last row
+        if self._agg is not None:
+            # Texture: de-planed blocks, squared, summed per quadrant (/ count / scale^2 / eps, in _agg);
+            # ln(ms + eps) = log1p(ms / eps) + ln(eps), the constant and the affine map are in _w_all.
+            r = blocks @ self._projector
+            r *= r
+            ms = r.reshape(n, -1) @ self._agg
+            np.log1p(ms, out=ms)
+            features = (x.reshape(n, -1), h.reshape(n, -1), ms, ones)
+        else:
+            features = (x.reshape(n, -1), h.reshape(n, -1), ones)
+        # PCA part, residual linear layer, texture layer and bias: one matmul on the concatenated features.
+        z = np.concatenate(features, axis=1) @ self._w_all
         return np.tanh(z, out=z)
 
     def __repr__(self) -> str:
-        return f"SWAEEncoder(source={self.source!r}, channels={self.config.channels})"
+        return f"SWAEEncoder(source={self.source!r}, res_channels={self.config.res_channels})"
 
 
 def load_shipped_encoder(layout: FootprintLayout = FOOTPRINT) -> SWAEEncoder:
