@@ -20,13 +20,13 @@ install: $(STAMP)
 test: $(STAMP)
 	$(PY) -m pytest -q
 
-## test-all: include the slow tests too
+## test-all: include the slow tests too (100k-step physics stress per terrain, ~10 min)
 test-all: $(STAMP)
 	$(PY) -m pytest -q -m ""
 
-## demo: the main job (see README)
+## demo: the main job: held-out adaptation of the shipped sources to rock (reduced: 20 evaluation episodes)
 demo: $(STAMP)
-	$(PY) -m offroad_sim.demo
+	$(PY) -m offroad_sim.adapt --target rock --eval-episodes 20 --out runs/demo --force
 
 lint: $(STAMP)
 	$(PY) -m ruff check .

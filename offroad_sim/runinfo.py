@@ -71,7 +71,10 @@ def atomic_write(path: Path, write: Callable[[Path], None]) -> None:
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     os.close(fd)
     tmp_path = Path(tmp)
+    mask = os.umask(0)
+    os.umask(mask)
     try:
+        os.chmod(tmp_path, 0o666 & ~mask)  # mkstemp creates 0600; give the file the usual permissions
         write(tmp_path)
         with open(tmp_path, "rb+") as handle:
             os.fsync(handle.fileno())

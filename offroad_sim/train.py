@@ -138,6 +138,7 @@ def main(argv: list[str] | None = None) -> None:
             force=True,
             train_config=out / "config.json",
             friction=args.friction,
+            progress=not args.no_progress,
         )
 
 
