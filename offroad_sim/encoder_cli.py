@@ -393,7 +393,8 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     print(f"held-out reconstruction MSE (m^2), {report['data']['heldout_patches']} patches")
     print(f"{'kind':10s} {'SWAE':>10s} {'PCA-16':>10s}")
     for k in val.kinds:
-        print(f"{k:10s} {report['reconstruction_mse_m2']['swae'][k]:10.3e} {report['reconstruction_mse_m2']['pca16'][k]:10.3e}")
+        mse = report["reconstruction_mse_m2"]
+        print(f"{k:10s} {mse['swae'][k]:10.3e} {mse['pca16'][k]:10.3e}")
     for name, acc in report["classification_accuracy_heldout"].items():
         print(f"kind accuracy {name}: {acc['overall']:.3f}")
     print(f"encode time: {report['encode_time']}")

@@ -57,8 +57,9 @@ class OffroadNavEnv(gym.Env):
     ## Observation Space
     `Box(float32, (18,))`, see `observation_structure`:
     obs[0:16] terrain code in [-1, 1] of the 32 x 32 footprint (0.1 m spacing, 0.8 m behind to 2.3 m
-    ahead, heading-aligned; see offroad_sim.footprint) from the terrain encoder (the shipped SWAE); obs[16] heading error / pi
-    in [-1, 1] (angle from the car's heading to the goal direction, positive = goal on the left);
+    ahead, heading-aligned; see offroad_sim.footprint) from the terrain encoder (the shipped SWAE);
+    obs[16] heading error / pi in [-1, 1] (angle from the car's heading to the goal direction, positive =
+    goal on the left);
     obs[17] forward speed / v_max, clipped to [-2, 2].
 
     ## Rewards

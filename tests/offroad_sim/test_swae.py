@@ -36,7 +36,8 @@ def patches() -> np.ndarray:
     out = []
     for _ in range(64):
         gx, gy = rng.normal(0, 0.1, 2)
-        dome = rng.uniform(0, 0.3) * np.exp(-((fwd - rng.uniform(-0.5, 2)) ** 2 + (lat - rng.uniform(-1, 1)) ** 2) / 0.1)
+        height, centre_fwd, centre_lat = rng.uniform(0, 0.3), rng.uniform(-0.5, 2), rng.uniform(-1, 1)
+        dome = height * np.exp(-((fwd - centre_fwd) ** 2 + (lat - centre_lat) ** 2) / 0.1)
         out.append(gx * fwd + gy * lat + dome + rng.normal(0, 0.01, fwd.shape))
     return np.asarray(out, dtype=np.float32)
 
