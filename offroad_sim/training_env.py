@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import functools
+import multiprocessing
 import os
+import signal
 
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
@@ -15,6 +17,10 @@ def _make(terrain: str, friction: float | None) -> Monitor:
     import torch
 
     torch.set_num_threads(1)  # one torch thread per worker process
+    if multiprocessing.parent_process() is not None:
+        # A SubprocVecEnv worker: Ctrl-C is for the main process, which saves a checkpoint and then
+        # closes the workers; a worker killed by the same SIGINT would break that shutdown.
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
     return Monitor(OffroadNavEnv(terrain=terrain, friction=friction), info_keywords=("is_success",))
 
 

@@ -96,3 +96,26 @@ def test_smoke_run_resume_and_export(tmp_path):
     obs = np.zeros((1, 18), dtype=np.float32)
     assert source.transition_model.predict(obs, np.zeros((1, 2), np.float32)).shape == (1, 2)
     assert PPO.load(out / "model.zip").predict(obs[0], deterministic=True)[0].shape == (2,)
+
+
+def test_ctrl_c_leaves_a_usable_checkpoint(tmp_path):
+    import os
+    import signal
+    import time
+
+    run = tmp_path / "run"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "offroad_sim.train", "--terrain", "grass", "--n-envs", "2", "--timesteps", "1000000",
+         "--out", str(run), "--no-progress"],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
+    deadline = time.monotonic() + 120
+    log = run / "progress.csv"  # gets a row after each PPO update
+    while not (log.exists() and len(log.read_text().splitlines()) >= 2) and time.monotonic() < deadline:
+        time.sleep(0.5)
+    os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C in a terminal sends: the whole process group
+    output, _ = proc.communicate(timeout=120)
+    assert proc.returncode == 130, output
+    assert "Traceback" not in output and "resume with --resume" in output
+    assert PPO.load(run / "checkpoints" / "latest.zip").num_timesteps >= 2048
