@@ -1,6 +1,6 @@
 """Train a PPO source policy on one terrain preset.
 
-    python -m offroad_sim.train --terrain grass [--timesteps 300000] [--seed 0] [--export policies/grass]
+    python -m offroad_sim.train --terrain grass [--timesteps 200000] [--seed 0] [--export policies/grass]
 
 The run folder (default runs/train-<terrain>-seed<seed>) receives config.json (resolved arguments, PPO
 hyperparameters, env config, versions, git commit), progress.csv (SB3's training log), eval.csv (periodic
@@ -53,7 +53,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="python -m offroad_sim.train", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument("--terrain", required=True, help=f"terrain preset to train on: {', '.join(PRESETS)}")
-    parser.add_argument("--timesteps", type=int, default=300_000, help="total env steps (default 300000)")
+    parser.add_argument("--timesteps", type=int, default=200_000, help="total env steps (default 200000)")
     parser.add_argument("--seed", type=int, default=0, help="seed of PPO and the envs (default 0)")
     parser.add_argument("--n-envs", type=int, default=None, help="parallel env processes (default: one per core)")
     parser.add_argument("--out", type=Path, default=None, help="run folder (default runs/train-<terrain>-seed<seed>)")
