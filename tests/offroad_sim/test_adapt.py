@@ -82,6 +82,8 @@ def test_tiny_end_to_end_run(tiny_sources, tmp_path, capsys):
             "--out",
             str(out),
             "--no-progress",
+            "--rerun",
+            str(tmp_path / "adapt.rrd"),
         ]
     )
     for name in ("config.json", "weights.json", "results.json", "episodes.csv", "summary.md", "curves.png"):
@@ -96,5 +98,9 @@ def test_tiny_end_to_end_run(tiny_sources, tmp_path, capsys):
         layer.out_features for layer in target.policy.mlp_extractor.policy_net if hasattr(layer, "out_features")
     ] == [32, 32]
     assert "| CARoL |" in (out / "summary.md").read_text()
+    from rerun.chunk import RrdReader
+
+    entities = str(RrdReader(tmp_path / "adapt.rrd").store().summary())
+    assert "/adaptation/weights" in entities and "/adaptation/table" in entities
     code, err = _run(capsys, "--sources", *map(str, tiny_sources), "--out", str(out))
     assert code == 2 and "--force" in err

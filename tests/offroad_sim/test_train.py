@@ -55,7 +55,7 @@ def test_smoke_run_resume_and_export(tmp_path):
         "1024",
         "--no-progress",
     ]
-    main([*common, "--timesteps", "2048", "--out", str(run)])
+    main([*common, "--timesteps", "2048", "--out", str(run), "--rerun", str(tmp_path / "train.rrd")])
     for name in (
         "config.json",
         "progress.csv",
@@ -69,6 +69,10 @@ def test_smoke_run_resume_and_export(tmp_path):
     assert config["args"]["seed"] == 0 and "mujoco" in config["versions"] and config["git_commit"]
     assert json.loads((run / "summary.json").read_text())["timesteps"] == 2048
     first_rows = len(list(csv.DictReader(open(run / "eval.csv"))))
+    from rerun.chunk import RrdReader
+
+    entities = str(RrdReader(tmp_path / "train.rrd").store().summary())
+    assert "/adaptation/metrics" in entities and "vehicle" in entities  # eval rows and a recorded episode
 
     main([*common, "--timesteps", "3072", "--resume", str(run / "checkpoints" / "latest.zip")])
     resumed = PPO.load(run / "final_model.zip")
