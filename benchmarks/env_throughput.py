@@ -18,13 +18,16 @@ import time
 import mujoco
 import numpy as np
 
+from offroad_sim.encoder import TerrainEncoder
 from offroad_sim.env import OffroadNavEnv
 from offroad_sim.scene import set_terrain
 from terrains import PRESETS, generate
 
 
-def measure(terrain: str, steps: int, seed: int) -> dict[str, float | int | str]:
-    env = OffroadNavEnv(terrain=terrain)
+def measure(terrain: str, steps: int, seed: int, encoder: TerrainEncoder | None = None) -> dict[str, float | int | str]:
+    """Time `steps` random-action env steps, then replay their physics alone (see the module docstring).
+    `encoder` replaces the env's default terrain encoder."""
+    env = OffroadNavEnv(terrain=terrain, encoder=encoder)
     env.reset(seed=seed)
     env.action_space.seed(seed)
     actions = [env.action_space.sample() for _ in range(steps)]

@@ -1,25 +1,26 @@
-"""Env throughput with the default encoder vs the shipped SWAE encoder, and the SWAE's encode time, as JSON.
+"""Env throughput before/after the SWAE: the BlockStats reduction vs the shipped SWAE encoder, as JSON.
 
     python -m benchmarks.swae_eval [--terrain grass] [--steps 3000] [--repeats 3]
 
-Runs benchmarks.env_throughput.measure (same env, same random actions) alternately with the env's current
-default encoder and with `offroad_sim.swae.load_shipped_encoder()`, `repeats` times each, and reports the
-median ratio env steps/s over physics-limit steps/s of each (alternating keeps machine-load drift fair).
-Also times the single-patch encode of both encoders (median of 5000 calls, microseconds).
+Runs benchmarks.env_throughput.measure (same env, same random actions) alternately with
+`BlockStatsEncoder()` (the pre-SWAE reduction) and with `offroad_sim.swae.load_shipped_encoder()` (the env's
+default), `repeats` times each, and reports the median ratio env steps/s over physics-limit steps/s of each
+(alternating keeps machine-load drift fair). Also times the single-patch encode of both encoders (median of
+5000 calls, microseconds).
 """
 
 from __future__ import annotations
 
 import argparse
-import functools
 import json
 import time
 
 import numpy as np
 
 import benchmarks.env_throughput as throughput
-from offroad_sim.env import OffroadNavEnv
+from offroad_sim.encoder import BlockStatsEncoder
 from offroad_sim.swae import load_shipped_encoder
+from terrains import PRESETS
 
 
 def encode_us(encoder, repeats: int = 5000) -> float:
@@ -36,28 +37,29 @@ def encode_us(encoder, repeats: int = 5000) -> float:
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--terrain", default="grass")
-    parser.add_argument("--steps", type=int, default=3000)
-    parser.add_argument("--repeats", type=int, default=3)
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--terrain", choices=sorted(PRESETS), default="grass", help="terrain preset")
+    parser.add_argument("--steps", type=int, default=3000, help="env steps per measurement (positive)")
+    parser.add_argument("--repeats", type=int, default=3, help="measurements per encoder (positive)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the env and the random actions")
     args = parser.parse_args(argv)
-    swae = load_shipped_encoder()
-    default = OffroadNavEnv(terrain=args.terrain).encoder
-    results: dict[str, list[dict]] = {"default": [], "swae": []}
+    if args.steps <= 0 or args.repeats <= 0:
+        parser.error("--steps and --repeats must be positive")
+    encoders = {"block_stats": BlockStatsEncoder(), "swae": load_shipped_encoder()}
+    results: dict[str, list[dict]] = {name: [] for name in encoders}
     for _ in range(args.repeats):
-        for name, encoder in (("default", None), ("swae", swae)):
-            throughput.OffroadNavEnv = (functools.partial(OffroadNavEnv, encoder=encoder) if encoder is not None
-                                        else OffroadNavEnv)
-            results[name].append(throughput.measure(args.terrain, args.steps, args.seed))
-    throughput.OffroadNavEnv = OffroadNavEnv
+        for name, encoder in encoders.items():
+            results[name].append(throughput.measure(args.terrain, args.steps, args.seed, encoder))
     out = {
-        name: {"encoder": runs[0]["encoder"], "ratio_median": float(np.median([r["ratio"] for r in runs])),
-               "ratios": [r["ratio"] for r in runs],
-               "env_steps_per_s": [r["env_steps_per_s"] for r in runs],
-               "physics_limit_steps_per_s": [r["physics_limit_steps_per_s"] for r in runs]}
+        name: {
+            "encoder": runs[0]["encoder"],
+            "ratio_median": float(np.median([r["ratio"] for r in runs])),
+            "ratios": [r["ratio"] for r in runs],
+            "env_steps_per_s": [r["env_steps_per_s"] for r in runs],
+            "physics_limit_steps_per_s": [r["physics_limit_steps_per_s"] for r in runs],
+        }
         for name, runs in results.items()
     }
-    out["encode_single_patch_median_us"] = {"default": encode_us(default), "swae": encode_us(swae)}
+    out["encode_single_patch_median_us"] = {name: encode_us(encoder) for name, encoder in encoders.items()}
     out.update(terrain=args.terrain, steps=args.steps, repeats=args.repeats)
     print(json.dumps(out))
 
