@@ -26,7 +26,7 @@ from carol import Source, adapt_policy, prediction_errors, similarity_weights, u
 from offroad_sim.context_data import collect_episodes, noisy
 from offroad_sim.driver import ScriptedDriver
 from offroad_sim.env import OffroadNavEnv
-from offroad_sim.episodes import EpisodeResult, run_episode, summarise
+from offroad_sim.episodes import EpisodeResult, deterministic_policy, run_episode, summarise
 
 CONTEXT_SEEDS, ADAPT_SEEDS, EVAL_SEEDS = 300_000, 400_000, 500_000
 
@@ -97,7 +97,7 @@ def explorer_policy(cfg: AdaptConfig, sources: list[Source], seed: int) -> Calla
         rng = np.random.default_rng(seed)
         return lambda obs: rng.uniform(-1.0, 1.0, 2)
     model = sources[0].model
-    return noisy(lambda obs: model.predict(obs, deterministic=True)[0], cfg.explorer_noise, seed)
+    return noisy(deterministic_policy(model), cfg.explorer_noise, seed)
 
 
 def context_weights(
@@ -211,9 +211,8 @@ def run_pipeline(
 
     models, curves, results = {}, {}, {}
     for source in sources:
-        model = source.model
         results[f"SK {source.name}"] = evaluate(
-            cfg, lambda o, m=model: m.predict(o, deterministic=True)[0], seed, f"SK {source.name}", progress, recorder
+            cfg, deterministic_policy(source.model), seed, f"SK {source.name}", progress, recorder
         )
     for name, spec in methods(cfg, len(sources), weights).items():
         t0 = time.perf_counter()
@@ -227,9 +226,7 @@ def run_pipeline(
 
         models[name], curves[name] = adapt_one(cfg, sources, spec, seed, progress, log)
         timings[f"adapt_{name}_s"] = time.perf_counter() - t0
-        results[name] = evaluate(
-            cfg, lambda o, m=models[name]: m.predict(o, deterministic=True)[0], seed, name, progress, recorder
-        )
+        results[name] = evaluate(cfg, deterministic_policy(models[name]), seed, name, progress, recorder)
     timings["total_s"] = time.perf_counter() - started
     return {
         "seed": seed,

@@ -181,11 +181,9 @@ class OffroadNavEnv(gym.Env):
     # ----------------------------------------------------------------------------------------- gym API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
-        every = self.config.terrain_resample_every
-        self._draw_terrain(new_geometry=seed is not None or self._episodes_on_terrain >= every)
-        self._episodes_on_terrain = (
-            1 if seed is not None or self._episodes_on_terrain >= every else (self._episodes_on_terrain + 1)
-        )
+        new_geometry = seed is not None or self._episodes_on_terrain >= self.config.terrain_resample_every
+        self._draw_terrain(new_geometry)
+        self._episodes_on_terrain = 1 if new_geometry else self._episodes_on_terrain + 1
 
         start, self.goal = self._draw_start_goal()
         to_goal = math.atan2(*(self.goal - start)[::-1])

@@ -19,7 +19,7 @@ import zipfile
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from offroad_sim.episodes import EpisodeResult, Policy, run_episode, summarise
+from offroad_sim.episodes import EpisodeResult, Policy, deterministic_policy, run_episode, summarise
 from offroad_sim.runinfo import UsageError, check_rerun_target, fail
 from offroad_sim.viz import MESH_CELL, EpisodeRecorder, record_episode
 from terrains import PRESETS
@@ -117,7 +117,7 @@ def load_policy(policy: str, env: OffroadNavEnv) -> Policy:
             f"{model.action_space.shape}; OffroadNav has {env.observation_space.shape} and "
             f"{env.action_space.shape}"
         )
-    return lambda obs: model.predict(obs, deterministic=True)[0]
+    return deterministic_policy(model)
 
 
 def evaluate(

@@ -15,7 +15,7 @@ from stable_baselines3 import PPO
 from carol import Source, fit_transition_model, save_source
 from offroad_sim.context_data import CONTEXT_HIDDEN, CONTEXT_TARGET_DIMS, source_context_data
 from offroad_sim.env import OffroadNavEnv
-from offroad_sim.episodes import run_episode, summarise
+from offroad_sim.episodes import deterministic_policy, run_episode, summarise
 from offroad_sim.runinfo import git_commit, prepare_output_dir, versions, write_json
 from terrains import PRESETS
 
@@ -23,10 +23,6 @@ CONTEXT_SEED_OFFSET = 20_000
 """Context-data episodes use reset seeds CONTEXT_SEED_OFFSET + i (disjoint from training evaluation)."""
 CARD_EVAL_EPISODES = 50
 """Episodes per terrain in a model card's evaluation (reset seeds 0..49)."""
-
-
-def deterministic(model: PPO):
-    return lambda obs: model.predict(obs, deterministic=True)[0]
 
 
 def evaluate_on_presets(
@@ -59,7 +55,7 @@ def fit_context(
     env = OffroadNavEnv(terrain=terrain, friction=friction)
     data = source_context_data(
         env,
-        deterministic(model) if model is not None else None,
+        deterministic_policy(model) if model is not None else None,
         episodes,
         CONTEXT_SEED_OFFSET + seed * 1000,
         progress=progress,
@@ -99,7 +95,7 @@ def export_source(
         model, terrain, friction, seed, episodes=context_episodes, progress=progress
     )
     save_source(Source(out_dir.name, model, transition), out_dir)
-    evaluation = evaluate_on_presets(deterministic(model), episodes=eval_episodes, progress=progress)
+    evaluation = evaluate_on_presets(deterministic_policy(model), episodes=eval_episodes, progress=progress)
 
     run = model_path.parent
     train_info = json.loads(train_config.read_text()) if train_config and train_config.is_file() else {}

@@ -4,15 +4,13 @@ from __future__ import annotations
 
 import importlib.metadata
 import json
-import os
 import shutil
 import subprocess
 import sys
-import tempfile
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any, NoReturn
 
+from carol._io import atomic_write  # the one atomic writer (temp file, fsync, rename)
 from offroad_sim.constants import REPO_DIR
 
 PACKAGES = ("mujoco", "stable-baselines3", "torch", "gymnasium", "numpy")
@@ -65,27 +63,9 @@ def git_commit() -> str:
     return head.stdout.strip() + ("-dirty" if dirty.stdout.strip() else "")
 
 
-def atomic_write(path: Path, write: Callable[[Path], None]) -> None:
-    """Write a file through `write(tmp_path)` into a temp file in the same folder, fsync, then rename."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    tmp_path = Path(tmp)
-    mask = os.umask(0)
-    os.umask(mask)
-    try:
-        os.chmod(tmp_path, 0o666 & ~mask)  # mkstemp creates 0600; give the file the usual permissions
-        write(tmp_path)
-        with open(tmp_path, "rb+") as handle:
-            os.fsync(handle.fileno())
-        os.replace(tmp_path, path)
-    finally:
-        tmp_path.unlink(missing_ok=True)
-
-
 def write_json(path: Path, data: Any) -> None:
     """Atomically write `data` as indented JSON."""
-    atomic_write(path, lambda tmp: tmp.write_text(json.dumps(data, indent=2, default=str) + "\n"))
+    atomic_write(path, lambda f: f.write((json.dumps(data, indent=2, default=str) + "\n").encode()))
 
 
 def prepare_output_dir(path: Path, force: bool) -> Path:

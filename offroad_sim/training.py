@@ -15,7 +15,7 @@ from stable_baselines3.common.logger import configure
 from tqdm import tqdm
 
 from offroad_sim.env import OffroadNavEnv
-from offroad_sim.episodes import run_episode, summarise
+from offroad_sim.episodes import deterministic_policy, run_episode, summarise
 from offroad_sim.runinfo import atomic_write, write_json
 from offroad_sim.train import EVAL_SEED_OFFSET, PPOConfig, eval_row_writer, record_config
 from offroad_sim.training_env import default_n_envs, make_vec_env
@@ -23,12 +23,7 @@ from offroad_sim.training_env import default_n_envs, make_vec_env
 
 def save_model(model: PPO, path: Path) -> None:
     """Save an SB3 model atomically (SB3 itself writes in place)."""
-    atomic_write(path, lambda tmp: model.save(tmp))
-
-
-def policy_fn(model: PPO):
-    """obs -> deterministic action of an SB3 model."""
-    return lambda obs: model.predict(obs, deterministic=True)[0]
+    atomic_write(path, model.save)  # SB3 save accepts the open file
 
 
 class EvalAndCheckpoint(BaseCallback):
@@ -70,7 +65,7 @@ class EvalAndCheckpoint(BaseCallback):
         return True
 
     def evaluate(self) -> dict[str, float]:
-        act, results = policy_fn(self.model), []
+        act, results = deterministic_policy(self.model), []
         for i in range(self.eval_episodes):
             seed = EVAL_SEED_OFFSET + i
             if self.recorder is not None and i == 0:  # one recorded episode per evaluation
