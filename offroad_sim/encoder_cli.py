@@ -117,6 +117,8 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--threads", type=_positive_int, default=1, help="torch CPU threads")
     t.add_argument("--roughness-blocks", type=_positive_int, default=2,
                    help="the roughness head predicts blocks x blocks block-roughness values")
+    t.add_argument("--balance-power", type=_nonneg_float, default=0.0,
+                   help="adaptive kind balance: weight kinds by (current MSE / PCA-16 MSE)^p each epoch (0: fixed)")
     t.add_argument("--no-balance-kinds", action="store_true",
                    help="plain MSE instead of the kind-balanced (relative to PCA-16) reconstruction loss")
     t.add_argument("--no-progress", action="store_true", help="no progress bar (per-epoch lines only)")
@@ -317,7 +319,8 @@ def cmd_train(args: argparse.Namespace, argv: list[str]) -> int:
                                    lam=args.lam, n_projections=args.projections, l1_weight=args.l1_weight,
                                    roughness_weight=args.roughness_weight, seed=args.seed,
                                    progress=not args.no_progress, callback=heldout,
-                                   labels=None if args.no_balance_kinds else train.labels)
+                                   labels=None if args.no_balance_kinds else train.labels,
+                                   balance_power=args.balance_power)
     out.mkdir(parents=True, exist_ok=True)
     command = "python -m offroad_sim.encoder " + " ".join(shlex.quote(a) for a in argv)
     commit, dirty = _git_commit()
@@ -351,7 +354,10 @@ def cmd_train(args: argparse.Namespace, argv: list[str]) -> int:
         "l1_weight": args.l1_weight,
         "roughness_weight": args.roughness_weight,
         "reconstruction_loss": ("plain MSE" if args.no_balance_kinds else
-                                "kind-balanced MSE: patch MSE / PCA-16 training MSE of its kind, mean-1 weights"),
+                                "kind-balanced MSE: patch MSE / PCA-16 training MSE of its kind, mean-1 weights"
+                                + (f", times (current kind MSE / PCA-16 MSE)^{args.balance_power:g} per epoch"
+                                   if args.balance_power > 0 else "")),
+        "balance_power": args.balance_power,
         "optimiser": {"name": "Adam", "lr": args.lr, "schedule": "cosine to 5%", "epochs": args.epochs,
                       "batch_size": args.batch_size},
         "data": {"train_patches": len(train), "heldout_patches": len(val), "kinds": list(train.kinds),

@@ -373,6 +373,18 @@ def reconstruct(net: Any, patches: np.ndarray, batch: int = 2048) -> tuple[np.nd
     return np.concatenate(codes), np.concatenate(recons)
 
 
+def kind_balance_weights(
+    labels: np.ndarray, baseline_mse: dict[int, float], relative: dict[int, float], power: float
+) -> np.ndarray:
+    """Per-patch loss weights (N,) float32, mean 1: (relative error of the kind)^power / baseline MSE of the kind.
+
+    `baseline_mse[k]` is kind k's PCA-16 MSE, `relative[k]` its current MSE divided by that; power 0 gives
+    the fixed balance (every kind's error counted relative to PCA-16).
+    """
+    w = np.array([relative[int(k)] ** power / baseline_mse[int(k)] for k in labels], dtype=np.float64)
+    return (w / w.mean()).astype(np.float32)
+
+
 def train_swae(
     patches: np.ndarray,
     config: SWAEConfig | None = None,
@@ -387,6 +399,7 @@ def train_swae(
     progress: bool = False,
     callback: Any = None,
     labels: np.ndarray | None = None,
+    balance_power: float = 0.0,
 ) -> tuple[Any, list[dict[str, float]]]:
     """Train a SWAE on (N, rows, cols) patches in metres; returns (net in eval mode, per-epoch mean terms).
 
@@ -402,6 +415,11 @@ def train_swae(
     the loss is the sum over kinds of each kind's error *relative to PCA-16*. Without it the rock kind
     (about 9x the PCA error of concrete) dominates the gradient and the smooth kinds are traded away.
     Labels are used by the loss only; the encoder never sees them.
+
+    `balance_power` p > 0 makes the balance adaptive: before every epoch each kind's weight becomes
+    (1 / PCA-16 MSE of the kind) x (its current training MSE / its PCA-16 MSE)^p, measured on a fixed probe
+    of up to 2000 training patches per kind, so the kinds furthest behind PCA-16 get the most gradient (a
+    soft minimax over kinds; p = 0 is the fixed balance).
     """
     import torch
 
@@ -416,8 +434,14 @@ def train_swae(
             _, recon0 = net(data)  # at initialisation: the PCA-16 reconstruction
             err0 = ((recon0 - data) ** 2).flatten(1).mean(dim=1).numpy()
         per_kind = {int(k): float(err0[labels == k].mean()) for k in np.unique(labels)}
-        w = np.array([1.0 / per_kind[int(k)] for k in labels])
-        weights_all = torch.from_numpy((w / w.mean()).astype(np.float32))
+        probe_rng = np.random.default_rng(seed + 2)
+        probe = {k: torch.from_numpy(np.sort(probe_rng.permutation(np.flatnonzero(labels == k))[:2000]))
+                 for k in per_kind}
+
+        def kind_weights(relative: dict[int, float]) -> torch.Tensor:
+            return torch.from_numpy(kind_balance_weights(labels, per_kind, relative, balance_power))
+
+        weights_all = kind_weights({k: 1.0 for k in per_kind})
     gen = torch.Generator().manual_seed(seed + 1)
     opt = torch.optim.Adam([p for p in net.parameters() if p.requires_grad], lr=lr)
     steps_per_epoch = max(1, len(data) // batch_size)
@@ -429,6 +453,11 @@ def train_swae(
         bar = tqdm(total=epochs * steps_per_epoch, desc="train SWAE", unit="batch")
     history: list[dict[str, float]] = []
     for epoch in range(epochs):
+        if weights_all is not None and balance_power > 0 and epoch > 0:
+            with torch.no_grad():
+                net.eval()
+                relative = {k: float(((net(data[i])[1] - data[i]) ** 2).mean()) / per_kind[k] for k, i in probe.items()}
+            weights_all = kind_weights(relative)
         net.train()
         order = torch.randperm(len(data), generator=gen)
         sums: dict[str, float] = {}

@@ -111,6 +111,16 @@ def test_sample_weights_weight_the_reconstruction_term(patches):
     assert total.item() == pytest.approx(terms["wmse"], rel=1e-6)
 
 
+def test_kind_balance_weights_known_answer():
+    labels = np.array([0, 0, 1, 2])
+    baseline = {0: 1.0, 1: 2.0, 2: 4.0}
+    fixed = swae.kind_balance_weights(labels, baseline, {0: 1.0, 1: 1.0, 2: 1.0}, power=0.0)
+    np.testing.assert_allclose(fixed, np.array([1, 1, 0.5, 0.25]) / 0.6875, rtol=1e-6)  # 1 / baseline, mean 1
+    adaptive = swae.kind_balance_weights(labels, baseline, {0: 2.0, 1: 1.0, 2: 1.0}, power=2.0)
+    np.testing.assert_allclose(adaptive, np.array([4, 4, 0.5, 0.25]) / 2.1875, rtol=1e-6)  # kind 0 is behind
+    assert adaptive.mean() == pytest.approx(1.0) and adaptive.dtype == np.float32
+
+
 def test_initial_net_is_the_squashed_pca_projection_and_reconstruction(patches):
     """PCA initialisation: code = tanh(0.851 * whitened PCA coefficients), decode(encode(x)) = PCA-16."""
     net = swae.build_net(seed=0, patches=patches)
@@ -143,13 +153,14 @@ def test_roughness_target_orders_smooth_bumpy_rocky():
     assert (r_bumpy > r_smooth + 1).all()
 
 
-def test_short_training_improves_on_its_pca_start(patches):
+@pytest.mark.parametrize("balance_power", [0.0, 4.0])
+def test_short_training_improves_on_its_pca_start(patches, balance_power):
     mean, comp = swae.pca_fit(patches)
     pca_mse = float(((swae.pca_reconstruct(patches, mean, comp) - patches) ** 2).mean())
     seen = []
     labels = np.arange(len(patches)) % 2
     net, history = swae.train_swae(patches, epochs=6, batch_size=32, lr=1e-3, lam=0.0, n_projections=16,
-                                   seed=0, labels=labels,
+                                   seed=0, labels=labels, balance_power=balance_power,
                                    callback=lambda e, t, n: seen.append(e) or {"extra": 1.0})
     assert len(history) == 6 and seen == list(range(1, 7)) and history[0]["extra"] == 1.0
     assert "wmse" in history[0]

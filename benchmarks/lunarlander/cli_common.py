@@ -1,0 +1,47 @@
+"""Shared pieces of the LunarLander commands: output folders, model cards, parallel jobs."""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import shlex
+import sys
+from collections.abc import Callable, Iterable
+from pathlib import Path
+from typing import Any, TypeVar
+
+from offroad_sim.runinfo import UsageError, git_commit, versions, write_json
+
+T = TypeVar("T")
+R = TypeVar("R")
+
+CARD_FILE = "model_card.json"
+
+
+def command_line() -> str:
+    """The command that is running, as a user would type it."""
+    return "python -m benchmarks.lunarlander " + " ".join(shlex.quote(a) for a in sys.argv[1:])
+
+
+def provenance() -> dict[str, Any]:
+    """Command, package versions and git commit, for model cards and result files."""
+    return {"command": command_line(), "versions": versions(), "git_commit": git_commit()}
+
+
+def check_writable(folder: Path, force: bool) -> None:
+    """UsageError if ``folder`` already holds a model card or result and ``force`` is not set."""
+    if (folder / CARD_FILE).exists() and not force:
+        raise UsageError(f"{folder} already holds a trained source; pass --force to overwrite it")
+
+
+def write_card(folder: Path, body: dict[str, Any]) -> None:
+    """Write ``model_card.json`` (body plus provenance) into ``folder``."""
+    write_json(folder / CARD_FILE, {**body, **provenance()})
+
+
+def run_jobs(function: Callable[[T], R], items: Iterable[T], jobs: int) -> list[R]:
+    """``[function(x) for x in items]``, in ``jobs`` worker processes when jobs > 1 (order kept)."""
+    items = list(items)
+    if jobs <= 1 or len(items) <= 1:
+        return [function(x) for x in items]
+    with mp.get_context("spawn").Pool(min(jobs, len(items))) as pool:
+        return pool.map(function, items, chunksize=1)

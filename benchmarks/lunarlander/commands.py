@@ -1,0 +1,250 @@
+"""Argument parsing and the subcommands of ``python -m benchmarks.lunarlander``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+from benchmarks.lunarlander import cli_common, comparison, context, report
+from benchmarks.lunarlander.sources import SourceSettings, train_source
+from benchmarks.lunarlander.tasks import SOURCE_TASKS, TARGET_TASKS
+from offroad_sim.runinfo import UsageError, prepare_output_dir, write_json
+
+DEFAULT_SOURCES = Path("policies/lunarlander")
+DEFAULT_OUT = Path("runs/lunarlander")
+DEFAULT_STEPS = {"td3": 200_000, "dqn": 150_000}
+#: Env steps per adaptation run (the budget of this 2-core reproduction; the paper ran 10,000 episodes).
+DEFAULT_ADAPT_STEPS = {"td3": 8_000, "dqn": 10_000}
+#: Targets of the value-based (Algorithm 2) comparison by default: in the hull (f, g) and outside it (i).
+DQN_TARGETS = ["f", "g", "i"]
+#: --quick: a smoke test of the whole pipeline in about a minute (numbers meaningless).
+QUICK = {"source_steps": 2_000, "transition_steps": 2_000, "timesteps": 1_000, "eval_every": 500,
+         "eval_episodes": 2, "final_eval_episodes": 3, "learning_starts": 500, "targets": ["a", "i"],
+         "dqn_targets": ["i"], "seeds": [0], "sk_episodes": 2}
+
+
+def _positive(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
+
+
+def _train_one(job: tuple[str, SourceSettings, Path, str]) -> dict[str, Any]:
+    name, settings, folder, command = job
+    folder.mkdir(parents=True, exist_ok=True)
+    body = train_source(name, SOURCE_TASKS[name], settings, folder)
+    body["command"] = command
+    cli_common.write_card(folder, body)
+    summary = body["own_task_return"]
+    print(f"[{settings.algorithm} {name}] done: own-task return {summary['mean']:.1f} +- {summary['std']:.1f}, "
+          f"solved {summary['solved_fraction']:.0%} -> {folder}", flush=True)
+    return body
+
+
+def run_sources(args: argparse.Namespace) -> int:
+    """Train the TD3 or DQN source for each named task (one process per --jobs)."""
+    settings = SourceSettings(algorithm=args.algorithm, timesteps=args.timesteps or DEFAULT_STEPS[args.algorithm],
+                              seed=args.seed)
+    if args.transition_steps:
+        settings = replace(settings, transition_steps=args.transition_steps)
+    folders = {name: args.out / args.algorithm / name for name in args.tasks}
+    for folder in folders.values():
+        cli_common.check_writable(folder, args.force)
+    command = cli_common.command_line()
+    cli_common.run_jobs(_train_one, [(n, settings, f, command) for n, f in folders.items()], args.jobs)
+    return 0
+
+
+def run_weights(args: argparse.Namespace) -> int:
+    """Print (and write) the context-weights table next to the paper's Table III."""
+    sources = context.load_sources(args.sources, args.algorithm)
+    table = context.weights_table(sources, args.algorithm, steps=args.context_steps, seed=args.seed,
+                                  temperature=args.temperature, targets=args.targets)
+    print(context.format_weights_table(table))
+    if args.json:
+        write_json(args.json, {"algorithm": args.algorithm, "temperature": args.temperature,
+                               "context_steps": args.context_steps, "table": table, **cli_common.provenance()})
+    return 0
+
+
+def compare(algorithm: str, targets: list[str], methods: list[str], seeds: list[int],
+            settings: comparison.AdaptSettings, sources_root: Path, out: Path, jobs: int,
+            sk_episodes: int, context_steps: int) -> dict:
+    """Weights, SK table and every (target, method, seed) run of one algorithm; writes summary + figure."""
+    sources = context.load_sources(sources_root, algorithm)
+    table = context.weights_table(sources, algorithm, steps=context_steps, targets=targets)
+    write_json(out / f"weights_{algorithm}.json", {"table": table, **cli_common.provenance()})
+    print(context.format_weights_table(table), flush=True)
+    sk = comparison.source_knowledge(sources_root, algorithm, targets, sk_episodes)
+    write_json(out / f"sk_{algorithm}.json", sk)
+    jobs_list = [(comparison.RunSpec(algorithm, t, m, s), settings, sources_root, out, table[t]["weights"])
+                 for s in seeds for t in targets for m in methods]
+    cli_common.run_jobs(comparison.run_one, jobs_list, jobs)
+    return write_report(out, algorithm)
+
+
+def write_report(out: Path, algorithm: str) -> dict:
+    """summary_ALG.json, summary_ALG.md and curves_ALG.png from the finished runs in ``out``."""
+    runs = report.load_runs(out, algorithm)
+    if not runs:
+        raise UsageError(f"no finished {algorithm} runs under {out / 'runs' / algorithm}")
+    sk_path = out / f"sk_{algorithm}.json"
+    sk = json.loads(sk_path.read_text()) if sk_path.is_file() else {}
+    summary = report.summarise(runs, sk)
+    write_json(out / f"summary_{algorithm}.json", summary)
+    text = report.format_summary(summary, sk)
+    (out / f"summary_{algorithm}.md").write_text(text + "\n")
+    label = "Algorithm 3 (TD3, continuous)" if algorithm == "td3" else "Algorithm 2 (DQN, discrete)"
+    report.plot_curves(runs, sk, out / f"curves_{algorithm}.png", f"LunarLander, {label}")
+    print(text, flush=True)
+    for target, s in summary.items():
+        print(f"{target}: {s['claims']}", flush=True)
+    return summary
+
+
+def settings_from(args: argparse.Namespace) -> comparison.AdaptSettings:
+    timesteps = args.timesteps or DEFAULT_ADAPT_STEPS[args.algorithm]
+    return comparison.AdaptSettings(timesteps=timesteps, eval_every=args.eval_every,
+                                    eval_episodes=args.eval_episodes, final_eval_episodes=args.final_eval_episodes,
+                                    learning_starts=args.learning_starts)
+
+
+def check_budget(settings: comparison.AdaptSettings) -> None:
+    if settings.eval_every > settings.timesteps:
+        raise UsageError(f"--eval-every ({settings.eval_every}) exceeds --timesteps ({settings.timesteps})")
+
+
+def run_compare(args: argparse.Namespace) -> int:
+    """The adaptation comparison of one algorithm (resumes: finished runs are kept unless --force)."""
+    settings = settings_from(args)
+    check_budget(settings)
+    if args.force:
+        prepare_output_dir(args.out, force=True)
+    args.out.mkdir(parents=True, exist_ok=True)
+    targets = args.targets or (list(TARGET_TASKS) if args.algorithm == "td3" else DQN_TARGETS)
+    compare(args.algorithm, targets, args.methods, args.seeds, settings, args.sources, args.out, args.jobs,
+            args.sk_episodes, args.context_steps)
+    return 0
+
+
+def run_report(args: argparse.Namespace) -> int:
+    write_report(args.out, args.algorithm)
+    return 0
+
+
+def run_all(args: argparse.Namespace) -> int:
+    """Sources (trained only where missing), then the TD3 and DQN comparisons and their reports."""
+    quick = QUICK if args.quick else None
+    sources_root = args.sources or (args.out / "sources" if quick else DEFAULT_SOURCES)
+    if args.force:
+        prepare_output_dir(args.out, force=True)
+    args.out.mkdir(parents=True, exist_ok=True)
+    command = cli_common.command_line()
+    for algorithm in ("td3", "dqn"):
+        missing = [n for n in SOURCE_TASKS if not (sources_root / algorithm / n / cli_common.CARD_FILE).is_file()]
+        steps = quick["source_steps"] if quick else DEFAULT_STEPS[algorithm]
+        settings = SourceSettings(algorithm=algorithm, timesteps=steps, seed=0,  # type: ignore[arg-type]
+                                  **({"transition_steps": quick["transition_steps"], "eval_episodes": 2,
+                                      "learning_starts": 500} if quick else {}))
+        jobs = [(n, settings, sources_root / algorithm / n, command) for n in missing]
+        cli_common.run_jobs(_train_one, jobs, args.jobs)
+    seeds = quick["seeds"] if quick else args.seeds
+    sk_episodes = quick["sk_episodes"] if quick else 20
+    for algorithm, targets in (("td3", quick["targets"] if quick else list(TARGET_TASKS)),
+                               ("dqn", quick["dqn_targets"] if quick else DQN_TARGETS)):
+        adapt = comparison.AdaptSettings(
+            **({k: quick[k] for k in ("timesteps", "eval_every", "eval_episodes", "final_eval_episodes",
+                                      "learning_starts")} if quick else {"timesteps": DEFAULT_ADAPT_STEPS[algorithm]}))
+        compare(algorithm, targets, list(comparison.METHODS), seeds, adapt, sources_root, args.out, args.jobs,
+                sk_episodes, context.CONTEXT_STEPS)
+    return 0
+
+
+def _add_common(p: argparse.ArgumentParser, *, out: bool = True) -> None:
+    p.add_argument("--sources", type=Path, default=DEFAULT_SOURCES,
+                   help="root of the sources (SOURCES/ALGORITHM/T1..T4; default policies/lunarlander)")
+    p.add_argument("--algorithm", choices=["td3", "dqn"], default="td3",
+                   help="td3: Algorithm 3 on the continuous lander; dqn: Algorithm 2 on the discrete one")
+    if out:
+        p.add_argument("--out", type=Path, default=DEFAULT_OUT, help="results folder (default runs/lunarlander)")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="python -m benchmarks.lunarlander",
+        description="The paper's LunarLander experiment (gravity x constant wind): train sources, compute the "
+        "context weights (Table III) and compare CARoL, CARoL+, PD, LfS and SK. See docs/results/lunarlander.md.",
+    )
+    sub = parser.add_subparsers(required=True, metavar="command")
+
+    src = sub.add_parser("sources", help="train source policies + transition models (T1..T4)")
+    src.add_argument("--algorithm", choices=["td3", "dqn"], default="td3",
+                     help="td3: continuous lander (Algorithm 3 sources); dqn: discrete lander (Algorithm 2)")
+    src.add_argument("--tasks", nargs="+", choices=sorted(SOURCE_TASKS), default=sorted(SOURCE_TASKS),
+                     help="source tasks to train (default all four)")
+    src.add_argument("--timesteps", type=_positive, default=None,
+                     help=f"env steps per source (default td3 {DEFAULT_STEPS['td3']}, dqn {DEFAULT_STEPS['dqn']})")
+    src.add_argument("--transition-steps", type=_positive, default=None,
+                     help="env steps of data for each transition model (default 20000)")
+    src.add_argument("--seed", type=int, default=0, help="seed of the SB3 model, exploration and data")
+    src.add_argument("--jobs", type=_positive, default=1, help="sources trained in parallel (one process each)")
+    src.add_argument("--out", type=Path, default=DEFAULT_SOURCES,
+                     help="root folder; each source goes to OUT/ALGORITHM/TASK (default policies/lunarlander)")
+    src.add_argument("--force", action="store_true", help="overwrite sources that already exist")
+    src.set_defaults(run=run_sources)
+
+    wts = sub.add_parser("weights", help="print the context weights of every target next to Table III")
+    _add_common(wts, out=False)
+    wts.add_argument("--targets", nargs="+", choices=sorted(TARGET_TASKS), default=None, help="default all")
+    wts.add_argument("--context-steps", type=_positive, default=context.CONTEXT_STEPS,
+                     help="random-action env steps of context per target")
+    wts.add_argument("--temperature", type=float, default=context.TEMPERATURE, help="softmax temperature (eq. 4)")
+    wts.add_argument("--seed", type=int, default=0, help="seed of the context episodes")
+    wts.add_argument("--json", type=Path, default=None, help="also write the table as JSON here")
+    wts.set_defaults(run=run_weights)
+
+    cmp_ = sub.add_parser("compare", help="adaptation comparison CARoL / CARoL+ / PD / LfS / SK on targets")
+    _add_common(cmp_)
+    cmp_.add_argument("--targets", nargs="+", choices=sorted(TARGET_TASKS), default=None,
+                      help=f"default: all ten for td3, {' '.join(DQN_TARGETS)} for dqn")
+    cmp_.add_argument("--methods", nargs="+", choices=list(comparison.METHODS), default=list(comparison.METHODS))
+    cmp_.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2], help="seeds per (target, method)")
+    defaults = comparison.AdaptSettings()
+    cmp_.add_argument("--timesteps", type=_positive, default=None,
+                      help="env steps per run (default td3 {td3}, dqn {dqn})".format(**DEFAULT_ADAPT_STEPS))
+    cmp_.add_argument("--eval-every", type=_positive, default=defaults.eval_every,
+                      help="env steps between evaluations of the target policy")
+    cmp_.add_argument("--eval-episodes", type=_positive, default=defaults.eval_episodes,
+                      help="deterministic episodes per evaluation")
+    cmp_.add_argument("--final-eval-episodes", type=_positive, default=defaults.final_eval_episodes,
+                      help="deterministic episodes of the final evaluation")
+    cmp_.add_argument("--learning-starts", type=int, default=defaults.learning_starts,
+                      help="random-action steps before the first update")
+    cmp_.add_argument("--sk-episodes", type=_positive, default=20, help="episodes per source in the SK table")
+    cmp_.add_argument("--context-steps", type=_positive, default=context.CONTEXT_STEPS,
+                      help="random-action env steps of context per target")
+    cmp_.add_argument("--jobs", type=_positive, default=1, help="runs in parallel (one process each)")
+    cmp_.add_argument("--force", action="store_true", help="delete the results folder first (no resume)")
+    cmp_.set_defaults(run=run_compare)
+
+    rep = sub.add_parser("report", help="rebuild summary tables and curves from finished runs")
+    rep.add_argument("--algorithm", choices=["td3", "dqn"], default="td3", help="which comparison")
+    rep.add_argument("--out", type=Path, default=DEFAULT_OUT, help="results folder (default runs/lunarlander)")
+    rep.set_defaults(run=run_report)
+
+    all_ = sub.add_parser("all", help="the whole reproduction: sources if missing, both comparisons, reports")
+    all_.add_argument("--quick", action="store_true",
+                      help="smoke test: tiny sources in OUT/sources, 2 targets, 1 seed (about a minute)")
+    all_.add_argument("--sources", type=Path, default=None,
+                      help="root of the sources (default policies/lunarlander; with --quick OUT/sources)")
+    all_.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2], help="seeds per (target, method)")
+    all_.add_argument("--jobs", type=_positive, default=2, help="processes in parallel")
+    all_.add_argument("--out", type=Path, default=DEFAULT_OUT, help="results folder (default runs/lunarlander)")
+    all_.add_argument("--force", action="store_true", help="delete the results folder first (no resume)")
+    all_.set_defaults(run=run_all)
+    return parser
+

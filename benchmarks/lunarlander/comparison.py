@@ -1,0 +1,195 @@
+"""One adaptation run per (target, method, seed): CARoL, CARoL+, PD, LfS on carol/'s TD3 or DQN learners.
+
+Every run writes a JSON file with its deterministic evaluation curve (mean return of ``eval_episodes``
+fixed-seed episodes every ``eval_every`` env steps), its training-episode returns and a final evaluation.
+Finished runs are skipped when the comparison is re-run, so an interrupted sweep resumes where it stopped.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.noise import NormalActionNoise
+
+import carol
+from benchmarks.lunarlander.context import load_sources
+from benchmarks.lunarlander.sources import continuous, evaluate_returns, return_summary
+from benchmarks.lunarlander.tasks import TARGET_TASKS, Task
+from carol.envs.lunar_lander import make_lunar_lander
+from offroad_sim.runinfo import write_json
+
+#: The paper's lighter target network (actor and critic / Q-network hidden layers), Sec. V-B.
+TARGET_NET = (48, 96, 48)
+#: Adaptation episodes are capped at 500 steps, as in the paper (sources: 1000).
+TARGET_EPISODE_STEPS = 500
+#: (rl_coef, knowledge_coef, weights) of each method; "context" = the target's context weights.
+METHODS: dict[str, tuple[float, float, str | None]] = {
+    "CARoL": (0.0, 1.0, "context"),
+    "CARoL+": (1.0, 1.0, "context"),
+    "PD": (0.0, 1.0, "uniform"),
+    "LfS": (1.0, 0.0, None),
+}
+EVAL_SEED, FINAL_EVAL_SEED = 20_000, 30_000
+
+
+@dataclass(frozen=True)
+class AdaptSettings:
+    """One adaptation run's budget and learner settings (paper: AdamW, lr 4e-4, gamma 0.98, {48, 96, 48})."""
+
+    timesteps: int = 8_000
+    eval_every: int = 1_000
+    eval_episodes: int = 3
+    final_eval_episodes: int = 10
+    learning_rate: float = 4e-4
+    gamma: float = 0.98
+    batch_size: int = 128
+    train_freq: int = 2
+    learning_starts: int = 1_000
+    exploration_std: float = 0.1  # TD3
+    exploration_fraction: float = 0.1  # DQN
+    exploration_final_eps: float = 0.05  # DQN
+    target_update_interval: int = 250  # DQN
+    beta: float = 1.0  # Algorithm 3, the paper's LunarLander setting
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """Which run: algorithm (td3 = Algorithm 3, dqn = Algorithm 2), target, method and seed."""
+
+    algorithm: str
+    target: str
+    method: str
+    seed: int
+
+    def path(self, root: Path) -> Path:
+        return root / "runs" / self.algorithm / self.target / self.method / f"seed{self.seed}.json"
+
+
+def target_env(task: Task, algorithm: str) -> Any:
+    return make_lunar_lander(*task, continuous=continuous(algorithm), max_episode_steps=TARGET_EPISODE_STEPS)
+
+
+def mean_return(model: Any, task: Task, algorithm: str, episodes: int, seed: int) -> list[float]:
+    """Deterministic returns on the target task with the adaptation's 500-step episodes."""
+    return evaluate_returns(model, task, algorithm, episodes, seed, episode_steps=TARGET_EPISODE_STEPS)
+
+
+class _Recorder(BaseCallback):
+    """Training-episode returns and a deterministic evaluation every ``every`` env steps."""
+
+    def __init__(self, task: Task, algorithm: str, settings: AdaptSettings) -> None:
+        super().__init__()
+        self.task, self.algorithm, self.settings = task, algorithm, settings
+        self.curve: list[tuple[int, float]] = []
+        self.episodes: list[tuple[int, float]] = []
+        self._ret = 0.0
+
+    def evaluate(self) -> None:
+        returns = mean_return(self.model, self.task, self.algorithm, self.settings.eval_episodes, EVAL_SEED)
+        self.curve.append((int(self.num_timesteps), round(float(np.mean(returns)), 2)))
+
+    def _on_training_start(self) -> None:
+        self.evaluate()  # step 0: the initial target policy
+
+    def _on_step(self) -> bool:
+        self._ret += float(self.locals["rewards"][0])
+        if self.locals["dones"][0]:
+            self.episodes.append((int(self.num_timesteps), round(self._ret, 2)))
+            self._ret = 0.0
+        if self.num_timesteps % self.settings.eval_every == 0:
+            self.evaluate()
+        return True
+
+
+def build_learner(spec: RunSpec, sources: list[carol.Source], weights: np.ndarray | None,
+                  settings: AdaptSettings) -> Any:
+    """The CarolTD3 / CarolDQN target learner of one method (LfS: no sources, plain TD3 / DQN)."""
+    rl_coef, knowledge_coef, _ = METHODS[spec.method]
+    use = sources if knowledge_coef > 0 else []
+    env = target_env(TARGET_TASKS[spec.target], spec.algorithm)
+    common: dict[str, Any] = {
+        "sources": use,
+        "weights": weights if use else [],
+        "rl_coef": rl_coef,
+        "knowledge_coef": knowledge_coef,
+        "learning_rate": settings.learning_rate,
+        "gamma": settings.gamma,
+        "batch_size": settings.batch_size,
+        "train_freq": settings.train_freq,
+        "learning_starts": settings.learning_starts,
+        "policy_kwargs": {"net_arch": list(TARGET_NET), "optimizer_class": torch.optim.AdamW},
+        "seed": spec.seed,
+    }
+    if spec.algorithm == "td3":
+        noise = NormalActionNoise(np.zeros(2), settings.exploration_std * np.ones(2))
+        return carol.CarolTD3("MlpPolicy", env, beta=settings.beta, action_noise=noise, **common)
+    return carol.CarolDQN(
+        "MlpPolicy",
+        env,
+        exploration_fraction=settings.exploration_fraction,
+        exploration_final_eps=settings.exploration_final_eps,
+        target_update_interval=settings.target_update_interval,
+        **common,
+    )
+
+
+def method_weights(method: str, context: list[float]) -> np.ndarray | None:
+    """The source weights a method uses: context weights (CARoL, CARoL+), uniform (PD) or none (LfS)."""
+    kind = METHODS[method][2]
+    if kind == "context":
+        return np.asarray(context, dtype=np.float64)
+    if kind == "uniform":
+        return carol.uniform_weights(len(context))
+    return None
+
+
+def run_one(job: tuple[RunSpec, AdaptSettings, Path, Path, list[float]]) -> dict[str, Any]:
+    """Run (or skip, if its file exists) one adaptation and write its JSON; returns the record."""
+    spec, settings, sources_root, out, context = job
+    path = spec.path(out)
+    if path.is_file():
+        return json.loads(path.read_text())
+    torch.set_num_threads(1)
+    start = time.perf_counter()
+    sources = load_sources(sources_root, spec.algorithm)
+    weights = method_weights(spec.method, context)
+    model = build_learner(spec, sources, weights, settings)
+    recorder = _Recorder(TARGET_TASKS[spec.target], spec.algorithm, settings)
+    model.learn(settings.timesteps, callback=recorder)
+    final = mean_return(model, TARGET_TASKS[spec.target], spec.algorithm, settings.final_eval_episodes,
+                        FINAL_EVAL_SEED)
+    record = {
+        **asdict(spec),
+        "task": list(TARGET_TASKS[spec.target]),
+        "weights": None if weights is None else [round(float(w), 4) for w in weights],
+        "settings": asdict(settings),
+        "curve": recorder.curve,
+        "train_episodes": recorder.episodes,
+        "final": return_summary(final),
+        "seconds": round(time.perf_counter() - start, 1),
+    }
+    path.parent.mkdir(parents=True, exist_ok=True)
+    write_json(path, record)
+    print(f"[{spec.algorithm} {spec.target} {spec.method} seed {spec.seed}] final {record['final']['mean']:.1f} "
+          f"({record['seconds']:.0f} s)", flush=True)
+    return record
+
+
+def source_knowledge(sources_root: Path, algorithm: str, targets: list[str], episodes: int) -> dict[str, Any]:
+    """SK baseline: each source applied directly to each target (deterministic, 500-step episodes)."""
+    sources = load_sources(sources_root, algorithm)
+    table: dict[str, Any] = {}
+    for target in targets:
+        table[target] = {
+            src.name: return_summary(mean_return(src.model, TARGET_TASKS[target], algorithm, episodes,
+                                                 FINAL_EVAL_SEED))
+            for src in sources
+        }
+    return table

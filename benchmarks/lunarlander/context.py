@@ -1,0 +1,75 @@
+"""Context weights (eqs. 3-4) of the LunarLander sources on every target, next to the paper's Table III."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+import carol
+from benchmarks.lunarlander.sources import continuous
+from benchmarks.lunarlander.tasks import PAPER_WEIGHTS, SOURCE_TASKS, TARGET_TASKS, Task
+from carol.envs.lunar_lander import make_lunar_lander
+from offroad_sim.runinfo import UsageError
+
+#: Similarity temperature of eq. 4 on mean, normalised errors (the library default, docs/carol.md).
+TEMPERATURE = 0.1
+#: Env steps of context collected on each target (uniform random actions; about 10 short episodes).
+CONTEXT_STEPS = 1000
+
+
+def load_sources(root: Path, algorithm: str) -> list[carol.Source]:
+    """The four sources T1..T4 of ``algorithm`` under ``root`` (clear error naming a missing one)."""
+    sources = []
+    for name in SOURCE_TASKS:
+        folder = root / algorithm / name
+        if not (folder / "source.json").is_file():
+            raise UsageError(
+                f"no {algorithm} source {name} in {folder}; train it with "
+                f"`python -m benchmarks.lunarlander sources --algorithm {algorithm}`"
+            )
+        sources.append(carol.load_source(folder))
+    return sources
+
+
+def target_context(task: Task, algorithm: str, steps: int, seed: int) -> carol.Transitions:
+    """``steps`` transitions of uniform random actions on the target task (the 'few trajectories')."""
+    env = make_lunar_lander(*task, continuous=continuous(algorithm))
+    return carol.collect_transitions(env, steps, seed=seed)
+
+
+def weights_table(
+    sources: list[carol.Source], algorithm: str, *, steps: int = CONTEXT_STEPS, seed: int = 0,
+    temperature: float = TEMPERATURE, targets: list[str] | None = None,
+) -> dict[str, dict[str, object]]:
+    """Per target: task, prediction errors Y_i, weights w_i, the paper's weights and the top source."""
+    table: dict[str, dict[str, object]] = {}
+    models = [s.transition_model for s in sources]
+    if any(m is None for m in models):
+        raise UsageError("every source needs a transition model (transition.pt) for the context weights")
+    for k, name in enumerate(targets or list(TARGET_TASKS)):
+        data = target_context(TARGET_TASKS[name], algorithm, steps, seed + k)
+        errors = carol.prediction_errors(models, data)  # type: ignore[arg-type]
+        weights = carol.similarity_weights(errors, temperature)
+        table[name] = {
+            "task": list(TARGET_TASKS[name]),
+            "errors": [round(float(e), 4) for e in errors],
+            "weights": [float(w) for w in weights],
+            "paper_weights": list(PAPER_WEIGHTS[name]),
+            "top_source": sources[int(np.argmax(weights))].name,
+            "paper_top_source": list(SOURCE_TASKS)[int(np.argmax(PAPER_WEIGHTS[name]))],
+        }
+    return table
+
+
+def format_weights_table(table: dict[str, dict[str, object]]) -> str:
+    """Markdown: ours and the paper's weights side by side, one row per target."""
+    names = list(SOURCE_TASKS)
+    head = "| target (g, F_w) | " + " | ".join(names) + " | paper " + " / ".join(names) + " |"
+    lines = [head, "|" + "---|" * (len(names) + 2)]
+    for target, row in table.items():
+        g, w = row["task"]  # type: ignore[misc]
+        ours = " | ".join(f"{x:.2f}" for x in row["weights"])  # type: ignore[union-attr]
+        paper = " / ".join(f"{x:.2f}" for x in row["paper_weights"])  # type: ignore[union-attr]
+        lines.append(f"| {target}: ({g:g}, {w:g}) | {ours} | {paper} |")
+    return "\n".join(lines)

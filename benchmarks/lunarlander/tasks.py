@@ -1,0 +1,44 @@
+"""The paper's LunarLander task grid: sources T1..T4, targets a..j as (gravity m/s^2, wind power), Table III."""
+
+from __future__ import annotations
+
+Task = tuple[float, float]
+
+#: Source tasks T1..T4 (g, F_w), Sec. V-B.
+SOURCE_TASKS: dict[str, Task] = {"T1": (-5.0, 0.0), "T2": (-10.0, 0.0), "T3": (-5.0, 10.0), "T4": (-10.0, 10.0)}
+
+#: Target tasks a..j (g, F_w), Fig. 5.
+TARGET_TASKS: dict[str, Task] = {
+    "a": (-5.0, 0.0),
+    "b": (-10.0, 0.0),
+    "c": (-5.0, 10.0),
+    "d": (-10.0, 10.0),
+    "e": (-3.0, 2.0),
+    "f": (-6.0, 9.0),
+    "g": (-9.0, 5.0),
+    "h": (-7.0, 0.0),
+    "i": (-11.0, 9.0),
+    "j": (-8.0, 12.0),
+}
+
+#: The paper's Table III: contextual similarity weights (T1, T2, T3, T4) per target.
+PAPER_WEIGHTS: dict[str, tuple[float, float, float, float]] = {
+    "a": (0.95, 0.05, 0.00, 0.00),
+    "b": (0.01, 0.98, 0.00, 0.01),
+    "c": (0.06, 0.01, 0.91, 0.02),
+    "d": (0.00, 0.01, 0.01, 0.98),
+    "e": (0.62, 0.09, 0.28, 0.01),
+    "f": (0.09, 0.00, 0.81, 0.10),
+    "g": (0.19, 0.37, 0.18, 0.26),
+    "h": (0.35, 0.34, 0.22, 0.09),
+    "i": (0.01, 0.12, 0.10, 0.77),
+    "j": (0.13, 0.17, 0.29, 0.41),
+}
+
+
+def in_source_hull(task: Task) -> bool:
+    """True if (g, F_w) lies in the (closed) rectangle spanned by the source tasks."""
+    gs = [g for g, _ in SOURCE_TASKS.values()]
+    ws = [w for _, w in SOURCE_TASKS.values()]
+    g, w = task
+    return min(gs) <= g <= max(gs) and min(ws) <= w <= max(ws)

@@ -1,0 +1,1 @@
+"""Small contextual Gymnasium environments for testing CARoL (optional extras: see each module)."""

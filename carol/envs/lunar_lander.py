@@ -1,0 +1,79 @@
+"""Contextual LunarLander: gymnasium LunarLander-v3 with gravity g and a constant horizontal wind F_w.
+
+The paper's LunarLander tasks (Sec. V-B) are points (g, F_w) with g in [-12, -2] (m/s^2, Box2D world units)
+and a *time-invariant* wind of power F_w (footnote: gymnasium's own wind varies with time). Here the wind is
+a constant force of F_w (N, Box2D units) in +x on the lander's centre, applied on every physics step while
+neither leg touches the ground (the same gating as gymnasium's wind; no turbulence torque). Continuous
+(2-D action in [-1, 1]) and discrete (4 actions) versions. Needs the optional extra: ``pip install
+"gymnasium[box2d]"`` (``carol-offroad[box2d]``).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from gymnasium.error import DependencyNotInstalled
+from gymnasium.wrappers import TimeLimit
+
+try:
+    from gymnasium.envs.box2d.lunar_lander import LunarLander
+except (DependencyNotInstalled, ImportError) as exc:  # Box2D missing
+    raise ImportError(
+        'carol.envs.lunar_lander needs Box2D: pip install "gymnasium[box2d]" (or the box2d extra)'
+    ) from exc
+
+__all__ = ["GRAVITY_RANGE", "WIND_RANGE", "ConstantWindLunarLander", "make_lunar_lander"]
+
+#: Open interval gymnasium accepts for gravity (m/s^2, negative is down).
+GRAVITY_RANGE = (-12.0, 0.0)
+#: Closed interval of wind power this env accepts (gymnasium's recommended range).
+WIND_RANGE = (0.0, 20.0)
+
+
+class ConstantWindLunarLander(LunarLander):
+    """LunarLander-v3 with gravity ``gravity`` and a constant wind force ``wind_power`` in +x.
+
+    The wind is pushed on the lander before each physics step while it is airborne (neither leg in
+    contact), so with ``wind_power=0`` this is exactly LunarLander-v3 with ``enable_wind=False``.
+    """
+
+    def __init__(
+        self,
+        *,
+        gravity: float = -10.0,
+        wind_power: float = 0.0,
+        continuous: bool = False,
+        render_mode: str | None = None,
+    ) -> None:
+        if not GRAVITY_RANGE[0] < gravity < GRAVITY_RANGE[1]:
+            raise ValueError(f"gravity must be in the open interval {GRAVITY_RANGE}, got {gravity}")
+        if not WIND_RANGE[0] <= wind_power <= WIND_RANGE[1]:
+            raise ValueError(f"wind_power must be in {list(WIND_RANGE)}, got {wind_power}")
+        super().__init__(render_mode=render_mode, continuous=continuous, gravity=gravity, enable_wind=False)
+        self.constant_wind = float(wind_power)
+
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        assert self.lander is not None, "call reset() before step()"
+        airborne = not (self.legs[0].ground_contact or self.legs[1].ground_contact)
+        if self.constant_wind > 0.0 and airborne:
+            # Box2D clears applied forces after each world step, so this acts on exactly the coming step.
+            self.lander.ApplyForceToCenter((self.constant_wind, 0.0), True)
+        return super().step(action)
+
+
+def make_lunar_lander(
+    gravity: float,
+    wind_power: float,
+    *,
+    continuous: bool = True,
+    max_episode_steps: int = 1000,
+    render_mode: str | None = None,
+) -> TimeLimit:
+    """A :class:`ConstantWindLunarLander` task (g, F_w) with a time limit (LunarLander-v3's is 1000 steps)."""
+    if max_episode_steps < 1:
+        raise ValueError(f"max_episode_steps must be >= 1, got {max_episode_steps}")
+    env = ConstantWindLunarLander(
+        gravity=gravity, wind_power=wind_power, continuous=continuous, render_mode=render_mode
+    )
+    return TimeLimit(env, max_episode_steps=max_episode_steps)

@@ -1,0 +1,78 @@
+"""benchmarks.lunarlander: task grid, report arithmetic, CLI errors and the --quick end-to-end run."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+pytest.importorskip("Box2D", reason="needs the box2d extra")
+
+from benchmarks.lunarlander import report  # noqa: E402
+from benchmarks.lunarlander.tasks import PAPER_WEIGHTS, SOURCE_TASKS, TARGET_TASKS, in_source_hull  # noqa: E402
+from offroad_sim.constants import REPO_DIR  # noqa: E402
+
+
+def cli(*args: str, cwd=REPO_DIR) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "benchmarks.lunarlander", *args], cwd=cwd,
+                          capture_output=True, text=True, timeout=600)
+
+
+def test_task_grid_matches_the_paper():
+    assert SOURCE_TASKS == {"T1": (-5, 0), "T2": (-10, 0), "T3": (-5, 10), "T4": (-10, 10)}
+    assert [TARGET_TASKS[t] for t in "abcd"] == list(SOURCE_TASKS.values())
+    assert [t for t in TARGET_TASKS if not in_source_hull(TARGET_TASKS[t])] == ["e", "i", "j"]
+    for row in PAPER_WEIGHTS.values():
+        assert sum(row) == pytest.approx(1.0, abs=0.011)  # Table III is rounded to 2 decimals
+
+
+def record(method: str, seed: int, curve: list[float], final: float) -> dict:
+    return {"target": "f", "method": method, "seed": seed, "curve": [[1000 * k, v] for k, v in enumerate(curve)],
+            "final": {"mean": final}}
+
+
+def test_summary_arithmetic_on_known_curves():
+    runs = {"f": {"CARoL": [record("CARoL", 0, [0, 80, 100], 100), record("CARoL", 1, [0, 60, 120], 120)],
+                  "LfS": [record("LfS", 0, [-200, -100, 0], 10), record("LfS", 1, [-200, -50, 50], 30)]}}
+    sk = {"f": {"T1": {"mean": 100.0}, "T3": {"mean": 50.0}}}
+    s = report.summarise(runs, sk)["f"]
+    assert s["level"] == 80.0  # 0.8 x best SK
+    carol, lfs = s["methods"]["CARoL"], s["methods"]["LfS"]
+    assert carol["final_mean"] == 110.0 and carol["final_std"] == 10.0
+    assert carol["steps_to_level"] == 2000  # seed-mean curve 0, 70, 110: first >= 80 at the third checkpoint
+    assert lfs["steps_to_level"] is None
+    assert carol["auc_mean_return"] == pytest.approx(np.mean([0, 80, 100, 0, 60, 120]), abs=0.05)
+    assert s["claims"] == {"carol_auc_above_lfs": True}
+
+
+def test_missing_sources_is_a_clear_error(tmp_path):
+    result = cli("weights", "--sources", str(tmp_path / "nowhere"))
+    assert result.returncode == 2
+    assert "no td3 source T1" in result.stderr and "Traceback" not in result.stderr
+
+
+def test_bad_budget_is_refused(tmp_path):
+    result = cli("compare", "--timesteps", "100", "--eval-every", "500", "--out", str(tmp_path))
+    assert result.returncode == 2 and "--eval-every" in result.stderr
+    result = cli("compare", "--targets", "z")
+    assert result.returncode == 2
+
+
+def test_quick_reproduction_runs_end_to_end_and_refuses_to_retrain_over_sources(tmp_path):
+    out = tmp_path / "ll"
+    result = cli("all", "--quick", "--out", str(out), "--jobs", "2")
+    assert result.returncode == 0, result.stderr[-2000:]
+    for algorithm in ("td3", "dqn"):
+        summary = json.loads((out / f"summary_{algorithm}.json").read_text())
+        assert set(summary) == ({"a", "i"} if algorithm == "td3" else {"i"})
+        for target in summary.values():
+            assert set(target["methods"]) == {"CARoL", "CARoL+", "PD", "LfS"}
+        assert (out / f"curves_{algorithm}.png").stat().st_size > 10_000
+        weights = json.loads((out / f"weights_{algorithm}.json").read_text())["table"]
+        for row in weights.values():
+            assert sum(row["weights"]) == pytest.approx(1.0)
+    card = json.loads((out / "sources" / "td3" / "T1" / "model_card.json").read_text())
+    assert card["settings"]["timesteps"] == 2000 and "versions" in card and "git_commit" in card
+    again = cli("sources", "--tasks", "T1", "--timesteps", "100", "--out", str(out / "sources"))
+    assert again.returncode == 2 and "--force" in again.stderr
