@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: install test test-all demo lint clean
+.PHONY: install test test-all demo lunarlander lunarlander-quick lint clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -27,6 +27,14 @@ test-all: $(STAMP)
 ## demo: the main job: held-out adaptation of the shipped sources to rock (reduced: 20 evaluation episodes)
 demo: $(STAMP)
 	$(PY) -m offroad_sim.adapt --target rock --eval-episodes 20 --out runs/demo --force
+
+## lunarlander: the paper's LunarLander experiment with the shipped sources (docs/results/lunarlander.md)
+lunarlander: $(STAMP)
+	$(PY) -m benchmarks.lunarlander all
+
+## lunarlander-quick: the same pipeline end to end with tiny budgets (a smoke test, about a minute)
+lunarlander-quick: $(STAMP)
+	$(PY) -m benchmarks.lunarlander all --quick --out runs/lunarlander-quick --force
 
 lint: $(STAMP)
 	$(PY) -m ruff check .

@@ -34,8 +34,8 @@ def check_writable(folder: Path, force: bool) -> None:
 
 
 def write_card(folder: Path, body: dict[str, Any]) -> None:
-    """Write ``model_card.json`` (body plus provenance) into ``folder``."""
-    write_json(folder / CARD_FILE, {**body, **provenance()})
+    """Write ``model_card.json`` (provenance, then body: a command in body wins) into ``folder``."""
+    write_json(folder / CARD_FILE, {**provenance(), **body})
 
 
 def run_jobs(function: Callable[[T], R], items: Iterable[T], jobs: int) -> list[R]:

@@ -83,6 +83,8 @@ def compare(algorithm: str, targets: list[str], methods: list[str], seeds: list[
     write_json(out / f"sk_{algorithm}.json", sk)
     jobs_list = [(comparison.RunSpec(algorithm, t, m, s), settings, sources_root, out, table[t]["weights"])
                  for s in seeds for t in targets for m in methods]
+    for spec, *_ in jobs_list:
+        comparison.check_resumable(spec, settings, out)
     cli_common.run_jobs(comparison.run_one, jobs_list, jobs)
     return write_report(out, algorithm)
 

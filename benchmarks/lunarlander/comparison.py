@@ -23,7 +23,7 @@ from benchmarks.lunarlander.context import load_sources
 from benchmarks.lunarlander.sources import continuous, evaluate_returns, return_summary
 from benchmarks.lunarlander.tasks import TARGET_TASKS, Task
 from carol.envs.lunar_lander import make_lunar_lander
-from offroad_sim.runinfo import write_json
+from offroad_sim.runinfo import UsageError, write_json
 
 #: The paper's lighter target network (actor and critic / Q-network hidden layers), Sec. V-B.
 TARGET_NET = (48, 96, 48)
@@ -148,6 +148,13 @@ def method_weights(method: str, context: list[float]) -> np.ndarray | None:
     if kind == "uniform":
         return carol.uniform_weights(len(context))
     return None
+
+
+def check_resumable(spec: RunSpec, settings: AdaptSettings, out: Path) -> None:
+    """UsageError if a finished run of ``spec`` exists in ``out`` but was made with other settings."""
+    path = spec.path(out)
+    if path.is_file() and json.loads(path.read_text())["settings"] != asdict(settings):
+        raise UsageError(f"{path} was made with other settings; pass --force or choose another --out")
 
 
 def run_one(job: tuple[RunSpec, AdaptSettings, Path, Path, list[float]]) -> dict[str, Any]:

@@ -1,5 +1,6 @@
 """benchmarks.lunarlander: task grid, report arithmetic, CLI errors and the --quick end-to-end run."""
 
+import dataclasses
 import json
 import subprocess
 import sys
@@ -76,3 +77,16 @@ def test_quick_reproduction_runs_end_to_end_and_refuses_to_retrain_over_sources(
     assert card["settings"]["timesteps"] == 2000 and "versions" in card and "git_commit" in card
     again = cli("sources", "--tasks", "T1", "--timesteps", "100", "--out", str(out / "sources"))
     assert again.returncode == 2 and "--force" in again.stderr
+
+
+def test_resume_refuses_runs_made_with_other_settings(tmp_path):
+    from benchmarks.lunarlander.comparison import AdaptSettings, RunSpec, check_resumable
+    from offroad_sim.runinfo import UsageError
+
+    spec = RunSpec("td3", "f", "CARoL", 0)
+    check_resumable(spec, AdaptSettings(), tmp_path)  # nothing there yet: fine
+    spec.path(tmp_path).parent.mkdir(parents=True)
+    spec.path(tmp_path).write_text(json.dumps({"settings": dataclasses.asdict(AdaptSettings())}))
+    check_resumable(spec, AdaptSettings(), tmp_path)  # same settings: resumable
+    with pytest.raises(UsageError, match="other settings"):
+        check_resumable(spec, AdaptSettings(timesteps=123), tmp_path)
