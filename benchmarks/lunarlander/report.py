@@ -39,14 +39,18 @@ def steps_to_reach(steps: np.ndarray, mean_curve: np.ndarray, level: float) -> i
     return int(steps[hit[0]]) if hit.size else None
 
 
-def summarise(runs: dict[str, dict[str, list[dict[str, Any]]]], sk: dict[str, Any],
-              level_fraction: float = 0.8) -> dict[str, Any]:
-    """Per target and method: seeds, final return (mean, std over seeds), area under the curve, steps to
-    ``level_fraction`` x the best SK return on that target (when that is positive), and the claims."""
+def sk_level(best_sk: float, tolerance: float = 0.2) -> float:
+    """The return that counts as 'reached the best source': within ``tolerance`` x |best SK| below it."""
+    return best_sk - tolerance * abs(best_sk)
+
+
+def summarise(runs: dict[str, dict[str, list[dict[str, Any]]]], sk: dict[str, Any]) -> dict[str, Any]:
+    """Per target and method: seeds, final return (mean, std over seeds), area under the curve (mean of the
+    evaluation curve), env steps until the seed-mean curve reaches :func:`sk_level` of the best SK, claims."""
     summary: dict[str, Any] = {}
     for target in [t for t in TARGET_TASKS if t in runs]:
         best_sk = max(v["mean"] for v in sk[target].values()) if target in sk else None
-        level = level_fraction * best_sk if best_sk is not None and best_sk > 0 else None
+        level = None if best_sk is None else sk_level(best_sk)
         rows: dict[str, Any] = {}
         for method in [m for m in METHODS if m in runs[target]]:
             records = runs[target][method]
@@ -101,7 +105,19 @@ def format_summary(summary: dict[str, Any], sk: dict[str, Any]) -> str:
         aucs = " | ".join(f"{s['methods'][m]['auc_mean_return']:.0f}" if m in s["methods"] else "-" for m in methods)
         lines.append(f"| {target}: ({g:g}, {w:g}) | {'in' if s['in_source_hull'] else 'out'} | {sk_txt} | "
                      f"{finals} | {aucs} |")
+    lines += ["", "Env steps until the seed-mean evaluation return reaches the best SK's level (best SK - 20 %):", "",
+              "| target | level | " + " | ".join(methods) + " |", "|" + "---|" * (2 + len(methods))]
+    for target, s in summary.items():
+        level = "-" if s["level"] is None else f"{s['level']:.0f}"
+        steps = " | ".join(_steps_text(s["methods"].get(m)) for m in methods)
+        lines.append(f"| {target} | {level} | {steps} |")
     return "\n".join(lines)
+
+
+def _steps_text(row: dict[str, Any] | None) -> str:
+    if row is None:
+        return "-"
+    return "never" if row["steps_to_level"] is None else str(row["steps_to_level"])
 
 
 def plot_curves(runs: dict[str, dict[str, list[dict[str, Any]]]], sk: dict[str, Any], path: Path,

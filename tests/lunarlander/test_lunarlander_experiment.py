@@ -38,7 +38,8 @@ def test_summary_arithmetic_on_known_curves():
                   "LfS": [record("LfS", 0, [-200, -100, 0], 10), record("LfS", 1, [-200, -50, 50], 30)]}}
     sk = {"f": {"T1": {"mean": 100.0}, "T3": {"mean": 50.0}}}
     s = report.summarise(runs, sk)["f"]
-    assert s["level"] == 80.0  # 0.8 x best SK
+    assert s["level"] == 80.0  # best SK minus 20 %
+    assert report.sk_level(-50.0) == -60.0  # below a negative best SK, too
     carol, lfs = s["methods"]["CARoL"], s["methods"]["LfS"]
     assert carol["final_mean"] == 110.0 and carol["final_std"] == 10.0
     assert carol["steps_to_level"] == 2000  # seed-mean curve 0, 70, 110: first >= 80 at the third checkpoint
