@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from benchmarks.lunarlander import cli_common, comparison, context, report
-from benchmarks.lunarlander.sources import SourceSettings, train_source
+from benchmarks.lunarlander.sources import SourceSettings, refit_transition, train_source
 from benchmarks.lunarlander.tasks import SOURCE_TASKS, TARGET_TASKS
 from offroad_sim.runinfo import UsageError, prepare_output_dir, write_json
 
@@ -56,6 +56,29 @@ def run_sources(args: argparse.Namespace) -> int:
         cli_common.check_writable(folder, args.force)
     command = cli_common.command_line()
     cli_common.run_jobs(_train_one, [(n, settings, f, command) for n, f in folders.items()], args.jobs)
+    return 0
+
+
+def _refit_one(job: tuple[str, Path, str]) -> None:
+    name, folder, command = job
+    card = json.loads((folder / cli_common.CARD_FILE).read_text())
+    settings = SourceSettings(**card["settings"])
+    card["transition_model"] = refit_transition(folder, SOURCE_TASKS[name], settings)
+    card["transition_command"] = command
+    cli_common.write_card(folder, card)
+    fit = card["transition_model"]
+    print(f"[{settings.algorithm} {name}] transition model: val MSE {fit['val_mse_raw']:.3g} "
+          f"(no-change {fit['val_nochange_mse_raw']:.3g}) on {fit['samples']} samples", flush=True)
+
+
+def run_transitions(args: argparse.Namespace) -> int:
+    """Refit the transition models of trained sources (same data recipe as `sources`)."""
+    folders = {name: args.sources / args.algorithm / name for name in args.tasks}
+    for folder in folders.values():
+        if not (folder / cli_common.CARD_FILE).is_file():
+            raise UsageError(f"no trained source in {folder}; train it with the `sources` command")
+    command = cli_common.command_line()
+    cli_common.run_jobs(_refit_one, [(n, f, command) for n, f in folders.items()], args.jobs)
     return 0
 
 
@@ -198,6 +221,15 @@ def build_parser() -> argparse.ArgumentParser:
                      help="root folder; each source goes to OUT/ALGORITHM/TASK (default policies/lunarlander)")
     src.add_argument("--force", action="store_true", help="overwrite sources that already exist")
     src.set_defaults(run=run_sources)
+
+    trn = sub.add_parser("transitions", help="refit the transition models of trained sources")
+    trn.add_argument("--sources", type=Path, default=DEFAULT_SOURCES,
+                     help="root of the sources (SOURCES/ALGORITHM/T1..T4; default policies/lunarlander)")
+    trn.add_argument("--algorithm", choices=["td3", "dqn"], default="td3", help="which sources")
+    trn.add_argument("--tasks", nargs="+", choices=sorted(SOURCE_TASKS), default=sorted(SOURCE_TASKS),
+                     help="sources to refit (default all four)")
+    trn.add_argument("--jobs", type=_positive, default=1, help="sources refit in parallel (one process each)")
+    trn.set_defaults(run=run_transitions)
 
     wts = sub.add_parser("weights", help="print the context weights of every target next to Table III")
     _add_common(wts, out=False)

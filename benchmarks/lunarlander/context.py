@@ -9,11 +9,15 @@ import numpy as np
 import carol
 from benchmarks.lunarlander.sources import continuous
 from benchmarks.lunarlander.tasks import PAPER_WEIGHTS, SOURCE_TASKS, TARGET_TASKS, Task
+from benchmarks.lunarlander.transitions import collect_airborne
 from carol.envs.lunar_lander import make_lunar_lander
 from offroad_sim.runinfo import UsageError
 
-#: Similarity temperature of eq. 4 on mean, normalised errors (the library default, docs/carol.md).
-TEMPERATURE = 0.1
+#: Similarity temperature of eq. 4 on mean, normalised errors. Half the library default (0.1): under random
+#: actions the engines' random dispersion dominates the variance of the velocity change, so in the normalised
+#: error space a wind of 10 vs 0 differs by only ~0.15 (gravity -5 vs -10: ~0.5), and 0.1 gives a source task
+#: about 0.8 of its own weight against its wind twin. Calibrated on the four source tasks, not on the targets.
+TEMPERATURE = 0.05
 #: Env steps of context collected on each target (uniform random actions; about 10 short episodes).
 CONTEXT_STEPS = 1000
 
@@ -33,9 +37,8 @@ def load_sources(root: Path, algorithm: str) -> list[carol.Source]:
 
 
 def target_context(task: Task, algorithm: str, steps: int, seed: int) -> carol.Transitions:
-    """``steps`` transitions of uniform random actions on the target task (the 'few trajectories')."""
-    env = make_lunar_lander(*task, continuous=continuous(algorithm))
-    return carol.collect_transitions(env, steps, seed=seed)
+    """The free-flight transitions of ``steps`` uniform-random-action steps on the target (the 'few trajectories')."""
+    return collect_airborne(make_lunar_lander(*task, continuous=continuous(algorithm)), steps, seed=seed)
 
 
 def weights_table(
@@ -47,8 +50,10 @@ def weights_table(
     models = [s.transition_model for s in sources]
     if any(m is None for m in models):
         raise UsageError("every source needs a transition model (transition.pt) for the context weights")
-    for k, name in enumerate(targets or list(TARGET_TASKS)):
-        data = target_context(TARGET_TASKS[name], algorithm, steps, seed + k)
+    order = list(TARGET_TASKS)
+    for name in targets or order:
+        # Context seed by the target's place in a..j, so a target gets the same context in any subset.
+        data = target_context(TARGET_TASKS[name], algorithm, steps, seed + order.index(name))
         errors = carol.prediction_errors(models, data)  # type: ignore[arg-type]
         weights = carol.similarity_weights(errors, temperature)
         table[name] = {

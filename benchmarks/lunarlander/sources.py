@@ -7,7 +7,6 @@ model_card.json (command, seed, steps, hyperparameters, own-task return, package
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, Literal
@@ -21,14 +20,13 @@ from stable_baselines3.common.noise import NormalActionNoise
 
 import carol
 from benchmarks.lunarlander.tasks import Task
+from benchmarks.lunarlander.transitions import TRANSITION_TARGET_DIMS, collect_airborne
 from carol.envs.lunar_lander import make_lunar_lander
 
 Algorithm = Literal["td3", "dqn"]
 
 #: The paper's source network (actor and critic / Q-network hidden layers), Sec. V-B.
 SOURCE_NET = (96, 192, 96)
-#: Observation dims the transition models predict: x, y, vx, vy, angle, angular velocity (not the leg flags).
-TRANSITION_TARGET_DIMS = (0, 1, 2, 3, 4, 5)
 #: The lander's episodes: LunarLander-v3's own limit.
 SOURCE_EPISODE_STEPS = 1000
 #: A LunarLander episode with at least this return counts as solved (gymnasium's threshold).
@@ -113,33 +111,14 @@ class _ProgressLog(BaseCallback):
         return True
 
 
-def exploring_policy(model: BaseAlgorithm, algorithm: str, seed: int) -> Callable[[np.ndarray], np.ndarray]:
-    """Half the steps: the source's greedy action (TD3 + N(0, 0.3) noise, DQN 30% random); half: uniform random."""
-    rng = np.random.default_rng(seed)
-
-    def act(obs: np.ndarray) -> np.ndarray:
-        if rng.random() < 0.5:
-            return np.asarray(model.action_space.sample())
-        action, _ = model.predict(obs, deterministic=True)
-        if continuous(algorithm):
-            return np.clip(action + rng.normal(0.0, 0.3, size=action.shape), -1.0, 1.0).astype(np.float32)
-        return np.asarray(rng.integers(4) if rng.random() < 0.3 else action)
-
-    return act
-
-
 def fit_source_transition(
     model: BaseAlgorithm, settings: SourceSettings, task: Task
 ) -> tuple[carol.TransitionModel, carol.TransitionFitReport]:
-    """Transition model f(s, a) -> s'[0:6] fit on ``transition_steps`` exploring steps in the source task."""
+    """Transition model f(s, a) -> s'[0:6] of the source task, fit on the free-flight transitions of
+    ``transition_steps`` uniform-random-action steps: the same behaviour that collects a target's context, so
+    a source's prediction error on a target measures the difference in dynamics, not in state coverage."""
     env = make_lunar_lander(*task, continuous=continuous(settings.algorithm), max_episode_steps=SOURCE_EPISODE_STEPS)
-    env.action_space.seed(settings.seed + 7)
-    data = carol.collect_transitions(
-        env,
-        settings.transition_steps,
-        policy=exploring_policy(model, settings.algorithm, settings.seed + 7),
-        seed=settings.seed + 7,
-    )
+    data = collect_airborne(env, settings.transition_steps, seed=settings.seed + 7)
     return carol.fit_transition_model(
         data.obs,
         data.actions,
@@ -147,7 +126,7 @@ def fit_source_transition(
         epochs=settings.transition_epochs,
         seed=settings.seed,
         target_dims=TRANSITION_TARGET_DIMS,
-        n_discrete_actions=None if continuous(settings.algorithm) else 4,
+        n_discrete_actions=None if continuous(settings.algorithm) else model.action_space.n,  # type: ignore[attr-defined]
     )
 
 
@@ -181,6 +160,28 @@ def return_summary(returns: list[float]) -> dict[str, float]:
     }
 
 
+def transition_card(transition: carol.TransitionModel, report: carol.TransitionFitReport,
+                    settings: SourceSettings) -> dict[str, Any]:
+    """The model card's description of a fitted transition model."""
+    return {
+        "target_dims": list(TRANSITION_TARGET_DIMS),
+        "hidden": list(transition.hidden),
+        "data": f"free-flight transitions of {settings.transition_steps} uniform-random-action steps",
+        "samples": report.n_train + report.n_val,
+        "val_mse_raw": report.val_mse,
+        "val_nochange_mse_raw": report.val_nochange_mse,
+    }
+
+
+def refit_transition(folder: Path, task: Task, settings: SourceSettings) -> dict[str, Any]:
+    """Fit a new transition model for the trained source in ``folder`` and save it there; returns its card part."""
+    torch.set_num_threads(1)
+    source = carol.load_source(folder)
+    transition, report = fit_source_transition(source.model, settings, task)
+    carol.save_source(carol.Source(source.name, source.model, transition), folder)
+    return transition_card(transition, report, settings)
+
+
 def train_source(
     name: str, task: Task, settings: SourceSettings, out: Path, *, progress_every: int = 10_000
 ) -> dict[str, Any]:
@@ -203,11 +204,5 @@ def train_source(
         "own_task_return": return_summary(returns),
         "own_task_episode_returns": [round(r, 4) for r in returns],
         "evaluation": f"{settings.eval_episodes} deterministic episodes, reset seeds 10000..",
-        "transition_model": {
-            "target_dims": list(TRANSITION_TARGET_DIMS),
-            "hidden": list(transition.hidden),
-            "data": f"{settings.transition_steps} steps: half source action + noise, half uniform random",
-            "val_mse_raw": report.val_mse,
-            "val_nochange_mse_raw": report.val_nochange_mse,
-        },
+        "transition_model": transition_card(transition, report, settings),
     }
