@@ -18,8 +18,8 @@ from offroad_sim.runinfo import UsageError
 #: error space a wind of 10 vs 0 differs by only ~0.15 (gravity -5 vs -10: ~0.5), and 0.1 gives a source task
 #: about 0.8 of its own weight against its wind twin. Calibrated on the four source tasks, not on the targets.
 TEMPERATURE = 0.05
-#: Env steps of context collected on each target (uniform random actions; about 10 short episodes).
-CONTEXT_STEPS = 1000
+#: Env steps of context collected on each target (uniform random actions; about 30 short episodes).
+CONTEXT_STEPS = 3000
 
 
 def load_sources(root: Path, algorithm: str) -> list[carol.Source]:

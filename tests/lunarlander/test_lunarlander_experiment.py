@@ -91,3 +91,19 @@ def test_resume_refuses_runs_made_with_other_settings(tmp_path):
     check_resumable(spec, AdaptSettings(), tmp_path)  # same settings: resumable
     with pytest.raises(UsageError, match="other settings"):
         check_resumable(spec, AdaptSettings(timesteps=123), tmp_path)
+
+
+def test_context_keeps_only_free_flight_and_is_deterministic():
+    from benchmarks.lunarlander.transitions import collect_airborne
+    from carol.envs.lunar_lander import make_lunar_lander
+
+    data = collect_airborne(make_lunar_lander(-10.0, 5.0, continuous=False), 400, seed=1)
+    assert 0 < len(data) < 400  # random actions crash the lander within 400 steps: those steps are dropped
+    assert not data.obs[:, 6:8].any() and not data.next_obs[:, 6:8].any()
+    again = collect_airborne(make_lunar_lander(-10.0, 5.0, continuous=False), 400, seed=1)
+    np.testing.assert_array_equal(data.next_obs, again.next_obs)
+    # in free flight with the engines off, the velocity changes by gravity (down) and wind (+x), nearly constant
+    coast = data.actions == 0
+    dvx, dvy = (data.next_obs - data.obs)[coast][:, 2:4].T
+    assert dvx.mean() > 0 and dvy.mean() < 0
+    assert dvy.std() < 0.05 * abs(dvy.mean())
