@@ -32,7 +32,7 @@ demo: $(STAMP)
 lunarlander: $(STAMP)
 	$(PY) -m benchmarks.lunarlander all
 
-## lunarlander-quick: the same pipeline end to end with tiny budgets (a smoke test, about a minute)
+## lunarlander-quick: the same pipeline end to end with tiny budgets (a smoke test, a few minutes)
 lunarlander-quick: $(STAMP)
 	$(PY) -m benchmarks.lunarlander all --quick --out runs/lunarlander-quick --force
 

@@ -20,7 +20,7 @@ DEFAULT_STEPS = {"td3": 200_000, "dqn": 150_000}
 DEFAULT_ADAPT_STEPS = {"td3": 8_000, "dqn": 10_000}
 #: Targets of the value-based (Algorithm 2) comparison by default: in the hull (f, g) and outside it (i).
 DQN_TARGETS = ["f", "g", "i"]
-#: --quick: a smoke test of the whole pipeline in about a minute (numbers meaningless).
+#: --quick: a smoke test of the whole pipeline in a few minutes (numbers meaningless).
 QUICK = {"source_steps": 2_000, "transition_steps": 2_000, "timesteps": 1_000, "eval_every": 500,
          "eval_episodes": 2, "final_eval_episodes": 3, "learning_starts": 500, "targets": ["a", "i"],
          "dqn_targets": ["i"], "seeds": [0], "sk_episodes": 2}
@@ -272,7 +272,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     all_ = sub.add_parser("all", help="the whole reproduction: sources if missing, both comparisons, reports")
     all_.add_argument("--quick", action="store_true",
-                      help="smoke test: tiny sources in OUT/sources, 2 targets, 1 seed (about a minute)")
+                      help="smoke test: tiny sources in OUT/sources, 2 targets, 1 seed (a few minutes)")
     all_.add_argument("--sources", type=Path, default=None,
                       help="root of the sources (default policies/lunarlander; with --quick OUT/sources)")
     all_.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2], help="seeds per (target, method)")
