@@ -47,10 +47,12 @@ def collect_transitions(
     *,
     policy: Callable[[np.ndarray], np.ndarray] | None = None,
     seed: int = 0,
+    keep: Callable[[np.ndarray, np.ndarray, bool], bool] | None = None,
 ) -> Transitions:
     """Step ``env`` for ``n_steps`` with ``policy`` (uniform random actions if None) and record (s, a, s').
 
-    ``s'`` is the true next observation, also at episode ends (never the reset observation).
+    ``s'`` is the true next observation, also at episode ends (never the reset observation). With ``keep``,
+    only the steps where ``keep(s, s', terminated)`` is true are recorded (still ``n_steps`` env steps).
     """
     env.action_space.seed(seed)
     obs, _ = env.reset(seed=seed)
@@ -58,7 +60,10 @@ def collect_transitions(
     for _ in range(n_steps):
         action = env.action_space.sample() if policy is None else np.asarray(policy(obs))
         next_obs, _, terminated, truncated, _ = env.step(action)
-        rows.append((np.asarray(obs), np.asarray(action), np.asarray(next_obs)))
+        if keep is None or keep(obs, next_obs, terminated):
+            rows.append((np.asarray(obs), np.asarray(action), np.asarray(next_obs)))
         obs = env.reset()[0] if (terminated or truncated) else next_obs
+    if not rows:
+        raise ValueError(f"no transition of {n_steps} steps was kept")
     obs_a, act_a, next_a = (np.stack(col) for col in zip(*rows, strict=True))
     return Transitions(obs_a.astype(np.float32), act_a, next_a.astype(np.float32))

@@ -75,8 +75,8 @@ def summarise(runs: dict[str, dict[str, list[dict[str, Any]]]], sk: dict[str, An
 
 
 def claims(rows: dict[str, Any]) -> dict[str, bool | None]:
-    """The issue's claims on one target: CARoL faster than LfS (larger area under the curve), CARoL+ final
-    >= LfS final (within one seed-std of LfS), CARoL+ final >= CARoL final."""
+    """The issue's claims on one target: CARoL faster than LfS (larger area under the curve) and CARoL+'s
+    seed-mean final return >= LfS's."""
     if "LfS" not in rows:
         return {}
     lfs = rows["LfS"]
@@ -84,7 +84,7 @@ def claims(rows: dict[str, Any]) -> dict[str, bool | None]:
     if "CARoL" in rows:
         out["carol_auc_above_lfs"] = rows["CARoL"]["auc_mean_return"] > lfs["auc_mean_return"]
     if "CARoL+" in rows:
-        out["carol_plus_final_at_least_lfs"] = rows["CARoL+"]["final_mean"] >= lfs["final_mean"] - lfs["final_std"]
+        out["carol_plus_final_at_least_lfs"] = rows["CARoL+"]["final_mean"] >= lfs["final_mean"]
     return out
 
 

@@ -21,24 +21,14 @@ TRANSITION_TARGET_DIMS = (0, 1, 2, 3, 4, 5)
 LEG_CONTACT_DIMS = (6, 7)
 
 
+def free_flight(obs: np.ndarray, next_obs: np.ndarray, terminated: bool) -> bool:
+    """Neither leg in contact before or after the step, and the step did not end the episode."""
+    legs = list(LEG_CONTACT_DIMS)
+    return not terminated and not obs[legs].any() and not next_obs[legs].any()
+
+
 def collect_airborne(
     env: gym.Env, n_steps: int, *, policy: Callable[[np.ndarray], np.ndarray] | None = None, seed: int = 0
 ) -> carol.Transitions:
-    """Step ``env`` for ``n_steps`` (uniform random actions if no ``policy``); keep the free-flight transitions.
-
-    Kept: neither leg in contact in s nor in s', and the step did not end the episode. Seeded and deterministic.
-    """
-    env.action_space.seed(seed)
-    obs, _ = env.reset(seed=seed)
-    rows: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
-    legs = list(LEG_CONTACT_DIMS)
-    for _ in range(n_steps):
-        action = env.action_space.sample() if policy is None else np.asarray(policy(obs))
-        next_obs, _, terminated, truncated, _ = env.step(action)
-        if not terminated and not obs[legs].any() and not next_obs[legs].any():
-            rows.append((np.asarray(obs), np.asarray(action), np.asarray(next_obs)))
-        obs = env.reset()[0] if (terminated or truncated) else next_obs
-    if not rows:
-        raise ValueError(f"no free-flight transitions in {n_steps} steps")
-    obs_a, act_a, next_a = (np.stack(col) for col in zip(*rows, strict=True))
-    return carol.Transitions(obs_a.astype(np.float32), act_a, next_a.astype(np.float32))
+    """The :func:`free_flight` transitions of ``n_steps`` steps of ``policy`` (uniform random if None), seeded."""
+    return carol.collect_transitions(env, n_steps, policy=policy, seed=seed, keep=free_flight)

@@ -104,3 +104,14 @@ def test_load_errors_name_the_file(tmp_path: Path):
     torch.save({"a": torch.zeros(1)}, wrong)
     with pytest.raises(TransitionModelLoadError, match="wrong.pt"):
         TransitionModel.load(wrong)
+
+
+def test_collect_transitions_keep_filters_steps_but_not_the_stream():
+    every = collect_transitions(gym.make("Pendulum-v1"), 200, seed=3)
+    upright = collect_transitions(gym.make("Pendulum-v1"), 200, seed=3, keep=lambda s, s2, done: s[2] > 0)
+    mask = every.obs[:, 2] > 0  # positive angular velocity
+    assert 0 < len(upright) < len(every)
+    np.testing.assert_array_equal(upright.obs, every.obs[mask])  # same env steps, only the kept rows
+    np.testing.assert_array_equal(upright.next_obs, every.next_obs[mask])
+    with pytest.raises(ValueError, match="no transition"):
+        collect_transitions(gym.make("Pendulum-v1"), 10, seed=3, keep=lambda s, s2, done: False)
