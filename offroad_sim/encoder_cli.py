@@ -107,6 +107,11 @@ def build_parser() -> argparse.ArgumentParser:
     _add_data_args(t)
     t.add_argument("--epochs", type=_positive_int, default=15, help="passes over the training patches")
     t.add_argument("--batch-size", type=_positive_int, default=256, help="patches per step (and prior samples)")
+    t.add_argument("--decoder-epochs", type=_nonneg_int, default=0,
+                   help="then this many passes that refit only the decoder to the frozen encoder's codes "
+                        "(the codes the env sees do not change)")
+    t.add_argument("--decoder-lr", type=_positive_float, default=3e-4,
+                   help="Adam learning rate of the decoder-only passes (cosine decay to 5%%)")
     t.add_argument("--lr", type=_positive_float, default=1e-3, help="Adam learning rate (cosine decay to 5%%)")
     t.add_argument("--lam", type=_nonneg_float, default=0.1, help="weight lambda of the SW term")
     t.add_argument("--projections", type=_positive_int, default=64, help="K random 1-D projections per step")
@@ -117,6 +122,9 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--threads", type=_positive_int, default=1, help="torch CPU threads")
     t.add_argument("--roughness-blocks", type=_positive_int, default=2,
                    help="the roughness head predicts blocks x blocks block-roughness values")
+    t.add_argument("--roughness-range", type=float, nargs=2, default=None, metavar=("LOW", "HIGH"),
+                   help="clip the roughness head's target to [LOW, HIGH] (smooth ground ~ -0.5, grass ~ 0.45, "
+                        "rock ~ 1.3); default: no clipping")
     t.add_argument("--balance-power", type=_nonneg_float, default=0.0,
                    help="adaptive kind balance: weight kinds by (current MSE / PCA-16 MSE)^p each epoch (0: fixed)")
     t.add_argument("--no-balance-kinds", action="store_true",
@@ -130,6 +138,15 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--png", default=None, help="also write a patch / reconstruction figure to this PNG")
     e.add_argument("--knn-k", type=_positive_int, default=5, help="neighbours of the k-NN classifier")
     return parser
+
+
+def _config(args: argparse.Namespace) -> swae.SWAEConfig:
+    """The architecture from the command line; a bad combination is a usage error (exit 2)."""
+    try:
+        return swae.SWAEConfig(roughness_blocks=args.roughness_blocks, roughness_range=args.roughness_range)
+    except ValueError as exc:
+        sys.stderr.write(f"error: {exc}\n")
+        raise SystemExit(2) from None
 
 
 # ------------------------------------------------------------------------------------------ data
@@ -297,6 +314,7 @@ def cmd_train(args: argparse.Namespace, argv: list[str]) -> int:
     if existing and not args.force:
         sys.stderr.write(f"error: {', '.join(existing)} already exists; pass --force to overwrite\n")
         return 2
+    config = _config(args)
     torch.set_num_threads(args.threads)
     started = time.time()
     train = get_dataset("train", args.train_seeds, args.poses, args.data_cache, progress=True)
@@ -310,17 +328,18 @@ def cmd_train(args: argparse.Namespace, argv: list[str]) -> int:
         _, recon = swae.reconstruct(net, val.patches)
         mse = per_kind_mse(val, recon)
         line = " ".join(f"{k} {v:.3e} ({'<' if v < pca_mse[k] else '>='} PCA)" for k, v in mse.items())
-        print(f"epoch {epoch}: train mse {terms['mse']:.5f} sw {terms['sw']:.4f} | held-out MSE {line}",
-              flush=True)
+        sw = f" sw {terms['sw']:.4f}" if "sw" in terms else ""
+        print(f"epoch {epoch} ({terms['phase']}): train mse {terms['mse']:.5f}{sw} | held-out MSE {line}", flush=True)
         return {f"heldout_mse_{k}": v for k, v in mse.items()}
 
-    net, history = swae.train_swae(train.patches, swae.SWAEConfig(roughness_blocks=args.roughness_blocks),
+    net, history = swae.train_swae(train.patches, config,
                                    epochs=args.epochs, batch_size=args.batch_size, lr=args.lr,
                                    lam=args.lam, n_projections=args.projections, l1_weight=args.l1_weight,
                                    roughness_weight=args.roughness_weight, seed=args.seed,
                                    progress=not args.no_progress, callback=heldout,
                                    labels=None if args.no_balance_kinds else train.labels,
-                                   balance_power=args.balance_power)
+                                   balance_power=args.balance_power, decoder_epochs=args.decoder_epochs,
+                                   decoder_lr=args.decoder_lr)
     out.mkdir(parents=True, exist_ok=True)
     command = "python -m offroad_sim.encoder " + " ".join(shlex.quote(a) for a in argv)
     commit, dirty = _git_commit()
@@ -359,7 +378,9 @@ def cmd_train(args: argparse.Namespace, argv: list[str]) -> int:
                                    if args.balance_power > 0 else "")),
         "balance_power": args.balance_power,
         "optimiser": {"name": "Adam", "lr": args.lr, "schedule": "cosine to 5%", "epochs": args.epochs,
-                      "batch_size": args.batch_size},
+                      "decoder_epochs": args.decoder_epochs, "decoder_lr": args.decoder_lr,
+                      "batch_size": args.batch_size,
+                      "decoder_phase": "encoder frozen, decoder MLP h refit (reconstruction loss only, fresh Adam)"},
         "data": {"train_patches": len(train), "heldout_patches": len(val), "kinds": list(train.kinds),
                  "train_seeds": f"{int(train.seeds.min())}..{int(train.seeds.max())} per kind",
                  "heldout_seeds": f"{int(val.seeds.min())}..{int(val.seeds.max())} per kind",

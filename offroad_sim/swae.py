@@ -76,6 +76,8 @@ class SWAEConfig:
         res_channels: output channels of the residual branch's two convolutions (4x4/4, then 2x2/2).
         decoder_hidden: width of the two hidden layers of the decoder's residual MLP h.
         roughness_blocks: the training-only roughness head predicts blocks x blocks roughness values.
+        roughness_range: (low, high): the head's target saturates to this range (`roughness_target`), so the
+            code need not carry how smooth the smoothest or how rough the roughest patches are; None: no limit.
         latent_dim: code length (the env needs CODE_DIM = 16); also the number of PCA components.
         input_scale: metres of relative elevation that map to 1.0 at the network input.
         code_clip: the decoder inverts tanh on clip(z, -1 + code_clip, 1 - code_clip).
@@ -89,6 +91,7 @@ class SWAEConfig:
     res_channels: tuple[int, int] = (16, 32)
     decoder_hidden: int = 256
     roughness_blocks: int = 2
+    roughness_range: tuple[float, float] | None = None
     latent_dim: int = CODE_DIM
     input_scale: float = 0.25
     code_clip: float = 1e-6
@@ -97,6 +100,11 @@ class SWAEConfig:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "res_channels", tuple(int(c) for c in self.res_channels))
+        if self.roughness_range is not None:
+            low, high = (float(v) for v in self.roughness_range)
+            if not low < high:
+                raise ValueError(f"roughness_range must be (low, high) with low < high, got {self.roughness_range}")
+            object.__setattr__(self, "roughness_range", (low, high))
         if self.rows % 8 or self.cols % 8 or self.rows < 8 or self.cols < 8:
             raise ValueError(f"patch {self.rows} x {self.cols} must be a positive multiple of 8 on each side")
         if len(self.res_channels) != 2 or min(self.res_channels) < 1:
@@ -120,7 +128,10 @@ class SWAEConfig:
         return self.res_channels[1] * (self.rows // 8) * (self.cols // 8)
 
     def to_dict(self) -> dict[str, Any]:
-        return {**dataclasses.asdict(self), "res_channels": list(self.res_channels)}
+        out = {**dataclasses.asdict(self), "res_channels": list(self.res_channels)}
+        if self.roughness_range is not None:
+            out["roughness_range"] = list(self.roughness_range)
+        return out
 
 
 TEXTURE_EPS = 1e-6
@@ -309,12 +320,15 @@ def sliced_wasserstein(z: torch.Tensor, prior: torch.Tensor, directions: torch.T
     return ((pz - pp) ** 2).mean()
 
 
-def roughness_target(patches: np.ndarray, blocks: int = 2) -> np.ndarray:
+def roughness_target(
+    patches: np.ndarray, blocks: int = 2, value_range: tuple[float, float] | None = None
+) -> np.ndarray:
     """Block roughness map of (N, rows, cols) patches in metres: (N, blocks * blocks) float32.
 
     The 5-point Laplacian of the patch (interior samples, metres per sample^2) is cut into blocks x blocks
     tiles (forward-major); each entry is ln(RMS Laplacian of the tile + 1e-4 m) + 5, i.e. O(1) numbers that
-    tell smooth (concrete ~ -1), bumpy (grass ~ +0.4) and rocky (~ +1) ground apart.
+    tell smooth (concrete ~ -0.5), bumpy (grass ~ +0.45) and rocky (~ +1.3) ground apart. With `value_range`
+    (low, high) the entries are clipped to it.
     """
     p = np.asarray(patches, dtype=np.float64)
     lap = 4 * p[:, 1:-1, 1:-1] - p[:, :-2, 1:-1] - p[:, 2:, 1:-1] - p[:, 1:-1, :-2] - p[:, 1:-1, 2:]
@@ -322,7 +336,29 @@ def roughness_target(patches: np.ndarray, blocks: int = 2) -> np.ndarray:
     th, tw = h // blocks, w // blocks
     tiles = lap[:, :th * blocks, :tw * blocks].reshape(n, blocks, th, blocks, tw)
     rms = np.sqrt((tiles**2).mean(axis=(2, 4))).reshape(n, -1)
-    return (np.log(rms + 1e-4) + 5.0).astype(np.float32)
+    target = np.log(rms + 1e-4) + 5.0
+    if value_range is not None:
+        target = np.clip(target, *value_range)
+    return target.astype(np.float32)
+
+
+def reconstruction_loss(
+    recon: torch.Tensor, x: torch.Tensor, l1_weight: float = 0.0, sample_weights: torch.Tensor | None = None
+) -> tuple[torch.Tensor, dict[str, float]]:
+    """wMSE(recon, x) + l1_weight * L1(recon, x) and its terms ("mse", "l1", "wmse" with weights, "loss").
+
+    wMSE is the plain MSE, or with `sample_weights` (N,) the mean over patches of weight x patch MSE.
+    """
+    per_patch = ((recon - x) ** 2).flatten(1).mean(dim=1)
+    mse = per_patch.mean()
+    wmse = mse if sample_weights is None else (sample_weights * per_patch).mean()
+    l1 = (recon - x).abs().mean()
+    total = wmse + l1_weight * l1
+    terms = {"mse": mse.item(), "l1": l1.item()}
+    if sample_weights is not None:
+        terms["wmse"] = wmse.item()
+    terms["loss"] = total.item()
+    return total, terms
 
 
 def swae_loss(
@@ -339,16 +375,11 @@ def swae_loss(
     (reported as "wmse"; "mse" stays the plain MSE).
     """
     z, recon = net(x)
-    per_patch = ((recon - x) ** 2).flatten(1).mean(dim=1)
-    mse = per_patch.mean()
-    wmse = mse if sample_weights is None else (sample_weights * per_patch).mean()
-    l1 = (recon - x).abs().mean()
+    total, terms = reconstruction_loss(recon, x, l1_weight, sample_weights)
     prior = sample_prior(len(z), z.shape[1], generator)
     sw = sliced_wasserstein(z, prior, random_directions(n_projections, z.shape[1], generator))
-    total = wmse + l1_weight * l1 + lam * sw
-    terms = {"mse": mse.item(), "l1": l1.item(), "sw": sw.item()}
-    if sample_weights is not None:
-        terms["wmse"] = wmse.item()
+    total = total + lam * sw
+    terms["sw"] = sw.item()
     if roughness is not None and roughness_weight > 0:
         rough = ((net.roughness_head(z) - roughness) ** 2).mean()
         total = total + roughness_weight * rough
@@ -400,6 +431,8 @@ def train_swae(
     callback: Any = None,
     labels: np.ndarray | None = None,
     balance_power: float = 0.0,
+    decoder_epochs: int = 0,
+    decoder_lr: float = 3e-4,
 ) -> tuple[Any, list[dict[str, float]]]:
     """Train a SWAE on (N, rows, cols) patches in metres; returns (net in eval mode, per-epoch mean terms).
 
@@ -420,70 +453,121 @@ def train_swae(
     (1 / PCA-16 MSE of the kind) x (its current training MSE / its PCA-16 MSE)^p, measured on a fixed probe
     of up to 2000 training patches per kind, so the kinds furthest behind PCA-16 get the most gradient (a
     soft minimax over kinds; p = 0 is the fixed balance).
+
+    `decoder_epochs` > 0 adds a second phase after the `epochs` joint ones: the encoder is frozen (so the
+    codes, and everything the env sees, stay exactly as the joint phase left them) and only the decoder's
+    MLP h is refit to those codes with the (balanced) reconstruction loss alone, with a fresh Adam at
+    `decoder_lr` (below `lr`: a fresh Adam's first steps at the joint phase's initial rate undo part of the
+    fit) and cosine decay to 5%. History entries carry "phase": "joint" or "decoder"; epochs are numbered across both.
     """
     import torch
 
     config = config or SWAEConfig()
     net = build_net(config, seed, patches)
     data = torch.from_numpy(np.ascontiguousarray(patches, dtype=np.float32)) / config.input_scale
-    rough_all = torch.from_numpy(roughness_target(patches, config.roughness_blocks)) if roughness_weight > 0 else None
-    weights_all = None
-    if labels is not None:
-        labels = np.asarray(labels)
-        with torch.no_grad():
-            _, recon0 = net(data)  # at initialisation: the PCA-16 reconstruction
-            err0 = ((recon0 - data) ** 2).flatten(1).mean(dim=1).numpy()
-        per_kind = {int(k): float(err0[labels == k].mean()) for k in np.unique(labels)}
-        probe_rng = np.random.default_rng(seed + 2)
-        probe = {k: torch.from_numpy(np.sort(probe_rng.permutation(np.flatnonzero(labels == k))[:2000]))
-                 for k in per_kind}
-
-        def kind_weights(relative: dict[int, float]) -> torch.Tensor:
-            return torch.from_numpy(kind_balance_weights(labels, per_kind, relative, balance_power))
-
-        weights_all = kind_weights({k: 1.0 for k in per_kind})
+    rough_all = None
+    if roughness_weight > 0:
+        rough_all = torch.from_numpy(roughness_target(patches, config.roughness_blocks, config.roughness_range))
+    balance = None if labels is None else _KindBalance(net, data, np.asarray(labels), balance_power, seed)
     gen = torch.Generator().manual_seed(seed + 1)
-    opt = torch.optim.Adam([p for p in net.parameters() if p.requires_grad], lr=lr)
     steps_per_epoch = max(1, len(data) // batch_size)
-    sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=epochs * steps_per_epoch, eta_min=0.05 * lr)
     bar = None
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=epochs * steps_per_epoch, desc="train SWAE", unit="batch")
+        bar = tqdm(total=(epochs + decoder_epochs) * steps_per_epoch, desc="train SWAE", unit="batch")
     history: list[dict[str, float]] = []
-    for epoch in range(epochs):
-        if weights_all is not None and balance_power > 0 and epoch > 0:
-            with torch.no_grad():
-                net.eval()
-                relative = {k: float(((net(data[i])[1] - data[i]) ** 2).mean()) / per_kind[k] for k, i in probe.items()}
-            weights_all = kind_weights(relative)
-        net.train()
-        order = torch.randperm(len(data), generator=gen)
-        sums: dict[str, float] = {}
-        for step in range(steps_per_epoch):
-            idx = order[step * batch_size:(step + 1) * batch_size]
-            rough = rough_all[idx] if rough_all is not None else None
-            sw_ = weights_all[idx] if weights_all is not None else None
-            loss, terms = swae_loss(net, data[idx], lam, n_projections, l1_weight, gen, rough, roughness_weight, sw_)
-            opt.zero_grad(set_to_none=True)
-            loss.backward()
-            opt.step()
-            sched.step()
-            for k, v in terms.items():
-                sums[k] = sums.get(k, 0.0) + v
-            if bar is not None:
-                bar.update()
-                if step % 20 == 0:
-                    bar.set_postfix(epoch=epoch + 1, mse=f"{terms['mse']:.5f}", sw=f"{terms['sw']:.4f}")
-        history.append({"epoch": epoch + 1, **{k: v / steps_per_epoch for k, v in sums.items()}})
-        if callback is not None:
-            extra = callback(epoch + 1, history[-1], net.eval())
-            if isinstance(extra, dict):
-                history[-1].update(extra)
+
+    def run_phase(phase: str, n_epochs: int, params: list, rate: float, step_loss: Any) -> None:
+        opt = torch.optim.Adam(params, lr=rate)
+        sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=max(1, n_epochs * steps_per_epoch),
+                                                           eta_min=0.05 * rate)
+        for epoch in range(n_epochs):
+            weights = None if balance is None else balance.weights(refresh=epoch > 0)
+            net.train()
+            order = torch.randperm(len(data), generator=gen)
+            sums: dict[str, float] = {}
+            for step in range(steps_per_epoch):
+                idx = order[step * batch_size:(step + 1) * batch_size]
+                loss, terms = step_loss(idx, None if weights is None else weights[idx])
+                opt.zero_grad(set_to_none=True)
+                loss.backward()
+                opt.step()
+                sched.step()
+                for k, v in terms.items():
+                    sums[k] = sums.get(k, 0.0) + v
+                if bar is not None:
+                    bar.update()
+                    if step % 20 == 0:
+                        bar.set_postfix(phase=phase, epoch=len(history) + 1, mse=f"{terms['mse']:.5f}")
+            history.append({"epoch": len(history) + 1, "phase": phase,
+                            **{k: v / steps_per_epoch for k, v in sums.items()}})
+            if callback is not None:
+                extra = callback(len(history), history[-1], net.eval())
+                if isinstance(extra, dict):
+                    history[-1].update(extra)
+
+    def joint_loss(idx: torch.Tensor, weights: torch.Tensor | None) -> tuple[torch.Tensor, dict[str, float]]:
+        rough = rough_all[idx] if rough_all is not None else None
+        return swae_loss(net, data[idx], lam, n_projections, l1_weight, gen, rough, roughness_weight, weights)
+
+    run_phase("joint", epochs, [p for p in net.parameters() if p.requires_grad], lr, joint_loss)
+    if decoder_epochs > 0:
+        net.eval()
+        with torch.no_grad():
+            codes = torch.cat([net.encode(data[i:i + 4096]) for i in range(0, len(data), 4096)])
+        if balance is not None:
+            balance.codes = codes
+
+        def decoder_loss(idx: torch.Tensor, weights: torch.Tensor | None) -> tuple[torch.Tensor, dict[str, float]]:
+            return reconstruction_loss(net.decode(codes[idx]), data[idx], l1_weight, weights)
+
+        decoder_params = {id(p) for p in net.decoder_mlp.parameters()}
+        frozen = [p for p in net.parameters() if p.requires_grad and id(p) not in decoder_params]
+        for p in frozen:
+            p.requires_grad_(False)
+        run_phase("decoder", decoder_epochs, list(net.decoder_mlp.parameters()), decoder_lr, decoder_loss)
+        for p in frozen:
+            p.requires_grad_(True)
     if bar is not None:
         bar.close()
     return net.eval(), history
+
+
+class _KindBalance:
+    """Per-patch weights of the kind-balanced reconstruction loss (see `train_swae`)."""
+
+    def __init__(self, net: Any, data: Any, labels: np.ndarray, power: float, seed: int) -> None:
+        import torch
+
+        self.net, self.data, self.labels, self.power = net, data, labels, power
+        self.codes = None  # set in the decoder phase: the frozen codes, so probes skip the encoder
+        with torch.no_grad():
+            err0 = ((net(data)[1] - data) ** 2).flatten(1).mean(dim=1).numpy()  # at initialisation: PCA-16
+        self.baseline = {int(k): float(err0[labels == k].mean()) for k in np.unique(labels)}
+        rng = np.random.default_rng(seed + 2)
+        self.probe = {k: torch.from_numpy(np.sort(rng.permutation(np.flatnonzero(labels == k))[:2000]))
+                      for k in self.baseline}
+        self._weights = self._compute({k: 1.0 for k in self.baseline})
+
+    def _compute(self, relative: dict[int, float]) -> Any:
+        import torch
+
+        return torch.from_numpy(kind_balance_weights(self.labels, self.baseline, relative, self.power))
+
+    def weights(self, refresh: bool) -> Any:
+        """The current weights (N,); with `refresh` and power > 0, first re-measured on the probe."""
+        import torch
+
+        if refresh and self.power > 0:
+            self.net.eval()
+            with torch.no_grad():
+                relative = {}
+                for k, i in self.probe.items():
+                    recon = self.net.decode(self.codes[i]) if self.codes is not None else self.net(self.data[i])[1]
+                    relative[k] = float(((recon - self.data[i]) ** 2).mean()) / self.baseline[k]
+            self._weights = self._compute(relative)
+        return self._weights
 
 
 # ------------------------------------------------------------------------------------------ weight files

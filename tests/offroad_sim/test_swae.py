@@ -151,6 +151,19 @@ def test_roughness_target_orders_smooth_bumpy_rocky():
     r_smooth, r_bumpy = swae.roughness_target(smooth), swae.roughness_target(bumpy)
     assert r_smooth.shape == (1, 4)
     assert (r_bumpy > r_smooth + 1).all()
+    # Clipped to a range: values inside it are unchanged, values outside saturate at its ends.
+    both = np.concatenate([smooth, bumpy])
+    raw, clipped = swae.roughness_target(both, 1), swae.roughness_target(both, 1, (-0.5, 0.5))
+    np.testing.assert_array_equal(clipped, np.clip(raw, -0.5, 0.5))
+    assert clipped.min() >= -0.5 and clipped.max() <= 0.5 and raw.min() < -0.5
+
+
+def test_config_validates_the_roughness_range_and_round_trips_it():
+    with pytest.raises(ValueError, match="low < high"):
+        swae.SWAEConfig(roughness_range=(1.0, 0.0))
+    config = swae.SWAEConfig(roughness_range=[0, 1])
+    assert config.roughness_range == (0.0, 1.0)
+    assert swae.SWAEConfig(**config.to_dict()) == config
 
 
 @pytest.mark.parametrize("balance_power", [0.0, 4.0])
@@ -168,6 +181,23 @@ def test_short_training_improves_on_its_pca_start(patches, balance_power):
     assert float(((recon - patches) ** 2).mean()) < pca_mse
     assert not net.training
 
+
+def test_decoder_phase_keeps_the_codes_and_lowers_the_reconstruction_error(patches):
+    settings = dict(epochs=2, batch_size=32, lr=1e-3, lam=0.01, n_projections=16, seed=0,
+                    labels=np.arange(len(patches)) % 2)
+    joint, joint_history = swae.train_swae(patches, **settings)
+    refit, history = swae.train_swae(patches, decoder_epochs=4, **settings)
+    assert [h["phase"] for h in history] == ["joint"] * 2 + ["decoder"] * 4
+    assert [h["epoch"] for h in history] == list(range(1, 7))
+    assert history[:2] == joint_history  # the joint phase is the same run
+    x = torch.from_numpy(patches) / joint.config.input_scale
+    with torch.no_grad():
+        assert torch.equal(joint.encode(x), refit.encode(x))  # what the env sees is unchanged
+    for name, value in joint.state_dict().items():
+        if not name.startswith("decoder_mlp."):
+            assert torch.equal(value, refit.state_dict()[name]), name
+    errors = [float(((swae.reconstruct(net, patches)[1] - patches) ** 2).mean()) for net in (joint, refit)]
+    assert errors[1] < errors[0]
 
 # ---------------------------------------------------------------------------------------------- encoder
 def test_encoder_output_shape_range_and_protocol(random_weights, patches):
