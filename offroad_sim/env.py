@@ -208,18 +208,20 @@ class OffroadNavEnv(gym.Env):
         action = np.asarray(action, dtype=np.float64)
         if action.shape != (2,):
             raise ValueError(f"action must have shape (2,), got {action.shape}")
-        if not np.all(np.isfinite(action)):
+        steer, throttle = float(action[0]), float(action[1])  # Python floats: cheaper than numpy per step
+        if not (math.isfinite(steer) and math.isfinite(throttle)):
             raise ValueError(f"action must be finite, got {action.tolist()}")
-        steer, throttle = np.clip(action, -1.0, 1.0)
+        steer, throttle = min(1.0, max(-1.0, steer)), min(1.0, max(-1.0, throttle))
         cfg = self.config
         speed = cfg.v_min + (throttle + 1.0) / 2.0 * (cfg.v_max - cfg.v_min)
         self.vehicle.apply(steer * C.MAX_STEER, speed)
 
-        warnings_before = int(self.data.warning.number[_DIVERGENCE_WARNINGS].sum())
+        warnings = self.data.warning.number
+        warnings_before = sum(int(warnings[w]) for w in _DIVERGENCE_WARNINGS)
         mujoco.mj_step(self.model, self.data, nstep=self.n_substeps)
         self._steps += 1
-        diverged = int(self.data.warning.number[_DIVERGENCE_WARNINGS].sum()) > warnings_before or not np.all(
-            np.isfinite(self.data.qpos)
+        diverged = sum(int(warnings[w]) for w in _DIVERGENCE_WARNINGS) > warnings_before or not bool(
+            np.isfinite(self.data.qpos).all()
         )
 
         terms = dict.fromkeys(REWARD_TERMS, 0.0)

@@ -68,29 +68,68 @@ class HeightmapSampler:
         self.cell_size = float(cell_size)
         ny, nx = self.heights.shape
         self.half_extent = np.array([(nx - 1) * cell_size / 2, (ny - 1) * cell_size / 2])
+        self._flat = self.heights.ravel()
 
     def height(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """Elevation (metres) at world points (x, y), any matching shapes; clamped at the map's edge."""
+        u, v = np.array(x, dtype=np.float64), np.array(y, dtype=np.float64)
+        u += self.half_extent[0]
+        u /= self.cell_size
+        v += self.half_extent[1]
+        v /= self.cell_size
+        return self._bilinear(u, v)[()]
+
+    def _bilinear(self, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Bilinear interpolation at grid coordinates u (column), v (row): float64 arrays, overwritten.
+
+        Written for cheap numpy calls (it runs every env step): same-dtype operations only (mixed
+        int/float32/float64 operands take numpy's slow casting loops), 1-D gathers.
+        """
         ny, nx = self.heights.shape
-        u = np.minimum(np.maximum((np.asarray(x) + self.half_extent[0]) / self.cell_size, 0.0), nx - 1.0001)
-        v = np.minimum(np.maximum((np.asarray(y) + self.half_extent[1]) / self.cell_size, 0.0), ny - 1.0001)
-        j0, i0 = u.astype(np.intp), v.astype(np.intp)
-        fu, fv = u - j0, v - i0
-        flat = self.heights.ravel()
-        index = i0 * nx + j0
+        np.minimum(np.maximum(u, 0.0, out=u), nx - 1.0001, out=u)
+        np.minimum(np.maximum(v, 0.0, out=v), ny - 1.0001, out=v)
+        col, row = np.floor(u), np.floor(v)
+        u -= col
+        v -= row
+        row *= nx
+        row += col
+        index = row.astype(np.intp).ravel()  # exact: integral values far below 2**53
+        flat = self._flat
         h00, h01 = flat[index], flat[index + 1]
-        h10, h11 = flat[index + nx], flat[index + nx + 1]
-        return (h00 + (h01 - h00) * fu) * (1 - fv) + (h10 + (h11 - h10) * fu) * fv
+        index += nx
+        h10, h11 = flat[index], flat[index + 1]
+        top = (h01 - h00).astype(np.float64).reshape(u.shape)  # float32 differences, as float64
+        top *= u
+        top += h00.astype(np.float64).reshape(u.shape)
+        bottom = (h11 - h10).astype(np.float64).reshape(u.shape)
+        bottom *= u
+        bottom += h10.astype(np.float64).reshape(u.shape)
+        bottom *= v
+        np.subtract(1.0, v, out=v)
+        top *= v
+        top += bottom
+        return top
 
     def footprints(
         self, x: np.ndarray, y: np.ndarray, heading: np.ndarray, layout: FootprintLayout = FOOTPRINT
     ) -> np.ndarray:
         """Footprint patches for N poses: (N, rows, cols) float32 elevations relative to the ground at
         each pose. `x`, `y` in metres, `heading` in radians (yaw about world z), all shape (N,)."""
-        x, y, heading = (np.atleast_1d(np.asarray(a, dtype=np.float64)) for a in (x, y, heading))
+        x, y, heading = (np.atleast_1d(np.asarray(a, dtype=np.float64))[:, None] for a in (x, y, heading))
         fwd, lat = _offsets(layout)
-        cos, sin = np.cos(heading)[:, None], np.sin(heading)[:, None]
-        h = self.height(x[:, None] + cos * fwd - sin * lat, y[:, None] + sin * fwd + cos * lat)
+        cos, sin = np.cos(heading), np.sin(heading)
+        # World point = pose + R(heading) (fwd, lat), then grid coordinates; same rounding as `height`.
+        u = cos * fwd
+        u += x
+        u -= sin * lat
+        u += self.half_extent[0]
+        u /= self.cell_size
+        v = sin * fwd
+        v += y
+        v += cos * lat
+        v += self.half_extent[1]
+        v /= self.cell_size
+        h = self._bilinear(u, v)
         return (h[:, :-1] - h[:, -1:]).reshape(len(x), layout.rows, layout.cols).astype(np.float32)
 
     def footprint(self, x: float, y: float, heading: float, layout: FootprintLayout = FOOTPRINT) -> np.ndarray:
