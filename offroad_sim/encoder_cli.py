@@ -1,6 +1,6 @@
 """Command line of the SWAE terrain encoder: `python -m offroad_sim.encoder {train,evaluate}`.
 
-    python -m offroad_sim.encoder train [--out policies/swae] [--force] [--epochs 15] [--seed 0] ...
+    python -m offroad_sim.encoder train [--out policies/swae] [--force] [--seed 0] ...   (defaults: the shipped recipe)
     python -m offroad_sim.encoder evaluate [--weights policies/swae/swae.npz] [--json] [--png FILE]
 
 `train` builds the footprint datasets (training seeds and the encoder's held-out seeds, both inside
@@ -87,7 +87,7 @@ def _nonneg_int(text: str) -> int:
 
 
 def _add_data_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--train-seeds", type=_positive_int, default=200,
+    p.add_argument("--train-seeds", type=_positive_int, default=800,
                    help="training terrains per kind (seeds 0..N-1)")
     p.add_argument("--val-seeds", type=_positive_int, default=50,
                    help=f"held-out terrains per kind (seeds {VALIDATION_SEED_START}..)")
@@ -105,27 +105,27 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--out", default=str(swae.SHIPPED_DIR), help="output folder (swae.npz, model_card.json)")
     t.add_argument("--force", action="store_true", help="overwrite existing outputs")
     _add_data_args(t)
-    t.add_argument("--epochs", type=_positive_int, default=15, help="passes over the training patches")
+    t.add_argument("--epochs", type=_positive_int, default=5, help="passes over the training patches")
     t.add_argument("--batch-size", type=_positive_int, default=256, help="patches per step (and prior samples)")
-    t.add_argument("--decoder-epochs", type=_nonneg_int, default=0,
+    t.add_argument("--decoder-epochs", type=_nonneg_int, default=30,
                    help="then this many passes that refit only the decoder to the frozen encoder's codes "
                         "(the codes the env sees do not change)")
     t.add_argument("--decoder-lr", type=_positive_float, default=3e-4,
                    help="Adam learning rate of the decoder-only passes (cosine decay to 5%%)")
     t.add_argument("--lr", type=_positive_float, default=1e-3, help="Adam learning rate (cosine decay to 5%%)")
-    t.add_argument("--lam", type=_nonneg_float, default=0.1, help="weight lambda of the SW term")
+    t.add_argument("--lam", type=_nonneg_float, default=0.01, help="weight lambda of the SW term")
     t.add_argument("--projections", type=_positive_int, default=64, help="K random 1-D projections per step")
     t.add_argument("--l1-weight", type=_nonneg_float, default=0.0, help="weight of the L1 reconstruction term")
-    t.add_argument("--roughness-weight", type=_nonneg_float, default=0.05,
+    t.add_argument("--roughness-weight", type=_nonneg_float, default=0.001,
                    help="weight of the auxiliary block-roughness reconstruction term (0: plain SWAE)")
     t.add_argument("--seed", type=_nonneg_int, default=0, help="seed of initialisation, shuffling, prior, projections")
     t.add_argument("--threads", type=_positive_int, default=1, help="torch CPU threads")
-    t.add_argument("--roughness-blocks", type=_positive_int, default=2,
+    t.add_argument("--roughness-blocks", type=_positive_int, default=1,
                    help="the roughness head predicts blocks x blocks block-roughness values")
     t.add_argument("--roughness-range", type=float, nargs=2, default=None, metavar=("LOW", "HIGH"),
                    help="clip the roughness head's target to [LOW, HIGH] (smooth ground ~ -0.5, grass ~ 0.45, "
                         "rock ~ 1.3); default: no clipping")
-    t.add_argument("--balance-power", type=_nonneg_float, default=0.0,
+    t.add_argument("--balance-power", type=_nonneg_float, default=4.0,
                    help="adaptive kind balance: weight kinds by (current MSE / PCA-16 MSE)^p each epoch (0: fixed)")
     t.add_argument("--no-balance-kinds", action="store_true",
                    help="plain MSE instead of the kind-balanced (relative to PCA-16) reconstruction loss")

@@ -140,8 +140,8 @@ class OffroadNavEnv(gym.Env):
         rng = self.np_random
         if self._fixed_spec is not None:
             spec = self._fixed_spec
-        elif new_geometry or self.terrain_spec is None:
-            spec = self.preset.sample_spec(rng)
+        elif new_geometry or self.terrain_spec is None:  # geometry only: the friction is drawn just below
+            spec = self.preset.sample_spec(rng, friction=self.preset.friction_range[0])
         else:
             spec = self.terrain_spec
         if self.preset is not None:  # friction: per episode from the preset's range
