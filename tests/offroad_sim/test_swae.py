@@ -338,3 +338,21 @@ def test_cli_train_refuses_to_overwrite(tmp_path):
 def test_cli_evaluate_missing_weights_names_file(tmp_path):
     result = _cli("evaluate", "--weights", str(tmp_path / "absent.npz"), "--json")
     assert result.returncode == 2 and "absent.npz" in result.stderr
+
+
+def test_cli_train_defaults_are_the_shipped_recipe():
+    import json
+
+    from offroad_sim.encoder_cli import build_parser
+
+    card = json.loads((swae.SHIPPED_DIR / "model_card.json").read_text())
+    args = build_parser().parse_args(["train"])
+    assert args.seed == card["seed"] and args.lam == card["lambda"] and args.projections == card["K_projections"]
+    assert args.roughness_weight == card["roughness_weight"] and args.balance_power == card["balance_power"]
+    assert args.roughness_blocks == card["architecture"]["roughness_blocks"]
+    assert args.roughness_range == card["architecture"]["roughness_range"]
+    opt = card["optimiser"]
+    assert (args.epochs, args.decoder_epochs, args.lr, args.decoder_lr, args.batch_size) == (
+        opt["epochs"], opt["decoder_epochs"], opt["lr"], opt["decoder_lr"], opt["batch_size"])
+    assert card["data"]["train_patches"] == 3 * args.train_seeds * args.poses
+    assert args.l1_weight == card["l1_weight"] and not args.no_balance_kinds
