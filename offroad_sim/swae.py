@@ -23,6 +23,8 @@ A PCA-initialised residual SWAE (see docs/swae.md for the reasoning behind every
   random unit directions (each 1-D problem solved exactly by sorting both projected sets), plus
   `roughness_weight` x the error of a training-only head that predicts the patch's block roughness
   (`roughness_target`) from the code.
+* Training (`train_swae`): a joint phase on that loss, then optionally a decoder-only refit with the encoder
+  frozen (the codes, and so the env's observations, do not change).
 
 Inference in the env uses `SWAEEncoder`, a pure-numpy re-implementation of the encoder (stride == kernel
 convolutions as reshape/transpose + one matmul each, float32, scale/gain/mean folded into the weights) that
