@@ -105,7 +105,8 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--out", default=str(swae.SHIPPED_DIR), help="output folder (swae.npz, model_card.json)")
     t.add_argument("--force", action="store_true", help="overwrite existing outputs")
     _add_data_args(t)
-    t.add_argument("--epochs", type=_positive_int, default=5, help="passes over the training patches")
+    t.add_argument("--epochs", type=_positive_int, default=5,
+                   help="joint passes over the training patches (full SWAE loss, encoder and decoder)")
     t.add_argument("--batch-size", type=_positive_int, default=256, help="patches per step (and prior samples)")
     t.add_argument("--decoder-epochs", type=_nonneg_int, default=30,
                    help="then this many passes that refit only the decoder to the frozen encoder's codes "
