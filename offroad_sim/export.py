@@ -17,6 +17,7 @@ from offroad_sim.context_data import CONTEXT_HIDDEN, CONTEXT_TARGET_DIMS, source
 from offroad_sim.env import OffroadNavEnv
 from offroad_sim.episodes import deterministic_policy, run_episode, summarise
 from offroad_sim.runinfo import git_commit, prepare_output_dir, versions, write_json
+from offroad_sim.swae import SHIPPED_WEIGHTS, load_shipped_encoder
 from terrains import PRESETS
 
 CONTEXT_SEED_OFFSET = 20_000
@@ -72,6 +73,12 @@ def fit_context(
     return transition, report, len(data)
 
 
+def _terrain_encoder_info() -> dict[str, str]:
+    """Which terrain encoder (obs[0:16]) the env used: the shipped SWAE, identified by its code fingerprint."""
+    encoder = load_shipped_encoder()
+    return {"weights": str(SHIPPED_WEIGHTS.relative_to(SHIPPED_WEIGHTS.parents[2])), "fingerprint": encoder.fingerprint}
+
+
 def export_source(
     model_path: Path,
     terrain: str,
@@ -111,6 +118,7 @@ def export_source(
         "train_wall_time_s": summary.get("wall_time_s"),
         "ppo": train_info.get("ppo"),
         "observation": "raw OffroadNav-v0 observation (18-d); no normalisation statistics",
+        "terrain_encoder": _terrain_encoder_info(),
         "evaluation": {
             "episodes_per_terrain": eval_episodes,
             "reset_seeds": f"0..{eval_episodes - 1}",

@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import hashlib
 import json
 import zipfile
 from dataclasses import dataclass
@@ -667,6 +668,7 @@ class SWAEEncoder:
             raise ValueError(f"weights are for {config.rows} x {config.cols} patches, layout is "
                              f"{layout.rows} x {layout.cols}")
         self.config, self.layout, self.source = config, layout, source
+        self.fingerprint = encoder_fingerprint(state)
         f32 = functools.partial(np.ascontiguousarray, dtype=np.float32)
         f64 = functools.partial(np.asarray, dtype=np.float64)
         inv_scale = 1.0 / config.input_scale
@@ -749,6 +751,21 @@ class SWAEEncoder:
 
     def __repr__(self) -> str:
         return f"SWAEEncoder(source={self.source!r}, res_channels={self.config.res_channels})"
+
+
+def encoder_fingerprint(state: dict[str, np.ndarray]) -> str:
+    """sha256 (hex) of the tensors that determine the codes: the state dict without the training-only decoder
+    and roughness head, so a decoder refit keeps the fingerprint and any change of the codes changes it."""
+    digest = hashlib.sha256()
+    for name in sorted(state):
+        if not name.startswith(TRAINING_ONLY_PREFIXES):
+            digest.update(name.encode())
+            digest.update(np.ascontiguousarray(state[name], dtype=np.float32).tobytes())
+    return digest.hexdigest()
+
+
+TRAINING_ONLY_PREFIXES = ("decoder_mlp.", "roughness_head.")
+"""State-dict entries that do not affect `SWAEEncoder.encode` (decoder and roughness head)."""
 
 
 def load_shipped_encoder(layout: FootprintLayout = FOOTPRINT) -> SWAEEncoder:

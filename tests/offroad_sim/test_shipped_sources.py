@@ -50,3 +50,12 @@ def test_model_card_is_complete(name):
     assert card["versions"]["mujoco"].startswith("4.0") and card["versions"]["stable-baselines3"].startswith("2.9")
     for path in folder.iterdir():
         assert path.stat().st_size < 5 * 1024 * 1024, f"{path} is too large to ship"
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_source_was_trained_on_the_shipped_terrain_code(name):
+    """A retrained encoder that changes the codes makes the shipped sources stale: the card says which."""
+    from offroad_sim.swae import load_shipped_encoder
+
+    card = json.loads((POLICIES_DIR / name / "model_card.json").read_text())
+    assert card["terrain_encoder"]["fingerprint"] == load_shipped_encoder().fingerprint

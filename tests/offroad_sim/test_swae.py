@@ -356,3 +356,12 @@ def test_cli_train_defaults_are_the_shipped_recipe():
         opt["epochs"], opt["decoder_epochs"], opt["lr"], opt["decoder_lr"], opt["batch_size"])
     assert card["data"]["train_patches"] == 3 * args.train_seeds * args.poses
     assert args.l1_weight == card["l1_weight"] and not args.no_balance_kinds
+
+
+def test_fingerprint_follows_the_codes_not_the_training_only_parts(random_weights):
+    config, state, _ = swae.load_weights(random_weights)
+    base = swae.SWAEEncoder(config, state).fingerprint
+    refit = {k: (v + 1 if k.startswith(swae.TRAINING_ONLY_PREFIXES) else v) for k, v in state.items()}
+    assert swae.SWAEEncoder(config, refit).fingerprint == base
+    moved = dict(state, **{"res_fc.bias": state["res_fc.bias"] + 1e-3})
+    assert swae.SWAEEncoder(config, moved).fingerprint != base
