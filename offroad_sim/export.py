@@ -94,8 +94,10 @@ def export_source(
     """Write `out_dir`/{model.zip, transition.pt, source.json, model_card.json}; returns `out_dir`.
 
     The card's evaluation runs `eval_episodes` per preset; the transition model is fitted on
-    `context_episodes` episodes on `terrain`."""
+    `context_episodes` episodes on `terrain`. The card's git commit is the training run's (from
+    `train_config`, recorded when training started), else the one at the start of this export."""
     started = time.perf_counter()
+    commit = git_commit()  # before this export writes into the repository (its own outputs would read as dirty)
     prepare_output_dir(out_dir, force)
     model = PPO.load(model_path, device="cpu")
     transition, report, n_samples = fit_context(
@@ -136,7 +138,7 @@ def export_source(
             "data": "half the episodes: the policy + N(0, 0.3) action noise; half: scripted driver + N(0, 0.3)",
         },
         "versions": versions(),
-        "git_commit": git_commit(),
+        "git_commit": train_info.get("git_commit", commit),
         "export_wall_time_s": round(time.perf_counter() - started, 1),
     }
     write_json(out_dir / "model_card.json", card)
