@@ -17,9 +17,7 @@ import argparse
 import hashlib
 import json
 import os
-import platform
 import shlex
-import subprocess
 import sys
 import tempfile
 import time
@@ -29,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from offroad_sim import swae
+from offroad_sim.constants import REPO_DIR
 from offroad_sim.encoder_data import (
     VALIDATION_SEED_START,
     FootprintDataset,
@@ -36,9 +35,9 @@ from offroad_sim.encoder_data import (
     generator_fingerprint,
     split_seeds,
 )
+from offroad_sim.runinfo import git_commit, versions
 
-REPO_ROOT = Path(__file__).resolve().parent.parent
-DEFAULT_CACHE = REPO_ROOT / "runs" / "swae_data"
+DEFAULT_CACHE = REPO_DIR / "runs" / "swae_data"
 
 
 class _Parser(argparse.ArgumentParser):
@@ -174,25 +173,6 @@ def get_dataset(split: str, n_seeds: int, poses: int, cache: str, progress: bool
     return data
 
 
-def _git_commit() -> str:
-    try:
-        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=REPO_ROOT, capture_output=True, text=True, timeout=10)
-        commit = out.stdout.strip() or "unknown"
-        dirty = subprocess.run(["git", "status", "--porcelain"], cwd=REPO_ROOT, capture_output=True, text=True,
-                               timeout=10).stdout.strip()
-        return commit, bool(dirty)
-    except (OSError, subprocess.SubprocessError):
-        return "unknown", False
-
-
-def _versions() -> dict[str, str]:
-    import mujoco
-    import torch
-
-    return {"python": platform.python_version(), "torch": torch.__version__, "numpy": np.__version__,
-            "mujoco": mujoco.__version__}
-
-
 # ------------------------------------------------------------------------------------------ evaluation
 def per_kind_mse(data: FootprintDataset, recon: np.ndarray) -> dict[str, float]:
     """Mean squared error (m^2) of reconstructions, per terrain kind."""
@@ -316,6 +296,7 @@ def cmd_train(args: argparse.Namespace, argv: list[str]) -> int:
         sys.stderr.write(f"error: {', '.join(existing)} already exists; pass --force to overwrite\n")
         return 2
     config = _config(args)
+    commit = git_commit()  # before training: the code this run uses, not the tree when it ends
     torch.set_num_threads(args.threads)
     started = time.time()
     train = get_dataset("train", args.train_seeds, args.poses, args.data_cache, progress=True)
@@ -343,7 +324,6 @@ def cmd_train(args: argparse.Namespace, argv: list[str]) -> int:
                                    decoder_lr=args.decoder_lr)
     out.mkdir(parents=True, exist_ok=True)
     command = "python -m offroad_sim.encoder " + " ".join(shlex.quote(a) for a in argv)
-    commit, dirty = _git_commit()
     tmp_weights = out / "swae.npz.tmp"
     swae.save_weights(tmp_weights, net, {"command": command, "seed": args.seed, "git_commit": commit})
     os.replace(tmp_weights, weights_path)
@@ -353,8 +333,7 @@ def cmd_train(args: argparse.Namespace, argv: list[str]) -> int:
         "command": command,
         "seed": args.seed,
         "git_commit": commit,
-        "git_dirty": dirty,
-        "versions": _versions(),
+        "versions": versions(),
         "weights_file": weights_path.name,
         "weights_sha256": hashlib.sha256(weights_path.read_bytes()).hexdigest(),
         "weights_bytes": weights_path.stat().st_size,

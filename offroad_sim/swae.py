@@ -753,6 +753,10 @@ class SWAEEncoder:
         return f"SWAEEncoder(source={self.source!r}, res_channels={self.config.res_channels})"
 
 
+TRAINING_ONLY_PREFIXES = ("decoder_mlp.", "roughness_head.")
+"""State-dict entries that do not affect `SWAEEncoder.encode` (decoder and roughness head)."""
+
+
 def encoder_fingerprint(state: dict[str, np.ndarray]) -> str:
     """sha256 (hex) of the tensors that determine the codes: the state dict without the training-only decoder
     and roughness head, so a decoder refit keeps the fingerprint and any change of the codes changes it."""
@@ -762,10 +766,6 @@ def encoder_fingerprint(state: dict[str, np.ndarray]) -> str:
             digest.update(name.encode())
             digest.update(np.ascontiguousarray(state[name], dtype=np.float32).tobytes())
     return digest.hexdigest()
-
-
-TRAINING_ONLY_PREFIXES = ("decoder_mlp.", "roughness_head.")
-"""State-dict entries that do not affect `SWAEEncoder.encode` (decoder and roughness head)."""
 
 
 def load_shipped_encoder(layout: FootprintLayout = FOOTPRINT) -> SWAEEncoder:

@@ -365,3 +365,20 @@ def test_fingerprint_follows_the_codes_not_the_training_only_parts(random_weight
     assert swae.SWAEEncoder(config, refit).fingerprint == base
     moved = dict(state, **{"res_fc.bias": state["res_fc.bias"] + 1e-3})
     assert swae.SWAEEncoder(config, moved).fingerprint != base
+
+
+def test_cli_train_end_to_end_on_a_tiny_dataset(tmp_path):
+    import json
+
+    out = tmp_path / "w"
+    result = _cli("train", "--out", str(out), "--data-cache", str(tmp_path / "cache"), "--train-seeds", "2",
+                  "--val-seeds", "1", "--poses", "4", "--epochs", "1", "--decoder-epochs", "1", "--batch-size", "8",
+                  "--no-progress")
+    assert result.returncode == 0, result.stderr[-2000:]
+    card = json.loads((out / "model_card.json").read_text())
+    assert [h["phase"] for h in card["history"]] == ["joint", "decoder"]
+    assert card["data"]["train_patches"] == 3 * 2 * 4 and card["data"]["heldout_patches"] == 3 * 1 * 4
+    assert card["git_commit"] and set(card["versions"]) >= {"torch", "numpy", "mujoco"}
+    assert card["weights_sha256"] == hashlib.sha256((out / "swae.npz").read_bytes()).hexdigest()
+    assert set(card["heldout_reconstruction_mse_m2"]["swae"]) == {"concrete", "grass", "rock"}
+    swae.SWAEEncoder.from_file(out / "swae.npz")  # the written weights load
