@@ -1,11 +1,18 @@
-"""The shipped LunarLander sources: they load, reproduce their model cards, and give the paper's sanity-check
-weights (each source task, as a target, picks its own source with weight >= 0.9)."""
+"""The shipped LunarLander sources: complete model cards, outputs that match the recorded reference on any CPU,
+same-machine determinism, and the paper's sanity-check weights (each source task, as a target, picks its own
+source with weight >= 0.9).
+
+Whole episodes are chaotic, so their returns are only compared on one machine (the same episode twice); across
+machines the test compares network outputs on fixed observations (tests/lunarlander/lunarlander_reference.py)."""
 
 import json
 
+import numpy as np
 import pytest
 
 pytest.importorskip("Box2D", reason="needs the box2d extra")
+
+from lunarlander_reference import DATA, model_files, outputs, sha256  # noqa: E402
 
 from benchmarks.lunarlander.context import load_sources, weights_table  # noqa: E402
 from benchmarks.lunarlander.sources import evaluate_returns  # noqa: E402
@@ -14,19 +21,58 @@ from offroad_sim.constants import POLICIES_DIR  # noqa: E402
 
 ROOT = POLICIES_DIR / "lunarlander"
 ALGORITHMS = ("td3", "dqn")
+#: Tolerance on every recorded output (actions in [-1, 1], Q-values, predicted states): absolute, and relative
+#: for large Q-values. Different CPUs move these float32 outputs by about 1e-6.
+TOL = 1e-4
+REGENERATE = "regenerate with `python tests/lunarlander/lunarlander_reference.py` after re-exporting sources"
+
+
+@pytest.fixture(scope="module")
+def reference():
+    with np.load(DATA, allow_pickle=False) as data:
+        return {key: data[key] for key in data.files}
 
 
 @pytest.mark.parametrize("algorithm", ALGORITHMS)
-def test_cards_are_complete_and_the_first_episodes_reproduce(algorithm):
+def test_cards_are_complete(algorithm):
     for source in load_sources(ROOT, algorithm):
         card = json.loads((ROOT / algorithm / source.name / "model_card.json").read_text())
         for key in ("command", "settings", "own_task_return", "versions", "git_commit", "network"):
             assert key in card, key
         assert card["network"]["hidden"] == [96, 192, 96]
+        assert len(card["own_task_episode_returns"]) == card["settings"]["eval_episodes"]
         assert (ROOT / algorithm / source.name / "model.zip").stat().st_size < 5_000_000
-        task = SOURCE_TASKS[source.name]
-        again = evaluate_returns(source.model, task, algorithm, episodes=2, seed=10_000)
-        assert again == pytest.approx(card["own_task_episode_returns"][:2], abs=1e-3)
+
+
+@pytest.mark.parametrize("algorithm", ALGORITHMS)
+def test_shipped_models_reproduce_the_recorded_outputs(algorithm, reference):
+    meta = json.loads(str(reference["meta"]))
+    sources = load_sources(ROOT, algorithm)
+    for source in sources:
+        for kind, path in model_files(ROOT, algorithm, source.name).items():
+            assert sha256(path) == meta["sha256"][f"{algorithm}/{source.name}/{kind}"], f"{path} changed: {REGENERATE}"
+    obs, actions = reference[f"{algorithm}_obs"], reference[f"{algorithm}_transition_actions"]
+    assert obs.shape == (4 * 50 + 4, 8)
+    got = outputs(sources, algorithm, obs, actions)
+    for key, value in got.items():
+        np.testing.assert_allclose(value, reference[f"{algorithm}_{key}"], rtol=TOL, atol=TOL, err_msg=key)
+    if algorithm == "dqn":
+        # The greedy action, wherever the recorded best Q-value leads the runner-up by more than the two could
+        # move within the tolerance.
+        q = reference["dqn_q_values"]
+        top2 = np.sort(q, axis=-1)[..., -2:]
+        clear = top2[..., 1] - top2[..., 0] > 2 * TOL * (1.0 + np.abs(top2).max(-1))
+        assert clear.mean() > 0.9
+        assert (got["q_values"].argmax(-1) == q.argmax(-1))[clear].all()
+
+
+@pytest.mark.parametrize("algorithm", ALGORITHMS)
+def test_an_episode_is_bitwise_repeatable_on_this_machine(algorithm):
+    source = load_sources(ROOT, algorithm)[0]
+    task = SOURCE_TASKS[source.name]
+    first = evaluate_returns(source.model, task, algorithm, episodes=1, seed=10_000)
+    assert first == evaluate_returns(source.model, task, algorithm, episodes=1, seed=10_000)
+    assert np.isfinite(first).all()
 
 
 @pytest.mark.parametrize("algorithm", ALGORITHMS)
