@@ -25,6 +25,15 @@ _DIVERGENCE_WARNINGS = [
 ]
 REWARD_TERMS = ("progress", "tilt", "goal", "rollover", "off_map", "timeout", "diverged")
 
+SETTLE_SHIFT_MARGIN = 0.5
+"""A reset whose settle phase moves the car horizontally farther from its drop point than gravity alone
+could (g t^2 / 2 for a car released at rest, t = settle_time) plus this margin has diverged, metres: 1.73 m
+at the default 0.5 s, against at most 0.25 m measured at frictions in [MIN_FRICTION, MAX_FRICTION]
+(docs/soak.md)."""
+SETTLE_MAX_DEPTH = 0.1
+"""A reset that ends with the chassis centre this far below the terrain under it has diverged (the car
+went through the heightfield), metres."""
+
 
 class _Pose(NamedTuple):
     """The car's state as the task sees it (metres, radians, m/s)."""
@@ -75,13 +84,27 @@ class OffroadNavEnv(gym.Env):
 
     ## Episode End
     Terminated on success (within `goal_radius` = 0.5 m of the goal), rollover (|roll| or |pitch| > 70
-    degrees), leaving the map, or physics divergence (MuJoCo's auto-reset detected through its warning
-    counters; the last valid observation is returned and `info["physics_diverged"]` is True).
-    Truncated at `time_limit` = 30 s (300 steps); the env owns this limit because it pays the timeout term.
+    degrees), leaving the map, or physics divergence; truncated at `time_limit` = 30 s (300 steps); the env
+    owns this limit because it pays the timeout term.
+
+    ## Physics Divergence
+    A step has diverged when MuJoCo's BADQPOS, BADQVEL or BADQACC warning counter grows during its physics
+    (MuJoCo has then reset the state to the model's default pose), or the state ends non-finite, or the
+    chassis falls below the heightfield's solid base. A reset has diverged when the same happens while the
+    car settles, or the settled car is off the map (the step's off-map test), more than
+    `SETTLE_MAX_DEPTH` = 0.1 m below the terrain under it, or farther from its drop point than gravity alone
+    could move it plus `SETTLE_SHIFT_MARGIN` (1.73 m at the default settle_time). A diverged reset returns
+    `info["physics_diverged"]` = True and the observation of the intended drop pose (start, heading, at
+    rest); a diverged step returns the last valid observation. In both cases the env never simulates the
+    broken state: every later step, until the next reset, returns that same observation with
+    terminated=True, `info["physics_diverged"]` = True and the diverged reward term. Neither happens for
+    valid inputs (benchmarks/soak.py, docs/soak.md); the other MuJoCo warnings (INERTIA, CONTACTFULL,
+    CNSTRFULL, BADCTRL) are counted there too and never fire either.
 
     ## Arguments
     terrain: preset name ("concrete", "grass", "rock") or a full TerrainSpec (fixed geometry).
-    friction: overrides the friction of every episode (dimensionless, in (0, 2]).
+    friction: overrides the friction of every episode (dimensionless, in [MIN_FRICTION, MAX_FRICTION] =
+    [0.05, 2], `terrains.spec`).
     config: OffroadNavConfig. encoder: TerrainEncoder (default: the shipped SWAE, policies/swae/).
     terrain_cache_dir: optional folder for an on-disk heightmap cache.
     """
@@ -130,6 +153,8 @@ class OffroadNavEnv(gym.Env):
         self._steps = 0
         self._last_obs: np.ndarray | None = None
         self._last_pose: _Pose | None = None
+        self._diverged = False
+        """True from a diverged reset or step until the next reset: step() then never simulates."""
 
     # ----------------------------------------------------------------------------------------- terrain
     def _heights(self, spec: TerrainSpec) -> np.ndarray:
@@ -192,17 +217,27 @@ class OffroadNavEnv(gym.Env):
         offsets = np.linspace(-0.3, 0.3, 5)
         gx, gy = np.meshgrid(start[0] + offsets, start[1] + offsets)
         ground = float(self._sampler.height(gx, gy).max())
-        self.vehicle.place(start[0], start[1], ground + C.WHEEL_RADIUS + 0.07, heading)
+        drop_z = ground + C.WHEEL_RADIUS + 0.07
+        self.vehicle.place(start[0], start[1], drop_z, heading)
         self.vehicle.apply(0.0, 0.0)
+        warnings_before = self._divergence_warnings()
         mujoco.mj_step(self.model, self.data, nstep=round(self.config.settle_time / self.model.opt.timestep))
         self.data.time = 0.0
 
         self._steps = 0
-        pose = self._pose()
+        self._diverged = self._divergence_warnings() > warnings_before or self._settle_failed(start)
+        if self._diverged:  # report the drop pose, never the state MuJoCo reset to or the car flung away
+            dx, dy = self.goal[0] - start[0], self.goal[1] - start[1]
+            pose = _Pose(
+                float(start[0]), float(start[1]), drop_z, 0.0, 0.0, wrap_angle(heading), 0.0,
+                math.hypot(dx, dy), wrap_angle(math.atan2(dy, dx) - heading),
+            )  # fmt: skip
+        else:
+            pose = self._pose()
         self._distance = pose.distance
         obs = self._observation(pose)
         self._last_obs, self._last_pose = obs, pose
-        return obs, self._info(pose, diverged=False)
+        return obs, self._info(pose, diverged=self._diverged)
 
     def step(self, action):
         action = np.asarray(action, dtype=np.float64)
@@ -213,16 +248,16 @@ class OffroadNavEnv(gym.Env):
             raise ValueError(f"action must be finite, got {action.tolist()}")
         steer, throttle = min(1.0, max(-1.0, steer)), min(1.0, max(-1.0, throttle))
         cfg = self.config
-        speed = cfg.v_min + (throttle + 1.0) / 2.0 * (cfg.v_max - cfg.v_min)
-        self.vehicle.apply(steer * C.MAX_STEER, speed)
-
-        warnings = self.data.warning.number
-        warnings_before = sum(int(warnings[w]) for w in _DIVERGENCE_WARNINGS)
-        mujoco.mj_step(self.model, self.data, nstep=self.n_substeps)
+        if self._diverged:  # a diverged reset or step: never simulate the state MuJoCo reset to
+            diverged = True
+        else:
+            speed = cfg.v_min + (throttle + 1.0) / 2.0 * (cfg.v_max - cfg.v_min)
+            self.vehicle.apply(steer * C.MAX_STEER, speed)
+            warnings_before = self._divergence_warnings()
+            mujoco.mj_step(self.model, self.data, nstep=self.n_substeps)
+            diverged = self._divergence_warnings() > warnings_before or self._state_broken()
+            self._diverged = diverged
         self._steps += 1
-        diverged = sum(int(warnings[w]) for w in _DIVERGENCE_WARNINGS) > warnings_before or not bool(
-            np.isfinite(self.data.qpos).all()
-        )
 
         terms = dict.fromkeys(REWARD_TERMS, 0.0)
         truncated = self._steps >= cfg.max_episode_steps
@@ -259,6 +294,33 @@ class OffroadNavEnv(gym.Env):
         return obs, float(sum(weighted.values())), terminated, truncated, info
 
     # ----------------------------------------------------------------------------------------- helpers
+    def _divergence_warnings(self) -> int:
+        """Sum of MuJoCo's BADQPOS, BADQVEL and BADQACC counters (each one means MuJoCo reset the state)."""
+        warnings = self.data.warning.number
+        return sum(int(warnings[w]) for w in _DIVERGENCE_WARNINGS)
+
+    def _state_broken(self) -> bool:
+        """True when the state is non-finite or the chassis is below the heightfield's solid base."""
+        qpos = self.data.qpos
+        return not (np.isfinite(qpos).all() and np.isfinite(self.data.qvel).all()) or bool(
+            qpos[self.vehicle.root_qpos + 2] < -C.TERRAIN_BASE_DEPTH
+        )
+
+    def _settle_failed(self, start: np.ndarray) -> bool:
+        """True when the settled car is broken, off the map, below the terrain or far from its drop point
+        (see the class docstring, Physics Divergence)."""
+        if self._state_broken():
+            return True
+        adr = self.vehicle.root_qpos
+        x, y, z = (float(v) for v in self.data.qpos[adr : adr + 3])
+        margin = self.config.off_map_margin
+        if abs(x) > self.half_extent[0] - margin or abs(y) > self.half_extent[1] - margin:
+            return True
+        if z < float(self._sampler.height(np.array(x), np.array(y))) - SETTLE_MAX_DEPTH:
+            return True
+        free_fall = 0.5 * abs(float(self.model.opt.gravity[2])) * self.config.settle_time**2
+        return math.hypot(x - start[0], y - start[1]) > free_fall + SETTLE_SHIFT_MARGIN
+
     def _pose(self) -> _Pose:
         position = self.vehicle.position
         roll, pitch, heading = self.vehicle.euler()

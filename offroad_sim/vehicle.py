@@ -27,6 +27,11 @@ class Vehicle:
         self._steer_ids = [model.actuator(name).id for name in C.STEER_ACTUATORS]
         self._drive_ids = [model.actuator(name).id for name in C.DRIVE_ACTUATORS]
 
+    @property
+    def root_qpos(self) -> int:
+        """Address of the chassis free joint in `data.qpos`: (x, y, z) then the quaternion (w, x, y, z)."""
+        return int(self._root_qpos)
+
     def _read(self, name: str) -> np.ndarray:
         return self.data.sensordata[self._sensor[name]]
 

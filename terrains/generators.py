@@ -23,10 +23,33 @@ Heightmap = np.ndarray
 
 @dataclass(frozen=True)
 class Generator:
-    """A generator function and its default shape parameters (names and units in its docstring)."""
+    """A generator function, its default shape parameters (names and units in its docstring) and the
+    ranges outside which the parameters would give a meaningless or non-finite map.
+
+    Attributes:
+        positive: parameters that must be > 0 (wavelengths, radii, ramp lengths: divisors).
+        non_negative: parameters that must be >= 0 (standard deviations, heights, densities).
+        ordered: (low, high) parameter pairs that need low <= high.
+    """
 
     fn: Callable[[TerrainSpec, dict[str, float], np.random.Generator], np.ndarray]
     defaults: dict[str, float]
+    positive: tuple[str, ...] = ()
+    non_negative: tuple[str, ...] = ()
+    ordered: tuple[tuple[str, str], ...] = ()
+
+    def check(self, params: dict[str, float]) -> str | None:
+        """A one-line description of the first parameter out of range in `params` (resolved), or None."""
+        for name in self.positive:
+            if not params[name] > 0:
+                return f"parameter {name!r} must be positive, got {params[name]!r}"
+        for name in self.non_negative:
+            if not params[name] >= 0:
+                return f"parameter {name!r} must be non-negative, got {params[name]!r}"
+        for low, high in self.ordered:
+            if not params[low] <= params[high]:
+                return f"parameter {low!r} ({params[low]!r}) must not exceed {high!r} ({params[high]!r})"
+        return None
 
 
 def _rng(spec: TerrainSpec) -> np.random.Generator:
@@ -134,7 +157,12 @@ def stamp_slabs(
 
 
 def _finish(spec: TerrainSpec, h: np.ndarray) -> np.ndarray:
-    """Shift the minimum to 0 and clip to the representable range [0, height_scale]."""
+    """Shift the minimum to 0 and clip to the representable range [0, height_scale].
+
+    Raises ValueError if the map holds a NaN or infinity (never for a validated spec: a safety net so that
+    no non-finite height reaches MuJoCo's heightfield)."""
+    if not np.isfinite(h).all():
+        raise ValueError(f"terrain generator {spec.kind!r} produced non-finite heights for {spec!r}")
     h = h - h.min()
     return np.minimum(h, spec.height_scale).astype(np.float32)
 
@@ -211,6 +239,23 @@ GENERATORS: dict[str, Generator] = {
             "boulder_height_min": 0.15,
             "boulder_height_max": 0.4,
         },
+        positive=("base_wavelength_min", "rock_radius_min", "boulder_radius_min"),
+        non_negative=(
+            "base_std",
+            "rough_std",
+            "rough_correlation",
+            "rocks_per_100m2",
+            "rock_height_min",
+            "boulders_per_100m2",
+            "boulder_height_min",
+        ),
+        ordered=(
+            ("base_wavelength_min", "base_wavelength_max"),
+            ("rock_radius_min", "rock_radius_max"),
+            ("rock_height_min", "rock_height_max"),
+            ("boulder_radius_min", "boulder_radius_max"),
+            ("boulder_height_min", "boulder_height_max"),
+        ),
     ),
     "grass": Generator(
         grass,
@@ -221,6 +266,9 @@ GENERATORS: dict[str, Generator] = {
             "bump_std": 0.012,
             "bump_correlation": 0.12,
         },
+        positive=("hill_wavelength_min",),
+        non_negative=("hill_std", "bump_std", "bump_correlation"),
+        ordered=(("hill_wavelength_min", "hill_wavelength_max"),),
     ),
     "concrete": Generator(
         concrete,
@@ -233,6 +281,9 @@ GENERATORS: dict[str, Generator] = {
             "slab_height_max": 0.15,
             "slab_ramp": 0.4,
         },
+        positive=("hill_wavelength_min", "slab_ramp"),
+        non_negative=("hill_std", "slabs_per_100m2", "slab_height_min"),
+        ordered=(("hill_wavelength_min", "hill_wavelength_max"), ("slab_height_min", "slab_height_max")),
     ),
 }
 """Registered terrain kinds. Add a kind by writing a generator and registering it here."""

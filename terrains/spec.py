@@ -5,6 +5,8 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
+import math
+import numbers
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -12,12 +14,33 @@ from typing import Any
 MIN_CELLS_PER_SIDE = 16
 """Smallest accepted heightmap side (cells); below this a map cannot hold any feature."""
 
+MIN_FRICTION = 0.05
+"""Smallest accepted sliding-friction coefficient (dimensionless; about wet ice).
+
+Measured with `python -m benchmarks.physics_stability --frictions ...` (per preset and friction: 100
+resets, each followed by up to 100 random steps; table in docs/soak.md): at 1e-6 (MuJoCo clamps friction
+to mjMINMU = 1e-5) 81-88 % of resets diverge while the car settles, at 1e-4 16-23 % (a BADQACC auto-reset,
+or, with no warning at all, the car flung off the map or through the terrain); at 1e-3, 2e-3, 5e-3, 0.01,
+0.02, 0.05, 0.1 and 2 there is no divergence, warning or lost car. Cause: the pyramidal friction cone
+(MuJoCo's default, used here) gives each pyramid edge the regulariser R = 2 mu^2 (1 + mu^2) R0 / impratio,
+so the edge stiffness D = 1/R grows as 1/mu^2 (settling on grass: efc_D up to 25 at mu 0.4, 1.9e3 at 0.05,
+4.7e4 at 0.01, 2.8e11 at 1e-5) while the edge Jacobians J_n +- mu J_t become collinear; the Newton solve
+is then ill-conditioned and returns accelerations of 1e8-1e10 (MuJoCo flags only |qacc| > 1e10). The
+elliptic cone and the PGS solver settle without divergence at any mu. 0.05 keeps a 20x margin over the
+smallest friction measured clean (1e-3) and 500x over the largest that diverged (1e-4).
+"""
+
 MAX_FRICTION = 2.0
 """Largest accepted sliding-friction coefficient (dimensionless)."""
 
 
 class TerrainSpecError(ValueError):
     """A TerrainSpec field has a value that cannot describe a terrain."""
+
+
+def _is_real(value: Any) -> bool:
+    """True for int, float and numpy real scalars; False for bools, strings, complex and everything else."""
+    return isinstance(value, numbers.Real) and not isinstance(value, bool)
 
 
 @dataclass(frozen=True)
@@ -31,11 +54,18 @@ class TerrainSpec:
         cell_size: grid spacing in metres; the map has round(size/cell_size) + 1 samples per side.
         height_scale: the largest elevation in metres the heightfield can represent (its vertical extent);
             generators keep their output inside [0, height_scale].
-        friction: tire-terrain sliding friction coefficient (dimensionless, in (0, 2]).
+        friction: tire-terrain sliding friction coefficient (dimensionless, in [MIN_FRICTION, MAX_FRICTION]
+            = [0.05, 2]).
         seed: geometry seed; the same spec always gives the same heightmap.
         params: kind-specific shape parameters overriding the generator's defaults (see each generator's
             docstring); given as a mapping, stored as a sorted tuple of (name, value) pairs so the spec is
             hashable.
+
+    Raises TerrainSpecError naming the field for: an unknown kind; a size, cell size, height scale or
+    friction that is not a finite real number (bools included); non-positive sizes; friction outside
+    [MIN_FRICTION, MAX_FRICTION]; fewer than MIN_CELLS_PER_SIDE cells per side; a seed that is not a
+    non-negative int (bools and numpy integers included); an unknown parameter, a parameter value that is
+    not a finite real number, or one outside the generator's declared range (`Generator.check`).
     """
 
     kind: str
@@ -49,27 +79,40 @@ class TerrainSpec:
 
     def __post_init__(self) -> None:
         pairs = self.params.items() if isinstance(self.params, Mapping) else self.params
-        object.__setattr__(self, "params", tuple(sorted((str(k), float(v)) for k, v in pairs)))
+        converted = []
+        for k, v in pairs:
+            if not _is_real(v) or not math.isfinite(v):
+                raise TerrainSpecError(f"parameter {k!r} must be a finite number, got {v!r}")
+            converted.append((str(k), float(v)))
+        object.__setattr__(self, "params", tuple(sorted(converted)))
         self._validate()
 
     def _validate(self) -> None:
         from terrains.generators import GENERATORS  # local import: generators imports this module
 
-        if self.kind not in GENERATORS:
+        if not isinstance(self.kind, str) or self.kind not in GENERATORS:
             raise TerrainSpecError(f"unknown terrain kind {self.kind!r}; choose one of {sorted(GENERATORS)}")
+        for name in ("size_x", "size_y", "cell_size", "height_scale", "friction"):
+            value = getattr(self, name)
+            if not _is_real(value) or not math.isfinite(value):
+                raise TerrainSpecError(f"{name} must be a finite number, got {value!r}")
         for name in ("size_x", "size_y", "cell_size", "height_scale"):
             value = getattr(self, name)
             if not value > 0:
                 raise TerrainSpecError(f"{name} must be positive (metres), got {value!r}")
-        if not 0.0 < self.friction <= MAX_FRICTION:
-            raise TerrainSpecError(f"friction must lie in (0, {MAX_FRICTION}], got {self.friction!r}")
+        if not MIN_FRICTION <= self.friction <= MAX_FRICTION:
+            raise TerrainSpecError(f"friction must lie in [{MIN_FRICTION:g}, {MAX_FRICTION:g}], got {self.friction!r}")
+        if not (math.isfinite(self.size_x / self.cell_size) and math.isfinite(self.size_y / self.cell_size)):
+            raise TerrainSpecError(
+                f"resolution not representable: size {self.size_x} x {self.size_y} m at {self.cell_size} m/cell"
+            )
         if min(self.shape) < MIN_CELLS_PER_SIDE:
             raise TerrainSpecError(
                 f"resolution too small: {self.shape[1]} x {self.shape[0]} cells "
                 f"(size {self.size_x} x {self.size_y} m at {self.cell_size} m/cell); "
                 f"need at least {MIN_CELLS_PER_SIDE} per side"
             )
-        if not isinstance(self.seed, int) or self.seed < 0:
+        if not isinstance(self.seed, int) or isinstance(self.seed, bool) or self.seed < 0:
             raise TerrainSpecError(f"seed must be a non-negative integer, got {self.seed!r}")
         unknown = {name for name, _ in self.params} - set(GENERATORS[self.kind].defaults)
         if unknown:
@@ -77,6 +120,9 @@ class TerrainSpec:
                 f"unknown parameter(s) {sorted(unknown)} for kind {self.kind!r}; "
                 f"known: {sorted(GENERATORS[self.kind].defaults)}"
             )
+        problem = GENERATORS[self.kind].check(self.resolved_params())
+        if problem:
+            raise TerrainSpecError(f"kind {self.kind!r}: {problem}")
 
     @property
     def shape(self) -> tuple[int, int]:

@@ -6,6 +6,7 @@ import subprocess
 import sys
 
 import gymnasium as gym
+import mujoco
 import numpy as np
 import pytest
 
@@ -119,6 +120,86 @@ def test_divergence_is_detected_and_never_silently_reset():
     np.testing.assert_array_equal(obs_after, obs)  # the last valid observation, not the teleported state
 
 
+def test_step_divergence_is_sticky_until_the_next_reset():
+    env = OffroadNavEnv(terrain="concrete")
+    env.reset(seed=0)
+    env.data.qvel[:] = 1e12
+    obs, *_ = env.step(np.zeros(2))
+    time_after = env.data.time
+    for _ in range(2):  # stepping on after termination never simulates MuJoCo's reset state
+        obs_again, _, terminated, _, info = env.step(np.array([0.5, 1.0]))
+        assert terminated and info["physics_diverged"] and info["reward_diverged"] == env.config.rewards.diverged
+        np.testing.assert_array_equal(obs_again, obs)
+    assert env.data.time == time_after
+    _, info = env.reset(seed=1)
+    assert not info["physics_diverged"]
+    assert not env.step(np.zeros(2))[4]["physics_diverged"]
+
+
+@pytest.mark.parametrize("terrain", PRESETS)
+def test_normal_reset_reports_no_divergence(terrain):
+    env = OffroadNavEnv(terrain=terrain)
+    for seed in range(3):
+        obs, info = env.reset(seed=seed)
+        assert info["physics_diverged"] is False and env.observation_space.contains(obs)
+    assert env.reset()[1]["physics_diverged"] is False
+
+
+def _break_settle(env, how):
+    """Make the next reset's settle phase fail in one way; returns nothing (patches env.vehicle.place)."""
+    place = env.vehicle.place
+
+    def broken(x, y, z, heading):
+        if how == "huge_velocity":  # MuJoCo's BADQVEL: it resets the state inside mj_step
+            place(x, y, z, heading)
+            env.data.qvel[:] = 1e12
+        elif how == "below_terrain":  # through the heightfield: free fall, no warning
+            place(x, y, -1.0, heading)
+        elif how == "teleported":  # lands 3 m from where the env dropped it, no warning
+            place(x + 3.0, y, z + 1.0, heading)
+        elif how == "off_map":
+            place(1e3, y, z, heading)
+
+    env.vehicle.place = broken
+
+
+@pytest.mark.parametrize("how", ["huge_velocity", "below_terrain", "teleported", "off_map"])
+def test_reset_divergence_is_flagged_and_the_next_step_terminates(how):
+    env = OffroadNavEnv(terrain="grass")
+    _break_settle(env, how)
+    obs, info = env.reset(seed=4)
+    assert info["physics_diverged"] is True
+    kinds = [mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC]
+    warned = sum(int(env.data.warning.number[int(w)]) for w in kinds) > 0
+    assert warned == (how == "huge_velocity")  # the other three are caught without any MuJoCo warning
+    # The observation is that of the intended drop pose: valid, at rest.
+    assert env.observation_space.contains(obs) and obs[-1] == 0.0
+    assert np.isfinite(info["position"]).all() and info["speed"] == 0.0
+    time_after_reset = env.data.time
+    for _ in range(2):
+        obs_step, reward, terminated, truncated, info = env.step(env.action_space.sample())
+        assert terminated and not truncated and info["physics_diverged"]
+        assert info["reward_diverged"] == env.config.rewards.diverged and reward == pytest.approx(
+            sum(info[f"reward_{t}"] for t in REWARD_TERMS)
+        )
+        np.testing.assert_array_equal(obs_step, obs)
+    assert env.data.time == time_after_reset  # never stepped the broken state
+
+
+def test_reset_divergence_at_a_friction_below_the_floor_is_flagged():
+    from benchmarks.physics_stability import _force_friction
+
+    env = OffroadNavEnv(terrain="grass")
+    _force_friction(env, 1e-5)  # below MIN_FRICTION, bypassing TerrainSpec's validation
+    flagged = 0
+    for seed in range(6):
+        _, info = env.reset(seed=seed)
+        if info["physics_diverged"]:
+            flagged += 1
+            assert env.step(np.zeros(2))[2]
+    assert flagged >= 3  # about 80% of settles diverge at mu = 1e-5 (docs/soak.md)
+
+
 def test_goal_reached_is_a_success():
     env = OffroadNavEnv(terrain="concrete", config=OffroadNavConfig(goal_radius=50.0))
     env.reset(seed=0)
@@ -202,3 +283,41 @@ def test_no_physics_warnings_in_100k_random_steps(terrain):
 
     report = stress(terrain, 100_000, seed=0)
     assert report["diverged"] == 0 and sum(report["warnings"].values()) == 0, report
+
+
+def test_soak_of_a_few_thousand_steps_has_no_failures():
+    from benchmarks.soak import FAILURE_KEYS, failure_counts, soak
+
+    report = soak(steps=3600, workers=1, seed=0, reset_prob=0.005)
+    assert report["steps"] == 3600 and report["resets"] > 18 and report["seeded_resets"] > 18
+    assert len(report["per_condition"]) == 18  # 3 presets x (MIN, own, MAX friction) x (uniform, bang-bang)
+    assert all(row["steps"] == 200 for row in report["per_condition"])
+    assert failure_counts(report) == {} and report["failures"] == 0, report
+    assert all(report[key] == 0 for key in FAILURE_KEYS)
+    assert set(report["mujoco_warnings"]) == {"inertia", "contactfull", "cnstrfull", "badqpos", "badqvel",
+                                              "badqacc", "badctrl"}  # fmt: skip
+    assert report["min_clearance_m"] > 0.0  # the chassis never went into the ground
+
+
+def test_soak_cli_defaults_and_output_file(tmp_path, capsys):
+    import json
+
+    from benchmarks.soak import main, plan
+
+    with pytest.raises(SystemExit) as exit_help:
+        main(["--help"])
+    assert exit_help.value.code == 0
+    help_text = capsys.readouterr().out
+    assert "default: 1000000" in help_text and "--workers" in help_text and "--force" in help_text
+    out = tmp_path / "soak.json"
+    out.write_text("{}")
+    with pytest.raises(SystemExit) as refused:
+        main(["--steps", "18", "--workers", "1", "--json", str(out)])
+    assert refused.value.code == 2 and "--force" in capsys.readouterr().err
+    assert out.read_text() == "{}"
+    assert main(["--steps", "18", "--workers", "1", "--json", str(out), "--force"]) == 0
+    report = json.loads(out.read_text())
+    assert report["steps"] == 18 and report["failures"] == 0 and report["command"].endswith("--force")
+    # The job plan covers every step exactly once, whatever the chunking.
+    assert sum(job["steps"] for job in plan(1_000_000, 10_000)) == 1_000_000
+    assert sum(job["steps"] for job in plan(37, 2)) == 37

@@ -122,3 +122,34 @@ def test_set_terrain_rejects_a_mismatched_heightmap(slope_spec):
     model = build_model(slope_spec, np.zeros(slope_spec.shape, dtype=np.float32))
     with pytest.raises(ValueError, match="does not match"):
         set_terrain(model, slope_spec, np.zeros((10, 10), dtype=np.float32))
+
+
+def test_pyramidal_contact_stiffness_grows_as_one_over_mu_squared(slope_spec):
+    """The cause of terrains.spec.MIN_FRICTION: with the pyramidal cone MuJoCo sets each pyramid edge's
+    regulariser to R = 2 mu^2 (1 + mu^2) R0 / impratio, so the edge stiffness D = 1/R explodes at tiny
+    friction (and the edges J_n +- mu J_t become collinear)."""
+    model, data, _ = _settled(slope_spec.replace(friction=0.4), np.zeros(slope_spec.shape, dtype=np.float32))
+    assert model.opt.cone == mujoco.mjtCone.mjCONE_PYRAMIDAL  # revisit MIN_FRICTION if this changes
+    terrain = model.geom(C.TERRAIN_GEOM).id
+    stiffness = {}
+    for mu in (0.4, 0.05, 1e-4):  # the same state, only the friction differs
+        model.geom_friction[terrain, 0] = mu
+        mujoco.mj_forward(model, data)
+        rows = data.efc_type[: data.nefc] == mujoco.mjtConstraint.mjCNSTR_CONTACT_PYRAMIDAL
+        assert rows.sum() >= 16  # four wheels, four pyramid edges each
+        stiffness[mu] = data.efc_D[: data.nefc][rows].copy()
+    for mu in (0.05, 1e-4):
+        expected = (0.4**2 * (1 + 0.4**2)) / (mu**2 * (1 + mu**2))
+        np.testing.assert_allclose(stiffness[mu] / stiffness[0.4], expected, rtol=1e-9)
+    assert stiffness[1e-4].min() > 1e7 * stiffness[0.4].max()  # about 2e8 against 12 at mu = 0.4
+
+
+def test_settling_and_driving_at_the_friction_floor_are_stable(slope_spec):
+    from terrains.spec import MIN_FRICTION
+
+    heights = slope_heightmap(slope_spec, degrees=15.0, start_x=-1.0)
+    model, data, car = _settled(slope_spec.replace(friction=MIN_FRICTION), heights, x=-0.5)
+    car.apply(0.3, 2.0)
+    mujoco.mj_step(model, data, nstep=400)
+    assert data.warning.number.sum() == 0 and np.isfinite(data.qpos).all()
+    assert np.abs(data.qacc).max() < 1e4  # nowhere near MuJoCo's 1e10 divergence threshold

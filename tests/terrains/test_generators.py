@@ -78,3 +78,32 @@ def test_terrains_imports_neither_offroad_sim_nor_carol():
         "assert not bad, bad"
     )
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_generator_ranges_accept_the_defaults_and_name_every_parameter(kind):
+    gen = GENERATORS[kind]
+    assert gen.check(gen.defaults) is None
+    declared = set(gen.positive) | set(gen.non_negative) | {name for pair in gen.ordered for name in pair}
+    assert declared <= set(gen.defaults)
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_extreme_valid_parameters_still_give_finite_maps(kind):
+    gen = GENERATORS[kind]
+    # Every non-negative parameter at 0, every positive one tiny: the edges of the accepted ranges.
+    params = {name: 0.0 for name in gen.non_negative}
+    params.update({name: 1e-3 for name in gen.positive})
+    params.update({high: max(params.get(low, gen.defaults[low]), 1e-3) for low, high in gen.ordered})
+    h = generate(TerrainSpec(kind=kind, seed=1, size_x=4.0, size_y=4.0, params=params))
+    assert np.isfinite(h).all() and h.min() == 0.0
+
+
+def test_non_finite_heights_never_leave_a_generator():
+    from terrains.generators import _finish
+
+    spec = TerrainSpec(kind="grass", size_x=2.0, size_y=2.0)
+    h = np.zeros(spec.shape)
+    h[3, 4] = np.nan
+    with pytest.raises(ValueError, match="non-finite heights"):
+        _finish(spec, h)

@@ -1,7 +1,10 @@
+import math
+
 import numpy as np
 import pytest
 
 from terrains import HELDOUT_SEEDS, PRESETS, TRAINING_SEEDS, TerrainSpec, TerrainSpecError, get_preset
+from terrains.spec import MAX_FRICTION, MIN_FRICTION
 
 
 @pytest.mark.parametrize(
@@ -17,11 +20,72 @@ from terrains import HELDOUT_SEEDS, PRESETS, TRAINING_SEEDS, TerrainSpec, Terrai
         ({"kind": "lava"}, "unknown terrain kind"),
         ({"seed": -1}, "seed must be"),
         ({"params": {"not_a_param": 1.0}}, "unknown parameter"),
+        # Non-finite or non-numeric fields never reach the generators or MuJoCo's heightfield.
+        ({"size_x": math.inf}, "size_x must be a finite number, got inf"),
+        ({"size_x": math.nan}, "size_x must be a finite number, got nan"),
+        ({"size_y": -math.inf}, "size_y must be a finite number"),
+        ({"cell_size": math.inf}, "cell_size must be a finite number"),
+        ({"cell_size": math.nan}, "cell_size must be a finite number"),
+        ({"height_scale": math.inf}, "height_scale must be a finite number"),
+        ({"height_scale": math.nan}, "height_scale must be a finite number"),
+        ({"friction": math.nan}, "friction must be a finite number, got nan"),
+        ({"friction": math.inf}, "friction must be a finite number, got inf"),
+        ({"size_x": True}, "size_x must be a finite number, got True"),
+        ({"size_x": "20"}, "size_x must be a finite number, got '20'"),
+        ({"friction": None}, "friction must be a finite number, got None"),
+        ({"size_x": 1e200, "cell_size": 1e-200}, "resolution not representable"),
+        ({"seed": True}, "seed must be a non-negative integer, got True"),
+        ({"seed": 3.0}, "seed must be a non-negative integer, got 3.0"),
+        ({"seed": np.int64(3)}, "seed must be a non-negative integer"),
+        ({"seed": "3"}, "seed must be a non-negative integer"),
+        ({"kind": ["grass"]}, "unknown terrain kind"),
+        ({"params": {"hill_std": math.nan}}, "parameter 'hill_std' must be a finite number, got nan"),
+        ({"params": {"hill_std": math.inf}}, "parameter 'hill_std' must be a finite number, got inf"),
+        ({"params": {"hill_std": -math.inf}}, "parameter 'hill_std' must be a finite number"),
+        ({"params": {"hill_std": "0.1"}}, "parameter 'hill_std' must be a finite number"),
+        ({"params": {"hill_std": True}}, "parameter 'hill_std' must be a finite number"),
+        # Generator ranges: divisors must be positive, spreads and heights non-negative, ranges ordered.
+        ({"params": {"hill_wavelength_min": 0.0}}, "'hill_wavelength_min' must be positive"),
+        ({"params": {"hill_wavelength_min": 12.0}}, "'hill_wavelength_min' .* must not exceed"),
+        ({"params": {"hill_std": -0.1}}, "'hill_std' must be non-negative"),
+        ({"params": {"bump_correlation": -1.0}}, "'bump_correlation' must be non-negative"),
     ],
 )
 def test_spec_rejects_nonsense_with_a_clear_message(changes, message):
     with pytest.raises(TerrainSpecError, match=message):
         TerrainSpec(**{"kind": "grass", **changes})
+
+
+@pytest.mark.parametrize(
+    ("kind", "params", "message"),
+    [
+        ("concrete", {"slab_ramp": 0.0}, "'slab_ramp' must be positive"),  # 0 would divide 0 by 0: NaN heights
+        ("concrete", {"slab_height_min": 0.3}, "'slab_height_min' .* must not exceed 'slab_height_max'"),
+        ("concrete", {"slabs_per_100m2": -1.0}, "'slabs_per_100m2' must be non-negative"),
+        ("rock", {"rock_radius_min": -0.1}, "'rock_radius_min' must be positive"),
+        ("rock", {"boulder_radius_min": 0.0}, "'boulder_radius_min' must be positive"),
+        ("rock", {"boulder_radius_max": 0.1}, "'boulder_radius_min' .* must not exceed 'boulder_radius_max'"),
+        ("rock", {"rock_height_min": -0.02}, "'rock_height_min' must be non-negative"),
+        ("rock", {"base_wavelength_min": 0.0}, "'base_wavelength_min' must be positive"),
+        ("rock", {"rough_std": -0.01}, "'rough_std' must be non-negative"),
+    ],
+)
+def test_spec_rejects_generator_parameters_out_of_range(kind, params, message):
+    with pytest.raises(TerrainSpecError, match=f"^kind '{kind}': parameter {message}"):
+        TerrainSpec(kind=kind, params=params)
+
+
+def test_friction_range_is_min_to_max_friction_inclusive():
+    assert 0 < MIN_FRICTION < min(p.friction_range[0] for p in PRESETS.values())
+    assert TerrainSpec(kind="grass", friction=MIN_FRICTION).friction == MIN_FRICTION
+    assert TerrainSpec(kind="grass", friction=MAX_FRICTION).friction == MAX_FRICTION
+    assert TerrainSpec(kind="grass", friction=np.float32(0.5)).friction == np.float32(0.5)  # numpy reals pass
+    with pytest.raises(TerrainSpecError, match=r"^friction must lie in \[0.05, 2\], got 1e-06$"):
+        TerrainSpec(kind="grass", friction=1e-6)
+    with pytest.raises(TerrainSpecError, match="friction must lie in"):
+        TerrainSpec(kind="grass", friction=np.nextafter(MIN_FRICTION, 0))
+    with pytest.raises(TerrainSpecError, match="friction must lie in"):
+        TerrainSpec(kind="grass").replace(friction=np.nextafter(MAX_FRICTION, 3))
 
 
 def test_spec_is_frozen_hashable_and_round_trips():

@@ -1,0 +1,370 @@
+"""Soak test of OffroadNavEnv: millions of steps at the edges of the accepted inputs, every failure counted.
+
+    python -m benchmarks.soak [--steps 1000000] [--workers N] [--seed 0] [--json OUT [--force]]
+
+The steps are split evenly over 18 conditions: each preset (concrete, grass, rock) x friction (MIN_FRICTION,
+the preset's own, MAX_FRICTION) x action mode (uniform: each component uniform in [-1, 1]; bang-bang: each
+component in {-1, +1}, flipping sign after a random hold of 1-20 steps, independently). Each condition runs
+in chunks (jobs) of at most --chunk steps, each job seeded from (--seed, job index) and started with a seeded
+reset; a reset follows every episode end, and with probability --reset-prob per step a seeded reset (a new
+geometry and start) interrupts the episode. Jobs run in --workers processes; the counts depend only on
+--seed, --steps, --chunk and --reset-prob, not on the number of workers.
+
+Printed (and written to OUT) as one JSON object: steps, episodes, resets, exceptions (count, by type, the
+first few with messages), step and reset divergences (info["physics_diverged"]), non-finite observations
+and rewards, observations outside observation_space (shape, dtype or bounds), every MuJoCo warning kind's
+count (data.warning, summed over episodes), terminations by cause, the smallest chassis clearance above the
+terrain seen after any step, per-condition rows, wall time and steps/s. `failures` is the sum of the
+failure counts (exceptions, divergences, non-finite values, out-of-bounds observations, warnings); when
+it is not 0 the command names them on stderr and exits with status 1.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.metadata
+import json
+import math
+import multiprocessing
+import os
+import subprocess
+import sys
+import time
+import traceback
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import numpy as np
+
+WARNING_NAMES = [
+    mujoco.mjtWarning(i).name.removeprefix("mjWARN_").lower() for i in range(int(mujoco.mjtWarning.mjNWARNING))
+]
+"""MuJoCo's warning kinds in `data.warning` order."""
+PRESET_NAMES = ("concrete", "grass", "rock")
+ACTION_MODES = ("uniform", "bangbang")
+FAILURE_KEYS = (
+    "exceptions",
+    "step_divergences",
+    "reset_divergences",
+    "nonfinite_obs",
+    "nonfinite_rewards",
+    "obs_out_of_bounds",
+)
+MAX_EXAMPLES = 5
+"""Exceptions kept with their message and traceback tail (the first ones, in job order)."""
+
+
+def conditions() -> list[dict[str, Any]]:
+    """The 18 (terrain, friction, action mode) conditions; friction None means the preset's own."""
+    from terrains.spec import MAX_FRICTION, MIN_FRICTION
+
+    return [
+        {"terrain": terrain, "friction": friction, "actions": mode}
+        for terrain in PRESET_NAMES
+        for friction in (MIN_FRICTION, None, MAX_FRICTION)
+        for mode in ACTION_MODES
+    ]
+
+
+def plan(steps: int, chunk: int) -> list[dict[str, Any]]:
+    """Jobs covering `steps` steps: each condition gets an equal share (the first ones one more when it
+    does not divide), cut into chunks of at most `chunk` steps. Job i is seeded from (seed, i)."""
+    conds = conditions()
+    jobs = []
+    for c, cond in enumerate(conds):
+        share = steps // len(conds) + (c < steps % len(conds))
+        n_chunks = max(1, math.ceil(share / chunk))
+        for k in range(n_chunks):
+            part = share // n_chunks + (k < share % n_chunks)
+            if part:
+                jobs.append({**cond, "condition": c, "steps": part})
+    for i, job in enumerate(jobs):
+        job["job"] = i
+    return jobs
+
+
+class _BangBang:
+    """Each action component in {-1, +1}, flipping sign after a random hold of 1-20 steps."""
+
+    def __init__(self, rng: np.random.Generator) -> None:
+        self.rng = rng
+        self.action = rng.choice([-1.0, 1.0], size=2)
+        self.hold = rng.integers(1, 21, size=2)
+
+    def __call__(self) -> np.ndarray:
+        self.hold -= 1
+        for i in np.flatnonzero(self.hold <= 0):
+            self.action[i] = -self.action[i]
+            self.hold[i] = self.rng.integers(1, 21)
+        return self.action.copy()
+
+
+def _zero_counts() -> dict[str, Any]:
+    return {
+        "steps": 0,
+        "episodes": 0,
+        "resets": 0,
+        "seeded_resets": 0,
+        **dict.fromkeys(FAILURE_KEYS, 0),
+        "exception_types": {},
+        "exception_examples": [],
+        "mujoco_warnings": dict.fromkeys(WARNING_NAMES, 0),
+        "terminations": dict.fromkeys(("success", "rollover", "off_map", "diverged", "timeout"), 0),
+        "min_clearance_m": math.inf,
+    }
+
+
+def run_job(job: dict[str, Any], seed: int, reset_prob: float) -> dict[str, Any]:
+    """Run one job (see `plan`) and return its counts."""
+    from offroad_sim.env import OffroadNavEnv
+
+    counts = _zero_counts()
+    rng = np.random.default_rng([seed, job["job"]])
+    env = OffroadNavEnv(terrain=job["terrain"], friction=job["friction"])
+    space = env.observation_space
+    low, high = space.low, space.high
+    uniform = job["actions"] == "uniform"
+    bangbang = None if uniform else _BangBang(rng)
+
+    def record_exception(exc: BaseException, where: str) -> None:
+        counts["exceptions"] += 1
+        name = type(exc).__name__
+        counts["exception_types"][name] = counts["exception_types"].get(name, 0) + 1
+        if len(counts["exception_examples"]) < MAX_EXAMPLES:
+            counts["exception_examples"].append(
+                {
+                    "job": job["job"],
+                    "where": where,
+                    "type": name,
+                    "message": str(exc)[:500],
+                    "traceback": traceback.format_exc(limit=-3)[-1500:],
+                }
+            )
+
+    def check_obs(obs: Any) -> None:
+        obs = np.asarray(obs)
+        if obs.shape != space.shape or obs.dtype != space.dtype:
+            counts["obs_out_of_bounds"] += 1
+            return
+        if not np.isfinite(obs).all():
+            counts["nonfinite_obs"] += 1
+        if not (np.all(obs >= low) and np.all(obs <= high)):  # NaN fails both: counted here too
+            counts["obs_out_of_bounds"] += 1
+
+    def harvest_warnings() -> None:  # mj_resetData (inside reset) clears the counters: collect them first
+        for name, n in zip(WARNING_NAMES, env.data.warning.number.tolist(), strict=True):
+            counts["mujoco_warnings"][name] += int(n)
+
+    def reset(seeded: bool) -> bool:
+        harvest_warnings()
+        counts["resets"] += 1
+        counts["seeded_resets"] += seeded
+        try:
+            obs, info = env.reset(seed=int(rng.integers(2**31)) if seeded else None)
+        except Exception as exc:  # noqa: BLE001 - the soak counts every exception
+            record_exception(exc, "reset")
+            return False
+        check_obs(obs)
+        counts["reset_divergences"] += bool(info["physics_diverged"])
+        return True
+
+    ok = reset(seeded=True)
+    for _ in range(job["steps"]):
+        if not ok:  # the last reset raised: try a fresh seeded one instead of stepping a broken env
+            ok = reset(seeded=True)
+            continue
+        action = rng.uniform(-1.0, 1.0, 2) if uniform else bangbang()
+        try:
+            obs, reward, terminated, truncated, info = env.step(action)
+        except Exception as exc:  # noqa: BLE001
+            record_exception(exc, "step")
+            ok = reset(seeded=True)
+            continue
+        counts["steps"] += 1
+        check_obs(obs)
+        if not math.isfinite(reward):
+            counts["nonfinite_rewards"] += 1
+        if info["physics_diverged"]:
+            counts["step_divergences"] += 1
+        else:
+            x, y, z = info["position"]
+            clearance = z - float(env._sampler.height(np.array(x), np.array(y)))
+            counts["min_clearance_m"] = min(counts["min_clearance_m"], clearance)
+        if terminated or truncated:
+            counts["episodes"] += 1
+            cause = (
+                "diverged"
+                if info["physics_diverged"]
+                else "success"
+                if info["is_success"]
+                else "rollover"
+                if info["reward_rollover"]
+                else "off_map"
+                if info["reward_off_map"]
+                else "timeout"
+            )
+            counts["terminations"][cause] += 1
+            ok = reset(seeded=False)
+        elif rng.random() < reset_prob:
+            ok = reset(seeded=True)
+    harvest_warnings()
+    return counts
+
+
+def _run_job_star(args: tuple[dict[str, Any], int, float]) -> tuple[dict[str, Any], dict[str, Any]]:
+    return args[0], run_job(*args)
+
+
+def _merge(total: dict[str, Any], part: dict[str, Any]) -> None:
+    for key, value in part.items():
+        if key == "exception_examples":
+            total[key].extend(value[: MAX_EXAMPLES - len(total[key])])
+        elif key == "min_clearance_m":
+            total[key] = min(total[key], value)
+        elif isinstance(value, dict):
+            for name, n in value.items():
+                total[key][name] = total[key].get(name, 0) + n
+        else:
+            total[key] += value
+
+
+def failure_counts(report: dict[str, Any]) -> dict[str, int]:
+    """The nonzero failure counts of a report (MuJoCo warnings by kind)."""
+    found = {key: report[key] for key in FAILURE_KEYS if report[key]}
+    found.update({f"mujoco_warning_{k}": n for k, n in report["mujoco_warnings"].items() if n})
+    return found
+
+
+def soak(steps: int, workers: int, seed: int, reset_prob: float = 0.002, chunk: int = 10_000) -> dict[str, Any]:
+    """Run the soak (see the module docstring) and return the report."""
+    jobs = plan(steps, chunk)
+    conds = conditions()
+    total = _zero_counts()
+    per_condition = [_zero_counts() for _ in conds]
+    start = time.perf_counter()
+    tasks = [(job, seed, reset_prob) for job in jobs]
+    if workers == 1:
+        results = map(_run_job_star, tasks)
+        for job, counts in results:
+            _merge(total, counts)
+            _merge(per_condition[job["condition"]], counts)
+    else:
+        with multiprocessing.get_context("spawn").Pool(workers) as pool:
+            for job, counts in pool.imap(_run_job_star, tasks):  # ordered: merge order is the job order
+                _merge(total, counts)
+                _merge(per_condition[job["condition"]], counts)
+    wall = time.perf_counter() - start
+
+    def finish(counts: dict[str, Any]) -> dict[str, Any]:
+        clearance = counts["min_clearance_m"]
+        counts["min_clearance_m"] = round(clearance, 4) if math.isfinite(clearance) else None
+        return counts
+
+    rows = []
+    for cond, counts in zip(conds, per_condition, strict=True):
+        finish(counts)
+        rows.append(
+            {
+                **cond,
+                **{k: counts[k] for k in ("steps", "episodes", "resets", *FAILURE_KEYS)},
+                "warnings": sum(counts["mujoco_warnings"].values()),
+                "terminations": counts["terminations"],
+                "min_clearance_m": counts["min_clearance_m"],
+            }
+        )
+    finish(total)
+    report = {
+        "benchmark": "soak",
+        "config": {"steps": steps, "workers": workers, "seed": seed, "reset_prob": reset_prob, "chunk": chunk},
+        **{k: v for k, v in total.items() if k not in ("exception_types", "exception_examples")},
+        "exceptions_by_type": total["exception_types"],
+        "exception_examples": total["exception_examples"],
+        "failures": 0,
+        "per_condition": rows,
+        "wall_s": round(wall, 1),
+        "steps_per_s": round(total["steps"] / wall, 1) if wall > 0 else None,
+    }
+    report["failures"] = sum(failure_counts(report).values())
+    return report
+
+
+def _provenance() -> dict[str, str]:
+    found = {"python": sys.version.split()[0]}
+    for name in ("mujoco", "numpy", "gymnasium"):
+        try:
+            found[name] = importlib.metadata.version(name)
+        except importlib.metadata.PackageNotFoundError:
+            found[name] = "not installed"
+    try:
+        repo = Path(__file__).resolve().parent.parent
+        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=repo, capture_output=True, text=True, check=True)
+        found["git_commit"] = head.stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        found["git_commit"] = "unknown"
+    return found
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    return value
+
+
+def _probability(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a probability in [0, 1], got {text!r}") from None
+    if not 0.0 <= value <= 1.0:
+        raise argparse.ArgumentTypeError(f"expected a probability in [0, 1], got {text!r}")
+    return value
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python -m benchmarks.soak",
+        description=__doc__,
+        formatter_class=type("F", (argparse.RawDescriptionHelpFormatter, argparse.ArgumentDefaultsHelpFormatter), {}),
+    )
+    parser.add_argument("--steps", type=_positive_int, default=1_000_000, help="total env steps")
+    parser.add_argument("--workers", type=_positive_int, default=os.cpu_count() or 1, help="worker processes")
+    parser.add_argument("--seed", type=int, default=0, help="seed of every job's env and actions")
+    parser.add_argument("--reset-prob", type=_probability, default=0.002, help="seeded-reset probability per step")
+    parser.add_argument("--chunk", type=_positive_int, default=10_000, help="most steps per job")
+    parser.add_argument("--json", type=Path, default=None, metavar="OUT", help="also write the report to OUT")
+    parser.add_argument("--force", action="store_true", help="overwrite an existing --json file")
+    args = parser.parse_args(argv)
+    if args.json is not None:
+        if args.json.exists() and not args.force:
+            parser.error(f"{args.json} exists; pass --force to overwrite it")
+        if args.json.is_dir():
+            parser.error(f"--json {args.json} is a directory")
+        if not args.json.parent.is_dir():
+            parser.error(f"--json: folder {args.json.parent} does not exist")
+
+    report = soak(args.steps, args.workers, args.seed, args.reset_prob, args.chunk)
+    report = {
+        "command": " ".join(["python -m benchmarks.soak", *(argv if argv is not None else sys.argv[1:])]),
+        **report,
+        "versions": _provenance(),
+    }
+    text = json.dumps(report, indent=1)
+    print(text)
+    if args.json is not None:
+        tmp = args.json.with_name(args.json.name + ".tmp")
+        tmp.write_text(text + "\n")
+        tmp.replace(args.json)
+    failures = failure_counts(report)
+    if failures:
+        print(f"soak: FAILED: {failures} (see the JSON report)", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
