@@ -27,6 +27,7 @@ import json
 import math
 import multiprocessing
 import os
+import signal
 import subprocess
 import sys
 import time
@@ -347,7 +348,12 @@ def main(argv: list[str] | None = None) -> int:
         if not args.json.parent.is_dir():
             parser.error(f"--json: folder {args.json.parent} does not exist")
 
-    report = soak(args.steps, args.workers, args.seed, args.reset_prob, args.chunk)
+    # SIGTERM (kill, nohup'ed runs) exits through the Pool's context manager, which terminates the workers.
+    previous = signal.signal(signal.SIGTERM, lambda signum, frame: sys.exit(128 + signum))
+    try:
+        report = soak(args.steps, args.workers, args.seed, args.reset_prob, args.chunk)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
     report = {
         "command": " ".join(["python -m benchmarks.soak", *(argv if argv is not None else sys.argv[1:])]),
         **report,
