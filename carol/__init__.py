@@ -15,6 +15,7 @@ from carol.knowledge import (
     SourceLoadError,
     SpaceMismatchError,
     check_sources,
+    check_transition_model,
     load_source,
     save_source,
 )
@@ -55,6 +56,7 @@ __all__ = [
     "adapt_policy",
     "adapt_value",
     "check_sources",
+    "check_transition_model",
     "collect_transitions",
     "context_weights",
     "evaluate_source",

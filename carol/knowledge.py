@@ -6,7 +6,7 @@ import json
 import os
 import zipfile
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import gymnasium as gym
@@ -15,8 +15,8 @@ import torch
 from stable_baselines3 import DQN, PPO, SAC, TD3
 from stable_baselines3.common.base_class import BaseAlgorithm
 
-from carol._io import atomic_write
 from carol.transition import TransitionModel
+from runkit.atomic import atomic_write
 
 __all__ = [
     "ALGORITHMS",
@@ -24,6 +24,7 @@ __all__ = [
     "SourceLoadError",
     "SpaceMismatchError",
     "check_sources",
+    "check_transition_model",
     "load_source",
     "save_source",
     "validate_weights",
@@ -36,7 +37,7 @@ MODEL_FILE, TRANSITION_FILE, META_FILE = "model.zip", "transition.pt", "source.j
 
 
 class SpaceMismatchError(ValueError):
-    """A source's observation or action space differs from the target's."""
+    """A source's policy or transition model does not fit the target's observation or action space."""
 
 
 class SourceLoadError(ValueError):
@@ -45,11 +46,17 @@ class SourceLoadError(ValueError):
 
 @dataclass(frozen=True)
 class Source:
-    """One source task's knowledge: an SB3 model and (optionally) its transition model (context)."""
+    """One source task's knowledge: an SB3 model and (optionally) its transition model (context).
+
+    ``model_file`` and ``transition_file`` are where :func:`load_source` read them (None when built in
+    memory); error messages name them.
+    """
 
     name: str
     model: BaseAlgorithm
     transition_model: TransitionModel | None = None
+    model_file: Path | None = field(default=None, compare=False, repr=False)
+    transition_file: Path | None = field(default=None, compare=False, repr=False)
 
     @property
     def observation_space(self) -> gym.Space:
@@ -92,7 +99,7 @@ def load_source(
             raise FileNotFoundError(f"source directory not found: {directory}")
         model_path, transition_path = directory / MODEL_FILE, directory / TRANSITION_FILE
         if (directory / META_FILE).is_file():
-            meta = json.loads((directory / META_FILE).read_text())
+            meta = _read_meta(directory / META_FILE)
         if not transition_path.is_file():
             transition_path = None
     if not model_path.is_file():
@@ -107,20 +114,73 @@ def load_source(
     except Exception as err:
         raise SourceLoadError(f"cannot load {algo_name} model from {model_path}: {err}") from err
     transition = None if transition_path is None else TransitionModel.load(transition_path)
-    return Source(name or meta.get("name") or model_path.parent.name or model_path.stem, model, transition)
+    return Source(
+        name or meta.get("name") or model_path.parent.name or model_path.stem,
+        model,
+        transition,
+        model_file=model_path,
+        transition_file=transition_path,
+    )
 
 
 def check_sources(sources: Sequence[Source], observation_space: gym.Space, action_space: gym.Space) -> None:
-    """Raise :class:`SpaceMismatchError` naming the first source whose spaces differ from the target's."""
+    """Raise :class:`SpaceMismatchError` for the first source that does not fit the target's spaces.
+
+    The policy's observation and action spaces must equal the target's; a transition model must take the
+    target's (flattened) observation size and its action size (Box: the flattened size; Discrete: the number
+    of actions). The message names the source and, when it was loaded from disk, the file.
+    """
     for src in sources:
         for kind, theirs, ours in (
             ("observation", src.observation_space, observation_space),
             ("action", src.action_space, action_space),
         ):
             if theirs != ours:
+                where = f"{src.model_file}: " if src.model_file is not None else ""
                 raise SpaceMismatchError(
-                    f"source {src.name!r} has {kind} space {theirs}, but the target has {ours}"
+                    f"{where}source {src.name!r} has {kind} space {theirs}, but the target has {ours}"
                 )
+        if src.transition_model is not None:
+            check_transition_model(src.transition_model, observation_space, action_space, src.transition_file, src.name)
+
+
+def check_transition_model(
+    model: TransitionModel,
+    observation_space: gym.Space,
+    action_space: gym.Space,
+    file: str | os.PathLike[str] | None = None,
+    name: str | None = None,
+) -> None:
+    """Raise :class:`SpaceMismatchError` unless ``model`` takes the observation and action sizes of the spaces.
+
+    The message reads e.g. ``policies/x/transition.pt: transition model takes obs dim 8, action dim 2; the
+    env has obs 18, action 2``.
+    """
+    obs_dim = _flat_size(observation_space)
+    if isinstance(action_space, gym.spaces.Discrete):
+        fits = model.n_discrete_actions == int(action_space.n)
+        env_action = f"{int(action_space.n)} discrete actions"
+    else:
+        fits = model.n_discrete_actions is None and model.action_dim == _flat_size(action_space)
+        env_action = f"action {_flat_size(action_space)}"
+    if obs_dim == model.obs_dim and fits:
+        return
+    theirs = (
+        f"{model.n_discrete_actions} discrete actions"
+        if model.n_discrete_actions is not None
+        else f"action dim {model.action_dim}"
+    )
+    where = f"{file}: " if file is not None else (f"source {name!r}: " if name else "")
+    raise SpaceMismatchError(
+        f"{where}transition model takes obs dim {model.obs_dim}, {theirs}; the env has obs {obs_dim}, {env_action}"
+    )
+
+
+def _flat_size(space: gym.Space) -> int:
+    """Length of a flattened sample of ``space`` (Box: product of the shape)."""
+    if isinstance(space, gym.spaces.Box):
+        return int(np.prod(space.shape))
+    return int(gym.spaces.flatdim(space))
 
 
 def validate_weights(weights: Sequence[float] | np.ndarray, n_sources: int) -> torch.Tensor:
@@ -131,6 +191,17 @@ def validate_weights(weights: Sequence[float] | np.ndarray, n_sources: int) -> t
     if n_sources and (not np.all(np.isfinite(w)) or np.any(w < 0) or not np.isclose(w.sum(), 1.0, atol=1e-6)):
         raise ValueError(f"weights must be finite, non-negative and sum to 1, got {w}")
     return torch.as_tensor(w, dtype=torch.float32)
+
+
+def _read_meta(path: Path) -> dict[str, str]:
+    """The JSON object in ``source.json``; :class:`SourceLoadError` naming the file if it is not one."""
+    try:
+        meta = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise SourceLoadError(f"cannot read {path}: {err}") from err
+    if not isinstance(meta, dict):
+        raise SourceLoadError(f"cannot read {path}: expected a JSON object, got {type(meta).__name__}")
+    return meta
 
 
 def _algorithm_name(model: BaseAlgorithm) -> str:

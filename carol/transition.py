@@ -13,7 +13,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from carol._io import atomic_write
+from runkit.atomic import atomic_write
 
 __all__ = [
     "PAPER_TRANSITION_HIDDEN",

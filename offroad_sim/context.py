@@ -1,13 +1,15 @@
 """Context models of the sources and the similarity weights they give.
 
     python -m offroad_sim.context fit --source grass [--policy policies/grass] [--force]
-    python -m offroad_sim.context weights [--terrains grass rock] [--frictions 0.2 0.4 ... 1.2]
+    python -m offroad_sim.context weights [--terrains grass rock] [--frictions 0.2 0.4 ... 1.2] [--json F [--force]]
 
 `fit` (re)fits a source's transition model on data from its own terrain (the trained policy plus noise
 and the noisy scripted driver) and writes transition.pt into the source folder (refusing to replace an
 existing one without --force). `weights` prints the weights table over a sweep of target terrains and
 frictions, like the paper's Tables II and III; each target's context comes from `--trials` scripted
-episodes with noise.
+episodes with noise. Every argument (numbers, paths, the sources' policies and transition models against
+the env's observation and action sizes) is checked before any work starts: bad input prints one line
+`error: ...` and exits with code 2; an existing --json file is kept unless --force.
 """
 
 from __future__ import annotations
@@ -17,23 +19,31 @@ import json
 from pathlib import Path
 
 from offroad_sim.constants import POLICIES_DIR
-from offroad_sim.runinfo import UsageError, fail, write_json
+from offroad_sim.runinfo import FRICTION, write_json
+from runkit.cli import (
+    ArgumentParser,
+    check_input_dir,
+    check_input_file,
+    check_output_file,
+    nonnegative_int,
+    positive_float,
+    positive_int,
+)
+from runkit.errors import UsageError, fail
 from terrains import PRESETS
 
 DEFAULT_FRICTIONS = (0.2, 0.4, 0.6, 0.8, 1.0, 1.2)
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="python -m offroad_sim.context", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
-    )
+    parser = ArgumentParser(prog="python -m offroad_sim.context", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
     fit = sub.add_parser("fit", help="fit a source's transition model")
     fit.add_argument("--source", required=True, help=f"source terrain preset ({', '.join(PRESETS)})")
-    fit.add_argument("--policy", type=Path, default=None, help="source folder (default policies/<source>)")
-    fit.add_argument("--episodes", type=int, default=60, help="context episodes on the source terrain")
-    fit.add_argument("--epochs", type=int, default=60, help="training epochs of the transition model")
-    fit.add_argument("--seed", type=int, default=0, help="seed of data collection and fitting")
+    fit.add_argument("--policy", type=Path, default=None, help="source folder (default: policies/<source>)")
+    fit.add_argument("--episodes", type=positive_int, default=60, help="context episodes on the source terrain")
+    fit.add_argument("--epochs", type=positive_int, default=60, help="training epochs of the transition model")
+    fit.add_argument("--seed", type=nonnegative_int, default=0, help="seed of data collection and fitting")
     fit.add_argument("--force", action="store_true", help="replace an existing transition.pt")
     weights = sub.add_parser("weights", help="print the weights table over target terrains x frictions")
     weights.add_argument(
@@ -41,34 +51,74 @@ def build_parser() -> argparse.ArgumentParser:
         nargs="+",
         type=Path,
         default=[POLICIES_DIR / "concrete", POLICIES_DIR / "grass"],
-        help="source folders",
+        help="source folders (model.zip + transition.pt) (default: the shipped concrete and grass)",
     )
     weights.add_argument("--terrains", nargs="+", default=["grass", "rock"], help="target terrain presets")
     weights.add_argument(
-        "--frictions", nargs="+", type=float, default=list(DEFAULT_FRICTIONS), help="target frictions, each in (0, 2]"
+        "--frictions",
+        nargs="+",
+        type=FRICTION,
+        default=list(DEFAULT_FRICTIONS),
+        help=f"target frictions, each in {FRICTION.interval}",
     )
-    weights.add_argument("--trials", type=int, default=20, help="scripted context episodes per target")
-    weights.add_argument("--temperature", type=float, default=0.1, help="softmax temperature of eq. 4")
+    weights.add_argument("--trials", type=positive_int, default=20, help="scripted context episodes per target")
+    weights.add_argument("--temperature", type=positive_float, default=0.1, help="softmax temperature of eq. 4")
     weights.add_argument("--reduction", choices=("mean", "sum"), default="mean", help="eq. 3 over samples")
-    weights.add_argument("--seed", type=int, default=0, help="seed of the context episodes")
+    weights.add_argument("--seed", type=nonnegative_int, default=0, help="seed of the context episodes")
     weights.add_argument("--json", type=Path, default=None, help="also write the table as JSON here")
+    weights.add_argument("--force", action="store_true", help="overwrite an existing --json file")
     return parser
 
 
-def run_fit(args: argparse.Namespace) -> None:
-    from carol import load_source
-    from offroad_sim.export import fit_context
-
-    folder = args.policy or POLICIES_DIR / args.source
+def check_fit_args(args: argparse.Namespace) -> Path:
+    """The source folder of `fit`, after every check that needs no model (UsageError; creates nothing)."""
     if args.source not in PRESETS:
         raise UsageError(f"unknown source {args.source!r}; choose one of: {', '.join(PRESETS)}")
-    if not (folder / "model.zip").is_file():
+    folder = check_input_dir(args.policy or POLICIES_DIR / args.source, "--policy")
+    if not (folder / "model.zip").exists():
         raise UsageError(f"no model.zip in {folder}")
+    check_input_file(folder / "model.zip", "--policy")
     if (folder / "transition.pt").exists() and not args.force:
         raise UsageError(f"{folder / 'transition.pt'} exists; pass --force to replace it")
-    if args.episodes <= 0 or args.epochs <= 0:
-        raise UsageError("--episodes and --epochs must be positive")
-    source = load_source(folder)
+    check_output_file(folder / "transition.pt", "--policy", force=True)
+    return folder
+
+
+def check_weights_args(args: argparse.Namespace) -> None:
+    """Every check of `weights` that needs no model (UsageError; creates nothing)."""
+    for terrain in args.terrains:
+        if terrain not in PRESETS:
+            raise UsageError(f"unknown terrain {terrain!r}; choose one of: {', '.join(PRESETS)}")
+    for folder in args.sources:
+        check_input_dir(folder, "--sources")
+        for name in ("model.zip", "transition.pt"):
+            if not (folder / name).exists():
+                raise UsageError(f"--sources {folder}: no {name} (a source folder holds model.zip and transition.pt)")
+            check_input_file(folder / name, "--sources")
+    if args.json is not None:
+        check_output_file(args.json, "--json", args.force)
+
+
+def load_checked_sources(paths: list):
+    """Load the sources (folders, or (model.zip, transition.pt or None) pairs: see carol.load_source) and
+    check their policies and transition models against the env's spaces (UsageError naming the file)."""
+    from carol import SourceLoadError, SpaceMismatchError, TransitionModelLoadError, check_sources, load_source
+    from offroad_sim.env import OffroadNavEnv
+
+    try:
+        sources = [load_source(p) for p in paths]
+        env = OffroadNavEnv(terrain="grass")
+        check_sources(sources, env.observation_space, env.action_space)
+    except (FileNotFoundError, SourceLoadError, SpaceMismatchError, TransitionModelLoadError) as err:
+        raise UsageError(str(err)) from None
+    return sources
+
+
+def run_fit(args: argparse.Namespace) -> None:
+    folder = check_fit_args(args)
+    from offroad_sim.export import fit_context
+
+    source = load_checked_sources([(folder / "model.zip", None)])[0]  # the old transition.pt is replaced
     transition, report, n = fit_context(source.model, args.source, None, args.seed, args.episodes, args.epochs)
     transition.save(folder / "transition.pt")
     print(
@@ -84,19 +134,17 @@ def run_fit(args: argparse.Namespace) -> None:
 
 
 def run_weights(args: argparse.Namespace) -> None:
+    check_weights_args(args)
     from carol import prediction_errors, similarity_weights
-    from offroad_sim.adapt import load_sources
     from offroad_sim.adaptation import CONTEXT_SEEDS
     from offroad_sim.context_data import collect_episodes
     from offroad_sim.driver import ScriptedDriver
     from offroad_sim.env import OffroadNavEnv
 
-    for terrain in args.terrains:
-        if terrain not in PRESETS:
-            raise UsageError(f"unknown terrain {terrain!r}; choose one of: {', '.join(PRESETS)}")
-    if any(not 0 < f <= 2 for f in args.frictions) or args.trials <= 0 or args.temperature <= 0:
-        raise UsageError("frictions must lie in (0, 2]; --trials and --temperature must be positive")
-    sources = load_sources(args.sources)
+    sources = load_checked_sources(args.sources)
+    dims = {tuple(s.transition_model.target_dims) for s in sources}
+    if len(dims) != 1:
+        raise UsageError(f"the sources' transition models predict different state dims: {sorted(dims)}")
     names = [s.name for s in sources]
     rows = []
     print("| target | friction | " + " | ".join(names) + " |")

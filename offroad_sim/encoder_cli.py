@@ -1,14 +1,15 @@
 """Command line of the SWAE terrain encoder: `python -m offroad_sim.encoder {train,evaluate}`.
 
     python -m offroad_sim.encoder train [--out policies/swae] [--force] [--seed 0] ...   (defaults: the shipped recipe)
-    python -m offroad_sim.encoder evaluate [--weights policies/swae/swae.npz] [--json] [--png FILE]
+    python -m offroad_sim.encoder evaluate [--weights policies/swae/swae.npz] [--json] [--png FILE [--force]]
 
 `train` builds the footprint datasets (training seeds and the encoder's held-out seeds, both inside
 terrains.TRAINING_SEEDS; see offroad_sim.encoder_data), trains the SWAE, and writes `<out>/swae.npz` and
 `<out>/model_card.json`; it refuses to overwrite either unless --force. `evaluate` prints per-kind
 held-out reconstruction MSE of the SWAE and of a PCA-16 baseline fit on the same training patches, latent
 statistics, encode time per patch, and k-NN / logistic-regression terrain-kind accuracy from the 16-d code.
-Bad arguments print one line `error: ...` on stderr and exit with status 2.
+Every argument (numbers, paths) is checked before any work starts: bad input prints one line `error: ...`
+on stderr and exits with status 2; existing outputs are kept unless --force.
 """
 
 from __future__ import annotations
@@ -36,96 +37,63 @@ from offroad_sim.encoder_data import (
     split_seeds,
 )
 from offroad_sim.runinfo import git_commit, versions
+from runkit.cli import (
+    ArgumentParser,
+    check_input_file,
+    check_output_dir,
+    check_output_file,
+    finite_float,
+    nonnegative_float,
+    nonnegative_int,
+    positive_float,
+    positive_int,
+)
+from runkit.errors import UsageError, fail
 
 DEFAULT_CACHE = REPO_DIR / "runs" / "swae_data"
 
 
-class _Parser(argparse.ArgumentParser):
-    """ArgumentParser whose errors are one line on stderr and exit status 2."""
-
-    def error(self, message: str) -> None:  # type: ignore[override]
-        sys.stderr.write(f"error: {message.splitlines()[0] if message else 'bad arguments'}\n")
-        raise SystemExit(2)
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {value}")
-    return value
-
-
-def _nonneg_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a non-negative number, got {text!r}") from None
-    if not (value >= 0 and np.isfinite(value)):
-        raise argparse.ArgumentTypeError(f"expected a non-negative number, got {text}")
-    return value
-
-
-def _positive_float(text: str) -> float:
-    value = _nonneg_float(text)
-    if value == 0:
-        raise argparse.ArgumentTypeError("expected a positive number, got 0")
-    return value
-
-
-def _nonneg_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {value}")
-    return value
-
-
 def _add_data_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--train-seeds", type=_positive_int, default=800,
+    p.add_argument("--train-seeds", type=positive_int, default=800,
                    help="training terrains per kind (seeds 0..N-1)")
-    p.add_argument("--val-seeds", type=_positive_int, default=50,
+    p.add_argument("--val-seeds", type=positive_int, default=50,
                    help=f"held-out terrains per kind (seeds {VALIDATION_SEED_START}..)")
-    p.add_argument("--poses", type=_positive_int, default=100, help="footprints per terrain")
+    p.add_argument("--poses", type=positive_int, default=100, help="footprints per terrain")
     p.add_argument("--data-cache", default=str(DEFAULT_CACHE),
                    help="folder caching built datasets ('' disables the cache)")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="python -m offroad_sim.encoder", description=__doc__,
-                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    parser = ArgumentParser(prog="python -m offroad_sim.encoder", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
 
     t = sub.add_parser("train", help="train the SWAE and write weights + model card")
     t.add_argument("--out", default=str(swae.SHIPPED_DIR), help="output folder (swae.npz, model_card.json)")
     t.add_argument("--force", action="store_true", help="overwrite existing outputs")
     _add_data_args(t)
-    t.add_argument("--epochs", type=_positive_int, default=5,
+    t.add_argument("--epochs", type=positive_int, default=5,
                    help="joint passes over the training patches (full SWAE loss, encoder and decoder)")
-    t.add_argument("--batch-size", type=_positive_int, default=256, help="patches per step (and prior samples)")
-    t.add_argument("--decoder-epochs", type=_nonneg_int, default=30,
+    t.add_argument("--batch-size", type=positive_int, default=256, help="patches per step (and prior samples)")
+    t.add_argument("--decoder-epochs", type=nonnegative_int, default=30,
                    help="then this many passes that refit only the decoder to the frozen encoder's codes "
                         "(the codes the env sees do not change)")
-    t.add_argument("--decoder-lr", type=_positive_float, default=3e-4,
+    t.add_argument("--decoder-lr", type=positive_float, default=3e-4,
                    help="Adam learning rate of the decoder-only passes (cosine decay to 5%%)")
-    t.add_argument("--lr", type=_positive_float, default=1e-3, help="Adam learning rate (cosine decay to 5%%)")
-    t.add_argument("--lam", type=_nonneg_float, default=0.01, help="weight lambda of the SW term")
-    t.add_argument("--projections", type=_positive_int, default=64, help="K random 1-D projections per step")
-    t.add_argument("--l1-weight", type=_nonneg_float, default=0.0, help="weight of the L1 reconstruction term")
-    t.add_argument("--roughness-weight", type=_nonneg_float, default=0.001,
+    t.add_argument("--lr", type=positive_float, default=1e-3, help="Adam learning rate (cosine decay to 5%%)")
+    t.add_argument("--lam", type=nonnegative_float, default=0.01, help="weight lambda of the SW term")
+    t.add_argument("--projections", type=positive_int, default=64, help="K random 1-D projections per step")
+    t.add_argument("--l1-weight", type=nonnegative_float, default=0.0, help="weight of the L1 reconstruction term")
+    t.add_argument("--roughness-weight", type=nonnegative_float, default=0.001,
                    help="weight of the auxiliary block-roughness reconstruction term (0: plain SWAE)")
-    t.add_argument("--seed", type=_nonneg_int, default=0, help="seed of initialisation, shuffling, prior, projections")
-    t.add_argument("--threads", type=_positive_int, default=1, help="torch CPU threads")
-    t.add_argument("--roughness-blocks", type=_positive_int, default=1,
+    t.add_argument("--seed", type=nonnegative_int, default=0,
+                   help="seed of initialisation, shuffling, prior, projections")
+    t.add_argument("--threads", type=positive_int, default=1, help="torch CPU threads")
+    t.add_argument("--roughness-blocks", type=positive_int, default=1,
                    help="the roughness head predicts blocks x blocks block-roughness values")
-    t.add_argument("--roughness-range", type=float, nargs=2, default=None, metavar=("LOW", "HIGH"),
+    t.add_argument("--roughness-range", type=finite_float, nargs=2, default=None, metavar=("LOW", "HIGH"),
                    help="clip the roughness head's target to [LOW, HIGH] (smooth ground ~ -0.5, grass ~ 0.45, "
                         "rock ~ 1.3); default: no clipping")
-    t.add_argument("--balance-power", type=_nonneg_float, default=4.0,
+    t.add_argument("--balance-power", type=nonnegative_float, default=4.0,
                    help="adaptive kind balance: weight kinds by (current MSE / PCA-16 MSE)^p each epoch (0: fixed)")
     t.add_argument("--no-balance-kinds", action="store_true",
                    help="plain MSE instead of the kind-balanced (relative to PCA-16) reconstruction loss")
@@ -136,17 +104,26 @@ def build_parser() -> argparse.ArgumentParser:
     _add_data_args(e)
     e.add_argument("--json", action="store_true", help="print one JSON object instead of tables")
     e.add_argument("--png", default=None, help="also write a patch / reconstruction figure to this PNG")
-    e.add_argument("--knn-k", type=_positive_int, default=5, help="neighbours of the k-NN classifier")
+    e.add_argument("--force", action="store_true", help="overwrite an existing --png file")
+    e.add_argument("--knn-k", type=positive_int, default=5, help="neighbours of the k-NN classifier")
     return parser
 
 
 def _config(args: argparse.Namespace) -> swae.SWAEConfig:
     """The architecture from the command line; a bad combination is a usage error (exit 2)."""
+    if args.roughness_range is not None and not args.roughness_range[0] < args.roughness_range[1]:
+        low, high = args.roughness_range
+        raise UsageError(f"--roughness-range {low:g} {high:g}: LOW must be below HIGH")
     try:
         return swae.SWAEConfig(roughness_blocks=args.roughness_blocks, roughness_range=args.roughness_range)
     except ValueError as exc:
-        sys.stderr.write(f"error: {exc}\n")
-        raise SystemExit(2) from None
+        raise UsageError(str(exc)) from None
+
+
+def _check_cache(cache: str) -> None:
+    """--data-cache ('' = no cache) must be a folder that exists or can be made; creates nothing."""
+    if cache:
+        check_output_dir(cache, "--data-cache", force=True)
 
 
 # ------------------------------------------------------------------------------------------ data
@@ -287,15 +264,13 @@ def write_png(weights: str, val: FootprintDataset, path: str, per_kind: int = 4)
 
 # ------------------------------------------------------------------------------------------ commands
 def cmd_train(args: argparse.Namespace, argv: list[str]) -> int:
-    import torch
-
-    out = Path(args.out)
-    weights_path, card_path = out / "swae.npz", out / "model_card.json"
-    existing = [str(p) for p in (weights_path, card_path) if p.exists()]
-    if existing and not args.force:
-        sys.stderr.write(f"error: {', '.join(existing)} already exists; pass --force to overwrite\n")
-        return 2
     config = _config(args)
+    out = check_output_dir(args.out, "--out", force=True)  # a file there or an unwritable place: refused
+    weights_path, card_path = out / "swae.npz", out / "model_card.json"
+    for path in (weights_path, card_path):
+        check_output_file(path, "--out", args.force)
+    _check_cache(args.data_cache)
+    import torch  # after the checks: a bad argument is reported without waiting for torch
     commit = git_commit()  # before training: the code this run uses, not the tree when it ends
     torch.set_num_threads(args.threads)
     started = time.time()
@@ -382,11 +357,14 @@ def cmd_train(args: argparse.Namespace, argv: list[str]) -> int:
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
+    check_input_file(args.weights, "--weights")
+    if args.png:
+        check_output_file(args.png, "--png", args.force, suffixes=(".png",))
+    _check_cache(args.data_cache)
     try:
         swae.load_weights(args.weights)
     except swae.SWAEWeightsError as exc:
-        sys.stderr.write(f"error: {exc}\n")
-        return 2
+        raise UsageError(str(exc)) from None
     progress = not args.json
     train = get_dataset("train", args.train_seeds, args.poses, args.data_cache, progress)
     val = get_dataset("validation", args.val_seeds, args.poses, args.data_cache, progress)
@@ -411,8 +389,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     args = build_parser().parse_args(argv)
-    if args.command == "train":
-        code = cmd_train(args, argv)
-    else:
-        code = cmd_evaluate(args)
-    return code
+    try:
+        return cmd_train(args, argv) if args.command == "train" else cmd_evaluate(args)
+    except UsageError as err:
+        fail(str(err))

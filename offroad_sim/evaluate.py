@@ -1,11 +1,13 @@
 """Evaluate any policy on any terrain preset: success rate, |roll|, |pitch| and time to goal.
 
     python -m offroad_sim.evaluate --policy policies/grass --terrain rock --episodes 50 [--seed-offset K]
-        [--friction F] [--json] [--rerun runs/eval.rrd | --rerun spawn]
+        [--friction F] [--json] [--rerun runs/eval.rrd | --rerun spawn] [--force]
 
 Episode i starts from env.reset(seed=seed_offset + i), and policies act deterministically, so a fixed
 command prints the same numbers every time. --policy is a source folder holding model.zip (as written by
-`train --export`), an SB3 PPO zip, or `scripted` (the pure-pursuit driver without noise).
+`train --export`), an SB3 PPO zip, or `scripted` (the pure-pursuit driver without noise). Every argument
+is checked before any work starts (bad input: one line `error: ...`, exit code 2); an existing --rerun
+file is kept unless --force.
 """
 
 from __future__ import annotations
@@ -20,8 +22,18 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from offroad_sim.episodes import EpisodeResult, Policy, deterministic_policy, run_episode, summarise
-from offroad_sim.runinfo import UsageError, check_rerun_target, fail
-from offroad_sim.viz import MESH_CELL, EpisodeRecorder, record_episode
+from offroad_sim.runinfo import FRICTION, RERUN_SPAWN, check_rerun_target
+from offroad_sim.viz import MESH_CELL, EpisodeRecorder, default_recording_path, has_display, record_episode
+from runkit.cli import (
+    ArgumentParser,
+    check_input_dir,
+    check_input_file,
+    check_output_file,
+    nonnegative_int,
+    positive_float,
+    positive_int,
+)
+from runkit.errors import UsageError, fail
 from terrains import PRESETS
 
 if TYPE_CHECKING:
@@ -39,43 +51,40 @@ def add_run_arguments(parser: argparse.ArgumentParser, episodes: int) -> None:
         f"or '{SCRIPTED}' for the scripted pure-pursuit driver",
     )
     parser.add_argument("--terrain", required=True, help=f"terrain preset: {', '.join(PRESETS)}")
-    parser.add_argument("--episodes", type=int, default=episodes, help=f"number of episodes (default {episodes})")
+    parser.add_argument("--episodes", type=positive_int, default=episodes, help="number of episodes")
     parser.add_argument(
         "--seed-offset",
-        type=int,
+        type=nonnegative_int,
         default=0,
-        help="episode i uses env.reset(seed=SEED_OFFSET + i) (default 0)",
+        help="episode i uses env.reset(seed=SEED_OFFSET + i)",
     )
     parser.add_argument(
         "--friction",
-        type=float,
+        type=FRICTION,
         default=None,
-        help="override the preset's tire-terrain friction, in (0, 2] (default: the preset's)",
+        help=f"override the preset's tire-terrain friction, in {FRICTION.interval} (default: the preset's)",
     )
     parser.add_argument(
         "--mesh-cell",
-        type=float,
+        type=positive_float,
         default=MESH_CELL,
-        help=f"grid spacing of the recorded terrain mesh in metres (default {MESH_CELL}; 0.05 = full "
-        "heightfield resolution, about 8 MB per terrain)",
+        help="grid spacing of the recorded terrain mesh in metres (0.05 = full heightfield resolution, "
+        "about 8 MB per terrain)",
     )
+    parser.add_argument("--force", action="store_true", help="overwrite an existing --rerun file")
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
 
 
-def check_run_args(args: argparse.Namespace) -> None:
-    """Raise UsageError (one line, exit 2) on bad shared flags."""
+def check_run_args(args: argparse.Namespace, name: str) -> None:
+    """Raise UsageError (one line, exit 2) on bad shared flags, before any work starts; creates nothing.
+
+    `name` is the recording name (`--rerun spawn` without a display saves to default_recording_path(name))."""
     if args.terrain not in PRESETS:
         raise UsageError(f"unknown terrain {args.terrain!r}; choose one of: {', '.join(PRESETS)}")
-    if args.episodes <= 0:
-        raise UsageError(f"--episodes must be positive, got {args.episodes}")
-    if args.seed_offset < 0:
-        raise UsageError(f"--seed-offset must be non-negative, got {args.seed_offset}")
-    if args.friction is not None and not 0 < args.friction <= 2:
-        raise UsageError(f"--friction must lie in (0, 2], got {args.friction}")
-    if not args.mesh_cell > 0:
-        raise UsageError(f"--mesh-cell must be positive (metres), got {args.mesh_cell}")
-    check_rerun_target(args.rerun)
     policy_path(args.policy)
+    check_rerun_target(args.rerun, args.force)
+    if args.rerun == RERUN_SPAWN and not has_display():
+        check_output_file(default_recording_path(name), f"--rerun {RERUN_SPAWN} (no display, saving to)", True)
 
 
 def policy_path(policy: str) -> Path | None:
@@ -84,12 +93,14 @@ def policy_path(policy: str) -> Path | None:
         return None
     path = Path(policy)
     if path.is_dir():
+        check_input_dir(path, "--policy")
         path = path / "model.zip"
-    if not path.is_file():
+    if not path.exists():
         raise UsageError(
             f"cannot read policy {policy}: no such file {path} "
             f"(give a source folder with model.zip, a .zip, or '{SCRIPTED}')"
         )
+    check_input_file(path, "--policy")
     if not zipfile.is_zipfile(path):
         raise UsageError(f"cannot read policy {policy}: {path} is not an SB3 zip")
     return path
@@ -113,7 +124,7 @@ def load_policy(policy: str, env: OffroadNavEnv) -> Policy:
         or model.action_space.shape != env.action_space.shape
     ):
         raise UsageError(
-            f"policy {path} expects observations {model.observation_space.shape} and actions "
+            f"{path}: policy expects observations {model.observation_space.shape} and actions "
             f"{model.action_space.shape}; OffroadNav has {env.observation_space.shape} and "
             f"{env.action_space.shape}"
         )
@@ -181,11 +192,7 @@ def print_table(data: dict[str, Any]) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="python -m offroad_sim.evaluate",
-        description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+    parser = ArgumentParser(prog="python -m offroad_sim.evaluate", description=__doc__)
     add_run_arguments(parser, episodes=20)
     parser.add_argument(
         "--json",
@@ -205,7 +212,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> None:
     args = build_parser().parse_args(argv)
     try:
-        check_run_args(args)
+        check_run_args(args, f"evaluate-{args.terrain}")
         from offroad_sim.env import OffroadNavEnv
 
         env = OffroadNavEnv(terrain=args.terrain, friction=args.friction)

@@ -1,4 +1,8 @@
-"""What every run folder and model card records: package versions, git commit, atomic writes, CLI errors."""
+"""What every run folder and model card records: package versions and git commit; run-folder helpers.
+
+The CLI error type and reporter (`UsageError`, `fail`) and the atomic writer live in runkit (the bottom
+layer); they are re-exported here for the modules that still import them from runinfo.
+"""
 
 from __future__ import annotations
 
@@ -8,32 +12,48 @@ import shutil
 import subprocess
 import sys
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import Any
 
-from carol._io import atomic_write  # the one atomic writer (temp file, fsync, rename)
 from offroad_sim.constants import REPO_DIR
+from runkit.atomic import atomic_write  # the one atomic writer (temp file, fsync, rename)
+from runkit.cli import check_output_dir, check_output_file, float_range
+from runkit.errors import UsageError, fail
+from terrains.spec import MAX_FRICTION, MIN_FRICTION
+
+__all__ = [
+    "FRICTION",
+    "PACKAGES",
+    "RERUN_SPAWN",
+    "UsageError",  # re-exported from runkit.errors (import it from there)
+    "atomic_write",  # re-exported from runkit.atomic
+    "check_rerun_target",
+    "fail",  # re-exported from runkit.errors
+    "git_commit",
+    "prepare_output_dir",
+    "versions",
+    "write_json",
+]
 
 PACKAGES = ("mujoco", "stable-baselines3", "torch", "gymnasium", "numpy")
 
-
-class UsageError(Exception):
-    """A user mistake on the command line: reported in one line, exit code 2."""
-
-
-def fail(message: str) -> NoReturn:
-    """Print `error: message` to stderr and exit with code 2 (bad arguments or input)."""
-    print(f"error: {message}", file=sys.stderr)
-    raise SystemExit(2)
-
+FRICTION = float_range(MIN_FRICTION, MAX_FRICTION)
+"""argparse `type=` of every --friction flag: the range TerrainSpec accepts (terrains.spec is the one source)."""
 
 RERUN_SPAWN = "spawn"
 """The --rerun value that opens a viewer instead of writing a .rrd file."""
 
 
-def check_rerun_target(target: str | None) -> None:
-    """UsageError unless `target` is None, 'spawn' or a path ending in .rrd (the --rerun flag)."""
-    if target is not None and target != RERUN_SPAWN and not str(target).endswith(".rrd"):
+def check_rerun_target(target: str | None, force: bool | None = None) -> None:
+    """UsageError unless `target` is None, 'spawn' or a writable path ending in .rrd (the --rerun flag).
+
+    With `force` False an existing file is refused (pass the command's --force); None (callers without a
+    --force flag) accepts one. Creates nothing.
+    """
+    if target is None or target == RERUN_SPAWN:
+        return
+    if not str(target).endswith(".rrd"):
         raise UsageError(f"--rerun takes a path ending in .rrd or '{RERUN_SPAWN}', got {target!r}")
+    check_output_file(Path(target), "--rerun", force is None or force, suffixes=(".rrd",))
 
 
 def versions() -> dict[str, str]:
@@ -68,11 +88,12 @@ def write_json(path: Path, data: Any) -> None:
     atomic_write(path, lambda f: f.write((json.dumps(data, indent=2, default=str) + "\n").encode()))
 
 
-def prepare_output_dir(path: Path, force: bool) -> Path:
-    """Create `path`; an existing non-empty folder is refused unless `force` (then it is emptied)."""
-    if path.exists() and (not path.is_dir() or any(path.iterdir())):
-        if not force:
-            raise UsageError(f"output folder {path} already exists; pass --force to overwrite it")
-        shutil.rmtree(path) if path.is_dir() else path.unlink()
+def prepare_output_dir(path: Path, force: bool, flag: str = "--out", hint: str = "") -> Path:
+    """Create the output folder `path`, checked first by `runkit.cli.check_output_dir` (a file there, an
+    unwritable location, or an existing non-empty folder without `force` is a UsageError naming `flag`);
+    with `force` an existing folder is emptied."""
+    check_output_dir(path, flag, force, hint)
+    if path.is_dir() and any(path.iterdir()):
+        shutil.rmtree(path)
     path.mkdir(parents=True, exist_ok=True)
     return path

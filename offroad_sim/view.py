@@ -1,10 +1,11 @@
 """Drive a few episodes with a policy and record them for the Rerun viewer.
 
-    python -m offroad_sim.view --terrain rock --policy policies/grass [--episodes 3] [--rerun spawn]
+    python -m offroad_sim.view --terrain rock --policy policies/grass [--episodes 3] [--rerun spawn] [--force]
 
 --rerun spawn (the default) opens a viewer when a display exists; otherwise, or with --rerun PATH.rrd,
 the recording is saved to a file: open it with `rerun PATH.rrd` (docs/viz.md). Episode i starts from
-env.reset(seed=seed_offset + i), as in offroad_sim.evaluate.
+env.reset(seed=seed_offset + i), as in offroad_sim.evaluate. Every argument is checked before any work
+starts (bad input: one line `error: ...`, exit code 2); an existing --rerun file is kept unless --force.
 """
 
 from __future__ import annotations
@@ -13,22 +14,19 @@ import argparse
 import sys
 
 from offroad_sim.evaluate import add_run_arguments, check_run_args, evaluate, load_policy
-from offroad_sim.runinfo import UsageError, fail
 from offroad_sim.viz import SPAWN, EpisodeRecorder
+from runkit.cli import ArgumentParser
+from runkit.errors import UsageError, fail
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="python -m offroad_sim.view",
-        description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+    parser = ArgumentParser(prog="python -m offroad_sim.view", description=__doc__)
     add_run_arguments(parser, episodes=3)
     parser.add_argument(
         "--rerun",
         default=SPAWN,
         metavar="PATH.rrd|spawn",
-        help="where the recording goes: 'spawn' (default) opens a viewer, or saves under runs/rerun/ "
+        help="where the recording goes: 'spawn' opens a viewer, or saves under runs/rerun/ "
         "with a warning when there is no display; PATH.rrd writes that file",
     )
     return parser
@@ -37,7 +35,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> None:
     args = build_parser().parse_args(argv)
     try:
-        check_run_args(args)
+        check_run_args(args, f"view-{args.terrain}")
         from offroad_sim.env import OffroadNavEnv
 
         env = OffroadNavEnv(terrain=args.terrain, friction=args.friction)

@@ -136,8 +136,8 @@ class EpisodeRecorder:
     ) -> None:
         import rerun as rr
 
-        if mesh_cell <= 0:
-            raise ValueError(f"mesh_cell must be positive (metres), got {mesh_cell}")
+        if not (math.isfinite(mesh_cell) and mesh_cell > 0):
+            raise ValueError(f"mesh_cell must be a finite positive number (metres), got {mesh_cell}")
         self._rr = rr
         self.mesh_cell = mesh_cell
         self.rec = rr.RecordingStream(APPLICATION_ID)

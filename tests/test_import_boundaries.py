@@ -1,4 +1,6 @@
-"""carol/ is env-agnostic: it must never import offroad_sim or terrains (DESIGN.md)."""
+"""Import boundaries (docs/architecture.md): runkit is the bottom layer (stdlib only, imports nothing of the
+project); terrains imports neither offroad_sim nor carol; carol is env-agnostic (never imports offroad_sim or
+terrains); and no package imports another package's private modules or names."""
 
 import ast
 import pathlib
@@ -6,18 +8,51 @@ import subprocess
 import sys
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
+PROJECT = ("runkit", "terrains", "carol", "offroad_sim", "benchmarks")
+
+
+def imports(package: str):
+    """(file, imported module, imported names) for every import statement in `package`."""
+    for path in sorted((ROOT / package).rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Import):
+                for alias in node.names:
+                    yield path, alias.name, []
+            elif isinstance(node, ast.ImportFrom) and node.level == 0:
+                yield path, node.module or "", [a.name for a in node.names]
+
+
+def top(module: str) -> str:
+    return module.split(".")[0]
 
 
 def test_carol_source_never_imports_offroad_sim_or_terrains():
+    offenders = [f"{p.name}: {m}" for p, m, _ in imports("carol") if top(m) in ("offroad_sim", "terrains")]
+    assert not offenders, offenders
+
+
+def test_terrains_source_never_imports_offroad_sim_or_carol():
+    banned = ("offroad_sim", "carol", "benchmarks")
+    offenders = [f"{p.name}: {m}" for p, m, _ in imports("terrains") if top(m) in banned]
+    assert not offenders, offenders
+
+
+def test_runkit_imports_only_the_standard_library():
+    allowed = set(sys.stdlib_module_names) | {"__future__", "runkit"}
+    offenders = [f"{p.name}: {m}" for p, m, _ in imports("runkit") if top(m) not in allowed]
+    assert not offenders, offenders
+
+
+def test_no_private_imports_across_packages():
     offenders = []
-    for path in (ROOT / "carol").rglob("*.py"):
-        for node in ast.walk(ast.parse(path.read_text())):
-            names = (
-                [a.name for a in node.names]
-                if isinstance(node, ast.Import)
-                else ([node.module or ""] if isinstance(node, ast.ImportFrom) else [])
-            )
-            offenders += [f"{path.name}: {n}" for n in names if n.split(".")[0] in ("offroad_sim", "terrains")]
+    for package in PROJECT:
+        for path, module, names in imports(package):
+            if top(module) not in PROJECT or top(module) == package:
+                continue
+            private = [part for part in module.split(".")[1:] if part.startswith("_") and part != "__init__"]
+            private += [n for n in names if n.startswith("_")]
+            if private:
+                offenders.append(f"{path.relative_to(ROOT)}: {module} {private}")
     assert not offenders, offenders
 
 
@@ -25,5 +60,13 @@ def test_importing_carol_loads_neither_package():
     code = (
         "import sys, carol; bad = [m for m in sys.modules if m.split('.')[0] in ('offroad_sim', 'terrains')]; "
         "assert not bad, bad"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT)
+
+
+def test_importing_runkit_loads_nothing_of_the_project():
+    code = (
+        "import sys, runkit, runkit.cli, runkit.errors, runkit.atomic; "
+        f"bad = [m for m in sys.modules if m.split('.')[0] in {PROJECT[1:]!r}]; assert not bad, bad"
     )
     subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT)

@@ -7,7 +7,7 @@ import sys
 from collections.abc import Sequence
 
 from benchmarks.lunarlander import commands
-from offroad_sim.runinfo import UsageError, fail
+from runkit.errors import UsageError, fail
 
 
 def main(argv: Sequence[str] | None = None) -> int:

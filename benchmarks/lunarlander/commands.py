@@ -1,4 +1,9 @@
-"""Argument parsing and the subcommands of ``python -m benchmarks.lunarlander``."""
+"""Argument parsing and the subcommands of ``python -m benchmarks.lunarlander``.
+
+Every argument is checked before any work starts (numbers at parse time; folders and files, and the
+sources' policies and transition models against the lander's observation and action sizes, before any
+training): bad input prints one line ``error: ...`` and exits with code 2.
+"""
 
 from __future__ import annotations
 
@@ -11,7 +16,17 @@ from typing import Any
 from benchmarks.lunarlander import cli_common, comparison, context, report
 from benchmarks.lunarlander.sources import SourceSettings, refit_transition, train_source
 from benchmarks.lunarlander.tasks import SOURCE_TASKS, TARGET_TASKS
-from offroad_sim.runinfo import UsageError, prepare_output_dir, write_json
+from offroad_sim.runinfo import prepare_output_dir, write_json
+from runkit.cli import (
+    ArgumentParser,
+    check_input_dir,
+    check_output_dir,
+    check_output_file,
+    nonnegative_int,
+    positive_float,
+    positive_int,
+)
+from runkit.errors import UsageError
 
 DEFAULT_SOURCES = Path("policies/lunarlander")
 DEFAULT_OUT = Path("runs/lunarlander")
@@ -26,11 +41,21 @@ QUICK = {"source_steps": 2_000, "transition_steps": 2_000, "timesteps": 1_000, "
          "dqn_targets": ["i"], "seeds": [0], "sk_episodes": 2}
 
 
-def _positive(text: str) -> int:
-    value = int(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
-    return value
+def load_checked_sources(root: Path, algorithm: str) -> list:
+    """The sources T1..T4 of ``algorithm`` under ``root``, their policies and transition models checked
+    against the lander's spaces (UsageError naming the file on a missing, unreadable or mismatched one)."""
+    import carol
+    from benchmarks.lunarlander.sources import continuous
+    from carol.envs.lunar_lander import make_lunar_lander
+
+    try:
+        sources = context.load_sources(root, algorithm)
+        env = make_lunar_lander(*SOURCE_TASKS["T1"], continuous=continuous(algorithm))
+        carol.check_sources(sources, env.observation_space, env.action_space)
+    except (FileNotFoundError, carol.SourceLoadError, carol.SpaceMismatchError,
+            carol.TransitionModelLoadError) as err:
+        raise UsageError(str(err)) from None
+    return sources
 
 
 def _train_one(job: tuple[str, SourceSettings, Path, str]) -> dict[str, Any]:
@@ -53,6 +78,7 @@ def run_sources(args: argparse.Namespace) -> int:
         settings = replace(settings, transition_steps=args.transition_steps)
     folders = {name: args.out / args.algorithm / name for name in args.tasks}
     for folder in folders.values():
+        check_output_dir(folder, "--out", force=True)  # a file in the way or an unwritable place
         cli_common.check_writable(folder, args.force)
     command = cli_common.command_line()
     cli_common.run_jobs(_train_one, [(n, settings, f, command) for n, f in folders.items()], args.jobs)
@@ -73,6 +99,7 @@ def _refit_one(job: tuple[str, Path, str]) -> None:
 
 def run_transitions(args: argparse.Namespace) -> int:
     """Refit the transition models of trained sources (same data recipe as `sources`)."""
+    check_input_dir(args.sources, "--sources")
     folders = {name: args.sources / args.algorithm / name for name in args.tasks}
     for folder in folders.values():
         if not (folder / cli_common.CARD_FILE).is_file():
@@ -84,7 +111,10 @@ def run_transitions(args: argparse.Namespace) -> int:
 
 def run_weights(args: argparse.Namespace) -> int:
     """Print (and write) the context-weights table next to the paper's Table III."""
-    sources = context.load_sources(args.sources, args.algorithm)
+    check_input_dir(args.sources, "--sources")
+    if args.json is not None:
+        check_output_file(args.json, "--json", args.force)
+    sources = load_checked_sources(args.sources, args.algorithm)
     table = context.weights_table(sources, args.algorithm, steps=args.context_steps, seed=args.seed,
                                   temperature=args.temperature, targets=args.targets)
     print(context.format_weights_table(table))
@@ -98,7 +128,7 @@ def compare(algorithm: str, targets: list[str], methods: list[str], seeds: list[
             settings: comparison.AdaptSettings, sources_root: Path, out: Path, jobs: int,
             sk_episodes: int, context_steps: int) -> dict:
     """Weights, SK table and every (target, method, seed) run of one algorithm; writes summary + figure."""
-    sources = context.load_sources(sources_root, algorithm)
+    sources = load_checked_sources(sources_root, algorithm)
     table = context.weights_table(sources, algorithm, steps=context_steps, targets=targets)
     write_json(out / f"weights_{algorithm}.json", {"table": table, **cli_common.provenance()})
     print(context.format_weights_table(table), flush=True)
@@ -147,6 +177,9 @@ def run_compare(args: argparse.Namespace) -> int:
     """The adaptation comparison of one algorithm (resumes: finished runs are kept unless --force)."""
     settings = settings_from(args)
     check_budget(settings)
+    check_input_dir(args.sources, "--sources")
+    check_output_dir(args.out, "--out", force=True)  # an existing folder is resumed
+    load_checked_sources(args.sources, args.algorithm)  # before --force deletes anything
     if args.force:
         prepare_output_dir(args.out, force=True)
     args.out.mkdir(parents=True, exist_ok=True)
@@ -157,6 +190,7 @@ def run_compare(args: argparse.Namespace) -> int:
 
 
 def run_report(args: argparse.Namespace) -> int:
+    check_input_dir(args.out, "--out")
     write_report(args.out, args.algorithm)
     return 0
 
@@ -165,6 +199,8 @@ def run_all(args: argparse.Namespace) -> int:
     """Sources (trained only where missing), then the TD3 and DQN comparisons and their reports."""
     quick = QUICK if args.quick else None
     sources_root = args.sources or (args.out / "sources" if quick else DEFAULT_SOURCES)
+    check_output_dir(args.out, "--out", force=True)  # an existing folder is resumed
+    check_output_dir(sources_root, "--sources", force=True)  # missing sources are trained into it
     if args.force:
         prepare_output_dir(args.out, force=True)
     args.out.mkdir(parents=True, exist_ok=True)
@@ -199,7 +235,7 @@ def _add_common(p: argparse.ArgumentParser, *, out: bool = True) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = ArgumentParser(
         prog="python -m benchmarks.lunarlander",
         description="The paper's LunarLander experiment (gravity x constant wind): train sources, compute the "
         "context weights (Table III) and compare CARoL, CARoL+, PD, LfS and SK. See docs/results/lunarlander.md.",
@@ -211,12 +247,12 @@ def build_parser() -> argparse.ArgumentParser:
                      help="td3: continuous lander (Algorithm 3 sources); dqn: discrete lander (Algorithm 2)")
     src.add_argument("--tasks", nargs="+", choices=sorted(SOURCE_TASKS), default=sorted(SOURCE_TASKS),
                      help="source tasks to train (default all four)")
-    src.add_argument("--timesteps", type=_positive, default=None,
+    src.add_argument("--timesteps", type=positive_int, default=None,
                      help=f"env steps per source (default td3 {DEFAULT_STEPS['td3']}, dqn {DEFAULT_STEPS['dqn']})")
-    src.add_argument("--transition-steps", type=_positive, default=None,
+    src.add_argument("--transition-steps", type=positive_int, default=None,
                      help="env steps of data for each transition model (default 20000)")
-    src.add_argument("--seed", type=int, default=0, help="seed of the SB3 model, exploration and data")
-    src.add_argument("--jobs", type=_positive, default=1, help="sources trained in parallel (one process each)")
+    src.add_argument("--seed", type=nonnegative_int, default=0, help="seed of the SB3 model, exploration and data")
+    src.add_argument("--jobs", type=positive_int, default=1, help="sources trained in parallel (one process each)")
     src.add_argument("--out", type=Path, default=DEFAULT_SOURCES,
                      help="root folder; each source goes to OUT/ALGORITHM/TASK (default policies/lunarlander)")
     src.add_argument("--force", action="store_true", help="overwrite sources that already exist")
@@ -228,17 +264,19 @@ def build_parser() -> argparse.ArgumentParser:
     trn.add_argument("--algorithm", choices=["td3", "dqn"], default="td3", help="which sources")
     trn.add_argument("--tasks", nargs="+", choices=sorted(SOURCE_TASKS), default=sorted(SOURCE_TASKS),
                      help="sources to refit (default all four)")
-    trn.add_argument("--jobs", type=_positive, default=1, help="sources refit in parallel (one process each)")
+    trn.add_argument("--jobs", type=positive_int, default=1, help="sources refit in parallel (one process each)")
     trn.set_defaults(run=run_transitions)
 
     wts = sub.add_parser("weights", help="print the context weights of every target next to Table III")
     _add_common(wts, out=False)
     wts.add_argument("--targets", nargs="+", choices=sorted(TARGET_TASKS), default=None, help="default all")
-    wts.add_argument("--context-steps", type=_positive, default=context.CONTEXT_STEPS,
+    wts.add_argument("--context-steps", type=positive_int, default=context.CONTEXT_STEPS,
                      help="random-action env steps of context per target")
-    wts.add_argument("--temperature", type=float, default=context.TEMPERATURE, help="softmax temperature (eq. 4)")
-    wts.add_argument("--seed", type=int, default=0, help="seed of the context episodes")
+    wts.add_argument("--temperature", type=positive_float, default=context.TEMPERATURE,
+                     help="softmax temperature (eq. 4)")
+    wts.add_argument("--seed", type=nonnegative_int, default=0, help="seed of the context episodes")
     wts.add_argument("--json", type=Path, default=None, help="also write the table as JSON here")
+    wts.add_argument("--force", action="store_true", help="overwrite an existing --json file")
     wts.set_defaults(run=run_weights)
 
     cmp_ = sub.add_parser("compare", help="adaptation comparison CARoL / CARoL+ / PD / LfS / SK on targets")
@@ -246,22 +284,23 @@ def build_parser() -> argparse.ArgumentParser:
     cmp_.add_argument("--targets", nargs="+", choices=sorted(TARGET_TASKS), default=None,
                       help=f"default: all ten for td3, {' '.join(DQN_TARGETS)} for dqn")
     cmp_.add_argument("--methods", nargs="+", choices=list(comparison.METHODS), default=list(comparison.METHODS))
-    cmp_.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2], help="seeds per (target, method)")
+    cmp_.add_argument("--seeds", nargs="+", type=nonnegative_int, default=[0, 1, 2],
+                      help="seeds per (target, method)")
     defaults = comparison.AdaptSettings()
-    cmp_.add_argument("--timesteps", type=_positive, default=None,
+    cmp_.add_argument("--timesteps", type=positive_int, default=None,
                       help="env steps per run (default td3 {td3}, dqn {dqn})".format(**DEFAULT_ADAPT_STEPS))
-    cmp_.add_argument("--eval-every", type=_positive, default=defaults.eval_every,
+    cmp_.add_argument("--eval-every", type=positive_int, default=defaults.eval_every,
                       help="env steps between evaluations of the target policy")
-    cmp_.add_argument("--eval-episodes", type=_positive, default=defaults.eval_episodes,
+    cmp_.add_argument("--eval-episodes", type=positive_int, default=defaults.eval_episodes,
                       help="deterministic episodes per evaluation")
-    cmp_.add_argument("--final-eval-episodes", type=_positive, default=defaults.final_eval_episodes,
+    cmp_.add_argument("--final-eval-episodes", type=positive_int, default=defaults.final_eval_episodes,
                       help="deterministic episodes of the final evaluation")
-    cmp_.add_argument("--learning-starts", type=int, default=defaults.learning_starts,
+    cmp_.add_argument("--learning-starts", type=nonnegative_int, default=defaults.learning_starts,
                       help="random-action steps before the first update")
-    cmp_.add_argument("--sk-episodes", type=_positive, default=20, help="episodes per source in the SK table")
-    cmp_.add_argument("--context-steps", type=_positive, default=context.CONTEXT_STEPS,
+    cmp_.add_argument("--sk-episodes", type=positive_int, default=20, help="episodes per source in the SK table")
+    cmp_.add_argument("--context-steps", type=positive_int, default=context.CONTEXT_STEPS,
                       help="random-action env steps of context per target")
-    cmp_.add_argument("--jobs", type=_positive, default=1, help="runs in parallel (one process each)")
+    cmp_.add_argument("--jobs", type=positive_int, default=1, help="runs in parallel (one process each)")
     cmp_.add_argument("--force", action="store_true", help="delete the results folder first (no resume)")
     cmp_.set_defaults(run=run_compare)
 
@@ -275,8 +314,9 @@ def build_parser() -> argparse.ArgumentParser:
                       help="smoke test: tiny sources in OUT/sources, 2 targets, 1 seed (a few minutes)")
     all_.add_argument("--sources", type=Path, default=None,
                       help="root of the sources (default policies/lunarlander; with --quick OUT/sources)")
-    all_.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2], help="seeds per (target, method)")
-    all_.add_argument("--jobs", type=_positive, default=2, help="processes in parallel")
+    all_.add_argument("--seeds", nargs="+", type=nonnegative_int, default=[0, 1, 2],
+                      help="seeds per (target, method)")
+    all_.add_argument("--jobs", type=positive_int, default=2, help="processes in parallel")
     all_.add_argument("--out", type=Path, default=DEFAULT_OUT, help="results folder (default runs/lunarlander)")
     all_.add_argument("--force", action="store_true", help="delete the results folder first (no resume)")
     all_.set_defaults(run=run_all)

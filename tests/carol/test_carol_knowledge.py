@@ -109,3 +109,75 @@ def test_weight_validation(ppo_source):
         CarolPPO("MlpPolicy", gym.make("Pendulum-v1"), sources=[ppo_source(0.0)])
     with pytest.raises(ValueError, match="nothing to learn"):
         CarolPPO("MlpPolicy", gym.make("Pendulum-v1"))
+
+
+def _transition(obs_dim: int, act_dim: int, n_discrete: int | None = None):
+    """A quickly fitted transition model taking `obs_dim` observations and `act_dim` (or discrete) actions."""
+    rng = np.random.default_rng(0)
+    obs = rng.standard_normal((32, obs_dim)).astype(np.float32)
+    actions = rng.integers(0, n_discrete, 32) if n_discrete else rng.standard_normal((32, act_dim)).astype(np.float32)
+    return fit_transition_model(obs, actions, obs, epochs=1, val_fraction=0.0, n_discrete_actions=n_discrete)[0]
+
+
+def test_transition_model_of_another_env_is_rejected_naming_the_file(tmp_path: Path, ppo_source):
+    from carol import check_sources
+
+    src = ppo_source(0.0, name="pend")
+    space = gym.make("Pendulum-v1")
+    save_source(Source("pend", src.model, _transition(3, 1)), tmp_path / "ok")
+    check_sources([load_source(tmp_path / "ok")], space.observation_space, space.action_space)  # fits: no error
+
+    save_source(Source("pend", src.model, _transition(8, 2)), tmp_path / "x")
+    with pytest.raises(SpaceMismatchError) as info:
+        check_sources([load_source(tmp_path / "x")], space.observation_space, space.action_space)
+    assert str(info.value) == (
+        f"{tmp_path / 'x' / 'transition.pt'}: transition model takes obs dim 8, action dim 2; "
+        "the env has obs 3, action 1"
+    )
+    with pytest.raises(SpaceMismatchError, match="source 'pend': transition model takes obs dim 8"):
+        check_sources([Source("pend", src.model, _transition(8, 2))], space.observation_space, space.action_space)
+
+
+def test_discrete_transition_model_must_match_the_number_of_actions(dqn_source):
+    from carol import check_sources
+
+    env = gym.make("CartPole-v1")
+    check_sources([Source("d", dqn_source((0.0, 0.0)).model, _transition(4, 1, n_discrete=2))],
+                  env.observation_space, env.action_space)
+    with pytest.raises(SpaceMismatchError, match="takes obs dim 4, 3 discrete actions; the env has obs 4, 2 discrete"):
+        check_sources([Source("d", dqn_source((0.0, 0.0)).model, _transition(4, 1, n_discrete=3))],
+                      env.observation_space, env.action_space)
+    with pytest.raises(SpaceMismatchError, match="action dim 1; the env has obs 4, 2 discrete actions"):
+        check_sources([Source("d", dqn_source((0.0, 0.0)).model, _transition(4, 1))],
+                      env.observation_space, env.action_space)
+
+
+def test_policy_mismatch_names_the_model_file(tmp_path: Path, ppo_source):
+    from carol import check_sources
+
+    save_source(ppo_source(0.0, name="car", env_id="MountainCarContinuous-v0"), tmp_path / "car")
+    env = gym.make("Pendulum-v1")
+    with pytest.raises(SpaceMismatchError, match="space") as info:
+        check_sources([load_source(tmp_path / "car")], env.observation_space, env.action_space)
+    assert str(info.value).startswith(f"{tmp_path / 'car' / 'model.zip'}: source 'car' has observation space")
+
+
+def test_truncated_or_corrupt_files_are_one_line_naming_the_file(tmp_path: Path, ppo_source):
+    from carol import TransitionModelLoadError
+
+    save_source(Source("p", ppo_source(0.0).model, _transition(3, 1)), tmp_path / "s")
+    model, transition, meta = (tmp_path / "s" / n for n in ("model.zip", "transition.pt", "source.json"))
+    good = model.read_bytes(), transition.read_bytes(), meta.read_bytes()
+    model.write_bytes(good[0][: len(good[0]) // 2])
+    with pytest.raises(SourceLoadError) as info:
+        load_source(tmp_path / "s")
+    assert str(model) in str(info.value) and "\n" not in str(info.value)
+    model.write_bytes(good[0])
+    transition.write_bytes(good[1][:500])
+    with pytest.raises(TransitionModelLoadError) as info:
+        load_source(tmp_path / "s")
+    assert str(transition) in str(info.value) and "\n" not in str(info.value)
+    transition.write_bytes(good[1])
+    meta.write_text("{not json")
+    with pytest.raises(SourceLoadError, match="source.json"):
+        load_source(tmp_path / "s")

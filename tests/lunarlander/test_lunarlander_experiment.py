@@ -51,7 +51,25 @@ def test_summary_arithmetic_on_known_curves():
 def test_missing_sources_is_a_clear_error(tmp_path):
     result = cli("weights", "--sources", str(tmp_path / "nowhere"))
     assert result.returncode == 2
+    assert "--sources" in result.stderr and "no such folder" in result.stderr and "Traceback" not in result.stderr
+    result = cli("weights", "--sources", str(tmp_path))
+    assert result.returncode == 2
     assert "no td3 source T1" in result.stderr and "Traceback" not in result.stderr
+
+
+def test_bad_numbers_and_outputs_are_one_line_before_any_work(tmp_path):
+    (tmp_path / "existing.json").write_text("{}")
+    for args, message in (
+        (("weights", "--temperature", "nan"), "argument --temperature: expected a finite number > 0"),
+        (("compare", "--seeds", "-1"), "argument --seeds: expected a non-negative integer"),
+        (("sources", "--timesteps", "0"), "argument --timesteps: expected a positive integer"),
+        (("weights", "--json", str(tmp_path / "existing.json")), "already exists; pass --force"),
+        (("report", "--out", str(tmp_path / "none")), "no such folder"),
+    ):
+        result = cli(*args)
+        assert result.returncode == 2, (args, result.stderr)
+        assert message in result.stderr and len(result.stderr.strip().splitlines()) == 1, result.stderr
+    assert (tmp_path / "existing.json").read_text() == "{}"
 
 
 def test_bad_budget_is_refused(tmp_path):

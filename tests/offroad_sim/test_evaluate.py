@@ -61,9 +61,12 @@ def test_table_and_friction_override(capsys):
     [
         (["--policy", "scripted", "--terrain", "mud"], "choose one of: concrete, grass, rock"),
         (["--policy", "no/such/policy", "--terrain", "rock"], "cannot read policy"),
-        (["--policy", "scripted", "--terrain", "rock", "--episodes", "0"], "--episodes must be positive"),
-        (["--policy", "scripted", "--terrain", "rock", "--episodes", "-3"], "--episodes must be positive"),
-        (["--policy", "scripted", "--terrain", "rock", "--friction", "3"], "--friction"),
+        (["--policy", "scripted", "--terrain", "rock", "--episodes", "0"], "argument --episodes: expected a positive"),
+        (["--policy", "scripted", "--terrain", "rock", "--episodes", "-3"], "argument --episodes: expected a positive"),
+        (["--policy", "scripted", "--terrain", "rock", "--episodes", "nan"], "argument --episodes"),
+        (["--policy", "scripted", "--terrain", "rock", "--friction", "3"], "--friction: expected a number in [0.05"),
+        (["--policy", "scripted", "--terrain", "rock", "--friction", "nan"], "--friction"),
+        (["--policy", "scripted", "--terrain", "rock", "--mesh-cell", "inf"], "--mesh-cell"),
         (["--policy", "scripted", "--terrain", "rock", "--rerun", "out.txt"], ".rrd"),
     ],
 )
@@ -73,6 +76,34 @@ def test_bad_input_is_one_line_and_exit_2(capsys, args, message):
     assert exit_info.value.code == 2
     err = capsys.readouterr().err
     assert message in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err
+
+
+@pytest.mark.parametrize("main", [evaluate_main, view_main])
+def test_existing_recording_is_kept_without_force(tmp_path, capsys, main):
+    path = tmp_path / "old.rrd"
+    path.write_bytes(b"precious")
+    args = ["--no-progress", "--policy", "scripted", "--terrain", "grass", "--episodes", "1", "--rerun", str(path)]
+    with pytest.raises(SystemExit) as exit_info:
+        main(args)
+    assert exit_info.value.code == 2 and "--force" in capsys.readouterr().err
+    assert path.read_bytes() == b"precious"
+    main([*args, "--force"])
+    assert path.read_bytes() != b"precious"
+
+
+def test_recording_into_a_file_or_missing_folder(tmp_path, capsys):
+    (tmp_path / "notes.txt").write_text("x")
+    with pytest.raises(SystemExit):
+        evaluate_main(["--policy", "scripted", "--terrain", "rock", "--rerun", str(tmp_path / "notes.txt" / "a.rrd")])
+    assert "is a file, not a folder" in capsys.readouterr().err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt"]
+
+
+def test_help_shows_defaults():
+    from offroad_sim.evaluate import build_parser
+
+    text = build_parser().format_help()
+    assert "(default: 20)" in text and "(default: 0.2)" in text
 
 
 def test_policy_from_source_folder_or_zip(tmp_path):

@@ -180,6 +180,9 @@ def test_spawn_without_display_saves_to_default_path(tmp_path, monkeypatch, caps
 def test_recorder_rejects_misuse(tmp_path):
     with pytest.raises(ValueError, match=".rrd"):
         EpisodeRecorder(tmp_path / "x.txt")
+    for cell in (0.0, -1.0, float("nan"), float("inf")):
+        with pytest.raises(ValueError, match="mesh_cell"):
+            EpisodeRecorder(tmp_path / "z.rrd", mesh_cell=cell)
     with EpisodeRecorder(tmp_path / "y.rrd") as recorder:
         with pytest.raises(RuntimeError, match="no episode"):
             recorder.end_episode("success")

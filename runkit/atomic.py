@@ -1,4 +1,4 @@
-"""Atomic file writing (write to a temp file in the same folder, fsync, rename)."""
+"""Atomic file writing: write to a temp file in the same folder, fsync, rename over the target."""
 
 from __future__ import annotations
 
@@ -8,9 +8,15 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import BinaryIO
 
+__all__ = ["atomic_write"]
+
 
 def atomic_write(path: str | os.PathLike[str], write: Callable[[BinaryIO], None]) -> Path:
-    """Call ``write(f)`` on a temp file next to ``path`` and atomically move it into place."""
+    """Call ``write(f)`` on a temp file next to ``path`` and atomically move it into place.
+
+    The parent folder is created if missing. On any error (or interrupt) the temp file is removed and
+    ``path`` is left as it was: readers see the old file or the complete new one, never a partial one.
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")

@@ -1,0 +1,250 @@
+"""Command-line validation shared by every CLI of the project: one-line errors, numbers, paths.
+
+    from runkit.cli import ArgumentParser, positive_int, float_range, check_output_file
+
+    parser = ArgumentParser(prog="python -m pkg.tool", description=__doc__)
+    parser.add_argument("--episodes", type=positive_int, default=20, help="episodes to run")
+    parser.add_argument("--friction", type=float_range(0, 2, include_low=False), help="override the friction")
+    args = parser.parse_args()
+    try:
+        check_output_file(args.json, "--json", args.force, suffixes=(".json",))   # before any work starts
+    except UsageError as err:
+        fail(str(err))
+
+- `ArgumentParser`: argparse's own errors are ONE line, `error: argument --x: ...`, on stderr, exit code 2
+  (no usage block); `--help` shows each option's default. Subparsers are of the same class.
+- Number types (argparse `type=`): they reject with `argparse.ArgumentTypeError`, so the message is one
+  line naming the flag: `positive_int`, `nonnegative_int`, `positive_float`, `nonnegative_float`,
+  `finite_float`, `float_range(low, high)`. Every float type rejects NaN and +-inf.
+- Path checks (raise `UsageError` with a one-line message naming the flag; they create, change and delete
+  NOTHING, so they can run before any work starts): `check_input_file`, `check_input_dir`,
+  `check_output_file`, `check_output_dir`.
+
+Stdlib only: runkit is the bottom layer and imports nothing of the project.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any, NoReturn
+
+from runkit.errors import UsageError, fail
+
+__all__ = [
+    "ArgumentParser",
+    "HelpFormatter",
+    "check_input_dir",
+    "check_input_file",
+    "check_output_dir",
+    "check_output_file",
+    "finite_float",
+    "float_range",
+    "nonnegative_float",
+    "nonnegative_int",
+    "positive_float",
+    "positive_int",
+]
+
+
+# ------------------------------------------------------------------------------------------ the parser
+class HelpFormatter(argparse.RawDescriptionHelpFormatter):
+    """Keeps the description's line breaks and appends `(default: X)` to an option's help.
+
+    Nothing is appended when the help already says `(default...` itself, or when the default carries no
+    information (None, a flag's False/True, a required option).
+    """
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        default = action.default
+        if (
+            "%(default)" in text
+            or "(default" in text
+            or default is None
+            or default is argparse.SUPPRESS
+            or isinstance(default, bool)
+            or action.required
+            or not (action.option_strings or action.nargs in (argparse.OPTIONAL, argparse.ZERO_OR_MORE))
+        ):
+            return text
+        return f"{text} (default: %(default)s)" if text else "(default: %(default)s)"
+
+
+class ArgumentParser(argparse.ArgumentParser):
+    """argparse.ArgumentParser whose errors are one line `error: ...` on stderr with exit code 2.
+
+    The default formatter is `HelpFormatter` (raw description, defaults shown); `add_subparsers` makes
+    subparsers of this class, so they behave the same.
+    """
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        kwargs.setdefault("formatter_class", HelpFormatter)
+        super().__init__(*args, **kwargs)
+
+    def error(self, message: str) -> NoReturn:
+        fail(message)
+
+
+# ------------------------------------------------------------------------------------------ numbers
+def _parse(text: str, parse: Callable[[str], Any], expected: str) -> Any:
+    try:
+        return parse(text.strip())
+    except (ValueError, OverflowError):
+        raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}") from None
+
+
+def _integer(text: str, low: int, expected: str) -> int:
+    value = _parse(text, int, expected)
+    if value < low:
+        raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}")
+    return value
+
+
+def _finite(text: str, expected: str) -> float:
+    value = _parse(text, float, expected)
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}")
+    return value
+
+
+def positive_int(text: str) -> int:
+    """An integer >= 1."""
+    return _integer(text, 1, "a positive integer")
+
+
+def nonnegative_int(text: str) -> int:
+    """An integer >= 0."""
+    return _integer(text, 0, "a non-negative integer")
+
+
+def finite_float(text: str) -> float:
+    """Any finite number (NaN and +-inf rejected)."""
+    return _finite(text, "a finite number")
+
+
+def positive_float(text: str) -> float:
+    """A finite number > 0."""
+    value = _finite(text, "a finite number > 0")
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"expected a finite number > 0, got {text!r}")
+    return value
+
+
+def nonnegative_float(text: str) -> float:
+    """A finite number >= 0."""
+    value = _finite(text, "a finite number >= 0")
+    if not value >= 0:
+        raise argparse.ArgumentTypeError(f"expected a finite number >= 0, got {text!r}")
+    return value
+
+
+def float_range(
+    low: float, high: float, *, include_low: bool = True, include_high: bool = True
+) -> Callable[[str], float]:
+    """A type accepting finite numbers in the range from `low` to `high` (the bounds included or not).
+
+    The rejection message states the range in interval notation, e.g. `expected a number in (0, 2], got 'nan'`.
+    """
+    if not (math.isfinite(low) and math.isfinite(high) and low <= high):
+        raise ValueError(f"float_range needs finite low <= high, got {low}, {high}")
+    interval = f"{'[' if include_low else '('}{low:g}, {high:g}{']' if include_high else ')'}"
+    expected = f"a number in {interval}"
+
+    def check(text: str) -> float:
+        value = _finite(text, expected)
+        above = value >= low if include_low else value > low
+        below = value <= high if include_high else value < high
+        if not (above and below):
+            raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}")
+        return value
+
+    check.__name__ = f"float_range{interval}"
+    check.interval = interval  # type: ignore[attr-defined]
+    return check
+
+
+# ------------------------------------------------------------------------------------------ paths
+def check_input_file(path: str | os.PathLike[str], flag: str) -> Path:
+    """`path` as a Path if it is an existing, readable file; UsageError naming `flag` otherwise."""
+    path = Path(path)
+    if not path.exists():
+        raise UsageError(f"{flag} {path}: no such file")
+    if path.is_dir():
+        raise UsageError(f"{flag} {path}: is a folder, expected a file")
+    if not path.is_file():
+        raise UsageError(f"{flag} {path}: not a regular file")
+    if not os.access(path, os.R_OK):
+        raise UsageError(f"{flag} {path}: not readable (permission denied)")
+    return path
+
+
+def check_input_dir(path: str | os.PathLike[str], flag: str) -> Path:
+    """`path` as a Path if it is an existing folder that can be listed and read; UsageError otherwise."""
+    path = Path(path)
+    if not path.exists():
+        raise UsageError(f"{flag} {path}: no such folder")
+    if not path.is_dir():
+        raise UsageError(f"{flag} {path}: is a file, expected a folder")
+    if not os.access(path, os.R_OK | os.X_OK):
+        raise UsageError(f"{flag} {path}: folder not readable (permission denied)")
+    return path
+
+
+def check_output_file(
+    path: str | os.PathLike[str], flag: str, force: bool, suffixes: Sequence[str] = ()
+) -> Path:
+    """`path` as a Path if a file can be written there; UsageError naming `flag` otherwise.
+
+    Refused: an existing folder; a name not ending in one of `suffixes` (when given, case-insensitive); an
+    existing file unless `force` (and then it must be writable); a path whose nearest existing ancestor is
+    a file or a folder that is not writable. Creates nothing.
+    """
+    path = Path(path)
+    if path.is_dir():
+        raise UsageError(f"{flag} {path}: is a folder, expected a file name")
+    if suffixes and path.suffix.lower() not in {s.lower() for s in suffixes}:
+        names = suffixes[0] if len(suffixes) == 1 else "one of " + ", ".join(suffixes)
+        raise UsageError(f"{flag} {path}: expected a file name ending in {names}")
+    if path.exists() or path.is_symlink():
+        if not force:
+            raise UsageError(f"{flag} {path} already exists; pass --force to overwrite it")
+        if not os.access(path, os.W_OK):
+            raise UsageError(f"{flag} {path}: not writable (permission denied)")
+    _check_creatable(path, flag)
+    return path
+
+
+def check_output_dir(path: str | os.PathLike[str], flag: str, force: bool, hint: str = "") -> Path:
+    """`path` as a Path if an output folder can be made there; UsageError naming `flag` otherwise.
+
+    Refused: a file at `path`; an existing non-empty folder unless `force` (`hint`, e.g. "or --resume to
+    continue it", is appended to that message); an existing folder that is not writable; a path whose
+    nearest existing ancestor is a file or a folder that is not writable. Creates and deletes nothing.
+    """
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise UsageError(f"{flag} {path}: is a file, expected a folder")
+    if path.is_dir():
+        if not force and any(path.iterdir()):
+            extra = f" {hint.strip()}" if hint.strip() else ""
+            raise UsageError(f"{flag} {path} already exists and is not empty; pass --force to overwrite it{extra}")
+        if not os.access(path, os.W_OK | os.X_OK):
+            raise UsageError(f"{flag} {path}: folder is not writable (permission denied)")
+        return path
+    _check_creatable(path, flag)
+    return path
+
+
+def _check_creatable(path: Path, flag: str) -> None:
+    """UsageError unless the nearest existing ancestor of `path` is a writable folder."""
+    ancestor = path.parent
+    while not (ancestor.exists() or ancestor.is_symlink()) and ancestor != ancestor.parent:
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        raise UsageError(f"{flag} {path}: {ancestor} is a file, not a folder")
+    if not os.access(ancestor, os.W_OK | os.X_OK):
+        raise UsageError(f"{flag} {path}: cannot create it, folder {ancestor} is not writable")

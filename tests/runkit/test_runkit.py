@@ -1,0 +1,181 @@
+"""runkit: one-line argparse errors, number types, path checks that create nothing, atomic writes."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import stat
+
+import pytest
+
+from runkit.atomic import atomic_write
+from runkit.cli import (
+    ArgumentParser,
+    check_input_dir,
+    check_input_file,
+    check_output_dir,
+    check_output_file,
+    finite_float,
+    float_range,
+    nonnegative_float,
+    nonnegative_int,
+    positive_float,
+    positive_int,
+)
+from runkit.errors import UsageError, fail
+
+
+def test_fail_prints_one_line_and_exits_2(capsys):
+    with pytest.raises(SystemExit) as info:
+        fail("bad\n  thing")
+    assert info.value.code == 2 and capsys.readouterr().err == "error: bad thing\n"
+
+
+def parse_error(parser: argparse.ArgumentParser, argv: list[str], capsys) -> str:
+    with pytest.raises(SystemExit) as info:
+        parser.parse_args(argv)
+    assert info.value.code == 2
+    err = capsys.readouterr().err
+    assert len(err.splitlines()) == 1 and "usage:" not in err, err
+    return err.strip()
+
+
+def test_parser_errors_are_one_line_and_name_the_flag(capsys):
+    parser = ArgumentParser(prog="tool")
+    parser.add_argument("--episodes", type=positive_int, default=20, help="episodes")
+    parser.add_argument("--mode", choices=["a", "b"], default="a")
+    sub = parser.add_subparsers(dest="command")
+    sub.add_parser("run").add_argument("--rate", type=positive_float, required=True)
+    assert parse_error(parser, ["--episodes", "nan"], capsys) == (
+        "error: argument --episodes: expected a positive integer, got 'nan'"
+    )
+    assert parse_error(parser, ["--mode", "c"], capsys).startswith("error: argument --mode: invalid choice")
+    assert parse_error(parser, ["--bogus"], capsys) == "error: unrecognized arguments: --bogus"
+    assert parse_error(parser, ["run", "--rate", "inf"], capsys) == (
+        "error: argument --rate: expected a finite number > 0, got 'inf'"
+    )
+    assert parse_error(parser, ["run"], capsys) == "error: the following arguments are required: --rate"
+
+
+def test_help_shows_informative_defaults_only():
+    parser = ArgumentParser(prog="tool", description="line one\n  kept as written")
+    parser.add_argument("--episodes", type=positive_int, default=20, help="episodes")
+    parser.add_argument("--out", default=None, help="output")
+    parser.add_argument("--force", action="store_true", help="overwrite")
+    parser.add_argument("--k", type=int, default=3, help="neighbours (default 3 for speed)")
+    text = parser.format_help()
+    assert "episodes (default: 20)" in text and "  kept as written" in text
+    assert "output (default" not in text and "overwrite (default" not in text
+    assert "(default: 3)" not in text
+
+
+@pytest.mark.parametrize(
+    "kind, good, bad",
+    [
+        (positive_int, {"1": 1, " 7 ": 7}, ["0", "-1", "nan", "1.5", "x", ""]),
+        (nonnegative_int, {"0": 0, "3": 3}, ["-1", "inf", "2.0"]),
+        (positive_float, {"0.5": 0.5, "1e3": 1000.0}, ["0", "-0.1", "nan", "inf", "-inf", "x"]),
+        (nonnegative_float, {"0": 0.0, "2": 2.0}, ["-1e-9", "nan", "inf"]),
+        (finite_float, {"-3": -3.0, "0": 0.0}, ["nan", "inf", "-inf", "1e999", "x"]),
+        (float_range(0, 2, include_low=False), {"2": 2.0, "0.01": 0.01}, ["0", "2.01", "nan", "-1"]),
+        (float_range(0.05, 2), {"0.05": 0.05, "2": 2.0}, ["0.049", "inf"]),
+        (float_range(0, 1, include_high=False), {"0": 0.0}, ["1"]),
+    ],
+)
+def test_number_types(kind, good, bad):
+    for text, value in good.items():
+        assert kind(text) == value
+    for text in bad:
+        with pytest.raises(argparse.ArgumentTypeError, match=f"got {text!r}"):
+            kind(text)
+
+
+def test_float_range_states_the_range():
+    with pytest.raises(argparse.ArgumentTypeError, match=r"expected a number in \(0, 2\], got '3'"):
+        float_range(0, 2, include_low=False)("3")
+    with pytest.raises(argparse.ArgumentTypeError, match=r"in \[0.05, 2\]"):
+        float_range(0.05, 2)("nan")
+    with pytest.raises(ValueError):
+        float_range(2, 1)
+
+
+def listing(root) -> list[str]:
+    return sorted(str(p.relative_to(root)) for p in root.rglob("*"))
+
+
+def test_input_checks(tmp_path):
+    (tmp_path / "f.txt").write_text("x")
+    assert check_input_file(tmp_path / "f.txt", "--x") == tmp_path / "f.txt"
+    assert check_input_dir(tmp_path, "--x") == tmp_path
+    for check, path, message in (
+        (check_input_file, tmp_path / "no", "--x .*no: no such file"),
+        (check_input_file, tmp_path, "is a folder, expected a file"),
+        (check_input_dir, tmp_path / "no", "no such folder"),
+        (check_input_dir, tmp_path / "f.txt", "is a file, expected a folder"),
+    ):
+        with pytest.raises(UsageError, match=message):
+            check(path, "--x")
+
+
+def test_output_file_checks_create_nothing(tmp_path):
+    (tmp_path / "old.json").write_text("{}")
+    (tmp_path / "notes.txt").write_text("x")
+    before = listing(tmp_path)
+    assert check_output_file(tmp_path / "a" / "b" / "new.json", "--json", False) == tmp_path / "a" / "b" / "new.json"
+    assert check_output_file(tmp_path / "old.json", "--json", True) == tmp_path / "old.json"
+    for path, suffixes, message in (
+        (tmp_path / "old.json", (), "--json .*old.json already exists; pass --force to overwrite it"),
+        (tmp_path, (), "is a folder, expected a file name"),
+        (tmp_path / "notes.txt" / "x.json", (), "notes.txt is a file, not a folder"),
+        (tmp_path / "x.txt", (".glb", ".obj"), "expected a file name ending in one of .glb, .obj"),
+        (tmp_path / "x.txt", (".rrd",), "expected a file name ending in .rrd"),
+    ):
+        with pytest.raises(UsageError, match=message):
+            check_output_file(path, "--json", False, suffixes)
+    assert listing(tmp_path) == before
+
+
+def test_output_dir_checks_create_nothing(tmp_path):
+    (tmp_path / "full").mkdir()
+    (tmp_path / "full" / "keep").write_text("x")
+    (tmp_path / "empty").mkdir()
+    (tmp_path / "notes.txt").write_text("x")
+    before = listing(tmp_path)
+    for path in (tmp_path / "new" / "deeper", tmp_path / "empty"):
+        assert check_output_dir(path, "--out", False) == path
+    assert check_output_dir(tmp_path / "full", "--out", True) == tmp_path / "full"
+    with pytest.raises(UsageError, match="not empty; pass --force to overwrite it or --resume to continue it$"):
+        check_output_dir(tmp_path / "full", "--out", False, hint="or --resume to continue it")
+    with pytest.raises(UsageError, match="is a file, expected a folder"):
+        check_output_dir(tmp_path / "notes.txt", "--out", True)
+    with pytest.raises(UsageError, match="notes.txt is a file, not a folder"):
+        check_output_dir(tmp_path / "notes.txt" / "run", "--out", True)
+    assert listing(tmp_path) == before
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="permission bits do not bind root (tests/reliability covers it)")
+def test_unwritable_folders_are_refused(tmp_path):
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(stat.S_IRUSR | stat.S_IXUSR)
+    try:
+        with pytest.raises(UsageError, match="cannot create it, folder .*ro is not writable"):
+            check_output_file(ro / "a" / "x.json", "--json", False)
+        with pytest.raises(UsageError, match="folder is not writable"):
+            check_output_dir(ro, "--out", True)
+    finally:
+        ro.chmod(stat.S_IRWXU)
+
+
+def test_atomic_write_replaces_whole_or_not_at_all(tmp_path):
+    path = tmp_path / "sub" / "f.bin"
+    atomic_write(path, lambda f: f.write(b"one"))
+    assert path.read_bytes() == b"one"
+
+    def broken(f):
+        f.write(b"partial")
+        raise RuntimeError("disk full")
+
+    with pytest.raises(RuntimeError):
+        atomic_write(path, broken)
+    assert path.read_bytes() == b"one" and sorted(p.name for p in path.parent.iterdir()) == ["f.bin"]
