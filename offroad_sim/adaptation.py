@@ -12,9 +12,10 @@ EVAL_SEEDS (offset by 1000 x the pipeline seed); each maps to a held-out geometr
 
 from __future__ import annotations
 
-import dataclasses
+import json
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
@@ -23,50 +24,15 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 from tqdm import tqdm
 
 from carol import Source, adapt_policy, prediction_errors, similarity_weights, uniform_weights
+from offroad_sim.adaptation_config import AdaptConfig
 from offroad_sim.context_data import collect_episodes, noisy
 from offroad_sim.driver import ScriptedDriver
 from offroad_sim.env import OffroadNavEnv
 from offroad_sim.episodes import EpisodeResult, deterministic_policy, run_episode, summarise
+from offroad_sim.runinfo import write_json
+from runkit.atomic import atomic_write
 
 CONTEXT_SEEDS, ADAPT_SEEDS, EVAL_SEEDS = 300_000, 400_000, 500_000
-
-
-@dataclasses.dataclass(frozen=True)
-class AdaptConfig:
-    """Everything one adaptation run depends on (the run folder's config.json)."""
-
-    target: str = "rock"
-    """Target terrain preset."""
-    friction: float | None = None
-    """Override of the target's friction (None: the preset's per-episode draw)."""
-    explorer: str = "scripted"
-    """How context trials are driven: scripted (pure pursuit + noise), random, policy (first source + noise)."""
-    explorer_noise: float = 0.3
-    """Std of the explorer's action noise."""
-    context_trials: int = 20
-    """Episodes of target data for the similarity weights (the paper: 20 manual trials)."""
-    reduction: str = "mean"
-    """Eq. 3 over samples: 'mean' (default, independent of the sample count) or 'sum' (as written)."""
-    space: str = "normalized"
-    """Error space of eq. 3: 'normalized' (per-dim variance of the observed change) or 'raw'."""
-    temperature: float = 0.1
-    """Softmax temperature of eq. 4 on the errors."""
-    iterations: int = 10
-    """Adaptation iterations (the paper: 10)."""
-    episodes_per_iteration: int = 8
-    """On-policy episodes per iteration (the paper: 8)."""
-    net_arch: tuple[int, ...] = (32, 32)
-    """Target policy hidden layers (the paper: {32, 32})."""
-    learning_rate: float = 1e-3
-    """Adam learning rate of the target (the paper: 1e-3)."""
-    divergence: str = "kl"
-    """D of eq. 5: 'kl' (exact Gaussian KL) or 'softmax' (eq. 6)."""
-    plus: bool = True
-    """Also run CARoL+ (the PPO loss added)."""
-    lfs_multiplier: int = 0
-    """Also run LfS with this many times the budget (0: off)."""
-    eval_episodes: int = 50
-    """Evaluation episodes per method."""
 
 
 class OutcomeLog(gym.Wrapper):
@@ -196,44 +162,106 @@ def evaluate(
     return results
 
 
+class PartStore:
+    """One JSON file per finished unit of work (a pipeline seed's context weights, one SK evaluation, one
+    adapted method), written atomically when the unit ends: a killed run loses only the unit in progress,
+    and a resumed run recomputes exactly that (every unit is seeded by itself alone)."""
+
+    def __init__(self, folder: Path | None) -> None:
+        self.folder = folder  # None: keep nothing (a single uninterrupted pass)
+
+    def path(self, seed: int, unit: str) -> Path | None:
+        return None if self.folder is None else self.folder / f"seed{seed}" / f"{file_stem(unit)}.json"
+
+    def get_or_make(self, seed: int, unit: str, make: Callable[[], dict[str, Any]]) -> tuple[dict[str, Any], bool]:
+        """(the stored part, True) if it exists, else (make(), False) after storing it."""
+        path = self.path(seed, unit)
+        if path is not None and path.is_file():
+            return json.loads(path.read_text()), True
+        part = make()
+        if path is not None:
+            write_json(path, part)
+        return part, False
+
+
+def file_stem(name: str) -> str:
+    """A method or source name as a file name: 'CARoL+' -> 'CARoLplus', 'SK grass' -> 'SK_grass'."""
+    return name.replace(" ", "_").replace("+", "plus")
+
+
+def model_path(models: Path, name: str, seed: int) -> Path:
+    """Where the adapted model of method `name` at pipeline `seed` is saved."""
+    return models / f"{file_stem(name)}-seed{seed}.zip"
+
+
 def run_pipeline(
-    cfg: AdaptConfig, sources: list[Source], seed: int, progress: bool = True, recorder=None
+    cfg: AdaptConfig,
+    sources: list[Source],
+    seed: int,
+    parts: PartStore,
+    models: Path,
+    progress: bool = True,
+    recorder=None,
 ) -> dict[str, Any]:
-    """The whole pipeline for one seed: weights, adapted models, curves, evaluation results, timings.
-    An offroad_sim.viz.EpisodeRecorder, if given, receives the weights, the CARoL curve and one
-    evaluation episode per method."""
-    timings: dict[str, float] = {}
-    started = time.perf_counter()
-    errors, weights, n_context = context_weights(cfg, sources, seed, progress)
-    timings["context_s"] = time.perf_counter() - started
-    if recorder is not None:
+    """The whole pipeline for one seed: weights, adapted models (saved under `models`), curves, evaluation
+    results, timings. Finished units come from `parts` (see PartStore), the others are computed and stored.
+    An offroad_sim.viz.EpisodeRecorder, if given, receives the weights, the curves and one evaluation
+    episode per method, of the units computed in this call."""
+
+    def timed(make: Callable[[], dict[str, Any]]) -> Callable[[], dict[str, Any]]:
+        def run() -> dict[str, Any]:
+            started = time.perf_counter()
+            part = make()
+            part["time_s"] = time.perf_counter() - started
+            return part
+
+        return run
+
+    def context() -> dict[str, Any]:
+        errors, weights, n_context = context_weights(cfg, sources, seed, progress)
+        return {"errors": errors.tolist(), "weights": weights.tolist(), "context_transitions": n_context}
+
+    ctx, stored = parts.get_or_make(seed, "context", timed(context))
+    weights = np.asarray(ctx["weights"])
+    if recorder is not None and not stored:
         recorder.log_weights([s.name for s in sources], weights)
+    timings = {"context_s": ctx["time_s"]}
 
-    models, curves, results = {}, {}, {}
+    curves, results = {}, {}
     for source in sources:
-        results[f"SK {source.name}"] = evaluate(
-            cfg, deterministic_policy(source.model), seed, f"SK {source.name}", progress, recorder
-        )
+        name = f"SK {source.name}"
+
+        def sk(source=source, name=name) -> dict[str, Any]:
+            episodes = evaluate(cfg, deterministic_policy(source.model), seed, name, progress, recorder)
+            return {"results": [r.to_dict() for r in episodes]}
+
+        part, _ = parts.get_or_make(seed, name, timed(sk))
+        results[name] = [EpisodeResult(**r) for r in part["results"]]
     for name, spec in methods(cfg, len(sources), weights).items():
-        t0 = time.perf_counter()
-        log = None
-        if recorder is not None:
 
-            def log(row, name=name):
-                recorder.log_iteration(
-                    int(row["iteration"]), {f"{name} {k}": v for k, v in row.items() if k in ("success", "reward")}
-                )
+        def adapt(name=name, spec=spec) -> dict[str, Any]:
+            log = None
+            if recorder is not None:
 
-        models[name], curves[name] = adapt_one(cfg, sources, spec, seed, progress, log)
-        timings[f"adapt_{name}_s"] = time.perf_counter() - t0
-        results[name] = evaluate(cfg, deterministic_policy(models[name]), seed, name, progress, recorder)
-    timings["total_s"] = time.perf_counter() - started
+                def log(row):
+                    metrics = {f"{name} {k}": v for k, v in row.items() if k in ("success", "reward")}
+                    recorder.log_iteration(int(row["iteration"]), metrics)
+
+            model, curve = adapt_one(cfg, sources, spec, seed, progress, log)
+            atomic_write(model_path(models, name, seed), model.save)
+            episodes = evaluate(cfg, deterministic_policy(model), seed, name, progress, recorder)
+            return {"curve": curve, "results": [r.to_dict() for r in episodes]}
+
+        part, _ = parts.get_or_make(seed, name, timed(adapt))
+        curves[name] = part["curve"]
+        results[name] = [EpisodeResult(**r) for r in part["results"]]
+        timings[f"adapt_{name}_s"] = part["time_s"]
+    timings["total_s"] = sum(timings.values())
     return {
         "seed": seed,
-        "errors": errors.tolist(),
-        "weights": weights.tolist(),
-        "context_transitions": n_context,
-        "models": models,
+        "errors": ctx["errors"],
+        "weights": ctx["weights"],
+        "context_transitions": ctx["context_transitions"],
         "curves": curves,
         "results": results,
         "summary": {name: summarise(r) for name, r in results.items()},

@@ -119,7 +119,8 @@ def export_source(
         "seed": seed,
         "timesteps": int(model.num_timesteps),
         "train_wall_time_s": summary.get("wall_time_s"),
-        "ppo": train_info.get("ppo"),
+        "ppo": train_info.get("config", {}).get("ppo"),
+        "train_resumes": len(train_info.get("resumes", [])),
         "observation": "raw OffroadNav-v0 observation (18-d); no normalisation statistics",
         "terrain_encoder": _terrain_encoder_info(),
         "evaluation": {

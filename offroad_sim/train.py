@@ -1,79 +1,70 @@
-"""Train a PPO source policy on one terrain preset.
+"""Train a PPO source policy on one terrain preset, or continue a run exactly where it stopped.
 
-    python -m offroad_sim.train --terrain grass [--timesteps 200000] [--seed 0] [--export policies/grass]
+    python -m offroad_sim.train --terrain grass [--timesteps 200000] [--seed 0] [--export runs/my-grass]
+    python -m offroad_sim.train --resume runs/train-grass-seed0 [--timesteps 300000]
 
-The run folder (default runs/train-<terrain>-seed<seed>) receives config.json (resolved arguments, PPO
-hyperparameters, env config, versions, git commit), progress.csv (SB3's training log), eval.csv (periodic
-evaluation: success rate, mean |roll| and |pitch| in degrees, episode time), checkpoints/latest.zip
-(atomic, also written on Ctrl-C) and final_model.zip. Observations are bounded by construction, so no
-normalisation statistics exist: the zip works on raw env observations.
+The run folder (default runs/train-<terrain>-seed<seed>) receives config.json (the run's settings, PPO
+hyperparameters, env config, versions, git commit, one entry per resume), progress.csv (SB3's training
+log), eval.csv (periodic evaluation: success rate, mean |roll| and |pitch| in degrees, episode time),
+checkpoints/latest.zip and final_model.zip. Observations are bounded by construction, so no normalisation
+statistics exist: the zip works on raw env observations.
+
+Ctrl-C or SIGTERM stops at the end of the current PPO iteration with a checkpoint (a second signal stops at
+once and keeps the previous checkpoint); --resume continues from the checkpoint to the same final model and
+the same log rows as an uninterrupted run. A resumed run keeps its recorded settings: only --timesteps (to
+train a finished run longer), --export, --rerun and --no-progress may be given with it.
 """
 
 from __future__ import annotations
 
 import argparse
-import csv
 import dataclasses
+import json
+import shlex
 import sys
+import zipfile
 from pathlib import Path
 
-from offroad_sim.runinfo import (
-    UsageError,
-    check_rerun_target,
-    fail,
-    git_commit,
-    prepare_output_dir,
-    versions,
-    write_json,
-)
+from offroad_sim.runinfo import FRICTION, check_rerun_target
+from runkit.cli import ArgumentParser, check_input_dir, check_output_dir, positive_int
+from runkit.errors import UsageError, fail
 from terrains import PRESETS
 
-EVAL_SEED_OFFSET = 10_000
-"""Evaluation episode i during training uses env.reset(seed=EVAL_SEED_OFFSET + i)."""
-
-
-@dataclasses.dataclass(frozen=True)
-class PPOConfig:
-    """PPO hyperparameters (SB3 names); per-env rollout length n_steps."""
-
-    learning_rate: float = 3e-4
-    n_steps: int = 1024
-    batch_size: int = 256
-    n_epochs: int = 10
-    gamma: float = 0.99
-    gae_lambda: float = 0.95
-    clip_range: float = 0.2
-    ent_coef: float = 0.0
-    net_arch: tuple[int, ...] = (64, 64)
-    log_std_init: float = -0.5
+CONFIG_FLAGS = ("terrain", "seed", "n_envs", "friction", "eval_every", "eval_episodes", "checkpoint_every")
+"""Flags that set a run's TrainConfig: fixed once the run exists (a resume refuses other values)."""
+CHECKPOINT = Path("checkpoints") / "latest.zip"  # = offroad_sim.training.CHECKPOINT (not imported: torch)
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="python -m offroad_sim.train", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
-    )
-    parser.add_argument("--terrain", required=True, help=f"terrain preset to train on: {', '.join(PRESETS)}")
-    parser.add_argument("--timesteps", type=int, default=200_000, help="total env steps (default 200000)")
-    parser.add_argument("--seed", type=int, default=0, help="seed of PPO and the envs (default 0)")
-    parser.add_argument("--n-envs", type=int, default=None, help="parallel env processes (default: one per core)")
+    parser = ArgumentParser(prog="python -m offroad_sim.train", description=__doc__)
+    parser.add_argument("--terrain", choices=PRESETS, default=None, help="terrain preset to train on (required)")
+    parser.add_argument("--timesteps", type=positive_int, default=None, help="total env steps (default 200000)")
+    parser.add_argument("--seed", type=int, default=None, help="seed of PPO and the envs (default 0)")
+    parser.add_argument("--n-envs", type=positive_int, default=None, help="env processes (default: one per core)")
     parser.add_argument("--out", type=Path, default=None, help="run folder (default runs/train-<terrain>-seed<seed>)")
     parser.add_argument("--force", action="store_true", help="overwrite an existing run folder / export folder")
     parser.add_argument(
         "--resume",
         type=Path,
         default=None,
-        help="continue from a checkpoint zip; the step count carries on up to --timesteps",
+        metavar="RUN",
+        help="continue the run in this folder (or its checkpoints/latest.zip) from its checkpoint",
     )
-    parser.add_argument("--friction", type=float, default=None, help="override the preset's friction, in (0, 2]")
-    parser.add_argument("--eval-every", type=int, default=25_000, help="env steps between evaluations")
-    parser.add_argument("--eval-episodes", type=int, default=20, help="episodes per periodic evaluation")
-    parser.add_argument("--checkpoint-every", type=int, default=25_000, help="env steps between checkpoints")
+    parser.add_argument(
+        "--friction",
+        type=FRICTION,
+        default=None,
+        help=f"override the preset's friction, in {FRICTION.interval} (default: the preset's)",
+    )
+    parser.add_argument("--eval-every", type=positive_int, default=None, help="env steps between evaluations (25000)")
+    parser.add_argument("--eval-episodes", type=positive_int, default=None, help="episodes per evaluation (20)")
+    parser.add_argument("--checkpoint-every", type=positive_int, default=None, help="env steps between checkpoints")
     parser.add_argument(
         "--export",
         type=Path,
         default=None,
-        help="after training, publish the model as a source in this folder (e.g. policies/grass): "
-        "fits its transition model and writes a model card",
+        help="after training, publish the model as a source in this new folder: fits its transition model "
+        "and writes a model card (the shipped policies/ sources are regenerated by the README's commands)",
     )
     parser.add_argument(
         "--rerun",
@@ -86,93 +77,118 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def check_args(args: argparse.Namespace) -> None:
-    """Reject bad input with a UsageError (one line, exit 2)."""
-    if args.terrain not in PRESETS:
-        raise UsageError(f"unknown terrain {args.terrain!r}; choose one of: {', '.join(PRESETS)}")
-    if args.timesteps <= 0:
-        raise UsageError(f"--timesteps must be positive, got {args.timesteps}")
-    if args.n_envs is not None and args.n_envs <= 0:
-        raise UsageError(f"--n-envs must be positive, got {args.n_envs}")
-    if args.friction is not None and not 0 < args.friction <= 2:
-        raise UsageError(f"--friction must lie in (0, 2], got {args.friction}")
-    for name in ("eval_every", "eval_episodes", "checkpoint_every"):
-        if getattr(args, name) <= 0:
-            raise UsageError(f"--{name.replace('_', '-')} must be positive")
-    check_rerun_target(args.rerun)
-    if args.resume is not None:
-        if not args.resume.is_file():
-            raise UsageError(f"cannot read resume checkpoint {args.resume}: no such file")
-        import zipfile
+def run_folder_of(resume: Path) -> Path:
+    """The run folder that --resume names (the folder itself, or the folder of its checkpoint zip)."""
+    if resume.is_file() and resume.parent.name == CHECKPOINT.parent.name:
+        return resume.parent.parent
+    return resume
 
-        if not zipfile.is_zipfile(args.resume):
-            raise UsageError(f"cannot read resume checkpoint {args.resume}: not an SB3 zip")
+
+def resumed_config(args: argparse.Namespace, out: Path):
+    """The recorded TrainConfig of run `out`, with --timesteps applied; UsageError on a conflicting flag."""
+    from offroad_sim.training_config import TrainConfig
+
+    try:
+        cfg = TrainConfig.from_dict(json.loads((out / "config.json").read_text())["config"])
+    except (OSError, ValueError, KeyError, TypeError) as err:
+        raise UsageError(f"cannot resume {out}: unreadable config.json ({type(err).__name__}: {err})") from None
+    for name in CONFIG_FLAGS:
+        given = getattr(args, name)
+        if given is not None and given != getattr(cfg, name):
+            flag, recorded = name.replace("_", "-"), getattr(cfg, name)
+            raise UsageError(
+                f"--{flag} {given} differs from the run's {recorded} ({out / 'config.json'}); a resumed run keeps it"
+            )
+    return dataclasses.replace(cfg, timesteps=args.timesteps) if args.timesteps else cfg
+
+
+def check_checkpoint(out: Path, cfg) -> int:
+    """The step count of run `out`'s checkpoint; UsageError unless it can be resumed to cfg.timesteps."""
+    from offroad_sim.training import read_resume_state
+
+    checkpoint = out / CHECKPOINT
+    if not checkpoint.is_file():
+        raise UsageError(f"cannot resume {out}: no checkpoint {checkpoint} (the run stopped before its first one)")
+    try:
+        steps = int(read_resume_state(checkpoint)["num_timesteps"])
+    except (OSError, KeyError, zipfile.BadZipFile, ValueError) as err:
+        raise UsageError(
+            f"cannot resume from {checkpoint}: not a resumable checkpoint ({type(err).__name__}); "
+            "it still loads as a model with PPO.load"
+        ) from None
+    if cfg.timesteps < steps:
+        raise UsageError(f"--timesteps {cfg.timesteps} is below the checkpoint's {steps} steps")
+    return steps
+
+
+def finished_steps(out: Path) -> int | None:
+    """The step count of a finished run's final model (None while unfinished)."""
+    summary = out / "summary.json"
+    if not (out / "final_model.zip").is_file() or not summary.is_file():
+        return None
+    return int(json.loads(summary.read_text())["timesteps"])
+
+
+def plan(args: argparse.Namespace):
+    """(TrainConfig, run folder, resume?) for the command line; UsageError on bad input, before any work."""
+    from offroad_sim.training_config import TrainConfig
+
+    check_rerun_target(args.rerun, force=args.force)
+    if args.resume is not None:
+        out = check_input_dir(run_folder_of(args.resume), "--resume")
+        if args.out is not None and args.out.resolve() != out.resolve():
+            raise UsageError(f"--out {args.out} differs from the resumed run's folder {out}; a run resumes in place")
+        cfg = resumed_config(args, out)
+        done = finished_steps(out)
+        if done is not None and done >= cfg.timesteps:
+            return cfg, out, None  # nothing to do
+        check_checkpoint(out, cfg)
+        resume = True
+    else:
+        if args.terrain is None:
+            raise UsageError("--terrain is required (or --resume RUN to continue a run)")
+        values = {name: getattr(args, name) for name in (*CONFIG_FLAGS, "timesteps")}
+        cfg = TrainConfig(**{k: v for k, v in values.items() if v is not None})
+        out = args.out or Path("runs") / f"train-{cfg.terrain}-seed{cfg.seed}"
+        hint = f"(or continue it with --resume {out})" if (out / CHECKPOINT).is_file() else ""
+        check_output_dir(out, "--out", args.force, hint=hint)
+        resume = False
+    if args.export is not None:
+        check_output_dir(args.export, "--export", args.force)
+    return cfg, out, resume
 
 
 def main(argv: list[str] | None = None) -> None:
     args = build_parser().parse_args(argv)
     try:
-        check_args(args)
-        out = args.out or (
-            args.resume.parent.parent
-            if args.resume and args.resume.parent.name == "checkpoints"
-            else Path("runs") / f"train-{args.terrain}-seed{args.seed}"
-        )
-        if args.resume is None:
-            prepare_output_dir(out, args.force)
-        if args.export is not None and args.export.exists() and any(args.export.iterdir()) and not args.force:
-            raise UsageError(f"export folder {args.export} already exists; pass --force to overwrite it")
+        cfg, out, resume = plan(args)
     except UsageError as err:
         fail(str(err))
-    from offroad_sim.training import train  # heavy imports after argument checks
+    if resume is None:
+        print(f"run {out} is complete at {finished_steps(out)} steps; give a larger --timesteps to train it longer")
+        return
+    if not resume:
+        from offroad_sim.runinfo import prepare_output_dir
 
-    model_path = train(args, out, PPOConfig())
+        prepare_output_dir(out, args.force)
+    from offroad_sim.training import train  # heavy imports after the argument checks
+
+    words = sys.argv[1:] if argv is None else argv
+    command = "python -m offroad_sim.train " + " ".join(shlex.quote(a) for a in words)
+    model_path = train(cfg, out, command, resume=resume, progress=not args.no_progress, rerun=args.rerun)
     if args.export is not None:
         from offroad_sim.export import export_source
 
         export_source(
             model_path,
-            terrain=args.terrain,
+            terrain=cfg.terrain,
             out_dir=args.export,
-            seed=args.seed,
+            seed=cfg.seed,
             force=True,
             train_config=out / "config.json",
-            friction=args.friction,
+            friction=cfg.friction,
             progress=not args.no_progress,
         )
-
-
-def eval_row_writer(path: Path):
-    """A function appending one evaluation row to eval.csv (header written once)."""
-    fields = ["timesteps", "success_rate", "roll_mean", "pitch_mean", "time_mean", "return_mean"]
-    new = not path.exists()
-
-    def write(row: dict[str, float]) -> None:
-        nonlocal new
-        with open(path, "a", newline="") as handle:
-            writer = csv.DictWriter(handle, fieldnames=fields, extrasaction="ignore")
-            if new:
-                writer.writeheader()
-                new = False
-            writer.writerow(row)
-
-    return write
-
-
-def record_config(out: Path, args: argparse.Namespace, ppo: PPOConfig) -> None:
-    from offroad_sim.config import OffroadNavConfig
-
-    write_json(
-        out / "config.json",
-        {
-            "command": "python -m offroad_sim.train " + " ".join(sys.argv[1:]),
-            "args": {k: (str(v) if isinstance(v, Path) else v) for k, v in vars(args).items()},
-            "ppo": dataclasses.asdict(ppo),
-            "env": dataclasses.asdict(OffroadNavConfig()),
-            "versions": versions(),
-            "git_commit": git_commit(),
-        },
-    )
 
 
 if __name__ == "__main__":

@@ -1,38 +1,98 @@
-"""Vectorised OffroadNav construction shared by train, export and adapt (picklable for SubprocVecEnv)."""
+"""Vectorised OffroadNav for training: picklable factories, env snapshots for exact resume, a safe close."""
 
 from __future__ import annotations
 
 import functools
 import multiprocessing
-import os
-import signal
+import pickle
 
+import gymnasium as gym
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 
 from offroad_sim.env import OffroadNavEnv
+from runkit.processes import die_with_parent, ignore_stop_signals
+
+WORKER_CLOSE_TIMEOUT_S = 10.0
+"""How long `SafeSubprocVecEnv.close` waits for a worker process before terminating it, seconds."""
 
 
-def _make(terrain: str, friction: float | None) -> Monitor:
+class SnapshotMonitor(Monitor):
+    """SB3's Monitor (episode return, length and success for the logs) whose whole state, the wrapped
+    env's physics and random generator included, can be captured and restored bit for bit."""
+
+    def snapshot(self) -> bytes:
+        """This env's complete state as bytes (see `restore_vec_env`)."""
+        return pickle.dumps(self)
+
+
+def _in_worker() -> None:
+    """Settings of a SubprocVecEnv worker process (a no-op in the main process)."""
     import torch
 
     torch.set_num_threads(1)  # one torch thread per worker process
     if multiprocessing.parent_process() is not None:
-        # A SubprocVecEnv worker: Ctrl-C is for the main process, which saves a checkpoint and then
-        # closes the workers; a worker killed by the same SIGINT would break that shutdown.
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
-    return Monitor(OffroadNavEnv(terrain=terrain, friction=friction), info_keywords=("is_success",))
+        # The main process handles Ctrl-C / SIGTERM (it stops at a checkpoint, then closes the workers);
+        # a worker killed by the same signal would break that shutdown. A worker whose parent died
+        # (even by SIGKILL) goes with it.
+        ignore_stop_signals()
+        die_with_parent()
+
+
+def _make(terrain: str, friction: float | None) -> gym.Env:
+    _in_worker()
+    return SnapshotMonitor(OffroadNavEnv(terrain=terrain, friction=friction), info_keywords=("is_success",))
+
+
+def _restore(snapshot: bytes) -> gym.Env:
+    _in_worker()
+    return pickle.loads(snapshot)
+
+
+def _vec_env(factories: list) -> VecEnv:
+    # spawn, not SB3's default forkserver: the workers are then children of this process (die_with_parent
+    # refers to it), and no forkserver process shares the terminal's process group (a SIGTERM sent to the
+    # group would kill it, and its workers with it).
+    return SafeSubprocVecEnv(factories, start_method="spawn") if len(factories) > 1 else DummyVecEnv(factories)
 
 
 def make_vec_env(terrain: str, n_envs: int, seed: int, friction: float | None = None) -> VecEnv:
     """`n_envs` OffroadNav copies (SubprocVecEnv when more than one, one process each), seeded
-    seed, seed + 1, ... The Monitor wrapper records episode return, length and success."""
-    factories = [functools.partial(_make, terrain, friction) for _ in range(n_envs)]
-    venv = SubprocVecEnv(factories) if n_envs > 1 else DummyVecEnv(factories)
+    seed, seed + 1, ... The monitor records episode return, length and success."""
+    venv = _vec_env([functools.partial(_make, terrain, friction) for _ in range(n_envs)])
     venv.seed(seed)
     return venv
 
 
-def default_n_envs() -> int:
-    """One env process per core."""
-    return max(1, os.cpu_count() or 1)
+def snapshot_vec_env(venv: VecEnv) -> list[bytes]:
+    """Every env's complete state (physics, random generators, episode bookkeeping), in env order."""
+    return venv.env_method("snapshot")
+
+
+def restore_vec_env(snapshots: list[bytes]) -> VecEnv:
+    """A VecEnv whose envs continue exactly where `snapshot_vec_env` captured them (no reset needed)."""
+    return _vec_env([functools.partial(_restore, s) for s in snapshots])
+
+
+class SafeSubprocVecEnv(SubprocVecEnv):
+    """SubprocVecEnv whose close() cannot hang: it waits at most WORKER_CLOSE_TIMEOUT_S for a worker
+    (one may be mid-step when an interrupt arrives), then terminates it."""
+
+    def close(self) -> None:  # SB3 override: bounded waits instead of blocking recv() and join()
+        if self.closed:
+            return
+        for remote in self.remotes:
+            try:
+                if self.waiting and remote.poll(WORKER_CLOSE_TIMEOUT_S):
+                    remote.recv()  # the result of an interrupted step
+                remote.send(("close", None))
+            except (BrokenPipeError, EOFError, ConnectionResetError):
+                pass  # that worker is gone already
+        for process in self.processes:
+            process.join(WORKER_CLOSE_TIMEOUT_S)
+            if process.is_alive():
+                process.terminate()
+                process.join()
+        for remote in self.remotes:
+            remote.close()
+        self.closed = True

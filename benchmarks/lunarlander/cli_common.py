@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import multiprocessing as mp
+import os
 import shlex
 import sys
 from collections.abc import Callable, Iterable
@@ -10,6 +11,7 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 from offroad_sim.runinfo import UsageError, git_commit, versions, write_json
+from runkit.processes import die_with_parent
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -39,9 +41,11 @@ def write_card(folder: Path, body: dict[str, Any]) -> None:
 
 
 def run_jobs(function: Callable[[T], R], items: Iterable[T], jobs: int) -> list[R]:
-    """``[function(x) for x in items]``, in ``jobs`` worker processes when jobs > 1 (order kept)."""
+    """``[function(x) for x in items]``, in ``jobs`` worker processes when jobs > 1 (order kept). The workers
+    die with this process, even when it is killed with SIGKILL."""
     items = list(items)
     if jobs <= 1 or len(items) <= 1:
         return [function(x) for x in items]
-    with mp.get_context("spawn").Pool(min(jobs, len(items))) as pool:
+    pool = mp.get_context("spawn").Pool(min(jobs, len(items)), initializer=die_with_parent, initargs=(os.getpid(),))
+    with pool:
         return pool.map(function, items, chunksize=1)

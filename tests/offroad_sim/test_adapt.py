@@ -11,25 +11,6 @@ from stable_baselines3 import PPO
 
 from carol import Source, fit_transition_model, save_source
 from offroad_sim.adapt import main
-from offroad_sim.context_data import CONTEXT_TARGET_DIMS, collect_episodes
-from offroad_sim.driver import ScriptedDriver
-from offroad_sim.env import OffroadNavEnv
-
-
-@pytest.fixture(scope="module")
-def tiny_sources(tmp_path_factory):
-    """Two untrained PPO policies (different seeds) on different terrains, with fitted transition models."""
-    root = tmp_path_factory.mktemp("sources")
-    folders = []
-    for name, terrain, seed in (("concrete", "concrete", 1), ("grass", "grass", 2)):
-        env = OffroadNavEnv(terrain=terrain)
-        model = PPO("MlpPolicy", env, seed=seed, n_steps=64, device="cpu")
-        data, _ = collect_episodes(env, ScriptedDriver(noise_std=0.3, seed=seed).act, [0, 1], progress=False)
-        transition, _ = fit_transition_model(
-            data.obs, data.actions, data.next_obs, target_dims=CONTEXT_TARGET_DIMS, epochs=3, seed=seed
-        )
-        folders.append(save_source(Source(name, model, transition), root / name))
-    return folders
 
 
 def _run(capsys, *args):
@@ -42,10 +23,13 @@ def _run(capsys, *args):
 def test_bad_input_exits_2_with_one_line(tiny_sources, tmp_path, capsys):
     sources = ["--sources", *map(str, tiny_sources)]
     for args, message in (
-        (["--target", "moon", *sources], "choose one of"),
+        (["--target", "moon", *sources], "invalid choice: 'moon'"),
         (["--sources", str(tmp_path / "missing")], "has no model.zip"),
-        (["--iterations", "0", *sources], "--iterations must be positive"),
-        (["--episodes-per-iteration", "0", *sources], "must be positive"),
+        (["--iterations", "0", *sources], "--iterations: expected a positive integer, got '0'"),
+        (["--episodes-per-iteration", "0", *sources], "expected a positive integer"),
+        (["--temperature", "nan", *sources], "--temperature: expected a finite number > 0, got 'nan'"),
+        (["--seeds", "1", "1", *sources], "--seeds repeats a seed: [1, 1]"),
+        (["--resume", str(tmp_path / "nothing")], "no such folder"),
     ):
         code, err = _run(capsys, *args)
         assert code == 2, (args, err)

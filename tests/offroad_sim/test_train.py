@@ -1,4 +1,4 @@
-"""The training command: bad input, a 2,048-step smoke run, resume, and export."""
+"""The training command: bad input, a 2,048-step smoke run, resume, and export (signals: test_faults.py)."""
 
 import csv
 import json
@@ -19,10 +19,11 @@ def _cli(*args, cwd=None):
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (["--terrain", "lava"], "choose one of: concrete, grass, rock"),
-        (["--terrain", "grass", "--timesteps", "0"], "--timesteps must be positive"),
-        (["--terrain", "grass", "--resume", "does/not/exist.zip"], "cannot read resume checkpoint"),
-        (["--terrain", "grass", "--friction", "5"], "--friction must lie in"),
+        (["--terrain", "lava"], "invalid choice: 'lava' (choose from 'concrete', 'grass', 'rock')"),
+        (["--terrain", "grass", "--timesteps", "0"], "--timesteps: expected a positive integer, got '0'"),
+        (["--terrain", "grass", "--resume", "does/not/exist.zip"], "--resume does/not/exist.zip: no such folder"),
+        (["--terrain", "grass", "--friction", "5"], "--friction: expected a number in [0.05, 2], got '5'"),
+        (["--timesteps", "10"], "--terrain is required (or --resume RUN to continue a run)"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_code_2(args, message):
@@ -66,7 +67,7 @@ def test_smoke_run_resume_and_export(tmp_path):
     ):
         assert (run / name).is_file(), name
     config = json.loads((run / "config.json").read_text())
-    assert config["args"]["seed"] == 0 and "mujoco" in config["versions"] and config["git_commit"]
+    assert config["config"]["seed"] == 0 and "mujoco" in config["versions"] and config["git_commit"]
     assert json.loads((run / "summary.json").read_text())["timesteps"] == 2048
     first_rows = len(list(csv.DictReader(open(run / "eval.csv"))))
     from rerun.chunk import RrdReader
@@ -100,26 +101,3 @@ def test_smoke_run_resume_and_export(tmp_path):
     obs = np.zeros((1, 18), dtype=np.float32)
     assert source.transition_model.predict(obs, np.zeros((1, 2), np.float32)).shape == (1, 2)
     assert PPO.load(out / "model.zip").predict(obs[0], deterministic=True)[0].shape == (2,)
-
-
-def test_ctrl_c_leaves_a_usable_checkpoint(tmp_path):
-    import os
-    import signal
-    import time
-
-    run = tmp_path / "run"
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "offroad_sim.train", "--terrain", "grass", "--n-envs", "2", "--timesteps", "1000000",
-         "--out", str(run), "--no-progress"],
-        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True,
-        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
-    )
-    deadline = time.monotonic() + 120
-    log = run / "progress.csv"  # gets a row after each PPO update
-    while not (log.exists() and len(log.read_text().splitlines()) >= 2) and time.monotonic() < deadline:
-        time.sleep(0.5)
-    os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C in a terminal sends: the whole process group
-    output, _ = proc.communicate(timeout=120)
-    assert proc.returncode == 130, output
-    assert "Traceback" not in output and "resume with --resume" in output
-    assert PPO.load(run / "checkpoints" / "latest.zip").num_timesteps >= 2048

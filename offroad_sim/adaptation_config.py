@@ -1,0 +1,43 @@
+"""The settings of one held-out adaptation run (no heavy imports: the adapt CLI validates against them first)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+
+@dataclasses.dataclass(frozen=True)
+class AdaptConfig:
+    """Everything one adaptation run depends on (the run folder's config.json)."""
+
+    target: str = "rock"
+    """Target terrain preset."""
+    friction: float | None = None
+    """Override of the target's friction (None: the preset's per-episode draw)."""
+    explorer: str = "scripted"
+    """How context trials are driven: scripted (pure pursuit + noise), random, policy (first source + noise)."""
+    explorer_noise: float = 0.3
+    """Std of the explorer's action noise."""
+    context_trials: int = 20
+    """Episodes of target data for the similarity weights (the paper: 20 manual trials)."""
+    reduction: str = "mean"
+    """Eq. 3 over samples: 'mean' (default, independent of the sample count) or 'sum' (as written)."""
+    space: str = "normalized"
+    """Error space of eq. 3: 'normalized' (per-dim variance of the observed change) or 'raw'."""
+    temperature: float = 0.1
+    """Softmax temperature of eq. 4 on the errors."""
+    iterations: int = 10
+    """Adaptation iterations (the paper: 10)."""
+    episodes_per_iteration: int = 8
+    """On-policy episodes per iteration (the paper: 8)."""
+    net_arch: tuple[int, ...] = (32, 32)
+    """Target policy hidden layers (the paper: {32, 32})."""
+    learning_rate: float = 1e-3
+    """Adam learning rate of the target (the paper: 1e-3)."""
+    divergence: str = "kl"
+    """D of eq. 5: 'kl' (exact Gaussian KL) or 'softmax' (eq. 6)."""
+    plus: bool = True
+    """Also run CARoL+ (the PPO loss added)."""
+    lfs_multiplier: int = 0
+    """Also run LfS with this many times the budget (0: off)."""
+    eval_episodes: int = 50
+    """Evaluation episodes per method."""

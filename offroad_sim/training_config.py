@@ -1,0 +1,60 @@
+"""The settings of a PPO training run (no heavy imports: the train CLI validates against them first)."""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+from typing import Any
+
+
+def default_n_envs() -> int:
+    """One env process per core."""
+    return max(1, os.cpu_count() or 1)
+
+
+@dataclasses.dataclass(frozen=True)
+class PPOConfig:
+    """PPO hyperparameters (SB3 names); per-env rollout length n_steps."""
+
+    learning_rate: float = 3e-4
+    n_steps: int = 1024
+    batch_size: int = 256
+    n_epochs: int = 10
+    gamma: float = 0.99
+    gae_lambda: float = 0.95
+    clip_range: float = 0.2
+    ent_coef: float = 0.0
+    net_arch: tuple[int, ...] = (64, 64)
+    log_std_init: float = -0.5
+
+
+@dataclasses.dataclass(frozen=True)
+class TrainConfig:
+    """Everything a training run's result depends on (config.json of the run folder)."""
+
+    terrain: str
+    """Terrain preset to train on."""
+    timesteps: int = 200_000
+    """Total env steps (a resume may raise it to continue a finished run)."""
+    seed: int = 0
+    """Seed of PPO and of the envs (env k is seeded seed + k)."""
+    n_envs: int = dataclasses.field(default_factory=default_n_envs)
+    """Parallel env processes (default one per core)."""
+    friction: float | None = None
+    """Override of the preset's friction (None: the preset's)."""
+    eval_every: int = 25_000
+    """Env steps between evaluations."""
+    eval_episodes: int = 20
+    """Episodes per periodic evaluation (reset seeds EVAL_SEED_OFFSET + i)."""
+    checkpoint_every: int = 25_000
+    """Env steps between checkpoints (taken at the first iteration boundary after each multiple)."""
+    ppo: PPOConfig = dataclasses.field(default_factory=PPOConfig)
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> TrainConfig:
+        ppo = dict(data["ppo"])
+        ppo["net_arch"] = tuple(ppo["net_arch"])
+        return cls(**{**data, "ppo": PPOConfig(**ppo)})
