@@ -13,8 +13,10 @@ Adding a case is one line: append `cli(...)` or `py(...)` to CASES. Regenerate t
 from __future__ import annotations
 
 import hashlib
+import json
 import shlex
 import shutil
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -74,10 +76,48 @@ CASES: list[Case] = [
         "error: --out notes.txt: is a file, expected a folder"),
     cli("python -m offroad_sim.train --terrain grass --out ro/run",
         "error: --out ro/run: cannot create it, folder ro is not writable"),
+    cli("python -m offroad_sim.train --terrain grass --rerun existing.rrd",
+        "error: --rerun existing.rrd already exists; pass --force to overwrite it"),
+    cli("python -m offroad_sim.train --terrain grass --export full",
+        "error: --export full already exists and is not empty; pass --force to overwrite it"),
+    cli("python -m offroad_sim.train --timesteps 1000",
+        "error: --terrain is required (or --resume RUN to continue a run)"),
+    cli("python -m offroad_sim.train --terrain grass --out trainrun",
+        "error: --out trainrun already exists and is not empty; pass --force to overwrite it "
+        "(or continue it with --resume trainrun)"),
+    cli("python -m offroad_sim.train --resume nowhere", "error: --resume nowhere: no such folder"),
+    cli("python -m offroad_sim.train --resume notes.txt", "error: --resume notes.txt: is a file, expected a folder"),
+    cli("python -m offroad_sim.train --resume full",
+        "error: cannot resume full: unreadable config.json (FileNotFoundError: [Errno 2] No such file or directory: "
+        "'full/config.json')"),
+    cli("python -m offroad_sim.train --resume trainrun --terrain concrete",
+        "error: --terrain concrete differs from the run's grass (trainrun/config.json); a resumed run keeps it"),
+    cli("python -m offroad_sim.train --resume trainrun --n-envs 3",
+        "error: --n-envs 3 differs from the run's 2 (trainrun/config.json); a resumed run keeps it"),
+    cli("python -m offroad_sim.train --resume trainrun --out full",
+        "error: --out full differs from the resumed run's folder trainrun; a run resumes in place"),
+    cli("python -m offroad_sim.train --resume trainrun",
+        "error: cannot resume from trainrun/checkpoints/latest.zip: not a resumable checkpoint (KeyError); "
+        "it still loads as a model with PPO.load"),
     # ---- offroad_sim.adapt
     cli("python -m offroad_sim.adapt --target moon",
         "error: argument --target: invalid choice: 'moon' (choose from 'concrete', 'grass', 'rock')"),
     cli("python -m offroad_sim.adapt --seeds x", "error: argument --seeds: expected a non-negative integer, got 'x'"),
+    cli("python -m offroad_sim.adapt --seeds 1 1", "error: --seeds repeats a seed: [1, 1]"),
+    cli("python -m offroad_sim.adapt --temperature nan",
+        "error: argument --temperature: expected a finite number > 0, got 'nan'"),
+    cli("python -m offroad_sim.adapt --rerun existing.rrd",
+        "error: --rerun existing.rrd already exists; pass --force to overwrite it"),
+    cli("python -m offroad_sim.adapt --out adaptrun",
+        "error: --out adaptrun already exists and is not empty; pass --force to overwrite it "
+        "(or continue it with --resume adaptrun)"),
+    cli("python -m offroad_sim.adapt --resume notes.txt", "error: --resume notes.txt: is a file, expected a folder"),
+    cli("python -m offroad_sim.adapt --resume adaptrun --target grass",
+        "error: --target grass differs from the run's rock (adaptrun/config.json); a resumed run keeps its settings"),
+    cli("python -m offroad_sim.adapt --resume adaptrun --out full",
+        "error: --out full differs from the resumed run adaptrun; a run resumes in place"),
+    cli("python -m offroad_sim.adapt --resume adaptold",
+        "error: cannot resume adaptold: its config.json has no recorded arguments (an older version's run)"),
     cli("python -m offroad_sim.adapt --sources mixed",
         "error: mixed/transition.pt: transition model takes obs dim 8, action dim 2; the env has obs 18, action 2"),
     # ---- offroad_sim.context fit
@@ -201,6 +241,9 @@ FIXTURES = {
     "corrupt_pt": "policies/grass with transition.pt cut to 3,000 bytes",
     "lander": "copies of policies/lunarlander/td3/T1..T4 under lander/td3/, T2's transition.pt replaced by "
     "policies/grass/transition.pt (18-d off-road)",
+    "trainrun": "a train run folder: config.json (grass, 2 envs) and a checkpoint zip without resume state",
+    "adaptrun": "an adapt run folder: config.json recording --target rock",
+    "adaptold": "an adapt run folder whose config.json (an older version's) records no arguments",
 }
 """Source folders built on demand: when a case's command names one."""
 
@@ -210,6 +253,16 @@ def _copy_source(src: Path, dst: Path) -> None:
     for name in ("model.zip", "transition.pt", "source.json", "model_card.json"):
         if (src / name).is_file():
             shutil.copyfile(src / name, dst / name)
+
+
+def _write_train_run(folder: Path) -> None:
+    from offroad_sim.training_config import TrainConfig
+
+    (folder / "checkpoints").mkdir(parents=True)
+    config = {"config": TrainConfig(terrain="grass", n_envs=2).to_dict()}
+    (folder / "config.json").write_text(json.dumps(config))
+    with zipfile.ZipFile(folder / "checkpoints" / "latest.zip", "w") as archive:
+        archive.writestr("data", "{}")
 
 
 def _truncate(path: Path, size: int) -> None:
@@ -234,6 +287,14 @@ def build_sandbox(root: Path, case: Case) -> None:
     if "corrupt_pt" in words:
         _copy_source(SOURCE, root / "corrupt_pt")
         _truncate(root / "corrupt_pt" / "transition.pt", 3_000)
+    if "trainrun" in words:
+        _write_train_run(root / "trainrun")
+    if "adaptrun" in words:
+        (root / "adaptrun").mkdir()
+        (root / "adaptrun" / "config.json").write_text(json.dumps({"args": {"target": "rock", "seeds": [0]}}))
+    if "adaptold" in words:
+        (root / "adaptold").mkdir()
+        (root / "adaptold" / "config.json").write_text(json.dumps({"config": {"target": "rock"}}))
     if "lander" in words:
         for task in ("T1", "T2", "T3", "T4"):
             _copy_source(LANDER / task, root / "lander" / "td3" / task)
