@@ -26,7 +26,7 @@ from typing import Any
 
 from offroad_sim.adaptation_config import AdaptConfig
 from offroad_sim.constants import POLICIES_DIR
-from offroad_sim.runinfo import FRICTION, check_rerun_target, git_commit, prepare_output_dir, versions, write_json
+from offroad_sim.runinfo import FRICTION, check_rerun_target
 from runkit.atomic import atomic_write
 from runkit.cli import (
     ArgumentParser,
@@ -39,6 +39,8 @@ from runkit.cli import (
 )
 from runkit.errors import UsageError, fail
 from runkit.interrupts import Interrupted, StopSignals
+from runkit.provenance import git_commit, versions
+from runkit.runs import prepare_output_dir, write_json
 from terrains import PRESETS
 
 DEFAULT_SOURCES = (POLICIES_DIR / "concrete", POLICIES_DIR / "grass")

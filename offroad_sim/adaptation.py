@@ -29,8 +29,8 @@ from offroad_sim.context_data import collect_episodes, noisy
 from offroad_sim.driver import ScriptedDriver
 from offroad_sim.env import OffroadNavEnv
 from offroad_sim.episodes import EpisodeResult, deterministic_policy, run_episode, summarise
-from offroad_sim.runinfo import write_json
 from runkit.atomic import atomic_write
+from runkit.runs import write_json
 
 CONTEXT_SEEDS, ADAPT_SEEDS, EVAL_SEEDS = 300_000, 400_000, 500_000
 

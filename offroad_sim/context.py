@@ -19,7 +19,7 @@ import json
 from pathlib import Path
 
 from offroad_sim.constants import POLICIES_DIR
-from offroad_sim.runinfo import FRICTION, write_json
+from offroad_sim.runinfo import FRICTION
 from runkit.cli import (
     ArgumentParser,
     check_input_dir,
@@ -30,6 +30,7 @@ from runkit.cli import (
     positive_int,
 )
 from runkit.errors import UsageError, fail
+from runkit.runs import write_json
 from terrains import PRESETS
 
 DEFAULT_FRICTIONS = (0.2, 0.4, 0.6, 0.8, 1.0, 1.2)

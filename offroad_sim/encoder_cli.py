@@ -36,7 +36,6 @@ from offroad_sim.encoder_data import (
     generator_fingerprint,
     split_seeds,
 )
-from offroad_sim.runinfo import git_commit, versions
 from runkit.cli import (
     ArgumentParser,
     check_input_file,
@@ -49,6 +48,7 @@ from runkit.cli import (
     positive_int,
 )
 from runkit.errors import UsageError, fail
+from runkit.provenance import git_commit, versions
 
 DEFAULT_CACHE = REPO_DIR / "runs" / "swae_data"
 

@@ -17,8 +17,9 @@ from offroad_sim.constants import REPO_DIR
 from offroad_sim.context_data import CONTEXT_HIDDEN, CONTEXT_TARGET_DIMS, source_context_data
 from offroad_sim.env import OffroadNavEnv
 from offroad_sim.episodes import deterministic_policy, run_episode, summarise
-from offroad_sim.runinfo import git_commit, prepare_output_dir, versions, write_json
 from offroad_sim.swae import SHIPPED_WEIGHTS, load_shipped_encoder
+from runkit.provenance import git_commit, versions
+from runkit.runs import prepare_output_dir, write_json
 from terrains import PRESETS
 
 CONTEXT_SEED_OFFSET = 20_000

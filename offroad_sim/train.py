@@ -168,7 +168,7 @@ def main(argv: list[str] | None = None) -> None:
         print(f"run {out} is complete at {finished_steps(out)} steps; give a larger --timesteps to train it longer")
         return
     if not resume:
-        from offroad_sim.runinfo import prepare_output_dir
+        from runkit.runs import prepare_output_dir
 
         prepare_output_dir(out, args.force)
     from offroad_sim.training import train  # heavy imports after the argument checks

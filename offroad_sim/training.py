@@ -34,10 +34,12 @@ from tqdm import tqdm
 from offroad_sim.config import OffroadNavConfig
 from offroad_sim.env import OffroadNavEnv
 from offroad_sim.episodes import deterministic_policy, run_episode, summarise
-from offroad_sim.runinfo import atomic_write, git_commit, versions, write_json
 from offroad_sim.training_config import TrainConfig
 from offroad_sim.training_env import make_vec_env, restore_vec_env, snapshot_vec_env
+from runkit.atomic import atomic_write
 from runkit.interrupts import Interrupted, StopSignals
+from runkit.provenance import git_commit, versions
+from runkit.runs import write_json
 
 EVAL_SEED_OFFSET = 10_000
 """Evaluation episode i during training uses env.reset(seed=EVAL_SEED_OFFSET + i)."""

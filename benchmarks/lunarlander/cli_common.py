@@ -10,8 +10,10 @@ from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any, TypeVar
 
-from offroad_sim.runinfo import UsageError, git_commit, versions, write_json
+from runkit.errors import UsageError
 from runkit.processes import die_with_parent
+from runkit.provenance import git_commit, versions
+from runkit.runs import write_json
 
 T = TypeVar("T")
 R = TypeVar("R")

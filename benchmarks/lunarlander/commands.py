@@ -16,7 +16,6 @@ from typing import Any
 from benchmarks.lunarlander import cli_common, comparison, context, report
 from benchmarks.lunarlander.sources import SourceSettings, refit_transition, train_source
 from benchmarks.lunarlander.tasks import SOURCE_TASKS, TARGET_TASKS
-from offroad_sim.runinfo import prepare_output_dir, write_json
 from runkit.cli import (
     ArgumentParser,
     check_input_dir,
@@ -27,6 +26,7 @@ from runkit.cli import (
     positive_int,
 )
 from runkit.errors import UsageError
+from runkit.runs import prepare_output_dir, write_json
 
 DEFAULT_SOURCES = Path("policies/lunarlander")
 DEFAULT_OUT = Path("runs/lunarlander")

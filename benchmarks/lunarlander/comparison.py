@@ -23,7 +23,8 @@ from benchmarks.lunarlander.context import load_sources
 from benchmarks.lunarlander.sources import continuous, evaluate_returns, return_summary
 from benchmarks.lunarlander.tasks import TARGET_TASKS, Task
 from carol.envs.lunar_lander import make_lunar_lander
-from offroad_sim.runinfo import UsageError, write_json
+from runkit.errors import UsageError
+from runkit.runs import write_json
 
 #: The paper's lighter target network (actor and critic / Q-network hidden layers), Sec. V-B.
 TARGET_NET = (48, 96, 48)

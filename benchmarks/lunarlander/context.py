@@ -11,7 +11,7 @@ from benchmarks.lunarlander.sources import continuous
 from benchmarks.lunarlander.tasks import PAPER_WEIGHTS, SOURCE_TASKS, TARGET_TASKS, Task
 from benchmarks.lunarlander.transitions import collect_airborne
 from carol.envs.lunar_lander import make_lunar_lander
-from offroad_sim.runinfo import UsageError
+from runkit.errors import UsageError
 
 #: Similarity temperature of eq. 4 on mean, normalised errors. Half the library default (0.1): under random
 #: actions the engines' random dispersion dominates the variance of the velocity change, so in the normalised

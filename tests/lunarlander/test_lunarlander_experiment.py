@@ -100,7 +100,7 @@ def test_quick_reproduction_runs_end_to_end_and_refuses_to_retrain_over_sources(
 
 def test_resume_refuses_runs_made_with_other_settings(tmp_path):
     from benchmarks.lunarlander.comparison import AdaptSettings, RunSpec, check_resumable
-    from offroad_sim.runinfo import UsageError
+    from runkit.errors import UsageError
 
     spec = RunSpec("td3", "f", "CARoL", 0)
     check_resumable(spec, AdaptSettings(), tmp_path)  # nothing there yet: fine

@@ -8,8 +8,8 @@ import pytest
 from offroad_sim.env import OffroadNavEnv
 from offroad_sim.evaluate import load_policy
 from offroad_sim.evaluate import main as evaluate_main
-from offroad_sim.runinfo import UsageError
 from offroad_sim.view import main as view_main
+from runkit.errors import UsageError
 
 
 def run_json(capsys, *args: str) -> dict:

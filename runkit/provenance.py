@@ -1,0 +1,41 @@
+"""What every run folder and model card records about where it came from: package versions, git commit."""
+
+from __future__ import annotations
+
+import importlib.metadata
+import subprocess
+import sys
+from pathlib import Path
+
+REPO_DIR = Path(__file__).resolve().parents[1]
+"""The checkout this package lives in (git_commit reads its HEAD)."""
+
+NUMERICS_PACKAGES = ("mujoco", "stable-baselines3", "torch", "gymnasium", "numpy")
+"""The installed packages whose versions change numerical results (recorded with every artifact)."""
+
+
+def versions(packages: tuple[str, ...] = NUMERICS_PACKAGES) -> dict[str, str]:
+    """Installed versions of `packages`, plus Python ('not installed' for a missing one)."""
+    found = {"python": sys.version.split()[0]}
+    for name in packages:
+        try:
+            found[name] = importlib.metadata.version(name)
+        except importlib.metadata.PackageNotFoundError:
+            found[name] = "not installed"
+    return found
+
+
+def git_commit() -> str:
+    """HEAD of the repository (with '-dirty' when tracked files changed), or 'unknown' outside git."""
+    try:
+        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=REPO_DIR, capture_output=True, text=True, check=True)
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no"],
+            cwd=REPO_DIR,
+            capture_output=True,
+            text=True,
+            check=True,
+        )
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+    return head.stdout.strip() + ("-dirty" if dirty.stdout.strip() else "")

@@ -1,0 +1,27 @@
+"""Run folders and the files in them: create an output folder safely, write JSON atomically."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+from typing import Any
+
+from runkit.atomic import atomic_write
+from runkit.cli import check_output_dir
+
+
+def write_json(path: Path, data: Any) -> None:
+    """Atomically write `data` as indented JSON (non-JSON values as their str)."""
+    atomic_write(path, lambda f: f.write((json.dumps(data, indent=2, default=str) + "\n").encode()))
+
+
+def prepare_output_dir(path: Path, force: bool, flag: str = "--out", hint: str = "") -> Path:
+    """Create the output folder `path`, checked first by `runkit.cli.check_output_dir` (a file there, an
+    unwritable location, or an existing non-empty folder without `force` is a UsageError naming `flag`);
+    with `force` an existing folder is emptied."""
+    check_output_dir(path, flag, force, hint)
+    if path.is_dir() and any(path.iterdir()):
+        shutil.rmtree(path)
+    path.mkdir(parents=True, exist_ok=True)
+    return path
