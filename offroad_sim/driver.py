@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 from offroad_sim import constants as C
-from offroad_sim.encoder import CODE_DIM
+from offroad_sim.observation import HEADING_ERROR
 
 
 class ScriptedDriver:
@@ -37,7 +37,7 @@ class ScriptedDriver:
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         """The action (float32, shape (2,)) for one observation."""
-        alpha = float(obs[CODE_DIM]) * math.pi
+        alpha = float(obs[HEADING_ERROR]) * math.pi
         curvature = 2.0 * math.sin(alpha) / self.lookahead
         steer = math.atan(C.WHEELBASE * curvature) / C.MAX_STEER
         action = np.array([steer, self.speed])

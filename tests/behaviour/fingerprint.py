@@ -69,9 +69,9 @@ def stream(preset: str) -> tuple[str, np.ndarray]:
 
 def record_context() -> None:
     """Write CONTEXT: two scripted episodes on rock (reset seeds 300000, 300001)."""
-    from offroad_sim.context_data import collect_episodes
     from offroad_sim.driver import ScriptedDriver
     from offroad_sim.env import OffroadNavEnv
+    from offroad_sim.sources.context_data import collect_episodes
 
     data, _ = collect_episodes(
         OffroadNavEnv(terrain="rock"), ScriptedDriver(noise_std=0.3, seed=0).act, [300_000, 300_001], progress=False

@@ -15,9 +15,9 @@ def tiny_sources(tmp_path_factory):
     from stable_baselines3 import PPO
 
     from carol import Source, fit_transition_model, save_source
-    from offroad_sim.context_data import CONTEXT_TARGET_DIMS, collect_episodes
     from offroad_sim.driver import ScriptedDriver
     from offroad_sim.env import OffroadNavEnv
+    from offroad_sim.sources.context_data import CONTEXT_TARGET_DIMS, collect_episodes
 
     root = tmp_path_factory.mktemp("sources")
     folders = []

@@ -10,7 +10,7 @@ import pytest
 from stable_baselines3 import PPO
 
 from carol import Source, fit_transition_model, save_source
-from offroad_sim.adapt import main
+from offroad_sim.cli.adapt import main
 
 
 def _run(capsys, *args):

@@ -5,9 +5,9 @@ import json
 import numpy as np
 import pytest
 
+from offroad_sim.cli.evaluate import load_policy
+from offroad_sim.cli.evaluate import main as evaluate_main
 from offroad_sim.env import OffroadNavEnv
-from offroad_sim.evaluate import load_policy
-from offroad_sim.evaluate import main as evaluate_main
 from offroad_sim.view import main as view_main
 from runkit.errors import UsageError
 
@@ -100,7 +100,7 @@ def test_recording_into_a_file_or_missing_folder(tmp_path, capsys):
 
 
 def test_help_shows_defaults():
-    from offroad_sim.evaluate import build_parser
+    from offroad_sim.cli.evaluate import build_parser
 
     text = build_parser().format_help()
     assert "(default: 20)" in text and "(default: 0.2)" in text

@@ -8,8 +8,8 @@ from stable_baselines3 import PPO
 
 from carol import load_source
 from offroad_sim.constants import POLICIES_DIR
-from offroad_sim.context_data import CONTEXT_TARGET_DIMS
 from offroad_sim.env import OffroadNavEnv
+from offroad_sim.sources.context_data import CONTEXT_TARGET_DIMS
 
 SHIPPED = ("concrete", "grass")
 
@@ -55,7 +55,7 @@ def test_model_card_is_complete(name):
 @pytest.mark.parametrize("name", SHIPPED)
 def test_source_was_trained_on_the_shipped_terrain_code(name):
     """A retrained encoder that changes the codes makes the shipped sources stale: the card says which."""
-    from offroad_sim.swae import load_shipped_encoder
+    from offroad_sim.terrain_code import load_shipped_encoder
 
     card = json.loads((POLICIES_DIR / name / "model_card.json").read_text())
     assert card["terrain_encoder"]["fingerprint"] == load_shipped_encoder().fingerprint

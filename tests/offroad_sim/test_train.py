@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from stable_baselines3 import PPO
 
-from offroad_sim.train import main
+from offroad_sim.cli.train import main
 
 
 def _cli(*args, cwd=None):
@@ -80,7 +80,7 @@ def test_smoke_run_resume_and_export(tmp_path):
     assert resumed.num_timesteps == 3072  # the step count carried on
     assert len(list(csv.DictReader(open(run / "eval.csv")))) > first_rows  # the log was appended, not reset
 
-    from offroad_sim.export import export_source
+    from offroad_sim.sources.export import export_source
 
     out = export_source(
         run / "final_model.zip",

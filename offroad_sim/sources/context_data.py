@@ -13,9 +13,9 @@ from tqdm import tqdm
 
 from carol import Transitions
 from offroad_sim.driver import ScriptedDriver
-from offroad_sim.encoder import CODE_DIM
+from offroad_sim.observation import HEADING_ERROR, SPEED
 
-CONTEXT_TARGET_DIMS = (CODE_DIM, CODE_DIM + 1)
+CONTEXT_TARGET_DIMS = (HEADING_ERROR, SPEED)
 """What the context models predict: heading error and speed (obs[16], obs[17]), the vehicle's own
 dynamics, which tire-terrain friction shapes. The terrain code (obs[0:16]) is an input but not a target:
 its change says where the car drove on a map, not how the surface responds (the paper's CarRacing models

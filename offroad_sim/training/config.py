@@ -4,7 +4,11 @@ from __future__ import annotations
 
 import dataclasses
 import os
+from pathlib import Path
 from typing import Any
+
+CHECKPOINT = Path("checkpoints") / "latest.zip"
+"""Where a run folder keeps its checkpoint (see offroad_sim.training.resume)."""
 
 
 def default_n_envs() -> int:
@@ -45,7 +49,7 @@ class TrainConfig:
     eval_every: int = 25_000
     """Env steps between evaluations."""
     eval_episodes: int = 20
-    """Episodes per periodic evaluation (reset seeds EVAL_SEED_OFFSET + i)."""
+    """Episodes per periodic evaluation (reset seeds offroad_sim.seeds.TRAIN_EVAL + i)."""
     checkpoint_every: int = 25_000
     """Env steps between checkpoints (taken at the first iteration boundary after each multiple)."""
     ppo: PPOConfig = dataclasses.field(default_factory=PPOConfig)

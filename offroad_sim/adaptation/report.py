@@ -4,36 +4,36 @@ from __future__ import annotations
 
 import csv
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
+from offroad_sim.adaptation.pipeline import SeedResult
 from offroad_sim.episodes import EpisodeResult, summarise
 
 
-def weights_table(source_names: list[str], runs: list[dict[str, Any]]) -> str:
+def weights_table(source_names: list[str], runs: list[SeedResult]) -> str:
     """Markdown: one row per pipeline seed, prediction error and weight per source."""
     head = "| seed | " + " | ".join(f"error {n} | weight {n}" for n in source_names) + " |"
     rule = "|---" * (1 + 2 * len(source_names)) + "|"
     rows = [
-        f"| {r['seed']} | "
-        + " | ".join(f"{e:.4f} | {w:.3f}" for e, w in zip(r["errors"], r["weights"], strict=True))
+        f"| {r.seed} | "
+        + " | ".join(f"{e:.4f} | {w:.3f}" for e, w in zip(r.context.errors, r.context.weights, strict=True))
         + " |"
         for r in runs
     ]
     return "\n".join([head, rule, *rows])
 
 
-def comparison_table(runs: list[dict[str, Any]]) -> str:
+def comparison_table(runs: list[SeedResult]) -> str:
     """Markdown: success with 95% CI (pooled over seeds), roll, pitch (degrees) and time (s) per method."""
     lines = [
         "| method | success | 95% CI | |roll| deg | |pitch| deg | time s (successes) | per-seed success |",
         "|---|---|---|---|---|---|---|",
     ]
-    for name in runs[0]["results"]:
-        pooled: list[EpisodeResult] = [e for r in runs for e in r["results"][name]]
+    for name in runs[0].results:
+        pooled: list[EpisodeResult] = [e for r in runs for e in r.results[name]]
         s = summarise(pooled)
-        per_seed = [summarise(r["results"][name])["success_rate"] for r in runs]
+        per_seed = [summarise(r.results[name])["success_rate"] for r in runs]
         low, high = s["success_ci95"]
         lines.append(
             f"| {name} | {sum(e.success for e in pooled)}/{len(pooled)} ({s['success_rate']:.2f}) | "
@@ -44,19 +44,19 @@ def comparison_table(runs: list[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
-def write_episodes_csv(path: Path, runs: list[dict[str, Any]]) -> None:
+def write_episodes_csv(path: Path, runs: list[SeedResult]) -> None:
     """Every evaluation episode: method, pipeline seed and the EpisodeResult fields."""
     fields = ["method", "pipeline_seed", *EpisodeResult.__dataclass_fields__]
     with open(path, "w", newline="") as handle:
         writer = csv.DictWriter(handle, fieldnames=fields)
         writer.writeheader()
         for run in runs:
-            for name, results in run["results"].items():
+            for name, results in run.results.items():
                 for result in results:
-                    writer.writerow({"method": name, "pipeline_seed": run["seed"], **result.to_dict()})
+                    writer.writerow({"method": name, "pipeline_seed": run.seed, **result.to_dict()})
 
 
-def plot_curves(path: Path, runs: list[dict[str, Any]], title: str) -> None:
+def plot_curves(path: Path, runs: list[SeedResult], title: str) -> None:
     """Success and reward vs adaptation episodes (mean over seeds); sources as dashed lines (SK)."""
     import matplotlib
 
@@ -65,15 +65,15 @@ def plot_curves(path: Path, runs: list[dict[str, Any]], title: str) -> None:
 
     fig, axes = plt.subplots(1, 2, figsize=(11, 4))
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-    for i, name in enumerate(runs[0]["curves"]):
-        episodes = np.array([row["episodes"] for row in runs[0]["curves"][name]])
+    for i, name in enumerate(runs[0].curves):
+        episodes = np.array([row["episodes"] for row in runs[0].curves[name]])
         for ax, key in zip(axes, ("success", "reward"), strict=True):
-            values = np.array([[row[key] for row in r["curves"][name]] for r in runs], dtype=float)
+            values = np.array([[row[key] for row in r.curves[name]] for r in runs], dtype=float)
             ax.plot(episodes, np.nanmean(values, axis=0), label=name, color=colours[i % len(colours)])
-    sk = [n for n in runs[0]["results"] if n.startswith("SK ")]
+    sk = [n for n in runs[0].results if n.startswith("SK ")]
     for j, name in enumerate(sk):
-        pooled = [e for r in runs for e in r["results"][name]]
-        style = {"linestyle": "--", "color": colours[(len(runs[0]["curves"]) + j) % len(colours)], "label": name}
+        pooled = [e for r in runs for e in r.results[name]]
+        style = {"linestyle": "--", "color": colours[(len(runs[0].curves) + j) % len(colours)], "label": name}
         axes[0].axhline(np.mean([e.success for e in pooled]), **style)
         axes[1].axhline(np.mean([e.episode_return for e in pooled]), **style)
     for ax, label in zip(axes, ("success rate (training episodes)", "episode reward"), strict=True):

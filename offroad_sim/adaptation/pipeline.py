@@ -1,13 +1,13 @@
-"""The held-out adaptation pipeline behind `python -m offroad_sim.adapt` (one seed).
+"""The held-out adaptation pipeline behind `python -m offroad_sim.adapt` (one pipeline seed).
 
 Steps, as in the paper's real-world experiment: (1) collect target trajectories with an explorer
 (the scripted driver with noise stands in for manual driving); (2) contextual similarity weights from
-the sources' transition models; (3) adapt a {32, 32} target policy with CARoL (Algorithm 1) and the
-baselines on the same budget; (4) evaluate every method and each source (SK) on the same held-out
-episodes.
+the sources' transition models (offroad_sim.adaptation.context); (3) adapt a {32, 32} target policy with
+CARoL (Algorithm 1) and the baselines on the same budget (offroad_sim.adaptation.methods); (4) evaluate
+every method and each source (SK) on the same held-out episodes.
 
-Reset seeds keep the phases apart: context trials use CONTEXT_SEEDS, adaptation ADAPT_SEEDS, evaluation
-EVAL_SEEDS (offset by 1000 x the pipeline seed); each maps to a held-out geometry through the preset.
+Reset seeds keep the phases apart (offroad_sim.seeds): TARGET_CONTEXT, ADAPTATION and HELD_OUT_EVAL, each
+offset by PIPELINE_STRIDE x the pipeline seed; each maps to a held-out geometry through the preset.
 """
 
 from __future__ import annotations
@@ -15,6 +15,7 @@ from __future__ import annotations
 import json
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -23,16 +24,15 @@ import numpy as np
 from stable_baselines3.common.vec_env import DummyVecEnv
 from tqdm import tqdm
 
-from carol import Source, adapt_policy, prediction_errors, similarity_weights, uniform_weights
-from offroad_sim.adaptation_config import AdaptConfig
-from offroad_sim.context_data import collect_episodes, noisy
-from offroad_sim.driver import ScriptedDriver
+from carol import Source, adapt_policy
+from offroad_sim import seeds
+from offroad_sim.adaptation.config import AdaptConfig
+from offroad_sim.adaptation.context import ContextWeights, explorer_policy, measure_context
+from offroad_sim.adaptation.methods import Method, methods
 from offroad_sim.env import OffroadNavEnv
 from offroad_sim.episodes import EpisodeResult, deterministic_policy, run_episode, summarise
 from runkit.atomic import atomic_write
 from runkit.runs import write_json
-
-CONTEXT_SEEDS, ADAPT_SEEDS, EVAL_SEEDS = 300_000, 400_000, 500_000
 
 
 class OutcomeLog(gym.Wrapper):
@@ -55,44 +55,10 @@ class OutcomeLog(gym.Wrapper):
         return obs, reward, terminated, truncated, info
 
 
-def explorer_policy(cfg: AdaptConfig, sources: list[Source], seed: int) -> Callable[[np.ndarray], np.ndarray]:
-    """The context-trial policy named by `cfg.explorer`."""
-    if cfg.explorer == "scripted":
-        return ScriptedDriver(noise_std=cfg.explorer_noise, seed=seed).act
-    if cfg.explorer == "random":
-        rng = np.random.default_rng(seed)
-        return lambda obs: rng.uniform(-1.0, 1.0, 2)
-    model = sources[0].model
-    return noisy(deterministic_policy(model), cfg.explorer_noise, seed)
-
-
-def context_weights(
-    cfg: AdaptConfig, sources: list[Source], seed: int, progress: bool = True
-) -> tuple[np.ndarray, np.ndarray, int]:
-    """(errors, weights, number of transitions) from `cfg.context_trials` explorer episodes on the target."""
-    env = OffroadNavEnv(terrain=cfg.target, friction=cfg.friction)
-    seeds = [CONTEXT_SEEDS + 1000 * seed + i for i in range(cfg.context_trials)]
-    data, _ = collect_episodes(env, explorer_policy(cfg, sources, seed), seeds, "context trials", progress)
-    errors = prediction_errors([s.transition_model for s in sources], data, reduction=cfg.reduction, space=cfg.space)
-    return errors, similarity_weights(errors, cfg.temperature), len(data)
-
-
-def methods(cfg: AdaptConfig, n_sources: int, weights: np.ndarray) -> dict[str, dict[str, Any]]:
-    """Adaptation methods on one code path: name -> (weights, rl_coef, budget multiplier)."""
-    table = {"CARoL": {"weights": weights, "rl_coef": 0.0, "budget": 1}}
-    if cfg.plus:
-        table["CARoL+"] = {"weights": weights, "rl_coef": 1.0, "budget": 1}
-    table["PD"] = {"weights": uniform_weights(n_sources), "rl_coef": 0.0, "budget": 1}
-    table["LfS"] = {"weights": None, "rl_coef": 1.0, "budget": 1}
-    if cfg.lfs_multiplier > 1:
-        table[f"LfS x{cfg.lfs_multiplier}"] = {"weights": None, "rl_coef": 1.0, "budget": cfg.lfs_multiplier}
-    return table
-
-
 def adapt_one(
     cfg: AdaptConfig,
     sources: list[Source],
-    spec: dict[str, Any],
+    method: Method,
     seed: int,
     progress: bool = True,
     on_iteration: Callable[[dict[str, float]], None] | None = None,
@@ -101,7 +67,7 @@ def adapt_one(
     `on_iteration` receives each curve row as it is made."""
     logged = OutcomeLog(OffroadNavEnv(terrain=cfg.target, friction=cfg.friction))
     venv = DummyVecEnv([lambda: logged])
-    venv.seed(ADAPT_SEEDS + 1000 * seed)
+    venv.seed(seeds.phase_seeds(seeds.ADAPTATION, seed, 1)[0])
     curve: list[dict[str, float]] = []
     done_before = 0
 
@@ -123,12 +89,12 @@ def adapt_one(
 
     model = adapt_policy(
         venv,
-        sources if spec["weights"] is not None else [],
-        spec["weights"] if spec["weights"] is not None else [],
-        iterations=cfg.iterations * spec["budget"],
+        sources if method.uses_sources else [],
+        method.weights if method.uses_sources else [],
+        iterations=cfg.iterations * method.budget,
         episodes_per_iteration=cfg.episodes_per_iteration,
-        rl_coef=spec["rl_coef"],
-        knowledge_coef=1.0 if spec["weights"] is not None else 0.0,
+        rl_coef=method.rl_coef,
+        knowledge_coef=1.0 if method.uses_sources else 0.0,
         divergence=cfg.divergence,
         net_arch=cfg.net_arch,
         learning_rate=cfg.learning_rate,
@@ -147,12 +113,12 @@ def evaluate(
     progress: bool = True,
     recorder=None,
 ) -> list[EpisodeResult]:
-    """`cfg.eval_episodes` held-out episodes, the same for every method (reset seeds EVAL_SEEDS + ...).
+    """`cfg.eval_episodes` held-out episodes, the same for every method (reset seeds seeds.HELD_OUT_EVAL).
     With an offroad_sim.viz.EpisodeRecorder, the first episode is recorded under `desc`."""
     env = OffroadNavEnv(terrain=cfg.target, friction=cfg.friction)
-    seeds = [EVAL_SEEDS + 1000 * seed + i for i in range(cfg.eval_episodes)]
+    reset_seeds = seeds.phase_seeds(seeds.HELD_OUT_EVAL, seed, cfg.eval_episodes)
     results = []
-    for i, s in enumerate(tqdm(seeds, desc=f"eval {desc}", leave=False, disable=not progress)):
+    for i, s in enumerate(tqdm(reset_seeds, desc=f"eval {desc}", leave=False, disable=not progress)):
         if recorder is not None and i == 0:
             from offroad_sim.viz import record_episode
 
@@ -160,6 +126,25 @@ def evaluate(
         else:
             results.append(run_episode(env, act, s))
     return results
+
+
+@dataclass(frozen=True)
+class SeedResult:
+    """Everything one pipeline seed produced (the adapted models are files under the run's models/)."""
+
+    seed: int
+    context: ContextWeights
+    curves: dict[str, list[dict[str, float]]]
+    """Method -> one row per iteration: iteration, episodes, env_steps, success, reward (on-policy)."""
+    results: dict[str, list[EpisodeResult]]
+    """Method or 'SK <source>' -> its held-out evaluation episodes (the same reset seeds for all)."""
+    timings: dict[str, float]
+    """Seconds per step (context_s, adapt_<method>_s, total_s), as first computed."""
+
+    @property
+    def summary(self) -> dict[str, dict[str, Any]]:
+        """Method -> offroad_sim.episodes.summarise of its evaluation."""
+        return {name: summarise(episodes) for name, episodes in self.results.items()}
 
 
 class PartStore:
@@ -202,7 +187,7 @@ def run_pipeline(
     models: Path,
     progress: bool = True,
     recorder=None,
-) -> dict[str, Any]:
+) -> SeedResult:
     """The whole pipeline for one seed: weights, adapted models (saved under `models`), curves, evaluation
     results, timings. Finished units come from `parts` (see PartStore), the others are computed and stored.
     An offroad_sim.viz.EpisodeRecorder, if given, receives the weights, the curves and one evaluation
@@ -218,13 +203,17 @@ def run_pipeline(
         return run
 
     def context() -> dict[str, Any]:
-        errors, weights, n_context = context_weights(cfg, sources, seed, progress)
-        return {"errors": errors.tolist(), "weights": weights.tolist(), "context_transitions": n_context}
+        act = explorer_policy(cfg, sources, seed)
+        found = measure_context(
+            sources, cfg.target, cfg.friction, act, cfg.context_trials, seed,
+            reduction=cfg.reduction, space=cfg.space, temperature=cfg.temperature, progress=progress,
+        )  # fmt: skip
+        return {"errors": found.errors.tolist(), "weights": found.weights.tolist(), "transitions": found.transitions}
 
     ctx, stored = parts.get_or_make(seed, "context", timed(context))
-    weights = np.asarray(ctx["weights"])
+    context_weights = ContextWeights(np.asarray(ctx["errors"]), np.asarray(ctx["weights"]), ctx["transitions"])
     if recorder is not None and not stored:
-        recorder.log_weights([s.name for s in sources], weights)
+        recorder.log_weights([s.name for s in sources], context_weights.weights)
     timings = {"context_s": ctx["time_s"]}
 
     curves, results = {}, {}
@@ -237,9 +226,10 @@ def run_pipeline(
 
         part, _ = parts.get_or_make(seed, name, timed(sk))
         results[name] = [EpisodeResult(**r) for r in part["results"]]
-    for name, spec in methods(cfg, len(sources), weights).items():
+    for method in methods(cfg, len(sources), context_weights.weights):
+        name = method.name
 
-        def adapt(name=name, spec=spec) -> dict[str, Any]:
+        def adapt(name=name, method=method) -> dict[str, Any]:
             log = None
             if recorder is not None:
 
@@ -247,7 +237,7 @@ def run_pipeline(
                     metrics = {f"{name} {k}": v for k, v in row.items() if k in ("success", "reward")}
                     recorder.log_iteration(int(row["iteration"]), metrics)
 
-            model, curve = adapt_one(cfg, sources, spec, seed, progress, log)
+            model, curve = adapt_one(cfg, sources, method, seed, progress, log)
             atomic_write(model_path(models, name, seed), model.save)
             episodes = evaluate(cfg, deterministic_policy(model), seed, name, progress, recorder)
             return {"curve": curve, "results": [r.to_dict() for r in episodes]}
@@ -257,13 +247,4 @@ def run_pipeline(
         results[name] = [EpisodeResult(**r) for r in part["results"]]
         timings[f"adapt_{name}_s"] = part["time_s"]
     timings["total_s"] = sum(timings.values())
-    return {
-        "seed": seed,
-        "errors": ctx["errors"],
-        "weights": ctx["weights"],
-        "context_transitions": ctx["context_transitions"],
-        "curves": curves,
-        "results": results,
-        "summary": {name: summarise(r) for name, r in results.items()},
-        "timings": timings,
-    }
+    return SeedResult(seed, context_weights, curves, results, timings)

@@ -1,6 +1,6 @@
 """Publish a trained PPO model as a CARoL source: policy zip + transition model + model card.
 
-Used by `python -m offroad_sim.train --export policies/<name>` and `python -m offroad_sim.context fit`.
+Used by `python -m offroad_sim.train --export DIR` and `python -m offroad_sim.context fit`.
 """
 
 from __future__ import annotations
@@ -13,19 +13,19 @@ from typing import Any
 from stable_baselines3 import PPO
 
 from carol import Source, fit_transition_model, save_source
+from offroad_sim import seeds
 from offroad_sim.constants import REPO_DIR
-from offroad_sim.context_data import CONTEXT_HIDDEN, CONTEXT_TARGET_DIMS, source_context_data
 from offroad_sim.env import OffroadNavEnv
 from offroad_sim.episodes import deterministic_policy, run_episode, summarise
-from offroad_sim.swae import SHIPPED_WEIGHTS, load_shipped_encoder
+from offroad_sim.sources.context_data import CONTEXT_HIDDEN, CONTEXT_TARGET_DIMS, source_context_data
+from offroad_sim.terrain_code import load_shipped_encoder
+from offroad_sim.terrain_code.weights import SHIPPED_WEIGHTS
 from runkit.provenance import git_commit, versions
 from runkit.runs import prepare_output_dir, write_json
 from terrains import PRESETS
 
-CONTEXT_SEED_OFFSET = 20_000
-"""Context-data episodes use reset seeds CONTEXT_SEED_OFFSET + i (disjoint from training evaluation)."""
 CARD_EVAL_EPISODES = 50
-"""Episodes per terrain in a model card's evaluation (reset seeds 0..49)."""
+"""Episodes per terrain in a model card's evaluation (reset seeds seeds.CARD_EVAL + 0..49)."""
 
 
 def evaluate_on_presets(
@@ -37,10 +37,9 @@ def evaluate_on_presets(
     table = {}
     for name in PRESETS:
         env = OffroadNavEnv(terrain=name, friction=(friction or {}).get(name))
-        results = [
-            run_episode(env, act, seed)
-            for seed in tqdm(range(episodes), desc=f"eval {name}", leave=False, disable=not progress)
-        ]
+        reset_seeds = range(seeds.CARD_EVAL, seeds.CARD_EVAL + episodes)
+        bar = tqdm(reset_seeds, desc=f"eval {name}", leave=False, disable=not progress)
+        results = [run_episode(env, act, seed) for seed in bar]
         table[name] = summarise(results)
     return table
 
@@ -60,7 +59,7 @@ def fit_context(
         env,
         deterministic_policy(model) if model is not None else None,
         episodes,
-        CONTEXT_SEED_OFFSET + seed * 1000,
+        seeds.phase_seeds(seeds.SOURCE_CONTEXT, seed, episodes)[0],
         progress=progress,
     )
     transition, report = fit_transition_model(

@@ -1,0 +1,317 @@
+"""Adapt the shipped sources to a held-out terrain with CARoL and compare against the baselines.
+
+    python -m offroad_sim.adapt --target rock [--sources policies/concrete policies/grass] [--seeds 0 1 2]
+    python -m offroad_sim.adapt --resume runs/adapt-rock
+
+Pipeline per seed (see offroad_sim.adaptation): context trials with the explorer -> similarity weights
+-> CARoL (Algorithm 1), CARoL+ (PPO loss added), PD (equal weights) and LfS (no knowledge), all on the
+same budget (10 iterations x 8 episodes by default) -> evaluation of every method and each source (SK)
+on the same held-out episodes. The run folder receives config.json, weights.json, results.json,
+episodes.csv, summary.md, curves.png and models/<method>-seed<k>.zip.
+
+Each finished unit (a seed's weights, one SK evaluation, one adapted method) is kept at once in
+parts/seed<k>/; Ctrl-C or SIGTERM stops the run, and --resume RUN continues it (with the settings recorded in
+its config.json) to the same final numbers as an uninterrupted run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from offroad_sim.adaptation.config import AdaptConfig
+from offroad_sim.cli.common import FRICTION, check_rerun_target
+from offroad_sim.constants import POLICIES_DIR
+from runkit.atomic import atomic_write
+from runkit.cli import (
+    ArgumentParser,
+    check_input_dir,
+    check_output_dir,
+    nonnegative_float,
+    nonnegative_int,
+    positive_float,
+    positive_int,
+)
+from runkit.errors import UsageError, fail
+from runkit.interrupts import Interrupted, StopSignals
+from runkit.provenance import git_commit, versions
+from runkit.runs import prepare_output_dir, write_json
+from terrains import PRESETS
+
+DEFAULT_SOURCES = (POLICIES_DIR / "concrete", POLICIES_DIR / "grass")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    d = AdaptConfig()
+    p = ArgumentParser(prog="python -m offroad_sim.adapt", description=__doc__)
+    p.add_argument("--target", choices=PRESETS, default=d.target, help="target terrain preset")
+    p.add_argument(
+        "--sources",
+        nargs="+",
+        type=Path,
+        default=list(DEFAULT_SOURCES),
+        help="source folders (model.zip + transition.pt); default the shipped concrete and grass",
+    )
+    p.add_argument(
+        "--friction",
+        type=FRICTION,
+        default=None,
+        help=f"override the target's friction, in {FRICTION.interval} (default: the preset's)",
+    )
+    p.add_argument(
+        "--explorer",
+        choices=("scripted", "random", "policy"),
+        default=d.explorer,
+        help="who drives the context trials: scripted driver + noise (the paper's manual driving), "
+        "uniform random actions, or the first source's policy + noise",
+    )
+    p.add_argument(
+        "--explorer-noise", type=nonnegative_float, default=d.explorer_noise, help="explorer action noise std"
+    )
+    p.add_argument("--context-trials", type=positive_int, default=d.context_trials, help="target episodes for weights")
+    p.add_argument(
+        "--reduction",
+        choices=("mean", "sum"),
+        default=d.reduction,
+        help="eq. 3 over samples: mean (default) or sum (as written in the paper)",
+    )
+    p.add_argument("--space", choices=("normalized", "raw"), default=d.space, help="error space of eq. 3")
+    p.add_argument("--temperature", type=positive_float, default=d.temperature, help="softmax temperature of eq. 4")
+    p.add_argument("--iterations", type=positive_int, default=d.iterations, help="adaptation iterations (paper: 10)")
+    p.add_argument(
+        "--episodes-per-iteration",
+        type=positive_int,
+        default=d.episodes_per_iteration,
+        help="on-policy episodes per iteration (paper: 8)",
+    )
+    p.add_argument(
+        "--divergence",
+        choices=("kl", "softmax"),
+        default=d.divergence,
+        help="D in eq. 5: exact Gaussian KL (default) or the paper's eq. 6 softmax form",
+    )
+    p.add_argument("--no-plus", action="store_true", help="skip CARoL+ (CARoL with the PPO loss added)")
+    p.add_argument("--lfs-multiplier", type=nonnegative_int, default=0, help="also run LfS with N times the budget")
+    p.add_argument("--eval-episodes", type=positive_int, default=d.eval_episodes, help="evaluation episodes per method")
+    p.add_argument("--seeds", type=nonnegative_int, nargs="+", default=[0], help="run the whole pipeline for each seed")
+    p.add_argument("--out", type=Path, default=None, help="run folder (default runs/adapt-<target>)")
+    p.add_argument("--force", action="store_true", help="overwrite an existing run folder")
+    p.add_argument(
+        "--resume",
+        type=Path,
+        default=None,
+        metavar="RUN",
+        help="continue the run in this folder with its recorded settings, keeping its finished parts",
+    )
+    p.add_argument(
+        "--rerun",
+        default=None,
+        metavar="PATH.rrd|spawn",
+        help="record the weights, the adaptation curves and one evaluation episode per method to a "
+        "Rerun .rrd ('spawn' opens a viewer when a display exists); see docs/viz.md",
+    )
+    p.add_argument("--no-progress", action="store_true", help="disable progress bars")
+    return p
+
+
+def given_options(parser: argparse.ArgumentParser, argv: list[str] | None) -> set[str]:
+    """The dests of the options the command line sets explicitly (defaults excluded)."""
+    defaults = {action: action.default for action in parser._actions}
+    try:
+        for action in defaults:
+            action.default = argparse.SUPPRESS
+        return set(vars(parser.parse_args(argv)))
+    finally:
+        for action, default in defaults.items():
+            action.default = default
+
+
+def config_from_args(args: argparse.Namespace) -> AdaptConfig:
+    """Check the sources and --rerun (UsageError on bad input; the numbers are checked by the parser) and build
+    the config."""
+    check_rerun_target(args.rerun, force=args.force)
+    if len(set(args.seeds)) != len(args.seeds):
+        raise UsageError(f"--seeds repeats a seed: {args.seeds}")
+    for source in args.sources:
+        if not (source / "model.zip").is_file():
+            raise UsageError(f"source {source} has no model.zip (train and export one: see README)")
+        if not (source / "transition.pt").is_file():
+            raise UsageError(f"source {source} has no transition.pt (python -m offroad_sim.context fit)")
+    return AdaptConfig(
+        target=args.target,
+        friction=args.friction,
+        explorer=args.explorer,
+        explorer_noise=args.explorer_noise,
+        context_trials=args.context_trials,
+        reduction=args.reduction,
+        space=args.space,
+        temperature=args.temperature,
+        iterations=args.iterations,
+        episodes_per_iteration=args.episodes_per_iteration,
+        divergence=args.divergence,
+        plus=not args.no_plus,
+        lfs_multiplier=args.lfs_multiplier,
+        eval_episodes=args.eval_episodes,
+    )
+
+
+def recorded_run(out: Path) -> dict[str, Any]:
+    """The config.json of run folder `out`; UsageError if it cannot be resumed."""
+    check_input_dir(out, "--resume")
+    try:
+        record = json.loads((out / "config.json").read_text())
+    except (OSError, ValueError) as err:
+        raise UsageError(f"cannot resume {out}: unreadable config.json ({type(err).__name__}: {err})") from None
+    if "args" not in record:
+        raise UsageError(f"cannot resume {out}: its config.json has no recorded arguments (an older version's run)")
+    return record
+
+
+def resumed_args(args: argparse.Namespace, given: set[str]) -> argparse.Namespace:
+    """The recorded command line of the run in `args.resume`; UsageError if a flag in `given` asks for another
+    value (a resumed run keeps its settings)."""
+    record = recorded_run(args.resume)
+    if args.out is not None and args.out.resolve() != args.resume.resolve():
+        raise UsageError(f"--out {args.out} differs from the resumed run {args.resume}; a run resumes in place")
+    recorded = argparse.Namespace(**record["args"])
+    for name in sorted(given - RESUME_FREE):
+        new, old = getattr(args, name), getattr(recorded, name, None)
+        if _jsonable(new) != old:
+            raise UsageError(
+                f"--{name.replace('_', '-')} {_jsonable(new)} differs from the run's {old} "
+                f"({args.resume / 'config.json'}); a resumed run keeps its settings"
+            )
+    recorded.sources = [Path(p) for p in recorded.sources]
+    for name in RESUME_FREE:
+        setattr(recorded, name, getattr(args, name))
+    recorded.out = args.resume
+    return recorded
+
+
+RESUME_FREE = {"resume", "no_progress", "rerun", "out", "force"}
+"""Flags a resume may set: everything else comes from the run's config.json."""
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, Path):
+        return str(value)
+    if isinstance(value, list):
+        return [_jsonable(v) for v in value]
+    return value
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        if args.resume is not None:
+            args = resumed_args(args, given_options(parser, argv))
+            out = args.out
+        else:
+            out = args.out or Path("runs") / f"adapt-{args.target}"
+            hint = f"(or continue it with --resume {out})" if (out / "config.json").is_file() else ""
+            check_output_dir(out, "--out", args.force, hint=hint)
+        cfg = config_from_args(args)
+        from offroad_sim.sources.loading import load_sources  # imports torch: after the argument checks
+
+        sources = load_sources(args.sources)
+    except UsageError as err:
+        fail(str(err))
+    import torch
+
+    from offroad_sim.adaptation.pipeline import PartStore, run_pipeline
+    from offroad_sim.adaptation.report import comparison_table, plot_curves, weights_table, write_episodes_csv
+
+    torch.set_num_threads(1)
+    started = time.perf_counter()
+    names = [s.name for s in sources]
+    if args.resume is None:
+        prepare_output_dir(out, args.force)
+        write_json(
+            out / "config.json",
+            {
+                "command": "python -m offroad_sim.adapt " + " ".join(sys.argv[1:] if argv is None else argv),
+                "args": {k: _jsonable(v) for k, v in vars(args).items() if k not in RESUME_FREE},
+                "config": dataclasses.asdict(cfg),
+                "sources": [str(p) for p in args.sources],
+                "seeds": args.seeds,
+                "versions": versions(),
+                "git_commit": git_commit(),
+            },
+        )
+    parts = PartStore(out / "parts")
+    (out / "models").mkdir(exist_ok=True)
+    recorder = None
+    if args.rerun is not None:
+        from offroad_sim.viz import EpisodeRecorder
+
+        recorder = EpisodeRecorder(args.rerun, name=f"adapt-{cfg.target}")
+    runs = []
+    try:
+        with StopSignals(deferred=False):
+            for seed in args.seeds:
+                run = run_pipeline(cfg, sources, seed, parts, out / "models", not args.no_progress, recorder)
+                weights = ", ".join(f"{n} {w:.3f}" for n, w in zip(names, run.context.weights, strict=True))
+                print(f"seed {seed}: weights {weights}")
+                runs.append(run)
+    except Interrupted as stop:
+        if recorder is not None:
+            recorder.close()  # keep a readable .rrd (footer)
+        done = sum(1 for _ in (out / "parts").rglob("*.json"))
+        print(
+            f"\n{stop}: stopped with {done} finished parts kept in {out / 'parts'}; "
+            f"resume with: python -m offroad_sim.adapt --resume {out}",
+            file=sys.stderr,
+        )
+        raise SystemExit(stop.exit_code) from None
+    except BaseException:
+        if recorder is not None:
+            recorder.close()  # keep a readable .rrd (footer) when the run fails
+        raise
+    wall = time.perf_counter() - started
+
+    write_json(
+        out / "weights.json",
+        [
+            {
+                "seed": r.seed,
+                "sources": names,
+                "errors": r.context.errors.tolist(),
+                "weights": r.context.weights.tolist(),
+                "context_transitions": r.context.transitions,
+            }
+            for r in runs
+        ],
+    )
+    write_episodes_csv(out / "episodes.csv", runs)
+    write_json(
+        out / "results.json",
+        [{"seed": r.seed, "summary": r.summary, "curves": r.curves, "timings": r.timings} for r in runs]
+        + [{"wall_time_s": wall, "compute_time_s": sum(r.timings["total_s"] for r in runs)}],
+    )
+    title = f"CARoL on held-out {cfg.target}: {cfg.iterations} iterations x {cfg.episodes_per_iteration} episodes"
+    plot_curves(out / "curves.png", runs, title)
+    command = json.loads((out / "config.json").read_text())["command"]
+    summary = (
+        f"# {title}\n\nCommand: `{command}`\n\n"
+        f"Seeds: {args.seeds}; {cfg.eval_episodes} evaluation episodes per method and seed; "
+        f"compute time {sum(r.timings['total_s'] for r in runs):.0f} s.\n\n"
+        f"## Similarity weights\n\n{weights_table(names, runs)}\n\n"
+        f"## Held-out evaluation\n\n{comparison_table(runs)}\n"
+    )
+    atomic_write(out / "summary.md", lambda f: f.write(summary.encode()))
+    if recorder is not None:
+        recorder.log_table(summary)
+        recorder.close()
+        print(f"recording: {recorder.path} (open with `rerun {recorder.path}`)")
+    print(summary)
+    print(f"run folder: {out}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,168 @@
+"""Context models of the sources and the similarity weights they give.
+
+    python -m offroad_sim.context fit --source grass [--policy policies/grass] [--force]
+    python -m offroad_sim.context weights [--terrains grass rock] [--frictions 0.2 0.4 ... 1.2] [--json F [--force]]
+
+`fit` (re)fits a source's transition model on data from its own terrain (the trained policy plus noise
+and the noisy scripted driver) and writes transition.pt into the source folder (refusing to replace an
+existing one without --force). `weights` prints the weights table over a sweep of target terrains and
+frictions, like the paper's Tables II and III; each target's context comes from `--trials` scripted
+episodes with noise. Every argument (numbers, paths, the sources' policies and transition models against
+the env's observation and action sizes) is checked before any work starts: bad input prints one line
+`error: ...` and exits with code 2; an existing --json file is kept unless --force.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from offroad_sim.cli.common import FRICTION
+from offroad_sim.constants import POLICIES_DIR
+from runkit.cli import (
+    ArgumentParser,
+    check_input_dir,
+    check_input_file,
+    check_output_file,
+    nonnegative_int,
+    positive_float,
+    positive_int,
+)
+from runkit.errors import UsageError, fail
+from runkit.runs import write_json
+from terrains import PRESETS
+
+DEFAULT_FRICTIONS = (0.2, 0.4, 0.6, 0.8, 1.0, 1.2)
+EXPLORER_NOISE = 0.3
+"""Action-noise std of the scripted driver in the context trials (the adaptation's default explorer)."""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = ArgumentParser(prog="python -m offroad_sim.context", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+    fit = sub.add_parser("fit", help="fit a source's transition model")
+    fit.add_argument("--source", required=True, help=f"source terrain preset ({', '.join(PRESETS)})")
+    fit.add_argument("--policy", type=Path, default=None, help="source folder (default: policies/<source>)")
+    fit.add_argument("--episodes", type=positive_int, default=60, help="context episodes on the source terrain")
+    fit.add_argument("--epochs", type=positive_int, default=60, help="training epochs of the transition model")
+    fit.add_argument("--seed", type=nonnegative_int, default=0, help="seed of data collection and fitting")
+    fit.add_argument("--force", action="store_true", help="replace an existing transition.pt")
+    weights = sub.add_parser("weights", help="print the weights table over target terrains x frictions")
+    weights.add_argument(
+        "--sources",
+        nargs="+",
+        type=Path,
+        default=[POLICIES_DIR / "concrete", POLICIES_DIR / "grass"],
+        help="source folders (model.zip + transition.pt) (default: the shipped concrete and grass)",
+    )
+    weights.add_argument("--terrains", nargs="+", default=["grass", "rock"], help="target terrain presets")
+    weights.add_argument(
+        "--frictions",
+        nargs="+",
+        type=FRICTION,
+        default=list(DEFAULT_FRICTIONS),
+        help=f"target frictions, each in {FRICTION.interval}",
+    )
+    weights.add_argument("--trials", type=positive_int, default=20, help="scripted context episodes per target")
+    weights.add_argument("--temperature", type=positive_float, default=0.1, help="softmax temperature of eq. 4")
+    weights.add_argument("--reduction", choices=("mean", "sum"), default="mean", help="eq. 3 over samples")
+    weights.add_argument("--seed", type=nonnegative_int, default=0, help="seed of the context episodes")
+    weights.add_argument("--json", type=Path, default=None, help="also write the table as JSON here")
+    weights.add_argument("--force", action="store_true", help="overwrite an existing --json file")
+    return parser
+
+
+def check_fit_args(args: argparse.Namespace) -> Path:
+    """The source folder of `fit`, after every check that needs no model (UsageError; creates nothing)."""
+    if args.source not in PRESETS:
+        raise UsageError(f"unknown source {args.source!r}; choose one of: {', '.join(PRESETS)}")
+    folder = check_input_dir(args.policy or POLICIES_DIR / args.source, "--policy")
+    if not (folder / "model.zip").exists():
+        raise UsageError(f"no model.zip in {folder}")
+    check_input_file(folder / "model.zip", "--policy")
+    if (folder / "transition.pt").exists() and not args.force:
+        raise UsageError(f"{folder / 'transition.pt'} exists; pass --force to replace it")
+    check_output_file(folder / "transition.pt", "--policy", force=True)
+    return folder
+
+
+def check_weights_args(args: argparse.Namespace) -> None:
+    """Every check of `weights` that needs no model (UsageError; creates nothing)."""
+    for terrain in args.terrains:
+        if terrain not in PRESETS:
+            raise UsageError(f"unknown terrain {terrain!r}; choose one of: {', '.join(PRESETS)}")
+    for folder in args.sources:
+        check_input_dir(folder, "--sources")
+        for name in ("model.zip", "transition.pt"):
+            if not (folder / name).exists():
+                raise UsageError(f"--sources {folder}: no {name} (a source folder holds model.zip and transition.pt)")
+            check_input_file(folder / name, "--sources")
+    if args.json is not None:
+        check_output_file(args.json, "--json", args.force)
+
+
+def run_fit(args: argparse.Namespace) -> None:
+    folder = check_fit_args(args)
+    from offroad_sim.sources.export import fit_context
+    from offroad_sim.sources.loading import load_sources
+
+    source = load_sources([(folder / "model.zip", None)])[0]  # the old transition.pt is replaced
+    transition, report, n = fit_context(source.model, args.source, None, args.seed, args.episodes, args.epochs)
+    transition.save(folder / "transition.pt")
+    print(
+        json.dumps(
+            {
+                "source": str(folder),
+                "samples": n,
+                "val_mse": report.val_mse,
+                "val_nochange_mse": report.val_nochange_mse,
+            }
+        )
+    )
+
+
+def run_weights(args: argparse.Namespace) -> None:
+    check_weights_args(args)
+    from offroad_sim.adaptation.context import measure_context
+    from offroad_sim.driver import ScriptedDriver
+    from offroad_sim.sources.loading import load_sources
+
+    sources = load_sources(args.sources)
+    names = [s.name for s in sources]
+    rows = []
+    print("| target | friction | " + " | ".join(names) + " |")
+    print("|---|---|" + "---|" * len(names))
+    for terrain in args.terrains:
+        for friction in args.frictions:
+            act = ScriptedDriver(noise_std=EXPLORER_NOISE, seed=args.seed).act
+            found = measure_context(
+                sources, terrain, friction, act, args.trials, args.seed,
+                reduction=args.reduction, temperature=args.temperature, desc=f"{terrain} {friction}",
+            )  # fmt: skip
+            weights = found.weights.tolist()
+            rows.append({"terrain": terrain, "friction": friction, "errors": found.errors.tolist(), "weights": weights})
+            print(f"| {terrain} | {friction:.2f} | " + " | ".join(f"{w:.2f}" for w in weights) + " |")
+    if args.json:
+        write_json(
+            args.json,
+            {
+                "sources": names,
+                "temperature": args.temperature,
+                "reduction": args.reduction,
+                "trials": args.trials,
+                "rows": rows,
+            },
+        )
+
+
+def main(argv: list[str] | None = None) -> None:
+    args = build_parser().parse_args(argv)
+    try:
+        run_fit(args) if args.command == "fit" else run_weights(args)
+    except UsageError as err:
+        fail(str(err))
+
+
+if __name__ == "__main__":
+    main()
