@@ -18,9 +18,9 @@ import time
 import mujoco
 import numpy as np
 
-from offroad_sim.encoder import TerrainEncoder
 from offroad_sim.env import OffroadNavEnv
 from offroad_sim.scene import set_terrain
+from offroad_sim.terrain_code import TerrainEncoder
 from terrains import PRESETS, generate
 
 

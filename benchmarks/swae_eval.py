@@ -3,7 +3,7 @@
     python -m benchmarks.swae_eval [--terrain grass] [--steps 3000] [--repeats 3]
 
 Runs benchmarks.env_throughput.measure (same env, same random actions) alternately with
-`BlockStatsEncoder()` (the pre-SWAE reduction) and with `offroad_sim.swae.load_shipped_encoder()` (the env's
+`BlockStatsEncoder()` (the pre-SWAE reduction) and with `offroad_sim.terrain_code.load_shipped_encoder()` (the env's
 default), `repeats` times each, and reports the median ratio env steps/s over physics-limit steps/s of each
 (alternating keeps machine-load drift fair). Also times the single-patch encode of both encoders (median of
 5000 calls, microseconds).
@@ -18,8 +18,7 @@ import time
 import numpy as np
 
 import benchmarks.env_throughput as throughput
-from offroad_sim.encoder import BlockStatsEncoder
-from offroad_sim.swae import load_shipped_encoder
+from offroad_sim.terrain_code import BlockStatsEncoder, load_shipped_encoder
 from terrains import PRESETS
 
 

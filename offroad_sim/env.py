@@ -12,10 +12,9 @@ import numpy as np
 from offroad_sim import constants as C
 from offroad_sim import rewards
 from offroad_sim.config import OffroadNavConfig
-from offroad_sim.encoder import CODE_DIM, TerrainEncoder
 from offroad_sim.footprint import HeightmapSampler
 from offroad_sim.scene import build_model, set_terrain
-from offroad_sim.swae import load_shipped_encoder
+from offroad_sim.terrain_code import CODE_DIM, TerrainEncoder, load_shipped_encoder
 from offroad_sim.vehicle import Vehicle
 from terrains import HeightmapCache, TerrainPreset, TerrainSpec, generate, get_preset
 

@@ -13,6 +13,9 @@ Poses: positions are uniform on the map shrunk by `margin` metres on every side 
 at most ~2.8 m from the car, so with the default 3 m margin no sample falls off the map), headings uniform in
 [-pi, pi). The pose generator is seeded from (pose_seed, kind, terrain seed), so a dataset is a pure function
 of its arguments.
+
+`get_dataset` builds one split or reads it from the cache folder (`DEFAULT_CACHE`, runs/swae_data/), keyed
+by `generator_fingerprint()`.
 """
 
 from __future__ import annotations
@@ -20,11 +23,15 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
+import os
+import tempfile
 import zlib
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
+from offroad_sim.constants import REPO_DIR
 from offroad_sim.footprint import FOOTPRINT, FootprintLayout, HeightmapSampler
 from terrains import GENERATORS, TRAINING_SEEDS, TerrainSpec, generate
 
@@ -33,6 +40,9 @@ TRAIN_SEED_START = 0
 
 VALIDATION_SEED_START = 500_000
 """First geometry seed of the encoder's held-out split (inside TRAINING_SEEDS, disjoint from training)."""
+
+DEFAULT_CACHE = REPO_DIR / "runs" / "swae_data"
+"""Default folder of the dataset cache (`get_dataset`)."""
 
 KINDS: tuple[str, ...] = tuple(sorted(GENERATORS))
 """Terrain kinds in a dataset, in label order (label i is KINDS[i])."""
@@ -137,3 +147,26 @@ def build_dataset(
         labels[block] = kinds.index(kind)
         seed_of[block] = seed
     return FootprintDataset(patches, labels, seed_of, tuple(kinds))
+
+
+def get_dataset(split: str, n_seeds: int, poses: int, cache: str, progress: bool) -> FootprintDataset:
+    """Build (or read from the cache) the dataset of one split. Pose seed 0 for train, 1 for validation.
+
+    The cache file name includes `generator_fingerprint()` (terrain generator parameters + footprint layout),
+    so entries built with other generator settings are never reused."""
+    pose_seed = 0 if split == "train" else 1
+    seeds = split_seeds(split, n_seeds)
+    name = f"{split}-s{seeds.start}-n{n_seeds}-p{poses}-ps{pose_seed}-g{generator_fingerprint()}.npz"
+    path = Path(cache) / name if cache else None
+    if path is not None and path.is_file():
+        try:
+            return FootprintDataset.load(str(path))
+        except Exception:  # noqa: BLE001 - a broken cache entry is rebuilt
+            pass
+    data = build_dataset(seeds, poses, pose_seed=pose_seed, progress=progress)
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=path.parent, suffix=".npz", delete=False) as tmp:
+            np.savez(tmp, patches=data.patches, labels=data.labels, seeds=data.seeds, kinds=np.array(data.kinds))
+        os.replace(tmp.name, path)
+    return data
