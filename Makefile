@@ -46,11 +46,11 @@ demo: $(STAMP)
 
 ## lunarlander: the paper's LunarLander experiment with the shipped sources (docs/results/lunarlander.md)
 lunarlander: $(STAMP)
-	$(PY) -m benchmarks.lunarlander all
+	$(PY) -m experiments.lunarlander all
 
 ## lunarlander-quick: the same pipeline end to end with tiny budgets (a smoke test, a few minutes)
 lunarlander-quick: $(STAMP)
-	$(PY) -m benchmarks.lunarlander all --quick --out runs/lunarlander-quick --force
+	$(PY) -m experiments.lunarlander all --quick --out runs/lunarlander-quick --force
 
 lint: $(STAMP)
 	$(PY) -m ruff check .

@@ -1,14 +1,17 @@
 """Import boundaries (docs/architecture.md): runkit is the bottom layer (stdlib only, imports nothing of the
-project); terrains imports neither offroad_sim nor carol; carol is env-agnostic (never imports offroad_sim or
-terrains); and no package imports another package's private modules or names."""
+project); terrains imports neither offroad_sim nor carol; carol is env-agnostic (never imports offroad_sim,
+terrains, experiments or benchmarks); an experiment (experiments/) builds on carol and runkit only (never
+offroad_sim, terrains or benchmarks); and no package imports another package's private modules or names."""
 
 import ast
 import pathlib
 import subprocess
 import sys
 
+import pytest
+
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-PROJECT = ("runkit", "terrains", "carol", "offroad_sim", "benchmarks")
+PROJECT = ("runkit", "terrains", "carol", "offroad_sim", "benchmarks", "experiments")
 
 
 def imports(package: str):
@@ -26,13 +29,20 @@ def top(module: str) -> str:
     return module.split(".")[0]
 
 
-def test_carol_source_never_imports_offroad_sim_or_terrains():
-    offenders = [f"{p.name}: {m}" for p, m, _ in imports("carol") if top(m) in ("offroad_sim", "terrains")]
+def test_carol_source_never_imports_offroad_sim_terrains_or_experiments():
+    banned = ("offroad_sim", "terrains", "experiments", "benchmarks")
+    offenders = [f"{p.name}: {m}" for p, m, _ in imports("carol") if top(m) in banned]
+    assert not offenders, offenders
+
+
+def test_experiments_source_never_imports_offroad_sim_or_terrains():
+    banned = ("offroad_sim", "terrains", "benchmarks")
+    offenders = [f"{p.relative_to(ROOT)}: {m}" for p, m, _ in imports("experiments") if top(m) in banned]
     assert not offenders, offenders
 
 
 def test_terrains_source_never_imports_offroad_sim_or_carol():
-    banned = ("offroad_sim", "carol", "benchmarks")
+    banned = ("offroad_sim", "carol", "benchmarks", "experiments")
     offenders = [f"{p.name}: {m}" for p, m, _ in imports("terrains") if top(m) in banned]
     assert not offenders, offenders
 
@@ -58,8 +68,19 @@ def test_no_private_imports_across_packages():
 
 def test_importing_carol_loads_neither_package():
     code = (
-        "import sys, carol; bad = [m for m in sys.modules if m.split('.')[0] in ('offroad_sim', 'terrains')]; "
-        "assert not bad, bad"
+        "import sys, carol; bad = [m for m in sys.modules if m.split('.')[0] in "
+        "('offroad_sim', 'terrains', 'experiments')]; assert not bad, bad"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT)
+
+
+def test_importing_the_experiments_loads_neither_offroad_sim_nor_terrains():
+    pytest.importorskip("Box2D", reason="the LunarLander env needs the box2d extra")
+    modules = sorted(f"experiments.{'.'.join(p.relative_to(ROOT / 'experiments').with_suffix('').parts)}"
+                     for p in (ROOT / "experiments").rglob("*.py") if p.name != "__init__.py")
+    code = (
+        f"import sys, importlib; [importlib.import_module(m) for m in {modules!r}]; "
+        "bad = [m for m in sys.modules if m.split('.')[0] in ('offroad_sim', 'terrains')]; assert not bad, bad"
     )
     subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT)
 

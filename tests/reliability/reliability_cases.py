@@ -61,7 +61,7 @@ V = "python -m offroad_sim.view --policy scripted --terrain rock"
 X = "python -m terrains.export --terrain rock"
 CW = "python -m offroad_sim.context weights"
 ENC = "python -m offroad_sim.encoder"
-LL = "python -m benchmarks.lunarlander"
+LL = "python -m experiments.lunarlander"
 MAKE = 'gymnasium.make("offroad_sim/OffroadNav-v0"'
 
 CASES: list[Case] = [
@@ -197,7 +197,7 @@ CASES: list[Case] = [
     cli(f"{X} existing.glb", "error: OUT existing.glb already exists; pass --force to overwrite it"),
     cli(f"{X} ro/x.glb", "error: OUT ro/x.glb: cannot create it, folder ro is not writable"),
     cli(f"{X} notes.txt/x.glb", "error: OUT notes.txt/x.glb: notes.txt is a file, not a folder"),
-    # ---- benchmarks.lunarlander
+    # ---- experiments.lunarlander
     cli(f"{LL} weights --temperature inf", "error: argument --temperature: expected a finite number > 0, got 'inf'"),
     cli(f"{LL} compare --seeds x", "error: argument --seeds: expected a non-negative integer, got 'x'"),
     cli(f"{LL} weights --sources lander --json existing.json",

@@ -23,7 +23,7 @@ CARD_FILE = "model_card.json"
 
 def command_line() -> str:
     """The command that is running, as a user would type it."""
-    return "python -m benchmarks.lunarlander " + " ".join(shlex.quote(a) for a in sys.argv[1:])
+    return "python -m experiments.lunarlander " + " ".join(shlex.quote(a) for a in sys.argv[1:])
 
 
 def provenance() -> dict[str, Any]:

@@ -1,4 +1,4 @@
-"""python -m benchmarks.lunarlander {sources,weights,compare,report,all}: the paper's LunarLander experiment."""
+"""python -m experiments.lunarlander {sources,weights,compare,report,all}: the paper's LunarLander experiment."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import signal
 import sys
 from collections.abc import Sequence
 
-from benchmarks.lunarlander import commands
+from experiments.lunarlander import commands
 from runkit.errors import UsageError, fail
 
 

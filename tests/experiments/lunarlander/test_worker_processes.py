@@ -6,9 +6,9 @@ import sys
 import time
 from pathlib import Path
 
-from offroad_sim.constants import REPO_DIR
+REPO_DIR = Path(__file__).resolve().parents[3]
 
-PARENT = "import time; from benchmarks.lunarlander.cli_common import run_jobs; run_jobs(time.sleep, [60, 60], jobs=2)"
+PARENT = "import time; from experiments.lunarlander.cli_common import run_jobs; run_jobs(time.sleep, [60, 60], jobs=2)"
 
 
 def _children(pid: int) -> list[int]:

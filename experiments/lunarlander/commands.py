@@ -1,4 +1,4 @@
-"""Argument parsing and the subcommands of ``python -m benchmarks.lunarlander``.
+"""Argument parsing and the subcommands of ``python -m experiments.lunarlander``.
 
 Every argument is checked before any work starts (numbers at parse time; folders and files, and the
 sources' policies and transition models against the lander's observation and action sizes, before any
@@ -13,9 +13,9 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from benchmarks.lunarlander import cli_common, comparison, context, report
-from benchmarks.lunarlander.sources import SourceSettings, refit_transition, train_source
-from benchmarks.lunarlander.tasks import SOURCE_TASKS, TARGET_TASKS
+from experiments.lunarlander import cli_common, comparison, context, report
+from experiments.lunarlander.sources import SourceSettings, refit_transition, train_source
+from experiments.lunarlander.tasks import SOURCE_TASKS, TARGET_TASKS
 from runkit.cli import (
     ArgumentParser,
     check_input_dir,
@@ -45,8 +45,8 @@ def load_checked_sources(root: Path, algorithm: str) -> list:
     """The sources T1..T4 of ``algorithm`` under ``root``, their policies and transition models checked
     against the lander's spaces (UsageError naming the file on a missing, unreadable or mismatched one)."""
     import carol
-    from benchmarks.lunarlander.sources import continuous
-    from carol.envs.lunar_lander import make_lunar_lander
+    from experiments.lunarlander.env import make_lunar_lander
+    from experiments.lunarlander.sources import continuous
 
     try:
         sources = context.load_sources(root, algorithm)
@@ -236,7 +236,7 @@ def _add_common(p: argparse.ArgumentParser, *, out: bool = True) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     parser = ArgumentParser(
-        prog="python -m benchmarks.lunarlander",
+        prog="python -m experiments.lunarlander",
         description="The paper's LunarLander experiment (gravity x constant wind): train sources, compute the "
         "context weights (Table III) and compare CARoL, CARoL+, PD, LfS and SK. See docs/results/lunarlander.md.",
     )

@@ -19,10 +19,10 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.noise import NormalActionNoise
 
 import carol
-from benchmarks.lunarlander.context import load_sources
-from benchmarks.lunarlander.sources import continuous, evaluate_returns, return_summary
-from benchmarks.lunarlander.tasks import TARGET_TASKS, Task
-from carol.envs.lunar_lander import make_lunar_lander
+from experiments.lunarlander.context import load_sources
+from experiments.lunarlander.env import make_lunar_lander
+from experiments.lunarlander.sources import continuous, evaluate_returns, return_summary
+from experiments.lunarlander.tasks import TARGET_TASKS, Task
 from runkit.errors import UsageError
 from runkit.runs import write_json
 

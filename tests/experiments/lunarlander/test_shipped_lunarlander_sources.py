@@ -3,9 +3,11 @@ same-machine determinism, and the paper's sanity-check weights (each source task
 source with weight >= 0.9).
 
 Whole episodes are chaotic, so their returns are only compared on one machine (the same episode twice); across
-machines the test compares network outputs on fixed observations (tests/lunarlander/lunarlander_reference.py)."""
+machines the test compares network outputs on fixed observations
+(tests/experiments/lunarlander/lunarlander_reference.py)."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -14,17 +16,16 @@ pytest.importorskip("Box2D", reason="needs the box2d extra")
 
 from lunarlander_reference import DATA, model_files, outputs, sha256  # noqa: E402
 
-from benchmarks.lunarlander.context import load_sources, weights_table  # noqa: E402
-from benchmarks.lunarlander.sources import evaluate_returns  # noqa: E402
-from benchmarks.lunarlander.tasks import SOURCE_TASKS  # noqa: E402
-from offroad_sim.constants import POLICIES_DIR  # noqa: E402
+from experiments.lunarlander.context import load_sources, weights_table  # noqa: E402
+from experiments.lunarlander.sources import evaluate_returns  # noqa: E402
+from experiments.lunarlander.tasks import SOURCE_TASKS  # noqa: E402
 
-ROOT = POLICIES_DIR / "lunarlander"
+ROOT = Path(__file__).resolve().parents[3] / "policies" / "lunarlander"
 ALGORITHMS = ("td3", "dqn")
 #: Tolerance on every recorded output (actions in [-1, 1], Q-values, predicted states): absolute, and relative
 #: for large Q-values. Different CPUs move these float32 outputs by about 1e-6.
 TOL = 1e-4
-REGENERATE = "regenerate with `python tests/lunarlander/lunarlander_reference.py` after re-exporting sources"
+REGENERATE = "regenerate with `python tests/experiments/lunarlander/lunarlander_reference.py` after new sources"
 
 
 @pytest.fixture(scope="module")

@@ -1,22 +1,24 @@
-"""benchmarks.lunarlander: task grid, report arithmetic, CLI errors and the --quick end-to-end run."""
+"""experiments.lunarlander: task grid, report arithmetic, CLI errors and the --quick end-to-end run."""
 
 import dataclasses
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 pytest.importorskip("Box2D", reason="needs the box2d extra")
 
-from benchmarks.lunarlander import report  # noqa: E402
-from benchmarks.lunarlander.tasks import PAPER_WEIGHTS, SOURCE_TASKS, TARGET_TASKS, in_source_hull  # noqa: E402
-from offroad_sim.constants import REPO_DIR  # noqa: E402
+from experiments.lunarlander import report  # noqa: E402
+from experiments.lunarlander.tasks import PAPER_WEIGHTS, SOURCE_TASKS, TARGET_TASKS, in_source_hull  # noqa: E402
+
+REPO_DIR = Path(__file__).resolve().parents[3]
 
 
 def cli(*args: str, cwd=REPO_DIR) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "benchmarks.lunarlander", *args], cwd=cwd,
+    return subprocess.run([sys.executable, "-m", "experiments.lunarlander", *args], cwd=cwd,
                           capture_output=True, text=True, timeout=600)
 
 
@@ -99,7 +101,7 @@ def test_quick_reproduction_runs_end_to_end_and_refuses_to_retrain_over_sources(
 
 
 def test_resume_refuses_runs_made_with_other_settings(tmp_path):
-    from benchmarks.lunarlander.comparison import AdaptSettings, RunSpec, check_resumable
+    from experiments.lunarlander.comparison import AdaptSettings, RunSpec, check_resumable
     from runkit.errors import UsageError
 
     spec = RunSpec("td3", "f", "CARoL", 0)
@@ -112,8 +114,8 @@ def test_resume_refuses_runs_made_with_other_settings(tmp_path):
 
 
 def test_context_keeps_only_free_flight_and_is_deterministic():
-    from benchmarks.lunarlander.transitions import collect_airborne
-    from carol.envs.lunar_lander import make_lunar_lander
+    from experiments.lunarlander.env import make_lunar_lander
+    from experiments.lunarlander.transitions import collect_airborne
 
     data = collect_airborne(make_lunar_lander(-10.0, 5.0, continuous=False), 400, seed=1)
     assert 0 < len(data) < 400  # random actions crash the lander within 400 steps: those steps are dropped

@@ -7,10 +7,10 @@ from pathlib import Path
 import numpy as np
 
 import carol
-from benchmarks.lunarlander.sources import continuous
-from benchmarks.lunarlander.tasks import PAPER_WEIGHTS, SOURCE_TASKS, TARGET_TASKS, Task
-from benchmarks.lunarlander.transitions import collect_airborne
-from carol.envs.lunar_lander import make_lunar_lander
+from experiments.lunarlander.env import make_lunar_lander
+from experiments.lunarlander.sources import continuous
+from experiments.lunarlander.tasks import PAPER_WEIGHTS, SOURCE_TASKS, TARGET_TASKS, Task
+from experiments.lunarlander.transitions import collect_airborne
 from runkit.errors import UsageError
 
 #: Similarity temperature of eq. 4 on mean, normalised errors. Half the library default (0.1): under random
@@ -30,7 +30,7 @@ def load_sources(root: Path, algorithm: str) -> list[carol.Source]:
         if not (folder / "source.json").is_file():
             raise UsageError(
                 f"no {algorithm} source {name} in {folder}; train it with "
-                f"`python -m benchmarks.lunarlander sources --algorithm {algorithm}`"
+                f"`python -m experiments.lunarlander sources --algorithm {algorithm}`"
             )
         sources.append(carol.load_source(folder))
     return sources

@@ -10,7 +10,7 @@ sha256 of each model file.
 
 Regenerate it after re-exporting the sources (it is small; commit it with the new sources):
 
-    .venv/bin/python tests/lunarlander/lunarlander_reference.py
+    .venv/bin/python tests/experiments/lunarlander/lunarlander_reference.py
 """
 
 from __future__ import annotations
@@ -65,9 +65,9 @@ def outputs(sources, algorithm: str, obs: np.ndarray, actions: np.ndarray) -> di
 
 
 def _observations(sources, algorithm: str, seed: int) -> np.ndarray:
-    from benchmarks.lunarlander.sources import SOURCE_EPISODE_STEPS, continuous
-    from benchmarks.lunarlander.tasks import SOURCE_TASKS
-    from carol.envs.lunar_lander import make_lunar_lander
+    from experiments.lunarlander.env import make_lunar_lander
+    from experiments.lunarlander.sources import SOURCE_EPISODE_STEPS, continuous
+    from experiments.lunarlander.tasks import SOURCE_TASKS
 
     rng = np.random.default_rng(seed)
     collected = []
@@ -92,7 +92,7 @@ def _observations(sources, algorithm: str, seed: int) -> np.ndarray:
 
 
 def regenerate(root: Path, out: Path = DATA, seed: int = 20_000) -> None:
-    from benchmarks.lunarlander.context import load_sources
+    from experiments.lunarlander.context import load_sources
 
     torch.set_num_threads(1)
     arrays: dict[str, np.ndarray] = {}
@@ -120,7 +120,6 @@ def regenerate(root: Path, out: Path = DATA, seed: int = 20_000) -> None:
 
 
 if __name__ == "__main__":
-    sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
-    from offroad_sim.constants import POLICIES_DIR
-
-    regenerate(POLICIES_DIR / "lunarlander")
+    repo = Path(__file__).resolve().parents[3]
+    sys.path.insert(0, str(repo))
+    regenerate(repo / "policies" / "lunarlander")

@@ -8,8 +8,8 @@ from typing import Any
 
 import numpy as np
 
-from benchmarks.lunarlander.comparison import METHODS
-from benchmarks.lunarlander.tasks import TARGET_TASKS, in_source_hull
+from experiments.lunarlander.comparison import METHODS
+from experiments.lunarlander.tasks import TARGET_TASKS, in_source_hull
 
 COLORS = {"CARoL": "tab:red", "CARoL+": "tab:purple", "PD": "tab:green", "LfS": "tab:blue"}
 

@@ -20,7 +20,7 @@ try:
     from gymnasium.envs.box2d.lunar_lander import LunarLander
 except (DependencyNotInstalled, ImportError) as exc:  # Box2D missing
     raise ImportError(
-        'carol.envs.lunar_lander needs Box2D: pip install "gymnasium[box2d]" (or the box2d extra)'
+        'experiments.lunarlander.env needs Box2D: pip install "gymnasium[box2d]" (or the box2d extra)'
     ) from exc
 
 __all__ = ["GRAVITY_RANGE", "WIND_RANGE", "ConstantWindLunarLander", "make_lunar_lander"]

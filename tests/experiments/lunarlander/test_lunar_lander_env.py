@@ -7,7 +7,7 @@ pytest.importorskip("Box2D", reason="needs the box2d extra")
 
 import gymnasium as gym  # noqa: E402
 
-from carol.envs.lunar_lander import ConstantWindLunarLander, make_lunar_lander  # noqa: E402
+from experiments.lunarlander.env import ConstantWindLunarLander, make_lunar_lander  # noqa: E402
 
 
 def rollout(env: gym.Env, actions: list, seed: int = 3) -> np.ndarray:

@@ -19,9 +19,9 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.noise import NormalActionNoise
 
 import carol
-from benchmarks.lunarlander.tasks import Task
-from benchmarks.lunarlander.transitions import TRANSITION_TARGET_DIMS, collect_airborne
-from carol.envs.lunar_lander import make_lunar_lander
+from experiments.lunarlander.env import make_lunar_lander
+from experiments.lunarlander.tasks import Task
+from experiments.lunarlander.transitions import TRANSITION_TARGET_DIMS, collect_airborne
 
 Algorithm = Literal["td3", "dqn"]
 

@@ -1,1 +1,0 @@
-"""Small contextual Gymnasium environments for testing CARoL (optional extras: see each module)."""
