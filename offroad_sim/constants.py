@@ -30,3 +30,6 @@ TRACK = 0.26
 """Left-to-right wheel distance (metres); must match vehicle.xml."""
 MAX_STEER = 0.5
 """Largest steering angle of the virtual centre wheel (radians)."""
+
+RERUN_SPAWN = "spawn"
+"""The --rerun value that opens a Rerun viewer instead of writing a .rrd file."""

@@ -35,14 +35,13 @@ import numpy as np
 
 from offroad_sim import constants as C
 from offroad_sim.episodes import EpisodeResult, Policy, run_episode
-from offroad_sim.runinfo import RERUN_SPAWN
 from terrains.mesh import terrain_mesh
 
 if TYPE_CHECKING:
     from offroad_sim.env import OffroadNavEnv
 
 APPLICATION_ID = "offroad_sim"
-SPAWN = RERUN_SPAWN
+SPAWN = C.RERUN_SPAWN
 """The `--rerun` value that opens a viewer instead of naming a file."""
 DEFAULT_RECORDING_DIR = Path("runs") / "rerun"
 """Where `--rerun spawn` saves its recording when no display exists."""

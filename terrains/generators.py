@@ -10,12 +10,25 @@ from __future__ import annotations
 import zlib
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 
-if TYPE_CHECKING:
-    from terrains.spec import TerrainSpec
+
+class GridSpec(Protocol):
+    """What a generator reads of a terrain description (terrains.spec.TerrainSpec is one): metres, a seed."""
+
+    kind: str
+    size_x: float
+    size_y: float
+    cell_size: float
+    height_scale: float
+    seed: int
+
+    @property
+    def shape(self) -> tuple[int, int]: ...
+
+    def resolved_params(self) -> dict[str, float]: ...
 
 Heightmap = np.ndarray
 """float32 array (ny, nx) of elevations in metres."""
@@ -32,7 +45,7 @@ class Generator:
         ordered: (low, high) parameter pairs that need low <= high.
     """
 
-    fn: Callable[[TerrainSpec, dict[str, float], np.random.Generator], np.ndarray]
+    fn: Callable[[GridSpec, dict[str, float], np.random.Generator], np.ndarray]
     defaults: dict[str, float]
     positive: tuple[str, ...] = ()
     non_negative: tuple[str, ...] = ()
@@ -52,11 +65,11 @@ class Generator:
         return None
 
 
-def _rng(spec: TerrainSpec) -> np.random.Generator:
+def _rng(spec: GridSpec) -> np.random.Generator:
     return np.random.default_rng([spec.seed, zlib.crc32(spec.kind.encode())])
 
 
-def _grid(spec: TerrainSpec) -> tuple[np.ndarray, np.ndarray]:
+def _grid(spec: GridSpec) -> tuple[np.ndarray, np.ndarray]:
     """World x (columns) and y (rows) coordinates of every sample, in metres."""
     ny, nx = spec.shape
     x = np.linspace(-spec.size_x / 2, spec.size_x / 2, nx)
@@ -65,7 +78,7 @@ def _grid(spec: TerrainSpec) -> tuple[np.ndarray, np.ndarray]:
 
 
 def undulation(
-    spec: TerrainSpec,
+    spec: GridSpec,
     rng: np.random.Generator,
     std: float,
     wavelength_min: float,
@@ -91,7 +104,7 @@ def undulation(
     return h * (std / np.sqrt(np.sum(weight**2) / 2))
 
 
-def smooth_noise(spec: TerrainSpec, rng: np.random.Generator, std: float, correlation: float) -> np.ndarray:
+def smooth_noise(spec: GridSpec, rng: np.random.Generator, std: float, correlation: float) -> np.ndarray:
     """Gaussian random field: white noise low-passed with a Gaussian of width `correlation` (metres),
     rescaled to standard deviation `std` (metres)."""
     ny, nx = spec.shape
@@ -104,7 +117,7 @@ def smooth_noise(spec: TerrainSpec, rng: np.random.Generator, std: float, correl
 
 
 def stamp_rocks(
-    spec: TerrainSpec,
+    spec: GridSpec,
     rng: np.random.Generator,
     h: np.ndarray,
     count: int,
@@ -139,7 +152,7 @@ def stamp_rocks(
 
 
 def stamp_slabs(
-    spec: TerrainSpec, rng: np.random.Generator, h: np.ndarray, count: int, height: tuple[float, float], ramp: float
+    spec: GridSpec, rng: np.random.Generator, h: np.ndarray, count: int, height: tuple[float, float], ramp: float
 ) -> None:
     """Add `count` rotated rectangular slabs (2-5 m by 1-3 m, `height` metres tall) with linear ramps of
     horizontal length `ramp` metres on every edge, the concrete kind's ramps and platforms."""
@@ -156,7 +169,7 @@ def stamp_slabs(
         h += top * inside
 
 
-def _finish(spec: TerrainSpec, h: np.ndarray) -> np.ndarray:
+def _finish(spec: GridSpec, h: np.ndarray) -> np.ndarray:
     """Shift the minimum to 0 and clip to the representable range [0, height_scale].
 
     Raises ValueError if the map holds a NaN or infinity (never for a validated spec: a safety net so that
@@ -167,7 +180,7 @@ def _finish(spec: TerrainSpec, h: np.ndarray) -> np.ndarray:
     return np.minimum(h, spec.height_scale).astype(np.float32)
 
 
-def rock(spec: TerrainSpec, p: dict[str, float], rng: np.random.Generator) -> np.ndarray:
+def rock(spec: GridSpec, p: dict[str, float], rng: np.random.Generator) -> np.ndarray:
     """Rock-and-boulder field on an uneven base (the stand-in for the paper's real-world testbed).
 
     Parameters (metres unless noted): base_std, base_wavelength_min/max (rolling base), rough_std and
@@ -197,7 +210,7 @@ def rock(spec: TerrainSpec, p: dict[str, float], rng: np.random.Generator) -> np
     return _finish(spec, h)
 
 
-def grass(spec: TerrainSpec, p: dict[str, float], rng: np.random.Generator) -> np.ndarray:
+def grass(spec: GridSpec, p: dict[str, float], rng: np.random.Generator) -> np.ndarray:
     """Undulating topography with gentle small-scale bumps.
 
     Parameters (metres): hill_std, hill_wavelength_min/max (rolling hills), bump_std, bump_correlation.
@@ -207,7 +220,7 @@ def grass(spec: TerrainSpec, p: dict[str, float], rng: np.random.Generator) -> n
     return _finish(spec, h)
 
 
-def concrete(spec: TerrainSpec, p: dict[str, float], rng: np.random.Generator) -> np.ndarray:
+def concrete(spec: GridSpec, p: dict[str, float], rng: np.random.Generator) -> np.ndarray:
     """Undulating topography with smooth surfaces and a few ramps and slabs.
 
     Parameters: hill_std, hill_wavelength_min/max (metres), slabs_per_100m2 (dimensionless density),
@@ -289,6 +302,6 @@ GENERATORS: dict[str, Generator] = {
 """Registered terrain kinds. Add a kind by writing a generator and registering it here."""
 
 
-def generate(spec: TerrainSpec) -> Heightmap:
+def generate(spec: GridSpec) -> Heightmap:
     """The heightmap of `spec` (float32, metres, shape `spec.shape`, values in [0, spec.height_scale])."""
     return GENERATORS[spec.kind].fn(spec, spec.resolved_params(), _rng(spec))

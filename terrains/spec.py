@@ -11,6 +11,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
+from terrains.generators import GENERATORS
+
 MIN_CELLS_PER_SIDE = 16
 """Smallest accepted heightmap side (cells); below this a map cannot hold any feature."""
 
@@ -88,8 +90,6 @@ class TerrainSpec:
         self._validate()
 
     def _validate(self) -> None:
-        from terrains.generators import GENERATORS  # local import: generators imports this module
-
         if not isinstance(self.kind, str) or self.kind not in GENERATORS:
             raise TerrainSpecError(f"unknown terrain kind {self.kind!r}; choose one of {sorted(GENERATORS)}")
         for name in ("size_x", "size_y", "cell_size", "height_scale", "friction"):
@@ -131,8 +131,6 @@ class TerrainSpec:
 
     def resolved_params(self) -> dict[str, float]:
         """The generator's defaults overridden by `params`."""
-        from terrains.generators import GENERATORS
-
         return {**GENERATORS[self.kind].defaults, **dict(self.params)}
 
     def replace(self, **changes: Any) -> TerrainSpec:

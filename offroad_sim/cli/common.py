@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from offroad_sim.constants import RERUN_SPAWN
 from runkit.cli import check_output_file, float_range
 from runkit.errors import UsageError
 from terrains.spec import MAX_FRICTION, MIN_FRICTION
@@ -17,8 +18,6 @@ __all__ = ["FRICTION", "RERUN_SPAWN", "check_rerun_target"]
 FRICTION = float_range(MIN_FRICTION, MAX_FRICTION)
 """argparse `type=` of every --friction flag: the range TerrainSpec accepts (terrains.spec is the one source)."""
 
-RERUN_SPAWN = "spawn"
-"""The --rerun value that opens a viewer instead of writing a .rrd file."""
 
 
 def check_rerun_target(target: str | None, force: bool | None = None) -> None:

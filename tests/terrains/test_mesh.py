@@ -63,7 +63,7 @@ def test_export_writes_a_loadable_mesh(tmp_path, ext, capsys):
     "args, message",
     [
         (["--terrain", "mud", "a.glb"], "choose one of: concrete, grass, rock"),
-        (["--terrain", "rock", "a.stl"], "unknown extension"),
+        (["--terrain", "rock", "a.stl"], "expected a file name ending in one of .glb, .obj, .ply"),
         (["--terrain", "rock", "--stride", "0", "a.ply"], "--stride"),
         (["--terrain", "rock", "--seed", "-1", "a.ply"], "--seed"),
     ],
