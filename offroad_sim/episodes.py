@@ -40,7 +40,7 @@ class EpisodeResult:
 
 
 def outcome_of(info: dict[str, Any], terminated: bool, truncated: bool) -> str:
-    """'success', 'diverged', 'rollover_or_off_map' or 'timeout' from the final step's info."""
+    """'success', 'diverged', 'rollover', 'off_map' or 'timeout' from the final step's info."""
     if info["is_success"]:
         return "success"
     if info["physics_diverged"]:

@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from offroad_sim.adaptation.config import AdaptConfig
-from offroad_sim.cli.common import FRICTION, check_rerun_target
+from offroad_sim.cli.common import FRICTION, add_rerun_argument, check_rerun_target
 from offroad_sim.constants import POLICIES_DIR
 from runkit.atomic import atomic_write
 from runkit.cli import (
@@ -108,13 +108,7 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="RUN",
         help="continue the run in this folder with its recorded settings, keeping its finished parts",
     )
-    p.add_argument(
-        "--rerun",
-        default=None,
-        metavar="PATH.rrd|spawn",
-        help="record the weights, the adaptation curves and one evaluation episode per method to a "
-        "Rerun .rrd ('spawn' opens a viewer when a display exists); see docs/viz.md",
-    )
+    add_rerun_argument(p, "the weights, the adaptation curves and one evaluation episode per method")
     p.add_argument("--no-progress", action="store_true", help="disable progress bars")
     return p
 

@@ -6,6 +6,7 @@ runkit, the bottom layer.
 
 from __future__ import annotations
 
+import argparse
 from pathlib import Path
 
 from offroad_sim.constants import RERUN_SPAWN
@@ -13,7 +14,7 @@ from runkit.cli import check_output_file, float_range
 from runkit.errors import UsageError
 from terrains.spec import MAX_FRICTION, MIN_FRICTION
 
-__all__ = ["FRICTION", "RERUN_SPAWN", "check_rerun_target"]
+__all__ = ["FRICTION", "RERUN_SPAWN", "add_rerun_argument", "check_rerun_target"]
 
 FRICTION = float_range(MIN_FRICTION, MAX_FRICTION)
 """argparse `type=` of every --friction flag: the range TerrainSpec accepts (terrains.spec is the one source)."""
@@ -31,3 +32,15 @@ def check_rerun_target(target: str | None, force: bool | None = None) -> None:
     if not str(target).endswith(".rrd"):
         raise UsageError(f"--rerun takes a path ending in .rrd or '{RERUN_SPAWN}', got {target!r}")
     check_output_file(Path(target), "--rerun", force is None or force, suffixes=(".rrd",))
+
+
+def add_rerun_argument(parser: argparse.ArgumentParser, what: str, default: str | None = None) -> None:
+    """The --rerun flag: `what` is recorded to PATH.rrd, or 'spawn' opens a viewer (saved under runs/rerun/
+    when no display exists)."""
+    parser.add_argument(
+        "--rerun",
+        default=default,
+        metavar="PATH.rrd|spawn",
+        help=f"record {what} to a Rerun PATH.rrd, or '{RERUN_SPAWN}' to open a viewer (without a display: "
+        "saved under runs/rerun/ with a warning); see docs/viz.md",
+    )

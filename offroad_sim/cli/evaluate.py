@@ -21,7 +21,7 @@ import zipfile
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from offroad_sim.cli.common import FRICTION, RERUN_SPAWN, check_rerun_target
+from offroad_sim.cli.common import FRICTION, RERUN_SPAWN, add_rerun_argument, check_rerun_target
 from offroad_sim.episodes import EpisodeResult, Policy, deterministic_policy, run_episode, summarise
 from offroad_sim.viz import MESH_CELL, EpisodeRecorder, default_recording_path, has_display, record_episode
 from runkit.cli import (
@@ -191,6 +191,19 @@ def print_table(data: dict[str, Any]) -> None:
     Console().print(table)
 
 
+def checked_env_and_policy(args: argparse.Namespace, name: str) -> tuple[OffroadNavEnv, Policy]:
+    """The env and the policy the shared flags name (exit 2 with one line on bad input; `name` labels the
+    default recording)."""
+    try:
+        check_run_args(args, name)
+        from offroad_sim.env import OffroadNavEnv
+
+        env = OffroadNavEnv(terrain=args.terrain, friction=args.friction)
+        return env, load_policy(args.policy, env)
+    except UsageError as err:
+        fail(str(err))
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = ArgumentParser(prog="python -m offroad_sim.evaluate", description=__doc__)
     add_run_arguments(parser, episodes=20)
@@ -199,26 +212,13 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="print a JSON dict (summary and per-episode results) instead of the table",
     )
-    parser.add_argument(
-        "--rerun",
-        default=None,
-        metavar="PATH.rrd|spawn",
-        help="record every episode for the Rerun viewer into PATH.rrd, or 'spawn' to open a viewer "
-        "(without a display: saved under runs/rerun/ with a warning); see docs/viz.md",
-    )
+    add_rerun_argument(parser, "every episode")
     return parser
 
 
 def main(argv: list[str] | None = None) -> None:
     args = build_parser().parse_args(argv)
-    try:
-        check_run_args(args, f"evaluate-{args.terrain}")
-        from offroad_sim.env import OffroadNavEnv
-
-        env = OffroadNavEnv(terrain=args.terrain, friction=args.friction)
-        act = load_policy(args.policy, env)
-    except UsageError as err:
-        fail(str(err))
+    env, act = checked_env_and_policy(args, f"evaluate-{args.terrain}")
     recorder = EpisodeRecorder(args.rerun, f"evaluate-{args.terrain}", args.mesh_cell) if args.rerun else None
     with recorder or contextlib.nullcontext():
         results = evaluate(env, act, args.episodes, args.seed_offset, recorder, progress=not args.no_progress)

@@ -13,35 +13,22 @@ from __future__ import annotations
 import argparse
 import sys
 
-from offroad_sim.cli.evaluate import add_run_arguments, check_run_args, evaluate, load_policy
+from offroad_sim.cli.common import add_rerun_argument
+from offroad_sim.cli.evaluate import add_run_arguments, checked_env_and_policy, evaluate
 from offroad_sim.viz import SPAWN, EpisodeRecorder
 from runkit.cli import ArgumentParser
-from runkit.errors import UsageError, fail
 
 
 def build_parser() -> argparse.ArgumentParser:
     parser = ArgumentParser(prog="python -m offroad_sim.view", description=__doc__)
     add_run_arguments(parser, episodes=3)
-    parser.add_argument(
-        "--rerun",
-        default=SPAWN,
-        metavar="PATH.rrd|spawn",
-        help="where the recording goes: 'spawn' opens a viewer, or saves under runs/rerun/ "
-        "with a warning when there is no display; PATH.rrd writes that file",
-    )
+    add_rerun_argument(parser, "the episodes", default=SPAWN)
     return parser
 
 
 def main(argv: list[str] | None = None) -> None:
     args = build_parser().parse_args(argv)
-    try:
-        check_run_args(args, f"view-{args.terrain}")
-        from offroad_sim.env import OffroadNavEnv
-
-        env = OffroadNavEnv(terrain=args.terrain, friction=args.friction)
-        act = load_policy(args.policy, env)
-    except UsageError as err:
-        fail(str(err))
+    env, act = checked_env_and_policy(args, f"view-{args.terrain}")
     with EpisodeRecorder(args.rerun, f"view-{args.terrain}", args.mesh_cell) as recorder:
         results = evaluate(env, act, args.episodes, args.seed_offset, recorder, progress=not args.no_progress)
     for r in results:
