@@ -10,11 +10,11 @@ import mujoco
 import numpy as np
 
 from offroad_sim import constants as C
-from offroad_sim import rewards
+from offroad_sim import observation, rewards
 from offroad_sim.config import OffroadNavConfig
 from offroad_sim.footprint import HeightmapSampler
-from offroad_sim.scene import build_model, set_terrain
-from offroad_sim.terrain_code import CODE_DIM, TerrainEncoder, load_shipped_encoder
+from offroad_sim.scene import build_model, set_friction, set_heights
+from offroad_sim.terrain_code import TerrainEncoder, load_shipped_encoder
 from offroad_sim.vehicle import Vehicle
 from terrains import HeightmapCache, TerrainPreset, TerrainSpec, generate, get_preset
 
@@ -109,7 +109,7 @@ class OffroadNavEnv(gym.Env):
     """
 
     metadata = {"render_modes": []}
-    observation_structure = {"terrain_code": slice(0, CODE_DIM), "heading_error": CODE_DIM, "speed": CODE_DIM + 1}
+    observation_structure = observation.STRUCTURE
 
     def __init__(
         self,
@@ -140,7 +140,7 @@ class OffroadNavEnv(gym.Env):
         self.half_extent = (layout.size_x / 2, layout.size_y / 2)
 
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
-        high = np.ones(CODE_DIM + 2, dtype=np.float32)
+        high = np.ones(observation.OBS_DIM, dtype=np.float32)
         high[-1] = 2.0
         self.observation_space = gym.spaces.Box(-high, high, dtype=np.float32)
 
@@ -160,26 +160,32 @@ class OffroadNavEnv(gym.Env):
         return self._cache.get(spec) if self._cache else generate(spec)
 
     def _draw_terrain(self, new_geometry: bool) -> None:
-        """Choose this episode's terrain spec; regenerate the heightfield if the geometry changes."""
+        """Choose this episode's terrain: the geometry (regenerated only when it changes), then the friction."""
         rng = self.np_random
         if self._fixed_spec is not None:
-            spec = self._fixed_spec
-        elif new_geometry or self.terrain_spec is None:  # geometry only: the friction is drawn just below
-            spec = self.preset.sample_spec(rng, friction=self.preset.friction_range[0])
+            geometry = self._fixed_spec
+        elif new_geometry or self.terrain_spec is None:
+            geometry = self.preset.sample_spec(rng, friction=self.preset.friction_range[0])
         else:
-            spec = self.terrain_spec
-        if self.preset is not None:  # friction: per episode from the preset's range
-            low, high = self.preset.friction_range
-            spec = spec.replace(friction=low if low == high else float(rng.uniform(low, high)))
-        if self.friction_override is not None:
-            spec = spec.replace(friction=float(self.friction_override))
+            geometry = self.terrain_spec
+        spec = geometry.replace(friction=self._draw_friction(rng, geometry.friction))
         if self.terrain_spec is None or spec.geometry_key() != self.terrain_spec.geometry_key():
             heights = self._heights(spec)
-            set_terrain(self.model, spec, heights)
+            set_heights(self.model, spec, heights)
             self._sampler = HeightmapSampler(heights, spec.cell_size)
-        else:
-            self.model.geom_friction[self.model.geom(C.TERRAIN_GEOM).id, 0] = spec.friction
+        set_friction(self.model, spec.friction)
         self.terrain_spec = spec
+
+    def _draw_friction(self, rng: np.random.Generator, spec_friction: float) -> float:
+        """This episode's friction, drawn once: the preset's per-episode draw (a fixed value or uniform in its
+        range), replaced by the `friction` argument when one was given; a TerrainSpec keeps its own."""
+        friction = spec_friction
+        if self.preset is not None:
+            low, high = self.preset.friction_range
+            friction = low if low == high else float(rng.uniform(low, high))
+        if self.friction_override is not None:
+            friction = float(self.friction_override)
+        return friction
 
     def _draw_start_goal(self) -> tuple[np.ndarray, np.ndarray]:
         rng, cfg = self.np_random, self.config
@@ -340,10 +346,10 @@ class OffroadNavEnv(gym.Env):
         patch = self._sampler.footprints(
             np.array([pose.x]), np.array([pose.y]), np.array([pose.heading]), self.encoder.layout
         )
-        obs = np.empty(CODE_DIM + 2, dtype=np.float32)
-        obs[:CODE_DIM] = self.encoder.encode(patch)[0]
-        obs[CODE_DIM] = pose.heading_error / math.pi
-        obs[CODE_DIM + 1] = min(2.0, max(-2.0, pose.speed / self.config.v_max))
+        obs = np.empty(observation.OBS_DIM, dtype=np.float32)
+        obs[observation.TERRAIN_CODE] = self.encoder.encode(patch)[0]
+        obs[observation.HEADING_ERROR] = pose.heading_error / math.pi
+        obs[observation.SPEED] = min(2.0, max(-2.0, pose.speed / self.config.v_max))
         return obs
 
     def _info(self, pose: _Pose, diverged: bool, success: bool = False) -> dict[str, Any]:

@@ -54,7 +54,19 @@ def build_model(spec: TerrainSpec, heights: np.ndarray) -> mujoco.MjModel:
 
 
 def set_terrain(model: mujoco.MjModel, spec: TerrainSpec, heights: np.ndarray) -> None:
-    """Write `heights` (metres, shape `spec.shape`) and `spec.friction` into the compiled model in place.
+    """Write `heights` and `spec.friction` into the compiled model in place (`set_heights`, `set_friction`)."""
+    set_heights(model, spec, heights)
+    set_friction(model, spec.friction)
+
+
+def set_friction(model: mujoco.MjModel, friction: float) -> None:
+    """The tire-terrain sliding friction (dimensionless): the only place it reaches MuJoCo. The terrain geom
+    has the higher priority, so every contact with it uses exactly this value."""
+    model.geom_friction[model.geom(C.TERRAIN_GEOM).id, 0] = friction
+
+
+def set_heights(model: mujoco.MjModel, spec: TerrainSpec, heights: np.ndarray) -> None:
+    """Write `heights` (metres, shape `spec.shape`) into the compiled model's heightfield in place.
 
     MuJoCo's world elevation is `hfield_data * size[2]`; the model's size[2] is `spec.height_scale`.
     """
@@ -66,4 +78,3 @@ def set_terrain(model: mujoco.MjModel, spec: TerrainSpec, heights: np.ndarray) -
         raise ValueError("the terrain's height_scale differs from the model's; rebuild the model")
     start = model.hfield_adr[hfield_id]
     model.hfield_data[start : start + nrow * ncol] = np.clip(heights / spec.height_scale, 0.0, 1.0).ravel()
-    model.geom_friction[model.geom(C.TERRAIN_GEOM).id, 0] = spec.friction
