@@ -6,7 +6,18 @@ PACKAGE_DIR = Path(__file__).resolve().parent
 ASSETS_DIR = PACKAGE_DIR / "assets"
 VEHICLE_XML = ASSETS_DIR / "vehicle.xml"
 REPO_DIR = PACKAGE_DIR.parent
-POLICIES_DIR = REPO_DIR / "policies"
+"""The checkout (in an installed wheel: site-packages, which holds no checkout)."""
+
+
+def shipped_policies_dir(package_dir: Path = PACKAGE_DIR) -> Path:
+    """The shipped artifacts: offroad_sim/policies/ in an installed wheel (package data), else the checkout's
+    policies/ (a source tree or an editable install)."""
+    installed = package_dir / "policies"
+    return installed if installed.is_dir() else package_dir.parent / "policies"
+
+
+POLICIES_DIR = shipped_policies_dir()
+"""Where the shipped sources (concrete/, grass/) and the terrain encoder (swae/) live."""
 
 ENV_ID = "offroad_sim/OffroadNav-v0"
 

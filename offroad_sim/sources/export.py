@@ -14,7 +14,7 @@ from stable_baselines3 import PPO
 
 from carol import Source, fit_transition_model, save_source
 from offroad_sim import seeds
-from offroad_sim.constants import REPO_DIR
+from offroad_sim.constants import POLICIES_DIR
 from offroad_sim.env import OffroadNavEnv
 from offroad_sim.episodes import deterministic_policy, run_episode, summarise
 from offroad_sim.sources.context_data import CONTEXT_HIDDEN, CONTEXT_TARGET_DIMS, source_context_data
@@ -77,7 +77,7 @@ def fit_context(
 def _terrain_encoder_info() -> dict[str, str]:
     """Which terrain encoder (obs[0:16]) the env used: the shipped SWAE, identified by its code fingerprint."""
     encoder = load_shipped_encoder()
-    return {"weights": str(SHIPPED_WEIGHTS.relative_to(REPO_DIR)), "fingerprint": encoder.fingerprint}
+    return {"weights": str(SHIPPED_WEIGHTS.relative_to(POLICIES_DIR.parent)), "fingerprint": encoder.fingerprint}
 
 
 def export_source(
