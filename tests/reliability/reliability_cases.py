@@ -256,7 +256,7 @@ def _copy_source(src: Path, dst: Path) -> None:
 
 
 def _write_train_run(folder: Path) -> None:
-    from offroad_sim.training_config import TrainConfig
+    from offroad_sim.training.config import TrainConfig
 
     (folder / "checkpoints").mkdir(parents=True)
     config = {"config": TrainConfig(terrain="grass", n_envs=2).to_dict()}
