@@ -22,6 +22,7 @@ it is not 0 the command names them on stderr and exits with status 1.
 from __future__ import annotations
 
 import argparse
+import concurrent.futures
 import importlib.metadata
 import json
 import math
@@ -45,6 +46,7 @@ WARNING_NAMES = [
 PRESET_NAMES = ("concrete", "grass", "rock")
 ACTION_MODES = ("uniform", "bangbang")
 FAILURE_KEYS = (
+    "worker_deaths",
     "exceptions",
     "step_divergences",
     "reset_divergences",
@@ -103,6 +105,7 @@ class _BangBang:
 
 def _zero_counts() -> dict[str, Any]:
     return {
+        "worker_deaths": 0,
         "steps": 0,
         "episodes": 0,
         "resets": 0,
@@ -213,10 +216,6 @@ def run_job(job: dict[str, Any], seed: int, reset_prob: float) -> dict[str, Any]
     return counts
 
 
-def _run_job_star(args: tuple[dict[str, Any], int, float]) -> tuple[dict[str, Any], dict[str, Any]]:
-    return args[0], run_job(*args)
-
-
 def _merge(total: dict[str, Any], part: dict[str, Any]) -> None:
     for key, value in part.items():
         if key == "exception_examples":
@@ -237,24 +236,75 @@ def failure_counts(report: dict[str, Any]) -> dict[str, int]:
     return found
 
 
-def soak(steps: int, workers: int, seed: int, reset_prob: float = 0.002, chunk: int = 10_000) -> dict[str, Any]:
+MAX_WORKER_DEATHS = 3
+"""Times a worker process may die (a crash inside MuJoCo, or killed from outside) before the soak gives up;
+the jobs it held are rerun (they are seeded, so the counts do not change) and each death is a failure."""
+
+
+def _run_jobs(jobs: list[dict[str, Any]], workers: int, seed: int, reset_prob: float, progress: bool):
+    """Each job's counts, in job order, and the number of worker deaths survived."""
+    results: dict[int, dict[str, Any]] = {}
+    deaths = 0
+    start = time.perf_counter()
+
+    def done(i: int, counts: dict[str, Any]) -> None:
+        results[i] = counts
+        if progress:
+            steps = sum(c["steps"] for c in results.values())
+            print(
+                f"soak: {len(results)}/{len(jobs)} jobs, {steps} steps, {time.perf_counter() - start:.0f} s",
+                file=sys.stderr,
+                flush=True,
+            )
+
+    if workers == 1:
+        for i, job in enumerate(jobs):
+            done(i, run_job(job, seed, reset_prob))
+        return [results[i] for i in range(len(jobs))], deaths
+    context = multiprocessing.get_context("spawn")
+    while len(results) < len(jobs):
+        pending = [i for i in range(len(jobs)) if i not in results]
+        # ProcessPoolExecutor, not multiprocessing.Pool: a dead worker raises BrokenProcessPool instead of
+        # leaving its job's result missing forever.
+        pool = concurrent.futures.ProcessPoolExecutor(workers, mp_context=context)
+        try:
+            futures = {i: pool.submit(run_job, jobs[i], seed, reset_prob) for i in pending}
+            for i in pending:
+                done(i, futures[i].result())
+        except concurrent.futures.process.BrokenProcessPool:
+            deaths += 1
+            for i in pending:  # keep whatever finished before the pool broke
+                future = futures[i]
+                if i not in results and future.done() and not future.exception():
+                    results[i] = future.result()
+            print(f"soak: a worker process died ({deaths} so far); rerunning its jobs", file=sys.stderr)
+            if deaths > MAX_WORKER_DEATHS:
+                raise RuntimeError(
+                    f"soak: {deaths} worker processes died (a crash inside MuJoCo, or killed from outside)"
+                ) from None
+        except BaseException:  # Ctrl-C, SIGTERM, a bug: stop the workers now, drop the queued jobs
+            for process in list(getattr(pool, "_processes", {}).values()):  # no public API before 3.14
+                process.terminate()
+            pool.shutdown(wait=False, cancel_futures=True)
+            raise
+        pool.shutdown()
+    return [results[i] for i in range(len(jobs))], deaths
+
+
+def soak(
+    steps: int, workers: int, seed: int, reset_prob: float = 0.002, chunk: int = 10_000, progress: bool = False
+) -> dict[str, Any]:
     """Run the soak (see the module docstring) and return the report."""
     jobs = plan(steps, chunk)
     conds = conditions()
     total = _zero_counts()
     per_condition = [_zero_counts() for _ in conds]
     start = time.perf_counter()
-    tasks = [(job, seed, reset_prob) for job in jobs]
-    if workers == 1:
-        results = map(_run_job_star, tasks)
-        for job, counts in results:
-            _merge(total, counts)
-            _merge(per_condition[job["condition"]], counts)
-    else:
-        with multiprocessing.get_context("spawn").Pool(workers) as pool:
-            for job, counts in pool.imap(_run_job_star, tasks):  # ordered: merge order is the job order
-                _merge(total, counts)
-                _merge(per_condition[job["condition"]], counts)
+    results, deaths = _run_jobs(jobs, workers, seed, reset_prob, progress)
+    for job, counts in zip(jobs, results, strict=True):  # merged in job order: independent of the workers
+        _merge(total, counts)
+        _merge(per_condition[job["condition"]], counts)
+    total["worker_deaths"] = deaths
     wall = time.perf_counter() - start
 
     def finish(counts: dict[str, Any]) -> dict[str, Any]:
@@ -348,10 +398,10 @@ def main(argv: list[str] | None = None) -> int:
         if not args.json.parent.is_dir():
             parser.error(f"--json: folder {args.json.parent} does not exist")
 
-    # SIGTERM (kill, nohup'ed runs) exits through the Pool's context manager, which terminates the workers.
+    # SIGTERM (kill, nohup'ed runs) raises SystemExit, on which the soak terminates its workers.
     previous = signal.signal(signal.SIGTERM, lambda signum, frame: sys.exit(128 + signum))
     try:
-        report = soak(args.steps, args.workers, args.seed, args.reset_prob, args.chunk)
+        report = soak(args.steps, args.workers, args.seed, args.reset_prob, args.chunk, progress=True)
     finally:
         signal.signal(signal.SIGTERM, previous)
     report = {
