@@ -4,10 +4,11 @@ Context: :func:`fit_transition_model` per source; similarity: :func:`prediction_
 :func:`similarity_weights` (or :func:`context_weights`); adaptation: :func:`adapt_policy` (Algorithm 1, PPO),
 :func:`adapt_value` (Algorithm 2, DQN), :func:`adapt_actor_critic` (Algorithm 3, TD3); ``rl_coef > 0`` gives
 CARoL+. Baselines: :func:`evaluate_source` (SK), :func:`policy_distillation` (PD), :func:`learn_from_scratch`
-(LfS). See docs/carol.md.
+(LfS). All three targets share :class:`CarolAlgorithm` (the source contract). See docs/carol.md.
 """
 
 from carol.actor_critic_adaptation import CarolTD3, adapt_actor_critic
+from carol.algorithm import CarolAlgorithm
 from carol.baselines import evaluate_source, learn_from_scratch, policy_distillation, uniform_weights
 from carol.data import Transitions, collect_transitions
 from carol.knowledge import (
@@ -41,6 +42,7 @@ from carol.value_adaptation import CarolDQN, adapt_value
 
 __all__ = [
     "PAPER_TRANSITION_HIDDEN",
+    "CarolAlgorithm",
     "CarolDQN",
     "CarolPPO",
     "CarolTD3",

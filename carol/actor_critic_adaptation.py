@@ -12,12 +12,14 @@ from stable_baselines3 import SAC, TD3
 from stable_baselines3.common.noise import ActionNoise, NormalActionNoise
 from stable_baselines3.common.utils import polyak_update
 from stable_baselines3.common.vec_env import VecEnv
+from stable_baselines3.sac.policies import SACPolicy
+from stable_baselines3.td3.policies import TD3Policy
 from torch.nn import functional as F
-from tqdm.auto import tqdm
 
-from carol._common import EpisodeMetricsCallback, MetricsCallback, make_state
+from carol.algorithm import CarolOffPolicyAlgorithm, LossLog
 from carol.knowledge import Source
 from carol.losses import ActionDivergence, weighted_action_loss, weighted_critic_loss
+from carol.metrics import MetricsCallback
 
 __all__ = ["CarolTD3", "adapt_actor_critic", "source_actor", "source_critic"]
 
@@ -47,48 +49,36 @@ def source_critic(
     raise ValueError(f"critic must be 'auto', 'first' or 'min', got {critic!r}")
 
 
-class CarolTD3(TD3):
+class CarolTD3(CarolOffPolicyAlgorithm, TD3):
     """TD3 whose actor minimises ``rl_coef * L_TD3 + knowledge_coef * (L_P + beta * L_C)`` (eqs. 5, 9, 10).
 
     L_P compares deterministic actions with ``action_divergence`` (``"mse"`` default, or eq. 6 ``"softmax"``);
     L_C uses the frozen source critics at the target's action. ``rl_coef=0`` is CARoL (Algorithm 3: no
     parameterised critic is trained and the actor is updated every gradient step); ``rl_coef>0`` adds the
     TD3 critic and actor losses (CARoL+, with TD3's delayed actor updates); no sources with ``rl_coef=1``
-    is plain TD3. States come from the replay buffer of states the target visited.
+    is plain TD3. States come from the replay buffer of states the target visited. ``sources``, ``weights``,
+    ``knowledge_coef`` and ``rl_coef`` as in :class:`~carol.algorithm.CarolAlgorithm`; the rest goes to TD3.
+    Saved zips are plain TD3 zips.
     """
+
+    source_policy = (TD3Policy, SACPolicy)
+    source_requirement = "actor-critic CARoL needs TD3/SAC"
+    adapt_description = "CARoL actor-critic adaptation"
+    carol_settings = ("beta", "action_divergence", "temperature", "critic_choice")
 
     def __init__(
         self,
-        policy: str | type,
+        policy: str | type[TD3Policy],
         env: gym.Env | VecEnv | str,
         *,
-        sources: Sequence[Source] = (),
-        weights: Sequence[float] | np.ndarray | None = None,
-        knowledge_coef: float = 1.0,
-        rl_coef: float = 0.0,
         beta: float = 1.0,
         action_divergence: ActionDivergence = "mse",
         temperature: float = 1.0,
         critic: CriticChoice = "auto",
-        **td3_kwargs: Any,
+        **kwargs: Any,
     ) -> None:
-        super().__init__(policy, env, **td3_kwargs)
-        # CARoL: validate and freeze the sources, keep the adaptation settings.
-        loading = not td3_kwargs.get("_init_setup_model", True)  # SB3 load(): continue as plain RL
-        self.carol = make_state(
-            sources,
-            weights,
-            knowledge_coef,
-            rl_coef,
-            getattr(self, "observation_space", None),  # unset while SB3 load() builds the shell
-            getattr(self, "action_space", None),
-            loading=loading,
-        )
-        for src in self.carol.sources:
-            if not isinstance(src.model, TD3 | SAC):
-                raise TypeError(
-                    f"source {src.name!r} is {type(src.model).__name__}; actor-critic CARoL needs TD3/SAC"
-                )
+        super().__init__(policy, env, **kwargs)
+        # CARoL: the weight of L_C, the divergence of L_P and which source critic L_C uses.
         if beta < 0:
             raise ValueError(f"beta must be >= 0, got {beta}")
         if action_divergence not in ("mse", "softmax"):
@@ -103,17 +93,6 @@ class CarolTD3(TD3):
             float(temperature),
         )
         self.critic_choice: CriticChoice = critic
-
-    def _excluded_save_params(self) -> list[str]:
-        # CARoL: the sources and CARoL settings are not part of the saved (plain TD3) model.
-        return [
-            *super()._excluded_save_params(),
-            "carol",
-            "beta",
-            "action_divergence",
-            "temperature",
-            "critic_choice",
-        ]
 
     def knowledge_loss(self, obs: th.Tensor, actions: th.Tensor | None = None) -> tuple[th.Tensor, th.Tensor]:
         """(L_P, L_C) at the target actor's actions; gradients reach only the target actor."""
@@ -135,7 +114,7 @@ class CarolTD3(TD3):
         self._update_learning_rate([self.actor.optimizer, self.critic.optimizer])
 
         actor_losses, critic_losses = [], []
-        knowledge_losses, rl_losses = [], []  # CARoL: extra logs
+        carol_log = LossLog()  # CARoL: extra logs
         for _ in range(gradient_steps):
             self._n_updates += 1
             replay_data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
@@ -170,16 +149,14 @@ class CarolTD3(TD3):
                 actor_loss = th.zeros((), device=self.device)
                 if self.carol.rl_coef > 0:
                     rl_loss = -self.critic.q1_forward(replay_data.observations, actions_pi).mean()
-                    rl_losses.append(rl_loss.item())
-                    actor_loss = self.carol.rl_coef * rl_loss
+                    actor_loss = self._carol_rl_loss(rl_loss, carol_log)
                 # CARoL: add knowledge_coef * (L_P + beta * L_C), eq. 10.
                 if self.carol.active:
                     policy_loss, source_critic_loss = self.knowledge_loss(
                         replay_data.observations, actions_pi
                     )
                     knowledge_loss = policy_loss + self.beta * source_critic_loss
-                    knowledge_losses.append(knowledge_loss.item())
-                    actor_loss = actor_loss + self.carol.knowledge_coef * knowledge_loss
+                    actor_loss = self._carol_add_knowledge(actor_loss, knowledge_loss, carol_log)
                 actor_losses.append(actor_loss.item())
 
                 self.actor.optimizer.zero_grad()
@@ -197,21 +174,7 @@ class CarolTD3(TD3):
         if critic_losses:  # CARoL: no critic loss in pure CARoL
             self.logger.record("train/critic_loss", np.mean(critic_losses))
         # CARoL: knowledge/RL loss for logs and per-episode metrics.
-        self.carol.train_metrics = {
-            "knowledge_loss": float(np.mean(knowledge_losses)) if knowledge_losses else float("nan"),
-            "rl_loss": float(np.mean(rl_losses)) if rl_losses else float("nan"),
-        }
-        if knowledge_losses:
-            self.logger.record("train/knowledge_loss", self.carol.train_metrics["knowledge_loss"])
-
-    def adapt(
-        self, total_timesteps: int, *, callback: MetricsCallback | None = None, progress_bar: bool = False
-    ) -> CarolTD3:
-        """Run Algorithm 3 for ``total_timesteps`` env steps; ``callback`` gets a metrics dict per episode."""
-        with tqdm(
-            total=total_timesteps, desc="CARoL actor-critic adaptation", disable=not progress_bar
-        ) as bar:
-            return self.learn(total_timesteps, callback=EpisodeMetricsCallback(self.carol, callback, bar))
+        self._record_carol_losses(carol_log)
 
 
 def adapt_actor_critic(
@@ -239,15 +202,14 @@ def adapt_actor_critic(
     Defaults follow the paper's LunarLander setup (target actor/critic {48, 96, 48}, lr 4e-4); exploration
     is Gaussian with ``exploration_std`` (in [-1, 1] action units) unless ``action_noise`` is given.
     """
-    policy_kwargs = {"net_arch": list(net_arch), **td3_kwargs.pop("policy_kwargs", {})}
     n_act = int(np.prod(env.action_space.shape))  # type: ignore[arg-type]
     if action_noise is None and exploration_std > 0:
         action_noise = NormalActionNoise(np.zeros(n_act), exploration_std * np.ones(n_act))
-    model = CarolTD3(
-        "MlpPolicy",
+    model = CarolTD3.mlp(
         env,
-        sources=sources,
-        weights=weights,
+        sources,
+        weights,
+        net_arch,
         knowledge_coef=knowledge_coef,
         rl_coef=rl_coef,
         beta=beta,
@@ -256,7 +218,6 @@ def adapt_actor_critic(
         learning_rate=learning_rate,
         action_noise=action_noise,
         seed=seed,
-        policy_kwargs=policy_kwargs,
         **td3_kwargs,
     )
     return model.adapt(total_timesteps, callback=callback, progress_bar=progress_bar)

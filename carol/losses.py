@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from typing import Literal
+from collections.abc import Callable, Sequence
+from typing import Literal, TypeVar
 
 import torch
 from stable_baselines3.common.distributions import (
@@ -25,6 +25,8 @@ __all__ = [
 
 Divergence = Literal["kl", "softmax"]
 ActionDivergence = Literal["mse", "softmax"]
+
+_T = TypeVar("_T")
 
 
 def policy_divergence(
@@ -72,12 +74,9 @@ def weighted_policy_loss(
     temperature: float = 1.0,
 ) -> torch.Tensor:
     """L_P of eq. 5 averaged over states: ``mean_s sum_i w_i D(pi_i(s), pi_g(s))``."""
-    _check_weights(weights, len(sources))
-    per_state = sum(
-        w * policy_divergence(src, target, kind=kind, temperature=temperature)
-        for w, src in zip(weights, sources, strict=True)
-    )
-    return per_state.mean()  # type: ignore[union-attr]
+    return _weighted_sum(
+        weights, sources, lambda src: policy_divergence(src, target, kind=kind, temperature=temperature)
+    ).mean()
 
 
 def weighted_action_loss(
@@ -89,19 +88,14 @@ def weighted_action_loss(
     temperature: float = 1.0,
 ) -> torch.Tensor:
     """L_P of eq. 5 for deterministic actors, averaged over states."""
-    _check_weights(weights, len(source_actions))
-    per_state = sum(
-        w * action_divergence(a, target_actions, kind=kind, temperature=temperature)
-        for w, a in zip(weights, source_actions, strict=True)
-    )
-    return per_state.mean()  # type: ignore[union-attr]
+    return _weighted_sum(
+        weights, source_actions, lambda a: action_divergence(a, target_actions, kind=kind, temperature=temperature)
+    ).mean()
 
 
 def weighted_critic_loss(source_q_values: Sequence[torch.Tensor], weights: torch.Tensor) -> torch.Tensor:
     """L_C of eq. 9 averaged over states: ``-mean_s sum_i w_i Q_i(s, pi_g(s))``."""
-    _check_weights(weights, len(source_q_values))
-    total = sum(w * q.reshape(-1) for w, q in zip(weights, source_q_values, strict=True))
-    return -total.mean()  # type: ignore[union-attr]
+    return -_weighted_sum(weights, source_q_values, lambda q: q.reshape(-1)).mean()
 
 
 def weighted_bootstrap_target(
@@ -115,9 +109,8 @@ def weighted_bootstrap_target(
 
     ``source_next_q_values[i]`` holds ``Q_i(s', .)`` for every action, shape (N, n_actions).
     """
-    _check_weights(weights, len(source_next_q_values))
-    q_next = sum(w * q.max(dim=1).values for w, q in zip(weights, source_next_q_values, strict=True))
-    return rewards.reshape(-1, 1) + (1 - dones.reshape(-1, 1)) * discounts * q_next.reshape(-1, 1)  # type: ignore[union-attr]
+    q_next = _weighted_sum(weights, source_next_q_values, lambda q: q.max(dim=1).values)
+    return rewards.reshape(-1, 1) + (1 - dones.reshape(-1, 1)) * discounts * q_next.reshape(-1, 1)
 
 
 def _action_outputs(dist: Distribution) -> torch.Tensor:
@@ -143,6 +136,8 @@ def _softmax_divergence(
     return (p_log.exp() * (p_log - F.log_softmax(target_out, dim=-1))).sum(dim=-1)
 
 
-def _check_weights(weights: torch.Tensor, n: int) -> None:
-    if weights.shape != (n,):
-        raise ValueError(f"expected {n} weights, got shape {tuple(weights.shape)}")
+def _weighted_sum(weights: torch.Tensor, items: Sequence[_T], term: Callable[[_T], torch.Tensor]) -> torch.Tensor:
+    """``sum_i w_i term(items[i])``, after checking there is one weight per item."""
+    if weights.shape != (len(items),):
+        raise ValueError(f"expected {len(items)} weights, got shape {tuple(weights.shape)}")
+    return sum(w * term(item) for w, item in zip(weights, items, strict=True))  # type: ignore[return-value]

@@ -17,57 +17,39 @@ from stable_baselines3.common.vec_env import VecEnv
 from torch.nn import functional as F
 from tqdm.auto import tqdm
 
-from carol._common import (
-    EpisodeTracker,
-    MetricsCallback,
-    StepTrackerCallback,
-    iteration_metrics,
-    make_state,
-)
+from carol.algorithm import CarolAlgorithm, LossLog
 from carol.knowledge import Source
 from carol.losses import Divergence, weighted_policy_loss
+from carol.metrics import EpisodeTracker, MetricsCallback, StepTrackerCallback, iteration_metrics
 
 __all__ = ["CarolPPO", "adapt_policy"]
 
 
-class CarolPPO(PPO):
+class CarolPPO(CarolAlgorithm, PPO):
     """PPO whose update minimises ``rl_coef * L_PPO + knowledge_coef * L_P`` (eq. 5).
 
     ``rl_coef=0`` is CARoL (Algorithm 1: only the weighted divergence to the sources); ``rl_coef>0`` is
     CARoL+ (Remark 1); no sources with ``rl_coef=1`` is plain PPO. ``divergence`` picks D: ``"kl"`` (exact
-    KL(pi_i || pi_g), default) or ``"softmax"`` (eq. 6 with ``temperature``). Saved zips are plain PPO zips.
+    KL(pi_i || pi_g), default) or ``"softmax"`` (eq. 6 with ``temperature``). ``sources``, ``weights``,
+    ``knowledge_coef`` and ``rl_coef`` as in :class:`~carol.algorithm.CarolAlgorithm`; the rest goes to PPO.
+    Saved zips are plain PPO zips.
     """
+
+    source_policy = ActorCriticPolicy
+    source_requirement = "policy-based CARoL needs PPO/A2C"
+    carol_settings = ("divergence", "temperature")
 
     def __init__(
         self,
         policy: str | type[ActorCriticPolicy],
         env: gym.Env | VecEnv | str,
         *,
-        sources: Sequence[Source] = (),
-        weights: Sequence[float] | np.ndarray | None = None,
-        knowledge_coef: float = 1.0,
-        rl_coef: float = 0.0,
         divergence: Divergence = "kl",
         temperature: float = 1.0,
-        **ppo_kwargs: Any,
+        **kwargs: Any,
     ) -> None:
-        super().__init__(policy, env, **ppo_kwargs)
-        # CARoL: validate and freeze the sources, keep the adaptation settings.
-        loading = not ppo_kwargs.get("_init_setup_model", True)  # SB3 load(): continue as plain RL
-        self.carol = make_state(
-            sources,
-            weights,
-            knowledge_coef,
-            rl_coef,
-            getattr(self, "observation_space", None),  # unset while SB3 load() builds the shell
-            getattr(self, "action_space", None),
-            loading=loading,
-        )
-        for src in self.carol.sources:
-            if not isinstance(src.model.policy, ActorCriticPolicy):
-                raise TypeError(
-                    f"source {src.name!r} is {type(src.model).__name__}; policy-based CARoL needs PPO/A2C"
-                )
+        super().__init__(policy, env, **kwargs)
+        # CARoL: the divergence D of eq. 5.
         if divergence not in ("kl", "softmax"):
             raise ValueError(f"divergence must be 'kl' or 'softmax', got {divergence!r}")
         if (
@@ -77,10 +59,6 @@ class CarolPPO(PPO):
         ):
             raise ValueError("the eq. 6 softmax divergence is identically zero for a 1-D action; use 'kl'")
         self.divergence, self.temperature = divergence, float(temperature)
-
-    def _excluded_save_params(self) -> list[str]:
-        # CARoL: the sources and CARoL settings are not part of the saved (plain PPO) model.
-        return [*super()._excluded_save_params(), "carol", "divergence", "temperature"]
 
     def knowledge_loss(self, obs: th.Tensor) -> th.Tensor:
         """L_P on a batch of observations; gradients reach only the target policy."""
@@ -106,7 +84,7 @@ class CarolPPO(PPO):
         entropy_losses = []
         pg_losses, value_losses = [], []
         clip_fractions = []
-        knowledge_losses, rl_losses = [], []  # CARoL: extra logs
+        carol_log = LossLog()  # CARoL: extra logs
 
         continue_training = True
         for epoch in range(self.n_epochs):
@@ -148,13 +126,10 @@ class CarolPPO(PPO):
 
                 loss = policy_loss + self.ent_coef * entropy_loss + self.vf_coef * value_loss
                 # CARoL: weight the PPO loss by rl_coef (0 for pure CARoL) and add the knowledge term L_P.
-                if self.carol.rl_coef > 0:
-                    rl_losses.append(loss.item())
-                loss = self.carol.rl_coef * loss
+                loss = self._carol_rl_loss(loss, carol_log)
                 if self.carol.active:
                     knowledge_loss = self.knowledge_loss(rollout_data.observations)
-                    knowledge_losses.append(knowledge_loss.item())
-                    loss = loss + self.carol.knowledge_coef * knowledge_loss
+                    loss = self._carol_add_knowledge(loss, knowledge_loss, carol_log)
 
                 with th.no_grad():
                     log_ratio = log_prob - rollout_data.old_log_prob
@@ -194,12 +169,7 @@ class CarolPPO(PPO):
         if self.clip_range_vf is not None:
             self.logger.record("train/clip_range_vf", clip_range_vf)
         # CARoL: knowledge/RL loss for logs and per-iteration metrics.
-        self.carol.train_metrics = {
-            "knowledge_loss": float(np.mean(knowledge_losses)) if knowledge_losses else float("nan"),
-            "rl_loss": float(np.mean(rl_losses)) if rl_losses else float("nan"),
-        }
-        if knowledge_losses:
-            self.logger.record("train/knowledge_loss", self.carol.train_metrics["knowledge_loss"])
+        self._record_carol_losses(carol_log)
 
     def adapt(
         self,
@@ -318,19 +288,17 @@ def adapt_policy(
 
     Defaults follow the paper's off-road setup ({32, 32} target, lr 1e-3). ``rl_coef=1`` gives CARoL+.
     """
-    policy_kwargs = {"net_arch": list(net_arch), **ppo_kwargs.pop("policy_kwargs", {})}
-    model = CarolPPO(
-        "MlpPolicy",
+    model = CarolPPO.mlp(
         env,
-        sources=sources,
-        weights=weights,
+        sources,
+        weights,
+        net_arch,
         knowledge_coef=knowledge_coef,
         rl_coef=rl_coef,
         divergence=divergence,
         temperature=temperature,
         learning_rate=learning_rate,
         seed=seed,
-        policy_kwargs=policy_kwargs,
         **ppo_kwargs,
     )
     return model.adapt(

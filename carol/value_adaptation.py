@@ -10,56 +10,30 @@ import numpy as np
 import torch as th
 from stable_baselines3 import DQN
 from stable_baselines3.common.vec_env import VecEnv
+from stable_baselines3.dqn.policies import DQNPolicy
 from torch.nn import functional as F
-from tqdm.auto import tqdm
 
-from carol._common import EpisodeMetricsCallback, MetricsCallback, make_state
+from carol.algorithm import CarolOffPolicyAlgorithm, LossLog
 from carol.knowledge import Source
 from carol.losses import weighted_bootstrap_target
+from carol.metrics import MetricsCallback
 
 __all__ = ["CarolDQN", "adapt_value"]
 
 
-class CarolDQN(DQN):
+class CarolDQN(CarolOffPolicyAlgorithm, DQN):
     """DQN whose update minimises ``rl_coef * L_TD + knowledge_coef * L_Q`` (eqs. 7-8).
 
     L_Q regresses Q_g(s, a) (squared error, as eq. 8) toward ``r + gamma sum_i w_i max_a' Q_i(s', a')`` from
     frozen source DQNs instead of Q_g's own target network. ``rl_coef=0`` is CARoL (Algorithm 2),
     ``rl_coef>0`` adds SB3's usual Huber TD loss (CARoL+), no sources with ``rl_coef=1`` is plain DQN.
+    ``sources``, ``weights``, ``knowledge_coef`` and ``rl_coef`` as in :class:`~carol.algorithm.CarolAlgorithm`;
+    the rest goes to DQN. Saved zips are plain DQN zips.
     """
 
-    def __init__(
-        self,
-        policy: str | type,
-        env: gym.Env | VecEnv | str,
-        *,
-        sources: Sequence[Source] = (),
-        weights: Sequence[float] | np.ndarray | None = None,
-        knowledge_coef: float = 1.0,
-        rl_coef: float = 0.0,
-        **dqn_kwargs: Any,
-    ) -> None:
-        super().__init__(policy, env, **dqn_kwargs)
-        # CARoL: validate and freeze the sources, keep the adaptation settings.
-        loading = not dqn_kwargs.get("_init_setup_model", True)  # SB3 load(): continue as plain RL
-        self.carol = make_state(
-            sources,
-            weights,
-            knowledge_coef,
-            rl_coef,
-            getattr(self, "observation_space", None),  # unset while SB3 load() builds the shell
-            getattr(self, "action_space", None),
-            loading=loading,
-        )
-        for src in self.carol.sources:
-            if not isinstance(src.model, DQN):
-                raise TypeError(
-                    f"source {src.name!r} is {type(src.model).__name__}; value-based CARoL needs DQN"
-                )
-
-    def _excluded_save_params(self) -> list[str]:
-        # CARoL: the sources and CARoL settings are not part of the saved (plain DQN) model.
-        return [*super()._excluded_save_params(), "carol"]
+    source_policy = DQNPolicy
+    source_requirement = "value-based CARoL needs DQN"
+    adapt_description = "CARoL value adaptation"
 
     def knowledge_target(
         self, rewards: th.Tensor, dones: th.Tensor, next_obs: th.Tensor, discounts: float | th.Tensor
@@ -76,7 +50,7 @@ class CarolDQN(DQN):
         self._update_learning_rate(self.policy.optimizer)
 
         losses = []
-        knowledge_losses, rl_losses = [], []  # CARoL: extra logs
+        carol_log = LossLog()  # CARoL: extra logs
         for _ in range(gradient_steps):
             replay_data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
             discounts = replay_data.discounts if replay_data.discounts is not None else self.gamma
@@ -92,16 +66,12 @@ class CarolDQN(DQN):
 
             loss = F.smooth_l1_loss(current_q_values, target_q_values)
             # CARoL: weight the TD loss by rl_coef (0 for pure CARoL) and add L_Q toward the eq. 7 target.
-            if self.carol.rl_coef > 0:
-                rl_losses.append(loss.item())
-            loss = self.carol.rl_coef * loss
+            loss = self._carol_rl_loss(loss, carol_log)
             if self.carol.active:
                 carol_target = self.knowledge_target(
                     replay_data.rewards, replay_data.dones, replay_data.next_observations, discounts
                 )
-                knowledge_loss = F.mse_loss(current_q_values, carol_target)
-                knowledge_losses.append(knowledge_loss.item())
-                loss = loss + self.carol.knowledge_coef * knowledge_loss
+                loss = self._carol_add_knowledge(loss, F.mse_loss(current_q_values, carol_target), carol_log)
             losses.append(loss.item())
 
             self.policy.optimizer.zero_grad()
@@ -114,19 +84,7 @@ class CarolDQN(DQN):
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
         self.logger.record("train/loss", np.mean(losses))
         # CARoL: knowledge/RL loss for logs and per-episode metrics.
-        self.carol.train_metrics = {
-            "knowledge_loss": float(np.mean(knowledge_losses)) if knowledge_losses else float("nan"),
-            "rl_loss": float(np.mean(rl_losses)) if rl_losses else float("nan"),
-        }
-        if knowledge_losses:
-            self.logger.record("train/knowledge_loss", self.carol.train_metrics["knowledge_loss"])
-
-    def adapt(
-        self, total_timesteps: int, *, callback: MetricsCallback | None = None, progress_bar: bool = False
-    ) -> CarolDQN:
-        """Run Algorithm 2 for ``total_timesteps`` env steps; ``callback`` gets a metrics dict per episode."""
-        with tqdm(total=total_timesteps, desc="CARoL value adaptation", disable=not progress_bar) as bar:
-            return self.learn(total_timesteps, callback=EpisodeMetricsCallback(self.carol, callback, bar))
+        self._record_carol_losses(carol_log)
 
 
 def adapt_value(
@@ -145,17 +103,15 @@ def adapt_value(
     **dqn_kwargs: Any,
 ) -> CarolDQN:
     """Build a :class:`CarolDQN` target (MLP ``net_arch``) and run :meth:`CarolDQN.adapt`."""
-    policy_kwargs = {"net_arch": list(net_arch), **dqn_kwargs.pop("policy_kwargs", {})}
-    model = CarolDQN(
-        "MlpPolicy",
+    model = CarolDQN.mlp(
         env,
-        sources=sources,
-        weights=weights,
+        sources,
+        weights,
+        net_arch,
         knowledge_coef=knowledge_coef,
         rl_coef=rl_coef,
         learning_rate=learning_rate,
         seed=seed,
-        policy_kwargs=policy_kwargs,
         **dqn_kwargs,
     )
     return model.adapt(total_timesteps, callback=callback, progress_bar=progress_bar)

@@ -1,81 +1,29 @@
-"""Shared plumbing of the three adaptation algorithms: CARoL state, episode bookkeeping, metric callbacks."""
+"""Per-iteration metrics of the adaptation algorithms: episode bookkeeping and the SB3 callbacks that report it."""
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Callable
+from typing import TYPE_CHECKING
 
-import gymnasium as gym
 import numpy as np
-import torch
 from stable_baselines3.common.callbacks import BaseCallback
 from tqdm.auto import tqdm
 
-from carol.knowledge import Source, check_sources, validate_weights
+if TYPE_CHECKING:
+    from carol.algorithm import CarolState
+
+__all__ = [
+    "EpisodeMetricsCallback",
+    "EpisodeTracker",
+    "MetricsCallback",
+    "StepTrackerCallback",
+    "iteration_metrics",
+]
 
 #: Receives one metrics dict per iteration (keys: iteration, env_steps, episodes, mean_reward,
 #: knowledge_loss, rl_loss); returning False stops training.
 MetricsCallback = Callable[[dict[str, float]], "bool | None"]
-
-
-@dataclass
-class CarolState:
-    """What CARoL adds to an SB3 algorithm; kept out of the saved zip so it stays a plain SB3 model."""
-
-    sources: list[Source]
-    weights: torch.Tensor
-    knowledge_coef: float
-    rl_coef: float
-    train_metrics: dict[str, float] = field(default_factory=dict)
-
-    @property
-    def active(self) -> list[tuple[Source, torch.Tensor]]:
-        """(source, weight) pairs that contribute (weight > 0 and a non-zero knowledge coefficient)."""
-        if self.knowledge_coef == 0:
-            return []
-        return [(s, w) for s, w in zip(self.sources, self.weights, strict=True) if w > 0]
-
-    def contributing(self) -> tuple[list[Source], torch.Tensor]:
-        """The contributing sources and their weights; ValueError when there are none."""
-        pairs = self.active
-        if not pairs:
-            raise ValueError("no source contributes (no sources, all weights zero, or knowledge_coef=0)")
-        return [s for s, _ in pairs], torch.stack([w for _, w in pairs])
-
-
-def make_state(
-    sources: Sequence[Source],
-    weights: Sequence[float] | np.ndarray | None,
-    knowledge_coef: float,
-    rl_coef: float,
-    observation_space: gym.Space,
-    action_space: gym.Space,
-    *,
-    loading: bool = False,
-) -> CarolState:
-    """Validate sources against the target's spaces and the weights; freeze the source networks.
-
-    ``loading`` (SB3's ``load`` builds the model without sources): the model continues as plain RL.
-    """
-    if loading:
-        return CarolState([], validate_weights([], 0), 0.0, 1.0)
-    sources = list(sources)
-    check_sources(sources, observation_space, action_space)
-    if weights is None:
-        if sources:
-            raise ValueError("weights are required when sources are given")
-        weights = []
-    w = validate_weights(weights, len(sources))
-    if knowledge_coef < 0 or rl_coef < 0:
-        raise ValueError(f"knowledge_coef and rl_coef must be >= 0, got {knowledge_coef}, {rl_coef}")
-    if rl_coef == 0 and (knowledge_coef == 0 or not sources):
-        raise ValueError("nothing to learn: set rl_coef > 0 or give sources with knowledge_coef > 0")
-    for src in sources:
-        src.model.policy.set_training_mode(False)
-        src.model.policy.requires_grad_(False)
-    return CarolState(sources, w, float(knowledge_coef), float(rl_coef))
-
 
 class EpisodeTracker:
     """Accumulates per-env rewards and reports the returns of finished episodes."""
