@@ -4,14 +4,18 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 from tqdm.auto import tqdm
 
-if TYPE_CHECKING:
-    from carol.algorithm import CarolState
+
+class LossSource(Protocol):
+    """Where the last update's losses are read from (carol.algorithm.CarolState is one)."""
+
+    train_metrics: dict[str, float]
+
 
 __all__ = [
     "EpisodeMetricsCallback",
@@ -24,6 +28,7 @@ __all__ = [
 #: Receives one metrics dict per iteration (keys: iteration, env_steps, episodes, mean_reward,
 #: knowledge_loss, rl_loss); returning False stops training.
 MetricsCallback = Callable[[dict[str, float]], "bool | None"]
+
 
 class EpisodeTracker:
     """Accumulates per-env rewards and reports the returns of finished episodes."""
@@ -49,7 +54,7 @@ class EpisodeTracker:
 
 
 def iteration_metrics(
-    iteration: int, env_steps: int, tracker: EpisodeTracker, returns: list[float], state: CarolState
+    iteration: int, env_steps: int, tracker: EpisodeTracker, returns: list[float], state: LossSource
 ) -> dict[str, float]:
     """The metrics dict handed to user callbacks."""
     return {
@@ -65,7 +70,7 @@ def iteration_metrics(
 class EpisodeMetricsCallback(BaseCallback):
     """SB3 callback for off-policy learners: one metrics dict per finished episode (an 'iteration')."""
 
-    def __init__(self, state: CarolState, callback: MetricsCallback | None, progress_bar: tqdm) -> None:
+    def __init__(self, state: LossSource, callback: MetricsCallback | None, progress_bar: tqdm) -> None:
         super().__init__()
         self._state, self._user, self._bar = state, callback, progress_bar
         self._tracker: EpisodeTracker | None = None
