@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from offroad_sim.adaptation.config import AdaptConfig
-from offroad_sim.cli.common import FRICTION, add_rerun_argument, check_rerun_target
+from offroad_sim.cli.common import FRICTION, add_rerun_argument, add_run_folder_arguments, check_rerun_target
 from offroad_sim.constants import POLICIES_DIR
 from runkit.atomic import atomic_write
 from runkit.cli import (
@@ -99,14 +99,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--lfs-multiplier", type=nonnegative_int, default=0, help="also run LfS with N times the budget")
     p.add_argument("--eval-episodes", type=positive_int, default=d.eval_episodes, help="evaluation episodes per method")
     p.add_argument("--seeds", type=nonnegative_int, nargs="+", default=[0], help="run the whole pipeline for each seed")
-    p.add_argument("--out", type=Path, default=None, help="run folder (default runs/adapt-<target>)")
-    p.add_argument("--force", action="store_true", help="overwrite an existing run folder")
-    p.add_argument(
-        "--resume",
-        type=Path,
-        default=None,
-        metavar="RUN",
-        help="continue the run in this folder with its recorded settings, keeping its finished parts",
+    add_run_folder_arguments(
+        p, "runs/adapt-<target>", "run folder", "with its recorded settings, keeping its finished parts"
     )
     add_rerun_argument(p, "the weights, the adaptation curves and one evaluation episode per method")
     p.add_argument("--no-progress", action="store_true", help="disable progress bars")

@@ -14,11 +14,10 @@ from runkit.cli import check_output_file, float_range
 from runkit.errors import UsageError
 from terrains.spec import MAX_FRICTION, MIN_FRICTION
 
-__all__ = ["FRICTION", "RERUN_SPAWN", "add_rerun_argument", "check_rerun_target"]
+__all__ = ["FRICTION", "RERUN_SPAWN", "add_rerun_argument", "add_run_folder_arguments", "check_rerun_target"]
 
 FRICTION = float_range(MIN_FRICTION, MAX_FRICTION)
 """argparse `type=` of every --friction flag: the range TerrainSpec accepts (terrains.spec is the one source)."""
-
 
 
 def check_rerun_target(target: str | None, force: bool | None = None) -> None:
@@ -43,4 +42,13 @@ def add_rerun_argument(parser: argparse.ArgumentParser, what: str, default: str 
         metavar="PATH.rrd|spawn",
         help=f"record {what} to a Rerun PATH.rrd, or '{RERUN_SPAWN}' to open a viewer (without a display: "
         "saved under runs/rerun/ with a warning); see docs/viz.md",
+    )
+
+
+def add_run_folder_arguments(parser: argparse.ArgumentParser, default_out: str, force: str, resume: str) -> None:
+    """--out (default `default_out`), --force (`force`: what it overwrites) and --resume RUN (`resume`: how)."""
+    parser.add_argument("--out", type=Path, default=None, help=f"run folder (default {default_out})")
+    parser.add_argument("--force", action="store_true", help=f"overwrite an existing {force}")
+    parser.add_argument(
+        "--resume", type=Path, default=None, metavar="RUN", help=f"continue the run in this folder {resume}"
     )

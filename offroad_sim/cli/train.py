@@ -25,7 +25,7 @@ import sys
 import zipfile
 from pathlib import Path
 
-from offroad_sim.cli.common import FRICTION, add_rerun_argument, check_rerun_target
+from offroad_sim.cli.common import FRICTION, add_rerun_argument, add_run_folder_arguments, check_rerun_target
 from offroad_sim.training.config import CHECKPOINT, TrainConfig
 from runkit.cli import ArgumentParser, check_input_dir, check_output_dir, positive_int
 from runkit.errors import UsageError, fail
@@ -42,14 +42,11 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--timesteps", type=positive_int, default=None, help="total env steps (default 200000)")
     parser.add_argument("--seed", type=int, default=None, help="seed of PPO and the envs (default 0)")
     parser.add_argument("--n-envs", type=positive_int, default=None, help="env processes (default: one per core)")
-    parser.add_argument("--out", type=Path, default=None, help="run folder (default runs/train-<terrain>-seed<seed>)")
-    parser.add_argument("--force", action="store_true", help="overwrite an existing run folder / export folder")
-    parser.add_argument(
-        "--resume",
-        type=Path,
-        default=None,
-        metavar="RUN",
-        help="continue the run in this folder (or its checkpoints/latest.zip) from its checkpoint",
+    add_run_folder_arguments(
+        parser,
+        "runs/train-<terrain>-seed<seed>",
+        "run folder / export folder",
+        "(or its checkpoints/latest.zip) from its checkpoint",
     )
     parser.add_argument(
         "--friction",
