@@ -125,11 +125,6 @@ def run_job(job: dict[str, Any], seed: int, reset_prob: float) -> dict[str, Any]
 
     counts = _zero_counts()
     rng = np.random.default_rng([seed, job["job"]])
-    env = OffroadNavEnv(terrain=job["terrain"], friction=job["friction"])
-    space = env.observation_space
-    low, high = space.low, space.high
-    uniform = job["actions"] == "uniform"
-    bangbang = None if uniform else _BangBang(rng)
 
     def record_exception(exc: BaseException, where: str) -> None:
         counts["exceptions"] += 1
@@ -145,6 +140,16 @@ def run_job(job: dict[str, Any], seed: int, reset_prob: float) -> dict[str, Any]
                     "traceback": traceback.format_exc(limit=-3)[-1500:],
                 }
             )
+
+    try:
+        env = OffroadNavEnv(terrain=job["terrain"], friction=job["friction"])
+    except Exception as exc:  # noqa: BLE001 - counted; the job's steps are then missing from the total
+        record_exception(exc, "construction")
+        return counts
+    space = env.observation_space
+    low, high = space.low, space.high
+    uniform = job["actions"] == "uniform"
+    bangbang = None if uniform else _BangBang(rng)
 
     def check_obs(obs: Any) -> None:
         obs = np.asarray(obs)
