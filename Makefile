@@ -55,13 +55,13 @@ lunarlander-quick: $(STAMP)
 lint: $(STAMP)
 	$(PY) -m ruff check .
 
-## lock: re-resolve $(LOCK) from pyproject.toml (dependencies, dev and dmenv extras) and requirements/constraints.in.
+## lock: re-resolve $(LOCK) from pyproject.toml (dependencies and the dev extra) and requirements/constraints.in.
 ## Existing pins are kept where they still fit; `make lock LOCK_ARGS=--upgrade` moves them all.
 lock:
 	test -x $(LOCK_VENV)/bin/pip-compile || \
 	  { $(PYTHON) -m venv $(LOCK_VENV) && $(LOCK_VENV)/bin/pip install --quiet -c $(LOCK) $(PIP_TOOLS); }
 	CUSTOM_COMPILE_COMMAND="make lock" $(LOCK_VENV)/bin/pip-compile --quiet --allow-unsafe --strip-extras \
-	  --no-emit-index-url --no-emit-find-links --extra dev --extra dmenv $(TORCH_INDEX_ARG) $(LOCK_ARGS) \
+	  --no-emit-index-url --no-emit-find-links --extra dev $(TORCH_INDEX_ARG) $(LOCK_ARGS) \
 	  --output-file $(LOCK) pyproject.toml requirements/constraints.in
 	# torch without its local tag (2.13.0+cpu -> 2.13.0): the pin then matches the CPU wheel on any index.
 	sed -i -e 's/^torch==\([^+]*\)+.*$$/torch==\1/' \

@@ -26,12 +26,32 @@ TERRAIN_GEOM = "terrain"
 TERRAIN_BASE_DEPTH = 0.2
 """Thickness of the heightfield's solid base below elevation 0 (metres)."""
 
-CHASSIS_BODY = "chassis"
-ROOT_JOINT = "root"
+VEHICLE = "car"
+"""The vehicle MJCF's model name: attaching it to the arena prefixes its names with "car/"."""
+
+
+def vehicle_name(name: str) -> str:
+    """The composed model's name of the vehicle element `name` ("chassis" -> "car/chassis")."""
+    return f"{VEHICLE}/{name}"
+
+
+CHASSIS_BODY = vehicle_name("")
+"""The chassis body: the attachment frame "car/" (it carries the free joint and the chassis geoms)."""
+ROOT_JOINT = vehicle_name("")
+"""The chassis free joint (an attachment frame's joint takes the frame's name)."""
+CHASSIS_GEOM = vehicle_name("chassis")
+ROOF_GEOM = vehicle_name("roof")
 WHEELS = ("fl", "fr", "rl", "rr")
-STEER_ACTUATORS = ("fl_steer", "fr_steer")
-DRIVE_ACTUATORS = tuple(f"{w}_drive" for w in WHEELS)
-WHEEL_GEOMS = tuple(f"{w}_wheel" for w in WHEELS)
+KNUCKLE_BODIES = tuple(vehicle_name(f"{w}_knuckle") for w in WHEELS)
+DRIVE_JOINTS = tuple(vehicle_name(f"{w}_drive") for w in WHEELS)
+STEER_ACTUATORS = (vehicle_name("fl_steer"), vehicle_name("fr_steer"))
+DRIVE_ACTUATORS = DRIVE_JOINTS
+"""The wheel-speed servos carry their joints' names."""
+WHEEL_GEOMS = tuple(vehicle_name(f"{w}_wheel") for w in WHEELS)
+SENSORS = {name: vehicle_name(name) for name in ("gyro", "accelerometer", "velocimeter", "orientation", "position")}
+"""Short name -> the composed model's name of the IMU sensors (all at the chassis centre, site "car/imu")."""
+CAMERAS = {"chase": vehicle_name("chase"), "top": vehicle_name("top")}
+"""Render camera -> the composed model's camera: behind and above the chassis, or above it looking down."""
 
 WHEEL_RADIUS = 0.055
 """Wheel radius (metres); must match vehicle.xml."""

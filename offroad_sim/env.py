@@ -12,8 +12,10 @@ import numpy as np
 from offroad_sim import constants as C
 from offroad_sim import observation, rewards
 from offroad_sim.config import OffroadNavConfig
+from offroad_sim.display import has_display
 from offroad_sim.footprint import HeightmapSampler
-from offroad_sim.scene import build_model, set_friction, set_heights
+from offroad_sim.render import FrameRenderer, add_goal_disc
+from offroad_sim.scene import Scene, build_model, set_friction, set_heights
 from offroad_sim.terrain_code import TerrainEncoder, load_shipped_encoder
 from offroad_sim.vehicle import Vehicle
 from terrains import HeightmapCache, TerrainPreset, TerrainSpec, generate, get_preset
@@ -100,15 +102,28 @@ class OffroadNavEnv(gym.Env):
     valid inputs (benchmarks/soak.py, docs/soak.md); the other MuJoCo warnings (INERTIA, CONTACTFULL,
     CNSTRFULL, BADCTRL) are counted there too and never fire either.
 
+    ## Rendering
+    `render_mode="rgb_array"`: `render()` returns a uint8 (height, width, 3) RGB frame, 480 x 640 by default,
+    from `camera` ("chase": behind and above the car, turning with it; "top": 3.5 m above it, looking down,
+    north up), with the goal drawn as a yellow disc of `goal_radius`. Offscreen through MuJoCo's OpenGL
+    renderer (offroad_sim.render: EGL or OSMesa without a display, chosen when the first frame is made;
+    RenderError when none works). `"human"` (offered only where a display exists) opens MuJoCo's passive
+    viewer and refreshes it after every reset and step. Without a render mode nothing is rendered or
+    allocated. `metadata["render_fps"]` is the control rate, so Gymnasium's RecordVideo plays in real time.
+
     ## Arguments
     terrain: preset name ("concrete", "grass", "rock") or a full TerrainSpec (fixed geometry).
     friction: overrides the friction of every episode (dimensionless, in [MIN_FRICTION, MAX_FRICTION] =
     [0.05, 2], `terrains.spec`).
     config: OffroadNavConfig. encoder: TerrainEncoder (default: the shipped SWAE, policies/swae/).
     terrain_cache_dir: optional folder for an on-disk heightmap cache.
+    render_mode: None, "rgb_array" or (with a display) "human". camera: "chase" or "top".
+    width, height: frame size in pixels.
+    scene: builds the MJCF model for the terrain layout (default `offroad_sim.scene.compose`); a function
+    that edits what `compose` returns adds obstacles, sensors or cameras, or attaches another vehicle.
     """
 
-    metadata = {"render_modes": []}
+    metadata = {"render_modes": ["rgb_array", "human"] if has_display() else ["rgb_array"], "render_fps": 10}
     observation_structure = observation.STRUCTURE
 
     def __init__(
@@ -118,8 +133,25 @@ class OffroadNavEnv(gym.Env):
         config: OffroadNavConfig | None = None,
         encoder: TerrainEncoder | None = None,
         terrain_cache_dir: str | None = None,
+        render_mode: str | None = None,
+        camera: str = "chase",
+        width: int = 640,
+        height: int = 480,
+        scene: Scene | None = None,
     ) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            needs = " (human needs a display)" if render_mode == "human" else ""
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None{needs}, "
+                             f"got {render_mode!r}")  # fmt: skip
+        if camera not in C.CAMERAS:
+            raise ValueError(f"unknown camera {camera!r}; choose one of: {', '.join(C.CAMERAS)}")
+        if not (width >= 1 and height >= 1):
+            raise ValueError(f"frame size must be positive, got {width} x {height}")
+        self.render_mode, self.camera, self.width, self.height = render_mode, camera, int(width), int(height)
+        self._renderer: FrameRenderer | None = None
+        self._viewer: Any = None
         self.config = config or OffroadNavConfig()
+        self.metadata = {**self.metadata, "render_fps": self.config.control_hz}
         if isinstance(terrain, TerrainSpec):
             self.preset: TerrainPreset | None = None
             layout = terrain
@@ -133,7 +165,7 @@ class OffroadNavEnv(gym.Env):
         self.encoder = encoder or load_shipped_encoder()
         self._cache = HeightmapCache(terrain_cache_dir) if terrain_cache_dir else None
 
-        self.model = build_model(layout, np.zeros(layout.shape, dtype=np.float32))
+        self.model = build_model(layout, np.zeros(layout.shape, dtype=np.float32), scene)
         self.data = mujoco.MjData(self.model)
         self.vehicle = Vehicle(self.model, self.data)
         self.n_substeps = round(1.0 / (self.config.control_hz * self.model.opt.timestep))
@@ -154,6 +186,8 @@ class OffroadNavEnv(gym.Env):
         self._last_pose: _Pose | None = None
         self._diverged = False
         """True from a diverged reset or step until the next reset: step() then never simulates."""
+        self._warnings_before = 0
+        """MuJoCo's divergence warning count when the current step's physics started (`begin_step`)."""
 
     # ----------------------------------------------------------------------------------------- terrain
     def _heights(self, spec: TerrainSpec) -> np.ndarray:
@@ -242,9 +276,22 @@ class OffroadNavEnv(gym.Env):
         self._distance = pose.distance
         obs = self._observation(pose)
         self._last_obs, self._last_pose = obs, pose
+        if self.render_mode == "human":
+            self.render()
         return obs, self._info(pose, diverged=self._diverged)
 
     def step(self, action):
+        if not self.begin_step(action):
+            mujoco.mj_step(self.model, self.data, nstep=self.n_substeps)
+        result = self.end_step()
+        if self.render_mode == "human":
+            self.render()
+        return result
+
+    def begin_step(self, action) -> bool:
+        """The first half of `step`: check `action` and write the controls; True when this episode has
+        diverged, so the physics must not run. The physics then runs (`n_substeps` mj_steps) and `end_step`
+        finishes; front ends that step the physics themselves (offroad_sim.dm_control_env) call the halves."""
         action = np.asarray(action, dtype=np.float64)
         if action.shape != (2,):
             raise ValueError(f"action must have shape (2,), got {action.shape}")
@@ -252,16 +299,19 @@ class OffroadNavEnv(gym.Env):
         if not (math.isfinite(steer) and math.isfinite(throttle)):
             raise ValueError(f"action must be finite, got {action.tolist()}")
         steer, throttle = min(1.0, max(-1.0, steer)), min(1.0, max(-1.0, throttle))
-        cfg = self.config
         if self._diverged:  # a diverged reset or step: never simulate the state MuJoCo reset to
-            diverged = True
-        else:
-            speed = cfg.v_min + (throttle + 1.0) / 2.0 * (cfg.v_max - cfg.v_min)
-            self.vehicle.apply(steer * C.MAX_STEER, speed)
-            warnings_before = self._divergence_warnings()
-            mujoco.mj_step(self.model, self.data, nstep=self.n_substeps)
-            diverged = self._divergence_warnings() > warnings_before or self._state_broken()
-            self._diverged = diverged
+            return True
+        cfg = self.config
+        speed = cfg.v_min + (throttle + 1.0) / 2.0 * (cfg.v_max - cfg.v_min)
+        self.vehicle.apply(steer * C.MAX_STEER, speed)
+        self._warnings_before = self._divergence_warnings()
+        return False
+
+    def end_step(self) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        """The second half of `step`, after the physics: (obs, reward, terminated, truncated, info)."""
+        cfg = self.config
+        diverged = self._diverged or self._divergence_warnings() > self._warnings_before or self._state_broken()
+        self._diverged = diverged
         self._steps += 1
 
         terms = dict.fromkeys(REWARD_TERMS, 0.0)
@@ -297,6 +347,54 @@ class OffroadNavEnv(gym.Env):
         info = self._info(pose, diverged=diverged, success=success)
         info.update({f"reward_{name}": value for name, value in weighted.items()})
         return obs, float(sum(weighted.values())), terminated, truncated, info
+
+    @property
+    def renderer(self) -> FrameRenderer | None:
+        """The offscreen renderer ("rgb_array"), made by the first `render()`; None before."""
+        return self._renderer
+
+    def render(self) -> np.ndarray | None:
+        """The frame of the current state from `camera` ("rgb_array"), or None after refreshing the viewer
+        ("human") or without a render mode (see the class docstring, Rendering)."""
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' to the env")
+            return None
+        goal = np.array([*self.goal, float(self._sampler.height(*self.goal))]) if self._sampler else None
+        if self.render_mode == "human":
+            self._show(goal)
+            return None
+        if self._renderer is None:
+            self._renderer = FrameRenderer(self.model, self.width, self.height)
+        return self._renderer.render(self.data, self.camera, goal, self.config.goal_radius)
+
+    def _show(self, goal: np.ndarray | None) -> None:
+        """Refresh MuJoCo's passive viewer (opened on the first call) on the current state, from `camera`,
+        with the goal disc."""
+        if self._viewer is None:
+            import mujoco.viewer
+
+            self._viewer = mujoco.viewer.launch_passive(self.model, self.data)
+            with self._viewer.lock():  # the window starts on `camera`; the user may move it
+                self._viewer.cam.type = mujoco.mjtCamera.mjCAMERA_FIXED
+                self._viewer.cam.fixedcamid = self.model.camera(C.CAMERAS[self.camera]).id
+        with self._viewer.lock():
+            self._viewer.user_scn.ngeom = 0
+            if goal is not None:
+                add_goal_disc(self._viewer.user_scn, goal, self.config.goal_radius)
+        self._viewer.sync()
+
+    def close(self) -> None:
+        """Free the renderer and close the viewer, if any."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        if self._viewer is not None:
+            self._viewer.close()
+            self._viewer = None
+
+    def __getstate__(self) -> dict[str, Any]:
+        """Pickle without the OpenGL renderer or the viewer (a copy makes its own on its first frame)."""
+        return {**self.__dict__, "_renderer": None, "_viewer": None}
 
     # ----------------------------------------------------------------------------------------- helpers
     def _divergence_warnings(self) -> int:

@@ -21,8 +21,8 @@ class Vehicle:
         self._root_qpos = model.joint(C.ROOT_JOINT).qposadr[0]
         self._root_qvel = model.joint(C.ROOT_JOINT).dofadr[0]
         self._sensor = {
-            name: slice(model.sensor(name).adr[0], model.sensor(name).adr[0] + model.sensor(name).dim[0])
-            for name in ("gyro", "accelerometer", "velocimeter", "orientation", "position")
+            short: slice(model.sensor(name).adr[0], model.sensor(name).adr[0] + model.sensor(name).dim[0])
+            for short, name in C.SENSORS.items()
         }
         self._steer_ids = [model.actuator(name).id for name in C.STEER_ACTUATORS]
         self._drive_ids = [model.actuator(name).id for name in C.DRIVE_ACTUATORS]

@@ -10,12 +10,13 @@ and `sim_time` (seconds since reset), both restarting at every episode):
     /episodes/<label>/start, goal       Points3D (and the goal circle), static
     /episodes/<label>/vehicle           Transform3D per step; body and wheels below it, static
     /episodes/<label>/trajectory        LineStrips3D, static, logged once at the end, coloured by outcome
+    /episodes/<label>/camera            EncodedImage (JPEG) per step, the env's rendered frame (`frames=True`)
     /plots/<quantity>/<label>           Scalars per step: roll, pitch, speed, heading_error, reward
     /events                             TextLog: episode starts and outcomes, adaptation notes
     /adaptation/...                     similarity weights, per-iteration metrics, the comparison table
 
 rerun is imported inside the functions that need it, never at module import. A step's data is buffered
-and sent column-wise when the episode ends, which keeps recording cheap.
+and sent column-wise when the episode ends, which keeps recording cheap; frames are sent as they come.
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from offroad_sim import constants as C
+from offroad_sim.display import has_display
 from offroad_sim.episodes import EpisodeResult, Policy, run_episode
 from terrains.mesh import terrain_mesh
 
@@ -48,6 +50,8 @@ DEFAULT_RECORDING_DIR = Path("runs") / "rerun"
 MESH_CELL = 0.2
 """Grid spacing of the logged terrain mesh, metres: the 0.05 m heightfield decimated 4 x 4 (10k vertices,
 about 0.5 MB per terrain; boulders stay, pebbles go)."""
+JPEG_QUALITY = 80
+"""Quality of the logged camera frames (about 11 kB per 640 x 480 frame)."""
 
 PLOTS: dict[str, str] = {
     "roll": "roll (deg)",
@@ -75,11 +79,6 @@ def rerun_quaternion(wxyz: np.ndarray) -> np.ndarray:
     return np.asarray(wxyz)[..., [1, 2, 3, 0]]
 
 
-def has_display() -> bool:
-    """True when a viewer window can open (an X11 or Wayland display, or macOS / Windows)."""
-    return sys.platform in ("darwin", "win32") or bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
-
-
 def default_recording_path(name: str) -> Path:
     """runs/rerun/<name>-<local time>.rrd."""
     return DEFAULT_RECORDING_DIR / f"{name}-{time.strftime('%Y%m%d-%H%M%S')}.rrd"
@@ -98,6 +97,7 @@ class EpisodeView:
     terrain: str
     eye: tuple[float, float, float]
     target: tuple[float, float, float]
+    frames: bool = False
 
 
 CHASE_CAMERA = (3.0, 2.5)
@@ -126,12 +126,18 @@ class EpisodeRecorder:
             `default_recording_path(name)` and prints a warning.
         name: recording name shown in the viewer (and used in the default file name).
         mesh_cell: grid spacing of the logged terrain mesh, metres (decimates the heightfield).
+        frames: also log the env's rendered frame (`env.render()`, render_mode "rgb_array") at every step,
+            shown beside the episode's 3D view.
 
     Use as a context manager (or call `close()`): the file's footer is written on close.
     """
 
     def __init__(
-        self, target: str | os.PathLike[str], name: str = APPLICATION_ID, mesh_cell: float = MESH_CELL
+        self,
+        target: str | os.PathLike[str],
+        name: str = APPLICATION_ID,
+        mesh_cell: float = MESH_CELL,
+        frames: bool = False,
     ) -> None:
         import rerun as rr
 
@@ -139,6 +145,7 @@ class EpisodeRecorder:
             raise ValueError(f"mesh_cell must be a finite positive number (metres), got {mesh_cell}")
         self._rr = rr
         self.mesh_cell = mesh_cell
+        self.frames = frames
         self.rec = rr.RecordingStream(APPLICATION_ID)
         self.path: Path | None = None
         if str(target) == SPAWN and has_display():
@@ -173,6 +180,8 @@ class EpisodeRecorder:
         if self._episode is not None:
             raise RuntimeError(f"episode {self._episode.label!r} is still open; call end_episode first")
         env = env.unwrapped
+        if self.frames and env.render_mode != "rgb_array":
+            raise ValueError(f"frames=True needs an env with render_mode='rgb_array', got {env.render_mode!r}")
         spec = env.terrain_spec
         label = self._unique(entity_name(label))
         root = f"/episodes/{label}"
@@ -222,7 +231,8 @@ class EpisodeRecorder:
         back, up = CHASE_CAMERA
         direction = (goal - start_ground) / max(float(np.linalg.norm(goal - start_ground)), 1e-9)
         eye = start_ground - back * direction + [0.0, 0.0, up]
-        self._views.append(EpisodeView(root, terrain, tuple(eye.tolist()), tuple(((start_ground + goal) / 2).tolist())))
+        middle = tuple(((start_ground + goal) / 2).tolist())
+        self._views.append(EpisodeView(root, terrain, tuple(eye.tolist()), middle, self.frames))
         self._layout_changed()
         self._episode = _Episode(label)
         self._append(env, 0, 0.0)
@@ -375,6 +385,12 @@ class EpisodeRecorder:
         episode.times.append(sim_time)
         episode.positions.append(env.vehicle.position)
         episode.quaternions.append(env.vehicle.quaternion)
+        if self.frames:  # sent now: a frame is too large to buffer for a whole episode
+            self.rec.set_time("step", sequence=step)
+            self.rec.set_time("sim_time", duration=sim_time)
+            frame = self._rr.Image(env.render()).compress(jpeg_quality=JPEG_QUALITY)
+            self.rec.log(f"/episodes/{episode.label}/camera", frame)
+            self.rec.reset_time()
 
     def _indexes(self, steps: np.ndarray, times: np.ndarray) -> list[Any]:
         rr = self._rr
@@ -389,7 +405,7 @@ class EpisodeRecorder:
     def _log_vehicle_body(self, env: OffroadNavEnv, path: str) -> None:
         """Chassis and roof boxes and the four wheels, in the chassis frame, from the compiled model."""
         rr, model = self._rr, env.model
-        boxes = [model.geom(name) for name in (C.CHASSIS_BODY, "roof")]
+        boxes = [model.geom(name) for name in (C.CHASSIS_GEOM, C.ROOF_GEOM)]
         self.rec.log(
             f"{path}/body",
             rr.Boxes3D(
@@ -400,7 +416,7 @@ class EpisodeRecorder:
             ),
             static=True,
         )
-        knuckles = [model.body(f"{w}_knuckle").pos for w in C.WHEELS]
+        knuckles = [model.body(name).pos for name in C.KNUCKLE_BODIES]
         radius = C.WHEEL_RADIUS
         self.rec.log(
             f"{path}/wheels",
@@ -425,8 +441,9 @@ class EpisodeRecorder:
 
 def default_blueprint(views: Sequence[EpisodeView], metrics: Sequence[str] = (), adaptation: bool = False):
     """The layout a recording opens with: a 3D tab per episode (its terrain, markers, car and trajectory,
-    the camera behind the start looking along the path and following the car; an adaptation tab when
-    adaptation data exists) beside the time series and the event log; time paused at step 0.
+    the camera behind the start looking along the path and following the car; beside it the rendered frames
+    when they were logged; an adaptation tab when adaptation data exists) beside the time series and the
+    event log; time paused at step 0.
 
     Args:
         views: the recorded episodes, in tab order.
@@ -435,15 +452,17 @@ def default_blueprint(views: Sequence[EpisodeView], metrics: Sequence[str] = (),
     """
     import rerun.blueprint as rrb
 
-    tabs = [
-        rrb.Spatial3DView(
-            name=v.root.rsplit("/", 1)[1],
+    tabs = []
+    for v in views:
+        name = v.root.rsplit("/", 1)[1]
+        scene = rrb.Spatial3DView(
+            name=name,
             origin="/",
-            contents=[f"{v.terrain}/**", f"{v.root}/**"],
+            contents=[f"{v.terrain}/**", f"{v.root}/**"] + ([f"- {v.root}/camera"] if v.frames else []),
             eye_controls=rrb.EyeControls3D(position=v.eye, look_target=v.target, tracking_entity=f"{v.root}/vehicle"),
         )
-        for v in views
-    ]
+        camera = rrb.Spatial2DView(name=f"{name} camera", origin=f"{v.root}/camera")
+        tabs.append(rrb.Horizontal(scene, camera, column_shares=[3, 2], name=name) if v.frames else scene)
     if adaptation:
         tabs.append(
             rrb.Vertical(

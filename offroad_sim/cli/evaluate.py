@@ -22,8 +22,9 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from offroad_sim.cli.common import FRICTION, RERUN_SPAWN, add_rerun_argument, check_rerun_target
+from offroad_sim.display import has_display
 from offroad_sim.episodes import EpisodeResult, Policy, deterministic_policy, run_episode, summarise
-from offroad_sim.viz import MESH_CELL, EpisodeRecorder, default_recording_path, has_display, record_episode
+from offroad_sim.viz import MESH_CELL, EpisodeRecorder, default_recording_path, record_episode
 from runkit.cli import (
     ArgumentParser,
     check_input_dir,
@@ -42,8 +43,9 @@ if TYPE_CHECKING:
 SCRIPTED = "scripted"
 
 
-def add_run_arguments(parser: argparse.ArgumentParser, episodes: int) -> None:
-    """The flags evaluate and view share (`episodes` is the default episode count)."""
+def add_run_arguments(parser: argparse.ArgumentParser, episodes: int, outputs: str = "--rerun file") -> None:
+    """The flags evaluate and view share (`episodes` is the default episode count; `outputs` names what
+    --force overwrites)."""
     parser.add_argument(
         "--policy",
         required=True,
@@ -71,7 +73,7 @@ def add_run_arguments(parser: argparse.ArgumentParser, episodes: int) -> None:
         help="grid spacing of the recorded terrain mesh in metres (0.05 = full heightfield resolution, "
         "about 8 MB per terrain)",
     )
-    parser.add_argument("--force", action="store_true", help="overwrite an existing --rerun file")
+    parser.add_argument("--force", action="store_true", help=f"overwrite an existing {outputs}")
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
 
 
@@ -191,14 +193,14 @@ def print_table(data: dict[str, Any]) -> None:
     Console().print(table)
 
 
-def checked_env_and_policy(args: argparse.Namespace, name: str) -> tuple[OffroadNavEnv, Policy]:
+def checked_env_and_policy(args: argparse.Namespace, name: str, **env_kwargs: Any) -> tuple[OffroadNavEnv, Policy]:
     """The env and the policy the shared flags name (exit 2 with one line on bad input; `name` labels the
-    default recording)."""
+    default recording; `env_kwargs` go to OffroadNavEnv, e.g. render_mode)."""
     try:
         check_run_args(args, name)
         from offroad_sim.env import OffroadNavEnv
 
-        env = OffroadNavEnv(terrain=args.terrain, friction=args.friction)
+        env = OffroadNavEnv(terrain=args.terrain, friction=args.friction, **env_kwargs)
         return env, load_policy(args.policy, env)
     except UsageError as err:
         fail(str(err))

@@ -1,46 +1,106 @@
-"""Drive a few episodes with a policy and record them for the Rerun viewer.
+"""Drive a few episodes with a policy: record them for the Rerun viewer, as a video, or as a frame.
 
     python -m offroad_sim.view --terrain rock --policy policies/grass [--episodes 3] [--rerun spawn] [--force]
+    python -m offroad_sim.view --terrain rock --policy scripted --episodes 1 --video rock.mp4 [--camera top]
+    python -m offroad_sim.view --terrain rock --policy scripted --episodes 1 --frame docs/img/rock.png
 
---rerun spawn (the default) opens a viewer when a display exists; otherwise, or with --rerun PATH.rrd,
-the recording is saved to a file: open it with `rerun PATH.rrd` (docs/viz.md). Episode i starts from
-env.reset(seed=seed_offset + i), as in offroad_sim.evaluate. Every argument is checked before any work
-starts (bad input: one line `error: ...`, exit code 2); an existing --rerun file is kept unless --force.
+--rerun spawn (the default, unless --video or --frame is given) opens a viewer when a display exists;
+otherwise, or with --rerun PATH.rrd, the recording is saved to a file: open it with `rerun PATH.rrd`
+(docs/viz.md); --rerun-frames adds the camera frames to it. --video writes every episode, one after the
+other, into one MP4 at 10 frames per second (real time); --frame writes the first episode's first frame
+(the car settled at its start) as a PNG. Frames come from the env's render_mode "rgb_array" (EGL or OSMesa
+without a display). Episode i starts from env.reset(seed=seed_offset + i), as in offroad_sim.evaluate. Every
+argument is checked before any work starts (bad input: one line `error: ...`, exit code 2); an existing
+output file is kept unless --force.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
+from pathlib import Path
 
+from offroad_sim import constants as C
 from offroad_sim.cli.common import add_rerun_argument
 from offroad_sim.cli.evaluate import add_run_arguments, checked_env_and_policy, evaluate
 from offroad_sim.viz import SPAWN, EpisodeRecorder
-from runkit.cli import ArgumentParser
+from runkit.cli import ArgumentParser, check_output_file, positive_int
+from runkit.errors import UsageError, fail
 
 
 def build_parser() -> argparse.ArgumentParser:
     parser = ArgumentParser(prog="python -m offroad_sim.view", description=__doc__)
-    add_run_arguments(parser, episodes=3)
-    add_rerun_argument(parser, "the episodes", default=SPAWN)
+    add_run_arguments(parser, episodes=3, outputs="--rerun, --video or --frame file")
+    add_rerun_argument(parser, "the episodes (default: spawn, unless --video or --frame is given)")
+    parser.add_argument("--rerun-frames", action="store_true", help="also record the camera frames (--camera)")
+    parser.add_argument("--video", type=Path, metavar="PATH.mp4", help="write the episodes as an MP4 video")
+    parser.add_argument("--frame", type=Path, metavar="PATH.png", help="write the first episode's first frame")
+    parser.add_argument("--camera", choices=sorted(C.CAMERAS), default="chase",
+                        help="chase: behind the car; top: above it, north up")  # fmt: skip
+    parser.add_argument("--width", type=positive_int, default=640, help="frame width, pixels")
+    parser.add_argument("--height", type=positive_int, default=480, help="frame height, pixels")
     return parser
 
 
 def main(argv: list[str] | None = None) -> None:
     args = build_parser().parse_args(argv)
-    env, act = checked_env_and_policy(args, f"view-{args.terrain}")
-    with EpisodeRecorder(args.rerun, f"view-{args.terrain}", args.mesh_cell) as recorder:
-        results = evaluate(env, act, args.episodes, args.seed_offset, recorder, progress=not args.no_progress)
+    name = f"view-{args.terrain}"
+    if args.rerun is None and (args.rerun_frames or not (args.video or args.frame)):
+        args.rerun = SPAWN
+    try:
+        for flag, path, suffix in (("--video", args.video, ".mp4"), ("--frame", args.frame, ".png")):
+            if path is not None:
+                check_output_file(path, flag, args.force, suffixes=(suffix,))
+    except UsageError as err:
+        fail(str(err))
+    rendering = bool(args.video or args.frame or args.rerun_frames)
+    env, act = checked_env_and_policy(args, name, render_mode="rgb_array" if rendering else None,
+                                      camera=args.camera, width=args.width, height=args.height)  # fmt: skip
+    from offroad_sim.render import RenderError, VideoWriter
+
+    try:
+        if args.frame is not None:
+            write_frame(env, args.seed_offset, args.frame)
+        video = VideoWriter(env, args.video) if args.video is not None else None
+    except RenderError as err:
+        fail(str(err))
+    recorder = EpisodeRecorder(args.rerun, name, args.mesh_cell, frames=args.rerun_frames) if args.rerun else None
+    try:
+        with recorder or contextlib.nullcontext():
+            results = evaluate(video or env, act, args.episodes, args.seed_offset, recorder,
+                               progress=not args.no_progress)  # fmt: skip
+    except BaseException:
+        if video is not None:
+            video.discard()
+        raise
+    if video is not None:
+        video.close()
     for r in results:
         print(
             f"seed {r.seed}: {r.outcome} after {r.steps} steps ({r.time:.1f} s), "
             f"max |roll| {r.max_abs_roll:.1f} deg, max |pitch| {r.max_abs_pitch:.1f} deg"
         )
-    if recorder.path is not None:
-        print(
-            f"recording: {recorder.path} (open with `rerun {recorder.path}`; see docs/viz.md)",
-            file=sys.stderr,
-        )
+    outputs = []
+    if recorder is not None and recorder.path is not None:
+        outputs.append(f"recording: {recorder.path} (open with `rerun {recorder.path}`; see docs/viz.md)")
+    if video is not None:
+        outputs.append(f"video: {args.video} ({video.frames} frames at {env.metadata['render_fps']:g} fps)")
+    if args.frame is not None:
+        outputs.append(f"frame: {args.frame}")
+    for line in outputs:
+        print(line, file=sys.stderr)
+
+
+def write_frame(env, seed: int, path: Path) -> None:
+    """The env's frame right after env.reset(seed=seed), as a PNG at `path` (written atomically)."""
+    import imageio.v3 as iio
+
+    from runkit.atomic import atomic_write
+
+    env.reset(seed=seed)
+    frame = env.render()
+    atomic_write(path, lambda f: f.write(iio.imwrite("<bytes>", frame, extension=".png")))
 
 
 if __name__ == "__main__":

@@ -37,7 +37,7 @@ def _drive_up(spec, heights, friction, seconds=4.0):
     start = car.position
     car.apply(0.0, 1.5)
     mujoco.mj_step(model, data, nstep=round(seconds / model.opt.timestep))
-    drive = [model.joint(f"{w}_drive").dofadr[0] for w in C.WHEELS]
+    drive = [model.joint(name).dofadr[0] for name in C.DRIVE_JOINTS]
     wheel_surface_speed = float(np.mean(np.abs(data.qvel[drive]))) * C.WHEEL_RADIUS
     return car.position - start, car.speed, wheel_surface_speed
 

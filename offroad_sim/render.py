@@ -1,0 +1,190 @@
+"""Offscreen frames of the composed model through MuJoCo's OpenGL renderer.
+
+    renderer = FrameRenderer(env.model, width=640, height=480)
+    frame = renderer.render(env.data, "chase")           # uint8 (480, 640, 3), RGB
+    renderer.close()
+
+    env = VideoWriter(OffroadNavEnv(terrain="rock", render_mode="rgb_array"), "rock.mp4")   # a frame per step
+    ... run episodes on env ...; env.close()                                                 # writes rock.mp4
+
+The OpenGL backend is chosen when the first renderer is made, not at import: MUJOCO_GL when it names one
+(egl, osmesa, glfw); otherwise GLFW where a display exists, else EGL (GPU or Mesa), else OSMesa (software).
+`RenderError` says what was tried and how to fix it when none works. Nothing here runs unless a frame is
+asked for: an env without a render mode never makes a renderer.
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+
+from offroad_sim import constants as C
+from offroad_sim.display import has_display
+
+BACKENDS = ("glfw", "egl", "osmesa")
+"""MUJOCO_GL values this module can use (the MuJoCo module mujoco.<name> provides each GLContext)."""
+DISABLED = ("disable", "disabled", "off", "false", "0")
+"""MUJOCO_GL values that turn rendering off (MuJoCo's own list)."""
+GOAL_RGBA = (1.0, 0.85, 0.1, 0.7)
+"""Colour of the goal disc drawn into frames (RGBA)."""
+
+
+class RenderError(RuntimeError):
+    """No OpenGL backend could make an offscreen context (the message names each backend's failure)."""
+
+
+def add_goal_disc(scene: mujoco.MjvScene, goal: Sequence[float], radius: float) -> None:
+    """Append a flat disc of `radius` metres centred at `goal` (x, y, z, metres) to `scene` (if it has room)."""
+    if scene.ngeom < scene.maxgeom:
+        mujoco.mjv_initGeom(
+            scene.geoms[scene.ngeom], mujoco.mjtGeom.mjGEOM_CYLINDER, np.array([radius, 0.01, 0.0]),
+            np.asarray(goal, dtype=np.float64), np.eye(3).ravel(), np.array(GOAL_RGBA, dtype=np.float32),
+        )  # fmt: skip
+        scene.ngeom += 1
+
+
+def backend_candidates() -> tuple[str, ...]:
+    """The backends to try, in order (see the module docstring); RenderError when MUJOCO_GL disables or
+    misnames them."""
+    requested = os.environ.get("MUJOCO_GL", "").strip().lower()
+    if requested in DISABLED:
+        raise RenderError(f"rendering is turned off (MUJOCO_GL={requested}); unset it or set it to egl or osmesa")
+    if requested in BACKENDS:
+        return (requested,)
+    if requested:
+        raise RenderError(f"MUJOCO_GL={requested} is not one of {', '.join(BACKENDS)}")
+    return ("glfw", "egl", "osmesa") if has_display() else ("egl", "osmesa")
+
+
+def gl_context(width: int, height: int) -> tuple[str, object]:
+    """(backend name, a current OpenGL context for `width` x `height` pixel frames)."""
+    failures = []
+    for name in backend_candidates():
+        try:
+            context = importlib.import_module(f"mujoco.{name}").GLContext(width, height)
+            context.make_current()
+            return name, context
+        except Exception as err:  # a missing library raises ImportError, OSError or AttributeError; a driver more
+            failures.append(f"{name}: {type(err).__name__}: {err}".splitlines()[0])
+    raise RenderError(
+        "no OpenGL backend for offscreen rendering (" + "; ".join(failures) + "). Install EGL (Debian: "
+        "libegl1) or OSMesa (libosmesa6), or set MUJOCO_GL to a backend that works here"
+    )
+
+
+class FrameRenderer:
+    """Renders RGB frames of `model` from its cameras, `width` x `height` pixels.
+
+    The model's offscreen buffer is enlarged to the frame size when it is smaller (a visual setting only).
+    Shadows and reflections are off: with a software renderer (Mesa's llvmpipe behind EGL) they make a frame
+    of the 400 x 400 heightfield 2-4 times slower. One OpenGL context per renderer; `close()` frees it.
+    """
+
+    def __init__(self, model: mujoco.MjModel, width: int = 640, height: int = 480, max_geom: int = 1000) -> None:
+        if width < 1 or height < 1:
+            raise ValueError(f"frame size must be positive, got {width} x {height}")
+        self.model, self.width, self.height = model, width, height
+        self.backend, self._gl = gl_context(width, height)
+        model.vis.global_.offwidth = max(model.vis.global_.offwidth, width)
+        model.vis.global_.offheight = max(model.vis.global_.offheight, height)
+        self._context = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_150)
+        mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._context)
+        self._scene = mujoco.MjvScene(model, maxgeom=max_geom)
+        self._scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
+        self._scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
+        self._option = mujoco.MjvOption()
+        self._camera = mujoco.MjvCamera()
+        self._camera.type = mujoco.mjtCamera.mjCAMERA_FIXED
+        self._viewport = mujoco.MjrRect(0, 0, width, height)
+        self._pixels = np.empty((height, width, 3), dtype=np.uint8)
+
+    def camera_id(self, camera: str) -> int:
+        """The model's id of `camera`: a render camera name ("chase", "top") or any camera's full name."""
+        name = C.CAMERAS.get(camera, camera)
+        camera_id = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_CAMERA, name)
+        if camera_id < 0:
+            raise ValueError(f"unknown camera {camera!r}; choose one of: {', '.join(C.CAMERAS)}")
+        return camera_id
+
+    def render(
+        self, data: mujoco.MjData, camera: str, goal: Sequence[float] | None = None, goal_radius: float = 0.5
+    ) -> np.ndarray:
+        """A new uint8 (height, width, 3) RGB frame of `data` from `camera`, with a goal disc of `goal_radius`
+        metres at `goal` (x, y, z, metres) when given."""
+        self._gl.make_current()
+        self._camera.fixedcamid = self.camera_id(camera)
+        scene = self._scene
+        mujoco.mjv_updateScene(self.model, data, self._option, None, self._camera, mujoco.mjtCatBit.mjCAT_ALL, scene)
+        if goal is not None:
+            add_goal_disc(scene, goal, goal_radius)
+        mujoco.mjr_render(self._viewport, scene, self._context)
+        mujoco.mjr_readPixels(self._pixels, None, self._viewport, self._context)
+        return np.flipud(self._pixels).copy()
+
+    def close(self) -> None:
+        """Free the OpenGL context (the renderer cannot render afterwards)."""
+        if self._gl is not None:
+            self._gl.make_current()
+            self._context.free()
+            self._gl.free()
+            self._gl = None
+
+
+class VideoWriter(gym.Wrapper):
+    """Writes the frames of `env` (render_mode "rgb_array"), one after every reset and step, into one H.264
+    MP4 at `fps` frames per second (default: the env's render_fps, which plays in real time).
+
+    The file is written next to `path` as .<name>.part.mp4 and moved to `path` by `close()`; `discard()`
+    deletes it instead (an interrupted or failed run leaves `path` as it was). Needs imageio and the ffmpeg
+    binary of imageio-ffmpeg (project dependencies).
+    """
+
+    def __init__(self, env: gym.Env, path: str | os.PathLike[str], fps: float | None = None) -> None:
+        super().__init__(env)
+        if env.render_mode != "rgb_array":
+            raise ValueError(f"VideoWriter needs an env with render_mode='rgb_array', got {env.render_mode!r}")
+        import imageio.v2 as imageio
+
+        self.path = Path(path)
+        self._part = self.path.with_name(f".{self.path.name}.part.mp4")
+        fps = fps or env.metadata["render_fps"]
+        self._writer = imageio.get_writer(self._part, fps=fps, codec="libx264", macro_block_size=2,
+                                          ffmpeg_log_level="error")  # fmt: skip
+        self.frames = 0
+
+    def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
+        result = self.env.reset(**kwargs)
+        self._write()
+        return result
+
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        result = self.env.step(action)
+        self._write()
+        return result
+
+    def _write(self) -> None:
+        self._writer.append_data(self.env.render())
+        self.frames += 1
+
+    def close(self) -> None:
+        """Finish the video, move it to `path`, close the env."""
+        if self._writer is not None:
+            self._writer.close()
+            self._writer = None
+            os.replace(self._part, self.path)
+        super().close()
+
+    def discard(self) -> None:
+        """Stop writing and delete the partial video (`path` is not touched), then close the env."""
+        if self._writer is not None:
+            self._writer.close()
+            self._writer = None
+            self._part.unlink(missing_ok=True)
+        super().close()
