@@ -45,17 +45,13 @@ from runkit.provenance import git_commit, versions
 
 
 def _add_data_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--train-seeds", type=positive_int, default=800, help="training terrains per kind (seeds 0..N-1)")
-    p.add_argument(
-        "--val-seeds",
-        type=positive_int,
-        default=50,
-        help=f"held-out terrains per kind (seeds {VALIDATION_SEED_START}..)",
-    )
+    p.add_argument("--train-seeds", type=positive_int, default=800,
+                   help="training terrains per kind (seeds 0..N-1)")
+    p.add_argument("--val-seeds", type=positive_int, default=50,
+                   help=f"held-out terrains per kind (seeds {VALIDATION_SEED_START}..)")
     p.add_argument("--poses", type=positive_int, default=100, help="footprints per terrain")
-    p.add_argument(
-        "--data-cache", default=str(DEFAULT_CACHE), help="folder caching built datasets ('' disables the cache)"
-    )
+    p.add_argument("--data-cache", default=str(DEFAULT_CACHE),
+                   help="folder caching built datasets ('' disables the cache)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -66,66 +62,32 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--out", default=str(SHIPPED_DIR), help="output folder (swae.npz, model_card.json)")
     t.add_argument("--force", action="store_true", help="overwrite existing outputs")
     _add_data_args(t)
-    t.add_argument(
-        "--epochs",
-        type=positive_int,
-        default=5,
-        help="joint passes over the training patches (full SWAE loss, encoder and decoder)",
-    )
+    t.add_argument("--epochs", type=positive_int, default=5,
+                   help="joint passes over the training patches (full SWAE loss, encoder and decoder)")
     t.add_argument("--batch-size", type=positive_int, default=256, help="patches per step (and prior samples)")
-    t.add_argument(
-        "--decoder-epochs",
-        type=nonnegative_int,
-        default=30,
-        help="then this many passes that refit only the decoder to the frozen encoder's codes "
-        "(the codes the env sees do not change)",
-    )
-    t.add_argument(
-        "--decoder-lr",
-        type=positive_float,
-        default=3e-4,
-        help="Adam learning rate of the decoder-only passes (cosine decay to 5%%)",
-    )
+    t.add_argument("--decoder-epochs", type=nonnegative_int, default=30,
+                   help="then this many passes that refit only the decoder to the frozen encoder's codes "
+                        "(the codes the env sees do not change)")
+    t.add_argument("--decoder-lr", type=positive_float, default=3e-4,
+                   help="Adam learning rate of the decoder-only passes (cosine decay to 5%%)")
     t.add_argument("--lr", type=positive_float, default=1e-3, help="Adam learning rate (cosine decay to 5%%)")
     t.add_argument("--lam", type=nonnegative_float, default=0.01, help="weight lambda of the SW term")
     t.add_argument("--projections", type=positive_int, default=64, help="K random 1-D projections per step")
     t.add_argument("--l1-weight", type=nonnegative_float, default=0.0, help="weight of the L1 reconstruction term")
-    t.add_argument(
-        "--roughness-weight",
-        type=nonnegative_float,
-        default=0.001,
-        help="weight of the auxiliary block-roughness reconstruction term (0: plain SWAE)",
-    )
-    t.add_argument(
-        "--seed", type=nonnegative_int, default=0, help="seed of initialisation, shuffling, prior, projections"
-    )
+    t.add_argument("--roughness-weight", type=nonnegative_float, default=0.001,
+                   help="weight of the auxiliary block-roughness reconstruction term (0: plain SWAE)")
+    t.add_argument("--seed", type=nonnegative_int, default=0,
+                   help="seed of initialisation, shuffling, prior, projections")
     t.add_argument("--threads", type=positive_int, default=1, help="torch CPU threads")
-    t.add_argument(
-        "--roughness-blocks",
-        type=positive_int,
-        default=1,
-        help="the roughness head predicts blocks x blocks block-roughness values",
-    )
-    t.add_argument(
-        "--roughness-range",
-        type=finite_float,
-        nargs=2,
-        default=None,
-        metavar=("LOW", "HIGH"),
-        help="clip the roughness head's target to [LOW, HIGH] (smooth ground ~ -0.5, grass ~ 0.45, "
-        "rock ~ 1.3); default: no clipping",
-    )
-    t.add_argument(
-        "--balance-power",
-        type=nonnegative_float,
-        default=4.0,
-        help="adaptive kind balance: weight kinds by (current MSE / PCA-16 MSE)^p each epoch (0: fixed)",
-    )
-    t.add_argument(
-        "--no-balance-kinds",
-        action="store_true",
-        help="plain MSE instead of the kind-balanced (relative to PCA-16) reconstruction loss",
-    )
+    t.add_argument("--roughness-blocks", type=positive_int, default=1,
+                   help="the roughness head predicts blocks x blocks block-roughness values")
+    t.add_argument("--roughness-range", type=finite_float, nargs=2, default=None, metavar=("LOW", "HIGH"),
+                   help="clip the roughness head's target to [LOW, HIGH] (smooth ground ~ -0.5, grass ~ 0.45, "
+                        "rock ~ 1.3); default: no clipping")
+    t.add_argument("--balance-power", type=nonnegative_float, default=4.0,
+                   help="adaptive kind balance: weight kinds by (current MSE / PCA-16 MSE)^p each epoch (0: fixed)")
+    t.add_argument("--no-balance-kinds", action="store_true",
+                   help="plain MSE instead of the kind-balanced (relative to PCA-16) reconstruction loss")
     t.add_argument("--no-progress", action="store_true", help="no progress bar (per-epoch lines only)")
 
     e = sub.add_parser("evaluate", help="held-out reconstruction, PCA-16 baseline, latent statistics, accuracy")
@@ -164,7 +126,6 @@ def cmd_train(args: argparse.Namespace, argv: list[str]) -> int:
         check_output_file(path, "--out", args.force)
     _check_cache(args.data_cache)
     import torch  # after the checks: a bad argument is reported without waiting for torch
-
     commit = git_commit()  # before training: the code this run uses, not the tree when it ends
     torch.set_num_threads(args.threads)
     started = time.time()
@@ -183,24 +144,14 @@ def cmd_train(args: argparse.Namespace, argv: list[str]) -> int:
         print(f"epoch {epoch} ({terms['phase']}): train mse {terms['mse']:.5f}{sw} | held-out MSE {line}", flush=True)
         return {f"heldout_mse_{k}": v for k, v in mse.items()}
 
-    net, history = train_swae(
-        train.patches,
-        config,
-        epochs=args.epochs,
-        batch_size=args.batch_size,
-        lr=args.lr,
-        lam=args.lam,
-        n_projections=args.projections,
-        l1_weight=args.l1_weight,
-        roughness_weight=args.roughness_weight,
-        seed=args.seed,
-        progress=not args.no_progress,
-        callback=heldout,
-        labels=None if args.no_balance_kinds else train.labels,
-        balance_power=args.balance_power,
-        decoder_epochs=args.decoder_epochs,
-        decoder_lr=args.decoder_lr,
-    )
+    net, history = train_swae(train.patches, config,
+                              epochs=args.epochs, batch_size=args.batch_size, lr=args.lr,
+                              lam=args.lam, n_projections=args.projections, l1_weight=args.l1_weight,
+                              roughness_weight=args.roughness_weight, seed=args.seed,
+                              progress=not args.no_progress, callback=heldout,
+                              labels=None if args.no_balance_kinds else train.labels,
+                              balance_power=args.balance_power, decoder_epochs=args.decoder_epochs,
+                              decoder_lr=args.decoder_lr)
     out.mkdir(parents=True, exist_ok=True)
     command = "python -m offroad_sim.encoder " + " ".join(shlex.quote(a) for a in argv)
     tmp_weights = out / "swae.npz.tmp"
@@ -216,18 +167,14 @@ def cmd_train(args: argparse.Namespace, argv: list[str]) -> int:
         "weights_file": weights_path.name,
         "weights_sha256": hashlib.sha256(weights_path.read_bytes()).hexdigest(),
         "weights_bytes": weights_path.stat().st_size,
-        "architecture": net.config.to_dict()
-        | {
-            "encoder": (
-                "z = tanh(a * V (x - mu) / s + r(x) + W_t t(x)); PCA-16 (mu, V, s: frozen, fit on the "
-                "training patches), gain a (trained, init 0.851), r = conv4x4/4(1->16) relu conv2x2/2(16->32) "
-                "relu linear(512->16, zero-init), t = 4 fixed quadrant texture features, "
-                "W_t (16x4, zero-init)"
-            ),
+        "architecture": net.config.to_dict() | {
+            "encoder": ("z = tanh(a * V (x - mu) / s + r(x) + W_t t(x)); PCA-16 (mu, V, s: frozen, fit on the "
+                        "training patches), gain a (trained, init 0.851), r = conv4x4/4(1->16) relu conv2x2/2(16->32) "
+                        "relu linear(512->16, zero-init), t = 4 fixed quadrant texture features, "
+                        "W_t (16x4, zero-init)"),
             "decoder": "x_hat = mu + V^T (s * atanh(clip(z)) / a) + h(z), h = MLP 16->256->256->1024 (relu, "
-            "last layer zero-initialised)",
-            "init": "decode(encode(x)) == PCA-16 reconstruction at initialisation",
-        },
+                       "last layer zero-initialised)",
+            "init": "decode(encode(x)) == PCA-16 reconstruction at initialisation"},
         "input_scale_m": net.config.input_scale,
         "code_range": "[-1, 1] (tanh output)",
         "prior": "uniform on [-1, 1]^16",
@@ -235,36 +182,19 @@ def cmd_train(args: argparse.Namespace, argv: list[str]) -> int:
         "K_projections": args.projections,
         "l1_weight": args.l1_weight,
         "roughness_weight": args.roughness_weight,
-        "reconstruction_loss": (
-            "plain MSE"
-            if args.no_balance_kinds
-            else "kind-balanced MSE: patch MSE / PCA-16 training MSE of its kind, mean-1 weights"
-            + (
-                f", times (current kind MSE / PCA-16 MSE)^{args.balance_power:g} per epoch"
-                if args.balance_power > 0
-                else ""
-            )
-        ),
+        "reconstruction_loss": ("plain MSE" if args.no_balance_kinds else
+                                "kind-balanced MSE: patch MSE / PCA-16 training MSE of its kind, mean-1 weights"
+                                + (f", times (current kind MSE / PCA-16 MSE)^{args.balance_power:g} per epoch"
+                                   if args.balance_power > 0 else "")),
         "balance_power": args.balance_power,
-        "optimiser": {
-            "name": "Adam",
-            "lr": args.lr,
-            "schedule": "cosine to 5%",
-            "epochs": args.epochs,
-            "decoder_epochs": args.decoder_epochs,
-            "decoder_lr": args.decoder_lr,
-            "batch_size": args.batch_size,
-            "decoder_phase": "encoder frozen, decoder MLP h refit (reconstruction loss only, fresh Adam)",
-        },
-        "data": {
-            "train_patches": len(train),
-            "heldout_patches": len(val),
-            "kinds": list(train.kinds),
-            "train_seeds": f"{int(train.seeds.min())}..{int(train.seeds.max())} per kind",
-            "heldout_seeds": f"{int(val.seeds.min())}..{int(val.seeds.max())} per kind",
-            "poses_per_terrain": args.poses,
-            "seed_pool": "terrains.TRAINING_SEEDS only",
-        },
+        "optimiser": {"name": "Adam", "lr": args.lr, "schedule": "cosine to 5%", "epochs": args.epochs,
+                      "decoder_epochs": args.decoder_epochs, "decoder_lr": args.decoder_lr,
+                      "batch_size": args.batch_size,
+                      "decoder_phase": "encoder frozen, decoder MLP h refit (reconstruction loss only, fresh Adam)"},
+        "data": {"train_patches": len(train), "heldout_patches": len(val), "kinds": list(train.kinds),
+                 "train_seeds": f"{int(train.seeds.min())}..{int(train.seeds.max())} per kind",
+                 "heldout_seeds": f"{int(val.seeds.min())}..{int(val.seeds.max())} per kind",
+                 "poses_per_terrain": args.poses, "seed_pool": "terrains.TRAINING_SEEDS only"},
         "heldout_reconstruction_mse_m2": report["reconstruction_mse_m2"],
         "heldout_classification_accuracy": report["classification_accuracy_heldout"],
         "latent_heldout": report["latent_heldout"],
@@ -275,17 +205,9 @@ def cmd_train(args: argparse.Namespace, argv: list[str]) -> int:
     tmp_card = out / "model_card.json.tmp"
     tmp_card.write_text(json.dumps(card, indent=2) + "\n")
     os.replace(tmp_card, card_path)
-    print(
-        json.dumps(
-            {
-                "weights": str(weights_path),
-                "model_card": str(card_path),
-                "reconstruction_mse_m2": report["reconstruction_mse_m2"],
-                "classification_accuracy_heldout": report["classification_accuracy_heldout"],
-            },
-            indent=2,
-        )
-    )
+    print(json.dumps({"weights": str(weights_path), "model_card": str(card_path),
+                      "reconstruction_mse_m2": report["reconstruction_mse_m2"],
+                      "classification_accuracy_heldout": report["classification_accuracy_heldout"]}, indent=2))
     return 0
 
 
