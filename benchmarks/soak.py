@@ -21,15 +21,12 @@ it is not 0 the command names them on stderr and exits with status 1.
 
 from __future__ import annotations
 
-import argparse
 import concurrent.futures
-import importlib.metadata
 import json
 import math
 import multiprocessing
 import os
 import signal
-import subprocess
 import sys
 import time
 import traceback
@@ -38,6 +35,11 @@ from typing import Any
 
 import mujoco
 import numpy as np
+
+from runkit.cli import ArgumentParser, check_output_file, float_range, nonnegative_int, positive_int
+from runkit.errors import UsageError, fail
+from runkit.provenance import git_commit, versions
+from runkit.runs import write_json
 
 WARNING_NAMES = [
     mujoco.mjtWarning(i).name.removeprefix("mjWARN_").lower() for i in range(int(mujoco.mjtWarning.mjNWARNING))
@@ -345,63 +347,21 @@ def soak(
     return report
 
 
-def _provenance() -> dict[str, str]:
-    found = {"python": sys.version.split()[0]}
-    for name in ("mujoco", "numpy", "gymnasium"):
-        try:
-            found[name] = importlib.metadata.version(name)
-        except importlib.metadata.PackageNotFoundError:
-            found[name] = "not installed"
-    try:
-        repo = Path(__file__).resolve().parent.parent
-        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=repo, capture_output=True, text=True, check=True)
-        found["git_commit"] = head.stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        found["git_commit"] = "unknown"
-    return found
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if value <= 0:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
-    return value
-
-
-def _probability(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a probability in [0, 1], got {text!r}") from None
-    if not 0.0 <= value <= 1.0:
-        raise argparse.ArgumentTypeError(f"expected a probability in [0, 1], got {text!r}")
-    return value
-
-
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
-        prog="python -m benchmarks.soak",
-        description=__doc__,
-        formatter_class=type("F", (argparse.RawDescriptionHelpFormatter, argparse.ArgumentDefaultsHelpFormatter), {}),
-    )
-    parser.add_argument("--steps", type=_positive_int, default=1_000_000, help="total env steps")
-    parser.add_argument("--workers", type=_positive_int, default=os.cpu_count() or 1, help="worker processes")
-    parser.add_argument("--seed", type=int, default=0, help="seed of every job's env and actions")
-    parser.add_argument("--reset-prob", type=_probability, default=0.002, help="seeded-reset probability per step")
-    parser.add_argument("--chunk", type=_positive_int, default=10_000, help="most steps per job")
+    parser = ArgumentParser(prog="python -m benchmarks.soak", description=__doc__)
+    parser.add_argument("--steps", type=positive_int, default=1_000_000, help="total env steps")
+    parser.add_argument("--workers", type=positive_int, default=os.cpu_count() or 1, help="worker processes")
+    parser.add_argument("--seed", type=nonnegative_int, default=0, help="seed of every job's env and actions")
+    parser.add_argument("--reset-prob", type=float_range(0, 1), default=0.002, help="seeded-reset probability per step")
+    parser.add_argument("--chunk", type=positive_int, default=10_000, help="most steps per job")
     parser.add_argument("--json", type=Path, default=None, metavar="OUT", help="also write the report to OUT")
     parser.add_argument("--force", action="store_true", help="overwrite an existing --json file")
     args = parser.parse_args(argv)
     if args.json is not None:
-        if args.json.exists() and not args.force:
-            parser.error(f"{args.json} exists; pass --force to overwrite it")
-        if args.json.is_dir():
-            parser.error(f"--json {args.json} is a directory")
-        if not args.json.parent.is_dir():
-            parser.error(f"--json: folder {args.json.parent} does not exist")
+        try:
+            check_output_file(args.json, "--json", args.force, suffixes=(".json",))
+        except UsageError as err:
+            fail(str(err))
 
     # SIGTERM (kill, nohup'ed runs) raises SystemExit, on which the soak terminates its workers.
     previous = signal.signal(signal.SIGTERM, lambda signum, frame: sys.exit(128 + signum))
@@ -412,14 +372,13 @@ def main(argv: list[str] | None = None) -> int:
     report = {
         "command": " ".join(["python -m benchmarks.soak", *(argv if argv is not None else sys.argv[1:])]),
         **report,
-        "versions": _provenance(),
+        "versions": versions(("mujoco", "numpy", "gymnasium")),
+        "git_commit": git_commit(),
     }
     text = json.dumps(report, indent=1)
     print(text)
     if args.json is not None:
-        tmp = args.json.with_name(args.json.name + ".tmp")
-        tmp.write_text(text + "\n")
-        tmp.replace(args.json)
+        write_json(args.json, report)
     failures = failure_counts(report)
     if failures:
         print(f"soak: FAILED: {failures} (see the JSON report)", file=sys.stderr)
