@@ -52,7 +52,12 @@ PROPRIOCEPTION = ("velocity", "gyro", "joint_velocities")
 
 
 class Physics(mjcf.Physics):
-    """dm_control physics of the composed model, with the car's readings by name (body frame, SI units)."""
+    """dm_control physics of the composed model, with the car's readings by name (body frame, SI units).
+
+    `frozen` (set by the task after a divergence) makes `step` a no-op: the state MuJoCo reset to is never
+    simulated, as in OffroadNavEnv.step."""
+
+    frozen: bool = False
 
     def velocity(self) -> np.ndarray:
         """Chassis linear velocity in the chassis frame, m/s (x forward)."""
@@ -64,11 +69,12 @@ class Physics(mjcf.Physics):
 
     def joint_velocities(self) -> np.ndarray:
         """Velocities of every joint but the free one: suspension (m/s), steering and wheels (rad/s)."""
-        names = [self.model.id2name(i, "joint") for i in range(1, self.model.njnt)]
-        return self.named.data.qvel[names].copy()
+        return self.data.qvel[self.model.jnt_dofadr[1]:].copy()  # the free joint's 6 dofs come first
 
     def step(self, nstep: int = 1) -> None:
         """Advance `nstep` physics steps; MuJoCo warnings are logged, not raised (the task handles divergence)."""
+        if self.frozen:
+            return
         with self.suppress_physics_errors():
             super().step(nstep)
 
@@ -91,14 +97,16 @@ class OffroadNavTask(control.Task):
 
     def initialize_episode(self, physics: Physics) -> None:
         """Reset the env: terrain, friction, start and goal, the car dropped and settled (OffroadNavEnv.reset)."""
+        physics.frozen = False
         self._obs, self.last_info = self.env.reset(seed=self._seed)
         self._seed = None
         self._result = None
         self._proprioception = None
 
     def before_step(self, action: np.ndarray, physics: Physics) -> None:
-        """Check the action and write the controls (OffroadNavEnv.begin_step)."""
-        self.env.begin_step(action)
+        """Check the action and write the controls (OffroadNavEnv.begin_step); after a divergence the physics
+        stays frozen until the next episode."""
+        physics.frozen = self.env.begin_step(action)
 
     def after_step(self, physics: Physics) -> None:
         """Compute reward, termination and observation (OffroadNavEnv.end_step)."""

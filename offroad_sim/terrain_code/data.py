@@ -67,10 +67,6 @@ class FootprintDataset:
     def __len__(self) -> int:
         return len(self.patches)
 
-    def of_kind(self, kind: str) -> np.ndarray:
-        """The patches of one kind."""
-        return self.patches[self.labels == self.kinds.index(kind)]
-
     def save(self, path: str) -> None:
         """Write the dataset as a compressed .npz."""
         np.savez_compressed(path, patches=self.patches, labels=self.labels, seeds=self.seeds,

@@ -83,7 +83,8 @@ def weights() -> tuple[np.ndarray, np.ndarray]:
     """(errors, weights) of the shipped concrete and grass sources on CONTEXT."""
     from carol import load_source, prediction_errors, similarity_weights
 
-    context = np.load(CONTEXT)
+    with np.load(CONTEXT) as stored:
+        context = dict(stored)
     models = [load_source(REPO / "policies" / name).transition_model for name in ("concrete", "grass")]
     errors = prediction_errors(models, (context["obs"], context["actions"], context["next_obs"]))
     return errors, similarity_weights(errors, 0.1)

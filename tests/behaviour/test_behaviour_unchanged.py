@@ -23,7 +23,8 @@ def test_env_stream_is_unchanged(preset):
     if SAME_MACHINE:
         assert digest == RECORDED["streams"][preset]
     else:  # another CPU: the first steps, before chaos amplifies last-bit differences
-        np.testing.assert_allclose(prefix, np.load(fp.PREFIX)[preset], rtol=0, atol=1e-4)
+        with np.load(fp.PREFIX) as stored:
+            np.testing.assert_allclose(prefix, stored[preset], rtol=0, atol=1e-4)
 
 
 def test_shipped_source_weights_on_a_fixed_context_are_unchanged():

@@ -90,7 +90,12 @@ def record() -> None:
     np.savez_compressed(LEGACY, **data)
 
 
-LEGACY_DATA = dict(np.load(LEGACY)) if LEGACY.is_file() else {}
+def _load(path):
+    with np.load(path) as stored:
+        return dict(stored)
+
+
+LEGACY_DATA = _load(LEGACY) if LEGACY.is_file() else {}
 SAME_MACHINE = str(LEGACY_DATA.get("machine", "")) == fp.machine_signature()
 
 

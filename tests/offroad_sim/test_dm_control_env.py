@@ -92,3 +92,21 @@ def test_a_non_finite_action_raises_like_the_gymnasium_env():
     env.reset()
     with pytest.raises(ValueError, match="action must be finite"):
         env.step(np.array([np.nan, 0.0], dtype=np.float32))
+
+
+def test_a_diverged_reset_is_never_stepped():
+    env = load("grass", random=0)
+    gym_env = env.task.env
+    place = gym_env.vehicle.place
+
+    def broken(x, y, z, heading):  # MuJoCo resets this state inside mj_step (BADQVEL) while settling
+        place(x, y, z, heading)
+        gym_env.data.qvel[:] = 1e12
+
+    gym_env.vehicle.place = broken
+    env.reset()
+    assert env.task.last_info["physics_diverged"]
+    qpos, sim_time = env.physics.data.qpos.copy(), env.physics.data.time
+    step = env.step(np.zeros(2))
+    assert step.last() and env.task.last_info["physics_diverged"]
+    assert np.array_equal(env.physics.data.qpos, qpos) and env.physics.data.time == sim_time

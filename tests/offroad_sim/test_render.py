@@ -110,9 +110,10 @@ def test_record_video_writes_a_playable_video(tmp_path):
         _, _, terminated, truncated, _ = env.step(np.array([0.3, 1.0]))
     env.close()
     (video,) = (tmp_path / "videos").glob("*.mp4")
-    reader = imageio.get_reader(video)
-    frames = [f for f in reader]  # no list(): the reader reports an infinite length
-    assert reader.get_meta_data()["fps"] == 10
+    with imageio.get_reader(video) as reader:
+        frames = [f for f in reader]  # no list(): the reader reports an infinite length
+        fps = reader.get_meta_data()["fps"]
+    assert fps == 10
     # the reset frame and ten steps; moviepy's writer drops a clip's last frame
     assert len(frames) in (10, 11) and frames[0].shape == (120, 160, 3)
     assert np.abs(frames[-1].astype(int) - frames[0].astype(int)).mean() > 1  # the car moved
@@ -128,7 +129,8 @@ def test_view_writes_a_video_and_a_frame(tmp_path, capsys, monkeypatch):
           "--frame", str(frame), "--width", "96", "--height", "64", "--no-progress"])  # fmt: skip
     lines = capsys.readouterr()
     steps = sum(int(line.split(" after ")[1].split()[0]) for line in lines.out.splitlines())
-    frames = [f for f in imageio.get_reader(video)]  # no list(): the reader reports an infinite length
+    with imageio.get_reader(video) as reader:
+        frames = [f for f in reader]  # no list(): the reader reports an infinite length
     assert len(frames) == steps + 2 and frames[0].shape == (64, 96, 3)  # a frame per reset and per step
     image = iio.imread(frame)
     assert image.shape == (64, 96, 3) and image.std() > 3
