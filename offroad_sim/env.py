@@ -259,18 +259,14 @@ class OffroadNavEnv(gym.Env):
         drop_z = ground + C.WHEEL_RADIUS + 0.07
         self.vehicle.place(start[0], start[1], drop_z, heading)
         self.vehicle.apply(0.0, 0.0)
-        warnings_before = self._divergence_warnings()
         mujoco.mj_step(self.model, self.data, nstep=round(self.config.settle_time / self.model.opt.timestep))
         self.data.time = 0.0
 
         self._steps = 0
-        self._diverged = self._divergence_warnings() > warnings_before or self._settle_failed(start)
+        # mj_resetData zeroed the warning counters: any count now was raised while settling
+        self._diverged = self._divergence_warnings() > 0 or self._settle_failed(start)
         if self._diverged:  # report the drop pose, never the state MuJoCo reset to or the car flung away
-            dx, dy = self.goal[0] - start[0], self.goal[1] - start[1]
-            pose = _Pose(
-                float(start[0]), float(start[1]), drop_z, 0.0, 0.0, wrap_angle(heading), 0.0,
-                math.hypot(dx, dy), wrap_angle(math.atan2(dy, dx) - heading),
-            )  # fmt: skip
+            pose = self._pose_at(float(start[0]), float(start[1]), drop_z, 0.0, 0.0, wrap_angle(heading), 0.0)
         else:
             pose = self._pose()
         self._distance = pose.distance
@@ -427,18 +423,12 @@ class OffroadNavEnv(gym.Env):
     def _pose(self) -> _Pose:
         position = self.vehicle.position
         roll, pitch, heading = self.vehicle.euler()
-        dx, dy = self.goal[0] - position[0], self.goal[1] - position[1]
-        return _Pose(
-            position[0],
-            position[1],
-            position[2],
-            roll,
-            pitch,
-            heading,
-            self.vehicle.speed,
-            math.hypot(dx, dy),
-            wrap_angle(math.atan2(dy, dx) - heading),
-        )
+        return self._pose_at(position[0], position[1], position[2], roll, pitch, heading, self.vehicle.speed)
+
+    def _pose_at(self, x: float, y: float, z: float, roll: float, pitch: float, heading: float, speed: float) -> _Pose:
+        """The task's view of a car at (x, y, z) metres with these angles (radians) and speed (m/s)."""
+        dx, dy = self.goal[0] - x, self.goal[1] - y
+        return _Pose(x, y, z, roll, pitch, heading, speed, math.hypot(dx, dy), wrap_angle(math.atan2(dy, dx) - heading))
 
     def _observation(self, pose: _Pose) -> np.ndarray:
         patch = self._sampler.footprints(
