@@ -43,8 +43,6 @@ if TYPE_CHECKING:
     from offroad_sim.env import OffroadNavEnv
 
 APPLICATION_ID = "offroad_sim"
-SPAWN = C.RERUN_SPAWN
-"""The `--rerun` value that opens a viewer instead of naming a file."""
 DEFAULT_RECORDING_DIR = Path("runs") / "rerun"
 """Where `--rerun spawn` saves its recording when no display exists."""
 MESH_CELL = 0.2
@@ -148,10 +146,10 @@ class EpisodeRecorder:
         self.frames = frames
         self.rec = rr.RecordingStream(APPLICATION_ID)
         self.path: Path | None = None
-        if str(target) == SPAWN and has_display():
+        if str(target) == C.RERUN_SPAWN and has_display():
             self.rec.spawn()
         else:
-            if str(target) == SPAWN:
+            if str(target) == C.RERUN_SPAWN:
                 self.path = default_recording_path(name)
                 print(
                     f"warning: no display found; saving the recording to {self.path} instead "

@@ -22,9 +22,9 @@ import sys
 from pathlib import Path
 
 from offroad_sim import constants as C
-from offroad_sim.cli.common import add_rerun_argument
+from offroad_sim.cli.common import RERUN_SPAWN, add_rerun_argument
 from offroad_sim.cli.evaluate import add_run_arguments, checked_env_and_policy, evaluate
-from offroad_sim.viz import SPAWN, EpisodeRecorder
+from offroad_sim.viz import EpisodeRecorder
 from runkit.cli import ArgumentParser, check_output_file, positive_int
 from runkit.errors import UsageError, fail
 
@@ -47,7 +47,7 @@ def main(argv: list[str] | None = None) -> None:
     args = build_parser().parse_args(argv)
     name = f"view-{args.terrain}"
     if args.rerun is None and (args.rerun_frames or not (args.video or args.frame)):
-        args.rerun = SPAWN
+        args.rerun = RERUN_SPAWN
     try:
         for flag, path, suffix in (("--video", args.video, ".mp4"), ("--frame", args.frame, ".png")):
             if path is not None:
