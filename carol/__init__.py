@@ -29,7 +29,8 @@ from carol.losses import (
     weighted_policy_loss,
 )
 from carol.policy_adaptation import CarolPPO, adapt_policy
-from carol.similarity import context_weights, prediction_errors, similarity_weights
+from carol.similarity import REDUCTIONS, context_weights, prediction_errors, similarity_weights
+from carol.statistics import Interval, bootstrap_mean, paired_difference
 from carol.transition import (
     PAPER_TRANSITION_HIDDEN,
     TransitionFitReport,
@@ -41,6 +42,10 @@ from carol.transition import (
 from carol.value_adaptation import CarolDQN, adapt_value
 
 __all__ = [
+    "REDUCTIONS",
+    "Interval",
+    "bootstrap_mean",
+    "paired_difference",
     "PAPER_TRANSITION_HIDDEN",
     "CarolAlgorithm",
     "CarolDQN",

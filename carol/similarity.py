@@ -11,9 +11,13 @@ import torch
 from carol.data import Transitions
 from carol.transition import TransitionModel
 
-__all__ = ["context_weights", "prediction_errors", "similarity_weights"]
+__all__ = ["HUBER_DELTA", "REDUCTIONS", "context_weights", "prediction_errors", "similarity_weights"]
 
-Reduction = Literal["sum", "mean"]
+Reduction = Literal["sum", "mean", "huber", "median"]
+REDUCTIONS = ("sum", "mean", "huber", "median")
+HUBER_DELTA = 1.0
+"""Root-mean-square error per predicted dim beyond which ``reduction="huber"`` grows linearly (in the
+normalised space: the spread of the observed change itself)."""
 Space = Literal["raw", "normalized"]
 
 
@@ -26,17 +30,21 @@ def prediction_errors(
 ) -> np.ndarray:
     """Y_i of eq. 3 for each source model on target transitions, shape (n_models,).
 
-    Per sample: squared prediction error of s' summed over the predicted dims. ``reduction="sum"``
-    sums over samples as eq. 3 is written (weights then sharpen with the sample count); ``"mean"``
-    averages (independent of the sample count). ``space="raw"`` measures error in the observation's own
+    Per sample: squared prediction error of s' summed over the predicted dims, e = ||f(s, a) - s'||^2.
+    ``reduction="sum"`` sums e over samples as eq. 3 is written (weights then sharpen with the sample
+    count); ``"mean"`` averages (independent of the sample count). Both let a few large errors (a wheel
+    caught on a rock, a collision) carry most of the total. The robust forms: ``"huber"`` averages
+    n rho(sqrt(e / n)) over samples, n = len(target_dims), rho(r) = r^2 for r <= HUBER_DELTA and
+    2 HUBER_DELTA r - HUBER_DELTA^2 beyond (equal to ``"mean"`` when every sample's per-dim RMS error is
+    within HUBER_DELTA, linear in the error for outliers); ``"median"`` takes the median of e. ``space="raw"`` measures error in the observation's own
     units (as written); ``"normalized"`` divides each dim by the variance of the observed change s' - s
-    over these transitions, a scale shared by all sources, so error 1.0 means "as bad as predicting the
-    average change" and no dimension dominates by its units.
+    over these transitions, a scale shared by all sources, so no dimension dominates by its units and an
+    error of len(target_dims) (1.0 per predicted dim) means "as bad as predicting the average change".
     """
     if not models:
         raise ValueError("prediction_errors needs at least one model")
-    if reduction not in ("sum", "mean"):
-        raise ValueError(f"reduction must be 'sum' or 'mean', got {reduction!r}")
+    if reduction not in REDUCTIONS:
+        raise ValueError(f"reduction must be one of {', '.join(map(repr, REDUCTIONS))}, got {reduction!r}")
     if space not in ("raw", "normalized"):
         raise ValueError(f"space must be 'raw' or 'normalized', got {space!r}")
     dims = models[0].target_dims
@@ -58,8 +66,22 @@ def prediction_errors(
     with torch.no_grad():
         for model in models:
             per_sample = (((model(obs, actions) - true_next) ** 2) / scale).sum(1).double()
-            errors.append(per_sample.sum() if reduction == "sum" else per_sample.mean())
+            errors.append(_reduce(per_sample, reduction, len(dims)))
     return torch.stack(errors).numpy()
+
+
+def _reduce(per_sample: torch.Tensor, reduction: Reduction, n_dims: int) -> torch.Tensor:
+    """Eq. 3's reduction over samples of the per-sample squared errors over `n_dims` dims (see
+    `prediction_errors`)."""
+    if reduction == "sum":
+        return per_sample.sum()
+    if reduction == "mean":
+        return per_sample.mean()
+    if reduction == "median":
+        return per_sample.quantile(0.5)
+    per_dim = per_sample / n_dims
+    rms = per_dim.sqrt()
+    return n_dims * torch.where(rms <= HUBER_DELTA, per_dim, 2 * HUBER_DELTA * rms - HUBER_DELTA**2).mean()
 
 
 def similarity_weights(errors: Sequence[float] | np.ndarray, temperature: float = 1.0) -> np.ndarray:

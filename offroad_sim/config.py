@@ -12,8 +12,11 @@ class RewardScales:
 
     progress: float = 1.0
     """Per metre gained toward the goal."""
-    tilt: float = -2.0
-    """Per radian of roll and pitch beyond 30 degrees, per step."""
+    tilt: float = -0.1
+    """Per radian of roll and pitch beyond 4 degrees, per step. A 30-degree climb of 1 s costs about 0.45, a
+    third of what arriving 1 s later costs in discounted return (about 1.4 with the goal bonus), so where
+    friction allows it a climb beats a long detour; at -0.3 random driving paid so much more than standing
+    still (-23 against -5.5 per episode) that PPO learned to stand still (docs/results/offroad.md)."""
     goal: float = 10.0
     """Once, on reaching the goal."""
     rollover: float = -10.0

@@ -17,8 +17,9 @@ rewards, terminations and task observations equal OffroadNavEnv's bit for bit
 (tests/offroad_sim/test_dm_control_env.py).
 
 Observations (named, an OrderedDict; see `OffroadNavTask.observation_spec`):
-    terrain_code (16,) float32, heading_error () float32 (/ pi), speed () float32 (/ v_max): the Gymnasium
-        observation's entries (offroad_sim.observation), so its policies act on them unchanged;
+    terrain_code (16,) float32, heading_error () float32 (/ pi), speed, lateral_speed () float32 (/ v_max),
+        yaw_rate () float32 (/ 4 rad/s), roll, pitch () float32 (sines), wheel_slip () float32 (/ v_max): the
+        Gymnasium observation's entries (offroad_sim.observation), so its policies act on them unchanged;
     velocity (3,): the chassis velocity in its own frame (velocimeter, m/s); gyro (3,): its angular velocity
         (rad/s); joint_velocities (10,): suspension (m/s), steering and wheel joints (rad/s), in model order.
 A diverged episode repeats the last valid proprioception (zeros after a diverged reset, the car at rest).

@@ -48,6 +48,9 @@ class _Pose(NamedTuple):
     speed: float
     distance: float
     heading_error: float
+    lateral_speed: float = 0.0
+    yaw_rate: float = 0.0
+    wheel_rim_speed: float = 0.0
 
 
 def wrap_angle(angle: float) -> float:
@@ -65,17 +68,24 @@ class OffroadNavEnv(gym.Env):
     Non-finite actions raise ValueError; finite ones are clipped to [-1, 1].
 
     ## Observation Space
-    `Box(float32, (18,))`, see `observation_structure`:
+    `Box(float32, (23,))`, see `observation_structure` and offroad_sim.observation:
     obs[0:16] terrain code in [-1, 1] of the 32 x 32 footprint (0.1 m spacing, 0.8 m behind to 2.3 m
     ahead, heading-aligned; see offroad_sim.footprint) from the terrain encoder (the shipped SWAE);
     obs[16] heading error / pi in [-1, 1] (angle from the car's heading to the goal direction, positive =
     goal on the left);
-    obs[17] forward speed / v_max, clipped to [-2, 2].
+    obs[17] forward speed / v_max, clipped to [-2, 2];
+    obs[18] sideways speed / v_max, clipped to [-2, 2] (body y, positive left);
+    obs[19] yaw rate / 4 rad/s, clipped to [-2, 2];
+    obs[20], obs[21] sin(roll), sin(pitch);
+    obs[22] wheel slip: (mean wheel rim speed - forward speed) / v_max, clipped to [-2, 2].
+    obs[17:23] is the car's proprioception (gyro, velocimeter, orientation, wheel encoders): what CARoL's
+    context models predict (offroad_sim.sources.context_data).
 
     ## Rewards
     reward = sum over terms of scale * term (scales in `OffroadNavConfig.rewards`), each reported as
     `info["reward_<term>"]`: progress (metres gained toward the goal), tilt (radians of |roll| and
-    |pitch| beyond 30 degrees), goal, rollover, off_map, timeout, diverged (1 on the step they happen).
+    |pitch| beyond 4 degrees, rewards.TILT_LIMIT), goal, rollover, off_map, timeout, diverged (1 on the
+    step they happen). No term pays for time (as in the paper); the discount alone prefers shorter paths.
 
     ## Starting State
     Per episode: friction drawn from the preset's range (fixed presets: constant); a start on level-enough
@@ -173,7 +183,8 @@ class OffroadNavEnv(gym.Env):
 
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
         high = np.ones(observation.OBS_DIM, dtype=np.float32)
-        high[-1] = 2.0
+        for index, bound in observation.BOUNDS.items():
+            high[index] = bound
         self.observation_space = gym.spaces.Box(-high, high, dtype=np.float32)
 
         self.terrain_spec: TerrainSpec | None = None
@@ -421,14 +432,18 @@ class OffroadNavEnv(gym.Env):
         return math.hypot(x - start[0], y - start[1]) > free_fall + SETTLE_SHIFT_MARGIN
 
     def _pose(self) -> _Pose:
-        position = self.vehicle.position
-        roll, pitch, heading = self.vehicle.euler()
-        return self._pose_at(position[0], position[1], position[2], roll, pitch, heading, self.vehicle.speed)
+        car = self.vehicle
+        position = car.position
+        roll, pitch, heading = car.euler()
+        pose = self._pose_at(position[0], position[1], position[2], roll, pitch, heading, car.speed)
+        return pose._replace(lateral_speed=car.lateral_speed, yaw_rate=car.yaw_rate, wheel_rim_speed=car.wheel_rim_speed)
 
     def _pose_at(self, x: float, y: float, z: float, roll: float, pitch: float, heading: float, speed: float) -> _Pose:
-        """The task's view of a car at (x, y, z) metres with these angles (radians) and speed (m/s)."""
+        """The task's view of a car at (x, y, z) metres with these angles (radians) and forward speed (m/s),
+        not sliding, turning or spinning its wheels (rim speed = speed)."""
         dx, dy = self.goal[0] - x, self.goal[1] - y
-        return _Pose(x, y, z, roll, pitch, heading, speed, math.hypot(dx, dy), wrap_angle(math.atan2(dy, dx) - heading))
+        return _Pose(x, y, z, roll, pitch, heading, speed, math.hypot(dx, dy), wrap_angle(math.atan2(dy, dx) - heading),
+                     wheel_rim_speed=speed)  # fmt: skip
 
     def _observation(self, pose: _Pose) -> np.ndarray:
         patch = self._sampler.footprints(
@@ -436,8 +451,14 @@ class OffroadNavEnv(gym.Env):
         )
         obs = np.empty(observation.OBS_DIM, dtype=np.float32)
         obs[observation.TERRAIN_CODE] = self.encoder.encode(patch)[0]
+        v_max = self.config.v_max
         obs[observation.HEADING_ERROR] = pose.heading_error / math.pi
-        obs[observation.SPEED] = min(2.0, max(-2.0, pose.speed / self.config.v_max))
+        obs[observation.SPEED] = min(2.0, max(-2.0, pose.speed / v_max))
+        obs[observation.LATERAL_SPEED] = min(2.0, max(-2.0, pose.lateral_speed / v_max))
+        obs[observation.YAW_RATE] = min(2.0, max(-2.0, pose.yaw_rate / observation.YAW_RATE_SCALE))
+        obs[observation.ROLL] = math.sin(pose.roll)
+        obs[observation.PITCH] = math.sin(pose.pitch)
+        obs[observation.WHEEL_SLIP] = min(2.0, max(-2.0, (pose.wheel_rim_speed - pose.speed) / v_max))
         return obs
 
     def _info(self, pose: _Pose, diverged: bool, success: bool = False) -> dict[str, Any]:

@@ -4,8 +4,12 @@ from __future__ import annotations
 
 import math
 
-TILT_LIMIT = math.radians(30.0)
-"""Roll or pitch beyond this (radians) is penalised."""
+TILT_LIMIT = math.radians(4.0)
+"""Roll or pitch beyond this (radians) is penalised: 4 degrees, the low end of the 4-10 degree range the
+paper's real-world results compare (its reward: "penalties for large roll and pitch angles"). The first
+version penalised only angles beyond 30 degrees, which typical driving (about 5 degrees) never reaches, so
+roll and pitch were not something the policies optimised. Above the limit the penalty is linear, so a
+climb costs in proportion to how steep and how long it is (docs/results/offroad.md)."""
 
 
 def progress(previous_distance: float, distance: float) -> float:

@@ -24,6 +24,7 @@ class Vehicle:
             short: slice(model.sensor(name).adr[0], model.sensor(name).adr[0] + model.sensor(name).dim[0])
             for short, name in C.SENSORS.items()
         }
+        self._wheel_dofs = np.array([model.joint(name).dofadr[0] for name in C.DRIVE_JOINTS])
         self._steer_ids = [model.actuator(name).id for name in C.STEER_ACTUATORS]
         self._drive_ids = [model.actuator(name).id for name in C.DRIVE_ACTUATORS]
 
@@ -49,6 +50,16 @@ class Vehicle:
     def speed(self) -> float:
         """Forward (body-x) speed, m/s; negative when reversing."""
         return float(self._read("velocimeter")[0])
+
+    @property
+    def lateral_speed(self) -> float:
+        """Sideways (body-y) speed, m/s; positive sliding left."""
+        return float(self._read("velocimeter")[1])
+
+    @property
+    def wheel_rim_speed(self) -> float:
+        """Mean over the four wheels of spin rate x WHEEL_RADIUS, m/s (equals `speed` when no wheel slips)."""
+        return float(self.data.qvel[self._wheel_dofs].mean()) * C.WHEEL_RADIUS
 
     @property
     def yaw_rate(self) -> float:

@@ -43,6 +43,7 @@ class Generator:
         positive: parameters that must be > 0 (wavelengths, radii, ramp lengths: divisors).
         non_negative: parameters that must be >= 0 (standard deviations, heights, densities).
         ordered: (low, high) parameter pairs that need low <= high.
+        below: (name, bound) pairs: the parameter must be < bound (angles in degrees below 90).
     """
 
     fn: Callable[[GridSpec, dict[str, float], np.random.Generator], np.ndarray]
@@ -50,6 +51,7 @@ class Generator:
     positive: tuple[str, ...] = ()
     non_negative: tuple[str, ...] = ()
     ordered: tuple[tuple[str, str], ...] = ()
+    below: tuple[tuple[str, float], ...] = ()
 
     def check(self, params: dict[str, float]) -> str | None:
         """A one-line description of the first parameter out of range in `params` (resolved), or None."""
@@ -62,6 +64,9 @@ class Generator:
         for low, high in self.ordered:
             if not params[low] <= params[high]:
                 return f"parameter {low!r} ({params[low]!r}) must not exceed {high!r} ({params[high]!r})"
+        for name, bound in self.below:
+            if not params[name] < bound:
+                return f"parameter {name!r} must be below {bound!r}, got {params[name]!r}"
         return None
 
 
@@ -169,6 +174,47 @@ def stamp_slabs(
         h += top * inside
 
 
+def stamp_hills(
+    spec: GridSpec,
+    rng: np.random.Generator,
+    h: np.ndarray,
+    count: int,
+    height: tuple[float, float],
+    slope_deg: tuple[float, float],
+    elongation: tuple[float, float],
+) -> None:
+    """Add `count` smooth hills to `h` in place: rotated anisotropic Gaussians whose steepest flank has a
+    slope uniform in `slope_deg` (degrees), `height` metres tall (uniform in the range), elongated along a
+    random axis by a factor uniform in `elongation` (a ridge at 3-4). Hills add up where they overlap.
+
+    A Gaussian of height H and width sigma is steepest at r = sigma, with slope H / sigma * exp(-1/2); sigma
+    across the hill is set from the drawn slope. Whether a car climbs a flank is a matter of friction: on a
+    slope of angle theta a 4WD car holds only while mu > tan(theta) (0.4: 21.8 degrees, 0.9: 42.0 degrees).
+    """
+    xx, yy = _grid(spec)
+    for _ in range(count):
+        cx = rng.uniform(-spec.size_x / 2, spec.size_x / 2)
+        cy = rng.uniform(-spec.size_y / 2, spec.size_y / 2)
+        top = rng.uniform(*height)
+        sigma = top * np.exp(-0.5) / np.tan(np.radians(rng.uniform(*slope_deg)))
+        sigma_long = sigma * rng.uniform(*elongation)
+        angle = rng.uniform(0, np.pi)
+        u = (xx - cx) * np.cos(angle) + (yy - cy) * np.sin(angle)
+        v = -(xx - cx) * np.sin(angle) + (yy - cy) * np.cos(angle)
+        h += top * np.exp(-0.5 * ((u / sigma_long) ** 2 + (v / sigma) ** 2))
+
+
+def _stamp_hills_from(spec: GridSpec, rng: np.random.Generator, h: np.ndarray, p: dict[str, float]) -> None:
+    """`stamp_hills` with the hill_* parameters of `p` (shared by the kinds that carry hills)."""
+    count = round(p["hills_per_100m2"] * spec.size_x * spec.size_y / 100.0)
+    stamp_hills(
+        spec, rng, h, count,
+        (p["hill_height_min"], p["hill_height_max"]),
+        (p["hill_slope_min"], p["hill_slope_max"]),
+        (p["hill_elongation_min"], p["hill_elongation_max"]),
+    )  # fmt: skip
+
+
 def _finish(spec: GridSpec, h: np.ndarray) -> np.ndarray:
     """Shift the minimum to 0 and clip to the representable range [0, height_scale].
 
@@ -186,10 +232,12 @@ def rock(spec: GridSpec, p: dict[str, float], rng: np.random.Generator) -> np.nd
     Parameters (metres unless noted): base_std, base_wavelength_min/max (rolling base), rough_std and
     rough_correlation (small-scale unevenness), rocks_per_100m2 (count density, dimensionless) with
     rock_radius_min/max and rock_height_min/max, boulders_per_100m2 with boulder_radius_min/max and
-    boulder_height_min/max (large enough to force detours or cause high roll and pitch).
+    boulder_height_min/max (large enough to force detours or cause high roll and pitch), and the hills of
+    the source tasks (the hill_* parameters of `hills`, HILL_DEFAULTS), whose flanks friction decides.
     """
     h = undulation(spec, rng, p["base_std"], p["base_wavelength_min"], p["base_wavelength_max"])
     h += smooth_noise(spec, rng, p["rough_std"], p["rough_correlation"])
+    _stamp_hills_from(spec, rng, h, p)
     area = spec.size_x * spec.size_y / 100.0
     stamp_rocks(
         spec,
@@ -232,6 +280,44 @@ def concrete(spec: GridSpec, p: dict[str, float], rng: np.random.Generator) -> n
     return _finish(spec, h)
 
 
+def hills(spec: GridSpec, p: dict[str, float], rng: np.random.Generator) -> np.ndarray:
+    """Undulating ground with steep smooth hills and ridges: the source tasks' family, where friction decides
+    whether a flank can be climbed or must be bypassed (see `stamp_hills`).
+
+    Parameters (metres unless noted): base_std, base_wavelength_min/max (the rolling ground), bump_std,
+    bump_correlation (small-scale unevenness), hills_per_100m2 (dimensionless density), hill_height_min/max,
+    hill_slope_min/max (degrees, the steepest flank), hill_elongation_min/max (dimensionless).
+    """
+    h = undulation(spec, rng, p["base_std"], p["base_wavelength_min"], p["base_wavelength_max"])
+    h += smooth_noise(spec, rng, p["bump_std"], p["bump_correlation"])
+    _stamp_hills_from(spec, rng, h, p)
+    return _finish(spec, h)
+
+
+HILL_DEFAULTS = {
+    "hills_per_100m2": 8.0,
+    "hill_height_min": 0.4,
+    "hill_height_max": 0.9,
+    "hill_slope_min": 22.0,
+    "hill_slope_max": 42.0,
+    "hill_elongation_min": 1.0,
+    "hill_elongation_max": 4.0,
+}
+"""The hills of the `hills` kind and of the `rock` field: flanks of 22-42 degrees, none of which friction 0.4
+holds (tan 21.8 deg = 0.4), about half of which 0.65 holds (up to 33 degrees) and nearly all of which 0.9 holds
+(42 degrees); ridges up to 4:1 make a bypass a real detour."""
+_HILL_CHECKS = {
+    "positive": ("hill_height_min", "hill_slope_min", "hill_elongation_min"),
+    "non_negative": ("hills_per_100m2",),
+    "ordered": (
+        ("hill_height_min", "hill_height_max"),
+        ("hill_slope_min", "hill_slope_max"),
+        ("hill_elongation_min", "hill_elongation_max"),
+    ),
+    "below": (("hill_slope_max", 80.0),),
+}
+
+
 GENERATORS: dict[str, Generator] = {
     "rock": Generator(
         rock,
@@ -251,9 +337,10 @@ GENERATORS: dict[str, Generator] = {
             "boulder_radius_max": 0.7,
             "boulder_height_min": 0.15,
             "boulder_height_max": 0.4,
+            **HILL_DEFAULTS,
         },
-        positive=("base_wavelength_min", "rock_radius_min", "boulder_radius_min"),
-        non_negative=(
+        positive=("base_wavelength_min", "rock_radius_min", "boulder_radius_min", *_HILL_CHECKS["positive"]),
+        non_negative=(*_HILL_CHECKS["non_negative"],
             "base_std",
             "rough_std",
             "rough_correlation",
@@ -268,7 +355,24 @@ GENERATORS: dict[str, Generator] = {
             ("rock_height_min", "rock_height_max"),
             ("boulder_radius_min", "boulder_radius_max"),
             ("boulder_height_min", "boulder_height_max"),
+            *_HILL_CHECKS["ordered"],
         ),
+        below=_HILL_CHECKS["below"],
+    ),
+    "hills": Generator(
+        hills,
+        {
+            "base_std": 0.05,
+            "base_wavelength_min": 3.0,
+            "base_wavelength_max": 9.0,
+            "bump_std": 0.01,
+            "bump_correlation": 0.12,
+            **HILL_DEFAULTS,
+        },
+        positive=("base_wavelength_min", *_HILL_CHECKS["positive"]),
+        non_negative=("base_std", "bump_std", "bump_correlation", *_HILL_CHECKS["non_negative"]),
+        ordered=(("base_wavelength_min", "base_wavelength_max"), *_HILL_CHECKS["ordered"]),
+        below=_HILL_CHECKS["below"],
     ),
     "grass": Generator(
         grass,

@@ -76,13 +76,17 @@ PRESETS: dict[str, TerrainPreset] = {
     for p in (
         TerrainPreset(
             "concrete",
-            "concrete",
+            "hills",
             (0.9, 0.9),
             TRAINING_SEEDS,
-            "source task: undulating concrete with ramps and slabs, friction 0.9",
+            "source task: undulating ground with steep hills, friction 0.9 (climbs flanks up to ~42 degrees)",
         ),
         TerrainPreset(
-            "grass", "grass", (0.4, 0.4), TRAINING_SEEDS, "source task: undulating grass with small bumps, friction 0.4"
+            "grass",
+            "hills",
+            (0.4, 0.4),
+            TRAINING_SEEDS,
+            "source task: the same hills, friction 0.4 (flanks above ~22 degrees must be bypassed)",
         ),
         TerrainPreset(
             "rock",

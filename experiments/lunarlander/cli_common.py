@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import multiprocessing as mp
-import os
 import shlex
 import sys
 from collections.abc import Callable, Iterable
@@ -11,9 +9,9 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 from runkit.errors import UsageError
-from runkit.processes import die_with_parent
 from runkit.provenance import git_commit, versions
 from runkit.runs import write_json
+from runkit.sweep import run_tasks
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -43,11 +41,6 @@ def write_card(folder: Path, body: dict[str, Any]) -> None:
 
 
 def run_jobs(function: Callable[[T], R], items: Iterable[T], jobs: int) -> list[R]:
-    """``[function(x) for x in items]``, in ``jobs`` worker processes when jobs > 1 (order kept). The workers
-    die with this process, even when it is killed with SIGKILL."""
-    items = list(items)
-    if jobs <= 1 or len(items) <= 1:
-        return [function(x) for x in items]
-    pool = mp.get_context("spawn").Pool(min(jobs, len(items)), initializer=die_with_parent, initargs=(os.getpid(),))
-    with pool:
-        return pool.map(function, items, chunksize=1)
+    """``[function(x) for x in items]``, in ``jobs`` worker processes when jobs > 1 (order kept): runkit.sweep's
+    runner. The workers die with this process, even when it is killed with SIGKILL."""
+    return run_tasks(function, items, jobs)

@@ -4,6 +4,11 @@ from __future__ import annotations
 
 import dataclasses
 
+EXPLORERS = ("manoeuvres", "scripted", "random", "policy")
+"""Who drives the context trials (see `AdaptConfig.explorer`)."""
+REDUCTIONS = ("huber", "median", "mean", "sum")
+"""Eq. 3's reductions over samples (carol.similarity.REDUCTIONS, listed here without importing torch)."""
+
 
 @dataclasses.dataclass(frozen=True)
 class AdaptConfig:
@@ -13,14 +18,17 @@ class AdaptConfig:
     """Target terrain preset."""
     friction: float | None = None
     """Override of the target's friction (None: the preset's per-episode draw)."""
-    explorer: str = "scripted"
-    """How context trials are driven: scripted (pure pursuit + noise), random, policy (first source + noise)."""
-    explorer_noise: float = 0.3
+    explorer: str = "manoeuvres"
+    """How context trials are driven: manoeuvres (the context explorer the sources' models were fitted on:
+    offroad_sim.driver.ManoeuvreDriver), scripted (pure pursuit at 1.2 m/s + noise), random, policy (first
+    source + noise)."""
+    explorer_noise: float = 0.1
     """Std of the explorer's action noise."""
     context_trials: int = 20
     """Episodes of target data for the similarity weights (the paper: 20 manual trials)."""
-    reduction: str = "mean"
-    """Eq. 3 over samples: 'mean' (default, independent of the sample count) or 'sum' (as written)."""
+    reduction: str = "huber"
+    """Eq. 3 over samples: 'huber' (default: robust to the rare huge error of a collision), 'median', 'mean'
+    or 'sum' (as written in the paper); see carol.prediction_errors."""
     space: str = "normalized"
     """Error space of eq. 3: 'normalized' (per-dim variance of the observed change) or 'raw'."""
     temperature: float = 0.1
@@ -39,5 +47,8 @@ class AdaptConfig:
     """Also run CARoL+ (the PPO loss added)."""
     lfs_multiplier: int = 0
     """Also run LfS with this many times the budget (0: off)."""
+    oracle: bool = True
+    """Also run the oracle: CARoL's distillation with weights from the true friction (see
+    offroad_sim.adaptation.methods.oracle_weights) instead of the context models'."""
     eval_episodes: int = 50
     """Evaluation episodes per method."""

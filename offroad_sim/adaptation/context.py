@@ -17,7 +17,7 @@ from offroad_sim.adaptation.config import AdaptConfig
 from offroad_sim.driver import ScriptedDriver
 from offroad_sim.env import OffroadNavEnv
 from offroad_sim.episodes import deterministic_policy
-from offroad_sim.sources.context_data import collect_episodes, noisy
+from offroad_sim.sources.context_data import collect_episodes, context_explorer, noisy
 
 Policy = Callable[[np.ndarray], np.ndarray]
 
@@ -35,8 +35,10 @@ class ContextWeights:
 
 
 def explorer_policy(cfg: AdaptConfig, sources: list[Source], seed: int) -> Policy:
-    """The context-trial policy named by `cfg.explorer` (scripted driver, uniform random, first source), with
-    its noise seeded by `seed`."""
+    """The context-trial policy named by `cfg.explorer` (the context explorer, scripted driver, uniform random,
+    first source), with its noise seeded by `seed`."""
+    if cfg.explorer == "manoeuvres":
+        return context_explorer(seed, cfg.explorer_noise)
     if cfg.explorer == "scripted":
         return ScriptedDriver(noise_std=cfg.explorer_noise, seed=seed).act
     if cfg.explorer == "random":
@@ -53,7 +55,7 @@ def measure_context(
     trials: int,
     seed: int,
     *,
-    reduction: str = "mean",
+    reduction: str = "huber",
     space: str = "normalized",
     temperature: float = 0.1,
     desc: str = "context trials",

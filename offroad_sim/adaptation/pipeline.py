@@ -147,13 +147,19 @@ class SeedResult:
         return {name: summarise(episodes) for name, episodes in self.results.items()}
 
 
+class MissingPart(LookupError):
+    """A read-only PartStore was asked for a unit that has not been computed."""
+
+
 class PartStore:
     """One JSON file per finished unit of work (a pipeline seed's context weights, one SK evaluation, one
     adapted method), written atomically when the unit ends: a killed run loses only the unit in progress,
-    and a resumed run recomputes exactly that (every unit is seeded by itself alone)."""
+    and a resumed run recomputes exactly that (every unit is seeded by itself alone). A `read_only` store
+    never computes: it raises MissingPart for a unit without a file (reading finished results)."""
 
-    def __init__(self, folder: Path | None) -> None:
+    def __init__(self, folder: Path | None, read_only: bool = False) -> None:
         self.folder = folder  # None: keep nothing (a single uninterrupted pass)
+        self.read_only = read_only
 
     def path(self, seed: int, unit: str) -> Path | None:
         return None if self.folder is None else self.folder / f"seed{seed}" / f"{file_stem(unit)}.json"
@@ -163,6 +169,8 @@ class PartStore:
         path = self.path(seed, unit)
         if path is not None and path.is_file():
             return json.loads(path.read_text()), True
+        if self.read_only:
+            raise MissingPart(f"{path}: not computed yet")
         part = make()
         if path is not None:
             write_json(path, part)
@@ -187,9 +195,11 @@ def run_pipeline(
     models: Path,
     progress: bool = True,
     recorder=None,
+    oracle: np.ndarray | None = None,
 ) -> SeedResult:
     """The whole pipeline for one seed: weights, adapted models (saved under `models`), curves, evaluation
     results, timings. Finished units come from `parts` (see PartStore), the others are computed and stored.
+    `oracle`: the weights of the oracle method (methods.oracle_weights), run when given and cfg.oracle.
     An offroad_sim.viz.EpisodeRecorder, if given, receives the weights, the curves and one evaluation
     episode per method, of the units computed in this call."""
 
@@ -226,7 +236,7 @@ def run_pipeline(
 
         part, _ = parts.get_or_make(seed, name, timed(sk))
         results[name] = [EpisodeResult(**r) for r in part["results"]]
-    for method in methods(cfg, len(sources), context_weights.weights):
+    for method in methods(cfg, len(sources), context_weights.weights, oracle):
         name = method.name
 
         def adapt(name=name, method=method) -> dict[str, Any]:

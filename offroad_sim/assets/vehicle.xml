@@ -7,6 +7,8 @@
   - Front wheels steer about z (position servos); the env applies an Ackermann split between them.
   - Every wheel sits on a spring-damper suspension (vertical slide joint) and is driven by a velocity
     servo (torque = kv * (target - actual), limited by forcerange): a speed controller with a torque limit.
+    The limit, 0.6 N m per wheel (43.6 N at the rims for a 3.31 kg car, 1.34 g), keeps acceleration and
+    climbing friction-limited up to mu = 1.3, so friction (not the motors) decides what the car can do.
   - Collision: car geoms (contype 2, conaffinity 1) never touch each other, only the terrain
     (contype 1, conaffinity 2). The terrain geom owns the tire friction (priority 1, set in scene.py).
   - Cameras: "chase" (fixed to the chassis, behind and above it) and "top" (3.5 m above the chassis,
@@ -78,10 +80,10 @@
   <actuator>
     <position name="fl_steer" joint="fl_steer" kp="8" dampratio="1" ctrlrange="-0.7 0.7" forcerange="-2 2"/>
     <position name="fr_steer" joint="fr_steer" kp="8" dampratio="1" ctrlrange="-0.7 0.7" forcerange="-2 2"/>
-    <velocity name="fl_drive" joint="fl_drive" kv="0.06" ctrlrange="-50 50" forcerange="-0.4 0.4"/>
-    <velocity name="fr_drive" joint="fr_drive" kv="0.06" ctrlrange="-50 50" forcerange="-0.4 0.4"/>
-    <velocity name="rl_drive" joint="rl_drive" kv="0.06" ctrlrange="-50 50" forcerange="-0.4 0.4"/>
-    <velocity name="rr_drive" joint="rr_drive" kv="0.06" ctrlrange="-50 50" forcerange="-0.4 0.4"/>
+    <velocity name="fl_drive" joint="fl_drive" kv="0.06" ctrlrange="-50 50" forcerange="-0.6 0.6"/>
+    <velocity name="fr_drive" joint="fr_drive" kv="0.06" ctrlrange="-50 50" forcerange="-0.6 0.6"/>
+    <velocity name="rl_drive" joint="rl_drive" kv="0.06" ctrlrange="-50 50" forcerange="-0.6 0.6"/>
+    <velocity name="rr_drive" joint="rr_drive" kv="0.06" ctrlrange="-50 50" forcerange="-0.6 0.6"/>
   </actuator>
 
   <sensor>

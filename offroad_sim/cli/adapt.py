@@ -4,9 +4,9 @@
     python -m offroad_sim.adapt --resume runs/adapt-rock
 
 Pipeline per seed (see offroad_sim.adaptation): context trials with the explorer -> similarity weights
--> CARoL (Algorithm 1), CARoL+ (PPO loss added), PD (equal weights) and LfS (no knowledge), all on the
-same budget (10 iterations x 8 episodes by default) -> evaluation of every method and each source (SK)
-on the same held-out episodes. The run folder receives config.json, weights.json, results.json,
+-> CARoL (Algorithm 1), CARoL+ (PPO loss added), PD (equal weights), LfS (no knowledge) and the oracle
+(CARoL with weights from the true friction), all on the same budget (10 iterations x 8 episodes by
+default) -> evaluation of every method and each source (SK) on the same held-out episodes. The run folder receives config.json, weights.json, results.json,
 episodes.csv, summary.md, curves.png and models/<method>-seed<k>.zip.
 
 Each finished unit (a seed's weights, one SK evaluation, one adapted method) is kept at once in
@@ -24,7 +24,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from offroad_sim.adaptation.config import AdaptConfig
+from offroad_sim.adaptation.config import EXPLORERS, REDUCTIONS, AdaptConfig
 from offroad_sim.cli.common import FRICTION, add_rerun_argument, add_run_folder_arguments, check_rerun_target
 from offroad_sim.constants import POLICIES_DIR
 from runkit.atomic import atomic_write
@@ -65,10 +65,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--explorer",
-        choices=("scripted", "random", "policy"),
+        choices=EXPLORERS,
         default=d.explorer,
-        help="who drives the context trials: scripted driver + noise (the paper's manual driving), "
-        "uniform random actions, or the first source's policy + noise",
+        help="who drives the context trials: manoeuvres (the context explorer the sources' models were fitted "
+        "on: pursuit, launches, steering steps), scripted pursuit + noise, uniform random actions, or the "
+        "first source's policy + noise",
     )
     p.add_argument(
         "--explorer-noise", type=nonnegative_float, default=d.explorer_noise, help="explorer action noise std"
@@ -76,9 +77,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--context-trials", type=positive_int, default=d.context_trials, help="target episodes for weights")
     p.add_argument(
         "--reduction",
-        choices=("mean", "sum"),
+        choices=REDUCTIONS,
         default=d.reduction,
-        help="eq. 3 over samples: mean (default) or sum (as written in the paper)",
+        help="eq. 3 over samples: huber (robust), median, mean, or sum (as written in the paper)",
     )
     p.add_argument("--space", choices=("normalized", "raw"), default=d.space, help="error space of eq. 3")
     p.add_argument("--temperature", type=positive_float, default=d.temperature, help="softmax temperature of eq. 4")
@@ -97,6 +98,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--no-plus", action="store_true", help="skip CARoL+ (CARoL with the PPO loss added)")
     p.add_argument("--lfs-multiplier", type=nonnegative_int, default=0, help="also run LfS with N times the budget")
+    p.add_argument(
+        "--no-oracle", action="store_true", help="skip the oracle (weights from the true friction, linear between "
+        "the sources' frictions from their model cards)"
+    )
     p.add_argument("--eval-episodes", type=positive_int, default=d.eval_episodes, help="evaluation episodes per method")
     p.add_argument("--seeds", type=nonnegative_int, nargs="+", default=[0], help="run the whole pipeline for each seed")
     add_run_folder_arguments(
@@ -144,8 +149,22 @@ def config_from_args(args: argparse.Namespace) -> AdaptConfig:
         divergence=args.divergence,
         plus=not args.no_plus,
         lfs_multiplier=args.lfs_multiplier,
+        oracle=not getattr(args, "no_oracle", False),
         eval_episodes=args.eval_episodes,
     )
+
+
+def oracle_for(cfg: AdaptConfig, folders: list[Path]) -> Any:
+    """The oracle's weights for the target of `cfg` (its friction, or the middle of the preset's range) from the
+    sources' frictions in their model cards; None when cfg.oracle is off or a card is missing."""
+    from offroad_sim.adaptation.methods import oracle_weights
+    from offroad_sim.sources.loading import source_friction
+
+    frictions = [source_friction(folder) for folder in folders]
+    if not cfg.oracle or any(f is None for f in frictions):
+        return None
+    target = cfg.friction if cfg.friction is not None else sum(PRESETS[cfg.target].friction_range) / 2
+    return oracle_weights(frictions, target)
 
 
 def recorded_run(out: Path) -> dict[str, Any]:
@@ -208,6 +227,7 @@ def main(argv: list[str] | None = None) -> None:
         from offroad_sim.sources.loading import load_sources  # imports torch: after the argument checks
 
         sources = load_sources(args.sources)
+        oracle = oracle_for(cfg, args.sources)
     except UsageError as err:
         fail(str(err))
     import torch
@@ -243,7 +263,7 @@ def main(argv: list[str] | None = None) -> None:
     try:
         with StopSignals(deferred=False):
             for seed in args.seeds:
-                run = run_pipeline(cfg, sources, seed, parts, out / "models", not args.no_progress, recorder)
+                run = run_pipeline(cfg, sources, seed, parts, out / "models", not args.no_progress, recorder, oracle)
                 weights = ", ".join(f"{n} {w:.3f}" for n, w in zip(names, run.context.weights, strict=True))
                 print(f"seed {seed}: weights {weights}")
                 runs.append(run)

@@ -3,11 +3,11 @@
     python -m offroad_sim.context fit --source grass [--policy policies/grass] [--force]
     python -m offroad_sim.context weights [--terrains grass rock] [--frictions 0.2 0.4 ... 1.2] [--json F [--force]]
 
-`fit` (re)fits a source's transition model on data from its own terrain (the trained policy plus noise
-and the noisy scripted driver) and writes transition.pt into the source folder (refusing to replace an
+`fit` (re)fits a source's transition model on data from its own terrain (driven by the context explorer,
+offroad_sim.driver.ManoeuvreDriver) and writes transition.pt into the source folder (refusing to replace an
 existing one without --force). `weights` prints the weights table over a sweep of target terrains and
-frictions, like the paper's Tables II and III; each target's context comes from `--trials` scripted
-episodes with noise. Every argument (numbers, paths, the sources' policies and transition models against
+frictions, like the paper's Tables II and III; each target's context comes from `--trials` episodes of the
+same explorer, once per context seed in `--seeds`. Every argument (numbers, paths, the sources' policies and transition models against
 the env's observation and action sizes) is checked before any work starts: bad input prints one line
 `error: ...` and exits with code 2; an existing --json file is kept unless --force.
 """
@@ -18,6 +18,7 @@ import argparse
 import json
 from pathlib import Path
 
+from offroad_sim.adaptation.config import REDUCTIONS, AdaptConfig
 from offroad_sim.cli.common import FRICTION
 from offroad_sim.constants import POLICIES_DIR
 from runkit.cli import (
@@ -34,8 +35,6 @@ from runkit.runs import write_json
 from terrains import PRESETS
 
 DEFAULT_FRICTIONS = (0.2, 0.4, 0.6, 0.8, 1.0, 1.2)
-EXPLORER_NOISE = 0.3
-"""Action-noise std of the scripted driver in the context trials (the adaptation's default explorer)."""
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -64,10 +63,13 @@ def build_parser() -> argparse.ArgumentParser:
         default=list(DEFAULT_FRICTIONS),
         help=f"target frictions, each in {FRICTION.interval}",
     )
-    weights.add_argument("--trials", type=positive_int, default=20, help="scripted context episodes per target")
-    weights.add_argument("--temperature", type=positive_float, default=0.1, help="softmax temperature of eq. 4")
-    weights.add_argument("--reduction", choices=("mean", "sum"), default="mean", help="eq. 3 over samples")
-    weights.add_argument("--seed", type=nonnegative_int, default=0, help="seed of the context episodes")
+    d = AdaptConfig()
+    weights.add_argument("--trials", type=positive_int, default=d.context_trials, help="context episodes per target")
+    weights.add_argument("--temperature", type=positive_float, default=d.temperature, help="softmax temperature of eq. 4")
+    weights.add_argument("--reduction", choices=REDUCTIONS, default=d.reduction, help="eq. 3 over samples")
+    weights.add_argument(
+        "--seeds", type=nonnegative_int, nargs="+", default=[0], help="context seeds (each: its own trials)"
+    )
     weights.add_argument("--json", type=Path, default=None, help="also write the table as JSON here")
     weights.add_argument("--force", action="store_true", help="overwrite an existing --json file")
     return parser
@@ -105,10 +107,8 @@ def check_weights_args(args: argparse.Namespace) -> None:
 def run_fit(args: argparse.Namespace) -> None:
     folder = check_fit_args(args)
     from offroad_sim.sources.export import fit_context
-    from offroad_sim.sources.loading import load_sources
 
-    source = load_sources([(folder / "model.zip", None)])[0]  # the old transition.pt is replaced
-    transition, report, n = fit_context(source.model, args.source, None, args.seed, args.episodes, args.epochs)
+    transition, report, n = fit_context(args.source, None, args.seed, args.episodes, args.epochs)
     transition.save(folder / "transition.pt")
     print(
         json.dumps(
@@ -124,25 +124,28 @@ def run_fit(args: argparse.Namespace) -> None:
 
 def run_weights(args: argparse.Namespace) -> None:
     check_weights_args(args)
+    if len(set(args.seeds)) != len(args.seeds):
+        raise UsageError(f"--seeds repeats a seed: {args.seeds}")
     from offroad_sim.adaptation.context import measure_context
-    from offroad_sim.driver import ScriptedDriver
+    from offroad_sim.sources.context_data import context_explorer
     from offroad_sim.sources.loading import load_sources
 
     sources = load_sources(args.sources)
     names = [s.name for s in sources]
     rows = []
-    print("| target | friction | " + " | ".join(names) + " |")
-    print("|---|---|" + "---|" * len(names))
+    print("| target | friction | seed | " + " | ".join(f"w {n}" for n in names) + " |")
+    print("|---|---|---|" + "---|" * len(names))
     for terrain in args.terrains:
         for friction in args.frictions:
-            act = ScriptedDriver(noise_std=EXPLORER_NOISE, seed=args.seed).act
-            found = measure_context(
-                sources, terrain, friction, act, args.trials, args.seed,
-                reduction=args.reduction, temperature=args.temperature, desc=f"{terrain} {friction}",
-            )  # fmt: skip
-            weights = found.weights.tolist()
-            rows.append({"terrain": terrain, "friction": friction, "errors": found.errors.tolist(), "weights": weights})
-            print(f"| {terrain} | {friction:.2f} | " + " | ".join(f"{w:.2f}" for w in weights) + " |")
+            for seed in args.seeds:
+                found = measure_context(
+                    sources, terrain, friction, context_explorer(seed), args.trials, seed,
+                    reduction=args.reduction, temperature=args.temperature, desc=f"{terrain} {friction} seed {seed}",
+                )  # fmt: skip
+                weights = found.weights.tolist()
+                rows.append({"terrain": terrain, "friction": friction, "seed": seed, "errors": found.errors.tolist(),
+                             "weights": weights, "transitions": found.transitions})  # fmt: skip
+                print(f"| {terrain} | {friction:.2f} | {seed} | " + " | ".join(f"{w:.3f}" for w in weights) + " |")
     if args.json:
         write_json(
             args.json,
@@ -151,6 +154,7 @@ def run_weights(args: argparse.Namespace) -> None:
                 "temperature": args.temperature,
                 "reduction": args.reduction,
                 "trials": args.trials,
+                "explorer": "manoeuvres",
                 "rows": rows,
             },
         )

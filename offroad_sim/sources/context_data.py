@@ -1,7 +1,9 @@
 """Transition data for CARoL's context models, collected on OffroadNav (the off-road side of step 1).
 
 The fitting itself is generic and lives in carol/ (`carol.fit_transition_model`); this module only
-drives the env and returns (s, a, s') triples.
+drives the env and returns (s, a, s') triples. The same explorer (`context_explorer`, a ManoeuvreDriver)
+drives a source's data and a target's context trials, so each model is scored on the behaviour it was fitted
+on.
 """
 
 from __future__ import annotations
@@ -12,17 +14,37 @@ import numpy as np
 from tqdm import tqdm
 
 from carol import Transitions
-from offroad_sim.driver import ScriptedDriver
-from offroad_sim.observation import HEADING_ERROR, SPEED
+from offroad_sim.driver import ManoeuvreDriver
+from offroad_sim.env import OffroadNavEnv
+from offroad_sim.observation import LATERAL_SPEED, PROPRIOCEPTION, SPEED, WHEEL_SLIP, YAW_RATE
+from terrains import TRAINING_SEEDS, TerrainSpec, get_preset
 
-CONTEXT_TARGET_DIMS = (HEADING_ERROR, SPEED)
-"""What the context models predict: heading error and speed (obs[16], obs[17]), the vehicle's own
-dynamics, which tire-terrain friction shapes. The terrain code (obs[0:16]) is an input but not a target:
-its change says where the car drove on a map, not how the surface responds (the paper's CarRacing models
-likewise predict only speed and gyro)."""
+CONTEXT_INPUT_DIMS = PROPRIOCEPTION
+"""What the context models read besides the action: the car's proprioception (speed, sideways speed, yaw rate,
+sin roll, sin pitch, wheel slip; obs[17:23]). The terrain code is left out, so a model describes how the car
+responds to its controls and to gravity on the slope it stands on (roll and pitch), not where it drives: a
+geometry it never saw (the rock field) does not count as a different friction."""
+
+CONTEXT_TARGET_DIMS = (SPEED, LATERAL_SPEED, YAW_RATE, WHEEL_SLIP)
+"""What the context models predict: the next forward and sideways speed, yaw rate and wheel slip. Friction
+bounds each of them (acceleration and braking up to mu g, the slide in a turn, wheel spin at a launch). None
+wraps around (the heading error, predicted before, jumps at +-pi and hardly depends on the surface)."""
 
 CONTEXT_HIDDEN = (16, 32, 16)
 """The paper's 4-layer transition MLP {16, 32, 16, out}."""
+
+CONTEXT_NOISE_STD = 0.1
+"""Action-noise std of the context explorer (action units)."""
+
+DIVERSE_KIND = "rock"
+"""The generator kind of the sources' geometry-diverse context data (training-pool seeds only)."""
+DIVERSE_GEOMETRIES = 6
+"""Distinct DIVERSE_KIND geometries in a source's context data."""
+
+
+def context_explorer(seed: int, noise_std: float = CONTEXT_NOISE_STD) -> Callable[[np.ndarray], np.ndarray]:
+    """The explorer of the context step (sources' data and target trials): a ManoeuvreDriver seeded by `seed`."""
+    return ManoeuvreDriver(noise_std=noise_std, seed=seed).act
 
 
 def collect_episodes(
@@ -56,23 +78,25 @@ def noisy(act: Callable[[np.ndarray], np.ndarray], std: float, seed: int) -> Cal
 
 
 def source_context_data(
-    env,
-    policy_act: Callable[[np.ndarray], np.ndarray] | None,
-    episodes: int,
-    seed: int,
-    noise_std: float = 0.3,
-    progress: bool = True,
+    terrain: str, friction: float | None, episodes: int, seed: int, progress: bool = True
 ) -> Transitions:
-    """Context data for a source: half the episodes with the trained policy plus exploration noise, half
-    with the noisy scripted driver, so the model also covers states the policy avoids. Reset seeds are
-    seed, seed + 1, ...; with no policy, all episodes use the driver."""
-    seeds = list(range(seed, seed + episodes))
-    driver = ScriptedDriver(noise_std=noise_std, seed=seed)
-    if policy_act is None:
-        return collect_episodes(env, driver.act, seeds, "context (driver)", progress)[0]
-    half = episodes // 2
-    a, _ = collect_episodes(env, noisy(policy_act, noise_std, seed), seeds[:half], "context (policy)", progress)
-    b, _ = collect_episodes(env, driver.act, seeds[half:], "context (driver)", progress)
-    return Transitions(
-        np.concatenate([a.obs, b.obs]), np.concatenate([a.actions, b.actions]), np.concatenate([a.next_obs, b.next_obs])
-    )
+    """Context data for a source: `episodes` episodes of the context explorer (seeded by `seed`) at the source's
+    friction, half on its own terrain preset (reset seeds seed, seed + 1, ...) and half on rock fields of the
+    training pool (DIVERSE_GEOMETRIES geometries, DIVERSE_KIND, geometry seeds seed, seed + 1, ...: disjoint
+    from the held-out rock). Geometry-diverse data teach a model what rocks and boulders do to the car, so that
+    on a target the models differ by the friction they were fitted at, not by the geometry they saw."""
+    preset = get_preset(terrain)
+    mu = friction if friction is not None else preset.friction_range[0]
+    act = context_explorer(seed)
+    own = episodes - episodes // 2
+    parts = [collect_episodes(OffroadNavEnv(terrain=terrain, friction=friction), act,
+                              list(range(seed, seed + own)), "context data", progress)[0]]  # fmt: skip
+    diverse = episodes // 2
+    for k in range(DIVERSE_GEOMETRIES):
+        count = diverse // DIVERSE_GEOMETRIES + (1 if k < diverse % DIVERSE_GEOMETRIES else 0)
+        if count == 0:
+            continue
+        geometry = TerrainSpec(kind=DIVERSE_KIND, seed=TRAINING_SEEDS[seed + k], friction=mu)
+        reset_seeds = list(range(seed + own + k * episodes, seed + own + k * episodes + count))
+        parts.append(collect_episodes(OffroadNavEnv(terrain=geometry), act, reset_seeds, "context data", progress)[0])
+    return Transitions(*(np.concatenate([getattr(p, f) for p in parts]) for f in ("obs", "actions", "next_obs")))

@@ -16,8 +16,15 @@ from carol import Source, fit_transition_model, save_source
 from offroad_sim import seeds
 from offroad_sim.constants import POLICIES_DIR
 from offroad_sim.env import OffroadNavEnv
+from offroad_sim.observation import OBS_DIM
 from offroad_sim.episodes import deterministic_policy, run_episode, summarise
-from offroad_sim.sources.context_data import CONTEXT_HIDDEN, CONTEXT_TARGET_DIMS, source_context_data
+from offroad_sim.sources.context_data import (
+    CONTEXT_HIDDEN,
+    CONTEXT_INPUT_DIMS,
+    CONTEXT_NOISE_STD,
+    CONTEXT_TARGET_DIMS,
+    source_context_data,
+)
 from offroad_sim.terrain_code import load_shipped_encoder
 from offroad_sim.terrain_code.weights import SHIPPED_WEIGHTS
 from runkit.provenance import git_commit, versions
@@ -45,7 +52,6 @@ def evaluate_on_presets(
 
 
 def fit_context(
-    model: PPO | None,
     terrain: str,
     friction: float | None,
     seed: int,
@@ -53,20 +59,16 @@ def fit_context(
     epochs: int = 60,
     progress: bool = True,
 ):
-    """Collect context data on `terrain` and fit the source's transition model (carol)."""
-    env = OffroadNavEnv(terrain=terrain, friction=friction)
-    data = source_context_data(
-        env,
-        deterministic_policy(model) if model is not None else None,
-        episodes,
-        seeds.phase_seeds(seeds.SOURCE_CONTEXT, seed, episodes)[0],
-        progress=progress,
-    )
+    """Collect context data on `terrain` with the context explorer and fit the source's transition model
+    (carol); returns (model, fit report, samples)."""
+    data = source_context_data(terrain, friction, episodes, seeds.phase_seeds(seeds.SOURCE_CONTEXT, seed, episodes)[0],
+                               progress)  # fmt: skip
     transition, report = fit_transition_model(
         data.obs,
         data.actions,
         data.next_obs,
         hidden=CONTEXT_HIDDEN,
+        input_dims=CONTEXT_INPUT_DIMS,
         target_dims=CONTEXT_TARGET_DIMS,
         epochs=epochs,
         seed=seed,
@@ -101,9 +103,7 @@ def export_source(
     commit = git_commit()  # before this export writes into the repository (its own outputs would read as dirty)
     prepare_output_dir(out_dir, force)
     model = PPO.load(model_path, device="cpu")
-    transition, report, n_samples = fit_context(
-        model, terrain, friction, seed, episodes=context_episodes, progress=progress
-    )
+    transition, report, n_samples = fit_context(terrain, friction, seed, episodes=context_episodes, progress=progress)
     save_source(Source(out_dir.name, model, transition), out_dir)
     evaluation = evaluate_on_presets(deterministic_policy(model), episodes=eval_episodes, progress=progress)
 
@@ -121,7 +121,7 @@ def export_source(
         "train_wall_time_s": summary.get("wall_time_s"),
         "ppo": train_info.get("config", {}).get("ppo"),
         "train_resumes": len(train_info.get("resumes", [])),
-        "observation": "raw OffroadNav-v0 observation (18-d); no normalisation statistics",
+        "observation": f"raw OffroadNav-v0 observation ({OBS_DIM}-d); no normalisation statistics",
         "terrain_encoder": _terrain_encoder_info(),
         "evaluation": {
             "episodes_per_terrain": eval_episodes,
@@ -132,12 +132,14 @@ def export_source(
         "transition_model": {
             "file": "transition.pt",
             "hidden": list(CONTEXT_HIDDEN),
+            "input_dims": list(CONTEXT_INPUT_DIMS),
             "target_dims": list(CONTEXT_TARGET_DIMS),
             "samples": n_samples,
             "val_mse": report.val_mse,
             "val_nochange_mse": report.val_nochange_mse,
             "val_mse_per_dim": report.val_mse_per_dim,
-            "data": "half the episodes: the policy + N(0, 0.3) action noise; half: scripted driver + N(0, 0.3)",
+            "data": f"{context_episodes} episodes of the context explorer (offroad_sim.driver.ManoeuvreDriver, "
+            f"action noise N(0, {CONTEXT_NOISE_STD}))",
         },
         "versions": versions(),
         "git_commit": train_info.get("git_commit", commit),

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 from carol import Source, SourceLoadError, SpaceMismatchError, TransitionModelLoadError, check_sources, load_source
@@ -23,3 +24,14 @@ def load_sources(paths: list[Path | tuple[Path, Path | None]]) -> list[Source]:
     if len(dims) > 1:
         raise UsageError(f"the sources' transition models predict different state dims: {sorted(dims)}")
     return sources
+
+
+def source_friction(folder: Path) -> float | None:
+    """The friction a source was trained at (its model_card.json's "friction"), or None without a card."""
+    card = Path(folder) / "model_card.json"
+    if not card.is_file():
+        return None
+    try:
+        return float(json.loads(card.read_text())["friction"])
+    except (OSError, ValueError, KeyError, TypeError) as err:
+        raise UsageError(f"{card}: no readable friction ({type(err).__name__}: {err})") from None

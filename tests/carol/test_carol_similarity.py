@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import gymnasium as gym
 import numpy as np
+import torch
 import pytest
 
 from carol import Transitions, collect_transitions, context_weights, fit_transition_model, prediction_errors
@@ -127,8 +128,28 @@ def test_prediction_errors_input_checks(gravity_models):
     with pytest.raises(ValueError, match="target_dims"):
         prediction_errors([gravity_models[0], other], d)
     with pytest.raises(ValueError, match="reduction"):
-        prediction_errors(gravity_models, d, reduction="median")  # type: ignore[arg-type]
+        prediction_errors(gravity_models, d, reduction="trimmed")  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="space"):
         prediction_errors(gravity_models, d, space="whitened")  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="at least one model"):
         prediction_errors([], d)
+
+
+def test_robust_reductions_known_answers_and_outliers(gravity_models):
+    """huber equals mean while every per-dim RMS error is within HUBER_DELTA, and grows only linearly with one
+    huge outlier (mean grows with its square); median ignores it."""
+    from carol.similarity import HUBER_DELTA, _reduce
+
+    small = torch.tensor([0.1, 0.2, 0.3], dtype=torch.float64)  # per-sample squared errors over 3 dims
+    assert float(_reduce(small, "huber", 3)) == pytest.approx(float(small.mean()))
+    assert float(_reduce(small, "median", 3)) == pytest.approx(0.2)
+    outlier = torch.cat([small, torch.tensor([3.0e4], dtype=torch.float64)])
+    rms = (3.0e4 / 3) ** 0.5
+    expected = (0.1 + 0.2 + 0.3 + 3 * (2 * HUBER_DELTA * rms - HUBER_DELTA**2)) / 4
+    assert float(_reduce(outlier, "huber", 3)) == pytest.approx(expected)
+    assert float(_reduce(outlier, "mean", 3)) > 20 * float(_reduce(outlier, "huber", 3))
+    assert float(_reduce(outlier, "median", 3)) == pytest.approx(0.25)
+    d = collect_transitions(gym.make("Pendulum-v1", g=5.0), 300, seed=11)
+    for reduction in ("huber", "median"):
+        w = context_weights(gravity_models, d, reduction=reduction)
+        assert w[0] > 0.9, (reduction, w)

@@ -40,7 +40,8 @@ def test_load_returns_a_control_environment_with_named_observations():
     assert isinstance(env, control.Environment)
     timestep = env.step(np.zeros(2, dtype=np.float32))  # a fresh environment resets
     assert timestep.first()
-    assert list(timestep.observation) == ["terrain_code", "heading_error", "speed", "velocity", "gyro",
+    assert list(timestep.observation) == ["terrain_code", "heading_error", "speed", "lateral_speed", "yaw_rate",
+                                          "roll", "pitch", "wheel_slip", "velocity", "gyro",
                                           "joint_velocities"]  # fmt: skip
     timestep = env.step(np.array([0.0, 1.0], dtype=np.float32))
     named = env.physics.named.data

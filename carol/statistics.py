@@ -1,0 +1,73 @@
+"""Seed-level statistics of experiment results: bootstrap confidence intervals of a mean over seeds and of a
+paired difference (the same seeds and evaluation episodes for both methods)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["Interval", "bootstrap_mean", "paired_difference"]
+
+BOOTSTRAP_RESAMPLES = 10_000
+"""Bootstrap resamples per interval."""
+
+
+@dataclass(frozen=True)
+class Interval:
+    """A mean over seeds with its percentile-bootstrap interval."""
+
+    mean: float
+    low: float
+    high: float
+    n: int
+    """Number of seeds."""
+    level: float = 0.95
+
+    @property
+    def excludes_zero(self) -> bool:
+        """True when the interval lies entirely above or entirely below 0."""
+        return self.low > 0 or self.high < 0
+
+    def to_dict(self) -> dict[str, float]:
+        return {"mean": self.mean, "low": self.low, "high": self.high, "n": self.n, "level": self.level}
+
+
+def bootstrap_mean(
+    per_seed: Sequence[float] | np.ndarray,
+    level: float = 0.95,
+    resamples: int = BOOTSTRAP_RESAMPLES,
+    seed: int = 0,
+) -> Interval:
+    """The mean of `per_seed` (one value per seed, e.g. a method's success rate over its evaluation episodes)
+    with the percentile bootstrap interval at `level`: seeds are resampled with replacement, so the interval
+    reflects the spread between seeds, not between episodes. Deterministic for a fixed `seed`. One seed gives
+    the degenerate interval [mean, mean]."""
+    values = np.asarray(per_seed, dtype=np.float64)
+    if values.ndim != 1 or len(values) == 0:
+        raise ValueError(f"need a non-empty 1-D sequence of per-seed values, got shape {values.shape}")
+    if not np.all(np.isfinite(values)):
+        raise ValueError(f"per-seed values must be finite, got {values}")
+    if not 0 < level < 1:
+        raise ValueError(f"level must be in (0, 1), got {level}")
+    rng = np.random.default_rng(seed)
+    means = values[rng.integers(0, len(values), size=(resamples, len(values)))].mean(axis=1)
+    tail = (1 - level) / 2
+    low, high = np.quantile(means, [tail, 1 - tail])
+    return Interval(float(values.mean()), float(low), float(high), len(values), level)
+
+
+def paired_difference(
+    a: Sequence[float] | np.ndarray,
+    b: Sequence[float] | np.ndarray,
+    level: float = 0.95,
+    resamples: int = BOOTSTRAP_RESAMPLES,
+    seed: int = 0,
+) -> Interval:
+    """`bootstrap_mean` of a[i] - b[i]: the difference of two methods measured on the same seeds (and the same
+    evaluation episodes within each seed), resampled by seed so that the pairing is kept."""
+    a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+    if a.shape != b.shape:
+        raise ValueError(f"paired values need the same shape, got {a.shape} and {b.shape}")
+    return bootstrap_mean(a - b, level, resamples, seed)

@@ -1,0 +1,274 @@
+"""The off-road benchmark where context decides: premise, context study, held-out adaptation, report.
+
+    python -m offroad_sim.benchmark premise [--episodes 200]           # each source on every preset
+    python -m offroad_sim.benchmark context [--seeds 0 ... 9]          # weights vs friction on rock
+    python -m offroad_sim.benchmark run [--targets rock-field ...]     # CARoL and the baselines, resumable
+    python -m offroad_sim.benchmark report [--markdown F] [--json F]   # seed-level bootstrap CIs, claims
+
+Every unit of work (one source on one preset, one context seed on one target, one pipeline seed's unit on
+one target) writes its own JSON file under --out (default runs/benchmark) when it ends, atomically; running
+a command again skips the finished units, so a stopped sweep continues where it stopped. Units run in
+--workers processes (default: one per core). Targets (offroad_sim.adaptation.protocol): rock-field (the
+paper's friction U[0.57, 0.73], 10 pipeline seeds), rock-0.45 and rock-0.85 (5 each).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from offroad_sim.cli.common import FRICTION
+from offroad_sim.constants import POLICIES_DIR
+from offroad_sim.training.config import default_n_envs
+from runkit.cli import ArgumentParser, check_input_dir, check_output_file, nonnegative_int, positive_int
+from runkit.errors import UsageError, fail
+from runkit.provenance import git_commit, versions
+from runkit.runs import write_json
+
+DEFAULT_SOURCES = (POLICIES_DIR / "concrete", POLICIES_DIR / "grass")
+PREMISE_TERRAINS = ("concrete", "grass", "rock")
+CONTEXT_FRICTIONS = (0.45, 0.55, 0.65, 0.75, 0.85)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from offroad_sim.adaptation.protocol import TARGETS
+
+    parser = ArgumentParser(prog="python -m offroad_sim.benchmark", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+    commands = {
+        "premise": "each source on every preset: success, |roll| + |pitch| with 95%% CIs",
+        "context": "similarity weights on rock at fixed frictions and on the field, over context seeds",
+        "run": "the adaptation protocol on the rock targets (resumable)",
+        "report": "tables with seed-level bootstrap CIs and the claims C3, C4",
+    }
+    subs = {name: sub.add_parser(name, help=text, description=text) for name, text in commands.items()}
+    for p in subs.values():
+        p.add_argument("--out", type=Path, default=Path("runs/benchmark"), help="benchmark folder")
+        p.add_argument(
+            "--sources", nargs="+", type=Path, default=list(DEFAULT_SOURCES), help="source folders (default: shipped)"
+        )
+    for name in ("premise", "context", "run"):
+        subs[name].add_argument("--workers", type=positive_int, default=default_n_envs(), help="worker processes")
+    subs["premise"].add_argument("--episodes", type=positive_int, default=200, help="episodes per source and preset")
+    subs["context"].add_argument(
+        "--frictions", nargs="+", type=FRICTION, default=list(CONTEXT_FRICTIONS), help="fixed rock frictions"
+    )
+    subs["context"].add_argument(
+        "--seeds", nargs="+", type=nonnegative_int, default=list(range(10)), help="context seeds"
+    )
+    subs["context"].add_argument("--trials", type=positive_int, default=20, help="context episodes per seed")
+    subs["run"].add_argument("--targets", nargs="+", choices=TARGETS, default=list(TARGETS), help="targets")
+    subs["run"].add_argument(
+        "--seeds", nargs="+", type=nonnegative_int, default=None, help="pipeline seeds (default: each target's)"
+    )
+    subs["report"].add_argument("--markdown", type=Path, default=None, help="also write the report here")
+    subs["report"].add_argument("--json", type=Path, default=None, help="also write the numbers here")
+    subs["report"].add_argument("--force", action="store_true", help="overwrite existing --markdown/--json files")
+    return parser
+
+
+def check_sources(folders: list[Path]) -> None:
+    for folder in folders:
+        check_input_dir(folder, "--sources")
+        for name in ("model.zip", "transition.pt"):
+            if not (folder / name).is_file():
+                raise UsageError(f"--sources {folder}: no {name} (a source folder holds model.zip and transition.pt)")
+
+
+def provenance(sources: list[Path]) -> dict[str, Any]:
+    return {
+        "command": "python -m offroad_sim.benchmark " + " ".join(sys.argv[1:]),
+        "sources": [str(s) for s in sources],
+        "versions": versions(),
+        "git_commit": git_commit(),
+    }
+
+
+# ------------------------------------------------------------------------------------------------- units
+def _worker_setup() -> None:
+    import torch
+
+    torch.set_num_threads(1)
+
+
+def premise_unit(task: tuple[str, str, int, str]) -> str:
+    """One source on one preset: `episodes` deterministic episodes, reset seeds seeds.CARD_EVAL + i."""
+    folder, terrain, episodes, path = task
+    _worker_setup()
+    from offroad_sim import seeds
+    from offroad_sim.env import OffroadNavEnv
+    from offroad_sim.episodes import deterministic_policy, run_episode, summarise
+    from offroad_sim.sources.loading import load_sources
+
+    source = load_sources([(Path(folder) / "model.zip", None)])[0]
+    env = OffroadNavEnv(terrain=terrain)
+    act = deterministic_policy(source.model)
+    started = time.perf_counter()
+    results = [run_episode(env, act, seeds.CARD_EVAL + i) for i in range(episodes)]
+    write_json(Path(path), {"source": folder, "terrain": terrain, "summary": summarise(results),
+                            "episodes": [r.to_dict() for r in results], "time_s": time.perf_counter() - started})  # fmt: skip
+    return path
+
+
+def context_unit(task: tuple[list[str], str, float | None, int, int, str]) -> str:
+    """One context seed on one target: the weights (offroad_sim.adaptation.context.measure_context)."""
+    folders, terrain, friction, seed, trials, path = task
+    _worker_setup()
+    from offroad_sim.adaptation.config import AdaptConfig
+    from offroad_sim.adaptation.context import measure_context
+    from offroad_sim.sources.context_data import context_explorer
+    from offroad_sim.sources.loading import load_sources, source_friction
+
+    cfg = AdaptConfig()
+    sources = load_sources([Path(f) for f in folders])
+    frictions = [source_friction(Path(f)) for f in folders]
+    started = time.perf_counter()
+    found = measure_context(sources, terrain, friction, context_explorer(seed, cfg.explorer_noise), trials, seed,
+                            reduction=cfg.reduction, space=cfg.space, temperature=cfg.temperature, progress=False)  # fmt: skip
+    write_json(Path(path), {"terrain": terrain, "friction": friction, "seed": seed, "sources": [s.name for s in sources],
+                            "source_frictions": frictions,
+                            "errors": found.errors.tolist(), "weights": found.weights.tolist(),
+                            "transitions": found.transitions, "time_s": time.perf_counter() - started})  # fmt: skip
+    return path
+
+
+def pipeline_unit(task: tuple[list[str], str, int, str]) -> str:
+    """Every unit of one pipeline seed on one target (those already in its parts/ are skipped)."""
+    folders, target_name, seed, out = task
+    _worker_setup()
+    from offroad_sim.adaptation.pipeline import PartStore, run_pipeline
+    from offroad_sim.adaptation.protocol import TARGETS, target_config, target_folder
+    from offroad_sim.cli.adapt import oracle_for
+    from offroad_sim.sources.loading import load_sources
+
+    target = TARGETS[target_name]
+    cfg = target_config(target)
+    paths = [Path(f) for f in folders]
+    sources = load_sources(paths)
+    folder = target_folder(Path(out), target)
+    run_pipeline(cfg, sources, seed, PartStore(folder / "parts"), folder / "models", False, None,
+                 oracle_for(cfg, paths))  # fmt: skip
+    return f"{target_name} seed {seed}"
+
+
+# ------------------------------------------------------------------------------------------------- commands
+def run_units(function, tasks: list, workers: int, what: str) -> None:
+    from tqdm import tqdm
+
+    from runkit.sweep import run_tasks
+
+    started = time.perf_counter()
+    with tqdm(total=len(tasks), desc=what) as bar:
+        run_tasks(function, tasks, workers, on_done=lambda i, r: bar.update(1))
+    print(f"{what}: {len(tasks)} units in {time.perf_counter() - started:.0f} s")
+
+
+def cmd_premise(args: argparse.Namespace) -> None:
+    folder = args.out / "premise"
+    tasks = [(str(s), t, args.episodes, str(folder / f"{s.name}-{t}-{args.episodes}.json"))
+             for s in args.sources for t in PREMISE_TERRAINS]  # fmt: skip
+    run_units(premise_unit, [t for t in tasks if not Path(t[3]).is_file()], args.workers, "premise")
+    from carol import bootstrap_mean
+    from offroad_sim.episodes import wilson_interval
+
+    print("| source | preset | success [95% CI] | abs roll + abs pitch deg [95% CI] | outcomes |")
+    print("|---|---|---|---|---|")
+    for _, terrain, _, path in tasks:
+        data = json.loads(Path(path).read_text())
+        eps = data["episodes"]
+        wins = sum(e["success"] for e in eps)
+        low, high = wilson_interval(wins, len(eps))
+        tilt = bootstrap_mean([e["mean_abs_roll"] + e["mean_abs_pitch"] for e in eps])
+        print(f"| {Path(data['source']).name} | {terrain} | {wins / len(eps):.3f} [{low:.3f}, {high:.3f}] | "
+              f"{tilt.mean:.2f} [{tilt.low:.2f}, {tilt.high:.2f}] | {data['summary']['outcomes']} |")  # fmt: skip
+
+
+def cmd_context(args: argparse.Namespace) -> None:
+    folder = args.out / "context"
+    targets = [("rock", f) for f in args.frictions] + [("rock", None), ("concrete", None), ("grass", None)]
+    tasks = []
+    for terrain, friction in targets:
+        label = f"{terrain}-{'preset' if friction is None else friction}"
+        for seed in args.seeds:
+            path = folder / f"{label}-seed{seed}-trials{args.trials}.json"
+            tasks.append(([str(s) for s in args.sources], terrain, friction, seed, args.trials, str(path)))
+    run_units(context_unit, [t for t in tasks if not Path(t[5]).is_file()], args.workers, "context")
+    from offroad_sim.adaptation.context_study import context_summary
+
+    print(context_summary([json.loads(Path(t[5]).read_text()) for t in tasks]))
+
+
+def cmd_run(args: argparse.Namespace) -> None:
+    from offroad_sim.adaptation.protocol import TARGETS, target_config, target_folder
+
+    tasks = []
+    for name in args.targets:
+        target = TARGETS[name]
+        folder = target_folder(args.out, target)
+        config = folder / "config.json"
+        if not config.is_file():
+            import dataclasses
+
+            write_json(config, {**provenance(args.sources), "target": dataclasses.asdict(target),
+                                "config": dataclasses.asdict(target_config(target))})  # fmt: skip
+        for seed in args.seeds if args.seeds is not None else target.seeds:
+            tasks.append(([str(s) for s in args.sources], name, seed, str(args.out)))
+    run_units(pipeline_unit, tasks, args.workers, "adaptation")
+
+
+def cmd_report(args: argparse.Namespace) -> None:
+    for path in (args.markdown, args.json):
+        if path is not None:
+            check_output_file(path, "--markdown" if path is args.markdown else "--json", args.force)
+    from offroad_sim.adaptation.claims import markdown, target_report
+    from offroad_sim.adaptation.pipeline import MissingPart, PartStore, run_pipeline
+    from offroad_sim.adaptation.protocol import TARGETS, target_config, target_folder
+    from offroad_sim.cli.adapt import oracle_for
+    from offroad_sim.sources.loading import load_sources
+
+    sources = load_sources(args.sources)
+    names = [s.name for s in sources]
+    reports, text = {}, ["# Off-road benchmark: CARoL on the held-out rock targets", ""]
+    for name, target in TARGETS.items():
+        folder = target_folder(args.out, target)
+        cfg = target_config(target)
+        runs, missing = [], []
+        for seed in target.seeds:
+            try:
+                runs.append(run_pipeline(cfg, sources, seed, PartStore(folder / "parts", read_only=True),
+                                         folder / "models", False, None, oracle_for(cfg, args.sources)))  # fmt: skip
+            except MissingPart:
+                missing.append(seed)
+        text += [f"## {name}: {target.description}", ""]
+        if not runs:
+            text += [f"No finished seed yet (run: python -m offroad_sim.benchmark run --targets {name}).", ""]
+            continue
+        reports[name] = {**target_report(runs), "unfinished_seeds": missing}
+        text += [markdown(reports[name], names), ""]
+        if missing:
+            text += [f"Unfinished seeds (not in the table): {missing}.", ""]
+    body = "\n".join(text)
+    print(body)
+    if args.markdown is not None:
+        args.markdown.write_text(body + "\n")
+    if args.json is not None:
+        write_json(args.json, {**provenance(args.sources), "targets": reports})
+
+
+def main(argv: list[str] | None = None) -> None:
+    args = build_parser().parse_args(argv)
+    try:
+        check_sources(args.sources)
+        if args.command != "report":
+            args.out.mkdir(parents=True, exist_ok=True)
+        {"premise": cmd_premise, "context": cmd_context, "run": cmd_run, "report": cmd_report}[args.command](args)
+    except UsageError as err:
+        fail(str(err))
+
+
+if __name__ == "__main__":
+    main()
