@@ -74,7 +74,7 @@ class TerrainSpec:
     size_x: float = 20.0
     size_y: float = 20.0
     cell_size: float = 0.05
-    height_scale: float = 2.0
+    height_scale: float = 4.0
     friction: float = 0.8
     seed: int = 0
     params: tuple[tuple[str, float], ...] | Mapping[str, float] = ()

@@ -26,7 +26,7 @@ import zipfile
 from pathlib import Path
 
 from offroad_sim.cli.common import FRICTION, add_rerun_argument, add_run_folder_arguments, check_rerun_target
-from offroad_sim.training.config import CHECKPOINT, TrainConfig
+from offroad_sim.training.config import CHECKPOINT, FINAL_MODEL, TrainConfig
 from runkit.cli import ArgumentParser, check_input_dir, check_output_dir, positive_int
 from runkit.errors import UsageError, fail
 from runkit.runs import prepare_output_dir
@@ -114,7 +114,7 @@ def check_checkpoint(out: Path, cfg) -> int:
 def finished_steps(out: Path) -> int | None:
     """The step count of a finished run's final model (None while unfinished)."""
     summary = out / "summary.json"
-    if not (out / "final_model.zip").is_file() or not summary.is_file():
+    if not (out / FINAL_MODEL).is_file() or not summary.is_file():
         return None
     return int(json.loads(summary.read_text())["timesteps"])
 
@@ -154,15 +154,16 @@ def main(argv: list[str] | None = None) -> None:
         fail(str(err))
     if resume is None:
         print(f"run {out} is complete at {finished_steps(out)} steps; give a larger --timesteps to train it longer")
-        return
-    if not resume:
-        prepare_output_dir(out, args.force)
-    from offroad_sim.training.loop import train  # heavy imports after the argument checks
+        model_path = out / FINAL_MODEL
+    else:
+        if not resume:
+            prepare_output_dir(out, args.force)
+        from offroad_sim.training.loop import train  # heavy imports after the argument checks
 
-    words = sys.argv[1:] if argv is None else argv
-    command = "python -m offroad_sim.train " + " ".join(shlex.quote(a) for a in words)
-    model_path = train(cfg, out, command, resume=resume, progress=not args.no_progress, rerun=args.rerun)
-    if args.export is not None:
+        words = sys.argv[1:] if argv is None else argv
+        command = "python -m offroad_sim.train " + " ".join(shlex.quote(a) for a in words)
+        model_path = train(cfg, out, command, resume=resume, progress=not args.no_progress, rerun=args.rerun)
+    if args.export is not None:  # a finished run's final model is exported as it stands
         from offroad_sim.sources.export import export_source
 
         export_source(

@@ -9,6 +9,8 @@ from typing import Any
 
 CHECKPOINT = Path("checkpoints") / "latest.zip"
 """Where a run folder keeps its checkpoint (see offroad_sim.training.resume)."""
+FINAL_MODEL = "final_model.zip"
+"""The finished run's model, in its folder."""
 
 
 def default_n_envs() -> int:

@@ -22,7 +22,7 @@ from offroad_sim import seeds
 from offroad_sim.config import OffroadNavConfig
 from offroad_sim.env import OffroadNavEnv
 from offroad_sim.episodes import deterministic_policy, run_episode, summarise
-from offroad_sim.training.config import TrainConfig
+from offroad_sim.training.config import FINAL_MODEL, TrainConfig
 from offroad_sim.training.logs import AppendingCSV, append_eval_row, restore_pending_log
 from offroad_sim.training.resume import ResumablePPO, resume_model, save_checkpoint
 from offroad_sim.training.vec_env import make_vec_env
@@ -195,7 +195,7 @@ def train(
             raise SystemExit(stop.exit_code) from None
         finally:
             model.get_env().close()  # bounded: SafeSubprocVecEnv terminates a worker that does not answer
-    final = out / "final_model.zip"
+    final = out / FINAL_MODEL
     atomic_write(final, model.save)
     previous = json.loads((out / "summary.json").read_text()) if (out / "summary.json").is_file() else {}
     final_eval = callback.evaluate()

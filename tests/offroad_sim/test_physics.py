@@ -153,3 +153,26 @@ def test_settling_and_driving_at_the_friction_floor_are_stable(slope_spec):
     mujoco.mj_step(model, data, nstep=400)
     assert data.warning.number.sum() == 0 and np.isfinite(data.qpos).all()
     assert np.abs(data.qacc).max() < 1e4  # nowhere near MuJoCo's 1e10 divergence threshold
+
+
+def test_the_climbable_slope_follows_friction_not_the_motors(slope_spec):
+    """A 38-degree flank (tan 38 = 0.78) stops the car at friction 0.65 and not at 0.9: the torque limit
+    (1.34 g at the rims, vehicle.xml) leaves the climb to friction."""
+    heights = slope_heightmap(slope_spec, degrees=38.0, start_x=-2.0)
+    moved_mid, _, _ = _drive_up(slope_spec, heights, friction=0.65)
+    moved_high, _, _ = _drive_up(slope_spec, heights, friction=0.9)
+    assert moved_high[2] > 1.0 and moved_mid[2] < 0.5
+
+
+def test_a_full_throttle_launch_reads_friction_in_speed_and_wheel_slip(slope_spec):
+    """What the context models see: from rest, full throttle for 0.2 s gains less speed and spins the wheels
+    more at lower friction (acceleration is friction-limited below about 1.3)."""
+    heights = np.zeros(slope_spec.shape, dtype=np.float32)
+    speed, slip = {}, {}
+    for mu in (0.4, 0.65, 0.9):
+        model, data, car = _settled(slope_spec.replace(friction=mu), heights, x=-2.0)
+        car.apply(0.0, 2.0)
+        mujoco.mj_step(model, data, nstep=40)
+        speed[mu], slip[mu] = car.speed, car.wheel_rim_speed - car.speed
+    assert speed[0.4] < speed[0.65] < speed[0.9]
+    assert slip[0.4] > slip[0.65] > slip[0.9] > 0
