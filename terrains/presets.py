@@ -37,6 +37,8 @@ class TerrainPreset:
         friction_range: (low, high); an episode's friction is drawn uniformly from it (low == high: fixed).
         seeds: the geometry seeds episodes draw from.
         description: one line for `--help` and tables.
+        params: shape parameters overriding the kind's defaults (TerrainSpec.params).
+        height_scale: the heightfield's vertical extent, metres (TerrainSpec.height_scale).
     """
 
     name: str
@@ -44,6 +46,8 @@ class TerrainPreset:
     friction_range: tuple[float, float]
     seeds: range
     description: str
+    params: tuple[tuple[str, float], ...] = ()
+    height_scale: float = TerrainSpec.height_scale
 
     def __post_init__(self) -> None:
         low, high = self.friction_range
@@ -68,7 +72,7 @@ class TerrainPreset:
     def spec(self, seed: int, friction: float | None = None) -> TerrainSpec:
         """The spec of geometry `seed` (friction defaults to the middle of the range)."""
         mu = friction if friction is not None else sum(self.friction_range) / 2
-        return TerrainSpec(kind=self.kind, seed=seed, friction=mu)
+        return TerrainSpec(kind=self.kind, seed=seed, friction=mu, params=self.params, height_scale=self.height_scale)
 
 
 PRESETS: dict[str, TerrainPreset] = {

@@ -28,6 +28,7 @@ from runkit.cli import ArgumentParser, check_input_dir, check_output_file, nonne
 from runkit.errors import UsageError, fail
 from runkit.provenance import git_commit, versions
 from runkit.runs import write_json
+from runkit.sweep import add_backend_arguments
 
 DEFAULT_SOURCES = (POLICIES_DIR / "concrete", POLICIES_DIR / "grass")
 PREMISE_TERRAINS = ("concrete", "grass", "rock")
@@ -53,6 +54,7 @@ def build_parser() -> argparse.ArgumentParser:
         )
     for name in ("premise", "context", "run"):
         subs[name].add_argument("--workers", type=positive_int, default=default_n_envs(), help="worker processes")
+        add_backend_arguments(subs[name])
     subs["premise"].add_argument("--episodes", type=positive_int, default=200, help="episodes per source and preset")
     subs["context"].add_argument(
         "--frictions", nargs="+", type=FRICTION, default=list(CONTEXT_FRICTIONS), help="fixed rock frictions"
@@ -130,7 +132,7 @@ def context_unit(task: tuple[list[str], str, float | None, int, int, str]) -> st
     found = measure_context(sources, terrain, friction, context_explorer(seed, cfg.explorer_noise), trials, seed,
                             reduction=cfg.reduction, space=cfg.space, temperature=cfg.temperature, progress=False)  # fmt: skip
     write_json(Path(path), {"terrain": terrain, "friction": friction, "seed": seed, "sources": [s.name for s in sources],
-                            "source_frictions": frictions,
+                            "source_frictions": frictions, "target_dims": len(sources[0].transition_model.target_dims),
                             "errors": found.errors.tolist(), "weights": found.weights.tolist(),
                             "transitions": found.transitions, "time_s": time.perf_counter() - started})  # fmt: skip
     return path
@@ -156,14 +158,14 @@ def pipeline_unit(task: tuple[list[str], str, int, str]) -> str:
 
 
 # ------------------------------------------------------------------------------------------------- commands
-def run_units(function, tasks: list, workers: int, what: str) -> None:
+def run_units(function, tasks: list, workers: int, what: str, backend: str, address: str | None) -> None:
     from tqdm import tqdm
 
     from runkit.sweep import run_tasks
 
     started = time.perf_counter()
     with tqdm(total=len(tasks), desc=what) as bar:
-        run_tasks(function, tasks, workers, on_done=lambda i, r: bar.update(1))
+        run_tasks(function, tasks, workers, on_done=lambda i, r: bar.update(1), backend=backend, address=address)
     print(f"{what}: {len(tasks)} units in {time.perf_counter() - started:.0f} s")
 
 
@@ -171,7 +173,8 @@ def cmd_premise(args: argparse.Namespace) -> None:
     folder = args.out / "premise"
     tasks = [(str(s), t, args.episodes, str(folder / f"{s.name}-{t}-{args.episodes}.json"))
              for s in args.sources for t in PREMISE_TERRAINS]  # fmt: skip
-    run_units(premise_unit, [t for t in tasks if not Path(t[3]).is_file()], args.workers, "premise")
+    todo = [t for t in tasks if not Path(t[3]).is_file()]
+    run_units(premise_unit, todo, args.workers, "premise", args.backend, args.address)
     from carol import bootstrap_mean
     from offroad_sim.episodes import wilson_interval
 
@@ -196,7 +199,8 @@ def cmd_context(args: argparse.Namespace) -> None:
         for seed in args.seeds:
             path = folder / f"{label}-seed{seed}-trials{args.trials}.json"
             tasks.append(([str(s) for s in args.sources], terrain, friction, seed, args.trials, str(path)))
-    run_units(context_unit, [t for t in tasks if not Path(t[5]).is_file()], args.workers, "context")
+    todo = [t for t in tasks if not Path(t[5]).is_file()]
+    run_units(context_unit, todo, args.workers, "context", args.backend, args.address)
     from offroad_sim.adaptation.context_study import context_summary
 
     print(context_summary([json.loads(Path(t[5]).read_text()) for t in tasks]))
@@ -217,7 +221,7 @@ def cmd_run(args: argparse.Namespace) -> None:
                                 "config": dataclasses.asdict(target_config(target))})  # fmt: skip
         for seed in args.seeds if args.seeds is not None else target.seeds:
             tasks.append(([str(s) for s in args.sources], name, seed, str(args.out)))
-    run_units(pipeline_unit, tasks, args.workers, "adaptation")
+    run_units(pipeline_unit, tasks, args.workers, "adaptation", args.backend, args.address)
 
 
 def cmd_report(args: argparse.Namespace) -> None:

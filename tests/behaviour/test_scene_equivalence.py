@@ -8,6 +8,12 @@ of commit 5784ea1: MjSpec from vehicle.xml plus the terrain) by running
 
 Never re-record it from a later model: the test would then compare the model with itself.
 
+Since then the task changed on purpose (issue #15): the wheel torque limit is 0.6 N m (was 0.4), the
+heightfield's vertical extent 4 m (was 2 m), and the presets draw other terrains. The test therefore runs the
+composed model in the legacy configuration (`legacy_scene`, `LEGACY_PRESETS`: the old torque limit, extent
+and preset terrains) and checks it is still the single-file model; the deliberate changes are exactly those
+settings.
+
 - Every numeric array of the compiled MjModel (and its `opt` and `stat` fields) is bitwise equal, except
   those that only the visual additions change: cameras (`cam_*`), the sky texture (`tex_*`), the ground
   material (`mat_*`), the terrain geom's colour and material (`geom_rgba`, `geom_matid`, terrain row), and
@@ -40,6 +46,45 @@ SKIP = ("name_", "names", "paths", "text_data", "signature", "hfield_data")
 """Not compared as arrays: names (compared up to the prefix), and the heightfield (rewritten every episode)."""
 
 
+LEGACY_TORQUE = 0.4
+"""The wheel servos' torque limit of the single-file model, N m."""
+LEGACY_HEIGHT_SCALE = 2.0
+"""The heightfield's vertical extent then, metres."""
+
+
+def legacy_presets() -> dict:
+    """The presets of the single-file model's time: kinds concrete and grass, rock without hills, 2 m extent."""
+    from terrains import HELDOUT_SEEDS, TRAINING_SEEDS, TerrainPreset
+
+    return {
+        p.name: p
+        for p in (
+            TerrainPreset("concrete", "concrete", (0.9, 0.9), TRAINING_SEEDS, "", height_scale=LEGACY_HEIGHT_SCALE),
+            TerrainPreset("grass", "grass", (0.4, 0.4), TRAINING_SEEDS, "", height_scale=LEGACY_HEIGHT_SCALE),
+            TerrainPreset("rock", "rock", (0.57, 0.73), HELDOUT_SEEDS, "", params=(("hills_per_100m2", 0.0),),
+                          height_scale=LEGACY_HEIGHT_SCALE),
+        )
+    }  # fmt: skip
+
+
+def legacy_scene(spec):
+    """`scene.compose` with the single-file model's wheel torque limit."""
+    from offroad_sim.scene import compose, vehicle_model
+
+    vehicle = vehicle_model()
+    for servo in vehicle.actuator.velocity:
+        servo.forcerange = [-LEGACY_TORQUE, LEGACY_TORQUE]
+    return compose(spec, vehicle)
+
+
+@pytest.fixture(autouse=True)
+def legacy_configuration(monkeypatch):
+    """Every test here runs with the legacy presets."""
+    import terrains.presets
+
+    monkeypatch.setattr(terrains.presets, "PRESETS", legacy_presets())
+
+
 def model_arrays(model) -> dict[str, np.ndarray]:
     """Every numeric array of `model`, and its `opt` and `stat` fields ("opt.timestep"), by name."""
     arrays = {}
@@ -62,7 +107,7 @@ def trajectory(preset: str) -> tuple[str, np.ndarray]:
     """(sha256 of the qpos, qvel, ctrl rows after each of fp.STEPS control steps, the first fp.PREFIX_STEPS rows)."""
     from offroad_sim.env import OffroadNavEnv
 
-    env = OffroadNavEnv(terrain=preset)
+    env = OffroadNavEnv(terrain=preset, scene=legacy_scene)
     actions = np.random.default_rng(0).uniform(-1.0, 1.0, (fp.STEPS, 2)).astype(np.float32)
     digest, rows = hashlib.sha256(), []
     env.reset(seed=fp.RESET_SEED)
@@ -99,11 +144,11 @@ LEGACY_DATA = _load(LEGACY) if LEGACY.is_file() else {}
 SAME_MACHINE = str(LEGACY_DATA.get("machine", "")) == fp.machine_signature()
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture
 def composed():
     from offroad_sim.env import OffroadNavEnv
 
-    return OffroadNavEnv(terrain="grass").model
+    return OffroadNavEnv(terrain="grass", scene=legacy_scene).model
 
 
 def test_the_compiled_model_has_the_single_file_models_arrays(composed):

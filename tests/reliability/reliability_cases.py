@@ -22,7 +22,7 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[2]
 DOC = REPO / "docs" / "reliability.md"
-SOURCE = REPO / "policies" / "grass"  # an off-road source (PPO model.zip + 18-d transition.pt)
+SOURCE = REPO / "policies" / "grass"  # an off-road source (PPO model.zip + 23-d transition.pt)
 LANDER = REPO / "policies" / "lunarlander" / "td3"  # the LunarLander TD3 sources T1..T4 (8-d transition.pt)
 
 
@@ -119,7 +119,17 @@ CASES: list[Case] = [
     cli("python -m offroad_sim.adapt --resume adaptold",
         "error: cannot resume adaptold: its config.json has no recorded arguments (an older version's run)"),
     cli("python -m offroad_sim.adapt --sources mixed",
-        "error: mixed/transition.pt: transition model takes obs dim 8, action dim 2; the env has obs 18, action 2"),
+        "error: mixed/transition.pt: transition model takes obs dim 8, action dim 2; the env has obs 23, action 2"),
+    # ---- offroad_sim.benchmark
+    cli("python -m offroad_sim.benchmark run --workers 0", "error: argument --workers: expected a positive integer, got '0'"),
+    cli("python -m offroad_sim.benchmark run --targets moon",
+        "error: argument --targets: invalid choice: 'moon' (choose from 'rock-field', 'rock-0.45', 'rock-0.85')"),
+    cli("python -m offroad_sim.benchmark context --frictions nan",
+        "error: argument --frictions: expected a number in [0.05, 2], got 'nan'"),
+    cli("python -m offroad_sim.benchmark context --seeds x", "error: argument --seeds: expected a non-negative integer, got 'x'"),
+    cli("python -m offroad_sim.benchmark premise --sources notes.txt", "error: --sources notes.txt: is a file, expected a folder"),
+    cli("python -m offroad_sim.benchmark report --json existing.json",
+        "error: --json existing.json already exists; pass --force to overwrite it"),
     # ---- offroad_sim.context fit
     cli("python -m offroad_sim.context fit --source lava",
         "error: unknown source 'lava'; choose one of: concrete, grass, rock"),
@@ -145,7 +155,7 @@ CASES: list[Case] = [
     cli(f"{CW} --sources grass --json notes.txt/w.json",
         "error: --json notes.txt/w.json: notes.txt is a file, not a folder"),
     cli(f"{CW} --sources grass mixed",
-        "error: mixed/transition.pt: transition model takes obs dim 8, action dim 2; the env has obs 18, action 2"),
+        "error: mixed/transition.pt: transition model takes obs dim 8, action dim 2; the env has obs 23, action 2"),
     cli(f"{CW} --sources corrupt_zip",
         "error: cannot load PPO model from corrupt_zip/model.zip: No data found in the saved file"),
     cli(f"{CW} --sources corrupt_pt",
@@ -208,7 +218,7 @@ CASES: list[Case] = [
     cli(f"{LL} weights --sources lander --json existing.json",
         "error: --json existing.json already exists; pass --force to overwrite it"),
     cli(f"{LL} weights --sources lander",
-        "error: lander/td3/T2/transition.pt: transition model takes obs dim 18, action dim 2; the env has obs 8, "
+        "error: lander/td3/T2/transition.pt: transition model takes obs dim 23, action dim 2; the env has obs 8, "
         "action 2"),
     cli(f"{LL} all --out notes.txt", "error: --out notes.txt: is a file, expected a folder"),
     # ---- the env API (Python calls)
@@ -246,7 +256,7 @@ FIXTURES = {
     "corrupt_zip": "policies/grass with model.zip cut to 40,000 bytes",
     "corrupt_pt": "policies/grass with transition.pt cut to 3,000 bytes",
     "lander": "copies of policies/lunarlander/td3/T1..T4 under lander/td3/, T2's transition.pt replaced by "
-    "policies/grass/transition.pt (18-d off-road)",
+    "policies/grass/transition.pt (23-d off-road)",
     "trainrun": "a train run folder: config.json (grass, 2 envs) and a checkpoint zip without resume state",
     "adaptrun": "an adapt run folder: config.json recording --target rock",
     "adaptold": "an adapt run folder whose config.json (an older version's) records no arguments",
