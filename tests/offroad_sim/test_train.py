@@ -10,6 +10,8 @@ import pytest
 from stable_baselines3 import PPO
 
 from offroad_sim.cli.train import main
+from offroad_sim.observation import OBS_DIM
+from offroad_sim.sources.context_data import CONTEXT_TARGET_DIMS
 
 
 def _cli(*args, cwd=None):
@@ -98,6 +100,6 @@ def test_smoke_run_resume_and_export(tmp_path):
     from carol import load_source
 
     source = load_source(out)
-    obs = np.zeros((1, 18), dtype=np.float32)
-    assert source.transition_model.predict(obs, np.zeros((1, 2), np.float32)).shape == (1, 2)
+    obs = np.zeros((1, OBS_DIM), dtype=np.float32)
+    assert source.transition_model.predict(obs, np.zeros((1, 2), np.float32)).shape == (1, len(CONTEXT_TARGET_DIMS))
     assert PPO.load(out / "model.zip").predict(obs[0], deterministic=True)[0].shape == (2,)

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from offroad_sim.cli.encoder import build_parser
-from offroad_sim.terrain_code.data import VALIDATION_SEED_START, build_dataset, split_seeds
+from offroad_sim.terrain_code.data import KINDS, VALIDATION_SEED_START, build_dataset, split_seeds
 from offroad_sim.terrain_code.inference import SWAEEncoder
 from offroad_sim.terrain_code.weights import SHIPPED_DIR
 
@@ -25,7 +25,7 @@ def test_dataset_uses_training_seeds_only_and_is_deterministic():
         build_dataset(range(1_000_000, 1_000_001), 2)
     a = build_dataset(range(0, 1), 3)
     b = build_dataset(range(0, 1), 3)
-    assert a.patches.shape == (9, 32, 32) and sorted(set(a.labels.tolist())) == [0, 1, 2]
+    assert a.patches.shape == (3 * len(KINDS), 32, 32) and sorted(set(a.labels.tolist())) == list(range(len(KINDS)))
     np.testing.assert_array_equal(a.patches, b.patches)
     assert np.abs(a.patches).max() < 1.5
 
@@ -82,8 +82,8 @@ def test_cli_train_end_to_end_on_a_tiny_dataset(tmp_path):
     assert result.returncode == 0, result.stderr[-2000:]
     card = json.loads((out / "model_card.json").read_text())
     assert [h["phase"] for h in card["history"]] == ["joint", "decoder"]
-    assert card["data"]["train_patches"] == 3 * 2 * 4 and card["data"]["heldout_patches"] == 3 * 1 * 4
+    assert card["data"]["train_patches"] == len(KINDS) * 2 * 4 and card["data"]["heldout_patches"] == len(KINDS) * 1 * 4
     assert card["git_commit"] and set(card["versions"]) >= {"torch", "numpy", "mujoco"}
     assert card["weights_sha256"] == hashlib.sha256((out / "swae.npz").read_bytes()).hexdigest()
-    assert set(card["heldout_reconstruction_mse_m2"]["swae"]) == {"concrete", "grass", "rock"}
+    assert set(card["heldout_reconstruction_mse_m2"]["swae"]) == set(KINDS)
     SWAEEncoder.from_file(out / "swae.npz")  # the written weights load
