@@ -46,14 +46,14 @@ def oracle_weights(source_frictions: list[float], target_friction: float) -> np.
 
 def methods(cfg: AdaptConfig, n_sources: int, weights: np.ndarray, oracle: np.ndarray | None = None) -> list[Method]:
     """The methods `cfg` asks for, with CARoL's similarity `weights`: CARoL, CARoL+ (cfg.plus), PD (equal
-    weights), LfS, LfS with cfg.lfs_multiplier times the budget (when > 1), and the oracle (cfg.oracle, with
-    the `oracle` weights from the true friction, when given)."""
+    weights), LfS, the oracle (cfg.oracle, with the `oracle` weights from the true friction, when given), and
+    LfS with cfg.lfs_multiplier times the budget (when > 1)."""
     table = [Method("CARoL", weights, 0.0)]
     if cfg.plus:
         table.append(Method("CARoL+", weights, 1.0))
     table += [Method("PD", uniform_weights(n_sources), 0.0), Method("LfS", None, 1.0)]
-    if cfg.lfs_multiplier > 1:
-        table.append(Method(f"LfS x{cfg.lfs_multiplier}", None, 1.0, budget=cfg.lfs_multiplier))
     if cfg.oracle and oracle is not None:
         table.append(Method("Oracle", np.asarray(oracle, dtype=np.float64), 0.0))
+    if cfg.lfs_multiplier > 1:  # last: it costs as much as all the others together
+        table.append(Method(f"LfS x{cfg.lfs_multiplier}", None, 1.0, budget=cfg.lfs_multiplier))
     return table

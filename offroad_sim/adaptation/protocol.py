@@ -56,9 +56,11 @@ CARoL, CARoL+, PD, LfS, LfS x10 and the oracle, 100 evaluation episodes per meth
 seeds for every method)."""
 
 
-def target_config(target: Target) -> AdaptConfig:
-    """PROTOCOL on `target`."""
-    return dataclasses.replace(PROTOCOL, target=target.terrain, friction=target.friction)
+def target_config(target: Target, long_baseline: bool = True) -> AdaptConfig:
+    """PROTOCOL on `target`; without `long_baseline`, without LfS at PROTOCOL.lfs_multiplier times the budget
+    (which costs as much as all the other methods together: the benchmark runs it after them)."""
+    config = dataclasses.replace(PROTOCOL, target=target.terrain, friction=target.friction)
+    return config if long_baseline else dataclasses.replace(config, lfs_multiplier=0)
 
 
 def target_folder(out: Path, target: Target) -> Path:

@@ -15,6 +15,8 @@ paper's friction U[0.57, 0.73], 10 pipeline seeds), rock-0.45 and rock-0.85 (5 e
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import itertools
 import json
 import sys
 import time
@@ -138,9 +140,10 @@ def context_unit(task: tuple[list[str], str, float | None, int, int, str]) -> st
     return path
 
 
-def pipeline_unit(task: tuple[list[str], str, int, str]) -> str:
-    """Every unit of one pipeline seed on one target (those already in its parts/ are skipped)."""
-    folders, target_name, seed, out = task
+def pipeline_unit(task: tuple[list[str], str, int, str, bool]) -> str:
+    """Every unit of one pipeline seed on one target (those already in its parts/ are skipped); without
+    `long_baseline`, all but LfS with the long budget."""
+    folders, target_name, seed, out, long_baseline = task
     _worker_setup()
     from offroad_sim.adaptation.pipeline import PartStore, run_pipeline
     from offroad_sim.adaptation.protocol import TARGETS, target_config, target_folder
@@ -148,7 +151,7 @@ def pipeline_unit(task: tuple[list[str], str, int, str]) -> str:
     from offroad_sim.sources.loading import load_sources
 
     target = TARGETS[target_name]
-    cfg = target_config(target)
+    cfg = target_config(target, long_baseline)
     paths = [Path(f) for f in folders]
     sources = load_sources(paths)
     folder = target_folder(Path(out), target)
@@ -209,19 +212,23 @@ def cmd_context(args: argparse.Namespace) -> None:
 def cmd_run(args: argparse.Namespace) -> None:
     from offroad_sim.adaptation.protocol import TARGETS, target_config, target_folder
 
-    tasks = []
+    per_target = []
     for name in args.targets:
         target = TARGETS[name]
         folder = target_folder(args.out, target)
         config = folder / "config.json"
         if not config.is_file():
-            import dataclasses
-
             write_json(config, {**provenance(args.sources), "target": dataclasses.asdict(target),
                                 "config": dataclasses.asdict(target_config(target))})  # fmt: skip
-        for seed in args.seeds if args.seeds is not None else target.seeds:
-            tasks.append(([str(s) for s in args.sources], name, seed, str(args.out)))
-    run_units(pipeline_unit, tasks, args.workers, "adaptation", args.backend, args.address)
+        seeds = args.seeds if args.seeds is not None else target.seeds
+        per_target.append([([str(s) for s in args.sources], name, seed, str(args.out)) for seed in seeds])
+    # Seed k of every target before seed k + 1 of any: a sweep that stops early has seeds on every target.
+    tasks = [t for rank in itertools.zip_longest(*per_target) for t in rank if t is not None]
+    # Every seed of every target without the long LfS baseline first, then the long baselines: a sweep that
+    # stops early has the whole table but one column.
+    for long_baseline in (False, True):
+        what = "adaptation (long LfS)" if long_baseline else "adaptation"
+        run_units(pipeline_unit, [(*t, long_baseline) for t in tasks], args.workers, what, args.backend, args.address)
 
 
 def cmd_report(args: argparse.Namespace) -> None:
@@ -229,7 +236,6 @@ def cmd_report(args: argparse.Namespace) -> None:
         if path is not None:
             check_output_file(path, "--markdown" if path is args.markdown else "--json", args.force)
     from offroad_sim.adaptation.claims import markdown, target_report
-    from offroad_sim.adaptation.pipeline import MissingPart, PartStore, run_pipeline
     from offroad_sim.adaptation.protocol import TARGETS, target_config, target_folder
     from offroad_sim.cli.adapt import oracle_for
     from offroad_sim.sources.loading import load_sources
@@ -240,14 +246,13 @@ def cmd_report(args: argparse.Namespace) -> None:
     for name, target in TARGETS.items():
         folder = target_folder(args.out, target)
         cfg = target_config(target)
-        runs, missing = [], []
-        for seed in target.seeds:
-            try:
-                runs.append(run_pipeline(cfg, sources, seed, PartStore(folder / "parts", read_only=True),
-                                         folder / "models", False, None, oracle_for(cfg, args.sources)))  # fmt: skip
-            except MissingPart:
-                missing.append(seed)
+        oracle = oracle_for(cfg, args.sources)
         text += [f"## {name}: {target.description}", ""]
+        runs, missing = read_runs(cfg, sources, target.seeds, folder, oracle)
+        short = dataclasses.replace(cfg, lfs_multiplier=0)
+        if missing and len(shorter := read_runs(short, sources, target.seeds, folder, oracle)[0]) > len(runs):
+            runs, missing = shorter, [s for s in target.seeds if s not in {r.seed for r in shorter}]
+            text += [f"LfS x{cfg.lfs_multiplier} is not finished on every seed: the table leaves it out.", ""]
         if not runs:
             text += [f"No finished seed yet (run: python -m offroad_sim.benchmark run --targets {name}).", ""]
             continue
@@ -261,6 +266,20 @@ def cmd_report(args: argparse.Namespace) -> None:
         args.markdown.write_text(body + "\n")
     if args.json is not None:
         write_json(args.json, {**provenance(args.sources), "targets": reports})
+
+
+def read_runs(cfg, sources, seeds, folder: Path, oracle) -> tuple[list, list[int]]:
+    """The SeedResults of the seeds whose every unit of `cfg` is in `folder`/parts, and the seeds that are not."""
+    from offroad_sim.adaptation.pipeline import MissingPart, PartStore, run_pipeline
+
+    runs, missing = [], []
+    for seed in seeds:
+        try:
+            runs.append(run_pipeline(cfg, sources, seed, PartStore(folder / "parts", read_only=True),
+                                     folder / "models", False, None, oracle))  # fmt: skip
+        except MissingPart:
+            missing.append(seed)
+    return runs, missing
 
 
 def main(argv: list[str] | None = None) -> None:
