@@ -106,7 +106,8 @@ def main(argv: list[str] | None = None) -> None:
     for terrain in args.terrains:
         preset = PRESETS[terrain]
         if params:  # this process only: the preset with the hill parameters replaced
-            PRESETS[terrain] = dataclasses.replace(preset, params=tuple(sorted({**dict(preset.params), **dict(params)}.items())))
+            merged = {**dict(preset.params), **dict(params)}
+            PRESETS[terrain] = dataclasses.replace(preset, params=tuple(sorted(merged.items())))
         env = OffroadNavEnv(terrain=terrain, config=config, friction=args.friction)
         report[terrain] = {}
         for name in args.behaviours:

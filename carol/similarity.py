@@ -36,10 +36,11 @@ def prediction_errors(
     caught on a rock, a collision) carry most of the total. The robust forms: ``"huber"`` averages
     n rho(sqrt(e / n)) over samples, n = len(target_dims), rho(r) = r^2 for r <= HUBER_DELTA and
     2 HUBER_DELTA r - HUBER_DELTA^2 beyond (equal to ``"mean"`` when every sample's per-dim RMS error is
-    within HUBER_DELTA, linear in the error for outliers); ``"median"`` takes the median of e. ``space="raw"`` measures error in the observation's own
-    units (as written); ``"normalized"`` divides each dim by the variance of the observed change s' - s
-    over these transitions, a scale shared by all sources, so no dimension dominates by its units and an
-    error of len(target_dims) (1.0 per predicted dim) means "as bad as predicting the average change".
+    within HUBER_DELTA, linear in the error for outliers); ``"median"`` takes the median of e.
+    ``space="raw"`` measures error in the observation's own units (as written); ``"normalized"`` divides
+    each dim by the variance of the observed change s' - s over these transitions, a scale shared by all
+    sources, so no dimension dominates by its units and an error of len(target_dims) (1.0 per predicted
+    dim) means "as bad as predicting the average change".
     """
     if not models:
         raise ValueError("prediction_errors needs at least one model")

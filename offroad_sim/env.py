@@ -436,7 +436,9 @@ class OffroadNavEnv(gym.Env):
         position = car.position
         roll, pitch, heading = car.euler()
         pose = self._pose_at(position[0], position[1], position[2], roll, pitch, heading, car.speed)
-        return pose._replace(lateral_speed=car.lateral_speed, yaw_rate=car.yaw_rate, wheel_rim_speed=car.wheel_rim_speed)
+        return pose._replace(
+            lateral_speed=car.lateral_speed, yaw_rate=car.yaw_rate, wheel_rim_speed=car.wheel_rim_speed
+        )
 
     def _pose_at(self, x: float, y: float, z: float, roll: float, pitch: float, heading: float, speed: float) -> _Pose:
         """The task's view of a car at (x, y, z) metres with these angles (radians) and forward speed (m/s),

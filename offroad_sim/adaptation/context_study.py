@@ -32,7 +32,7 @@ def temperature_sensitivity(rows: list[dict[str, Any]], temperatures=SENSITIVITY
             cells.append(f"{w.mean():.2f} (width {up - low:.2f})")
             if key[0] == "rock" and key[1] is not None:
                 fixed.append((key[1], w.mean()))
-        rho = spearmanr(*zip(*fixed)).statistic if len(fixed) >= 3 else float("nan")
+        rho = spearmanr(*zip(*fixed, strict=True)).statistic if len(fixed) >= 3 else float("nan")
         lines.append(f"| {temperature} | " + " | ".join(cells) + f" | {rho:.3f} |")
     return "\n".join(lines)
 
@@ -72,8 +72,8 @@ def context_summary(rows: list[dict[str, Any]]) -> str:
             for g in group:
                 per_seed[g["seed"]].append((friction, g["weights"][high]))
     if len(fixed) >= 3:
-        rho = spearmanr(*zip(*fixed)).statistic
-        seeds = [spearmanr(*zip(*v)).statistic for v in per_seed.values() if len(v) == len(fixed)]
+        rho = spearmanr(*zip(*fixed, strict=True)).statistic
+        seeds = [spearmanr(*zip(*v, strict=True)).statistic for v in per_seed.values() if len(v) == len(fixed)]
         lines += ["", f"Spearman(friction, w {names[high]}) on rock, seed means: {rho:.3f}; per seed: "
                       f"min {np.min(seeds):.3f}, median {np.median(seeds):.3f} over {len(seeds)} seeds."]  # fmt: skip
     n_dims = rows[0].get("target_dims")

@@ -6,7 +6,8 @@
 Pipeline per seed (see offroad_sim.adaptation): context trials with the explorer -> similarity weights
 -> CARoL (Algorithm 1), CARoL+ (PPO loss added), PD (equal weights), LfS (no knowledge) and the oracle
 (CARoL with weights from the true friction), all on the same budget (10 iterations x 8 episodes by
-default) -> evaluation of every method and each source (SK) on the same held-out episodes. The run folder receives config.json, weights.json, results.json,
+default) -> evaluation of every method and each source (SK) on the same held-out episodes. The run folder
+receives config.json, weights.json, results.json,
 episodes.csv, summary.md, curves.png and models/<method>-seed<k>.zip.
 
 Each finished unit (a seed's weights, one SK evaluation, one adapted method) is kept at once in

@@ -114,7 +114,8 @@ def premise_unit(task: tuple[str, str, int, str]) -> str:
     started = time.perf_counter()
     results = [run_episode(env, act, seeds.CARD_EVAL + i) for i in range(episodes)]
     write_json(Path(path), {"source": folder, "terrain": terrain, "summary": summarise(results),
-                            "episodes": [r.to_dict() for r in results], "time_s": time.perf_counter() - started})  # fmt: skip
+                            "episodes": [r.to_dict() for r in results],
+                            "time_s": time.perf_counter() - started})  # fmt: skip
     return path
 
 
@@ -132,8 +133,10 @@ def context_unit(task: tuple[list[str], str, float | None, int, int, str]) -> st
     frictions = [source_friction(Path(f)) for f in folders]
     started = time.perf_counter()
     found = measure_context(sources, terrain, friction, context_explorer(seed, cfg.explorer_noise), trials, seed,
-                            reduction=cfg.reduction, space=cfg.space, temperature=cfg.temperature, progress=False)  # fmt: skip
-    write_json(Path(path), {"terrain": terrain, "friction": friction, "seed": seed, "sources": [s.name for s in sources],
+                            reduction=cfg.reduction, space=cfg.space, temperature=cfg.temperature,
+                            progress=False)  # fmt: skip
+    write_json(Path(path), {"terrain": terrain, "friction": friction, "seed": seed,
+                            "sources": [s.name for s in sources],
                             "source_frictions": frictions, "target_dims": len(sources[0].transition_model.target_dims),
                             "errors": found.errors.tolist(), "weights": found.weights.tolist(),
                             "transitions": found.transitions, "time_s": time.perf_counter() - started})  # fmt: skip

@@ -7,7 +7,8 @@
 offroad_sim.driver.ManoeuvreDriver) and writes transition.pt into the source folder (refusing to replace an
 existing one without --force). `weights` prints the weights table over a sweep of target terrains and
 frictions, like the paper's Tables II and III; each target's context comes from `--trials` episodes of the
-same explorer, once per context seed in `--seeds`. Every argument (numbers, paths, the sources' policies and transition models against
+same explorer, once per context seed in `--seeds`. Every argument (numbers, paths, the sources' policies and
+transition models against
 the env's observation and action sizes) is checked before any work starts: bad input prints one line
 `error: ...` and exits with code 2; an existing --json file is kept unless --force.
 """
@@ -65,7 +66,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     d = AdaptConfig()
     weights.add_argument("--trials", type=positive_int, default=d.context_trials, help="context episodes per target")
-    weights.add_argument("--temperature", type=positive_float, default=d.temperature, help="softmax temperature of eq. 4")
+    weights.add_argument(
+        "--temperature", type=positive_float, default=d.temperature, help="softmax temperature of eq. 4"
+    )
     weights.add_argument("--reduction", choices=REDUCTIONS, default=d.reduction, help="eq. 3 over samples")
     weights.add_argument(
         "--seeds", type=nonnegative_int, nargs="+", default=[0], help="context seeds (each: its own trials)"

@@ -16,8 +16,8 @@ from carol import Source, fit_transition_model, save_source
 from offroad_sim import seeds
 from offroad_sim.constants import POLICIES_DIR
 from offroad_sim.env import OffroadNavEnv
-from offroad_sim.observation import OBS_DIM
 from offroad_sim.episodes import deterministic_policy, run_episode, summarise
+from offroad_sim.observation import OBS_DIM
 from offroad_sim.sources.context_data import (
     CONTEXT_HIDDEN,
     CONTEXT_INPUT_DIMS,

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import gymnasium as gym
 import numpy as np
-import torch
 import pytest
+import torch
 
 from carol import Transitions, collect_transitions, context_weights, fit_transition_model, prediction_errors
 from carol import similarity_weights as sw
