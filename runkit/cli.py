@@ -13,6 +13,8 @@
 
 - `ArgumentParser`: argparse's own errors are ONE line, `error: argument --x: ...`, on stderr, exit code 2
   (no usage block); `--help` shows each option's default. Subparsers are of the same class.
+  `parser.add_check(check)`: a check of several arguments together, run after parsing (its UsageError is a
+  parse error).
 - Number types (argparse `type=`): they reject with `argparse.ArgumentTypeError`, so the message is one
   line naming the flag: `positive_int`, `nonnegative_int`, `positive_float`, `nonnegative_float`,
   `finite_float`, `float_range(low, high)`. Every float type rejects NaN and +-inf.
@@ -78,12 +80,29 @@ class ArgumentParser(argparse.ArgumentParser):
     """argparse.ArgumentParser whose errors are one line `error: ...` on stderr with exit code 2.
 
     The default formatter is `HelpFormatter` (raw description, defaults shown); `add_subparsers` makes
-    subparsers of this class, so they behave the same.
+    subparsers of this class, so they behave the same. `add_check` adds a check of several arguments together.
     """
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         kwargs.setdefault("formatter_class", HelpFormatter)
         super().__init__(*args, **kwargs)
+        self._checks: list[Callable[[argparse.Namespace], None]] = []
+
+    def add_check(self, check: Callable[[argparse.Namespace], None]) -> None:
+        """Run `check(namespace)` after this parser (or subparser) has parsed its arguments; a UsageError it
+        raises is a parse error (one line, exit code 2, before any work)."""
+        self._checks.append(check)
+
+    def parse_known_args(  # type: ignore[override]
+        self, args: Sequence[str] | None = None, namespace: argparse.Namespace | None = None
+    ) -> tuple[argparse.Namespace, list[str]]:
+        namespace, extras = super().parse_known_args(args, namespace)
+        for check in self._checks:
+            try:
+                check(namespace)
+            except UsageError as err:
+                self.error(str(err))
+        return namespace, extras
 
     def error(self, message: str) -> NoReturn:
         fail(message)

@@ -1,4 +1,5 @@
-"""The sweep runner of every multi-run command: independent tasks in worker processes on this machine.
+"""The sweep runner of every multi-run command: independent tasks in worker processes on this machine
+(backend "local", the default) or as Ray tasks on a cluster (backend "ray", runkit.ray_backend; docs/scale.md).
 
 Each task must be self-contained (seeded by its own arguments) and should write its own result file
 atomically, so that a sweep that stops keeps every finished task and a rerun skips them.
@@ -6,15 +7,53 @@ atomically, so that a sweep that stops keeps every finished task and a rerun ski
 
 from __future__ import annotations
 
+import importlib.util
 import multiprocessing as mp
 import os
 from collections.abc import Callable, Iterable
 from typing import TypeVar
 
+from runkit.cli import ArgumentParser
+from runkit.errors import UsageError
 from runkit.processes import die_with_parent, ignore_stop_signals
+
+__all__ = ["BACKENDS", "RAY_MISSING", "add_backend_arguments", "check_backend", "run_tasks"]
 
 T = TypeVar("T")
 R = TypeVar("R")
+
+BACKENDS = ("local", "ray")
+RAY_MISSING = "--backend ray needs the ray package: pip install -e '.[ray]'"
+
+
+def check_backend(backend: str, address: str | None) -> None:
+    """UsageError unless `backend` is one of BACKENDS, ray is installed for "ray", and an `address` comes
+    with "ray" only. Imports nothing."""
+    if backend not in BACKENDS:
+        raise UsageError(f"--backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
+    if backend == "ray" and importlib.util.find_spec("ray") is None:
+        raise UsageError(RAY_MISSING)
+    if address is not None and backend != "ray":
+        raise UsageError("--address is the Ray cluster's address: it needs --backend ray")
+
+
+def add_backend_arguments(parser: ArgumentParser) -> None:
+    """Add `--backend {local,ray}` and `--address ADDR` to `parser` (pass them to run_tasks), with check_backend
+    as a parse-time check: a bad pair, or ray without the ray package, fails before any work."""
+    parser.add_argument(
+        "--backend",
+        choices=BACKENDS,
+        default="local",
+        help="where the tasks run: local (worker processes on this machine) or ray (Ray tasks of "
+        "1 CPU each on the cluster at --address, or on a new local Ray instance; docs/scale.md)",
+    )
+    parser.add_argument(
+        "--address",
+        default=None,
+        metavar="ADDR",
+        help="the Ray cluster to run on (host:port, or auto: the one started on this machine); only with --backend ray",
+    )
+    parser.add_check(lambda args: check_backend(args.backend, args.address))
 
 
 def _init_worker(parent_pid: int) -> None:
@@ -27,12 +66,24 @@ def run_tasks(
     items: Iterable[T],
     workers: int,
     on_done: Callable[[int, R], None] | None = None,
+    backend: str = "local",
+    address: str | None = None,
 ) -> list[R]:
-    """`[function(x) for x in items]`, in `workers` spawned worker processes when workers > 1 (results in the
-    order of `items`). `on_done(index, result)` is called in this process as each task finishes (in finishing
-    order). Workers die with this process, even when it is killed with SIGKILL, and leave Ctrl-C and SIGTERM
-    to it; `function` must be picklable (a module-level function)."""
+    """`[function(x) for x in items]`, results in the order of `items`; `on_done(index, result)` is called in
+    this process as each task finishes (in finishing order). `function` must be picklable (a module-level
+    function).
+
+    backend "local": in `workers` spawned worker processes when workers > 1, which die with this process,
+    even when it is killed with SIGKILL, and leave Ctrl-C and SIGTERM to it. backend "ray": as Ray tasks of
+    1 CPU each on the cluster at `address` (None: a new local Ray instance), as many at once as it has CPUs
+    (`workers` does not apply), a task whose worker dies rerun (runkit.ray_backend.run_on_ray).
+    UsageError for a bad backend/address pair (check_backend)."""
+    check_backend(backend, address)
     items = list(items)
+    if backend == "ray":
+        from runkit.ray_backend import run_on_ray
+
+        return run_on_ray(function, items, address, on_done)
     results: list[R] = [None] * len(items)  # type: ignore[list-item]
     if workers <= 1 or len(items) <= 1:
         for i, x in enumerate(items):

@@ -48,9 +48,23 @@ def test_terrains_source_never_imports_offroad_sim_or_carol():
 
 
 def test_runkit_imports_only_the_standard_library():
+    """Except ray in runkit/ray_backend.py (runkit.sweep's Ray backend), and there only inside its functions:
+    every runkit module imports without ray installed."""
     allowed = set(sys.stdlib_module_names) | {"__future__", "runkit"}
-    offenders = [f"{p.name}: {m}" for p, m, _ in imports("runkit") if top(m) not in allowed]
+    offenders = [f"{p.name}: {m}" for p, m, _ in imports("runkit")
+                 if top(m) not in allowed and (p.name, top(m)) != ("ray_backend.py", "ray")]  # fmt: skip
     assert not offenders, offenders
+    tree = ast.parse((ROOT / "runkit" / "ray_backend.py").read_text())
+    todo, eager = list(tree.body), []
+    while todo:  # the statements that run on import: everything outside function bodies
+        node = todo.pop()
+        if isinstance(node, ast.Import):
+            eager += [a.name for a in node.names if top(a.name) == "ray"]
+        elif isinstance(node, ast.ImportFrom):
+            eager += [node.module] if top(node.module or "") == "ray" else []
+        elif not isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef | ast.Lambda):
+            todo.extend(ast.iter_child_nodes(node))
+    assert not eager, f"runkit/ray_backend.py imports ray on import: {eager}"
 
 
 def test_no_private_imports_across_packages():
@@ -87,7 +101,7 @@ def test_importing_the_experiments_loads_neither_offroad_sim_nor_terrains():
 
 def test_importing_runkit_loads_nothing_of_the_project():
     code = (
-        "import sys, runkit, runkit.cli, runkit.errors, runkit.atomic; "
-        f"bad = [m for m in sys.modules if m.split('.')[0] in {PROJECT[1:]!r}]; assert not bad, bad"
+        "import sys, runkit, runkit.cli, runkit.errors, runkit.atomic, runkit.sweep, runkit.ray_backend; "
+        f"bad = [m for m in sys.modules if m.split('.')[0] in {PROJECT[1:]!r} + ('ray',)]; assert not bad, bad"
     )
     subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT)

@@ -27,6 +27,7 @@ from runkit.cli import (
 )
 from runkit.errors import UsageError
 from runkit.runs import prepare_output_dir, write_json
+from runkit.sweep import add_backend_arguments
 
 DEFAULT_SOURCES = Path("policies/lunarlander")
 DEFAULT_OUT = Path("runs/lunarlander")
@@ -81,7 +82,8 @@ def run_sources(args: argparse.Namespace) -> int:
         check_output_dir(folder, "--out", force=True)  # a file in the way or an unwritable place
         cli_common.check_writable(folder, args.force)
     command = cli_common.command_line()
-    cli_common.run_jobs(_train_one, [(n, settings, f, command) for n, f in folders.items()], args.jobs)
+    cli_common.run_jobs(_train_one, [(n, settings, f, command) for n, f in folders.items()], args.jobs,
+                        args.backend, args.address)
     return 0
 
 
@@ -105,7 +107,8 @@ def run_transitions(args: argparse.Namespace) -> int:
         if not (folder / cli_common.CARD_FILE).is_file():
             raise UsageError(f"no trained source in {folder}; train it with the `sources` command")
     command = cli_common.command_line()
-    cli_common.run_jobs(_refit_one, [(n, f, command) for n, f in folders.items()], args.jobs)
+    cli_common.run_jobs(_refit_one, [(n, f, command) for n, f in folders.items()], args.jobs, args.backend,
+                        args.address)
     return 0
 
 
@@ -126,8 +129,9 @@ def run_weights(args: argparse.Namespace) -> int:
 
 def compare(algorithm: str, targets: list[str], methods: list[str], seeds: list[int],
             settings: comparison.AdaptSettings, sources_root: Path, out: Path, jobs: int,
-            sk_episodes: int, context_steps: int) -> dict:
-    """Weights, SK table and every (target, method, seed) run of one algorithm; writes summary + figure."""
+            sk_episodes: int, context_steps: int, backend: str, address: str | None) -> dict:
+    """Weights, SK table and every (target, method, seed) run of one algorithm (in ``jobs`` processes, or on
+    Ray: cli_common.run_jobs); writes summary + figure."""
     sources = load_checked_sources(sources_root, algorithm)
     table = context.weights_table(sources, algorithm, steps=context_steps, targets=targets)
     write_json(out / f"weights_{algorithm}.json", {"table": table, **cli_common.provenance()})
@@ -138,7 +142,7 @@ def compare(algorithm: str, targets: list[str], methods: list[str], seeds: list[
                  for s in seeds for t in targets for m in methods]
     for spec, *_ in jobs_list:
         comparison.check_resumable(spec, settings, out)
-    cli_common.run_jobs(comparison.run_one, jobs_list, jobs)
+    cli_common.run_jobs(comparison.run_one, jobs_list, jobs, backend, address)
     return write_report(out, algorithm)
 
 
@@ -185,7 +189,7 @@ def run_compare(args: argparse.Namespace) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     targets = args.targets or (list(TARGET_TASKS) if args.algorithm == "td3" else DQN_TARGETS)
     compare(args.algorithm, targets, args.methods, args.seeds, settings, args.sources, args.out, args.jobs,
-            args.sk_episodes, args.context_steps)
+            args.sk_episodes, args.context_steps, args.backend, args.address)
     return 0
 
 
@@ -212,7 +216,7 @@ def run_all(args: argparse.Namespace) -> int:
                                   **({"transition_steps": quick["transition_steps"], "eval_episodes": 2,
                                       "learning_starts": 500} if quick else {}))
         jobs = [(n, settings, sources_root / algorithm / n, command) for n in missing]
-        cli_common.run_jobs(_train_one, jobs, args.jobs)
+        cli_common.run_jobs(_train_one, jobs, args.jobs, args.backend, args.address)
     seeds = quick["seeds"] if quick else args.seeds
     sk_episodes = quick["sk_episodes"] if quick else 20
     for algorithm, targets in (("td3", quick["targets"] if quick else list(TARGET_TASKS)),
@@ -221,7 +225,7 @@ def run_all(args: argparse.Namespace) -> int:
             **({k: quick[k] for k in ("timesteps", "eval_every", "eval_episodes", "final_eval_episodes",
                                       "learning_starts")} if quick else {"timesteps": DEFAULT_ADAPT_STEPS[algorithm]}))
         compare(algorithm, targets, list(comparison.METHODS), seeds, adapt, sources_root, args.out, args.jobs,
-                sk_episodes, context.CONTEXT_STEPS)
+                sk_episodes, context.CONTEXT_STEPS, args.backend, args.address)
     return 0
 
 
@@ -253,6 +257,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help="env steps of data for each transition model (default 20000)")
     src.add_argument("--seed", type=nonnegative_int, default=0, help="seed of the SB3 model, exploration and data")
     src.add_argument("--jobs", type=positive_int, default=1, help="sources trained in parallel (one process each)")
+    add_backend_arguments(src)
     src.add_argument("--out", type=Path, default=DEFAULT_SOURCES,
                      help="root folder; each source goes to OUT/ALGORITHM/TASK (default policies/lunarlander)")
     src.add_argument("--force", action="store_true", help="overwrite sources that already exist")
@@ -265,6 +270,7 @@ def build_parser() -> argparse.ArgumentParser:
     trn.add_argument("--tasks", nargs="+", choices=sorted(SOURCE_TASKS), default=sorted(SOURCE_TASKS),
                      help="sources to refit (default all four)")
     trn.add_argument("--jobs", type=positive_int, default=1, help="sources refit in parallel (one process each)")
+    add_backend_arguments(trn)
     trn.set_defaults(run=run_transitions)
 
     wts = sub.add_parser("weights", help="print the context weights of every target next to Table III")
@@ -301,6 +307,7 @@ def build_parser() -> argparse.ArgumentParser:
     cmp_.add_argument("--context-steps", type=positive_int, default=context.CONTEXT_STEPS,
                       help="random-action env steps of context per target")
     cmp_.add_argument("--jobs", type=positive_int, default=1, help="runs in parallel (one process each)")
+    add_backend_arguments(cmp_)
     cmp_.add_argument("--force", action="store_true", help="delete the results folder first (no resume)")
     cmp_.set_defaults(run=run_compare)
 
@@ -317,6 +324,7 @@ def build_parser() -> argparse.ArgumentParser:
     all_.add_argument("--seeds", nargs="+", type=nonnegative_int, default=[0, 1, 2],
                       help="seeds per (target, method)")
     all_.add_argument("--jobs", type=positive_int, default=2, help="processes in parallel")
+    add_backend_arguments(all_)
     all_.add_argument("--out", type=Path, default=DEFAULT_OUT, help="results folder (default runs/lunarlander)")
     all_.add_argument("--force", action="store_true", help="delete the results folder first (no resume)")
     all_.set_defaults(run=run_all)

@@ -57,6 +57,20 @@ def test_parser_errors_are_one_line_and_name_the_flag(capsys):
     assert parse_error(parser, ["run"], capsys) == "error: the following arguments are required: --rate"
 
 
+def test_a_check_of_several_arguments_runs_after_parsing_also_in_a_subparser(capsys):
+    def low_below_high(args: argparse.Namespace) -> None:
+        if args.low >= args.high:
+            raise UsageError(f"--low ({args.low}) must be below --high ({args.high})")
+
+    parser = ArgumentParser(prog="tool")
+    run = parser.add_subparsers(dest="command").add_parser("run")
+    run.add_argument("--low", type=int, default=0)
+    run.add_argument("--high", type=int, default=10)
+    run.add_check(low_below_high)
+    assert parse_error(parser, ["run", "--high", "-1"], capsys) == "error: --low (0) must be below --high (-1)"
+    assert vars(parser.parse_args(["run", "--high", "5", "--low", "4"])) == {"command": "run", "low": 4, "high": 5}
+
+
 def test_help_shows_informative_defaults_only():
     parser = ArgumentParser(prog="tool", description="line one\n  kept as written")
     parser.add_argument("--episodes", type=positive_int, default=20, help="episodes")
