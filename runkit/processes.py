@@ -31,3 +31,10 @@ def ignore_stop_signals() -> None:
     (Ctrl-C in a terminal, or `kill` of the process group, reaches every process of the group)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
+
+
+def ignore_interrupt() -> None:
+    """Ignore SIGINT in a pool worker: Ctrl-C in a terminal reaches every process of the group, and the main
+    process handles it. SIGTERM stays deliverable, because multiprocessing's Pool.terminate stops its workers
+    with it (a worker ignoring it would hang the pool's shutdown)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)

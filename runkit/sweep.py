@@ -15,7 +15,7 @@ from typing import TypeVar
 
 from runkit.cli import ArgumentParser
 from runkit.errors import UsageError
-from runkit.processes import die_with_parent, ignore_stop_signals
+from runkit.processes import die_with_parent, ignore_interrupt
 
 __all__ = ["BACKENDS", "RAY_MISSING", "add_backend_arguments", "check_backend", "run_tasks"]
 
@@ -58,7 +58,7 @@ def add_backend_arguments(parser: ArgumentParser) -> None:
 
 def _init_worker(parent_pid: int) -> None:
     die_with_parent(parent_pid)
-    ignore_stop_signals()
+    ignore_interrupt()
 
 
 def run_tasks(
@@ -74,9 +74,10 @@ def run_tasks(
     function).
 
     backend "local": in `workers` spawned worker processes when workers > 1, which die with this process,
-    even when it is killed with SIGKILL, and leave Ctrl-C and SIGTERM to it. backend "ray": as Ray tasks of
-    1 CPU each on the cluster at `address` (None: a new local Ray instance), as many at once as it has CPUs
-    (`workers` does not apply), a task whose worker dies rerun (runkit.ray_backend.run_on_ray).
+    even when it is killed with SIGKILL, and leave Ctrl-C to it (SIGTERM stops them: Pool.terminate uses it).
+    backend "ray": as Ray tasks of 1 CPU each on the cluster at `address` (None: a new local Ray instance), as
+    many at once as it has CPUs (`workers` does not apply), a task whose worker dies rerun
+    (runkit.ray_backend.run_on_ray).
     UsageError for a bad backend/address pair (check_backend)."""
     check_backend(backend, address)
     items = list(items)
@@ -92,11 +93,15 @@ def run_tasks(
                 on_done(i, results[i])
         return results
     pool = mp.get_context("spawn").Pool(min(workers, len(items)), initializer=_init_worker, initargs=(os.getpid(),))
-    with pool:
+    try:
         for i, result in pool.imap_unordered(_Indexed(function), enumerate(items), chunksize=1):
             results[i] = result
             if on_done is not None:
                 on_done(i, result)
+        pool.close()  # the workers exit on the queue's end marker
+        pool.join()
+    finally:
+        pool.terminate()  # on an error or a stop signal: SIGTERM (the workers do not ignore it), then join
     return results
 
 

@@ -16,3 +16,13 @@ def test_workers_give_the_serial_results_in_order_and_report_each_task():
     assert [r[0] for r in parallel] == [r[0] for r in serial] == [x * x for x in range(6)]
     assert sorted(done) == list(range(6))
     assert {r[1] for r in serial} == {os.getpid()} and os.getpid() not in {r[1] for r in parallel}
+
+
+def test_the_pool_shuts_down_cleanly_every_time():
+    """A finished sweep leaves no worker behind and returns at once (workers that ignored SIGTERM used to hang
+    the pool's shutdown, at random: a LunarLander sweep stopped for good after its last task)."""
+    import multiprocessing as mp
+
+    for _ in range(5):
+        assert [r[0] for r in run_tasks(square_and_pid, range(4), workers=2)] == [0, 1, 4, 9]
+        assert mp.active_children() == []
