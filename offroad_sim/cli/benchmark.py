@@ -23,10 +23,10 @@ import time
 from pathlib import Path
 from typing import Any
 
-from offroad_sim.cli.common import FRICTION
+from offroad_sim.cli.common import FRICTION, check_source_folders
 from offroad_sim.constants import POLICIES_DIR
 from offroad_sim.training.config import default_n_envs
-from runkit.cli import ArgumentParser, check_input_dir, check_output_file, nonnegative_int, positive_int
+from runkit.cli import ArgumentParser, check_output_file, nonnegative_int, positive_int
 from runkit.errors import UsageError, fail
 from runkit.provenance import git_commit, versions
 from runkit.runs import write_json
@@ -73,14 +73,6 @@ def build_parser() -> argparse.ArgumentParser:
     subs["report"].add_argument("--json", type=Path, default=None, help="also write the numbers here")
     subs["report"].add_argument("--force", action="store_true", help="overwrite existing --markdown/--json files")
     return parser
-
-
-def check_sources(folders: list[Path]) -> None:
-    for folder in folders:
-        check_input_dir(folder, "--sources")
-        for name in ("model.zip", "transition.pt"):
-            if not (folder / name).is_file():
-                raise UsageError(f"--sources {folder}: no {name} (a source folder holds model.zip and transition.pt)")
 
 
 def provenance(sources: list[Path]) -> dict[str, Any]:
@@ -288,7 +280,7 @@ def read_runs(cfg, sources, seeds, folder: Path, oracle) -> tuple[list, list[int
 def main(argv: list[str] | None = None) -> None:
     args = build_parser().parse_args(argv)
     try:
-        check_sources(args.sources)
+        check_source_folders(args.sources)
         if args.command != "report":
             args.out.mkdir(parents=True, exist_ok=True)
         {"premise": cmd_premise, "context": cmd_context, "run": cmd_run, "report": cmd_report}[args.command](args)

@@ -10,11 +10,12 @@ import argparse
 from pathlib import Path
 
 from offroad_sim.constants import RERUN_SPAWN
-from runkit.cli import check_output_file, float_range
+from runkit.cli import check_input_dir, check_input_file, check_output_file, float_range
 from runkit.errors import UsageError
 from terrains.spec import MAX_FRICTION, MIN_FRICTION
 
-__all__ = ["FRICTION", "RERUN_SPAWN", "add_rerun_argument", "add_run_folder_arguments", "check_rerun_target"]
+__all__ = ["FRICTION", "RERUN_SPAWN", "add_rerun_argument", "add_run_folder_arguments", "check_rerun_target",
+           "check_source_folders"]  # fmt: skip
 
 FRICTION = float_range(MIN_FRICTION, MAX_FRICTION)
 """argparse `type=` of every --friction flag: the range TerrainSpec accepts (terrains.spec is the one source)."""
@@ -52,3 +53,14 @@ def add_run_folder_arguments(parser: argparse.ArgumentParser, default_out: str, 
     parser.add_argument(
         "--resume", type=Path, default=None, metavar="RUN", help=f"continue the run in this folder {resume}"
     )
+
+
+def check_source_folders(folders: list[Path], flag: str = "--sources") -> None:
+    """UsageError unless every folder is a readable source folder holding model.zip and transition.pt (the
+    artifacts' contents are checked later, by sources.loading.load_sources). Creates nothing."""
+    for folder in folders:
+        check_input_dir(folder, flag)
+        for name in ("model.zip", "transition.pt"):
+            if not (folder / name).exists():
+                raise UsageError(f"{flag} {folder}: no {name} (a source folder holds model.zip and transition.pt)")
+            check_input_file(folder / name, flag)

@@ -20,7 +20,7 @@ import json
 from pathlib import Path
 
 from offroad_sim.adaptation.config import REDUCTIONS, AdaptConfig
-from offroad_sim.cli.common import FRICTION
+from offroad_sim.cli.common import FRICTION, check_source_folders
 from offroad_sim.constants import POLICIES_DIR
 from runkit.cli import (
     ArgumentParser,
@@ -97,12 +97,7 @@ def check_weights_args(args: argparse.Namespace) -> None:
     for terrain in args.terrains:
         if terrain not in PRESETS:
             raise UsageError(f"unknown terrain {terrain!r}; choose one of: {', '.join(PRESETS)}")
-    for folder in args.sources:
-        check_input_dir(folder, "--sources")
-        for name in ("model.zip", "transition.pt"):
-            if not (folder / name).exists():
-                raise UsageError(f"--sources {folder}: no {name} (a source folder holds model.zip and transition.pt)")
-            check_input_file(folder / name, "--sources")
+    check_source_folders(args.sources)
     if args.json is not None:
         check_output_file(args.json, "--json", args.force)
 
