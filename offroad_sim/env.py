@@ -191,6 +191,13 @@ class OffroadNavEnv(gym.Env):
         self._sampler: HeightmapSampler | None = None
         self._episodes_on_terrain = 0
         self.goal = np.zeros(2)
+        self._goal_x = self._goal_y = 0.0
+        """`goal` as Python floats (read every step)."""
+        footprint = self.encoder.layout
+        self._footprint_pose = np.zeros((1, 4))
+        """(x, y, cos heading, sin heading) of the observation's footprint."""
+        self._patch = np.empty((1, footprint.rows, footprint.cols), dtype=np.float32)
+        """The observation's footprint, rewritten every step."""
         self._distance = 0.0
         self._steps = 0
         self._last_obs: np.ndarray | None = None
@@ -261,6 +268,7 @@ class OffroadNavEnv(gym.Env):
         self._episodes_on_terrain = 1 if new_geometry else self._episodes_on_terrain + 1
 
         start, self.goal = self._draw_start_goal()
+        self._goal_x, self._goal_y = float(self.goal[0]), float(self.goal[1])
         to_goal = math.atan2(*(self.goal - start)[::-1])
         heading = to_goal + float(self.np_random.uniform(-1, 1)) * self.config.start_heading_spread
         mujoco.mj_resetData(self.model, self.data)
@@ -432,27 +440,24 @@ class OffroadNavEnv(gym.Env):
         return math.hypot(x - start[0], y - start[1]) > free_fall + SETTLE_SHIFT_MARGIN
 
     def _pose(self) -> _Pose:
-        car = self.vehicle
-        position = car.position
-        roll, pitch, heading = car.euler()
-        pose = self._pose_at(position[0], position[1], position[2], roll, pitch, heading, car.speed)
-        return pose._replace(
-            lateral_speed=car.lateral_speed, yaw_rate=car.yaw_rate, wheel_rim_speed=car.wheel_rim_speed
-        )
+        k = self.vehicle.kinematics()
+        dx, dy = self._goal_x - k.x, self._goal_y - k.y
+        return _Pose(k.x, k.y, k.z, k.roll, k.pitch, k.heading, k.speed, math.hypot(dx, dy),
+                     wrap_angle(math.atan2(dy, dx) - k.heading), k.lateral_speed, k.yaw_rate,
+                     k.wheel_rim_speed)  # fmt: skip
 
     def _pose_at(self, x: float, y: float, z: float, roll: float, pitch: float, heading: float, speed: float) -> _Pose:
         """The task's view of a car at (x, y, z) metres with these angles (radians) and forward speed (m/s),
         not sliding, turning or spinning its wheels (rim speed = speed)."""
-        dx, dy = self.goal[0] - x, self.goal[1] - y
+        dx, dy = self._goal_x - x, self._goal_y - y
         return _Pose(x, y, z, roll, pitch, heading, speed, math.hypot(dx, dy), wrap_angle(math.atan2(dy, dx) - heading),
                      wheel_rim_speed=speed)  # fmt: skip
 
     def _observation(self, pose: _Pose) -> np.ndarray:
-        patch = self._sampler.footprints(
-            np.array([pose.x]), np.array([pose.y]), np.array([pose.heading]), self.encoder.layout
-        )
+        self._footprint_pose[0] = (pose.x, pose.y, math.cos(pose.heading), math.sin(pose.heading))
+        self._sampler.footprints_into(self._footprint_pose, self._patch.reshape(1, -1), self.encoder.layout)
         obs = np.empty(observation.OBS_DIM, dtype=np.float32)
-        obs[observation.TERRAIN_CODE] = self.encoder.encode(patch)[0]
+        obs[observation.TERRAIN_CODE] = self.encoder.encode(self._patch)[0]
         v_max = self.config.v_max
         obs[observation.HEADING_ERROR] = pose.heading_error / math.pi
         obs[observation.SPEED] = min(2.0, max(-2.0, pose.speed / v_max))

@@ -11,6 +11,7 @@ from __future__ import annotations
 import functools
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 
@@ -54,8 +55,58 @@ def _offsets(layout: FootprintLayout) -> tuple[np.ndarray, np.ndarray]:
     return np.append(forward.ravel(), 0.0), np.append(lateral.ravel(), 0.0)
 
 
+@numba.njit(inline="always")
+def _bilinear(flat: np.ndarray, nx: int, u_max: float, v_max: float, u: float, v: float) -> float:
+    """Bilinear interpolation of the float32 grid `flat` (row-major, `nx` columns) at grid coordinates u
+    (column), v (row), clamped to [0, u_max] x [0, v_max]; float64 arithmetic on float32 corner values."""
+    u = min(max(u, 0.0), u_max)
+    v = min(max(v, 0.0), v_max)
+    col, row = np.floor(u), np.floor(v)
+    u -= col
+    v -= row
+    index = int(row * nx + col)
+    h00, h01 = flat[index], flat[index + 1]
+    h10, h11 = flat[index + nx], flat[index + nx + 1]
+    top = np.float64(h01 - h00) * u + np.float64(h00)  # the corner differences in float32, as numpy did
+    bottom = (np.float64(h11 - h10) * u + np.float64(h10)) * v
+    return top * (1.0 - v) + bottom
+
+
+@numba.njit(nogil=True, cache=True)
+def _heights_at(flat: np.ndarray, grid: np.ndarray, x: np.ndarray, y: np.ndarray, out: np.ndarray) -> None:
+    """out[i] = elevation at world point (x[i], y[i]); grid = (nx, ny, half_x, half_y, cell) (see `_grid`)."""
+    nx, ny, half_x, half_y, cell = int(grid[0]), int(grid[1]), grid[2], grid[3], grid[4]
+    for i in range(x.shape[0]):
+        u = (x[i] + half_x) / cell
+        v = (y[i] + half_y) / cell
+        out[i] = _bilinear(flat, nx, nx - 1.0001, ny - 1.0001, u, v)
+
+
+@numba.njit(nogil=True, cache=True)
+def _footprints(flat: np.ndarray, grid: np.ndarray, poses: np.ndarray, fwd: np.ndarray, lat: np.ndarray,
+                out: np.ndarray) -> None:
+    """out[k, i] = elevation at offset (fwd[i], lat[i]) of pose k minus the elevation at the pose itself
+    (the last offset, (0, 0)); poses[k] = (x, y, cos heading, sin heading)."""
+    nx, ny, half_x, half_y, cell = int(grid[0]), int(grid[1]), grid[2], grid[3], grid[4]
+    u_max, v_max = nx - 1.0001, ny - 1.0001
+    n = fwd.shape[0] - 1
+    for k in range(poses.shape[0]):
+        x, y, cos, sin = poses[k, 0], poses[k, 1], poses[k, 2], poses[k, 3]
+        reference = 0.0
+        for i in range(n, -1, -1):  # the pose's own point (i = n) first
+            # World point = pose + R(heading) (fwd, lat), then grid coordinates.
+            u = (cos * fwd[i] + x - sin * lat[i] + half_x) / cell
+            v = (sin * fwd[i] + y + cos * lat[i] + half_y) / cell
+            h = _bilinear(flat, nx, u_max, v_max, u, v)
+            if i == n:
+                reference = h
+            else:
+                out[k, i] = np.float32(h - reference)
+
+
 class HeightmapSampler:
-    """Bilinear elevation lookup on a heightmap whose centre is the world origin.
+    """Bilinear elevation lookup on a heightmap whose centre is the world origin (compiled with numba:
+    one call samples every point, without temporary arrays).
 
     Args:
         heights: (ny, nx) elevations in metres; row i is at y = -size_y/2 + i*cell, column j at
@@ -69,68 +120,32 @@ class HeightmapSampler:
         ny, nx = self.heights.shape
         self.half_extent = np.array([(nx - 1) * cell_size / 2, (ny - 1) * cell_size / 2])
         self._flat = self.heights.ravel()
+        self._grid = np.array([nx, ny, *self.half_extent, self.cell_size])
+        """(nx, ny, half_x, half_y, cell) as float64: what the compiled samplers read of the map."""
 
     def height(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """Elevation (metres) at world points (x, y), any matching shapes; clamped at the map's edge."""
-        u, v = np.array(x, dtype=np.float64), np.array(y, dtype=np.float64)
-        u += self.half_extent[0]
-        u /= self.cell_size
-        v += self.half_extent[1]
-        v /= self.cell_size
-        return self._bilinear(u, v)[()]
-
-    def _bilinear(self, u: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """Bilinear interpolation at grid coordinates u (column), v (row): float64 arrays, overwritten.
-
-        Written for cheap numpy calls (it runs every env step): same-dtype operations only (mixed
-        int/float32/float64 operands take numpy's slow casting loops), 1-D gathers.
-        """
-        ny, nx = self.heights.shape
-        np.minimum(np.maximum(u, 0.0, out=u), nx - 1.0001, out=u)
-        np.minimum(np.maximum(v, 0.0, out=v), ny - 1.0001, out=v)
-        col, row = np.floor(u), np.floor(v)
-        u -= col
-        v -= row
-        row *= nx
-        row += col
-        index = row.astype(np.intp).ravel()  # exact: integral values far below 2**53
-        flat = self._flat
-        h00, h01 = flat[index], flat[index + 1]
-        index += nx
-        h10, h11 = flat[index], flat[index + 1]
-        top = (h01 - h00).astype(np.float64).reshape(u.shape)  # float32 differences, as float64
-        top *= u
-        top += h00.astype(np.float64).reshape(u.shape)
-        bottom = (h11 - h10).astype(np.float64).reshape(u.shape)
-        bottom *= u
-        bottom += h10.astype(np.float64).reshape(u.shape)
-        bottom *= v
-        np.subtract(1.0, v, out=v)
-        top *= v
-        top += bottom
-        return top
+        x, y = np.broadcast_arrays(np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64))
+        out = np.empty(x.shape)
+        _heights_at(self._flat, self._grid, x.ravel(), y.ravel(), out.reshape(-1))
+        return out[()]
 
     def footprints(
         self, x: np.ndarray, y: np.ndarray, heading: np.ndarray, layout: FootprintLayout = FOOTPRINT
     ) -> np.ndarray:
         """Footprint patches for N poses: (N, rows, cols) float32 elevations relative to the ground at
         each pose. `x`, `y` in metres, `heading` in radians (yaw about world z), all shape (N,)."""
-        x, y, heading = (np.atleast_1d(np.asarray(a, dtype=np.float64))[:, None] for a in (x, y, heading))
+        x, y, heading = (np.atleast_1d(np.asarray(a, dtype=np.float64)) for a in (x, y, heading))
+        poses = np.stack([x, y, np.cos(heading), np.sin(heading)], axis=1)
+        out = np.empty((len(poses), layout.rows, layout.cols), dtype=np.float32)
+        self.footprints_into(poses, out.reshape(len(poses), -1), layout)
+        return out
+
+    def footprints_into(self, poses: np.ndarray, out: np.ndarray, layout: FootprintLayout = FOOTPRINT) -> None:
+        """`footprints` without allocations: poses (N, 4) float64 rows (x, y, cos heading, sin heading),
+        out (N, rows * cols) float32, row-major patches."""
         fwd, lat = _offsets(layout)
-        cos, sin = np.cos(heading), np.sin(heading)
-        # World point = pose + R(heading) (fwd, lat), then grid coordinates; same rounding as `height`.
-        u = cos * fwd
-        u += x
-        u -= sin * lat
-        u += self.half_extent[0]
-        u /= self.cell_size
-        v = sin * fwd
-        v += y
-        v += cos * lat
-        v += self.half_extent[1]
-        v /= self.cell_size
-        h = self._bilinear(u, v)
-        return (h[:, :-1] - h[:, -1:]).reshape(len(x), layout.rows, layout.cols).astype(np.float32)
+        _footprints(self._flat, self._grid, poses, fwd, lat, out)
 
     def footprint(self, x: float, y: float, heading: float, layout: FootprintLayout = FOOTPRINT) -> np.ndarray:
         """One footprint patch (rows, cols) for a single pose; see `footprints`."""

@@ -3,11 +3,40 @@
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import mujoco
 import numpy as np
 
 from offroad_sim import constants as C
+
+
+class Kinematics(NamedTuple):
+    """Everything the task reads of the car at one instant (one sensor read; see `Vehicle.kinematics`)."""
+
+    x: float
+    y: float
+    z: float
+    """Chassis centre, metres."""
+    roll: float
+    pitch: float
+    heading: float
+    """Intrinsic z-y-x angles, radians (`Vehicle.euler`)."""
+    speed: float
+    lateral_speed: float
+    """Body-x and body-y velocity, m/s."""
+    yaw_rate: float
+    """Angular velocity about body z, rad/s."""
+    wheel_rim_speed: float
+    """Mean wheel spin rate x WHEEL_RADIUS, m/s."""
+
+
+def _euler(w: float, x: float, y: float, z: float) -> tuple[float, float, float]:
+    """(roll, pitch, heading) in radians, intrinsic z-y-x, of the unit quaternion (w, x, y, z)."""
+    roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
+    heading = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    return roll, pitch, heading
 
 
 class Vehicle:
@@ -25,8 +54,11 @@ class Vehicle:
             for short, name in C.SENSORS.items()
         }
         self._wheel_dofs = np.array([model.joint(name).dofadr[0] for name in C.DRIVE_JOINTS])
-        self._steer_ids = [model.actuator(name).id for name in C.STEER_ACTUATORS]
-        self._drive_ids = [model.actuator(name).id for name in C.DRIVE_ACTUATORS]
+        self._steer_ids = [int(model.actuator(name).id) for name in C.STEER_ACTUATORS]
+        self._drive_ids = [int(model.actuator(name).id) for name in C.DRIVE_ACTUATORS]
+        start = {short: int(index.start) for short, index in self._sensor.items()}
+        self._kinematics_at = (start["position"], start["orientation"], start["velocimeter"], start["gyro"] + 2)
+        """Sensor addresses `kinematics` reads: position, orientation, velocimeter, gyro z."""
 
     @property
     def root_qpos(self) -> int:
@@ -73,11 +105,16 @@ class Vehicle:
 
     def euler(self) -> tuple[float, float, float]:
         """(roll, pitch, heading) in radians, intrinsic z-y-x: heading is the yaw about world z."""
-        w, x, y, z = self._read("orientation")
-        roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-        pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
-        heading = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-        return roll, pitch, heading
+        return _euler(*self._read("orientation").tolist())
+
+    def kinematics(self) -> Kinematics:
+        """Position, orientation, body velocities and wheel rim speed in one read (the env's every step)."""
+        sensors, qvel = self.data.sensordata.tolist(), self.data.qvel
+        p, q, v, gyro_z = self._kinematics_at
+        a, b, c, d = (float(qvel[i]) for i in self._wheel_dofs)
+        rim = (0.0 + a + b + c + d) / 4 * C.WHEEL_RADIUS  # the order of numpy's mean of four
+        return Kinematics(sensors[p], sensors[p + 1], sensors[p + 2], *_euler(*sensors[q : q + 4]), sensors[v],
+                          sensors[v + 1], sensors[gyro_z], rim)  # fmt: skip
 
     @property
     def roll(self) -> float:
@@ -110,13 +147,16 @@ class Vehicle:
         """
         steer = max(-C.MAX_STEER, min(C.MAX_STEER, steer))
         ctrl = self.data.ctrl
+        (left_steer, right_steer), drive = self._steer_ids, self._drive_ids
         if abs(steer) < 1e-4:
-            ctrl[self._steer_ids] = 0.0
-            ctrl[self._drive_ids] = speed / C.WHEEL_RADIUS
+            ctrl[left_steer] = ctrl[right_steer] = 0.0
+            for i in drive:
+                ctrl[i] = speed / C.WHEEL_RADIUS
             return
         radius = C.WHEELBASE / math.tan(steer)  # signed: positive turns left
         half_track = C.TRACK / 2
-        ctrl[self._steer_ids[0]] = math.atan(C.WHEELBASE / (radius - half_track))  # left front
-        ctrl[self._steer_ids[1]] = math.atan(C.WHEELBASE / (radius + half_track))  # right front
+        ctrl[left_steer] = math.atan(C.WHEELBASE / (radius - half_track))
+        ctrl[right_steer] = math.atan(C.WHEELBASE / (radius + half_track))
         left, right = speed * (1 - half_track / radius), speed * (1 + half_track / radius)
-        ctrl[self._drive_ids] = np.array([left, right, left, right]) / C.WHEEL_RADIUS
+        for i, side in zip(drive, (left, right, left, right), strict=True):  # drive order: fl, fr, rl, rr
+            ctrl[i] = side / C.WHEEL_RADIUS

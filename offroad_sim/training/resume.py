@@ -22,6 +22,7 @@ from stable_baselines3 import PPO
 
 from offroad_sim.training.config import CHECKPOINT
 from offroad_sim.training.logs import LOGS, data_rows, pending_log, rewind_log
+from offroad_sim.training.rollouts import collect_rollouts
 from offroad_sim.training.vec_env import restore_vec_env, snapshot_vec_env
 from runkit.atomic import atomic_write
 
@@ -30,7 +31,11 @@ RESUME_STATE = "resume_state.pkl"
 
 
 class ResumablePPO(PPO):
-    """PPO whose logged `time/iterations` counts every iteration of the run, across resumes."""
+    """PPO whose rollouts are collected inside the env processes (offroad_sim.training.rollouts) and whose
+    logged `time/iterations` counts every iteration of the run, across resumes."""
+
+    def collect_rollouts(self, env, callback, rollout_buffer, n_rollout_steps: int) -> bool:  # SB3 override
+        return collect_rollouts(self, env, callback, rollout_buffer, n_rollout_steps)
 
     def dump_logs(self, iteration: int = 0) -> None:  # SB3 override: `iteration` restarts at each learn()
         super().dump_logs(self._n_updates // self.n_epochs + 1)

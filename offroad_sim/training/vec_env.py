@@ -1,4 +1,7 @@
-"""Vectorised OffroadNav for training: picklable factories, env snapshots for exact resume, a safe close."""
+"""Vectorised OffroadNav for training: picklable factories, env snapshots for exact resume, a safe close.
+
+Each env is Monitor(OffroadNavEnv) inside a RolloutActor (offroad_sim.training.rollouts), which collects
+the PPO rollouts in the env's own process."""
 
 from __future__ import annotations
 
@@ -11,19 +14,14 @@ from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 
 from offroad_sim.env import OffroadNavEnv
+from offroad_sim.training.rollouts import RolloutActor
 from runkit.processes import die_with_parent, ignore_stop_signals
 
+ACTOR_NOISE_STREAM = 1
+"""The second entry of every actor's noise seed: keeps its stream apart from the env's, which Gymnasium seeds
+with the bare reset seed."""
 WORKER_CLOSE_TIMEOUT_S = 10.0
 """How long `SafeSubprocVecEnv.close` waits for a worker process before terminating it, seconds."""
-
-
-class SnapshotMonitor(Monitor):
-    """SB3's Monitor (episode return, length and success for the logs) whose whole state, the wrapped
-    env's physics and random generator included, can be captured and restored bit for bit."""
-
-    def snapshot(self) -> bytes:
-        """This env's complete state as bytes (see `restore_vec_env`)."""
-        return pickle.dumps(self)
 
 
 def _in_worker() -> None:
@@ -39,9 +37,10 @@ def _in_worker() -> None:
         die_with_parent()
 
 
-def _make(terrain: str, friction: float | None) -> gym.Env:
+def _make(terrain: str, friction: float | None, seed: list[int]) -> gym.Env:
     _in_worker()
-    return SnapshotMonitor(OffroadNavEnv(terrain=terrain, friction=friction), info_keywords=("is_success",))
+    monitor = Monitor(OffroadNavEnv(terrain=terrain, friction=friction), info_keywords=("is_success",))
+    return RolloutActor(monitor, seed=seed)
 
 
 def _restore(snapshot: bytes) -> gym.Env:
@@ -58,8 +57,10 @@ def _vec_env(factories: list) -> VecEnv:
 
 def make_vec_env(terrain: str, n_envs: int, seed: int, friction: float | None = None) -> VecEnv:
     """`n_envs` OffroadNav copies (SubprocVecEnv when more than one, one process each), seeded
-    seed, seed + 1, ... The monitor records episode return, length and success."""
-    venv = _vec_env([functools.partial(_make, terrain, friction) for _ in range(n_envs)])
+    seed, seed + 1, ...; env k's actor noise comes from the generator seeded [seed + k, ACTOR_NOISE_STREAM].
+    The monitor records episode return, length and success."""
+    factories = [functools.partial(_make, terrain, friction, [seed + k, ACTOR_NOISE_STREAM]) for k in range(n_envs)]
+    venv = _vec_env(factories)
     venv.seed(seed)
     return venv
 

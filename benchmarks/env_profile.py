@@ -1,0 +1,79 @@
+"""Where an OffroadNav env step spends its time: a cProfile summary of the env_throughput loop.
+
+    python -m benchmarks.env_profile [--terrain grass] [--steps 3000] [--seed 0] [--top 25] [--out FILE [--force]]
+
+Runs `--steps` random-action steps (resets included, as benchmarks.env_throughput) under cProfile and
+prints the `--top` functions by own time, then one JSON line: total profiled seconds, the seconds inside
+mj_step (physics) and the rest (the env's overhead). cProfile adds its own cost to every Python call, so the
+overhead it shows is larger than the unprofiled one; compare profiles with profiles
+(benchmarks/results/env_profile/ keeps the before and after of issue 16).
+"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import io
+import json
+import pstats
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from offroad_sim.env import OffroadNavEnv
+from terrains import PRESETS
+
+
+def profile(terrain: str, steps: int, seed: int, top: int) -> tuple[str, dict[str, float | int | str]]:
+    """(the cProfile table, the JSON summary) of `steps` random-action steps on `terrain`."""
+    env = OffroadNavEnv(terrain=terrain)
+    env.reset(seed=seed)
+    env.action_space.seed(seed)
+    actions = [env.action_space.sample() for _ in range(steps)]
+
+    def run() -> None:
+        for action in actions:
+            _, _, terminated, truncated, _ = env.step(action)
+            if terminated or truncated:
+                env.reset()
+
+    profiler = cProfile.Profile()
+    profiler.runcall(run)
+    stats = pstats.Stats(profiler, stream=(table := io.StringIO()))
+    stats.sort_stats("tottime").print_stats(top)
+    physics = sum(t for (_, _, name), (_, _, t, _, _) in stats.stats.items() if "mujoco._functions.mj_step" in name)
+    summary = {
+        "terrain": terrain,
+        "env_steps": steps,
+        "profiled_s": round(stats.total_tt, 3),
+        "mj_step_s": round(physics, 3),
+        "overhead_s": round(stats.total_tt - physics, 3),
+    }
+    return table.getvalue(), summary
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--terrain", choices=sorted(PRESETS), default="grass", help="terrain preset (default grass)")
+    parser.add_argument("--steps", type=int, default=3000, help="env steps to profile (default 3000)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the env and the random actions (default 0)")
+    parser.add_argument("--top", type=int, default=25, help="functions listed, by own time (default 25)")
+    parser.add_argument("--out", type=Path, help="also write the table and the JSON line to this file")
+    parser.add_argument("--force", action="store_true", help="overwrite --out if it exists")
+    args = parser.parse_args(argv)
+    if args.steps <= 0 or args.top <= 0:
+        parser.error("--steps and --top must be positive")
+    if args.out is not None and args.out.exists() and not args.force:
+        parser.error(f"{args.out} exists; pass --force to overwrite it")
+    np.random.seed(args.seed)
+    table, summary = profile(args.terrain, args.steps, args.seed, args.top)
+    text = table + json.dumps(summary) + "\n"
+    if args.out is not None:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text(text)
+    sys.stdout.write(text)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,136 @@
+"""PPO training throughput against the pure env rate of the same processes, printed as JSON.
+
+    python -m benchmarks.train_throughput [--terrain grass] [--timesteps 16384] [--n-envs 1 2] [--seed 0]
+
+For each `--n-envs` N:
+- train_steps_per_s: env steps per second of `model.learn` with the training recipe
+  (offroad_sim.training: PPOConfig, make_vec_env, the trainer's torch threads), rollouts and updates
+  included, evaluation and checkpoints excluded; timed after a first warm-up iteration (process start,
+  the first compile of the numba kernels, the first rollout's resets).
+- env_steps_per_s: N processes each stepping its own OffroadNav env with random actions, resets included,
+  started together: the sum of their steps over the wall time (the limit training could reach).
+- efficiency = train / env rate.
+Then speedup = train rate at the largest N / train rate at N = 1 (when 1 is among them).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import multiprocessing
+import time
+
+import numpy as np
+
+from terrains import PRESETS
+
+
+def _env_worker(terrain: str, seed: int, steps: int, start, results) -> None:
+    """Step one env `steps` times with random actions after `start` is set; put (steps, seconds)."""
+    from offroad_sim.env import OffroadNavEnv
+
+    env = OffroadNavEnv(terrain=terrain)
+    env.reset(seed=seed)
+    env.action_space.seed(seed)
+    actions = [env.action_space.sample() for _ in range(steps)]
+    env.step(actions[0])  # warm: the compiled kernels are loaded
+    start.wait()
+    began = time.perf_counter()
+    for action in actions:
+        _, _, terminated, truncated, _ = env.step(action)
+        if terminated or truncated:
+            env.reset()
+    results.put((steps, time.perf_counter() - began))
+
+
+def env_rate(terrain: str, n_envs: int, steps: int, seed: int) -> float:
+    """Summed env steps per second of `n_envs` processes stepping at the same time."""
+    context = multiprocessing.get_context("spawn")
+    start, results = context.Event(), context.Queue()
+    workers = [context.Process(target=_env_worker, args=(terrain, seed + k, steps, start, results))
+               for k in range(n_envs)]  # fmt: skip
+    for worker in workers:
+        worker.start()
+    time.sleep(1.0)
+    start.set()
+    measured = [results.get() for _ in workers]
+    for worker in workers:
+        worker.join()
+    return sum(n for n, _ in measured) / max(t for _, t in measured)
+
+
+def train_rate(terrain: str, n_envs: int, timesteps: int, seed: int) -> dict[str, float]:
+    """Env steps per second of PPO training (warm-up iteration excluded) and its update share."""
+    import torch
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    from offroad_sim.training.config import TrainConfig, trainer_threads
+    from offroad_sim.training.loop import new_model
+    from offroad_sim.training.vec_env import make_vec_env
+
+    class Clock(BaseCallback):
+        """Wall time of each rollout (collection) and of each update (between rollouts)."""
+
+        def __init__(self) -> None:
+            super().__init__()
+            self.marks: list[tuple[str, float, int]] = []
+
+        def _on_rollout_start(self) -> None:
+            self.marks.append(("rollout_start", time.perf_counter(), self.num_timesteps))
+
+        def _on_rollout_end(self) -> None:
+            self.marks.append(("rollout_end", time.perf_counter(), self.num_timesteps))
+
+        def _on_step(self) -> bool:
+            return True
+
+    torch.set_num_threads(trainer_threads(n_envs))
+    cfg = TrainConfig(terrain=terrain, timesteps=timesteps, seed=seed, n_envs=n_envs)
+    model = new_model(cfg, make_vec_env(terrain, n_envs, seed))
+    clock = Clock()
+    try:
+        model.learn(total_timesteps=timesteps, callback=clock, progress_bar=False)
+        end = time.perf_counter()
+    finally:
+        model.get_env().close()
+    starts = [(t, n) for kind, t, n in clock.marks if kind == "rollout_start"]
+    ends = [(t, n) for kind, t, n in clock.marks if kind == "rollout_end"]
+    if len(starts) < 2:
+        raise SystemExit("--timesteps must cover at least two PPO iterations (n_steps x n_envs each)")
+    (t0, n0), total_steps = starts[1], model.num_timesteps  # from the second iteration on
+    rollout = sum(e - s for (s, _), (e, _) in zip(starts[1:], ends[1:], strict=True))
+    elapsed = end - t0
+    return {"train_steps_per_s": (total_steps - n0) / elapsed, "update_share": 1.0 - rollout / elapsed}
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--terrain", choices=sorted(PRESETS), default="grass", help="terrain preset (default grass)")
+    parser.add_argument("--timesteps", type=int, default=16384, help="PPO env steps per measurement (default 16384)")
+    parser.add_argument("--env-steps", type=int, default=3000,
+                        help="steps per process of the pure env rate (default 3000)")  # fmt: skip
+    parser.add_argument("--n-envs", type=int, nargs="+", default=[1, 2], help="env process counts (default 1 2)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of PPO and the envs (default 0)")
+    args = parser.parse_args(argv)
+    if args.timesteps <= 0 or args.env_steps <= 0 or min(args.n_envs) <= 0:
+        parser.error("--timesteps, --env-steps and --n-envs must be positive")
+    np.random.seed(args.seed)
+    rows = []
+    for n_envs in args.n_envs:
+        env_steps_per_s = env_rate(args.terrain, n_envs, args.env_steps, args.seed)
+        train = train_rate(args.terrain, n_envs, args.timesteps, args.seed)
+        rows.append({"n_envs": n_envs, "env_steps_per_s": round(env_steps_per_s, 1),
+                     "train_steps_per_s": round(train["train_steps_per_s"], 1),
+                     "update_share": round(train["update_share"], 3),
+                     "efficiency": round(train["train_steps_per_s"] / env_steps_per_s, 3)})  # fmt: skip
+    result: dict = {"terrain": args.terrain, "timesteps": args.timesteps, "cpu_count": multiprocessing.cpu_count(),
+                    "rows": rows}  # fmt: skip
+    by_n = {row["n_envs"]: row for row in rows}
+    if 1 in by_n and len(by_n) > 1:
+        top = max(by_n)
+        result["speedup"] = round(by_n[top]["train_steps_per_s"] / by_n[1]["train_steps_per_s"], 3)
+    print(json.dumps(result))
+
+
+if __name__ == "__main__":
+    main()
