@@ -4,9 +4,10 @@
 
 env_steps_per_s: OffroadNavEnv.step with random actions in one process, resets included (footprint and
 terrain code computed every step). physics_limit_steps_per_s: mj_step on the same model and state,
-replayed from the exact states and controls the env visited in the same run (mj_setState, then the
-same mj_step(nstep=n_substeps) call, only that timed), divided by n_substeps.
-ratio = env / physics limit (target >= 0.8).
+replayed from the exact states and controls the env visited (mj_setState on a second MjData, then the
+same mj_step(nstep=n_substeps) call, only that timed), divided by n_substeps. The replay runs chunk by
+chunk, right after the env steps it replays (every CHUNK steps and at every reset), so that both rates
+see the same machine conditions. ratio = env / physics limit (target >= 0.9).
 """
 
 from __future__ import annotations
@@ -19,55 +20,59 @@ import mujoco
 import numpy as np
 
 from offroad_sim.env import OffroadNavEnv
-from offroad_sim.scene import set_terrain
 from offroad_sim.terrain_code import TerrainEncoder
-from terrains import PRESETS, generate
+from terrains import PRESETS, TerrainSpec
+
+CHUNK = 100
+"""Env steps between two replays."""
 
 
-def measure(terrain: str, steps: int, seed: int, encoder: TerrainEncoder | None = None) -> dict[str, float | int | str]:
-    """Time `steps` random-action env steps, then replay their physics alone (see the module docstring).
-    `encoder` replaces the env's default terrain encoder."""
+def measure(
+    terrain: str | TerrainSpec, steps: int, seed: int, encoder: TerrainEncoder | None = None
+) -> dict[str, float | int | str]:
+    """Time `steps` random-action env steps and replay their physics alone (see the module docstring).
+    `terrain`: a preset name or a fixed TerrainSpec (reported by its kind); `encoder` replaces the env's
+    default terrain encoder."""
     env = OffroadNavEnv(terrain=terrain, encoder=encoder)
     env.reset(seed=seed)
     env.action_space.seed(seed)
     actions = [env.action_space.sample() for _ in range(steps)]
-    resets = 0
-    start = time.perf_counter()
-    for action in actions:
-        _, _, terminated, truncated, _ = env.step(action)
-        if terminated or truncated:
-            env.reset()
-            resets += 1
-    env_rate = steps / (time.perf_counter() - start)
-
-    # Record the (state, control) before each step of an identical second run, then replay physics only.
-    env.reset(seed=seed)
-    model, data = env.model, env.data
+    model, data, replay = env.model, env.data, mujoco.MjData(env.model)
     spec = mujoco.mjtState.mjSTATE_INTEGRATION | mujoco.mjtState.mjSTATE_WARMSTART  # bitwise-exact replay
-    states = np.empty((steps, mujoco.mj_stateSize(model, spec)))
-    controls = np.empty((steps, model.nu))
-    terrain_at_step = []
-    for i, action in enumerate(actions):
-        mujoco.mj_getState(model, data, states[i], spec)
-        terrain_at_step.append(env.terrain_spec)
-        _, _, terminated, truncated, _ = env.step(action)
-        controls[i] = data.ctrl  # what env.step commanded during its physics steps
-        if terminated or truncated:
-            env.reset()
-    elapsed = 0.0
-    current = None
-    for state, control, terrain_spec in zip(states, controls, terrain_at_step, strict=True):
-        if terrain_spec != current:  # the run changed terrain here: replay on the same heightfield
-            set_terrain(model, terrain_spec, generate(terrain_spec))
-            current = terrain_spec
-        mujoco.mj_setState(model, data, state, spec)
-        data.ctrl[:] = control
+    states = np.empty((CHUNK, mujoco.mj_stateSize(model, spec)))
+    controls = np.empty((CHUNK, model.nu))
+    env_time = physics_time = 0.0
+    resets = pending = 0
+
+    def replay_pending() -> float:
+        elapsed = 0.0
+        for state, control in zip(states[:pending], controls[:pending], strict=True):
+            mujoco.mj_setState(model, replay, state, spec)
+            replay.ctrl[:] = control
+            start = time.perf_counter()
+            mujoco.mj_step(model, replay, nstep=env.n_substeps)
+            elapsed += time.perf_counter() - start
+        return elapsed
+
+    for action in actions:
+        mujoco.mj_getState(model, data, states[pending], spec)
         start = time.perf_counter()
-        mujoco.mj_step(model, data, nstep=env.n_substeps)
-        elapsed += time.perf_counter() - start
-    physics_rate = steps / elapsed
+        _, _, terminated, truncated, _ = env.step(action)
+        env_time += time.perf_counter() - start
+        controls[pending] = data.ctrl  # what env.step commanded during its physics steps
+        pending += 1
+        if terminated or truncated or pending == CHUNK:
+            physics_time += replay_pending()  # before a reset can change the terrain
+            pending = 0
+        if terminated or truncated:
+            start = time.perf_counter()
+            env.reset()
+            env_time += time.perf_counter() - start
+            resets += 1
+    physics_time += replay_pending()
+    env_rate, physics_rate = steps / env_time, steps / physics_time
     return {
-        "terrain": terrain,
+        "terrain": terrain if isinstance(terrain, str) else terrain.kind,
         "env_steps": steps,
         "episodes_reset": resets,
         "n_substeps": env.n_substeps,

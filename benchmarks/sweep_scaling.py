@@ -34,6 +34,10 @@ from runkit.runs import write_json
 from runkit.sweep import check_backend, run_tasks
 
 RAY = Path(sys.executable).with_name("ray")
+TASKS = 16
+"""Default number of tasks in the sweep."""
+WORK = 3_000_000
+"""Default loop length of each task."""
 
 
 def spin(n: int) -> int:
@@ -124,8 +128,8 @@ def measure(tasks: int, work: int) -> dict[str, Any]:
 
 def main(argv: list[str] | None = None) -> None:
     parser = ArgumentParser(prog="python -m benchmarks.sweep_scaling", description=__doc__)
-    parser.add_argument("--tasks", type=positive_int, default=16, help="tasks in the sweep")
-    parser.add_argument("--work", type=positive_int, default=3_000_000, help="loop length of each task")
+    parser.add_argument("--tasks", type=positive_int, default=TASKS, help="tasks in the sweep")
+    parser.add_argument("--work", type=positive_int, default=WORK, help="loop length of each task")
     parser.add_argument("--json", type=Path, default=None, help="also write the result here")
     parser.add_argument("--force", action="store_true", help="overwrite an existing --json file")
     args = parser.parse_args(argv)

@@ -17,6 +17,7 @@ from offroad_sim.footprint import HeightmapSampler
 from offroad_sim.render import FrameRenderer, add_goal_disc
 from offroad_sim.scene import Scene, build_model, set_friction, set_heights
 from offroad_sim.terrain_code import TerrainEncoder, load_shipped_encoder
+from offroad_sim.terrain_code.base import encode_into
 from offroad_sim.vehicle import Vehicle
 from terrains import HeightmapCache, TerrainPreset, TerrainSpec, generate, get_preset
 
@@ -161,6 +162,9 @@ class OffroadNavEnv(gym.Env):
         self._renderer: FrameRenderer | None = None
         self._viewer: Any = None
         self.config = config or OffroadNavConfig()
+        scales = self.config.rewards
+        self._reward_scales = tuple((name, f"reward_{name}", getattr(scales, name)) for name in REWARD_TERMS)
+        """(term, info key, scale) of every reward term, in REWARD_TERMS order."""
         self.metadata = {**self.metadata, "render_fps": self.config.control_hz}
         if isinstance(terrain, TerrainSpec):
             self.preset: TerrainPreset | None = None
@@ -196,7 +200,7 @@ class OffroadNavEnv(gym.Env):
         footprint = self.encoder.layout
         self._footprint_pose = np.zeros((1, 4))
         """(x, y, cos heading, sin heading) of the observation's footprint."""
-        self._patch = np.empty((1, footprint.rows, footprint.cols), dtype=np.float32)
+        self._patch = np.empty((1, footprint.rows * footprint.cols), dtype=np.float32)
         """The observation's footprint, rewritten every step."""
         self._distance = 0.0
         self._steps = 0
@@ -356,12 +360,13 @@ class OffroadNavEnv(gym.Env):
         truncated = bool(truncated and not terminated)
         terms["timeout"] = rewards.indicator(truncated)
 
-        scales = cfg.rewards
-        weighted = {name: getattr(scales, name) * value for name, value in terms.items()}
-        self._last_obs, self._last_pose = obs, pose
         info = self._info(pose, diverged=diverged, success=success)
-        info.update({f"reward_{name}": value for name, value in weighted.items()})
-        return obs, float(sum(weighted.values())), terminated, truncated, info
+        reward = 0.0
+        for name, key, scale in self._reward_scales:
+            info[key] = weighted = scale * terms[name]
+            reward += weighted
+        self._last_obs, self._last_pose = obs, pose
+        return obs, reward, terminated, truncated, info
 
     @property
     def renderer(self) -> FrameRenderer | None:
@@ -455,9 +460,9 @@ class OffroadNavEnv(gym.Env):
 
     def _observation(self, pose: _Pose) -> np.ndarray:
         self._footprint_pose[0] = (pose.x, pose.y, math.cos(pose.heading), math.sin(pose.heading))
-        self._sampler.footprints_into(self._footprint_pose, self._patch.reshape(1, -1), self.encoder.layout)
+        self._sampler.footprints_into(self._footprint_pose, self._patch, self.encoder.layout)
         obs = np.empty(observation.OBS_DIM, dtype=np.float32)
-        obs[observation.TERRAIN_CODE] = self.encoder.encode(self._patch)[0]
+        encode_into(self.encoder, self._patch, obs[None, observation.TERRAIN_CODE])
         v_max = self.config.v_max
         obs[observation.HEADING_ERROR] = pose.heading_error / math.pi
         obs[observation.SPEED] = min(2.0, max(-2.0, pose.speed / v_max))

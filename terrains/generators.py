@@ -12,6 +12,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Protocol
 
+import numba
 import numpy as np
 
 
@@ -74,12 +75,15 @@ def _rng(spec: GridSpec) -> np.random.Generator:
     return np.random.default_rng([spec.seed, zlib.crc32(spec.kind.encode())])
 
 
+def _axes(spec: GridSpec) -> tuple[np.ndarray, np.ndarray]:
+    """World x of every column and y of every row, in metres."""
+    ny, nx = spec.shape
+    return np.linspace(-spec.size_x / 2, spec.size_x / 2, nx), np.linspace(-spec.size_y / 2, spec.size_y / 2, ny)
+
+
 def _grid(spec: GridSpec) -> tuple[np.ndarray, np.ndarray]:
     """World x (columns) and y (rows) coordinates of every sample, in metres."""
-    ny, nx = spec.shape
-    x = np.linspace(-spec.size_x / 2, spec.size_x / 2, nx)
-    y = np.linspace(-spec.size_y / 2, spec.size_y / 2, ny)
-    return np.meshgrid(x, y)
+    return np.meshgrid(*_axes(spec))
 
 
 def undulation(
@@ -97,16 +101,35 @@ def undulation(
         wavelength_min, wavelength_max: wavelength range of the waves (metres).
         n_modes: number of plane waves.
     """
-    xx, yy = _grid(spec)
+    ny, nx = spec.shape
     heading = rng.uniform(0, np.pi, n_modes)
     wavelength = rng.uniform(wavelength_min, wavelength_max, n_modes)
     phase = rng.uniform(0, 2 * np.pi, n_modes)
     weight = rng.uniform(0.5, 1.0, n_modes)
-    h = np.zeros_like(xx)
-    for th, lam, ph, w in zip(heading, wavelength, phase, weight, strict=True):
-        h += w * np.sin(2 * np.pi * (xx * np.cos(th) + yy * np.sin(th)) / lam + ph)
+    h = np.zeros((ny, nx))
+    _add_waves(h, *_axes(spec), np.cos(heading), np.sin(heading), wavelength, phase, weight)
     # The std of a sum of independent sines with weights w is sqrt(sum w^2 / 2).
     return h * (std / np.sqrt(np.sum(weight**2) / 2))
+
+
+@numba.njit(nogil=True, cache=True)
+def _add_waves(h: np.ndarray, xs: np.ndarray, ys: np.ndarray, cos: np.ndarray, sin: np.ndarray,
+               wavelength: np.ndarray, phase: np.ndarray, weight: np.ndarray) -> None:
+    """h[i, j] += sum_k weight_k sin(2 pi (x_j cos_k + y_i sin_k) / wavelength_k + phase_k), each wave split
+    as sin(a + b) = sin a cos b + cos a sin b so that only 1-D sines are taken (equal to the direct sum to
+    float64 rounding)."""
+    nx, ny = xs.shape[0], ys.shape[0]
+    sin_x, cos_x, sin_y, cos_y = np.empty(nx), np.empty(nx), np.empty(ny), np.empty(ny)
+    for k in range(cos.shape[0]):
+        for j in range(nx):
+            a = 2 * np.pi * xs[j] * cos[k] / wavelength[k] + phase[k]
+            sin_x[j], cos_x[j] = np.sin(a), np.cos(a)
+        for i in range(ny):
+            b = 2 * np.pi * ys[i] * sin[k] / wavelength[k]
+            sin_y[i], cos_y[i] = np.sin(b), np.cos(b)
+        for i in range(ny):
+            for j in range(nx):
+                h[i, j] += weight[k] * (sin_x[j] * cos_y[i] + cos_x[j] * sin_y[i])
 
 
 def smooth_noise(spec: GridSpec, rng: np.random.Generator, std: float, correlation: float) -> np.ndarray:
@@ -191,17 +214,47 @@ def stamp_hills(
     across the hill is set from the drawn slope. Whether a car climbs a flank is a matter of friction: on a
     slope of angle theta a 4WD car holds only while mu > tan(theta) (0.4: 21.8 degrees, 0.9: 42.0 degrees).
     """
-    xx, yy = _grid(spec)
-    for _ in range(count):
+    hills = np.empty((count, 7))
+    for k in range(count):
         cx = rng.uniform(-spec.size_x / 2, spec.size_x / 2)
         cy = rng.uniform(-spec.size_y / 2, spec.size_y / 2)
         top = rng.uniform(*height)
         sigma = top * np.exp(-0.5) / np.tan(np.radians(rng.uniform(*slope_deg)))
         sigma_long = sigma * rng.uniform(*elongation)
         angle = rng.uniform(0, np.pi)
-        u = (xx - cx) * np.cos(angle) + (yy - cy) * np.sin(angle)
-        v = -(xx - cx) * np.sin(angle) + (yy - cy) * np.cos(angle)
-        h += top * np.exp(-0.5 * ((u / sigma_long) ** 2 + (v / sigma) ** 2))
+        hills[k] = (cx, cy, top, sigma, sigma_long, np.cos(angle), np.sin(angle))
+    _add_hills(h, *_axes(spec), hills)
+
+
+HILL_CUTOFF = -40.0
+"""A hill adds nothing where its Gaussian's exponent is below this (e^-40 = 4e-18 of its height, far below
+float32 resolution of any elevation): the cells outside that ellipse's bounding box are never visited."""
+
+
+@numba.njit(nogil=True, cache=True)
+def _add_hills(h: np.ndarray, xs: np.ndarray, ys: np.ndarray, hills: np.ndarray) -> None:
+    """h[i, j] += sum_k top_k exp(-(u^2 / sigma_long_k^2 + v^2 / sigma_k^2) / 2), (u, v) the cell's offset
+    from hill k's centre in the hill's axes; hills[k] = (cx, cy, top, sigma, sigma_long, cos, sin)."""
+    reach = np.sqrt(-2.0 * HILL_CUTOFF)
+    cell_x, cell_y = xs[1] - xs[0], ys[1] - ys[0]
+    for k in range(hills.shape[0]):
+        cx, cy, top, sigma, sigma_long, cos, sin = hills[k]
+        # the bounding box of the ellipse where the exponent exceeds HILL_CUTOFF, in cells
+        half_x = reach * np.sqrt((sigma_long * cos) ** 2 + (sigma * sin) ** 2)
+        half_y = reach * np.sqrt((sigma_long * sin) ** 2 + (sigma * cos) ** 2)
+        j0 = max(0, int(np.floor((cx - half_x - xs[0]) / cell_x)))
+        j1 = min(xs.shape[0], int(np.ceil((cx + half_x - xs[0]) / cell_x)) + 1)
+        i0 = max(0, int(np.floor((cy - half_y - ys[0]) / cell_y)))
+        i1 = min(ys.shape[0], int(np.ceil((cy + half_y - ys[0]) / cell_y)) + 1)
+        for i in range(i0, i1):
+            dy = ys[i] - cy
+            for j in range(j0, j1):
+                dx = xs[j] - cx
+                u = dx * cos + dy * sin
+                v = -dx * sin + dy * cos
+                exponent = -0.5 * ((u / sigma_long) ** 2 + (v / sigma) ** 2)
+                if exponent > HILL_CUTOFF:
+                    h[i, j] += top * np.exp(exponent)
 
 
 def _stamp_hills_from(spec: GridSpec, rng: np.random.Generator, h: np.ndarray, p: dict[str, float]) -> None:

@@ -23,7 +23,9 @@ class TerrainEncoder(Protocol):
     """Maps footprint patches to terrain codes.
 
     `encode` takes (N, rows, cols) float32 relative elevations in metres (see offroad_sim.footprint) and
-    returns (N, CODE_DIM) float32 codes in [-1, 1]. It must be deterministic and picklable.
+    returns (N, CODE_DIM) float32 codes in [-1, 1]. It must be deterministic and picklable. An encoder may
+    also offer `encode_into(patches, out)`, the same codes written into `out` from (N, rows * cols) patches
+    without allocating (`encode_into` below falls back to `encode`).
     """
 
     layout: FootprintLayout
@@ -61,3 +63,13 @@ class BlockStatsEncoder:
         std = np.sqrt(np.maximum((flat * flat) @ self._average - mean * mean, 0.0))
         code = np.concatenate([np.tanh(mean / self.MEAN_SCALE), 2 * np.tanh(std / self.STD_SCALE) - 1], axis=1)
         return code.astype(np.float32)
+
+
+def encode_into(encoder: TerrainEncoder, patches: np.ndarray, out: np.ndarray) -> None:
+    """Write `encoder`'s codes of (N, rows * cols) float32 `patches` into `out` (N, CODE_DIM): the encoder's
+    own `encode_into` where it has one, else its `encode`."""
+    fast = getattr(encoder, "encode_into", None)
+    if fast is not None:
+        fast(patches, out)
+    else:
+        out[...] = encoder.encode(patches.reshape(len(patches), encoder.layout.rows, encoder.layout.cols))

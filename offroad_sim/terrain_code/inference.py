@@ -1,9 +1,8 @@
-"""Numpy inference of the trained SWAE encoder (the env's terrain code); importing it never imports torch.
+"""Compiled inference of the trained SWAE encoder (the env's terrain code); importing it never imports torch.
 
-`SWAEEncoder` re-implements the encoder of `offroad_sim.terrain_code.network` (stride == kernel convolutions as
-reshape/transpose + one matmul each, float32, scale/gain/mean folded into the weights); it matches the torch
-encoder to ~1e-5 and costs a few tens of microseconds per patch. `load_shipped_encoder` loads
-policies/swae/swae.npz.
+`SWAEEncoder` re-implements the encoder of `offroad_sim.terrain_code.network` as one numba kernel per batch
+(float32, scale/gain/mean folded into the weights, no temporary arrays); it matches the torch encoder to
+~1e-5 and costs a few microseconds per patch. `load_shipped_encoder` loads policies/swae/swae.npz.
 """
 
 from __future__ import annotations
@@ -11,6 +10,7 @@ from __future__ import annotations
 import functools
 from pathlib import Path
 
+import numba
 import numpy as np
 
 from offroad_sim.footprint import FOOTPRINT, FootprintLayout
@@ -18,16 +18,58 @@ from offroad_sim.terrain_code.network import TEXTURE_EPS, SWAEConfig, deplane_pr
 from offroad_sim.terrain_code.weights import SHIPPED_WEIGHTS, encoder_fingerprint, load_weights
 
 
+@numba.njit(nogil=True, cache=True)
+def _encode(x: np.ndarray, rows: int, cols: int, w1: np.ndarray, b1: np.ndarray, w2: np.ndarray, b2: np.ndarray,
+            projector: np.ndarray, quadrant: np.ndarray, texture_scale: np.float32, w_all: np.ndarray,
+            out: np.ndarray) -> None:
+    """out[n] = tanh(features(x[n]) @ w_all), x (N, rows * cols) row-major patches; see `SWAEEncoder`."""
+    c1, c2 = w1.shape[1], w2.shape[1]
+    rows4, cols4, rows8, cols8 = rows // 4, cols // 4, rows // 8, cols // 8
+    n_texture = 4 if projector.shape[0] > 0 else 0
+    blocks = np.empty((rows4 * cols4, 16), dtype=np.float32)
+    taps = np.empty((rows8 * cols8, 4 * c1), dtype=np.float32)
+    features = np.empty(w_all.shape[0], dtype=np.float32)
+    features[-1] = 1.0  # the bias row
+    pixels, conv_end = rows * cols, rows * cols + rows8 * cols8 * c2
+    for n in range(x.shape[0]):
+        patch = x[n]
+        features[:pixels] = patch  # PCA part: the patch itself
+        for br in range(rows4):  # 4 x 4 blocks, one row of 16 taps each
+            for bc in range(cols4):
+                for kh in range(4):
+                    for kw in range(4):
+                        blocks[br * cols4 + bc, kh * 4 + kw] = patch[(4 * br + kh) * cols + 4 * bc + kw]
+        h1 = np.maximum(np.dot(blocks, w1) + b1, np.float32(0.0))  # conv 4x4 stride 4, ReLU
+        for r2 in range(rows8):  # conv 2x2 stride 2 on the channels-last (rows/4, cols/4, c1) map
+            for c2i in range(cols8):
+                for kh in range(2):
+                    for kw in range(2):
+                        taps[r2 * cols8 + c2i, (kh * 2 + kw) * c1 : (kh * 2 + kw + 1) * c1] = h1[
+                            (2 * r2 + kh) * cols4 + 2 * c2i + kw
+                        ]
+        h2 = np.maximum(np.dot(taps, w2) + b2, np.float32(0.0))
+        features[pixels:conv_end] = h2.ravel()
+        if n_texture:  # de-planed blocks squared, summed per quadrant; ln(ms + eps) = log1p(ms / eps) + ln(eps)
+            r = np.dot(blocks, projector)
+            features[conv_end : conv_end + 4] = 0.0
+            for b in range(r.shape[0]):
+                features[conv_end + quadrant[b]] += np.sum(r[b] * r[b])
+            for q in range(4):
+                features[conv_end + q] = np.log1p(features[conv_end + q] * texture_scale)
+        out[n] = np.tanh(np.dot(features, w_all))
+
+
 class SWAEEncoder:
-    """The trained SWAE encoder as a `TerrainEncoder`: numpy only, deterministic, picklable.
+    """The trained SWAE encoder as a `TerrainEncoder`: numpy arrays and a numba kernel, deterministic,
+    picklable.
 
     `encode(patches)` maps (N, rows, cols) float32 relative elevations (metres) to (N, 16) float32 codes in
     [-1, 1] (tanh output; the training prior is U[-1, 1]^16). Batched: one call encodes all N patches.
 
-    The input scale, PCA mean, components, coefficient std and gain are folded into one (pixels, d) matrix
-    and a bias at load time, and the input scale into the first convolution, so an encode is: one matmul
-    (PCA part), two stride == kernel convolutions as reshape/transpose + matmul + ReLU, one matmul, tanh;
-    about 15 numpy calls (~50 us for one patch on the development machine, 2 shared cores).
+    The input scale, PCA mean, components, coefficient std and gain are folded at load time into one
+    (features, d) matrix whose last row is the bias, and the input scale into the first convolution. The
+    kernel (`_encode`) then runs per patch: the PCA part, the two stride == kernel convolutions with ReLU,
+    the texture features, one tanh; float32 throughout (~5 us per patch on the development machine).
 
     Args:
         config: the architecture the weights belong to.
@@ -51,7 +93,6 @@ class SWAEEncoder:
         # PCA part: a * V (x / scale - mu) / s = x @ w_pca + b_pca (folded in float64, stored float32).
         g = f64(state["gain"]) / f64(state["pca_std"])
         comp = f64(state["pca_components"])
-        self._w_pca = f32(comp.T * g * inv_scale)
         b_pca = -(f64(state["pca_mean"]) @ comp.T) * g
         # conv 4x4/4: torch (c1, 1, 4, 4) -> (16 [kh, kw], c1), input scale folded in.
         self._w1 = f32(f64(state["res_conv.0.weight"]).reshape(c1, 16).T * inv_scale)
@@ -59,29 +100,28 @@ class SWAEEncoder:
         # conv 2x2/2: torch (c2, c1, 2, 2) -> (4 * c1 [kh, kw, c_in], c2).
         self._w2 = f32(state["res_conv.2.weight"].transpose(2, 3, 1, 0).reshape(4 * c1, c2))
         self._b2 = f32(state["res_conv.2.bias"])
-        # Linear: torch flattens the (c2, H, W) map; the numpy path holds (H, W, c2).
+        # Linear: torch flattens the (c2, H, W) map; the kernel holds (H, W, c2).
         h3, w3 = config.rows // 8, config.cols // 8
         fc = state["res_fc.weight"].reshape(d, c2, h3, w3).transpose(0, 2, 3, 1).reshape(d, -1)
-        self._w_fc = f32(fc.T)
-        self._bias = f32(b_pca + f64(state["res_fc.bias"]))
-        self._w_tex = self._agg = None
+        bias = b_pca + f64(state["res_fc.bias"])
+        blocks_w = [f32(comp.T * g * inv_scale), f32(fc.T)]
+        self._projector = np.zeros((0, 16), dtype=np.float32)
+        self._quadrant = np.zeros(0, dtype=np.int64)
+        self._texture_scale = np.float32(0.0)
         if config.texture_features:
             # texture = 0.25 ln(ms + eps) + 2, ms = squared de-planed blocks summed per quadrant / count:
-            # the quadrant sums (with 1 / (count * scale^2)) are one matmul, the affine map folds into the
-            # linear layer (0.25 W) and the bias (2 W 1).
+            # the kernel sums the quadrants (times 1 / (count * scale^2 * eps)), the affine map folds into
+            # the linear layer (0.25 W) and the bias (2 W 1 + 0.25 ln(eps) W 1).
             w_tex = f64(state["res_texture.weight"]).T
-            self._w_tex = f32(0.25 * w_tex)
-            self._bias = f32(f64(self._bias) + (2.0 + 0.25 * np.log(TEXTURE_EPS)) * w_tex.sum(axis=0))
+            blocks_w.append(f32(0.25 * w_tex))
+            bias = bias + (2.0 + 0.25 * np.log(TEXTURE_EPS)) * w_tex.sum(axis=0)
             br, bc = np.meshgrid(np.arange(rows_b := config.rows // 4), np.arange(cols_b := config.cols // 4),
                                  indexing="ij")
-            quadrant = ((br // (rows_b // 2)) * 2 + bc // (cols_b // 2)).ravel()
-            agg = np.repeat(np.eye(4)[quadrant], 16, axis=0) * inv_scale ** 2 / (config.pixels / 4) / TEXTURE_EPS
-            self._agg = f32(agg)
+            self._quadrant = ((br // (rows_b // 2)) * 2 + bc // (cols_b // 2)).ravel().astype(np.int64)
+            self._texture_scale = np.float32(inv_scale**2 / (config.pixels / 4) / TEXTURE_EPS)
             self._projector = deplane_projector_f32()
-        self._zero = np.float32(0.0)
-        self._ones1 = np.ones((1, 1), dtype=np.float32)
-        blocks_w = [self._w_pca, self._w_fc] + ([self._w_tex] if self._w_tex is not None else []) + [self._bias[None]]
-        self._w_all = f32(np.concatenate(blocks_w, axis=0))
+        # One (features, d) matrix: PCA rows, residual linear rows, texture rows, then the bias as the last row.
+        self._w_all = f32(np.concatenate([*blocks_w, f32(bias)[None]], axis=0))
 
     @classmethod
     def from_file(cls, path: str | Path, layout: FootprintLayout = FOOTPRINT) -> SWAEEncoder:
@@ -95,33 +135,15 @@ class SWAEEncoder:
         rows, cols = self.config.rows, self.config.cols
         if x.ndim != 3 or x.shape[1:] != (rows, cols):
             raise ValueError(f"expected (N, {rows}, {cols}) patches, got {x.shape}")
-        n = len(x)
-        zero = self._zero
-        # 4 x 4 blocks: (N, R/4, 4, C/4, 4) -> (N, R/4, C/4, 4, 4) -> rows of 16 taps, one row per block.
-        blocks = x.reshape(n, rows // 4, 4, cols // 4, 4).transpose(0, 1, 3, 2, 4).reshape(-1, 16)
-        # conv 4x4 stride 4 (input scale folded into the weights), ReLU.
-        h = blocks @ self._w1
-        h += self._b1
-        np.maximum(h, zero, out=h)
-        # conv 2x2 stride 2 on the channels-last (N, R/4, C/4, c1) map, ReLU.
-        c1 = h.shape[1]
-        h = h.reshape(n, rows // 8, 2, cols // 8, 2, c1).transpose(0, 1, 3, 2, 4, 5).reshape(-1, 4 * c1) @ self._w2
-        h += self._b2
-        np.maximum(h, zero, out=h)
-        ones = self._ones1 if n == 1 else np.ones((n, 1), dtype=np.float32)  # the bias is _w_all's last row
-        if self._agg is not None:
-            # Texture: de-planed blocks, squared, summed per quadrant (/ count / scale^2 / eps, in _agg);
-            # ln(ms + eps) = log1p(ms / eps) + ln(eps), the constant and the affine map are in _w_all.
-            r = blocks @ self._projector
-            r *= r
-            ms = r.reshape(n, -1) @ self._agg
-            np.log1p(ms, out=ms)
-            features = (x.reshape(n, -1), h.reshape(n, -1), ms, ones)
-        else:
-            features = (x.reshape(n, -1), h.reshape(n, -1), ones)
-        # PCA part, residual linear layer, texture layer and bias: one matmul on the concatenated features.
-        z = np.concatenate(features, axis=1) @ self._w_all
-        return np.tanh(z, out=z)
+        out = np.empty((len(x), self._w_all.shape[1]), dtype=np.float32)
+        self.encode_into(np.ascontiguousarray(x).reshape(len(x), -1), out)
+        return out
+
+    def encode_into(self, patches: np.ndarray, out: np.ndarray) -> None:
+        """`encode` without checks or allocations: patches (N, rows * cols) float32 row-major, out (N, 16)
+        float32 (the env's every step)."""
+        _encode(patches, self.config.rows, self.config.cols, self._w1, self._b1, self._w2, self._b2,
+                self._projector, self._quadrant, self._texture_scale, self._w_all, out)  # fmt: skip
 
     def __repr__(self) -> str:
         return f"SWAEEncoder(source={self.source!r}, res_channels={self.config.res_channels})"

@@ -4,7 +4,7 @@ import sys
 import numpy as np
 import pytest
 
-from terrains import GENERATORS, HeightmapCache, TerrainSpec, generate
+from terrains import GENERATORS, HeightmapCache, TerrainSpec, generate, get_preset
 
 KINDS = sorted(GENERATORS)
 
@@ -107,3 +107,33 @@ def test_non_finite_heights_never_leave_a_generator():
     h[3, 4] = np.nan
     with pytest.raises(ValueError, match="non-finite heights"):
         _finish(spec, h)
+
+
+def test_compiled_hills_and_waves_equal_the_formulas_evaluated_on_the_full_grid():
+    """The kernels skip far cells (HILL_CUTOFF) and split each wave's sine; both change nothing beyond float64
+    rounding of the direct full-grid sums."""
+    from terrains.generators import _axes, stamp_hills, undulation
+
+    spec = get_preset("grass").spec(seed=3)
+    xx, yy = np.meshgrid(*_axes(spec))
+    h = np.zeros(spec.shape)
+    stamp_hills(spec, np.random.default_rng(7), h, 12, (0.4, 0.9), (22.0, 42.0), (1.0, 4.0))
+    rng, expected = np.random.default_rng(7), np.zeros(spec.shape)
+    for _ in range(12):
+        cx, cy = rng.uniform(-spec.size_x / 2, spec.size_x / 2), rng.uniform(-spec.size_y / 2, spec.size_y / 2)
+        top = rng.uniform(0.4, 0.9)
+        sigma = top * np.exp(-0.5) / np.tan(np.radians(rng.uniform(22.0, 42.0)))
+        sigma_long, angle = sigma * rng.uniform(1.0, 4.0), rng.uniform(0, np.pi)
+        u = (xx - cx) * np.cos(angle) + (yy - cy) * np.sin(angle)
+        v = -(xx - cx) * np.sin(angle) + (yy - cy) * np.cos(angle)
+        expected += top * np.exp(-0.5 * ((u / sigma_long) ** 2 + (v / sigma) ** 2))
+    np.testing.assert_allclose(h, expected, rtol=0, atol=1e-12)
+
+    waves = undulation(spec, np.random.default_rng(8), 0.1, 3.0, 9.0)
+    rng, expected = np.random.default_rng(8), np.zeros(spec.shape)
+    heading, wavelength = rng.uniform(0, np.pi, 8), rng.uniform(3.0, 9.0, 8)
+    phase, weight = rng.uniform(0, 2 * np.pi, 8), rng.uniform(0.5, 1.0, 8)
+    for th, lam, ph, w in zip(heading, wavelength, phase, weight, strict=True):
+        expected += w * np.sin(2 * np.pi * (xx * np.cos(th) + yy * np.sin(th)) / lam + ph)
+    expected *= 0.1 / np.sqrt(np.sum(weight**2) / 2)
+    np.testing.assert_allclose(waves, expected, rtol=0, atol=1e-12)
