@@ -1,6 +1,7 @@
-"""The sweep commands (benchmark premise/context/run, the LunarLander commands with --jobs) take --backend
-{local,ray} and --address and hand them to runkit.sweep's runner; --backend ray without the ray package and
---address without --backend ray are one-line errors with exit code 2, before any work."""
+"""The sweep commands (benchmark premise/context/run, adapt, context weights, train with several runs, the
+LunarLander commands with --jobs) take --backend {local,ray} and --address and hand them to runkit.sweep's
+runner; --backend ray without the ray package and --address without --backend ray are one-line errors with
+exit code 2, before any work."""
 
 import sys
 
@@ -8,7 +9,7 @@ import pytest
 
 from experiments.lunarlander import cli_common
 from experiments.lunarlander.__main__ import main as lunarlander
-from offroad_sim.cli import benchmark
+from offroad_sim.cli import adapt, benchmark, context, train
 from runkit import sweep
 
 ADDRESS = "10.0.0.1:6379"
@@ -50,6 +51,24 @@ def test_benchmark_sweeps_run_on_the_backend_and_address_given(sweeps, tmp_path,
     assert sweeps[1]["workers"] == 3 and sweeps[0]["tasks"] == sweeps[1]["tasks"] > 0
 
 
+OFFROAD_SWEEPS = {
+    "adapt": lambda out, *flags: adapt.main(["--seeds", "0", "1", "--out", str(out / "adapt"), *flags]),
+    "context weights": lambda out, *flags: context.main(["weights", "--terrains", "rock", "--frictions", "0.5",
+                                                         "--seeds", "0", "1", *flags]),
+    "train": lambda out, *flags: train.main(["--terrain", "grass", "--seed", "0", "1", "--out", str(out), *flags]),
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("command", OFFROAD_SWEEPS.values(), ids=OFFROAD_SWEEPS.keys())
+def test_offroad_sweeps_run_on_the_backend_and_address_given(sweeps, tmp_path, command):
+    with pytest.raises(Stop):
+        command(tmp_path / "ray", "--backend", "ray", "--address", ADDRESS)
+    with pytest.raises(Stop):
+        command(tmp_path / "local", "--workers", "3")
+    assert sweeps == [{"tasks": 2, "workers": sweeps[0]["workers"], "backend": "ray", "address": ADDRESS},
+                      {"tasks": 2, "workers": 3, "backend": "local", "address": None}]  # fmt: skip
+
+
 def test_lunarlander_sweeps_run_on_the_backend_and_address_given(sweeps, trained_sources):
     command = ["transitions", "--sources", str(trained_sources), "--tasks", "T1", "--jobs", "2"]
     with pytest.raises(Stop):
@@ -61,6 +80,9 @@ def test_lunarlander_sweeps_run_on_the_backend_and_address_given(sweeps, trained
 
 
 @pytest.mark.parametrize("run", [lambda: benchmark.main(["premise", "--backend", "ray"]),
+                                 lambda: adapt.main(["--backend", "ray"]),
+                                 lambda: context.main(["weights", "--backend", "ray"]),
+                                 lambda: train.main(["--terrain", "grass", "--seed", "0", "1", "--backend", "ray"]),
                                  lambda: lunarlander(["compare", "--backend", "ray"])])  # fmt: skip
 def test_backend_ray_without_the_ray_package_is_a_one_line_error(run, monkeypatch, capsys):
     monkeypatch.setitem(sys.modules, "ray", None)  # as if ray were not installed
@@ -71,6 +93,9 @@ def test_backend_ray_without_the_ray_package_is_a_one_line_error(run, monkeypatc
 
 
 @pytest.mark.parametrize("run", [lambda: benchmark.main(["premise", "--address", ADDRESS]),
+                                 lambda: adapt.main(["--address", ADDRESS]),
+                                 lambda: context.main(["weights", "--address", ADDRESS]),
+                                 lambda: train.main(["--terrain", "grass", "--seed", "0", "1", "--address", ADDRESS]),
                                  lambda: lunarlander(["compare", "--address", ADDRESS])])  # fmt: skip
 def test_an_address_without_backend_ray_is_a_one_line_error(run, sweeps, capsys):
     with pytest.raises(SystemExit) as stop:

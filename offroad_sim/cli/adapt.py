@@ -10,7 +10,9 @@ default) -> evaluation of every method and each source (SK) on the same held-out
 receives config.json, weights.json, results.json,
 episodes.csv, summary.md, curves.png and models/<method>-seed<k>.zip.
 
-Each finished unit (a seed's weights, one SK evaluation, one adapted method) is kept at once in
+The seeds run as tasks of runkit.sweep (docs/scale.md): in --workers processes (default one per core; each
+seed is seeded by itself alone, so the numbers do not depend on the worker count), or as Ray tasks with
+--backend ray. Each finished unit (a seed's weights, one SK evaluation, one adapted method) is kept at once in
 parts/seed<k>/; Ctrl-C or SIGTERM stops the run, and --resume RUN continues it (with the settings recorded in
 its config.json) to the same final numbers as an uninterrupted run.
 """
@@ -23,11 +25,12 @@ import json
 import sys
 import time
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from offroad_sim.adaptation.config import EXPLORERS, REDUCTIONS, AdaptConfig
 from offroad_sim.cli.common import FRICTION, add_rerun_argument, add_run_folder_arguments, check_rerun_target
 from offroad_sim.constants import POLICIES_DIR
+from offroad_sim.training.config import default_n_envs
 from runkit.atomic import atomic_write
 from runkit.cli import (
     ArgumentParser,
@@ -42,7 +45,12 @@ from runkit.errors import UsageError, fail
 from runkit.interrupts import Interrupted, StopSignals
 from runkit.provenance import git_commit, versions
 from runkit.runs import prepare_output_dir, write_json
+from runkit.sweep import add_backend_arguments
 from terrains import PRESETS
+
+if TYPE_CHECKING:
+    from offroad_sim.adaptation.pipeline import SeedResult
+    from offroad_sim.viz import EpisodeRecorder
 
 DEFAULT_SOURCES = (POLICIES_DIR / "concrete", POLICIES_DIR / "grass")
 
@@ -108,14 +116,23 @@ def build_parser() -> argparse.ArgumentParser:
     add_run_folder_arguments(
         p, "runs/adapt-<target>", "run folder", "with its recorded settings, keeping its finished parts"
     )
+    p.add_argument(
+        "--workers",
+        type=positive_int,
+        default=None,
+        help=f"worker processes, one seed each (default: one per core, {default_n_envs()}; 1 with --rerun, "
+        "which records in this process: with several --seeds it needs --workers 1, and always --backend local)",
+    )
+    add_backend_arguments(p)
     add_rerun_argument(p, "the weights, the adaptation curves and one evaluation episode per method")
-    p.add_argument("--no-progress", action="store_true", help="disable progress bars")
+    p.add_argument("--no-progress", action="store_true", help="disable progress bars (off with several workers)")
     return p
 
 
 def given_options(parser: argparse.ArgumentParser, argv: list[str] | None) -> set[str]:
     """The dests of the options the command line sets explicitly (defaults excluded)."""
     defaults = {action: action.default for action in parser._actions}
+    checks, parser._checks = parser._checks, []  # they read every argument; main has run them already
     try:
         for action in defaults:
             action.default = argparse.SUPPRESS
@@ -123,6 +140,7 @@ def given_options(parser: argparse.ArgumentParser, argv: list[str] | None) -> se
     finally:
         for action, default in defaults.items():
             action.default = default
+        parser._checks = checks
 
 
 def config_from_args(args: argparse.Namespace) -> AdaptConfig:
@@ -131,6 +149,11 @@ def config_from_args(args: argparse.Namespace) -> AdaptConfig:
     check_rerun_target(args.rerun, force=args.force)
     if len(set(args.seeds)) != len(args.seeds):
         raise UsageError(f"--seeds repeats a seed: {args.seeds}")
+    if args.rerun is not None and args.backend != "local":
+        raise UsageError("--rerun records in this process: it needs --backend local")
+    if args.rerun is not None and len(args.seeds) > 1 and (args.workers or 1) > 1:
+        raise UsageError(f"--rerun records in this process: with several --seeds it needs --workers 1, "
+                         f"got --workers {args.workers}")  # fmt: skip
     for source in args.sources:
         if not (source / "model.zip").is_file():
             raise UsageError(f"source {source} has no model.zip (train and export one: see README)")
@@ -201,7 +224,7 @@ def resumed_args(args: argparse.Namespace, given: set[str]) -> argparse.Namespac
     return recorded
 
 
-RESUME_FREE = {"resume", "no_progress", "rerun", "out", "force"}
+RESUME_FREE = {"resume", "no_progress", "rerun", "out", "force", "workers", "backend", "address"}
 """Flags a resume may set: everything else comes from the run's config.json."""
 
 
@@ -211,6 +234,22 @@ def _jsonable(value: Any) -> Any:
     if isinstance(value, list):
         return [_jsonable(v) for v in value]
     return value
+
+
+def seed_pipeline(task: tuple[AdaptConfig, list[Path], int, Path, bool, EpisodeRecorder | None]) -> SeedResult:
+    """A runkit.sweep task: pipeline seed `seed`'s whole pipeline in run folder `out` (the finished units in
+    out/parts are kept, the others computed and stored there); returns its results. A `recorder` only where
+    the task runs in this process."""
+    cfg, folders, seed, out, progress, recorder = task
+    import torch
+
+    from offroad_sim.adaptation.pipeline import PartStore, run_pipeline
+    from offroad_sim.sources.loading import load_sources
+
+    torch.set_num_threads(1)
+    sources = load_sources(folders)
+    return run_pipeline(cfg, sources, seed, PartStore(out / "parts"), out / "models", progress, recorder,
+                        oracle_for(cfg, folders))  # fmt: skip
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -227,18 +266,14 @@ def main(argv: list[str] | None = None) -> None:
         cfg = config_from_args(args)
         from offroad_sim.sources.loading import load_sources  # imports torch: after the argument checks
 
-        sources = load_sources(args.sources)
-        oracle = oracle_for(cfg, args.sources)
+        names = [s.name for s in load_sources(args.sources)]
+        oracle_for(cfg, args.sources)  # a model card without a friction: UsageError before any work
     except UsageError as err:
         fail(str(err))
-    import torch
-
-    from offroad_sim.adaptation.pipeline import PartStore, run_pipeline
     from offroad_sim.adaptation.report import comparison_table, plot_curves, weights_table, write_episodes_csv
+    from runkit.sweep import run_tasks
 
-    torch.set_num_threads(1)
     started = time.perf_counter()
-    names = [s.name for s in sources]
     if args.resume is None:
         prepare_output_dir(out, args.force)
         write_json(
@@ -253,21 +288,23 @@ def main(argv: list[str] | None = None) -> None:
                 "git_commit": git_commit(),
             },
         )
-    parts = PartStore(out / "parts")
     (out / "models").mkdir(exist_ok=True)
+    workers = args.workers or (1 if args.rerun is not None else default_n_envs())
+    in_process = args.backend == "local" and (workers == 1 or len(args.seeds) == 1)  # as run_tasks runs them
     recorder = None
     if args.rerun is not None:
         from offroad_sim.viz import EpisodeRecorder
 
         recorder = EpisodeRecorder(args.rerun, name=f"adapt-{cfg.target}")
-    runs = []
+    tasks = [(cfg, args.sources, seed, out, in_process and not args.no_progress, recorder) for seed in args.seeds]
+
+    def print_weights(index: int, run: SeedResult) -> None:
+        weights = ", ".join(f"{n} {w:.3f}" for n, w in zip(names, run.context.weights, strict=True))
+        print(f"seed {run.seed}: weights {weights}", flush=True)
+
     try:
         with StopSignals(deferred=False):
-            for seed in args.seeds:
-                run = run_pipeline(cfg, sources, seed, parts, out / "models", not args.no_progress, recorder, oracle)
-                weights = ", ".join(f"{n} {w:.3f}" for n, w in zip(names, run.context.weights, strict=True))
-                print(f"seed {seed}: weights {weights}")
-                runs.append(run)
+            runs = run_tasks(seed_pipeline, tasks, workers, print_weights, args.backend, args.address)
     except Interrupted as stop:
         if recorder is not None:
             recorder.close()  # keep a readable .rrd (footer)

@@ -7,21 +7,26 @@
 offroad_sim.driver.ManoeuvreDriver) and writes transition.pt into the source folder (refusing to replace an
 existing one without --force). `weights` prints the weights table over a sweep of target terrains and
 frictions, like the paper's Tables II and III; each target's context comes from `--trials` episodes of the
-same explorer, once per context seed in `--seeds`. Every argument (numbers, paths, the sources' policies and
-transition models against
-the env's observation and action sizes) is checked before any work starts: bad input prints one line
-`error: ...` and exits with code 2; an existing --json file is kept unless --force.
+same explorer, once per context seed in `--seeds`. Each (terrain, friction, seed) is one task of runkit.sweep
+(docs/scale.md), in --workers processes or as Ray tasks with --backend ray; every task is seeded by its own
+arguments alone, so the table does not depend on where or in which order they ran. Every argument (numbers,
+paths, the sources' policies and transition models against the env's observation and action sizes) is checked
+before any work starts: bad input prints one line `error: ...` and exits with code 2; an existing --json file
+is kept unless --force.
 """
 
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 from pathlib import Path
+from typing import Any
 
 from offroad_sim.adaptation.config import REDUCTIONS, AdaptConfig
 from offroad_sim.cli.common import FRICTION, check_source_folders
 from offroad_sim.constants import POLICIES_DIR
+from offroad_sim.training.config import default_n_envs
 from runkit.cli import (
     ArgumentParser,
     check_input_dir,
@@ -33,6 +38,7 @@ from runkit.cli import (
 )
 from runkit.errors import UsageError, fail
 from runkit.runs import write_json
+from runkit.sweep import add_backend_arguments
 from terrains import PRESETS
 
 DEFAULT_FRICTIONS = (0.2, 0.4, 0.6, 0.8, 1.0, 1.2)
@@ -75,6 +81,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     weights.add_argument("--json", type=Path, default=None, help="also write the table as JSON here")
     weights.add_argument("--force", action="store_true", help="overwrite an existing --json file")
+    weights.add_argument(
+        "--workers",
+        type=positive_int,
+        default=default_n_envs(),
+        help="worker processes, one (terrain, friction, seed) each; progress bars only with 1",
+    )
+    add_backend_arguments(weights)
     return parser
 
 
@@ -120,30 +133,59 @@ def run_fit(args: argparse.Namespace) -> None:
     )
 
 
+@functools.cache
+def _sources(folders: tuple[Path, ...]) -> list[Any]:
+    """The loaded sources of `folders`, once per process (the tasks only read them)."""
+    from offroad_sim.sources.loading import load_sources
+
+    return load_sources(list(folders))
+
+
+def weights_row(task: tuple[tuple[Path, ...], str, float, int, int, str, float, bool]) -> dict[str, Any]:
+    """A runkit.sweep task: the context weights of one target (terrain, friction) from context seed `seed`'s
+    `trials` episodes of the context explorer; the table row as a dict."""
+    folders, terrain, friction, seed, trials, reduction, temperature, progress = task
+    import torch
+
+    from offroad_sim.adaptation.context import measure_context
+    from offroad_sim.sources.context_data import context_explorer
+
+    torch.set_num_threads(1)
+    found = measure_context(
+        _sources(folders), terrain, friction, context_explorer(seed), trials, seed,
+        reduction=reduction, temperature=temperature, desc=f"{terrain} {friction} seed {seed}", progress=progress,
+    )  # fmt: skip
+    return {"terrain": terrain, "friction": friction, "seed": seed, "errors": found.errors.tolist(),
+            "weights": found.weights.tolist(), "transitions": found.transitions}  # fmt: skip
+
+
 def run_weights(args: argparse.Namespace) -> None:
     check_weights_args(args)
     if len(set(args.seeds)) != len(args.seeds):
         raise UsageError(f"--seeds repeats a seed: {args.seeds}")
-    from offroad_sim.adaptation.context import measure_context
-    from offroad_sim.sources.context_data import context_explorer
-    from offroad_sim.sources.loading import load_sources
+    from runkit.sweep import run_tasks
 
-    sources = load_sources(args.sources)
-    names = [s.name for s in sources]
-    rows = []
+    folders = tuple(args.sources)
+    names = [s.name for s in _sources(folders)]
+    progress = args.workers == 1 and args.backend == "local"
+    tasks = [(folders, terrain, friction, seed, args.trials, args.reduction, args.temperature, progress)
+             for terrain in args.terrains for friction in args.frictions for seed in args.seeds]  # fmt: skip
     print("| target | friction | seed | " + " | ".join(f"w {n}" for n in names) + " |")
     print("|---|---|---|" + "---|" * len(names))
-    for terrain in args.terrains:
-        for friction in args.frictions:
-            for seed in args.seeds:
-                found = measure_context(
-                    sources, terrain, friction, context_explorer(seed), args.trials, seed,
-                    reduction=args.reduction, temperature=args.temperature, desc=f"{terrain} {friction} seed {seed}",
-                )  # fmt: skip
-                weights = found.weights.tolist()
-                rows.append({"terrain": terrain, "friction": friction, "seed": seed, "errors": found.errors.tolist(),
-                             "weights": weights, "transitions": found.transitions})  # fmt: skip
-                print(f"| {terrain} | {friction:.2f} | {seed} | " + " | ".join(f"{w:.3f}" for w in weights) + " |")
+    finished: dict[int, dict[str, Any]] = {}
+    shown = 0
+
+    def print_in_order(index: int, row: dict[str, Any]) -> None:
+        """Print each row once it and every row before it are done: the table keeps the order of `tasks`."""
+        nonlocal shown
+        finished[index] = row
+        while shown in finished:
+            row = finished.pop(shown)
+            print(f"| {row['terrain']} | {row['friction']:.2f} | {row['seed']} | "
+                  + " | ".join(f"{w:.3f}" for w in row["weights"]) + " |", flush=True)  # fmt: skip
+            shown += 1
+
+    rows = run_tasks(weights_row, tasks, args.workers, print_in_order, args.backend, args.address)
     if args.json:
         write_json(
             args.json,
