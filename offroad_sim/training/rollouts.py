@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 import gymnasium as gym
+import numba
 import numpy as np
 import torch
 from stable_baselines3.common.buffers import RolloutBuffer
@@ -31,41 +32,62 @@ from stable_baselines3.common.torch_layers import FlattenExtractor
 from stable_baselines3.common.vec_env import VecEnv
 from torch import nn
 
-_ACTIVATIONS = {nn.Tanh: np.tanh, nn.ReLU: lambda x: np.maximum(x, 0.0)}
+_ACTIVATIONS = (nn.Tanh, nn.ReLU)
 _LOG_SQRT_2PI = math.log(math.sqrt(2 * math.pi))
 
 
-def _layers(module: nn.Module) -> tuple[tuple[np.ndarray, np.ndarray, Any], ...]:
-    """(W^T, b, activation or None) per Linear layer of an nn.Sequential of Linear and activation layers."""
-    layers: list[list[Any]] = []
-    for child in module.children() if isinstance(module, nn.Sequential) else [module]:
+def _layers(modules: list[nn.Module]) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...], type | None]:
+    """(W^T per Linear layer, b per Linear layer, the hidden layers' activation) of Linear layers, each
+    hidden one followed by the same activation (Tanh or ReLU), the last one by none; TypeError otherwise."""
+    weights, biases, after = [], [], []
+    for child in modules:
         if isinstance(child, nn.Linear):
-            weight = child.weight.detach().numpy().astype(np.float32).T.copy()
-            layers.append([weight, child.bias.detach().numpy().astype(np.float32).copy(), None])
-        elif type(child) in _ACTIVATIONS and layers and layers[-1][2] is None:
-            layers[-1][2] = _ACTIVATIONS[type(child)]
+            weights.append(np.ascontiguousarray(child.weight.detach().numpy().T, dtype=np.float32))
+            biases.append(np.ascontiguousarray(child.bias.detach().numpy(), dtype=np.float32))
+            after.append(None)
+        elif type(child) in _ACTIVATIONS and after and after[-1] is None:
+            after[-1] = type(child)
         else:
             raise TypeError(f"numpy actor: unsupported layer {child!r} (Linear, Tanh and ReLU only)")
-    return tuple(tuple(layer) for layer in layers)
+    hidden = set(after[:-1])
+    if not after or after[-1] is not None or len(hidden) > 1 or None in hidden:
+        raise TypeError("numpy actor: the MLP must be Linear + one activation per hidden layer, then a Linear head")
+    return tuple(weights), tuple(biases), hidden.pop() if hidden else None
 
 
-def _forward(layers: tuple, x: np.ndarray) -> np.ndarray:
-    for weight, bias, activation in layers:
-        x = x @ weight
-        x += bias
-        if activation is not None:
-            x = activation(x)
+@numba.njit(nogil=True, cache=True)
+def _mlp(x: np.ndarray, weights: tuple, biases: tuple, relu: bool) -> np.ndarray:
+    """The MLP's output for one input vector: activation after every layer but the last."""
+    for i in range(len(weights)):
+        x = np.dot(x, weights[i]) + biases[i]
+        if i < len(weights) - 1:
+            x = np.maximum(x, np.float32(0.0)) if relu else np.tanh(x)
     return x
+
+
+@numba.njit(nogil=True, cache=True)
+def _act(obs, policy_weights, policy_biases, value_weights, value_biases, relu, log_std, noise):
+    """(action = mean + std * noise, value, log-probability of the action) for one observation."""
+    mean = _mlp(obs, policy_weights, policy_biases, relu)
+    std = np.exp(log_std)
+    action = mean + std * noise
+    # torch.distributions.Normal.log_prob, summed over the action dimensions (SB3's DiagGaussian)
+    log_prob = np.sum(-((action - mean) ** 2) / (2 * std**2) - log_std - _LOG_SQRT_2PI)
+    return action, _mlp(obs, value_weights, value_biases, relu)[0], log_prob
 
 
 @dataclass(frozen=True)
 class ActorWeights:
-    """A numpy copy of an SB3 ActorCriticPolicy with a diagonal Gaussian (MlpPolicy on a Box space):
+    """A float32 copy of an SB3 ActorCriticPolicy with a diagonal Gaussian (MlpPolicy on a Box space):
     separate policy and value MLPs over the flattened observation, linear heads, a state-independent
-    log standard deviation."""
+    log standard deviation; evaluated by compiled (numba) kernels, one call per step."""
 
-    policy_layers: tuple
-    value_layers: tuple
+    policy_weights: tuple[np.ndarray, ...]
+    policy_biases: tuple[np.ndarray, ...]
+    value_weights: tuple[np.ndarray, ...]
+    value_biases: tuple[np.ndarray, ...]
+    relu: bool
+    """Hidden activation: ReLU when True, else Tanh."""
     log_std: np.ndarray
 
     @classmethod
@@ -74,25 +96,22 @@ class ActorWeights:
         if not isinstance(policy.features_extractor, FlattenExtractor):
             raise TypeError("numpy actor: the policy must use SB3's FlattenExtractor")
         extractor = policy.mlp_extractor
-        return cls(
-            policy_layers=_layers(extractor.policy_net) + _layers(policy.action_net),
-            value_layers=_layers(extractor.value_net) + _layers(policy.value_net),
-            log_std=policy.log_std.detach().numpy().astype(np.float32).copy(),
-        )
+        pw, pb, p_act = _layers([*extractor.policy_net.children(), policy.action_net])
+        vw, vb, v_act = _layers([*extractor.value_net.children(), policy.value_net])
+        if None not in (p_act, v_act) and p_act is not v_act:
+            raise TypeError("numpy actor: the policy and value MLPs must use the same activation")
+        return cls(pw, pb, vw, vb, nn.ReLU in (p_act, v_act),
+                   np.ascontiguousarray(policy.log_std.detach().numpy(), dtype=np.float32))  # fmt: skip
 
     def act(self, obs: np.ndarray, noise: np.ndarray) -> tuple[np.ndarray, float, float]:
-        """(action = mean + std * noise, value, log-probability of the action) for one observation."""
-        x = obs.reshape(1, -1)
-        mean = _forward(self.policy_layers, x)[0]
-        std = np.exp(self.log_std)
-        action = mean + std * noise
-        # torch.distributions.Normal.log_prob, summed over the action dimensions (SB3's DiagGaussian)
-        log_prob = float(np.sum(-((action - mean) ** 2) / (2 * std**2) - self.log_std - _LOG_SQRT_2PI))
-        return action, self.value(obs), log_prob
+        """(action = mean + std * noise, value, log-probability of the action) for one float32 observation."""
+        action, value, log_prob = _act(obs, self.policy_weights, self.policy_biases, self.value_weights,
+                                       self.value_biases, self.relu, self.log_std, noise)  # fmt: skip
+        return action, float(value), float(log_prob)
 
     def value(self, obs: np.ndarray) -> float:
-        """The value head's estimate for one observation."""
-        return float(_forward(self.value_layers, obs.reshape(1, -1))[0, 0])
+        """The value head's estimate for one float32 observation."""
+        return float(_mlp(obs, self.value_weights, self.value_biases, self.relu)[0])
 
 
 class Rollout(NamedTuple):
