@@ -1,6 +1,6 @@
 """The cost-growth table: how step cost and sweep time grow with resolution, processes and workers, as JSON.
 
-    python -m benchmarks.cost_growth [--steps 3000] [--env-steps 3000] [--tasks 16] [--work 3000000]
+    python -m benchmarks.cost_growth [--steps 3000] [--env-steps 3000] [--tasks 16] [--work 20000000]
         [--sections resolution env_processes ray_workers] [--seed 0] [--json OUT [--force]]
 
 Sections (--sections picks which run; the JSON object has one key per section run):

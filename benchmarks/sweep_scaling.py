@@ -1,6 +1,6 @@
 """Wall time of one fixed CPU-bound sweep on each backend of runkit.sweep, printed as JSON.
 
-    python -m benchmarks.sweep_scaling [--tasks 16] [--work 3000000] [--json OUT [--force]]
+    python -m benchmarks.sweep_scaling [--tasks 16] [--work 20000000] [--json OUT [--force]]
 
 The sweep: --tasks tasks, each summing i * i for i < --work in pure Python (one core, no I/O). It runs on
 the local pool with 1 and 2 workers, then on a Ray cluster of 1 and of 2 nodes started here for the purpose
@@ -36,8 +36,8 @@ from runkit.sweep import check_backend, run_tasks
 RAY = Path(sys.executable).with_name("ray")
 TASKS = 16
 """Default number of tasks in the sweep."""
-WORK = 3_000_000
-"""Default loop length of each task."""
+WORK = 20_000_000
+"""Default loop length of each task (about 1.2 s of one core: long enough that pool and Ray start-up do not decide)."""
 
 
 def spin(n: int) -> int:

@@ -4,7 +4,7 @@
 
 For each `--n-envs` N:
 - train_steps_per_s: env steps per second of `model.learn` with the training recipe
-  (offroad_sim.training: PPOConfig, make_vec_env, the trainer's torch threads), rollouts and updates
+  (offroad_sim.training: PPOConfig, make_vec_env, one torch thread), rollouts and updates
   included, evaluation and checkpoints excluded; timed after a first warm-up iteration (process start,
   the first compile of the numba kernels, the first rollout's resets).
 - env_steps_per_s: N processes each stepping its own OffroadNav env with random actions, resets included,
@@ -64,7 +64,7 @@ def train_rate(terrain: str, n_envs: int, timesteps: int, seed: int) -> dict[str
     import torch
     from stable_baselines3.common.callbacks import BaseCallback
 
-    from offroad_sim.training.config import TrainConfig, trainer_threads
+    from offroad_sim.training.config import TrainConfig
     from offroad_sim.training.loop import new_model
     from offroad_sim.training.vec_env import make_vec_env
 
@@ -84,7 +84,7 @@ def train_rate(terrain: str, n_envs: int, timesteps: int, seed: int) -> dict[str
         def _on_step(self) -> bool:
             return True
 
-    torch.set_num_threads(trainer_threads(n_envs))
+    torch.set_num_threads(1)
     cfg = TrainConfig(terrain=terrain, timesteps=timesteps, seed=seed, n_envs=n_envs)
     model = new_model(cfg, make_vec_env(terrain, n_envs, seed))
     clock = Clock()

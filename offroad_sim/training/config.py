@@ -18,11 +18,6 @@ def default_n_envs() -> int:
     return max(1, os.cpu_count() or 1)
 
 
-def trainer_threads(n_envs: int) -> int:
-    """Torch threads of the training process (the PPO update and the policy's forward passes)."""
-    return 1
-
-
 @dataclasses.dataclass(frozen=True)
 class PPOConfig:
     """PPO hyperparameters (SB3 names); per-env rollout length n_steps."""

@@ -22,7 +22,7 @@ from offroad_sim import seeds
 from offroad_sim.config import OffroadNavConfig
 from offroad_sim.env import OffroadNavEnv
 from offroad_sim.episodes import deterministic_policy, run_episode, summarise
-from offroad_sim.training.config import FINAL_MODEL, TrainConfig, trainer_threads
+from offroad_sim.training.config import FINAL_MODEL, TrainConfig
 from offroad_sim.training.logs import AppendingCSV, append_eval_row, restore_pending_log
 from offroad_sim.training.resume import ResumablePPO, resume_model, save_checkpoint
 from offroad_sim.training.vec_env import make_vec_env
@@ -162,7 +162,7 @@ def train(
     """Train (or, with `resume`, continue from out/checkpoints/latest.zip) PPO as `cfg` says; returns the path
     of final_model.zip. A stop signal (SIGINT, SIGTERM) ends the run at the next iteration boundary with a
     checkpoint (exit code 128 + signal); a second one at once, keeping the last checkpoint."""
-    torch.set_num_threads(trainer_threads(cfg.n_envs))
+    torch.set_num_threads(1)  # the update of these small nets is no faster on 2 threads (docs/scale.md)
     notice = "stopping at the end of this PPO iteration with a checkpoint (send it again to stop at once)"
     with StopSignals(deferred=True, notice=notice) as stop:
         if resume:
