@@ -20,7 +20,7 @@ A PCA-initialised residual SWAE (docs/swae.md gives the reasoning behind every c
 * Prior: uniform on [-1, 1]^16.
 
 Importing this module does not import torch: the torch class is defined on first use (`build_net`), so the
-numpy inference path (`offroad_sim.terrain_code.inference`) can use `SWAEConfig` and the texture features.
+compiled inference path (`offroad_sim.terrain_code.inference`) can use `SWAEConfig` and the texture features.
 """
 
 from __future__ import annotations
@@ -129,7 +129,7 @@ def texture_features(patches: np.ndarray, input_scale: float = 0.25) -> np.ndarr
     Each 4 x 4 block of the patch (the residual branch's first convolution sees the same blocks) minus its
     best-fit plane; the mean square of these residuals (input_scale units) over each quadrant (2 x 2,
     forward-major) gives f = 0.25 ln(ms + TEXTURE_EPS) + 2: about -1.5 on smooth concrete, +0.5 on grass
-    bumps, higher on rocks. Parameter-free; the numpy encoder computes it from its block matrix directly.
+    bumps, higher on rocks. Parameter-free; the compiled encoder computes it from its blocks directly.
     """
     x = np.asarray(patches, dtype=np.float32)
     n, rows, cols = x.shape
