@@ -1,6 +1,7 @@
 """PPO training throughput against the pure env rate of the same processes, printed as JSON.
 
-    python -m benchmarks.train_throughput [--terrain grass] [--timesteps 16384] [--n-envs 1 2] [--seed 0]
+    python -m benchmarks.train_throughput [--terrain grass] [--timesteps 16384] [--env-steps 3000]
+        [--n-envs 1 2] [--seed 0] [--repeats 1]
 
 For each `--n-envs` N:
 - train_steps_per_s: env steps per second of `model.learn` with the training recipe
@@ -10,7 +11,8 @@ For each `--n-envs` N:
 - env_steps_per_s: N processes each stepping its own OffroadNav env with random actions, resets included,
   started together: the sum of their steps over the wall time (the limit training could reach).
 - efficiency = train / env rate.
-Then speedup = train rate at the largest N / train rate at N = 1 (when 1 is among them).
+Then speedup = train rate at the largest N / train rate at N = 1 (when 1 is among them), per repeat, and
+the median of each rate and efficiency per N over the repeats.
 """
 
 from __future__ import annotations
@@ -111,24 +113,31 @@ def main(argv: list[str] | None = None) -> None:
                         help="steps per process of the pure env rate (default 3000)")  # fmt: skip
     parser.add_argument("--n-envs", type=int, nargs="+", default=[1, 2], help="env process counts (default 1 2)")
     parser.add_argument("--seed", type=int, default=0, help="seed of PPO and the envs (default 0)")
+    parser.add_argument("--repeats", type=int, default=1, help="times the whole measurement runs (default 1)")
     args = parser.parse_args(argv)
-    if args.timesteps <= 0 or args.env_steps <= 0 or min(args.n_envs) <= 0:
-        parser.error("--timesteps, --env-steps and --n-envs must be positive")
+    if args.timesteps <= 0 or args.env_steps <= 0 or min(args.n_envs) <= 0 or args.repeats <= 0:
+        parser.error("--timesteps, --env-steps, --n-envs and --repeats must be positive")
     np.random.seed(args.seed)
     rows = []
-    for n_envs in args.n_envs:
-        env_steps_per_s = env_rate(args.terrain, n_envs, args.env_steps, args.seed)
-        train = train_rate(args.terrain, n_envs, args.timesteps, args.seed)
-        rows.append({"n_envs": n_envs, "env_steps_per_s": round(env_steps_per_s, 1),
-                     "train_steps_per_s": round(train["train_steps_per_s"], 1),
-                     "update_share": round(train["update_share"], 3),
-                     "efficiency": round(train["train_steps_per_s"] / env_steps_per_s, 3)})  # fmt: skip
+    for repeat in range(args.repeats):  # the whole sweep again: drift of the machine hits every count alike
+        for n_envs in args.n_envs:
+            env_steps_per_s = env_rate(args.terrain, n_envs, args.env_steps, args.seed)
+            train = train_rate(args.terrain, n_envs, args.timesteps, args.seed)
+            rows.append({"repeat": repeat, "n_envs": n_envs, "env_steps_per_s": round(env_steps_per_s, 1),
+                         "train_steps_per_s": round(train["train_steps_per_s"], 1),
+                         "update_share": round(train["update_share"], 3),
+                         "efficiency": round(train["train_steps_per_s"] / env_steps_per_s, 3)})  # fmt: skip
     result: dict = {"terrain": args.terrain, "timesteps": args.timesteps, "cpu_count": multiprocessing.cpu_count(),
                     "rows": rows}  # fmt: skip
-    by_n = {row["n_envs"]: row for row in rows}
-    if 1 in by_n and len(by_n) > 1:
-        top = max(by_n)
-        result["speedup"] = round(by_n[top]["train_steps_per_s"] / by_n[1]["train_steps_per_s"], 3)
+    if 1 in args.n_envs and len(set(args.n_envs)) > 1:
+        top = max(args.n_envs)
+        rate = {(row["repeat"], row["n_envs"]): row["train_steps_per_s"] for row in rows}
+        result["speedup"] = [round(rate[r, top] / rate[r, 1], 3) for r in range(args.repeats)]
+    result["median"] = {
+        n: {key: float(np.median([row[key] for row in rows if row["n_envs"] == n]))
+            for key in ("train_steps_per_s", "env_steps_per_s", "efficiency")}
+        for n in args.n_envs
+    }  # fmt: skip
     print(json.dumps(result))
 
 

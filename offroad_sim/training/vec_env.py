@@ -6,7 +6,6 @@ the PPO rollouts in the env's own process."""
 from __future__ import annotations
 
 import functools
-import multiprocessing
 import pickle
 
 import gymnasium as gym
@@ -25,34 +24,40 @@ WORKER_CLOSE_TIMEOUT_S = 10.0
 
 
 def _in_worker() -> None:
-    """Settings of a SubprocVecEnv worker process (a no-op in the main process)."""
+    """Settings of a SubprocVecEnv worker process (called by its factory, in the worker)."""
     import torch
 
     torch.set_num_threads(1)  # one torch thread per worker process
-    if multiprocessing.parent_process() is not None:
-        # The main process handles Ctrl-C / SIGTERM (it stops at a checkpoint, then closes the workers);
-        # a worker killed by the same signal would break that shutdown. A worker whose parent died
-        # (even by SIGKILL) goes with it.
-        ignore_stop_signals()
-        die_with_parent()
+    # The main process handles Ctrl-C / SIGTERM (it stops at a checkpoint, then closes the workers); a
+    # worker killed by the same signal would break that shutdown. A worker whose parent died (even by
+    # SIGKILL) goes with it.
+    ignore_stop_signals()
+    die_with_parent()
 
 
 def _make(terrain: str, friction: float | None, seed: list[int]) -> gym.Env:
-    _in_worker()
     monitor = Monitor(OffroadNavEnv(terrain=terrain, friction=friction), info_keywords=("is_success",))
     return RolloutActor(monitor, seed=seed)
 
 
 def _restore(snapshot: bytes) -> gym.Env:
-    _in_worker()
     return pickle.loads(snapshot)
 
 
-def _vec_env(factories: list) -> VecEnv:
+def _in_subprocess(factory: functools.partial) -> gym.Env:
+    _in_worker()
+    return factory()
+
+
+def _vec_env(factories: list[functools.partial]) -> VecEnv:
+    """One env in this process (DummyVecEnv: it keeps this process's signal handling, wherever this process
+    runs, e.g. in a sweep's worker), or a SubprocVecEnv of one worker process per factory."""
+    if len(factories) == 1:
+        return DummyVecEnv(factories)
     # spawn, not SB3's default forkserver: the workers are then children of this process (die_with_parent
     # refers to it), and no forkserver process shares the terminal's process group (a SIGTERM sent to the
     # group would kill it, and its workers with it).
-    return SafeSubprocVecEnv(factories, start_method="spawn") if len(factories) > 1 else DummyVecEnv(factories)
+    return SafeSubprocVecEnv([functools.partial(_in_subprocess, f) for f in factories], start_method="spawn")
 
 
 def make_vec_env(terrain: str, n_envs: int, seed: int, friction: float | None = None) -> VecEnv:

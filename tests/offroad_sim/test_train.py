@@ -103,3 +103,26 @@ def test_smoke_run_resume_and_export(tmp_path):
     obs = np.zeros((1, OBS_DIM), dtype=np.float32)
     assert source.transition_model.predict(obs, np.zeros((1, 2), np.float32)).shape == (1, len(CONTEXT_TARGET_DIMS))
     assert PPO.load(out / "model.zip").predict(obs[0], deterministic=True)[0].shape == (2,)
+
+
+def _sigterm_is_default_after_building_one_env(results) -> None:
+    import signal
+
+    from offroad_sim.training.vec_env import make_vec_env
+
+    venv = make_vec_env("grass", 1, 0)
+    results.put(signal.getsignal(signal.SIGTERM) == signal.SIG_DFL)
+    venv.close()
+
+
+def test_a_single_env_keeps_the_signal_handling_of_the_process_it_runs_in():
+    """Only SubprocVecEnv workers ignore stop signals: an in-process env built in any child process (a sweep's
+    pool worker) must leave that process stoppable."""
+    import multiprocessing
+
+    context = multiprocessing.get_context("spawn")
+    results = context.Queue()
+    child = context.Process(target=_sigterm_is_default_after_building_one_env, args=(results,))
+    child.start()
+    assert results.get(timeout=120) is True
+    child.join(30)
