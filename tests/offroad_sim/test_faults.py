@@ -3,6 +3,9 @@
 Each resumed run must end where an uninterrupted run with the same seed ends (same model parameters and
 optimizer state, the same log rows and results), every log row and result part written before the signal
 must still be there, and no worker process may outlive a killed parent.
+
+SIGINT runs with the slow tests (`make test-all`): the stop handler (runkit.interrupts.StopSignals) treats it
+exactly as SIGTERM, which the default run covers, and the two cost about a minute together.
 """
 
 from __future__ import annotations
@@ -23,7 +26,7 @@ from stable_baselines3 import PPO
 
 from offroad_sim.constants import REPO_DIR
 
-SIGNALS = (signal.SIGKILL, signal.SIGINT, signal.SIGTERM)
+SIGNALS = (signal.SIGKILL, pytest.param(signal.SIGINT, marks=pytest.mark.slow), signal.SIGTERM)
 WALL_CLOCK_COLUMNS = {"time/fps", "time/time_elapsed"}
 
 
