@@ -18,7 +18,7 @@ from offroad_sim.render import FrameRenderer, add_goal_disc
 from offroad_sim.scene import Scene, build_model, set_friction, set_heights
 from offroad_sim.terrain_code import TerrainEncoder, load_shipped_encoder
 from offroad_sim.terrain_code.base import encode_into
-from offroad_sim.vehicle import Vehicle
+from offroad_sim.vehicle import Kinematics, Vehicle
 from terrains import HeightmapCache, TerrainPreset, TerrainSpec, generate, get_preset
 
 _DIVERGENCE_WARNINGS = [
@@ -38,20 +38,11 @@ went through the heightfield), metres."""
 
 
 class _Pose(NamedTuple):
-    """The car's state as the task sees it (metres, radians, m/s)."""
+    """The car's state as the task sees it: its kinematics and where the goal lies (metres, radians)."""
 
-    x: float
-    y: float
-    z: float
-    roll: float
-    pitch: float
-    heading: float
-    speed: float
+    car: Kinematics
     distance: float
     heading_error: float
-    lateral_speed: float = 0.0
-    yaw_rate: float = 0.0
-    wheel_rim_speed: float = 0.0
 
 
 def wrap_angle(angle: float) -> float:
@@ -289,7 +280,9 @@ class OffroadNavEnv(gym.Env):
         # mj_resetData zeroed the warning counters: any count now was raised while settling
         self._diverged = self._divergence_warnings() > 0 or self._settle_failed(start)
         if self._diverged:  # report the drop pose, never the state MuJoCo reset to or the car flung away
-            pose = self._pose_at(float(start[0]), float(start[1]), drop_z, 0.0, 0.0, wrap_angle(heading), 0.0)
+            level_at_rest = Kinematics(float(start[0]), float(start[1]), drop_z, 0.0, 0.0, wrap_angle(heading),
+                                       0.0, 0.0, 0.0, 0.0)  # fmt: skip
+            pose = self._pose_of(level_at_rest)
         else:
             pose = self._pose()
         self._distance = pose.distance
@@ -341,7 +334,7 @@ class OffroadNavEnv(gym.Env):
         else:
             pose = self._pose()
             obs = self._observation(pose)
-            x, y, roll, pitch = pose.x, pose.y, pose.roll, pose.pitch
+            x, y, roll, pitch = pose.car.x, pose.car.y, pose.car.roll, pose.car.pitch
             distance = pose.distance
             success = distance < cfg.goal_radius
             rolled = max(abs(roll), abs(pitch)) > cfg.rollover_limit
@@ -445,49 +438,44 @@ class OffroadNavEnv(gym.Env):
         return math.hypot(x - start[0], y - start[1]) > free_fall + SETTLE_SHIFT_MARGIN
 
     def _pose(self) -> _Pose:
-        k = self.vehicle.kinematics()
-        dx, dy = self._goal_x - k.x, self._goal_y - k.y
-        return _Pose(k.x, k.y, k.z, k.roll, k.pitch, k.heading, k.speed, math.hypot(dx, dy),
-                     wrap_angle(math.atan2(dy, dx) - k.heading), k.lateral_speed, k.yaw_rate,
-                     k.wheel_rim_speed)  # fmt: skip
+        return self._pose_of(self.vehicle.kinematics())
 
-    def _pose_at(self, x: float, y: float, z: float, roll: float, pitch: float, heading: float, speed: float) -> _Pose:
-        """The task's view of a car at (x, y, z) metres with these angles (radians) and forward speed (m/s),
-        not sliding, turning or spinning its wheels (rim speed = speed)."""
-        dx, dy = self._goal_x - x, self._goal_y - y
-        return _Pose(x, y, z, roll, pitch, heading, speed, math.hypot(dx, dy), wrap_angle(math.atan2(dy, dx) - heading),
-                     wheel_rim_speed=speed)  # fmt: skip
+    def _pose_of(self, car: Kinematics) -> _Pose:
+        """The task's view of a car in state `car`: its distance to the goal and the goal's bearing."""
+        dx, dy = self._goal_x - car.x, self._goal_y - car.y
+        return _Pose(car, math.hypot(dx, dy), wrap_angle(math.atan2(dy, dx) - car.heading))
 
     def _observation(self, pose: _Pose) -> np.ndarray:
-        self._footprint_pose[0] = (pose.x, pose.y, math.cos(pose.heading), math.sin(pose.heading))
+        car = pose.car
+        self._footprint_pose[0] = (car.x, car.y, math.cos(car.heading), math.sin(car.heading))
         self._sampler.footprints_into(self._footprint_pose, self._patch, self.encoder.layout)
         obs = np.empty(observation.OBS_DIM, dtype=np.float32)
         encode_into(self.encoder, self._patch, obs[None, observation.TERRAIN_CODE])
         v_max = self.config.v_max
         obs[observation.HEADING_ERROR] = pose.heading_error / math.pi
-        obs[observation.SPEED] = min(2.0, max(-2.0, pose.speed / v_max))
-        obs[observation.LATERAL_SPEED] = min(2.0, max(-2.0, pose.lateral_speed / v_max))
-        obs[observation.YAW_RATE] = min(2.0, max(-2.0, pose.yaw_rate / observation.YAW_RATE_SCALE))
-        obs[observation.ROLL] = math.sin(pose.roll)
-        obs[observation.PITCH] = math.sin(pose.pitch)
-        obs[observation.WHEEL_SLIP] = min(2.0, max(-2.0, (pose.wheel_rim_speed - pose.speed) / v_max))
+        obs[observation.SPEED] = min(2.0, max(-2.0, car.speed / v_max))
+        obs[observation.LATERAL_SPEED] = min(2.0, max(-2.0, car.lateral_speed / v_max))
+        obs[observation.YAW_RATE] = min(2.0, max(-2.0, car.yaw_rate / observation.YAW_RATE_SCALE))
+        obs[observation.ROLL] = math.sin(car.roll)
+        obs[observation.PITCH] = math.sin(car.pitch)
+        obs[observation.WHEEL_SLIP] = min(2.0, max(-2.0, (car.wheel_rim_speed - car.speed) / v_max))
         return obs
 
     def _info(self, pose: _Pose, diverged: bool, success: bool = False) -> dict[str, Any]:
         spec = self.terrain_spec
         return {
             "is_success": bool(success),
-            "roll": math.degrees(pose.roll),
-            "pitch": math.degrees(pose.pitch),
+            "roll": math.degrees(pose.car.roll),
+            "pitch": math.degrees(pose.car.pitch),
             "distance_to_goal": self._distance,
             "friction": spec.friction,
             "terrain_kind": spec.kind,
             "terrain_seed": spec.seed,
             "physics_diverged": bool(diverged),
-            "speed": pose.speed,
-            "heading": pose.heading,
+            "speed": pose.car.speed,
+            "heading": pose.car.heading,
             "heading_error": pose.heading_error,
-            "position": np.array([pose.x, pose.y, pose.z]),
+            "position": np.array([pose.car.x, pose.car.y, pose.car.z]),
             "goal": self.goal.copy(),
             "sim_time": self._steps / self.config.control_hz,
         }

@@ -82,26 +82,28 @@ def _heights_at(flat: np.ndarray, grid: np.ndarray, x: np.ndarray, y: np.ndarray
         out[i] = _bilinear(flat, nx, nx - 1.0001, ny - 1.0001, u, v)
 
 
+@numba.njit(inline="always")
+def _at_offset(flat: np.ndarray, grid: np.ndarray, x: float, y: float, cos: float, sin: float, forward: float,
+               lateral: float) -> float:
+    """Elevation at offset (forward, lateral) metres of the pose (x, y, heading); see `_footprints`."""
+    nx, ny, half_x, half_y, cell = int(grid[0]), int(grid[1]), grid[2], grid[3], grid[4]
+    # World point = pose + R(heading) (forward, lateral), then grid coordinates.
+    u = (cos * forward + x - sin * lateral + half_x) / cell
+    v = (sin * forward + y + cos * lateral + half_y) / cell
+    return _bilinear(flat, nx, nx - 1.0001, ny - 1.0001, u, v)
+
+
 @numba.njit(nogil=True, cache=True)
 def _footprints(flat: np.ndarray, grid: np.ndarray, poses: np.ndarray, fwd: np.ndarray, lat: np.ndarray,
                 out: np.ndarray) -> None:
     """out[k, i] = elevation at offset (fwd[i], lat[i]) of pose k minus the elevation at the pose itself
     (the last offset, (0, 0)); poses[k] = (x, y, cos heading, sin heading)."""
-    nx, ny, half_x, half_y, cell = int(grid[0]), int(grid[1]), grid[2], grid[3], grid[4]
-    u_max, v_max = nx - 1.0001, ny - 1.0001
     n = fwd.shape[0] - 1
     for k in range(poses.shape[0]):
         x, y, cos, sin = poses[k, 0], poses[k, 1], poses[k, 2], poses[k, 3]
-        reference = 0.0
-        for i in range(n, -1, -1):  # the pose's own point (i = n) first
-            # World point = pose + R(heading) (fwd, lat), then grid coordinates.
-            u = (cos * fwd[i] + x - sin * lat[i] + half_x) / cell
-            v = (sin * fwd[i] + y + cos * lat[i] + half_y) / cell
-            h = _bilinear(flat, nx, u_max, v_max, u, v)
-            if i == n:
-                reference = h
-            else:
-                out[k, i] = np.float32(h - reference)
+        reference = _at_offset(flat, grid, x, y, cos, sin, fwd[n], lat[n])
+        for i in range(n):
+            out[k, i] = np.float32(_at_offset(flat, grid, x, y, cos, sin, fwd[i], lat[i]) - reference)
 
 
 class HeightmapSampler:

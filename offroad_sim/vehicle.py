@@ -91,7 +91,7 @@ class Vehicle:
     @property
     def wheel_rim_speed(self) -> float:
         """Mean over the four wheels of spin rate x WHEEL_RADIUS, m/s (equals `speed` when no wheel slips)."""
-        return float(self.data.qvel[self._wheel_dofs].mean()) * C.WHEEL_RADIUS
+        return self.kinematics().wheel_rim_speed
 
     @property
     def yaw_rate(self) -> float:

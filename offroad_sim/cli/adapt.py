@@ -28,7 +28,13 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from offroad_sim.adaptation.config import EXPLORERS, REDUCTIONS, AdaptConfig
-from offroad_sim.cli.common import FRICTION, add_rerun_argument, add_run_folder_arguments, check_rerun_target
+from offroad_sim.cli.common import (
+    FRICTION,
+    add_rerun_argument,
+    add_run_folder_arguments,
+    add_sweep_arguments,
+    check_rerun_target,
+)
 from offroad_sim.constants import POLICIES_DIR
 from offroad_sim.training.config import default_n_envs
 from runkit.atomic import atomic_write
@@ -45,7 +51,6 @@ from runkit.errors import UsageError, fail
 from runkit.interrupts import Interrupted, StopSignals
 from runkit.provenance import git_commit, versions
 from runkit.runs import prepare_output_dir, write_json
-from runkit.sweep import add_backend_arguments
 from terrains import PRESETS
 
 if TYPE_CHECKING:
@@ -116,14 +121,12 @@ def build_parser() -> argparse.ArgumentParser:
     add_run_folder_arguments(
         p, "runs/adapt-<target>", "run folder", "with its recorded settings, keeping its finished parts"
     )
-    p.add_argument(
-        "--workers",
-        type=positive_int,
-        default=None,
-        help=f"worker processes, one seed each (default: one per core, {default_n_envs()}; 1 with --rerun, "
+    add_sweep_arguments(
+        p,
+        f"worker processes, one seed each (default: one per core, {default_n_envs()}; 1 with --rerun, "
         "which records in this process: with several --seeds it needs --workers 1, and always --backend local)",
+        default=None,
     )
-    add_backend_arguments(p)
     add_rerun_argument(p, "the weights, the adaptation curves and one evaluation episode per method")
     p.add_argument("--no-progress", action="store_true", help="disable progress bars (off with several workers)")
     return p

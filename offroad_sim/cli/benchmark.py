@@ -23,14 +23,12 @@ import time
 from pathlib import Path
 from typing import Any
 
-from offroad_sim.cli.common import FRICTION, check_source_folders
+from offroad_sim.cli.common import FRICTION, add_sweep_arguments, check_source_folders
 from offroad_sim.constants import POLICIES_DIR
-from offroad_sim.training.config import default_n_envs
 from runkit.cli import ArgumentParser, check_output_file, nonnegative_int, positive_int
 from runkit.errors import UsageError, fail
 from runkit.provenance import git_commit, versions
 from runkit.runs import write_json
-from runkit.sweep import add_backend_arguments
 
 DEFAULT_SOURCES = (POLICIES_DIR / "concrete", POLICIES_DIR / "grass")
 PREMISE_TERRAINS = ("concrete", "grass", "rock")
@@ -55,8 +53,7 @@ def build_parser() -> argparse.ArgumentParser:
             "--sources", nargs="+", type=Path, default=list(DEFAULT_SOURCES), help="source folders (default: shipped)"
         )
     for name in ("premise", "context", "run"):
-        subs[name].add_argument("--workers", type=positive_int, default=default_n_envs(), help="worker processes")
-        add_backend_arguments(subs[name])
+        add_sweep_arguments(subs[name], "worker processes")
     subs["premise"].add_argument("--episodes", type=positive_int, default=200, help="episodes per source and preset")
     subs["context"].add_argument(
         "--frictions", nargs="+", type=FRICTION, default=list(CONTEXT_FRICTIONS), help="fixed rock frictions"

@@ -10,8 +10,10 @@ import argparse
 from pathlib import Path
 
 from offroad_sim.constants import RERUN_SPAWN
-from runkit.cli import check_input_dir, check_input_file, check_output_file, float_range
+from offroad_sim.training.config import default_n_envs
+from runkit.cli import check_input_dir, check_input_file, check_output_file, float_range, positive_int
 from runkit.errors import UsageError
+from runkit.sweep import add_backend_arguments
 from terrains.spec import MAX_FRICTION, MIN_FRICTION
 
 __all__ = ["FRICTION", "RERUN_SPAWN", "add_rerun_argument", "add_run_folder_arguments", "check_rerun_target",
@@ -64,3 +66,10 @@ def check_source_folders(folders: list[Path], flag: str = "--sources") -> None:
             if not (folder / name).exists():
                 raise UsageError(f"{flag} {folder}: no {name} (a source folder holds model.zip and transition.pt)")
             check_input_file(folder / name, flag)
+
+
+def add_sweep_arguments(parser: argparse.ArgumentParser, what: str, default: int | None = default_n_envs()) -> None:
+    """`--workers` (the local pool's processes, described by `what`; default one per core) and runkit.sweep's
+    `--backend` / `--address`, for a command whose units run as tasks of runkit.sweep."""
+    parser.add_argument("--workers", type=positive_int, default=default, help=what)
+    add_backend_arguments(parser)

@@ -24,9 +24,8 @@ from pathlib import Path
 from typing import Any
 
 from offroad_sim.adaptation.config import REDUCTIONS, AdaptConfig
-from offroad_sim.cli.common import FRICTION, check_source_folders
+from offroad_sim.cli.common import FRICTION, add_sweep_arguments, check_source_folders
 from offroad_sim.constants import POLICIES_DIR
-from offroad_sim.training.config import default_n_envs
 from runkit.cli import (
     ArgumentParser,
     check_input_dir,
@@ -38,7 +37,6 @@ from runkit.cli import (
 )
 from runkit.errors import UsageError, fail
 from runkit.runs import write_json
-from runkit.sweep import add_backend_arguments
 from terrains import PRESETS
 
 DEFAULT_FRICTIONS = (0.2, 0.4, 0.6, 0.8, 1.0, 1.2)
@@ -81,13 +79,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     weights.add_argument("--json", type=Path, default=None, help="also write the table as JSON here")
     weights.add_argument("--force", action="store_true", help="overwrite an existing --json file")
-    weights.add_argument(
-        "--workers",
-        type=positive_int,
-        default=default_n_envs(),
-        help="worker processes, one (terrain, friction, seed) each; progress bars only with 1",
-    )
-    add_backend_arguments(weights)
+    add_sweep_arguments(weights, "worker processes, one (terrain, friction, seed) each; progress bars only with 1")
     return parser
 
 

@@ -39,13 +39,18 @@ import sys
 import zipfile
 from pathlib import Path
 
-from offroad_sim.cli.common import FRICTION, add_rerun_argument, add_run_folder_arguments, check_rerun_target
-from offroad_sim.training.config import CHECKPOINT, FINAL_MODEL, TrainConfig, default_n_envs
+from offroad_sim.cli.common import (
+    FRICTION,
+    add_rerun_argument,
+    add_run_folder_arguments,
+    add_sweep_arguments,
+    check_rerun_target,
+)
+from offroad_sim.training.config import CHECKPOINT, FINAL_MODEL, TrainConfig
 from runkit.cli import ArgumentParser, check_input_dir, check_output_dir, positive_int
 from runkit.errors import UsageError, fail
 from runkit.interrupts import Interrupted, StopSignals
 from runkit.runs import prepare_output_dir
-from runkit.sweep import add_backend_arguments
 from terrains import PRESETS
 
 CONFIG_FLAGS = ("terrain", "seed", "n_envs", "friction", "eval_every", "eval_episodes", "checkpoint_every")
@@ -97,13 +102,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--no-progress", action="store_true", help="disable the progress bar (a sweep shows none with several workers)"
     )
-    parser.add_argument(
-        "--workers",
-        type=positive_int,
-        default=default_n_envs(),
-        help="a sweep's runs trained at once (1: one after another)",
-    )
-    add_backend_arguments(parser)
+    add_sweep_arguments(parser, "a sweep's runs trained at once (1: one after another)")
     return parser
 
 

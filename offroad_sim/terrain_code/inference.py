@@ -2,7 +2,7 @@
 
 `SWAEEncoder` re-implements the encoder of `offroad_sim.terrain_code.network` as one numba kernel per batch
 (float32, scale/gain/mean folded into the weights, no temporary arrays); it matches the torch encoder to
-~1e-5 and costs a few microseconds per patch. `load_shipped_encoder` loads policies/swae/swae.npz.
+~1e-5 and costs about 10 us per patch. `load_shipped_encoder` loads policies/swae/swae.npz.
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ def _encode(x: np.ndarray, rows: int, cols: int, w1: np.ndarray, b1: np.ndarray,
     """out[n] = tanh(features(x[n]) @ w_all), x (N, rows * cols) row-major patches; see `SWAEEncoder`."""
     c1, c2 = w1.shape[1], w2.shape[1]
     rows4, cols4, rows8, cols8 = rows // 4, cols // 4, rows // 8, cols // 8
-    n_texture = 4 if projector.shape[0] > 0 else 0
+    texture = projector.shape[0] > 0
     blocks = np.empty((rows4 * cols4, 16), dtype=np.float32)
     taps = np.empty((rows8 * cols8, 4 * c1), dtype=np.float32)
     features = np.empty(w_all.shape[0], dtype=np.float32)
@@ -49,7 +49,7 @@ def _encode(x: np.ndarray, rows: int, cols: int, w1: np.ndarray, b1: np.ndarray,
                         ]
         h2 = np.maximum(np.dot(taps, w2) + b2, np.float32(0.0))
         features[pixels:conv_end] = h2.ravel()
-        if n_texture:  # de-planed blocks squared, summed per quadrant; ln(ms + eps) = log1p(ms / eps) + ln(eps)
+        if texture:  # de-planed blocks squared, summed per quadrant; ln(ms + eps) = log1p(ms / eps) + ln(eps)
             r = np.dot(blocks, projector)
             features[conv_end : conv_end + 4] = 0.0
             for b in range(r.shape[0]):
@@ -69,7 +69,8 @@ class SWAEEncoder:
     The input scale, PCA mean, components, coefficient std and gain are folded at load time into one
     (features, d) matrix whose last row is the bias, and the input scale into the first convolution. The
     kernel (`_encode`) then runs per patch: the PCA part, the two stride == kernel convolutions with ReLU,
-    the texture features, one tanh; float32 throughout (~5 us per patch on the development machine).
+    the texture features, one tanh; float32 throughout (12 us for one patch, 10 us per patch in a batch of
+    6,000, on the development machine).
 
     Args:
         config: the architecture the weights belong to.

@@ -48,10 +48,10 @@ def _layers(modules: list[nn.Module]) -> tuple[tuple[np.ndarray, ...], tuple[np.
         elif type(child) in _ACTIVATIONS and after and after[-1] is None:
             after[-1] = type(child)
         else:
-            raise TypeError(f"numpy actor: unsupported layer {child!r} (Linear, Tanh and ReLU only)")
+            raise TypeError(f"rollout actor: unsupported layer {child!r} (Linear, Tanh and ReLU only)")
     hidden = set(after[:-1])
     if not after or after[-1] is not None or len(hidden) > 1 or None in hidden:
-        raise TypeError("numpy actor: the MLP must be Linear + one activation per hidden layer, then a Linear head")
+        raise TypeError("rollout actor: the MLP must be Linear + one activation per hidden layer, then a Linear head")
     return tuple(weights), tuple(biases), hidden.pop() if hidden else None
 
 
@@ -94,12 +94,12 @@ class ActorWeights:
     def from_policy(cls, policy: Any) -> ActorWeights:
         """Copy `policy` (an SB3 ActorCriticPolicy); TypeError for a structure this actor cannot run."""
         if not isinstance(policy.features_extractor, FlattenExtractor):
-            raise TypeError("numpy actor: the policy must use SB3's FlattenExtractor")
+            raise TypeError("rollout actor: the policy must use SB3's FlattenExtractor")
         extractor = policy.mlp_extractor
         pw, pb, p_act = _layers([*extractor.policy_net.children(), policy.action_net])
         vw, vb, v_act = _layers([*extractor.value_net.children(), policy.value_net])
         if None not in (p_act, v_act) and p_act is not v_act:
-            raise TypeError("numpy actor: the policy and value MLPs must use the same activation")
+            raise TypeError("rollout actor: the policy and value MLPs must use the same activation")
         return cls(pw, pb, vw, vb, nn.ReLU in (p_act, v_act),
                    np.ascontiguousarray(policy.log_std.detach().numpy(), dtype=np.float32))  # fmt: skip
 
@@ -165,23 +165,22 @@ class RolloutActor(gym.Wrapper):
         actions = np.empty((n_steps, action_dim), dtype=np.float32)
         rewards, starts, values, log_probs = (np.empty(n_steps, dtype=np.float32) for _ in range(4))
         noise = self.rng.standard_normal((n_steps, action_dim), dtype=np.float32)
-        episodes, done = [], False
+        episodes = []
         for t in range(n_steps):
             obs = self._obs
             action, value, log_prob = weights.act(obs, noise[t])
             observations[t], actions[t], starts[t] = obs, action, self._episode_start
             values[t], log_probs[t] = value, log_prob
             next_obs, reward, terminated, truncated, info = self.env.step(np.clip(action, space.low, space.high))
-            done = terminated or truncated
             if truncated and not terminated:  # bootstrap the cut-off return (SB3 issue 633)
                 reward += gamma * weights.value(next_obs)
             rewards[t] = reward
             self._obs, self._episode_start = next_obs, False
-            if done:
+            if terminated or truncated:
                 episodes.append(info["episode"])
                 self.reset()
-        last = self._obs.copy()
-        return Rollout(observations, actions, rewards, starts, values, log_probs, last, bool(done), episodes)
+        last, last_done = self._obs.copy(), self._episode_start  # a reset after the last step: it ended an episode
+        return Rollout(observations, actions, rewards, starts, values, log_probs, last, last_done, episodes)
 
 
 def collect_rollouts(
