@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import Any, NamedTuple
 
@@ -13,7 +14,8 @@ from offroad_sim import constants as C
 from offroad_sim import observation, rewards
 from offroad_sim.config import OffroadNavConfig
 from offroad_sim.display import has_display
-from offroad_sim.footprint import HeightmapSampler
+from offroad_sim.footprint import HeightmapSampler, sample_offsets
+from offroad_sim.readout import observe_kinematics, read_step
 from offroad_sim.render import FrameRenderer, add_goal_disc
 from offroad_sim.scene import Scene, build_model, set_friction, set_heights
 from offroad_sim.terrain_code import TerrainEncoder, load_shipped_encoder
@@ -21,10 +23,8 @@ from offroad_sim.terrain_code.base import encode_into
 from offroad_sim.vehicle import Kinematics, Vehicle
 from terrains import HeightmapCache, TerrainPreset, TerrainSpec, generate, get_preset
 
-_DIVERGENCE_WARNINGS = [
-    int(w)
-    for w in (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC)
-]
+_BADQPOS, _BADQVEL, _BADQACC = (int(w) for w in (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
+                                                   mujoco.mjtWarning.mjWARN_BADQACC))  # fmt: skip
 REWARD_TERMS = ("progress", "tilt", "goal", "rollover", "off_map", "timeout", "diverged")
 
 SETTLE_SHIFT_MARGIN = 0.5
@@ -43,6 +43,14 @@ class _Pose(NamedTuple):
     car: Kinematics
     distance: float
     heading_error: float
+
+
+@functools.cache
+def _square_grid(radius: float) -> tuple[np.ndarray, np.ndarray]:
+    """(x, y) offsets, metres, of a 5 x 5 grid spanning [-radius, radius] on both axes (25 points each)."""
+    offsets = np.linspace(-radius, radius, 5)
+    dx, dy = np.meshgrid(offsets, offsets)
+    return dx.ravel(), dy.ravel()
 
 
 def wrap_angle(angle: float) -> float:
@@ -189,10 +197,14 @@ class OffroadNavEnv(gym.Env):
         self._goal_x = self._goal_y = 0.0
         """`goal` as Python floats (read every step)."""
         footprint = self.encoder.layout
-        self._footprint_pose = np.zeros((1, 4))
-        """(x, y, cos heading, sin heading) of the observation's footprint."""
+        self._footprint_offsets = sample_offsets(footprint)
         self._patch = np.empty((1, footprint.rows * footprint.cols), dtype=np.float32)
         """The observation's footprint, rewritten every step."""
+        self._kinematics = np.empty(len(Kinematics._fields))
+        """The car's `Kinematics` fields as `read_step` writes them, rewritten every step."""
+        self._proprioception = np.array(observation.PROPRIOCEPTION)
+        self._root_z = self.vehicle.root_qpos + 2
+        """Address of the chassis height in `data.qpos`."""
         self._distance = 0.0
         self._steps = 0
         self._last_obs: np.ndarray | None = None
@@ -250,10 +262,13 @@ class OffroadNavEnv(gym.Env):
 
     def _is_level(self, xy: np.ndarray, radius: float = 0.35, max_range: float = 0.08) -> bool:
         """True when the ground within `radius` metres varies by less than `max_range` metres."""
-        offsets = np.linspace(-radius, radius, 5)
-        gx, gy = np.meshgrid(xy[0] + offsets, xy[1] + offsets)
-        h = self._sampler.height(gx, gy)
+        h = self._ground_around(xy, radius)
         return float(h.max() - h.min()) < max_range
+
+    def _ground_around(self, xy: np.ndarray, radius: float) -> np.ndarray:
+        """Elevations (metres) at the 5 x 5 points of a square grid of half-width `radius` metres centred on `xy`."""
+        dx, dy = _square_grid(radius)
+        return self._sampler.height(xy[0] + dx, xy[1] + dy)
 
     # ----------------------------------------------------------------------------------------- gym API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -267,9 +282,7 @@ class OffroadNavEnv(gym.Env):
         to_goal = math.atan2(*(self.goal - start)[::-1])
         heading = to_goal + float(self.np_random.uniform(-1, 1)) * self.config.start_heading_spread
         mujoco.mj_resetData(self.model, self.data)
-        offsets = np.linspace(-0.3, 0.3, 5)
-        gx, gy = np.meshgrid(start[0] + offsets, start[1] + offsets)
-        ground = float(self._sampler.height(gx, gy).max())
+        ground = float(self._ground_around(start, 0.3).max())
         drop_z = ground + C.WHEEL_RADIUS + 0.07
         self.vehicle.place(start[0], start[1], drop_z, heading)
         self.vehicle.apply(0.0, 0.0)
@@ -279,14 +292,14 @@ class OffroadNavEnv(gym.Env):
         self._steps = 0
         # mj_resetData zeroed the warning counters: any count now was raised while settling
         self._diverged = self._divergence_warnings() > 0 or self._settle_failed(start)
+        obs = np.empty(observation.OBS_DIM, dtype=np.float32)
         if self._diverged:  # report the drop pose, never the state MuJoCo reset to or the car flung away
             level_at_rest = Kinematics(float(start[0]), float(start[1]), drop_z, 0.0, 0.0, wrap_angle(heading),
                                        0.0, 0.0, 0.0, 0.0)  # fmt: skip
-            pose = self._pose_of(level_at_rest)
+            pose = self._observe(level_at_rest, obs)
         else:
-            pose = self._pose()
+            pose = self._read_observation(obs)
         self._distance = pose.distance
-        obs = self._observation(pose)
         self._last_obs, self._last_pose = obs, pose
         if self.render_mode == "human":
             self.render()
@@ -322,8 +335,11 @@ class OffroadNavEnv(gym.Env):
     def end_step(self) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         """The second half of `step`, after the physics: (obs, reward, terminated, truncated, info)."""
         cfg = self.config
-        diverged = self._diverged or self._divergence_warnings() > self._warnings_before or self._state_broken()
-        self._diverged = diverged
+        obs = np.empty(observation.OBS_DIM, dtype=np.float32)
+        pose = None
+        if not (self._diverged or self._divergence_warnings() > self._warnings_before):
+            pose = self._read_observation(obs)  # None when the state is broken
+        diverged = self._diverged = pose is None
         self._steps += 1
 
         terms = dict.fromkeys(REWARD_TERMS, 0.0)
@@ -332,8 +348,6 @@ class OffroadNavEnv(gym.Env):
             obs, pose, terminated, success = self._last_obs, self._last_pose, True, False
             terms["diverged"] = 1.0
         else:
-            pose = self._pose()
-            obs = self._observation(pose)
             x, y, roll, pitch = pose.car.x, pose.car.y, pose.car.roll, pose.car.pitch
             distance = pose.distance
             success = distance < cfg.goal_radius
@@ -412,15 +426,12 @@ class OffroadNavEnv(gym.Env):
     # ----------------------------------------------------------------------------------------- helpers
     def _divergence_warnings(self) -> int:
         """Sum of MuJoCo's BADQPOS, BADQVEL and BADQACC counters (each one means MuJoCo reset the state)."""
-        warnings = self.data.warning.number
-        return sum(int(warnings[w]) for w in _DIVERGENCE_WARNINGS)
+        warnings = self.data.warning.number.tolist()
+        return warnings[_BADQPOS] + warnings[_BADQVEL] + warnings[_BADQACC]
 
     def _state_broken(self) -> bool:
         """True when the state is non-finite or the chassis is below the heightfield's solid base."""
-        qpos = self.data.qpos
-        return not (np.isfinite(qpos).all() and np.isfinite(self.data.qvel).all()) or bool(
-            qpos[self.vehicle.root_qpos + 2] < -C.TERRAIN_BASE_DEPTH
-        )
+        return not self.vehicle.state_finite() or float(self.data.qpos[self._root_z]) < -C.TERRAIN_BASE_DEPTH
 
     def _settle_failed(self, start: np.ndarray) -> bool:
         """True when the settled car is broken, off the map, below the terrain or far from its drop point
@@ -437,29 +448,39 @@ class OffroadNavEnv(gym.Env):
         free_fall = 0.5 * abs(float(self.model.opt.gravity[2])) * self.config.settle_time**2
         return math.hypot(x - start[0], y - start[1]) > free_fall + SETTLE_SHIFT_MARGIN
 
-    def _pose(self) -> _Pose:
-        return self._pose_of(self.vehicle.kinematics())
-
     def _pose_of(self, car: Kinematics) -> _Pose:
         """The task's view of a car in state `car`: its distance to the goal and the goal's bearing."""
         dx, dy = self._goal_x - car.x, self._goal_y - car.y
         return _Pose(car, math.hypot(dx, dy), wrap_angle(math.atan2(dy, dx) - car.heading))
 
-    def _observation(self, pose: _Pose) -> np.ndarray:
-        car = pose.car
-        self._footprint_pose[0] = (car.x, car.y, math.cos(car.heading), math.sin(car.heading))
-        self._sampler.footprints_into(self._footprint_pose, self._patch, self.encoder.layout)
-        obs = np.empty(observation.OBS_DIM, dtype=np.float32)
-        encode_into(self.encoder, self._patch, obs[None, observation.TERRAIN_CODE])
-        v_max = self.config.v_max
+    def _read_observation(self, obs: np.ndarray) -> _Pose | None:
+        """Read the simulation's state into `obs` (one compiled `read_step`, then the terrain code) and
+        return its pose; None, with `obs` unwritten, when the state is broken (see `_state_broken`)."""
+        data, sampler, (fwd, lat) = self.data, self._sampler, self._footprint_offsets
+        valid = read_step(data.sensordata, data.qpos, data.qvel, self._root_z, C.TERRAIN_BASE_DEPTH,
+                          self.vehicle.kinematics_at, C.WHEEL_RADIUS, sampler.flat, sampler.grid, fwd, lat,
+                          self.config.v_max, observation.YAW_RATE_SCALE, self._proprioception, self._kinematics,
+                          self._patch, obs)  # fmt: skip
+        if not valid:
+            return None
+        pose = self._pose_of(Kinematics._make(self._kinematics.tolist()))
+        self._finish_observation(pose, obs)
+        return pose
+
+    def _observe(self, car: Kinematics, obs: np.ndarray) -> _Pose:
+        """Write into `obs` the observation of a car in state `car` (not the simulation's) and return its pose."""
+        sampler, (fwd, lat) = self._sampler, self._footprint_offsets
+        self._kinematics[:] = car
+        observe_kinematics(self._kinematics, sampler.flat, sampler.grid, fwd, lat, self.config.v_max,
+                           observation.YAW_RATE_SCALE, self._proprioception, self._patch, obs)  # fmt: skip
+        pose = self._pose_of(car)
+        self._finish_observation(pose, obs)
+        return pose
+
+    def _finish_observation(self, pose: _Pose, obs: np.ndarray) -> None:
+        """The entries of `obs` that `read_step` leaves: the heading error, then the footprint's terrain code."""
         obs[observation.HEADING_ERROR] = pose.heading_error / math.pi
-        obs[observation.SPEED] = min(2.0, max(-2.0, car.speed / v_max))
-        obs[observation.LATERAL_SPEED] = min(2.0, max(-2.0, car.lateral_speed / v_max))
-        obs[observation.YAW_RATE] = min(2.0, max(-2.0, car.yaw_rate / observation.YAW_RATE_SCALE))
-        obs[observation.ROLL] = math.sin(car.roll)
-        obs[observation.PITCH] = math.sin(car.pitch)
-        obs[observation.WHEEL_SLIP] = min(2.0, max(-2.0, (car.wheel_rim_speed - car.speed) / v_max))
-        return obs
+        encode_into(self.encoder, self._patch, obs[None, observation.TERRAIN_CODE])
 
     def _info(self, pose: _Pose, diverged: bool, success: bool = False) -> dict[str, Any]:
         spec = self.terrain_spec

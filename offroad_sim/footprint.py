@@ -48,7 +48,7 @@ car's centre and 1.55 m to each side (a 0.48 m car at up to 2 m/s sees about a s
 
 
 @functools.cache
-def _offsets(layout: FootprintLayout) -> tuple[np.ndarray, np.ndarray]:
+def sample_offsets(layout: FootprintLayout) -> tuple[np.ndarray, np.ndarray]:
     """(forward, lateral) offsets, metres, each (rows * cols + 1,): the samples in row-major order, then
     the car's own position (0, 0) whose elevation is the reference."""
     forward, lateral = np.meshgrid(layout.forward, layout.lateral, indexing="ij")
@@ -74,7 +74,7 @@ def _bilinear(flat: np.ndarray, nx: int, u_max: float, v_max: float, u: float, v
 
 @numba.njit(nogil=True, cache=True)
 def _heights_at(flat: np.ndarray, grid: np.ndarray, x: np.ndarray, y: np.ndarray, out: np.ndarray) -> None:
-    """out[i] = elevation at world point (x[i], y[i]); grid = (nx, ny, half_x, half_y, cell) (see `_grid`)."""
+    """out[i] = elevation at world point (x[i], y[i]); `flat`, `grid` as in `HeightmapSampler`."""
     nx, ny, half_x, half_y, cell = int(grid[0]), int(grid[1]), grid[2], grid[3], grid[4]
     for i in range(x.shape[0]):
         u = (x[i] + half_x) / cell
@@ -83,8 +83,9 @@ def _heights_at(flat: np.ndarray, grid: np.ndarray, x: np.ndarray, y: np.ndarray
 
 
 @numba.njit(inline="always")
-def _at_offset(flat: np.ndarray, grid: np.ndarray, x: float, y: float, cos: float, sin: float, forward: float,
-               lateral: float) -> float:
+def _at_offset(
+    flat: np.ndarray, grid: np.ndarray, x: float, y: float, cos: float, sin: float, forward: float, lateral: float
+) -> float:
     """Elevation at offset (forward, lateral) metres of the pose (x, y, heading); see `_footprints`."""
     nx, ny, half_x, half_y, cell = int(grid[0]), int(grid[1]), grid[2], grid[3], grid[4]
     # World point = pose + R(heading) (forward, lateral), then grid coordinates.
@@ -94,16 +95,24 @@ def _at_offset(flat: np.ndarray, grid: np.ndarray, x: float, y: float, cos: floa
 
 
 @numba.njit(nogil=True, cache=True)
-def _footprints(flat: np.ndarray, grid: np.ndarray, poses: np.ndarray, fwd: np.ndarray, lat: np.ndarray,
-                out: np.ndarray) -> None:
-    """out[k, i] = elevation at offset (fwd[i], lat[i]) of pose k minus the elevation at the pose itself
-    (the last offset, (0, 0)); poses[k] = (x, y, cos heading, sin heading)."""
+def footprint_of(flat: np.ndarray, grid: np.ndarray, x: float, y: float, cos: float, sin: float, fwd: np.ndarray,
+                 lat: np.ndarray, out: np.ndarray) -> None:  # fmt: skip
+    """out[i] = elevation at offset (fwd[i], lat[i]) metres of the pose (x, y, heading) minus the elevation
+    at the pose itself (the last offset, (0, 0)); `flat`, `grid` as in `HeightmapSampler`, `fwd`, `lat` from
+    `sample_offsets`, out float32 (rows * cols,)."""
     n = fwd.shape[0] - 1
+    reference = _at_offset(flat, grid, x, y, cos, sin, fwd[n], lat[n])
+    for i in range(n):
+        out[i] = np.float32(_at_offset(flat, grid, x, y, cos, sin, fwd[i], lat[i]) - reference)
+
+
+@numba.njit(nogil=True, cache=True)
+def _footprints(
+    flat: np.ndarray, grid: np.ndarray, poses: np.ndarray, fwd: np.ndarray, lat: np.ndarray, out: np.ndarray
+) -> None:
+    """out[k] = `footprint_of` pose k; poses[k] = (x, y, cos heading, sin heading)."""
     for k in range(poses.shape[0]):
-        x, y, cos, sin = poses[k, 0], poses[k, 1], poses[k, 2], poses[k, 3]
-        reference = _at_offset(flat, grid, x, y, cos, sin, fwd[n], lat[n])
-        for i in range(n):
-            out[k, i] = np.float32(_at_offset(flat, grid, x, y, cos, sin, fwd[i], lat[i]) - reference)
+        footprint_of(flat, grid, poses[k, 0], poses[k, 1], poses[k, 2], poses[k, 3], fwd, lat, out[k])
 
 
 class HeightmapSampler:
@@ -121,15 +130,16 @@ class HeightmapSampler:
         self.cell_size = float(cell_size)
         ny, nx = self.heights.shape
         self.half_extent = np.array([(nx - 1) * cell_size / 2, (ny - 1) * cell_size / 2])
-        self._flat = self.heights.ravel()
-        self._grid = np.array([nx, ny, *self.half_extent, self.cell_size])
-        """(nx, ny, half_x, half_y, cell) as float64: what the compiled samplers read of the map."""
+        self.flat = self.heights.ravel()
+        self.grid = np.array([nx, ny, *self.half_extent, self.cell_size])
+        """(nx, ny, half_x, half_y, cell) as float64: with `flat` (the float32 heights, row-major), what the
+        compiled samplers read of the map."""
 
     def height(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """Elevation (metres) at world points (x, y), any matching shapes; clamped at the map's edge."""
         x, y = np.broadcast_arrays(np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64))
         out = np.empty(x.shape)
-        _heights_at(self._flat, self._grid, x.ravel(), y.ravel(), out.reshape(-1))
+        _heights_at(self.flat, self.grid, x.ravel(), y.ravel(), out.reshape(-1))
         return out[()]
 
     def footprints(
@@ -146,8 +156,8 @@ class HeightmapSampler:
     def footprints_into(self, poses: np.ndarray, out: np.ndarray, layout: FootprintLayout = FOOTPRINT) -> None:
         """`footprints` without allocations: poses (N, 4) float64 rows (x, y, cos heading, sin heading),
         out (N, rows * cols) float32, row-major patches."""
-        fwd, lat = _offsets(layout)
-        _footprints(self._flat, self._grid, poses, fwd, lat, out)
+        fwd, lat = sample_offsets(layout)
+        _footprints(self.flat, self.grid, poses, fwd, lat, out)
 
     def footprint(self, x: float, y: float, heading: float, layout: FootprintLayout = FOOTPRINT) -> np.ndarray:
         """One footprint patch (rows, cols) for a single pose; see `footprints`."""

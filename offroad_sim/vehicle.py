@@ -6,6 +6,7 @@ import math
 from typing import NamedTuple
 
 import mujoco
+import numba
 import numpy as np
 
 from offroad_sim import constants as C
@@ -31,12 +32,32 @@ class Kinematics(NamedTuple):
     """Mean wheel spin rate x WHEEL_RADIUS, m/s."""
 
 
-def _euler(w: float, x: float, y: float, z: float) -> tuple[float, float, float]:
-    """(roll, pitch, heading) in radians, intrinsic z-y-x, of the unit quaternion (w, x, y, z)."""
-    roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
-    heading = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-    return roll, pitch, heading
+@numba.njit(nogil=True, cache=True)
+def read_kinematics(sensors: np.ndarray, qvel: np.ndarray, at: np.ndarray, wheel_radius: float,
+                    out: np.ndarray) -> None:  # fmt: skip
+    """out = the `Kinematics` fields, in order, from `sensors` (sensordata) and `qvel`; at = (position,
+    orientation, velocimeter, gyro z sensor addresses, then the four drive-wheel dof addresses); metres."""
+    p, q, v, gyro_z = at[0], at[1], at[2], at[3]
+    w, x, y, z = sensors[q], sensors[q + 1], sensors[q + 2], sensors[q + 3]
+    out[0], out[1], out[2] = sensors[p], sensors[p + 1], sensors[p + 2]
+    out[3] = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    out[4] = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
+    out[5] = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    out[6], out[7], out[8] = sensors[v], sensors[v + 1], sensors[gyro_z]
+    rim = 0.0 + qvel[at[4]] + qvel[at[5]] + qvel[at[6]] + qvel[at[7]]  # the order of numpy's mean of four
+    out[9] = rim / 4 * wheel_radius
+
+
+@numba.njit(nogil=True, cache=True)
+def all_finite(a: np.ndarray, b: np.ndarray) -> bool:
+    """True when every element of `a` and `b` is finite."""
+    for i in range(a.shape[0]):
+        if not np.isfinite(a[i]):
+            return False
+    for i in range(b.shape[0]):
+        if not np.isfinite(b[i]):
+            return False
+    return True
 
 
 class Vehicle:
@@ -57,8 +78,12 @@ class Vehicle:
         self._steer_ids = [int(model.actuator(name).id) for name in C.STEER_ACTUATORS]
         self._drive_ids = [int(model.actuator(name).id) for name in C.DRIVE_ACTUATORS]
         start = {short: int(index.start) for short, index in self._sensor.items()}
-        self._kinematics_at = (start["position"], start["orientation"], start["velocimeter"], start["gyro"] + 2)
-        """Sensor addresses `kinematics` reads: position, orientation, velocimeter, gyro z."""
+        self.kinematics_at = np.array(
+            [start["position"], start["orientation"], start["velocimeter"], start["gyro"] + 2, *self._wheel_dofs]
+        )
+        """What `kinematics` reads: the position, orientation, velocimeter and gyro z sensor addresses, then
+        the drive-wheel dof addresses."""
+        self._kinematics = np.empty(len(Kinematics._fields))
 
     @property
     def root_qpos(self) -> int:
@@ -105,16 +130,17 @@ class Vehicle:
 
     def euler(self) -> tuple[float, float, float]:
         """(roll, pitch, heading) in radians, intrinsic z-y-x: heading is the yaw about world z."""
-        return _euler(*self._read("orientation").tolist())
+        car = self.kinematics()
+        return car.roll, car.pitch, car.heading
 
     def kinematics(self) -> Kinematics:
         """Position, orientation, body velocities and wheel rim speed in one read (the env's every step)."""
-        sensors, qvel = self.data.sensordata.tolist(), self.data.qvel
-        p, q, v, gyro_z = self._kinematics_at
-        a, b, c, d = (float(qvel[i]) for i in self._wheel_dofs)
-        rim = (0.0 + a + b + c + d) / 4 * C.WHEEL_RADIUS  # the order of numpy's mean of four
-        return Kinematics(sensors[p], sensors[p + 1], sensors[p + 2], *_euler(*sensors[q : q + 4]), sensors[v],
-                          sensors[v + 1], sensors[gyro_z], rim)  # fmt: skip
+        read_kinematics(self.data.sensordata, self.data.qvel, self.kinematics_at, C.WHEEL_RADIUS, self._kinematics)
+        return Kinematics._make(self._kinematics.tolist())
+
+    def state_finite(self) -> bool:
+        """True when every position and velocity of the simulation (`qpos`, `qvel`) is finite."""
+        return all_finite(self.data.qpos, self.data.qvel)
 
     @property
     def roll(self) -> float:

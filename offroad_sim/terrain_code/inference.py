@@ -53,7 +53,10 @@ def _encode(x: np.ndarray, rows: int, cols: int, w1: np.ndarray, b1: np.ndarray,
             r = np.dot(blocks, projector)
             features[conv_end : conv_end + 4] = 0.0
             for b in range(r.shape[0]):
-                features[conv_end + quadrant[b]] += np.sum(r[b] * r[b])
+                squares = np.float32(0.0)  # np.sum(r[b] * r[b]), without the temporary array
+                for t in range(r.shape[1]):
+                    squares += r[b, t] * r[b, t]
+                features[conv_end + quadrant[b]] += squares
             for q in range(4):
                 features[conv_end + q] = np.log1p(features[conv_end + q] * texture_scale)
         out[n] = np.tanh(np.dot(features, w_all))

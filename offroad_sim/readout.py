@@ -1,0 +1,60 @@
+"""The env's per-step readout, compiled: the car's kinematics, whether the state is valid, the footprint
+patch and the proprioceptive observation entries, in one call (one numba dispatch per step, no temporary
+arrays). Each quantity is computed by the same formula, in the same order, as its own function
+(`offroad_sim.vehicle.Vehicle.kinematics`, `offroad_sim.footprint.HeightmapSampler.footprints`), so the
+results are bitwise equal to calling those one by one.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from offroad_sim.footprint import footprint_of
+from offroad_sim.vehicle import all_finite, read_kinematics
+
+
+@numba.njit(inline="always")
+def _clip2(value: float) -> float:
+    return min(2.0, max(-2.0, value))
+
+
+@numba.njit(nogil=True, cache=True)
+def read_step(sensors: np.ndarray, qpos: np.ndarray, qvel: np.ndarray, root_z: int, base_depth: float,
+              at: np.ndarray, wheel_radius: float, flat: np.ndarray, grid: np.ndarray, fwd: np.ndarray,
+              lat: np.ndarray, v_max: float, yaw_rate_scale: float, proprioception: np.ndarray,
+              kinematics: np.ndarray, patch: np.ndarray, obs: np.ndarray) -> bool:  # fmt: skip
+    """Read the state after a step's physics; False (and nothing written) when it is broken.
+
+    Broken: a non-finite qpos or qvel entry, or the chassis (qpos[root_z], metres) more than `base_depth`
+    metres below zero (the heightfield's solid base). Otherwise writes `kinematics` (the `Kinematics`
+    fields; `at`, `wheel_radius` as in `read_kinematics`), `patch` (1, rows * cols) float32, the footprint
+    at the car's pose (`flat`, `grid`, `fwd`, `lat` as in `footprint_of`), and the observation entries at
+    `proprioception` (offroad_sim.observation.PROPRIOCEPTION: speed, lateral speed, yaw rate, roll, pitch,
+    wheel slip; speeds / `v_max` m/s, yaw rate / `yaw_rate_scale` rad/s). The terrain code and the heading
+    error are the caller's.
+    """
+    if not all_finite(qpos, qvel) or qpos[root_z] < -base_depth:
+        return False
+    read_kinematics(sensors, qvel, at, wheel_radius, kinematics)
+    observe_kinematics(kinematics, flat, grid, fwd, lat, v_max, yaw_rate_scale, proprioception, patch, obs)
+    return True
+
+
+@numba.njit(nogil=True, cache=True)
+def observe_kinematics(kinematics: np.ndarray, flat: np.ndarray, grid: np.ndarray, fwd: np.ndarray,
+                       lat: np.ndarray, v_max: float, yaw_rate_scale: float, proprioception: np.ndarray,
+                       patch: np.ndarray, obs: np.ndarray) -> None:  # fmt: skip
+    """The writes of `read_step` for a car in state `kinematics`: the footprint `patch` and obs's entries
+    at `proprioception`."""
+    x, y, roll, pitch, heading = kinematics[0], kinematics[1], kinematics[3], kinematics[4], kinematics[5]
+    speed, lateral, yaw_rate, rim = kinematics[6], kinematics[7], kinematics[8], kinematics[9]
+    footprint_of(flat, grid, x, y, math.cos(heading), math.sin(heading), fwd, lat, patch[0])
+    obs[proprioception[0]] = _clip2(speed / v_max)
+    obs[proprioception[1]] = _clip2(lateral / v_max)
+    obs[proprioception[2]] = _clip2(yaw_rate / yaw_rate_scale)
+    obs[proprioception[3]] = math.sin(roll)
+    obs[proprioception[4]] = math.sin(pitch)
+    obs[proprioception[5]] = _clip2((rim - speed) / v_max)
