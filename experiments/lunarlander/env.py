@@ -53,13 +53,40 @@ class ConstantWindLunarLander(LunarLander):
         super().__init__(render_mode=render_mode, continuous=continuous, gravity=gravity, enable_wind=False)
         self.constant_wind = float(wind_power)
 
+        self.last_step_in_free_flight = False
+        """True when neither the lander's body nor a leg touched the ground before or after the last step
+        (from Box2D's contacts, `touches_ground`)."""
+        self._touching = False
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict]:
+        result = super().reset(seed=seed, options=options)
+        self._touching, self.last_step_in_free_flight = self.touches_ground(), False
+        return result
+
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         assert self.lander is not None, "call reset() before step()"
         airborne = not (self.legs[0].ground_contact or self.legs[1].ground_contact)
         if self.constant_wind > 0.0 and airborne:
             # Box2D clears applied forces after each world step, so this acts on exactly the coming step.
             self.lander.ApplyForceToCenter((self.constant_wind, 0.0), True)
-        return super().step(action)
+        result = super().step(action)
+        touched_before, self._touching = self._touching, self.touches_ground()
+        self.last_step_in_free_flight = not (touched_before or self._touching)
+        return result
+
+    def touches_ground(self) -> bool:
+        """True when the lander's body or a leg touches the moon now, read from Box2D's contacts.
+
+        Gymnasium's leg flags (obs[6], obs[7]) are cleared on any EndContact of the leg, even while another
+        contact of that leg persists, so a leg sliding along the terrain can read "no contact"; the engine's
+        particles touch the moon too and do not count here.
+        """
+        car = (self.lander, *self.legs)
+        for contact in self.world.contacts:
+            bodies = (contact.fixtureA.body, contact.fixtureB.body)
+            if contact.touching and self.moon in bodies and any(part in bodies for part in car):
+                return True
+        return False
 
 
 def make_lunar_lander(

@@ -113,6 +113,31 @@ def test_resume_refuses_runs_made_with_other_settings(tmp_path):
         check_resumable(spec, AdaptSettings(timesteps=123), tmp_path)
 
 
+def test_free_flight_comes_from_box2d_contacts_not_the_leg_flags():
+    from experiments.lunarlander.env import make_lunar_lander
+    from experiments.lunarlander.transitions import collect_airborne
+
+    env = make_lunar_lander(-11.0, 9.0, continuous=True)
+    lander = env.unwrapped
+    env.action_space.seed(0)
+    obs, _ = env.reset(seed=0)
+    kept = 0
+    for steps in range(1, 20_001):  # noqa: B007 (steps is read after the loop): collect_airborne(seed=0)'s steps
+        next_obs, _, terminated, truncated, _ = env.step(env.action_space.sample())
+        free = not terminated and lander.last_step_in_free_flight
+        kept += free
+        if not free and not terminated and not (obs[6:8].any() or next_obs[6:8].any()):
+            break  # the leg flags call this step airborne, yet the lander touches the moon
+        obs = env.reset()[0] if (terminated or truncated) else next_obs
+    else:
+        pytest.fail("no step where the leg flags miss a ground contact in 20,000 random steps")
+    # gymnasium clears a leg's flag on any EndContact while another contact of that leg persists (about one
+    # step in 2,000 here); collect_airborne leaves that step out
+    data = collect_airborne(make_lunar_lander(-11.0, 9.0, continuous=True), steps, seed=0)
+    assert len(data) == kept
+    assert not data.obs[:, 6:8].any() and not data.next_obs[:, 6:8].any()
+
+
 def test_context_keeps_only_free_flight_and_is_deterministic():
     from experiments.lunarlander.env import make_lunar_lander
     from experiments.lunarlander.transitions import collect_airborne
