@@ -9,13 +9,14 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 from experiments.lunarlander import cli_common, comparison, context, report
 from experiments.lunarlander.sources import SourceSettings, refit_transition, train_source
-from experiments.lunarlander.tasks import SOURCE_TASKS, TARGET_TASKS
+from experiments.lunarlander.tasks import SOURCE_TASKS, TARGET_TASKS, target_name
 from runkit.cli import (
     ArgumentParser,
     check_input_dir,
@@ -40,6 +41,27 @@ DQN_TARGETS = ["f", "g", "i"]
 QUICK = {"source_steps": 2_000, "transition_steps": 2_000, "timesteps": 1_000, "eval_every": 500,
          "eval_episodes": 2, "final_eval_episodes": 3, "learning_starts": 500, "targets": ["a", "i"],
          "dqn_targets": ["i"], "seeds": [0], "sk_episodes": 2}
+
+
+class _Parser(ArgumentParser):
+    """runkit's parser, reading a "g,F_w" target with a negative gravity (e.g. -7.5,4) as a value, not as an
+    option (argparse takes only plain negative numbers for values)."""
+
+    def _parse_optional(self, arg_string: str):  # type: ignore[no-untyped-def]
+        if _WRITTEN_OUT_TARGET.match(arg_string):
+            return None
+        return super()._parse_optional(arg_string)
+
+
+_WRITTEN_OUT_TARGET = re.compile(r"^-[0-9.]+,[-+0-9.eE]*$")
+
+
+def target_argument(text: str) -> str:
+    """argparse type of --targets: a..j or "g,F_w", as its canonical name (tasks.target_name)."""
+    try:
+        return target_name(text)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
 
 
 def load_checked_sources(root: Path, algorithm: str) -> list:
@@ -239,7 +261,7 @@ def _add_common(p: argparse.ArgumentParser, *, out: bool = True) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = ArgumentParser(
+    parser = _Parser(
         prog="python -m experiments.lunarlander",
         description="The paper's LunarLander experiment (gravity x constant wind): train sources, compute the "
         "context weights (Table III) and compare CARoL, CARoL+, PD, LfS and SK. See docs/results/lunarlander.md.",
@@ -275,7 +297,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     wts = sub.add_parser("weights", help="print the context weights of every target next to Table III")
     _add_common(wts, out=False)
-    wts.add_argument("--targets", nargs="+", choices=sorted(TARGET_TASKS), default=None, help="default all")
+    wts.add_argument("--targets", nargs="+", type=target_argument, default=None,
+                     help="targets a..j or g,F_w (e.g. -7.5,4); default a..j")
     wts.add_argument("--context-steps", type=positive_int, default=context.CONTEXT_STEPS,
                      help="random-action env steps of context per target")
     wts.add_argument("--temperature", type=positive_float, default=context.TEMPERATURE,
@@ -287,8 +310,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     cmp_ = sub.add_parser("compare", help="adaptation comparison CARoL / CARoL+ / PD / LfS / SK on targets")
     _add_common(cmp_)
-    cmp_.add_argument("--targets", nargs="+", choices=sorted(TARGET_TASKS), default=None,
-                      help=f"default: all ten for td3, {' '.join(DQN_TARGETS)} for dqn")
+    cmp_.add_argument("--targets", nargs="+", type=target_argument, default=None,
+                      help=f"targets a..j or g,F_w (e.g. -7.5,4); default: all ten for td3, {' '.join(DQN_TARGETS)} "
+                           "for dqn")
     cmp_.add_argument("--methods", nargs="+", choices=list(comparison.METHODS), default=list(comparison.METHODS))
     cmp_.add_argument("--seeds", nargs="+", type=nonnegative_int, default=[0, 1, 2],
                       help="seeds per (target, method)")

@@ -22,7 +22,7 @@ import carol
 from experiments.lunarlander.context import load_sources
 from experiments.lunarlander.env import make_lunar_lander
 from experiments.lunarlander.sources import continuous, evaluate_returns, return_summary
-from experiments.lunarlander.tasks import TARGET_TASKS, Task
+from experiments.lunarlander.tasks import Task, target_task
 from runkit.errors import UsageError
 from runkit.runs import write_json
 
@@ -114,7 +114,7 @@ def build_learner(spec: RunSpec, sources: list[carol.Source], weights: np.ndarra
     """The CarolTD3 / CarolDQN target learner of one method (LfS: no sources, plain TD3 / DQN)."""
     rl_coef, knowledge_coef, _ = METHODS[spec.method]
     use = sources if knowledge_coef > 0 else []
-    env = target_env(TARGET_TASKS[spec.target], spec.algorithm)
+    env = target_env(target_task(spec.target), spec.algorithm)
     common: dict[str, Any] = {
         "sources": use,
         "weights": weights if use else [],
@@ -169,13 +169,13 @@ def run_one(job: tuple[RunSpec, AdaptSettings, Path, Path, list[float]]) -> dict
     sources = load_sources(sources_root, spec.algorithm)
     weights = method_weights(spec.method, context)
     model = build_learner(spec, sources, weights, settings)
-    recorder = _Recorder(TARGET_TASKS[spec.target], spec.algorithm, settings)
+    recorder = _Recorder(target_task(spec.target), spec.algorithm, settings)
     model.learn(settings.timesteps, callback=recorder)
-    final = mean_return(model, TARGET_TASKS[spec.target], spec.algorithm, settings.final_eval_episodes,
+    final = mean_return(model, target_task(spec.target), spec.algorithm, settings.final_eval_episodes,
                         FINAL_EVAL_SEED)
     record = {
         **asdict(spec),
-        "task": list(TARGET_TASKS[spec.target]),
+        "task": list(target_task(spec.target)),
         "weights": None if weights is None else [round(float(w), 4) for w in weights],
         "settings": asdict(settings),
         "curve": recorder.curve,
@@ -196,7 +196,7 @@ def source_knowledge(sources_root: Path, algorithm: str, targets: list[str], epi
     table: dict[str, Any] = {}
     for target in targets:
         table[target] = {
-            src.name: return_summary(mean_return(src.model, TARGET_TASKS[target], algorithm, episodes,
+            src.name: return_summary(mean_return(src.model, target_task(target), algorithm, episodes,
                                                  FINAL_EVAL_SEED))
             for src in sources
         }

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -9,7 +10,7 @@ import numpy as np
 import carol
 from experiments.lunarlander.env import make_lunar_lander
 from experiments.lunarlander.sources import continuous
-from experiments.lunarlander.tasks import PAPER_WEIGHTS, SOURCE_TASKS, TARGET_TASKS, Task
+from experiments.lunarlander.tasks import PAPER_WEIGHTS, SOURCE_TASKS, TARGET_TASKS, Task, target_task
 from experiments.lunarlander.transitions import collect_airborne
 from runkit.errors import UsageError
 
@@ -50,21 +51,27 @@ def weights_table(
     models = [s.transition_model for s in sources]
     if any(m is None for m in models):
         raise UsageError("every source needs a transition model (transition.pt) for the context weights")
-    order = list(TARGET_TASKS)
-    for name in targets or order:
-        # Context seed by the target's place in a..j, so a target gets the same context in any subset.
-        data = target_context(TARGET_TASKS[name], algorithm, steps, seed + order.index(name))
+    for name in targets or list(TARGET_TASKS):
+        data = target_context(target_task(name), algorithm, steps, seed + context_seed_offset(name))
         errors = carol.prediction_errors(models, data)  # type: ignore[arg-type]
         weights = carol.similarity_weights(errors, temperature)
+        paper = PAPER_WEIGHTS.get(name)
         table[name] = {
-            "task": list(TARGET_TASKS[name]),
+            "task": list(target_task(name)),
             "errors": [round(float(e), 4) for e in errors],
             "weights": [float(w) for w in weights],
-            "paper_weights": list(PAPER_WEIGHTS[name]),
+            "paper_weights": None if paper is None else list(paper),
             "top_source": sources[int(np.argmax(weights))].name,
-            "paper_top_source": list(SOURCE_TASKS)[int(np.argmax(PAPER_WEIGHTS[name]))],
+            "paper_top_source": None if paper is None else list(SOURCE_TASKS)[int(np.argmax(paper))],
         }
     return table
+
+
+def context_seed_offset(name: str) -> int:
+    """Offset of target ``name``'s context seed, so that a target gets the same context in any subset of
+    targets: its place in a..j, or for a written-out "g,F_w" target 10 + crc32(name) mod 100,000."""
+    order = list(TARGET_TASKS)
+    return order.index(name) if name in TARGET_TASKS else len(order) + zlib.crc32(name.encode()) % 100_000
 
 
 def format_weights_table(table: dict[str, dict[str, object]]) -> str:
@@ -75,6 +82,6 @@ def format_weights_table(table: dict[str, dict[str, object]]) -> str:
     for target, row in table.items():
         g, w = row["task"]  # type: ignore[misc]
         ours = " | ".join(f"{x:.2f}" for x in row["weights"])  # type: ignore[union-attr]
-        paper = " / ".join(f"{x:.2f}" for x in row["paper_weights"])  # type: ignore[union-attr]
+        paper = "-" if row["paper_weights"] is None else " / ".join(f"{x:.2f}" for x in row["paper_weights"])  # type: ignore[union-attr]
         lines.append(f"| {target}: ({g:g}, {w:g}) | {ours} | {paper} |")
     return "\n".join(lines)

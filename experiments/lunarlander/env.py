@@ -23,12 +23,10 @@ except (DependencyNotInstalled, ImportError) as exc:  # Box2D missing
         'experiments.lunarlander.env needs Box2D: pip install "gymnasium[box2d]" (or the box2d extra)'
     ) from exc
 
+from experiments.lunarlander.tasks import GRAVITY_RANGE, WIND_RANGE
+
 __all__ = ["GRAVITY_RANGE", "WIND_RANGE", "ConstantWindLunarLander", "make_lunar_lander"]
 
-#: Open interval gymnasium accepts for gravity (m/s^2, negative is down).
-GRAVITY_RANGE = (-12.0, 0.0)
-#: Closed interval of wind power this env accepts (gymnasium's recommended range).
-WIND_RANGE = (0.0, 20.0)
 
 
 class ConstantWindLunarLander(LunarLander):

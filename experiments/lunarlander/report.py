@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from experiments.lunarlander.comparison import METHODS
-from experiments.lunarlander.tasks import TARGET_TASKS, in_source_hull
+from experiments.lunarlander.tasks import in_source_hull, ordered_targets, target_task
 
 COLORS = {"CARoL": "tab:red", "CARoL+": "tab:purple", "PD": "tab:green", "LfS": "tab:blue"}
 
@@ -48,7 +48,7 @@ def summarise(runs: dict[str, dict[str, list[dict[str, Any]]]], sk: dict[str, An
     """Per target and method: seeds, final return (mean, std over seeds), area under the curve (mean of the
     evaluation curve), env steps until the seed-mean curve reaches :func:`sk_level` of the best SK, claims."""
     summary: dict[str, Any] = {}
-    for target in [t for t in TARGET_TASKS if t in runs]:
+    for target in ordered_targets(runs):
         best_sk = max(v["mean"] for v in sk[target].values()) if target in sk else None
         level = None if best_sk is None else sk_level(best_sk)
         rows: dict[str, Any] = {}
@@ -64,8 +64,8 @@ def summarise(runs: dict[str, dict[str, list[dict[str, Any]]]], sk: dict[str, An
                 "steps_to_level": None if level is None else steps_to_reach(steps, curves.mean(0), level),
             }
         summary[target] = {
-            "task": TARGET_TASKS[target],
-            "in_source_hull": in_source_hull(TARGET_TASKS[target]),
+            "task": target_task(target),
+            "in_source_hull": in_source_hull(target_task(target)),
             "best_sk": best_sk,
             "level": None if level is None else round(level, 1),
             "methods": rows,
@@ -129,7 +129,7 @@ def plot_curves(runs: dict[str, dict[str, list[dict[str, Any]]]], sk: dict[str, 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    targets = [t for t in TARGET_TASKS if t in runs]
+    targets = ordered_targets(runs)
     cols = min(5, len(targets))
     rows = int(np.ceil(len(targets) / cols))
     fig, axes = plt.subplots(rows, cols, figsize=(3.4 * cols, 2.8 * rows), squeeze=False)
@@ -140,7 +140,7 @@ def plot_curves(runs: dict[str, dict[str, list[dict[str, Any]]]], sk: dict[str, 
             ax.fill_between(steps, curves.min(0), curves.max(0), color=COLORS.get(method), alpha=0.15, lw=0)
         for k, (name, v) in enumerate(sk.get(target, {}).items()):
             ax.axhline(v["mean"], ls="--", lw=0.8, color=f"C{k + 5}", label=f"SK {name}")
-        g, w = TARGET_TASKS[target]
+        g, w = target_task(target)
         ax.set_title(f"({target}) g={g:g}, F_w={w:g}" + ("" if in_source_hull((g, w)) else "  [out of hull]"),
                      fontsize=9)
         ax.set_xlabel("env steps", fontsize=8)

@@ -2,7 +2,14 @@
 
 from __future__ import annotations
 
+import math
+
 Task = tuple[float, float]
+
+#: Open interval gymnasium accepts for gravity (m/s^2, negative is down).
+GRAVITY_RANGE = (-12.0, 0.0)
+#: Closed interval of wind power the contextual lander accepts (gymnasium's recommended range).
+WIND_RANGE = (0.0, 20.0)
 
 #: Source tasks T1..T4 (g, F_w), Sec. V-B.
 SOURCE_TASKS: dict[str, Task] = {"T1": (-5.0, 0.0), "T2": (-10.0, 0.0), "T3": (-5.0, 10.0), "T4": (-10.0, 10.0)}
@@ -42,3 +49,38 @@ def in_source_hull(task: Task) -> bool:
     ws = [w for _, w in SOURCE_TASKS.values()]
     g, w = task
     return min(gs) <= g <= max(gs) and min(ws) <= w <= max(ws)
+
+
+def target_task(name: str) -> Task:
+    """The (g, F_w) of target ``name``: a named target (a..j) or a task written out as "g,F_w" (e.g. "-7.5,4";
+    `target_name` gives the canonical spelling). ValueError for anything else."""
+    if name in TARGET_TASKS:
+        return TARGET_TASKS[name]
+    parts = name.split(",")
+    try:
+        if len(parts) != 2:
+            raise ValueError
+        g, w = (float(part) for part in parts)
+    except ValueError:
+        raise ValueError(f"expected a target a..j or g,F_w (e.g. -7.5,4), got {name!r}") from None
+    if not (math.isfinite(g) and GRAVITY_RANGE[0] < g < GRAVITY_RANGE[1]):
+        raise ValueError(f"target {name!r}: gravity must lie in the open interval {GRAVITY_RANGE}")
+    if not (math.isfinite(w) and WIND_RANGE[0] <= w <= WIND_RANGE[1]):
+        raise ValueError(f"target {name!r}: wind power must lie in [{WIND_RANGE[0]:g}, {WIND_RANGE[1]:g}]")
+    return g, w
+
+
+def target_name(text: str) -> str:
+    """The canonical name of a target given as a..j or "g,F_w": a..j unchanged, "g,F_w" as f"{g:g},{F_w:g}"
+    (so "-7.50, 4.0" and "-7.5,4" name the same runs). ValueError as `target_task`."""
+    text = text.strip()
+    if text in TARGET_TASKS:
+        return text
+    g, w = target_task(text)
+    return f"{g:g},{w:g}"
+
+
+def ordered_targets(names: list[str] | set[str] | dict[str, object]) -> list[str]:
+    """``names`` in report order: the named targets in a..j order, then the written-out ones by (g, F_w)."""
+    named = [t for t in TARGET_TASKS if t in names]
+    return named + sorted((t for t in names if t not in TARGET_TASKS), key=target_task)

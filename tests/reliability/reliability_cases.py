@@ -218,6 +218,10 @@ CASES: list[Case] = [
     # ---- experiments.lunarlander
     cli(f"{LL} weights --temperature inf", "error: argument --temperature: expected a finite number > 0, got 'inf'"),
     cli(f"{LL} compare --seeds x", "error: argument --seeds: expected a non-negative integer, got 'x'"),
+    cli(f"{LL} weights --targets -13,4",
+        "error: argument --targets: target '-13,4': gravity must lie in the open interval (-12.0, 0.0)"),
+    cli(f"{LL} compare --targets moon",
+        "error: argument --targets: expected a target a..j or g,F_w (e.g. -7.5,4), got 'moon'"),
     cli(f"{LL} weights --sources lander --json existing.json",
         "error: --json existing.json already exists; pass --force to overwrite it"),
     cli(f"{LL} weights --sources lander",

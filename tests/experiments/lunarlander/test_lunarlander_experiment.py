@@ -30,6 +30,36 @@ def test_task_grid_matches_the_paper():
         assert sum(row) == pytest.approx(1.0, abs=0.011)  # Table III is rounded to 2 decimals
 
 
+def test_targets_are_named_or_written_out_as_g_and_wind():
+    from experiments.lunarlander.tasks import ordered_targets, target_name, target_task
+
+    assert target_task("f") == (-6.0, 9.0)
+    assert target_task("-7.5,4") == (-7.5, 4.0)
+    assert target_name(" -7.50, 4.0 ") == "-7.5,4" == target_name("-7.5,4")  # one name, one run folder
+    assert target_name("c") == "c"
+    for bad, message in [("moon", "expected a target a..j"), ("-7.5", "expected a target"), ("1,2,3", "expected"),
+                         ("-12,4", "gravity"), ("0,4", "gravity"), ("-5,nan", "wind"), ("-5,21", "wind")]:
+        with pytest.raises(ValueError, match=message):
+            target_name(bad)
+    assert ordered_targets({"-7.5,4", "j", "-11,0", "a"}) == ["a", "j", "-11,0", "-7.5,4"]
+
+
+def test_weights_on_a_written_out_target_match_the_same_named_target():
+    from experiments.lunarlander import context
+    from experiments.lunarlander.commands import build_parser
+
+    args = build_parser().parse_args(["weights", "--targets", "-6,9", "f"])  # a negative gravity is a value
+    assert args.targets == ["-6,9", "f"]
+    sources = context.load_sources(REPO_DIR / "policies" / "lunarlander", "td3")
+    table = context.weights_table(sources, "td3", steps=300, targets=["-6,9", "f"])
+    assert table["-6,9"]["task"] == table["f"]["task"] == [-6.0, 9.0]
+    assert table["-6,9"]["paper_weights"] is None and table["f"]["paper_weights"] is not None
+    assert table["-6,9"]["weights"] != table["f"]["weights"]  # its own context seed
+    assert table["-6,9"]["top_source"] == table["f"]["top_source"]  # the same task picks the same source
+    again = context.weights_table(sources, "td3", steps=300, targets=["-6,9"])
+    assert again["-6,9"] == table["-6,9"]  # a target's context does not depend on the others asked for
+
+
 def record(method: str, seed: int, curve: list[float], final: float) -> dict:
     return {"target": "f", "method": method, "seed": seed, "curve": [[1000 * k, v] for k, v in enumerate(curve)],
             "final": {"mean": final}}
