@@ -81,7 +81,7 @@ class Vehicle:
         self.kinematics_at = np.array(
             [start["position"], start["orientation"], start["velocimeter"], start["gyro"] + 2, *self._wheel_dofs]
         )
-        """What `kinematics` reads: the position, orientation, velocimeter and gyro z sensor addresses, then
+        """What `read_kinematics` reads: the position, orientation, velocimeter and gyro z sensor addresses, then
         the drive-wheel dof addresses."""
         self._kinematics = np.empty(len(Kinematics._fields))
 
@@ -134,7 +134,8 @@ class Vehicle:
         return car.roll, car.pitch, car.heading
 
     def kinematics(self) -> Kinematics:
-        """Position, orientation, body velocities and wheel rim speed in one read (the env's every step)."""
+        """Position, orientation, body velocities and wheel rim speed in one read (`read_kinematics`, which the
+        env's per-step `offroad_sim.readout.read_step` calls too)."""
         read_kinematics(self.data.sensordata, self.data.qvel, self.kinematics_at, C.WHEEL_RADIUS, self._kinematics)
         return Kinematics._make(self._kinematics.tolist())
 
