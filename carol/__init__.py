@@ -4,7 +4,8 @@ Context: :func:`fit_transition_model` per source; similarity: :func:`prediction_
 :func:`similarity_weights` (or :func:`context_weights`); adaptation: :func:`adapt_policy` (Algorithm 1, PPO),
 :func:`adapt_value` (Algorithm 2, DQN), :func:`adapt_actor_critic` (Algorithm 3, TD3); ``rl_coef > 0`` gives
 CARoL+. Baselines: :func:`evaluate_source` (SK), :func:`policy_distillation` (PD), :func:`learn_from_scratch`
-(LfS). All three targets share :class:`CarolAlgorithm` (the source contract). See docs/carol.md.
+(LfS), :func:`reptile` + :func:`fine_tune` (MAML, first order). All three targets share :class:`CarolAlgorithm`
+(the source contract). See docs/carol.md.
 """
 
 from carol.actor_critic_adaptation import CarolTD3, adapt_actor_critic
@@ -28,6 +29,7 @@ from carol.losses import (
     weighted_critic_loss,
     weighted_policy_loss,
 )
+from carol.meta_learning import MetaTraining, fine_tune, reptile
 from carol.policy_adaptation import CarolPPO, adapt_policy
 from carol.similarity import REDUCTIONS, context_weights, prediction_errors, similarity_weights
 from carol.statistics import Interval, bootstrap_mean, paired_difference
@@ -44,6 +46,7 @@ from carol.value_adaptation import CarolDQN, adapt_value
 __all__ = [
     "REDUCTIONS",
     "Interval",
+    "MetaTraining",
     "bootstrap_mean",
     "paired_difference",
     "PAPER_TRANSITION_HIDDEN",
@@ -67,6 +70,7 @@ __all__ = [
     "collect_transitions",
     "context_weights",
     "evaluate_source",
+    "fine_tune",
     "fit_transition_model",
     "learn_from_scratch",
     "load_source",
@@ -74,6 +78,7 @@ __all__ = [
     "policy_distillation",
     "policy_divergence",
     "prediction_errors",
+    "reptile",
     "save_source",
     "similarity_weights",
     "uniform_weights",
