@@ -39,8 +39,8 @@ DEFAULT_ADAPT_STEPS = {"td3": 8_000, "dqn": 10_000}
 DQN_TARGETS = ["f", "g", "i"]
 #: --quick: a smoke test of the whole pipeline in a few minutes (numbers meaningless).
 QUICK = {"source_steps": 2_000, "transition_steps": 2_000, "timesteps": 1_000, "eval_every": 500,
-         "eval_episodes": 2, "final_eval_episodes": 3, "learning_starts": 500, "targets": ["a", "i"],
-         "dqn_targets": ["i"], "seeds": [0], "sk_episodes": 2}
+         "eval_episodes": 2, "final_eval_episodes": 3, "learning_starts": 500, "maml_iterations": 2,
+         "maml_inner_timesteps": 600, "targets": ["a", "i"], "dqn_targets": ["i"], "seeds": [0], "sk_episodes": 2}
 
 
 class _Parser(ArgumentParser):
@@ -164,6 +164,9 @@ def compare(algorithm: str, targets: list[str], methods: list[str], seeds: list[
                  for s in seeds for t in targets for m in methods]
     for spec, *_ in jobs_list:
         comparison.check_resumable(spec, settings, out)
+    if "MAML" in methods:  # one meta-initialisation per seed, shared by every target
+        cli_common.run_jobs(comparison.meta_train, [(algorithm, s, settings, out) for s in seeds], jobs, backend,
+                            address)
     cli_common.run_jobs(comparison.run_one, jobs_list, jobs, backend, address)
     return write_report(out, algorithm)
 
@@ -245,7 +248,8 @@ def run_all(args: argparse.Namespace) -> int:
                                ("dqn", quick["dqn_targets"] if quick else DQN_TARGETS)):
         adapt = comparison.AdaptSettings(
             **({k: quick[k] for k in ("timesteps", "eval_every", "eval_episodes", "final_eval_episodes",
-                                      "learning_starts")} if quick else {"timesteps": DEFAULT_ADAPT_STEPS[algorithm]}))
+                                      "learning_starts", "maml_iterations", "maml_inner_timesteps")}
+               if quick else {"timesteps": DEFAULT_ADAPT_STEPS[algorithm]}))
         compare(algorithm, targets, list(comparison.METHODS), seeds, adapt, sources_root, args.out, args.jobs,
                 sk_episodes, context.CONTEXT_STEPS, args.backend, args.address)
     return 0

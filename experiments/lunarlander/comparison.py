@@ -1,4 +1,8 @@
-"""One adaptation run per (target, method, seed): CARoL, CARoL+, PD, LfS on carol/'s TD3 or DQN learners.
+"""One adaptation run per (target, method, seed): CARoL, CARoL+, PD, LfS, MAML on carol/'s TD3 or DQN learners.
+
+MAML (first order: `carol.reptile`) starts the plain learner from an initialisation meta-trained over the
+four source tasks, once per (algorithm, seed) and shared by every target (`meta_train`, written under
+``OUT/meta/``); its cost in env steps and seconds is recorded with it and with every run that uses it.
 
 Every run writes a JSON file with its deterministic evaluation curve (mean return of ``eval_episodes``
 fixed-seed episodes every ``eval_every`` env steps), its training-episode returns and a final evaluation.
@@ -22,7 +26,7 @@ import carol
 from experiments.lunarlander.context import load_sources
 from experiments.lunarlander.env import make_lunar_lander
 from experiments.lunarlander.sources import continuous, evaluate_returns, return_summary
-from experiments.lunarlander.tasks import Task, target_task
+from experiments.lunarlander.tasks import SOURCE_TASKS, Task, target_task
 from runkit.errors import UsageError
 from runkit.runs import write_json
 
@@ -30,12 +34,14 @@ from runkit.runs import write_json
 TARGET_NET = (48, 96, 48)
 #: Adaptation episodes are capped at 500 steps, as in the paper (sources: 1000).
 TARGET_EPISODE_STEPS = 500
-#: (rl_coef, knowledge_coef, weights) of each method; "context" = the target's context weights.
+#: (rl_coef, knowledge_coef, weights) of each method; "context" = the target's context weights. MAML is LfS's
+#: learner started from the meta-initialisation.
 METHODS: dict[str, tuple[float, float, str | None]] = {
     "CARoL": (0.0, 1.0, "context"),
     "CARoL+": (1.0, 1.0, "context"),
     "PD": (0.0, 1.0, "uniform"),
     "LfS": (1.0, 0.0, None),
+    "MAML": (1.0, 0.0, None),
 }
 EVAL_SEED, FINAL_EVAL_SEED = 20_000, 30_000
 
@@ -58,6 +64,9 @@ class AdaptSettings:
     exploration_final_eps: float = 0.05  # DQN
     target_update_interval: int = 250  # DQN
     beta: float = 1.0  # Algorithm 3, the paper's LunarLander setting
+    maml_iterations: int = 20  # Reptile iterations over the source tasks (MAML's meta-training)
+    maml_inner_timesteps: int = 4_000  # env steps per iteration, on one source task
+    maml_meta_step: float = 0.1  # initial outer step, annealed linearly to 0
 
 
 @dataclass(frozen=True)
@@ -111,10 +120,16 @@ class _Recorder(BaseCallback):
 
 def build_learner(spec: RunSpec, sources: list[carol.Source], weights: np.ndarray | None,
                   settings: AdaptSettings) -> Any:
-    """The CarolTD3 / CarolDQN target learner of one method (LfS: no sources, plain TD3 / DQN)."""
-    rl_coef, knowledge_coef, _ = METHODS[spec.method]
-    use = sources if knowledge_coef > 0 else []
+    """The CarolTD3 / CarolDQN target learner of one method (LfS, MAML: no sources, plain TD3 / DQN)."""
     env = target_env(target_task(spec.target), spec.algorithm)
+    return learner_on(env, spec.algorithm, spec.method, sources, weights, settings, spec.seed)
+
+
+def learner_on(env: Any, algorithm: str, method: str, sources: list[carol.Source], weights: np.ndarray | None,
+               settings: AdaptSettings, seed: int) -> Any:
+    """`build_learner` on any lander env (MAML's meta-training builds it on the source tasks)."""
+    rl_coef, knowledge_coef, _ = METHODS[method]
+    use = sources if knowledge_coef > 0 else []
     common: dict[str, Any] = {
         "sources": use,
         "weights": weights if use else [],
@@ -126,9 +141,9 @@ def build_learner(spec: RunSpec, sources: list[carol.Source], weights: np.ndarra
         "train_freq": settings.train_freq,
         "learning_starts": settings.learning_starts,
         "policy_kwargs": {"net_arch": list(TARGET_NET), "optimizer_class": torch.optim.AdamW},
-        "seed": spec.seed,
+        "seed": seed,
     }
-    if spec.algorithm == "td3":
+    if algorithm == "td3":
         noise = NormalActionNoise(np.zeros(2), settings.exploration_std * np.ones(2))
         return carol.CarolTD3("MlpPolicy", env, beta=settings.beta, action_noise=noise, **common)
     return carol.CarolDQN(
@@ -139,6 +154,40 @@ def build_learner(spec: RunSpec, sources: list[carol.Source], weights: np.ndarra
         target_update_interval=settings.target_update_interval,
         **common,
     )
+
+
+def meta_path(out: Path, algorithm: str, seed: int) -> Path:
+    """Where MAML's meta-initialisation of (algorithm, seed) lives: a torch state dict, its card beside it."""
+    return out / "meta" / algorithm / f"seed{seed}.pt"
+
+
+def meta_train(job: tuple[str, int, AdaptSettings, Path]) -> dict[str, Any]:
+    """Meta-train (or find, if its files exist) MAML's initialisation of (algorithm, seed) over the source
+    tasks T1..T4 (500-step episodes, as the targets'); returns its card (env steps, seconds, tasks drawn)."""
+    algorithm, seed, settings, out = job
+    path = meta_path(out, algorithm, seed)
+    card = path.with_suffix(".json")
+    if path.is_file() and card.is_file():
+        found = json.loads(card.read_text())
+        if found["settings"] != asdict(settings):
+            raise UsageError(f"{path} was made with other settings; pass --force or choose another --out")
+        return found
+    torch.set_num_threads(1)
+    tasks = [lambda task=task: target_env(task, algorithm) for task in SOURCE_TASKS.values()]
+    result = carol.reptile(lambda env, s: learner_on(env, algorithm, "MAML", [], None, settings, s), tasks,
+                           iterations=settings.maml_iterations, inner_timesteps=settings.maml_inner_timesteps,
+                           meta_step=settings.maml_meta_step, seed=seed)  # fmt: skip
+    path.parent.mkdir(parents=True, exist_ok=True)
+    partial = path.with_suffix(".pt.partial")
+    torch.save(result.state, partial)
+    partial.replace(path)
+    body = {"algorithm": algorithm, "seed": seed, "source_tasks": list(SOURCE_TASKS),
+            "tasks_drawn": [list(SOURCE_TASKS)[t] for t in result.tasks], "env_steps": result.env_steps,
+            "wall_seconds": round(result.wall_seconds, 1), "settings": asdict(settings)}  # fmt: skip
+    write_json(card, body)
+    print(f"[{algorithm} MAML meta-training seed {seed}] {result.env_steps} env steps, {result.wall_seconds:.0f} s",
+          flush=True)
+    return body
 
 
 def method_weights(method: str, context: list[float]) -> np.ndarray | None:
@@ -169,6 +218,10 @@ def run_one(job: tuple[RunSpec, AdaptSettings, Path, Path, list[float]]) -> dict
     sources = load_sources(sources_root, spec.algorithm)
     weights = method_weights(spec.method, context)
     model = build_learner(spec, sources, weights, settings)
+    meta = None
+    if spec.method == "MAML":
+        meta = json.loads(meta_path(out, spec.algorithm, spec.seed).with_suffix(".json").read_text())
+        model.policy.load_state_dict(torch.load(meta_path(out, spec.algorithm, spec.seed), weights_only=True))
     recorder = _Recorder(target_task(spec.target), spec.algorithm, settings)
     model.learn(settings.timesteps, callback=recorder)
     final = mean_return(model, target_task(spec.target), spec.algorithm, settings.final_eval_episodes,
@@ -183,6 +236,8 @@ def run_one(job: tuple[RunSpec, AdaptSettings, Path, Path, list[float]]) -> dict
         "final": return_summary(final),
         "seconds": round(time.perf_counter() - start, 1),
     }
+    if meta is not None:
+        record["meta_training"] = {"env_steps": meta["env_steps"], "wall_seconds": meta["wall_seconds"]}
     path.parent.mkdir(parents=True, exist_ok=True)
     write_json(path, record)
     print(f"[{spec.algorithm} {spec.target} {spec.method} seed {spec.seed}] final {record['final']['mean']:.1f} "

@@ -11,7 +11,7 @@ import numpy as np
 from experiments.lunarlander.comparison import METHODS
 from experiments.lunarlander.tasks import in_source_hull, ordered_targets, target_task
 
-COLORS = {"CARoL": "tab:red", "CARoL+": "tab:purple", "PD": "tab:green", "LfS": "tab:blue"}
+COLORS = {"CARoL": "tab:red", "CARoL+": "tab:purple", "PD": "tab:green", "LfS": "tab:blue", "MAML": "tab:orange"}
 
 
 def load_runs(out: Path, algorithm: str) -> dict[str, dict[str, list[dict[str, Any]]]]:
