@@ -82,9 +82,9 @@ def reptile(
 
 
 def fine_tune(
-    model: BaseAlgorithm, initialisation: MetaTraining, total_timesteps: int, **learn_kwargs: object
+    model: BaseAlgorithm, initialisation: dict[str, torch.Tensor], total_timesteps: int, **learn_kwargs: object
 ) -> BaseAlgorithm:
-    """Load the meta-initialisation into ``model`` (a learner built by the same factory) and train it for
-    ``total_timesteps`` env steps on its env (``learn_kwargs`` go to ``model.learn``)."""
-    model.policy.load_state_dict(initialisation.state)
+    """Load a meta-initialisation (`MetaTraining.state`) into ``model``, a learner built by the same factory,
+    and train it for ``total_timesteps`` env steps on its env (``learn_kwargs`` go to ``model.learn``)."""
+    model.policy.load_state_dict(initialisation)
     return model.learn(total_timesteps, **learn_kwargs)

@@ -218,12 +218,14 @@ def run_one(job: tuple[RunSpec, AdaptSettings, Path, Path, list[float]]) -> dict
     sources = load_sources(sources_root, spec.algorithm)
     weights = method_weights(spec.method, context)
     model = build_learner(spec, sources, weights, settings)
+    recorder = _Recorder(target_task(spec.target), spec.algorithm, settings)
     meta = None
     if spec.method == "MAML":
         meta = json.loads(meta_path(out, spec.algorithm, spec.seed).with_suffix(".json").read_text())
-        model.policy.load_state_dict(torch.load(meta_path(out, spec.algorithm, spec.seed), weights_only=True))
-    recorder = _Recorder(target_task(spec.target), spec.algorithm, settings)
-    model.learn(settings.timesteps, callback=recorder)
+        state = torch.load(meta_path(out, spec.algorithm, spec.seed), weights_only=True)
+        carol.fine_tune(model, state, settings.timesteps, callback=recorder)
+    else:
+        model.learn(settings.timesteps, callback=recorder)
     final = mean_return(model, target_task(spec.target), spec.algorithm, settings.final_eval_episodes,
                         FINAL_EVAL_SEED)
     record = {

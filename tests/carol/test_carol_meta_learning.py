@@ -59,7 +59,7 @@ def test_fine_tune_starts_from_the_initialisation():
     model = tiny_td3(pendulum(7.0)(), 9)
     model.policy.load_state_dict(init.state)
     before = {k: v.clone() for k, v in floats(model.policy.state_dict()).items()}
-    tuned = fine_tune(tiny_td3(pendulum(7.0)(), 9), init, 20)  # 20 steps: all before learning_starts
+    tuned = fine_tune(tiny_td3(pendulum(7.0)(), 9), init.state, 20)  # 20 steps: all before learning_starts
     for name, value in before.items():
         torch.testing.assert_close(tuned.policy.state_dict()[name], value, rtol=0, atol=0)
     assert tuned.num_timesteps == 20
