@@ -15,7 +15,7 @@ from offroad_sim import observation, rewards
 from offroad_sim.config import OffroadNavConfig
 from offroad_sim.display import has_display
 from offroad_sim.footprint import HeightmapSampler, sample_offsets
-from offroad_sim.readout import observe_kinematics, read_step
+from offroad_sim.readout import observe_kinematics, read_step, state_valid
 from offroad_sim.render import FrameRenderer, add_goal_disc
 from offroad_sim.scene import Scene, build_model, set_friction, set_heights
 from offroad_sim.terrain_code import TerrainEncoder, load_shipped_encoder
@@ -431,7 +431,7 @@ class OffroadNavEnv(gym.Env):
 
     def _state_broken(self) -> bool:
         """True when the state is non-finite or the chassis is below the heightfield's solid base."""
-        return not self.vehicle.state_finite() or float(self.data.qpos[self._root_z]) < -C.TERRAIN_BASE_DEPTH
+        return not state_valid(self.data.qpos, self.data.qvel, self._root_z, C.TERRAIN_BASE_DEPTH)
 
     def _settle_failed(self, start: np.ndarray) -> bool:
         """True when the settled car is broken, off the map, below the terrain or far from its drop point

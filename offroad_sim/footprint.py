@@ -86,7 +86,7 @@ def _heights_at(flat: np.ndarray, grid: np.ndarray, x: np.ndarray, y: np.ndarray
 def _at_offset(
     flat: np.ndarray, grid: np.ndarray, x: float, y: float, cos: float, sin: float, forward: float, lateral: float
 ) -> float:
-    """Elevation at offset (forward, lateral) metres of the pose (x, y, heading); see `_footprints`."""
+    """Elevation at offset (forward, lateral) metres of the pose (x, y, heading); see `footprint_of`."""
     nx, ny, half_x, half_y, cell = int(grid[0]), int(grid[1]), grid[2], grid[3], grid[4]
     # World point = pose + R(heading) (forward, lateral), then grid coordinates.
     u = (cos * forward + x - sin * lateral + half_x) / cell

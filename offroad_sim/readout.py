@@ -13,12 +13,25 @@ import numba
 import numpy as np
 
 from offroad_sim.footprint import footprint_of
-from offroad_sim.vehicle import all_finite, read_kinematics
+from offroad_sim.vehicle import read_kinematics
 
 
 @numba.njit(inline="always")
 def _clip2(value: float) -> float:
     return min(2.0, max(-2.0, value))
+
+
+@numba.njit(nogil=True, cache=True)
+def state_valid(qpos: np.ndarray, qvel: np.ndarray, root_z: int, base_depth: float) -> bool:
+    """False when a qpos or qvel entry is not finite or the chassis (qpos[root_z], metres) lies more than
+    `base_depth` metres below zero (the heightfield's solid base): the state is broken."""
+    for i in range(qpos.shape[0]):
+        if not np.isfinite(qpos[i]):
+            return False
+    for i in range(qvel.shape[0]):
+        if not np.isfinite(qvel[i]):
+            return False
+    return qpos[root_z] >= -base_depth
 
 
 @numba.njit(nogil=True, cache=True)
@@ -28,15 +41,14 @@ def read_step(sensors: np.ndarray, qpos: np.ndarray, qvel: np.ndarray, root_z: i
               kinematics: np.ndarray, patch: np.ndarray, obs: np.ndarray) -> bool:  # fmt: skip
     """Read the state after a step's physics; False (and nothing written) when it is broken.
 
-    Broken: a non-finite qpos or qvel entry, or the chassis (qpos[root_z], metres) more than `base_depth`
-    metres below zero (the heightfield's solid base). Otherwise writes `kinematics` (the `Kinematics`
+    Broken: `state_valid` is False. Otherwise writes `kinematics` (the `Kinematics`
     fields; `at`, `wheel_radius` as in `read_kinematics`), `patch` (1, rows * cols) float32, the footprint
     at the car's pose (`flat`, `grid`, `fwd`, `lat` as in `footprint_of`), and the observation entries at
     `proprioception` (offroad_sim.observation.PROPRIOCEPTION: speed, lateral speed, yaw rate, roll, pitch,
     wheel slip; speeds / `v_max` m/s, yaw rate / `yaw_rate_scale` rad/s). The terrain code and the heading
     error are the caller's.
     """
-    if not all_finite(qpos, qvel) or qpos[root_z] < -base_depth:
+    if not state_valid(qpos, qvel, root_z, base_depth):
         return False
     read_kinematics(sensors, qvel, at, wheel_radius, kinematics)
     observe_kinematics(kinematics, flat, grid, fwd, lat, v_max, yaw_rate_scale, proprioception, patch, obs)

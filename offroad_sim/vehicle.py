@@ -48,18 +48,6 @@ def read_kinematics(sensors: np.ndarray, qvel: np.ndarray, at: np.ndarray, wheel
     out[9] = rim / 4 * wheel_radius
 
 
-@numba.njit(nogil=True, cache=True)
-def all_finite(a: np.ndarray, b: np.ndarray) -> bool:
-    """True when every element of `a` and `b` is finite."""
-    for i in range(a.shape[0]):
-        if not np.isfinite(a[i]):
-            return False
-    for i in range(b.shape[0]):
-        if not np.isfinite(b[i]):
-            return False
-    return True
-
-
 class Vehicle:
     """Reads the car's sensors and writes its controls on a (model, data) pair.
 
@@ -138,10 +126,6 @@ class Vehicle:
         env's per-step `offroad_sim.readout.read_step` calls too)."""
         read_kinematics(self.data.sensordata, self.data.qvel, self.kinematics_at, C.WHEEL_RADIUS, self._kinematics)
         return Kinematics._make(self._kinematics.tolist())
-
-    def state_finite(self) -> bool:
-        """True when every position and velocity of the simulation (`qpos`, `qvel`) is finite."""
-        return all_finite(self.data.qpos, self.data.qvel)
 
     @property
     def roll(self) -> float:

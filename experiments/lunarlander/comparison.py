@@ -27,6 +27,7 @@ from experiments.lunarlander.context import load_sources
 from experiments.lunarlander.env import make_lunar_lander
 from experiments.lunarlander.sources import continuous, evaluate_returns, return_summary
 from experiments.lunarlander.tasks import SOURCE_TASKS, Task, target_task
+from runkit.atomic import atomic_write
 from runkit.errors import UsageError
 from runkit.runs import write_json
 
@@ -177,10 +178,7 @@ def meta_train(job: tuple[str, int, AdaptSettings, Path]) -> dict[str, Any]:
     result = carol.reptile(lambda env, s: learner_on(env, algorithm, "MAML", [], None, settings, s), tasks,
                            iterations=settings.maml_iterations, inner_timesteps=settings.maml_inner_timesteps,
                            meta_step=settings.maml_meta_step, seed=seed)  # fmt: skip
-    path.parent.mkdir(parents=True, exist_ok=True)
-    partial = path.with_suffix(".pt.partial")
-    torch.save(result.state, partial)
-    partial.replace(path)
+    atomic_write(path, lambda f: torch.save(result.state, f))
     body = {"algorithm": algorithm, "seed": seed, "source_tasks": list(SOURCE_TASKS),
             "tasks_drawn": [list(SOURCE_TASKS)[t] for t in result.tasks], "env_steps": result.env_steps,
             "wall_seconds": round(result.wall_seconds, 1), "settings": asdict(settings)}  # fmt: skip

@@ -28,7 +28,6 @@ from experiments.lunarlander.tasks import GRAVITY_RANGE, WIND_RANGE
 __all__ = ["GRAVITY_RANGE", "WIND_RANGE", "ConstantWindLunarLander", "make_lunar_lander"]
 
 
-
 class ConstantWindLunarLander(LunarLander):
     """LunarLander-v3 with gravity ``gravity`` and a constant wind force ``wind_power`` in +x.
 

@@ -54,6 +54,24 @@ def test_the_step_is_annealed_and_the_cost_is_counted():
         torch.testing.assert_close(again.state[name], value, rtol=0, atol=0)  # deterministic for a seed
 
 
+def test_the_second_iteration_moves_half_way_when_the_step_starts_at_one():
+    # meta_step 1 over 2 iterations: steps 1 and 1/2, so theta = phi_0 + (phi_1 - phi_0) / 2
+    result = reptile(tiny_td3, TASKS, iterations=2, inner_timesteps=40, meta_step=1.0, seed=3)
+
+    def inner(k: int, start: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:  # iteration k by hand
+        learner = tiny_td3(TASKS[result.tasks[k]](), 3 + k)
+        learner.policy.load_state_dict(start)
+        learner.learn(40)
+        return floats(learner.policy.state_dict())
+
+    start = tiny_td3(TASKS[0](), 3).policy.state_dict()
+    phi_0 = inner(0, start)
+    phi_1 = inner(1, {**start, **phi_0})  # iteration 0's full step made theta = phi_0
+    for name, value in phi_0.items():
+        torch.testing.assert_close(result.state[name], value + 0.5 * (phi_1[name] - value), rtol=0, atol=1e-6)
+    assert any(not torch.equal(phi_0[n], phi_1[n]) for n in phi_0)  # the half step means something
+
+
 def test_fine_tune_starts_from_the_initialisation():
     init = reptile(tiny_td3, TASKS, iterations=2, inner_timesteps=40, meta_step=0.5, seed=2)
     model = tiny_td3(pendulum(7.0)(), 9)

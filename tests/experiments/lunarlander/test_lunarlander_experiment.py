@@ -168,8 +168,8 @@ def test_free_flight_comes_from_box2d_contacts_not_the_leg_flags():
         obs = env.reset()[0] if (terminated or truncated) else next_obs
     else:
         pytest.fail("no step where the leg flags miss a ground contact in 20,000 random steps")
-    # gymnasium clears a leg's flag on any EndContact while another contact of that leg persists (about one
-    # step in 2,000 here); collect_airborne leaves that step out
+    # gymnasium clears a leg's flag on any EndContact while another contact of that leg persists (the first
+    # such step here comes after about 1,300 random steps); collect_airborne leaves that step out
     data = collect_airborne(make_lunar_lander(-11.0, 9.0, continuous=True), steps, seed=0)
     assert len(data) == kept
     assert not data.obs[:, 6:8].any() and not data.next_obs[:, 6:8].any()
