@@ -45,8 +45,9 @@ class OffroadNavConfig:
     """Range of the straight-line start-to-goal distance, metres."""
     goal_radius: float = 0.5
     """Success when the car's centre is this close to the goal (horizontal distance), metres."""
-    start_heading_spread: float = math.pi / 3
-    """Largest |angle| between the start heading and the direction to the goal, radians."""
+    start_heading_spread: float = 2 * math.pi / 3
+    """Largest |angle| between the start heading and the direction to the goal, radians. At +-120 degrees
+    many episodes open with a hard turn, where the car's grip decides between a slide and a rollover."""
     map_margin: float = 1.0
     """Start and goal keep this far from the map edge, metres."""
     off_map_margin: float = 0.3
@@ -58,7 +59,8 @@ class OffroadNavConfig:
     terrain_resample_every: int = 10
     """A new terrain geometry every this many episodes (reset with a seed always draws one)."""
     start_goal_pairs: tuple[tuple[float, float, float, float], ...] | None = None
-    """Optional fixed list of (start x, start y, goal x, goal y) in metres; one is drawn per episode."""
+    """Optional fixed list of (start x, start y, goal x, goal y) in metres; one is drawn per episode. It
+    replaces the terrain kind's route (`terrains.generators.Generator.route`) where there is one."""
     rewards: RewardScales = field(default_factory=RewardScales)
 
     def __post_init__(self) -> None:

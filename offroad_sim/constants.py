@@ -57,7 +57,7 @@ WHEEL_RADIUS = 0.055
 """Wheel radius (metres); must match vehicle.xml."""
 WHEELBASE = 0.32
 """Front-to-rear axle distance (metres); must match vehicle.xml."""
-TRACK = 0.26
+TRACK = 0.20
 """Left-to-right wheel distance (metres); must match vehicle.xml."""
 MAX_STEER = 0.5
 """Largest steering angle of the virtual centre wheel (radians)."""

@@ -21,7 +21,7 @@ from offroad_sim.scene import Scene, build_model, set_friction, set_heights
 from offroad_sim.terrain_code import TerrainEncoder, load_shipped_encoder
 from offroad_sim.terrain_code.base import encode_into
 from offroad_sim.vehicle import Kinematics, Vehicle
-from terrains import HeightmapCache, TerrainPreset, TerrainSpec, generate, get_preset
+from terrains import GENERATORS, HeightmapCache, TerrainPreset, TerrainSpec, generate, get_preset
 
 _BADQPOS, _BADQVEL, _BADQACC = (int(w) for w in (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
                                                    mujoco.mjtWarning.mjWARN_BADQACC))  # fmt: skip
@@ -88,9 +88,10 @@ class OffroadNavEnv(gym.Env):
     step they happen). No term pays for time (as in the paper); the discount alone prefers shorter paths.
 
     ## Starting State
-    Per episode: friction drawn from the preset's range (fixed presets: constant); a start on level-enough
-    ground at least `map_margin` from the edge; a goal 6-10 m away; a heading within +-60 degrees of the
-    goal direction; the car dropped onto the terrain and settled for 0.5 s. A new terrain geometry (seed
+    Per episode: friction drawn from the preset's range (fixed presets: constant); the start and goal of the
+    terrain kind's route where it has one (the sources' `ridge` kind: (-6, 0) to (6, 0), across the ridge),
+    otherwise a start on level-enough ground at least `map_margin` from the edge and a goal 6-10 m away; a
+    heading within +-120 degrees of the goal direction; the car dropped onto the terrain and settled for 0.5 s. A new terrain geometry (seed
     drawn from the preset's pool) every `terrain_resample_every` episodes and on every seeded reset.
 
     ## Episode End
@@ -251,6 +252,9 @@ class OffroadNavEnv(gym.Env):
         if cfg.start_goal_pairs:
             x0, y0, xg, yg = cfg.start_goal_pairs[int(rng.integers(len(cfg.start_goal_pairs)))]
             return np.array([x0, y0]), np.array([xg, yg])
+        route = GENERATORS[self.terrain_spec.kind].route
+        if route is not None:
+            return np.array(route[:2]), np.array(route[2:])
         limit = np.array(self.half_extent) - cfg.map_margin
         for _ in range(100):
             start = rng.uniform(-limit, limit)

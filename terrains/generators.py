@@ -45,6 +45,8 @@ class Generator:
         non_negative: parameters that must be >= 0 (standard deviations, heights, densities).
         ordered: (low, high) parameter pairs that need low <= high.
         below: (name, bound) pairs: the parameter must be < bound (angles in degrees below 90).
+        route: (start x, start y, goal x, goal y), metres, of the one start and goal the kind's layout is
+            built around; None when any start and goal will do.
     """
 
     fn: Callable[[GridSpec, dict[str, float], np.random.Generator], np.ndarray]
@@ -53,6 +55,7 @@ class Generator:
     non_negative: tuple[str, ...] = ()
     ordered: tuple[tuple[str, str], ...] = ()
     below: tuple[tuple[str, float], ...] = ()
+    route: tuple[float, float, float, float] | None = None
 
     def check(self, params: dict[str, float]) -> str | None:
         """A one-line description of the first parameter out of range in `params` (resolved), or None."""
@@ -280,17 +283,18 @@ def _finish(spec: GridSpec, h: np.ndarray) -> np.ndarray:
 
 
 def rock(spec: GridSpec, p: dict[str, float], rng: np.random.Generator) -> np.ndarray:
-    """Rock-and-boulder field on an uneven base (the stand-in for the paper's real-world testbed).
+    """Rock-and-boulder field on an uneven base with the source tasks' ridge across the route (the stand-in for
+    the paper's real-world testbed): the sources' decision, climb or go around, among obstacles they never saw.
 
     Parameters (metres unless noted): base_std, base_wavelength_min/max (rolling base), rough_std and
-    rough_correlation (small-scale unevenness), rocks_per_100m2 (count density, dimensionless) with
-    rock_radius_min/max and rock_height_min/max, boulders_per_100m2 with boulder_radius_min/max and
-    boulder_height_min/max (large enough to force detours or cause high roll and pitch), and the hills of
-    the source tasks (the hill_* parameters of `hills`, HILL_DEFAULTS), whose flanks friction decides.
+    rough_correlation (small-scale unevenness), the ridge_* ones of `stamp_ridge` (RIDGE_DEFAULTS),
+    rocks_per_100m2 (count density, dimensionless) with rock_radius_min/max and rock_height_min/max, and
+    boulders_per_100m2 with boulder_radius_min/max and boulder_height_min/max (large enough to force detours
+    or cause high roll and pitch).
     """
     h = undulation(spec, rng, p["base_std"], p["base_wavelength_min"], p["base_wavelength_max"])
     h += smooth_noise(spec, rng, p["rough_std"], p["rough_correlation"])
-    _stamp_hills_from(spec, rng, h, p)
+    stamp_ridge(spec, rng, h, p)
     area = spec.size_x * spec.size_y / 100.0
     stamp_rocks(
         spec,
@@ -309,7 +313,6 @@ def rock(spec: GridSpec, p: dict[str, float], rng: np.random.Generator) -> np.nd
         (p["rock_height_min"], p["rock_height_max"]),
     )
     return _finish(spec, h)
-
 
 def grass(spec: GridSpec, p: dict[str, float], rng: np.random.Generator) -> np.ndarray:
     """Undulating topography with gentle small-scale bumps.
@@ -347,6 +350,75 @@ def hills(spec: GridSpec, p: dict[str, float], rng: np.random.Generator) -> np.n
     return _finish(spec, h)
 
 
+def stamp_ridge(spec: GridSpec, rng: np.random.Generator, h: np.ndarray, p: dict[str, float]) -> None:
+    """Add to `h` in place one long ridge whose crest crosses the x axis at the origin.
+
+    The crest is a straight segment of length uniform in ridge_length_min/max (metres), turned from the y axis
+    by up to +-ridge_angle_max degrees; the x axis crosses it at a point uniform within +-ridge_offset_max of
+    its length from its middle. Across the crest the profile is a Gaussian of height uniform in
+    ridge_height_min/max (metres) whose steepest flank has a slope uniform in ridge_slope_min/max (degrees);
+    beyond the crest's ends it falls off with the same Gaussian, so the ends are as steep as the flanks and
+    the ground around them is what lies under the ridge.
+    """
+    top = rng.uniform(p["ridge_height_min"], p["ridge_height_max"])
+    # a Gaussian of height `top` and width sigma has its steepest slope, top / sigma * exp(-1/2), at sigma
+    sigma = top * np.exp(-0.5) / np.tan(np.radians(rng.uniform(p["ridge_slope_min"], p["ridge_slope_max"])))
+    half = rng.uniform(p["ridge_length_min"], p["ridge_length_max"]) / 2
+    angle = np.radians(rng.uniform(-p["ridge_angle_max"], p["ridge_angle_max"]))
+    along = np.array([-np.sin(angle), np.cos(angle)])  # the crest's direction (the y axis at angle 0)
+    crossing = rng.uniform(-p["ridge_offset_max"], p["ridge_offset_max"]) * 2 * half
+    centre = -crossing * along  # so that the x axis meets the crest at along-crest coordinate `crossing`
+    xx, yy = _grid(spec)
+    u = (xx - centre[0]) * along[0] + (yy - centre[1]) * along[1]
+    v = (xx - centre[0]) * along[1] - (yy - centre[1]) * along[0]
+    beyond = np.maximum(np.abs(u) - half, 0.0)
+    h += top * np.exp(-0.5 * (v**2 + beyond**2) / sigma**2)
+
+
+def ridge(spec: GridSpec, p: dict[str, float], rng: np.random.Generator) -> np.ndarray:
+    """One long ridge (`stamp_ridge`) across the route from (-6, 0) to (6, 0) (`RIDGE_ROUTE`) on the `hills`
+    kind's rolling ground: the source tasks' layout, where friction decides between climbing over the crest
+    and driving around one of its ends.
+
+    Parameters: the ridge_* ones of `stamp_ridge` (RIDGE_DEFAULTS), and base_std, base_wavelength_min/max,
+    bump_std, bump_correlation (metres; the rolling ground, as in `hills`).
+    """
+    h = undulation(spec, rng, p["base_std"], p["base_wavelength_min"], p["base_wavelength_max"])
+    h += smooth_noise(spec, rng, p["bump_std"], p["bump_correlation"])
+    stamp_ridge(spec, rng, h, p)
+    return _finish(spec, h)
+
+RIDGE_ROUTE = (-6.0, 0.0, 6.0, 0.0)
+"""The `ridge` kind's start and goal (x, y, x, y), metres: 12 m apart, both clear of the ridge's feet (the
+widest ridge, 1.2 m at 26 degrees, reaches about 2.5 sigma = 3.7 m from its crest) and 3.7 m inside the
+20 m map's off-map margin."""
+
+RIDGE_DEFAULTS = {
+    "ridge_height_min": 0.9,
+    "ridge_height_max": 1.2,
+    "ridge_slope_min": 26.0,
+    "ridge_slope_max": 30.0,
+    "ridge_length_min": 6.0,
+    "ridge_length_max": 10.0,
+    "ridge_angle_max": 20.0,
+    "ridge_offset_max": 0.25,
+}
+"""The ridge of the `ridge` kind and of the `rock` field. Flanks of 26-30 degrees: above what friction 0.4
+holds (tan 21.8 deg = 0.4), below the car's 36-degree sideways tip slope, so that at 0.9 a climb is safe even
+when not square to the crest. Crests 0.9-1.2 m high, where the 0.2 m that 2 m/s of speed lifts the car cannot
+carry it over. Crests 6-10 m long, up to 20 degrees off square to the route: driving around an end is a real
+detour (docs/results/offroad.md)."""
+_RIDGE_CHECKS = {
+    "positive": ("ridge_height_min", "ridge_slope_min", "ridge_length_min"),
+    "non_negative": ("ridge_angle_max", "ridge_offset_max"),
+    "ordered": (
+        ("ridge_height_min", "ridge_height_max"),
+        ("ridge_slope_min", "ridge_slope_max"),
+        ("ridge_length_min", "ridge_length_max"),
+    ),
+    "below": (("ridge_slope_max", 80.0), ("ridge_angle_max", 90.0), ("ridge_offset_max", 0.5)),
+}
+
 HILL_DEFAULTS = {
     "hills_per_100m2": 8.0,
     "hill_height_min": 0.4,
@@ -356,7 +428,7 @@ HILL_DEFAULTS = {
     "hill_elongation_min": 1.0,
     "hill_elongation_max": 4.0,
 }
-"""The hills of the `hills` kind and of the `rock` field: flanks of 22-42 degrees, none of which friction 0.4
+"""The hills of the `hills` kind: flanks of 22-42 degrees, none of which friction 0.4
 holds (tan 21.8 deg = 0.4), about half of which 0.65 holds (up to 33 degrees) and nearly all of which 0.9 holds
 (42 degrees); ridges up to 4:1 make a bypass a real detour."""
 _HILL_CHECKS = {
@@ -380,20 +452,23 @@ GENERATORS: dict[str, Generator] = {
             "base_wavelength_max": 9.0,
             "rough_std": 0.01,
             "rough_correlation": 0.1,
-            "rocks_per_100m2": 80.0,
+            # rocks and boulders low enough that the tall car can cross the field at all: with the heights
+            # of the first round (boulders 0.15-0.4 m, rocks up to 0.08 m, 6 and 80 per 100 m^2) it rolled
+            # over in 15-35 of 40 episodes on any route
+            "rocks_per_100m2": 60.0,
             "rock_radius_min": 0.06,
             "rock_radius_max": 0.2,
             "rock_height_min": 0.02,
-            "rock_height_max": 0.08,
-            "boulders_per_100m2": 6.0,
+            "rock_height_max": 0.05,
+            "boulders_per_100m2": 4.5,
             "boulder_radius_min": 0.3,
             "boulder_radius_max": 0.7,
-            "boulder_height_min": 0.15,
-            "boulder_height_max": 0.4,
-            **HILL_DEFAULTS,
+            "boulder_height_min": 0.09,
+            "boulder_height_max": 0.22,
+            **RIDGE_DEFAULTS,
         },
-        positive=("base_wavelength_min", "rock_radius_min", "boulder_radius_min", *_HILL_CHECKS["positive"]),
-        non_negative=(*_HILL_CHECKS["non_negative"],
+        positive=("base_wavelength_min", "rock_radius_min", "boulder_radius_min", *_RIDGE_CHECKS["positive"]),
+        non_negative=(*_RIDGE_CHECKS["non_negative"],
             "base_std",
             "rough_std",
             "rough_correlation",
@@ -408,9 +483,10 @@ GENERATORS: dict[str, Generator] = {
             ("rock_height_min", "rock_height_max"),
             ("boulder_radius_min", "boulder_radius_max"),
             ("boulder_height_min", "boulder_height_max"),
-            *_HILL_CHECKS["ordered"],
+            *_RIDGE_CHECKS["ordered"],
         ),
-        below=_HILL_CHECKS["below"],
+        below=_RIDGE_CHECKS["below"],
+        route=RIDGE_ROUTE,
     ),
     "hills": Generator(
         hills,
@@ -426,6 +502,22 @@ GENERATORS: dict[str, Generator] = {
         non_negative=("base_std", "bump_std", "bump_correlation", *_HILL_CHECKS["non_negative"]),
         ordered=(("base_wavelength_min", "base_wavelength_max"), *_HILL_CHECKS["ordered"]),
         below=_HILL_CHECKS["below"],
+    ),
+    "ridge": Generator(
+        ridge,
+        {
+            "base_std": 0.05,
+            "base_wavelength_min": 3.0,
+            "base_wavelength_max": 9.0,
+            "bump_std": 0.01,
+            "bump_correlation": 0.12,
+            **RIDGE_DEFAULTS,
+        },
+        positive=("base_wavelength_min", *_RIDGE_CHECKS["positive"]),
+        non_negative=("base_std", "bump_std", "bump_correlation", *_RIDGE_CHECKS["non_negative"]),
+        ordered=(("base_wavelength_min", "base_wavelength_max"), *_RIDGE_CHECKS["ordered"]),
+        below=_RIDGE_CHECKS["below"],
+        route=RIDGE_ROUTE,
     ),
     "grass": Generator(
         grass,

@@ -80,17 +80,18 @@ PRESETS: dict[str, TerrainPreset] = {
     for p in (
         TerrainPreset(
             "concrete",
-            "hills",
+            "ridge",
             (0.9, 0.9),
             TRAINING_SEEDS,
-            "source task: undulating ground with steep hills, friction 0.9 (climbs flanks up to ~42 degrees)",
+            "source task: a 26-30 degree ridge across the route, friction 0.9 (the car climbs over it, and tips in "
+            "hard turns at speed)",
         ),
         TerrainPreset(
             "grass",
-            "hills",
+            "ridge",
             (0.4, 0.4),
             TRAINING_SEEDS,
-            "source task: the same hills, friction 0.4 (flanks above ~22 degrees must be bypassed)",
+            "source task: the same ridges, friction 0.4 (the car slides back down the flank and must drive around)",
         ),
         TerrainPreset(
             "rock",

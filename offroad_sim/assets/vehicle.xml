@@ -1,5 +1,5 @@
 <!--
-  1/10-scale four-wheel-drive off-road car (0.48 m long, 3.3 kg): an MJCF model of its own, attached to the
+  1/10-scale four-wheel-drive off-road car (0.48 m long, 3.3 kg), tall and narrow: an MJCF model of its own, attached to the
   terrain arena by offroad_sim.scene.compose (dm_control.mjcf). Attachment prefixes every name with the model
   name ("car/chassis"); offroad_sim.constants holds the prefixed names.
   Body frame: x forward, y left, z up. The worldbody's contents are the chassis: attached, they become the
@@ -9,6 +9,11 @@
     servo (torque = kv * (target - actual), limited by forcerange): a speed controller with a torque limit.
     The limit, 0.6 N m per wheel (43.6 N at the rims for a 3.31 kg car, 1.34 g), keeps acceleration and
     climbing friction-limited up to mu = 1.3, so friction (not the motors) decides what the car can do.
+  - Tall and narrow, so that grip decides rollover: track 0.20 m, and 1.0 kg of the chassis' 2.5 kg on a
+    mount 0.20 m above the chassis centre, which puts the centre of mass 0.138 m above the ground. The static
+    stability factor track / (2 h) is 0.73 (tip slope sideways 36 degrees, forward 49 degrees). A full-lock
+    turn at 2 m/s asks for 0.6-0.7 g: at friction 0.9 the tires hold it and the car tips over (40 of 40
+    turns), at 0.4 they slide and it does not (0 of 40; docs/results/offroad.md).
   - Collision: car geoms (contype 2, conaffinity 1) never touch each other, only the terrain
     (contype 1, conaffinity 2). The terrain geom owns the tire friction (priority 1, set in scene.py).
   - Cameras: "chase" (fixed to the chassis, behind and above it) and "top" (3.5 m above the chassis,
@@ -35,13 +40,15 @@
   </default>
 
   <worldbody>
-    <geom name="chassis" type="box" size="0.21 0.09 0.03" mass="2.5"/>
+    <geom name="chassis" type="box" size="0.21 0.09 0.03" mass="1.5"/>
+    <!-- the mount that raises the centre of mass (see the header) -->
+    <geom name="ballast" type="box" size="0.08 0.06 0.02" pos="0 0 0.2" mass="1.0" rgba="0.2 0.5 0.9 1"/>
     <geom name="roof" type="box" size="0.1 0.07 0.02" pos="-0.03 0 0.05" mass="0.01" rgba="0.2 0.2 0.25 1"/>
     <site name="imu" pos="0 0 0" size="0.01"/>
     <camera name="chase" pos="-1.3 0 0.55" xyaxes="0 -1 0 0.34 0 0.94" fovy="55"/>
     <camera name="top" mode="track" pos="0 0 3.5" xyaxes="1 0 0 0 1 0" fovy="60"/>
 
-    <body name="fl_knuckle" pos="0.16 0.13 -0.04">
+    <body name="fl_knuckle" pos="0.16 0.10 -0.04">
       <joint name="fl_suspension" class="suspension"/>
       <joint name="fl_steer" class="steer"/>
       <inertial pos="0 0 0" mass="0.05" diaginertia="1e-4 1e-4 1e-4"/>
@@ -50,7 +57,7 @@
         <geom name="fl_wheel" class="wheel"/>
       </body>
     </body>
-    <body name="fr_knuckle" pos="0.16 -0.13 -0.04">
+    <body name="fr_knuckle" pos="0.16 -0.10 -0.04">
       <joint name="fr_suspension" class="suspension"/>
       <joint name="fr_steer" class="steer"/>
       <inertial pos="0 0 0" mass="0.05" diaginertia="1e-4 1e-4 1e-4"/>
@@ -59,7 +66,7 @@
         <geom name="fr_wheel" class="wheel"/>
       </body>
     </body>
-    <body name="rl_knuckle" pos="-0.16 0.13 -0.04">
+    <body name="rl_knuckle" pos="-0.16 0.10 -0.04">
       <joint name="rl_suspension" class="suspension"/>
       <inertial pos="0 0 0" mass="0.05" diaginertia="1e-4 1e-4 1e-4"/>
       <body name="rl_wheel">
@@ -67,7 +74,7 @@
         <geom name="rl_wheel" class="wheel"/>
       </body>
     </body>
-    <body name="rr_knuckle" pos="-0.16 -0.13 -0.04">
+    <body name="rr_knuckle" pos="-0.16 -0.10 -0.04">
       <joint name="rr_suspension" class="suspension"/>
       <inertial pos="0 0 0" mass="0.05" diaginertia="1e-4 1e-4 1e-4"/>
       <body name="rr_wheel">

@@ -9,10 +9,12 @@ of commit 5784ea1: MjSpec from vehicle.xml plus the terrain) by running
 Never re-record it from a later model: the test would then compare the model with itself.
 
 Since then the task changed on purpose (issue #15): the wheel torque limit is 0.6 N m (was 0.4), the
-heightfield's vertical extent 4 m (was 2 m), and the presets draw other terrains. The test therefore runs the
-composed model in the legacy configuration (`legacy_scene`, `LEGACY_PRESETS`: the old torque limit, extent
-and preset terrains) and checks it is still the single-file model; the deliberate changes are exactly those
-settings.
+heightfield's vertical extent 4 m (was 2 m), the presets draw other terrains, the car is tall and narrow (a
+1 kg mount 0.2 m up, track 0.20 m; was 0.26 m), and start headings spread +-120 degrees (was +-60). The test
+therefore runs the composed model in the legacy configuration (`legacy_scene`, `legacy_presets`,
+`LEGACY_CONFIG`: the old torque limit, car, extent, preset terrains and headings) and checks it is still the
+single-file model; the deliberate changes are exactly those settings. The rock kind itself changed (it
+carries the sources' ridge), so its trajectory is no longer compared.
 
 - Every numeric array of the compiled MjModel (and its `opt` and `stat` fields) is bitwise equal, except
   those that only the visual additions change: cameras (`cam_*`), the sky texture (`tex_*`), the ground
@@ -50,39 +52,59 @@ LEGACY_TORQUE = 0.4
 """The wheel servos' torque limit of the single-file model, N m."""
 LEGACY_HEIGHT_SCALE = 2.0
 """The heightfield's vertical extent then, metres."""
+LEGACY_TRACK = 0.26
+"""The car's track then (knuckles at y = +-0.13 m), metres."""
+LEGACY_CHASSIS_MASS = 2.5
+"""The chassis box's mass then, with no raised mount, kg."""
+LEGACY_PRESETS = ("concrete", "grass")
+"""The presets whose kinds are still those of the single-file model's time."""
+
+
+def legacy_config():
+    """The task configuration of the single-file model's time: start headings within +-60 degrees."""
+    import math
+
+    from offroad_sim.config import OffroadNavConfig
+
+    return OffroadNavConfig(start_heading_spread=math.pi / 3)
 
 
 def legacy_presets() -> dict:
-    """The presets of the single-file model's time: kinds concrete and grass, rock without hills, 2 m extent."""
-    from terrains import HELDOUT_SEEDS, TRAINING_SEEDS, TerrainPreset
+    """The presets of the single-file model's time whose kinds still exist: concrete and grass, 2 m extent."""
+    from terrains import TRAINING_SEEDS, TerrainPreset
 
     return {
         p.name: p
         for p in (
             TerrainPreset("concrete", "concrete", (0.9, 0.9), TRAINING_SEEDS, "", height_scale=LEGACY_HEIGHT_SCALE),
             TerrainPreset("grass", "grass", (0.4, 0.4), TRAINING_SEEDS, "", height_scale=LEGACY_HEIGHT_SCALE),
-            TerrainPreset("rock", "rock", (0.57, 0.73), HELDOUT_SEEDS, "", params=(("hills_per_100m2", 0.0),),
-                          height_scale=LEGACY_HEIGHT_SCALE),
         )
     }  # fmt: skip
 
 
 def legacy_scene(spec):
-    """`scene.compose` with the single-file model's wheel torque limit."""
+    """`scene.compose` with the single-file model's car: its wheel torque limit, track and mass layout."""
     from offroad_sim.scene import compose, vehicle_model
 
     vehicle = vehicle_model()
     for servo in vehicle.actuator.velocity:
         servo.forcerange = [-LEGACY_TORQUE, LEGACY_TORQUE]
+    vehicle.find("geom", "ballast").remove()
+    vehicle.find("geom", "chassis").mass = LEGACY_CHASSIS_MASS
+    for corner in ("fl", "fr", "rl", "rr"):
+        knuckle = vehicle.find("body", f"{corner}_knuckle")
+        knuckle.pos = [knuckle.pos[0], np.copysign(LEGACY_TRACK / 2, knuckle.pos[1]), knuckle.pos[2]]
     return compose(spec, vehicle)
 
 
 @pytest.fixture(autouse=True)
 def legacy_configuration(monkeypatch):
-    """Every test here runs with the legacy presets."""
+    """Every test here runs with the legacy presets and the legacy track in the Ackermann split."""
     import terrains.presets
+    from offroad_sim import constants
 
     monkeypatch.setattr(terrains.presets, "PRESETS", legacy_presets())
+    monkeypatch.setattr(constants, "TRACK", LEGACY_TRACK)
 
 
 def model_arrays(model) -> dict[str, np.ndarray]:
@@ -107,7 +129,7 @@ def trajectory(preset: str) -> tuple[str, np.ndarray]:
     """(sha256 of the qpos, qvel, ctrl rows after each of fp.STEPS control steps, the first fp.PREFIX_STEPS rows)."""
     from offroad_sim.env import OffroadNavEnv
 
-    env = OffroadNavEnv(terrain=preset, scene=legacy_scene)
+    env = OffroadNavEnv(terrain=preset, config=legacy_config(), scene=legacy_scene)
     actions = np.random.default_rng(0).uniform(-1.0, 1.0, (fp.STEPS, 2)).astype(np.float32)
     digest, rows = hashlib.sha256(), []
     env.reset(seed=fp.RESET_SEED)
@@ -128,7 +150,7 @@ def record() -> None:
     model = OffroadNavEnv(terrain="grass").model
     data = {f"array:{k}": v for k, v in model_arrays(model).items()}
     data |= {f"names:{kind}": np.array(names(model, kind)) for kind in OBJECTS}
-    for preset in fp.PRESETS:
+    for preset in LEGACY_PRESETS:
         digest, prefix = trajectory(preset)
         data[f"sha256:{preset}"], data[f"prefix:{preset}"] = np.array(digest), prefix
     data["machine"] = np.array(fp.machine_signature())
@@ -176,7 +198,7 @@ def test_the_names_are_the_single_file_models_with_the_vehicle_prefix(composed):
         assert names(composed, kind) == expected, kind
 
 
-@pytest.mark.parametrize("preset", fp.PRESETS)
+@pytest.mark.parametrize("preset", LEGACY_PRESETS)
 def test_a_600_step_trajectory_is_the_single_file_models(preset):
     digest, prefix = trajectory(preset)
     if SAME_MACHINE:

@@ -8,9 +8,9 @@ from offroad_sim.observation import HEADING_ERROR, OBS_DIM
 
 
 def test_friction_decides_whether_the_straight_line_is_passable():
-    """The benchmark's premise in its simplest form: a driver that heads straight for the goal over the hills
+    """The benchmark's premise in its simplest form: a driver that heads straight for the goal over the ridge
     reaches nearly every goal at concrete's friction (0.9) and clearly fewer at grass's (0.4), on the same
-    geometries (the presets share the hills family and the reset seeds)."""
+    geometries (the presets share the ridge kind and the reset seeds)."""
     driver = ScriptedDriver(speed=1.0)
     rates = {
         terrain: summarise(run_episode(OffroadNavEnv(terrain=terrain), driver.act, seed) for seed in range(16))[

@@ -63,7 +63,7 @@ def test_recording_holds_terrain_vehicle_plots_and_events(tmp_path):
 
     found = chunks_by_entity(path)
     summary = rr.chunk.RrdReader(path).store().summary()
-    terrain = [e for e in found if e.startswith("/terrain/hills-")]  # the grass preset draws the hills kind
+    terrain = [e for e in found if e.startswith("/terrain/ridge-")]  # the grass preset draws the ridge kind
     assert len(terrain) == 1
     (mesh,) = found[terrain[0]]
     assert mesh.is_static and "Mesh3D:vertex_positions" in mesh.to_record_batch().schema.names
@@ -90,7 +90,7 @@ def test_recording_holds_terrain_vehicle_plots_and_events(tmp_path):
     )
 
     texts = column(found["/events"], "TextLog:text")
-    assert any(t[0].startswith("seed4: start on hills") for t in texts)
+    assert any(t[0].startswith("seed4: start on ridge") for t in texts)
     assert any(t[0].startswith("seed4: timeout after 15 steps") for t in texts)
     assert all(
         found[f"/episodes/seed4/{e}"][0].is_static for e in ("start", "goal", "trajectory", "vehicle/body")

@@ -50,6 +50,32 @@ def test_kinds_have_their_character():
     assert roughness("grass") > 1.5 * roughness("concrete")
 
 
+def _ridge_only(seed):
+    """A `ridge` map without its rolling ground and bumps, so that every metre of it is the ridge."""
+    spec = TerrainSpec(kind="ridge", seed=seed, params={"base_std": 0.0, "bump_std": 0.0})
+    return spec, generate(spec).astype(np.float64)
+
+
+def test_the_ridge_crosses_the_route_with_the_drawn_height_and_slope_and_has_an_end_to_drive_around():
+    from terrains.generators import GENERATORS
+
+    p = GENERATORS["ridge"].defaults
+    x0, y0, xg, yg = GENERATORS["ridge"].route
+    for seed in range(10):
+        spec, h = _ridge_only(seed)
+        ny, nx = h.shape
+        column = lambda x: int(round((x + spec.size_x / 2) / spec.cell_size))  # noqa: E731
+        row = lambda y: int(round((y + spec.size_y / 2) / spec.cell_size))  # noqa: E731
+        crest = h[row(0.0), column(0.0)]  # the crest passes over the origin
+        assert p["ridge_height_min"] - 0.01 <= crest <= p["ridge_height_max"] + 0.01, seed
+        assert h[row(y0), column(x0)] < 0.02 and h[row(yg), column(xg)] < 0.02, seed  # start and goal on the flat
+        gy, gx = np.gradient(h, spec.cell_size)
+        steepest = np.degrees(np.arctan(np.hypot(gx, gy).max()))
+        assert p["ridge_slope_min"] - 0.5 <= steepest <= p["ridge_slope_max"] + 0.5, (seed, steepest)
+        along_crest = h[:, column(0.0)]  # x = 0: along the crest within +-20 degrees
+        assert along_crest.min() < 0.3 * crest, seed  # at least one end lies inside the map
+
+
 def test_rock_field_has_hundreds_of_rocks_and_some_boulders():
     spec = TerrainSpec(kind="rock", seed=9)
     p = spec.resolved_params()
