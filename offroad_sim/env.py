@@ -88,11 +88,12 @@ class OffroadNavEnv(gym.Env):
     step they happen). No term pays for time (as in the paper); the discount alone prefers shorter paths.
 
     ## Starting State
-    Per episode: friction drawn from the preset's range (fixed presets: constant); the start and goal of the
-    terrain kind's route where it has one (the sources' `ridge` kind: (-6, 0) to (6, 0), across the ridge),
-    otherwise a start on level-enough ground at least `map_margin` from the edge and a goal 6-10 m away; a
-    heading within +-120 degrees of the goal direction; the car dropped onto the terrain and settled for 0.5 s. A new terrain geometry (seed
-    drawn from the preset's pool) every `terrain_resample_every` episodes and on every seeded reset.
+    Per episode: friction drawn from the preset's range (fixed presets: constant); the start and goal of
+    the terrain kind's route where it has one (`ridge` and `rock`: (-6, 0) to (6, 0), across the ridge),
+    otherwise a start on level-enough ground at least `map_margin` from the edge and a goal 6-10 m away;
+    a heading within +-120 degrees of the goal direction; the car dropped onto the terrain and settled for
+    0.5 s. A new terrain geometry (seed drawn from the preset's pool) every `terrain_resample_every`
+    episodes and on every seeded reset.
 
     ## Episode End
     Terminated on success (within `goal_radius` = 0.5 m of the goal), rollover (|roll| or |pitch| > 70

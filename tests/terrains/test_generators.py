@@ -56,6 +56,11 @@ def _ridge_only(seed):
     return spec, generate(spec).astype(np.float64)
 
 
+def _height_at(spec, h, x, y):
+    """The sample of `h` nearest to world (x, y), metres."""
+    return h[round((y + spec.size_y / 2) / spec.cell_size), round((x + spec.size_x / 2) / spec.cell_size)]
+
+
 def test_the_ridge_crosses_the_route_with_the_drawn_height_and_slope_and_has_an_end_to_drive_around():
     from terrains.generators import GENERATORS
 
@@ -63,16 +68,13 @@ def test_the_ridge_crosses_the_route_with_the_drawn_height_and_slope_and_has_an_
     x0, y0, xg, yg = GENERATORS["ridge"].route
     for seed in range(10):
         spec, h = _ridge_only(seed)
-        ny, nx = h.shape
-        column = lambda x: int(round((x + spec.size_x / 2) / spec.cell_size))  # noqa: E731
-        row = lambda y: int(round((y + spec.size_y / 2) / spec.cell_size))  # noqa: E731
-        crest = h[row(0.0), column(0.0)]  # the crest passes over the origin
+        crest = _height_at(spec, h, 0.0, 0.0)  # the crest passes over the origin
         assert p["ridge_height_min"] - 0.01 <= crest <= p["ridge_height_max"] + 0.01, seed
-        assert h[row(y0), column(x0)] < 0.02 and h[row(yg), column(xg)] < 0.02, seed  # start and goal on the flat
+        assert _height_at(spec, h, x0, y0) < 0.02 and _height_at(spec, h, xg, yg) < 0.02, seed  # on the flat
         gy, gx = np.gradient(h, spec.cell_size)
         steepest = np.degrees(np.arctan(np.hypot(gx, gy).max()))
         assert p["ridge_slope_min"] - 0.5 <= steepest <= p["ridge_slope_max"] + 0.5, (seed, steepest)
-        along_crest = h[:, column(0.0)]  # x = 0: along the crest within +-20 degrees
+        along_crest = h[:, round(spec.size_x / 2 / spec.cell_size)]  # x = 0: along the crest (+-20 degrees)
         assert along_crest.min() < 0.3 * crest, seed  # at least one end lies inside the map
 
 
