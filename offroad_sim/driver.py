@@ -66,7 +66,7 @@ class ManoeuvreDriver:
     target's context trials, so the models are scored on the behaviour they were fitted on. Manoeuvres follow
     each other at random (uniform over MANOEUVRES); each lasts `steps` env steps (launch: half braking, half
     full throttle). The steering of every manoeuvre but steer_step is the pure pursuit of ScriptedDriver, so
-    the car keeps heading for the goal and crosses the terrain's hills. Gaussian noise (`noise_std`, action
+    the car keeps heading for the goal and drives at the terrain's ridge. Gaussian noise (`noise_std`, action
     units) is added; actions are clipped to [-1, 1]. Seeded: the same seed gives the same actions for the same
     observations. The schedule runs on across episodes (no reset is needed).
 

@@ -260,17 +260,6 @@ def _add_hills(h: np.ndarray, xs: np.ndarray, ys: np.ndarray, hills: np.ndarray)
                     h[i, j] += top * np.exp(exponent)
 
 
-def _stamp_hills_from(spec: GridSpec, rng: np.random.Generator, h: np.ndarray, p: dict[str, float]) -> None:
-    """`stamp_hills` with the hill_* parameters of `p` (shared by the kinds that carry hills)."""
-    count = round(p["hills_per_100m2"] * spec.size_x * spec.size_y / 100.0)
-    stamp_hills(
-        spec, rng, h, count,
-        (p["hill_height_min"], p["hill_height_max"]),
-        (p["hill_slope_min"], p["hill_slope_max"]),
-        (p["hill_elongation_min"], p["hill_elongation_max"]),
-    )  # fmt: skip
-
-
 def _finish(spec: GridSpec, h: np.ndarray) -> np.ndarray:
     """Shift the minimum to 0 and clip to the representable range [0, height_scale].
 
@@ -337,8 +326,8 @@ def concrete(spec: GridSpec, p: dict[str, float], rng: np.random.Generator) -> n
 
 
 def hills(spec: GridSpec, p: dict[str, float], rng: np.random.Generator) -> np.ndarray:
-    """Undulating ground with steep smooth hills and ridges: the source tasks' family, where friction decides
-    whether a flank can be climbed or must be bypassed (see `stamp_hills`).
+    """Undulating ground with steep smooth hills and ridges (see `stamp_hills`): the second round's source
+    terrain, where friction decided which flanks the car climbs but going around a hill did not pay.
 
     Parameters (metres unless noted): base_std, base_wavelength_min/max (the rolling ground), bump_std,
     bump_correlation (small-scale unevenness), hills_per_100m2 (dimensionless density), hill_height_min/max,
@@ -346,7 +335,13 @@ def hills(spec: GridSpec, p: dict[str, float], rng: np.random.Generator) -> np.n
     """
     h = undulation(spec, rng, p["base_std"], p["base_wavelength_min"], p["base_wavelength_max"])
     h += smooth_noise(spec, rng, p["bump_std"], p["bump_correlation"])
-    _stamp_hills_from(spec, rng, h, p)
+    count = round(p["hills_per_100m2"] * spec.size_x * spec.size_y / 100.0)
+    stamp_hills(
+        spec, rng, h, count,
+        (p["hill_height_min"], p["hill_height_max"]),
+        (p["hill_slope_min"], p["hill_slope_max"]),
+        (p["hill_elongation_min"], p["hill_elongation_max"]),
+    )  # fmt: skip
     return _finish(spec, h)
 
 

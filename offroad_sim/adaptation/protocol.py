@@ -42,7 +42,7 @@ TARGETS: dict[str, Target] = {
     t.name: t
     for t in (
         Target("rock-field", "rock", None, tuple(range(10)),
-               "the paper's real-world field: rocks, boulders and hills, friction U[0.57, 0.73] per episode"),
+               "the paper's real-world field: rocks, boulders and a ridge, friction U[0.57, 0.73] per episode"),
         Target("rock-0.45", "rock", 0.45, tuple(range(5)), "the same field at friction 0.45 (near grass, 0.4)"),
         Target("rock-0.85", "rock", 0.85, tuple(range(5)), "the same field at friction 0.85 (near concrete, 0.9)"),
     )

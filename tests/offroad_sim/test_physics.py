@@ -176,3 +176,42 @@ def test_a_full_throttle_launch_reads_friction_in_speed_and_wheel_slip(slope_spe
         speed[mu], slip[mu] = car.speed, car.wheel_rim_speed - car.speed
     assert speed[0.4] < speed[0.65] < speed[0.9]
     assert slip[0.4] > slip[0.65] > slip[0.9] > 0
+
+
+def _max_abs_roll_in_a_full_lock_turn(spec, friction, speed=2.0):
+    """Largest |roll| (degrees) over 1.5 s straight at `speed` m/s, then 2 s at full left lock, on flat ground."""
+    model, data, car = _settled(spec.replace(friction=friction), np.zeros(spec.shape, dtype=np.float32), x=-3.0)
+    car.apply(0.0, speed)
+    mujoco.mj_step(model, data, nstep=round(1.5 / model.opt.timestep))
+    car.apply(C.MAX_STEER, speed)
+    largest = 0.0
+    for _ in range(round(2.0 / model.opt.timestep / 10)):
+        mujoco.mj_step(model, data, nstep=10)
+        largest = max(largest, abs(math.degrees(car.euler()[0])))
+    return largest
+
+
+def test_grip_decides_whether_a_hard_turn_rolls_the_car(slope_spec):
+    """The tall car (static stability factor 0.73, vehicle.xml): a full-lock turn at 2 m/s asks for about
+    0.7 g; friction 0.9 holds it and the car tips past the env's 70-degree rollover limit, friction 0.4 does
+    not and the car slides with little roll. At 1 m/s it rolls at neither."""
+    assert _max_abs_roll_in_a_full_lock_turn(slope_spec, 0.9) > 70.0
+    assert _max_abs_roll_in_a_full_lock_turn(slope_spec, 0.4) < 20.0
+    assert _max_abs_roll_in_a_full_lock_turn(slope_spec, 0.9, speed=1.0) < 20.0
+
+
+@pytest.mark.parametrize("degrees, tips", [(30.0, False), (40.0, True)])
+def test_parked_across_a_flank_the_car_stands_on_30_degrees_and_tips_on_40(slope_spec, degrees, tips):
+    """Why the ridge's flanks are 26-30 degrees: the car's sideways tip slope is 36 degrees (atan 0.73), so
+    at friction 0.9 (which holds it against sliding up to 42 degrees) it stands across a 30-degree flank and
+    rolls over on a 40-degree one."""
+    heights = slope_heightmap(slope_spec, degrees=degrees, start_x=-3.0)
+    ground = float(HeightmapSampler(heights, slope_spec.cell_size).height(np.array(0.0), np.array(0.0)))
+    model = build_model(slope_spec.replace(friction=0.9), heights)
+    data = mujoco.MjData(model)
+    car = Vehicle(model, data)
+    # heading +y on an incline rising along +x: the flank slopes down to the car's right
+    car.place(0.0, 0.0, ground + 0.12, math.pi / 2)
+    car.apply(0.0, 0.0)
+    mujoco.mj_step(model, data, nstep=round(3.0 / model.opt.timestep))
+    assert (abs(math.degrees(car.euler()[0])) > 70.0) == tips
