@@ -72,6 +72,41 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+SOURCES_RECORD = "sources.json"
+"""The file in a benchmark folder that names the sources its results were made with (sha256 of their files)."""
+
+
+def source_digests(sources: list[Path]) -> dict[str, dict[str, str]]:
+    """sha256 of every file of every source folder (model.zip, transition.pt, source.json), by folder name."""
+    import hashlib
+
+    return {
+        folder.name: {f: hashlib.sha256((folder / f).read_bytes()).hexdigest()
+                      for f in ("model.zip", "transition.pt", "source.json") if (folder / f).is_file()}
+        for folder in sources
+    }  # fmt: skip
+
+
+def check_sources_record(out: Path, sources: list[Path], write: bool) -> None:
+    """Refuse a benchmark folder whose results were made with other sources: every unit file is skipped on a
+    rerun, so results of retrained sources would be mixed with stale ones. `out`/SOURCES_RECORD names the
+    sources; a folder with results but no record is refused too. `write`: record the sources in a new folder."""
+    record = out / SOURCES_RECORD
+    digests = source_digests(sources)
+    if record.is_file():
+        made_with = json.loads(record.read_text())
+        if made_with != digests:
+            raise UsageError(f"{out} holds results made with other sources ({', '.join(made_with)}, see "
+                             f"{record}); pass another --out")  # fmt: skip
+        return
+    if out.is_dir() and any(out.rglob("*.json")):
+        raise UsageError(f"{out} holds results without {SOURCES_RECORD} (which sources made them is unknown); "
+                         "pass another --out")  # fmt: skip
+    if write:
+        out.mkdir(parents=True, exist_ok=True)
+        write_json(record, digests)
+
+
 def provenance(sources: list[Path]) -> dict[str, Any]:
     return {
         "command": "python -m offroad_sim.benchmark " + " ".join(sys.argv[1:]),
@@ -278,8 +313,7 @@ def main(argv: list[str] | None = None) -> None:
     args = build_parser().parse_args(argv)
     try:
         check_source_folders(args.sources)
-        if args.command != "report":
-            args.out.mkdir(parents=True, exist_ok=True)
+        check_sources_record(args.out, args.sources, write=args.command != "report")
         {"premise": cmd_premise, "context": cmd_context, "run": cmd_run, "report": cmd_report}[args.command](args)
     except UsageError as err:
         fail(str(err))

@@ -97,3 +97,28 @@ def test_bad_input_is_one_line_and_exit_code_2(argv, message, capsys, tmp_path):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) >= 1 and message in err[-1] and "Traceback" not in "".join(err)
     assert not (tmp_path / "b").exists()
+
+
+def test_a_folder_made_with_other_sources_is_refused_before_any_work(carded_sources, tmp_path, capsys):
+    """Finished units are skipped on a rerun, so results of retrained sources must not land among stale ones."""
+    out = tmp_path / "bench"
+    sources = ["--sources", *map(str, carded_sources)]
+    benchmark.main(["premise", "--out", str(out), "--episodes", "1", *sources])
+    record = json.loads((out / benchmark.SOURCES_RECORD).read_text())
+    assert set(record) == {"concrete", "grass"} and all(len(d["model.zip"]) == 64 for d in record.values())
+    results = sorted((out / "premise").glob("*.json"))
+    stamps = [p.stat().st_mtime_ns for p in results]
+    record["grass"]["model.zip"] = "0" * 64  # as if the grass source had been retrained since
+    (out / benchmark.SOURCES_RECORD).write_text(json.dumps(record))
+    for argv in (["premise", *sources], ["report", *sources], ["run", "--workers", "1", *sources]):
+        with pytest.raises(SystemExit) as stop:
+            benchmark.main([argv[0], "--out", str(out), *argv[1:]])
+        assert stop.value.code == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert "made with other sources" in err[-1] and "Traceback" not in "".join(err)
+    assert [p.stat().st_mtime_ns for p in results] == stamps
+
+    (out / benchmark.SOURCES_RECORD).unlink()  # results with no record of their sources: refused too
+    with pytest.raises(SystemExit) as stop:
+        benchmark.main(["premise", "--out", str(out), "--episodes", "1", *sources])
+    assert stop.value.code == 2 and "without sources.json" in capsys.readouterr().err
