@@ -3,16 +3,16 @@ what a terrain lets a driver do.
 
     python -m benchmarks.fixed_behaviours [--episodes 12] [--behaviours still random pursuit bypass]
         [--speed 1.0] [--tilt-scale -0.1] [--terrains concrete grass rock] [--friction MU]
-        [--hill-params '{"hills_per_100m2": 6}']
+        [--terrain-params '{"ridge_length_max": 14}']
 
 Behaviours: `still` (brakes in place), `random` (uniform random actions, seed 0), `pursuit` (the scripted
 pure-pursuit driver heading straight for the goal at speed action --speed, no noise), `bypass` (a privileged
 reactive driver: it reads the true heightmap and steers, among headings within 90 degrees of the goal
 direction in 10-degree steps, to the one nearest the goal whose next 1.6 m rise less steeply than
 BYPASS_SLOPE; speed action 0.6). Episode i uses env.reset(seed=i). --tilt-scale replaces the reward's tilt
-weight (offroad_sim.config.RewardScales.tilt), --friction the presets' friction, --hill-params the hill_*
-parameters of the presets' terrain kind (terrains.generators.HILL_DEFAULTS), to compare designs on the same
-episodes.
+weight (offroad_sim.config.RewardScales.tilt), --friction the presets' friction, --terrain-params shape
+parameters of the presets' terrain kind (terrains.generators.GENERATORS[kind].defaults), to compare designs
+on the same episodes.
 """
 
 from __future__ import annotations
@@ -30,8 +30,7 @@ from offroad_sim.env import OffroadNavEnv
 from offroad_sim.episodes import run_episode, summarise
 from runkit.cli import ArgumentParser, finite_float, float_range, positive_int
 from runkit.errors import UsageError, fail
-from terrains import PRESETS
-from terrains.generators import HILL_DEFAULTS
+from terrains import PRESETS, TerrainSpecError
 
 BEHAVIOURS = ("still", "random", "pursuit", "bypass")
 BYPASS_SLOPE = 18.0
@@ -74,17 +73,25 @@ def behaviour(name: str, speed: float, env: OffroadNavEnv):
     return ScriptedDriver(speed=speed).act
 
 
-def hill_params(text: str | None) -> tuple[tuple[str, float], ...]:
-    """The --hill-params JSON object as TerrainSpec params (UsageError for anything but known hill_* numbers)."""
+def terrain_params(text: str | None, terrains: list[str]) -> tuple[tuple[str, float], ...]:
+    """The --terrain-params JSON object as TerrainSpec params, checked against every preset in `terrains`
+    (UsageError for bad JSON, an unknown name or an out-of-range value)."""
     if text is None:
         return ()
     try:
         params = json.loads(text)
     except ValueError as err:
-        raise UsageError(f"--hill-params: not JSON ({err})") from None
-    if not isinstance(params, dict) or not set(params) <= set(HILL_DEFAULTS):
-        raise UsageError(f"--hill-params takes an object with keys among {', '.join(HILL_DEFAULTS)}")
-    return tuple(sorted((k, float(v)) for k, v in params.items()))
+        raise UsageError(f"--terrain-params: not JSON ({err})") from None
+    if not isinstance(params, dict) or not all(isinstance(v, int | float) for v in params.values()):
+        raise UsageError("--terrain-params takes a JSON object of numbers")
+    merged = tuple(sorted((k, float(v)) for k, v in params.items()))
+    for terrain in terrains:
+        preset = PRESETS[terrain]
+        try:
+            preset.spec(seed=preset.seeds[0]).replace(params={**dict(preset.params), **dict(merged)})
+        except TerrainSpecError as err:
+            raise UsageError(f"--terrain-params: {err}") from None
+    return merged
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -95,17 +102,17 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--tilt-scale", type=finite_float, default=RewardScales().tilt, help="reward tilt weight")
     parser.add_argument("--terrains", nargs="+", choices=sorted(PRESETS), default=list(PRESETS), help="presets")
     parser.add_argument("--friction", type=float_range(0.05, 2.0), default=None, help="override the friction")
-    parser.add_argument("--hill-params", default=None, help="JSON object overriding hill_* parameters")
+    parser.add_argument("--terrain-params", default=None, help="JSON object overriding the kind's shape parameters")
     args = parser.parse_args(argv)
     try:
-        params = hill_params(args.hill_params)
+        params = terrain_params(args.terrain_params, args.terrains)
     except UsageError as err:
         fail(str(err))
     config = OffroadNavConfig(rewards=dataclasses.replace(RewardScales(), tilt=args.tilt_scale))
     report: dict[str, dict[str, dict]] = {}
     for terrain in args.terrains:
         preset = PRESETS[terrain]
-        if params:  # this process only: the preset with the hill parameters replaced
+        if params:  # this process only: the preset with the shape parameters replaced
             merged = {**dict(preset.params), **dict(params)}
             PRESETS[terrain] = dataclasses.replace(preset, params=tuple(sorted(merged.items())))
         env = OffroadNavEnv(terrain=terrain, config=config, friction=args.friction)
@@ -117,7 +124,7 @@ def main(argv: list[str] | None = None) -> None:
             summary["steps_mean"] = float(np.mean([r.steps for r in results]))
             report[terrain][name] = summary
     print(json.dumps({"tilt_scale": args.tilt_scale, "speed": args.speed, "episodes": args.episodes,
-                      "friction": args.friction, "hill_params": dict(params), "results": report}))  # fmt: skip
+                      "friction": args.friction, "terrain_params": dict(params), "results": report}))  # fmt: skip
 
 
 if __name__ == "__main__":
