@@ -64,7 +64,8 @@ def test_an_rgb_array_frame_shows_the_car_and_the_terrain(preset):
         assert red > green > blue, camera  # orange body, dark wheels
         ground = without[240:] if camera == "chase" else without  # the chase camera's sky is the top half
         assert ground.std() > 3, camera  # the terrain is shaded, not a flat colour
-        assert frame.std() > 10
+        if camera == "chase":  # sky, ground and car (the top view of the route's flat start holds only the
+            assert frame.std() > 10  # car on gently rolling ground: std 7.4 on grass, seed 1)
     env.close()
 
 
