@@ -73,22 +73,23 @@ def behaviour(name: str, speed: float, env: OffroadNavEnv):
     return ScriptedDriver(speed=speed).act
 
 
-def terrain_params(text: str | None, terrains: list[str]) -> tuple[tuple[str, float], ...]:
-    """The --terrain-params JSON object as TerrainSpec params, checked against every preset in `terrains`
-    (UsageError for bad JSON, an unknown name or an out-of-range value)."""
+def terrain_params(text: str | None, terrains: list[str]) -> dict[str, tuple[tuple[str, float], ...]]:
+    """Each preset's params with the --terrain-params JSON object merged in, checked by TerrainSpec (UsageError
+    for bad JSON, an unknown name or an out-of-range value); {} without the option."""
     if text is None:
-        return ()
+        return {}
     try:
         params = json.loads(text)
     except ValueError as err:
         raise UsageError(f"--terrain-params: not JSON ({err})") from None
-    if not isinstance(params, dict) or not all(isinstance(v, int | float) for v in params.values()):
+    if not isinstance(params, dict) or not all(type(v) in (int, float) for v in params.values()):
         raise UsageError("--terrain-params takes a JSON object of numbers")
-    merged = tuple(sorted((k, float(v)) for k, v in params.items()))
+    merged = {}
     for terrain in terrains:
         preset = PRESETS[terrain]
+        merged[terrain] = tuple(sorted({**dict(preset.params), **{k: float(v) for k, v in params.items()}}.items()))
         try:
-            preset.spec(seed=preset.seeds[0]).replace(params={**dict(preset.params), **dict(merged)})
+            preset.spec(seed=preset.seeds[0]).replace(params=dict(merged[terrain]))
         except TerrainSpecError as err:
             raise UsageError(f"--terrain-params: {err}") from None
     return merged
@@ -111,10 +112,8 @@ def main(argv: list[str] | None = None) -> None:
     config = OffroadNavConfig(rewards=dataclasses.replace(RewardScales(), tilt=args.tilt_scale))
     report: dict[str, dict[str, dict]] = {}
     for terrain in args.terrains:
-        preset = PRESETS[terrain]
         if params:  # this process only: the preset with the shape parameters replaced
-            merged = {**dict(preset.params), **dict(params)}
-            PRESETS[terrain] = dataclasses.replace(preset, params=tuple(sorted(merged.items())))
+            PRESETS[terrain] = dataclasses.replace(PRESETS[terrain], params=params[terrain])
         env = OffroadNavEnv(terrain=terrain, config=config, friction=args.friction)
         report[terrain] = {}
         for name in args.behaviours:
@@ -124,7 +123,8 @@ def main(argv: list[str] | None = None) -> None:
             summary["steps_mean"] = float(np.mean([r.steps for r in results]))
             report[terrain][name] = summary
     print(json.dumps({"tilt_scale": args.tilt_scale, "speed": args.speed, "episodes": args.episodes,
-                      "friction": args.friction, "terrain_params": dict(params), "results": report}))  # fmt: skip
+                      "friction": args.friction, "terrain_params": json.loads(args.terrain_params or "{}"),
+                      "results": report}))  # fmt: skip
 
 
 if __name__ == "__main__":

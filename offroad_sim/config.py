@@ -42,14 +42,15 @@ class OffroadNavConfig:
     v_min: float = -0.5
     """Target speed commanded by action[1] = -1, m/s (reverse)."""
     goal_distance: tuple[float, float] = (6.0, 10.0)
-    """Range of the straight-line start-to-goal distance, metres."""
+    """Range of the straight-line start-to-goal distance, metres (terrains without a route only)."""
     goal_radius: float = 0.5
     """Success when the car's centre is this close to the goal (horizontal distance), metres."""
     start_heading_spread: float = 2 * math.pi / 3
     """Largest |angle| between the start heading and the direction to the goal, radians. At +-120 degrees
     many episodes open with a hard turn, where the car's grip decides between a slide and a rollover."""
     map_margin: float = 1.0
-    """Start and goal keep this far from the map edge, metres."""
+    """Start and goal keep this far from the map edge, metres; a terrain kind's route is used only where it
+    does."""
     off_map_margin: float = 0.3
     """The episode ends when the car's centre comes this close to the map edge, metres."""
     rollover_limit: float = math.radians(70.0)

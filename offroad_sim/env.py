@@ -89,8 +89,9 @@ class OffroadNavEnv(gym.Env):
 
     ## Starting State
     Per episode: friction drawn from the preset's range (fixed presets: constant); the start and goal of
-    the terrain kind's route where it has one (`ridge` and `rock`: (-6, 0) to (6, 0), across the ridge),
-    otherwise a start on level-enough ground at least `map_margin` from the edge and a goal 6-10 m away;
+    the terrain kind's route where it has one and the map holds it `map_margin` from the edge (`ridge` and
+    `rock`: (-6, 0) to (6, 0), across the ridge, on maps of at least 14 m), otherwise a start on
+    level-enough ground at least `map_margin` from the edge and a goal 6-10 m away;
     a heading within +-120 degrees of the goal direction; the car dropped onto the terrain and settled for
     0.5 s. A new terrain geometry (seed drawn from the preset's pool) every `terrain_resample_every`
     episodes and on every seeded reset.
@@ -253,10 +254,10 @@ class OffroadNavEnv(gym.Env):
         if cfg.start_goal_pairs:
             x0, y0, xg, yg = cfg.start_goal_pairs[int(rng.integers(len(cfg.start_goal_pairs)))]
             return np.array([x0, y0]), np.array([xg, yg])
-        route = GENERATORS[self.terrain_spec.kind].route
-        if route is not None:
-            return np.array(route[:2]), np.array(route[2:])
         limit = np.array(self.half_extent) - cfg.map_margin
+        route = GENERATORS[self.terrain_spec.kind].route
+        if route is not None and np.all(np.abs(route) <= np.tile(limit, 2)):
+            return np.array(route[:2]), np.array(route[2:])
         for _ in range(100):
             start = rng.uniform(-limit, limit)
             angle = rng.uniform(-math.pi, math.pi)

@@ -154,10 +154,13 @@ def stamp_rocks(
     count: int,
     radius: tuple[float, float],
     height: tuple[float, float],
+    clear: tuple[tuple[float, float, float], ...] = (),
 ) -> None:
     """Place `count` rocks on `h` in place. Each rock is a rotated elliptic dome whose top is `height`
     (metres, uniform in the range) above the ground at its centre; semi-axes are uniform in `radius`
-    (metres) and elongated up to 1.8:1. Rocks merge with the ground and each other by maximum."""
+    (metres) and elongated up to 1.8:1. Rocks merge with the ground and each other by maximum. `clear`:
+    (x, y, r) discs, metres, that no rock reaches into; a rock drawn there is left out (its random numbers
+    are still drawn, so the other rocks stay where they are)."""
     ny, nx = spec.shape
     cell = spec.cell_size
     for _ in range(count):
@@ -167,6 +170,9 @@ def stamp_rocks(
         top = rng.uniform(*height)
         angle = rng.uniform(0, np.pi)
         sharpness = rng.uniform(0.5, 1.0)
+        x, y = cx * cell - spec.size_x / 2, cy * cell - spec.size_y / 2
+        if any(np.hypot(x - px, y - py) < r_clear + a * cell for px, py, r_clear in clear):
+            continue
         r = int(np.ceil(a)) + 1
         c0, c1 = max(int(cx) - r, 0), min(int(cx) + r + 1, nx)
         r0, r1 = max(int(cy) - r, 0), min(int(cy) + r + 1, ny)
@@ -285,6 +291,8 @@ def rock(spec: GridSpec, p: dict[str, float], rng: np.random.Generator) -> np.nd
     h += smooth_noise(spec, rng, p["rough_std"], p["rough_correlation"])
     stamp_ridge(spec, rng, h, p)
     area = spec.size_x * spec.size_y / 100.0
+    x0, y0, xg, yg = RIDGE_ROUTE
+    clear = ((x0, y0, ROUTE_CLEARANCE), (xg, yg, ROUTE_CLEARANCE))  # the car starts and stops on the base
     stamp_rocks(
         spec,
         rng,
@@ -292,6 +300,7 @@ def rock(spec: GridSpec, p: dict[str, float], rng: np.random.Generator) -> np.nd
         round(p["boulders_per_100m2"] * area),
         (p["boulder_radius_min"], p["boulder_radius_max"]),
         (p["boulder_height_min"], p["boulder_height_max"]),
+        clear,
     )
     stamp_rocks(
         spec,
@@ -300,6 +309,7 @@ def rock(spec: GridSpec, p: dict[str, float], rng: np.random.Generator) -> np.nd
         round(p["rocks_per_100m2"] * area),
         (p["rock_radius_min"], p["rock_radius_max"]),
         (p["rock_height_min"], p["rock_height_max"]),
+        clear,
     )
     return _finish(spec, h)
 
@@ -388,6 +398,10 @@ RIDGE_ROUTE = (-6.0, 0.0, 6.0, 0.0)
 widest ridge, 1.2 m at 26 degrees, reaches about 2.5 sigma = 3.7 m from its crest) and 3.7 m inside the
 20 m map's off-map margin."""
 
+ROUTE_CLEARANCE = 0.5
+"""No rock or boulder of the `rock` kind reaches within this many metres of the route's start or goal (the
+car is 0.48 m long): an episode never starts on a boulder."""
+
 RIDGE_DEFAULTS = {
     "ridge_height_min": 0.9,
     "ridge_height_max": 1.2,
@@ -447,9 +461,9 @@ GENERATORS: dict[str, Generator] = {
             "base_wavelength_max": 9.0,
             "rough_std": 0.01,
             "rough_correlation": 0.1,
-            # rocks and boulders low enough that the tall car can cross the field at all: with the heights
-            # of the first round (boulders 0.15-0.4 m, rocks up to 0.08 m, 6 and 80 per 100 m^2) it rolled
-            # over in 15-35 of 40 episodes on any route
+            # rocks and boulders low enough that the tall car can cross the field at all: with round 2's
+            # heights (boulders 0.15-0.4 m, rocks up to 0.08 m, 6 and 80 per 100 m^2) the round-3 sources
+            # reached 0.25 and 0.10 there (docs/results/offroad.md)
             "rocks_per_100m2": 60.0,
             "rock_radius_min": 0.06,
             "rock_radius_max": 0.2,

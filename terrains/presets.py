@@ -98,7 +98,7 @@ PRESETS: dict[str, TerrainPreset] = {
             "rock",
             (0.57, 0.73),
             HELDOUT_SEEDS,
-            "held-out target (the 'real world'): rocks and boulders, friction U[0.57, 0.73]",
+            "held-out target (the 'real world'): the ridge among rocks and boulders, friction U[0.57, 0.73]",
         ),
     )
 }

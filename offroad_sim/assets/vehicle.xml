@@ -11,7 +11,7 @@
     climbing friction-limited up to mu = 1.3, so friction (not the motors) decides what the car can do.
   - Tall and narrow, so that grip decides rollover: track 0.20 m, and 1.0 kg of the chassis' 2.5 kg on a
     mount 0.20 m above the chassis centre, which puts the centre of mass 0.138 m above the ground. The static
-    stability factor track / (2 h) is 0.73 (tip slope sideways 36 degrees, forward 49 degrees). A full-lock
+    stability factor track / (2 h) is 0.72 (tip slope sideways 36 degrees, forward 49 degrees). A full-lock
     turn at 2 m/s asks for 0.6-0.7 g: at friction 0.9 the tires hold it and the car tips over (40 of 40
     turns), at 0.4 they slide and it does not (0 of 40; docs/results/offroad.md).
   - Collision: car geoms (contype 2, conaffinity 1) never touch each other, only the terrain

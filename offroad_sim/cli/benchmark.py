@@ -77,9 +77,13 @@ SOURCES_RECORD = "sources.json"
 
 
 def source_digests(sources: list[Path]) -> dict[str, dict[str, str]]:
-    """sha256 of every file of every source folder (model.zip, transition.pt, source.json), by folder name."""
+    """sha256 of every file of every source folder (model.zip, transition.pt, source.json), by folder name
+    (UsageError when two folders share a name)."""
     import hashlib
 
+    names = [folder.name for folder in sources]
+    if len(set(names)) < len(names):
+        raise UsageError(f"--sources: the source folders need distinct names, got {', '.join(names)}")
     return {
         folder.name: {f: hashlib.sha256((folder / f).read_bytes()).hexdigest()
                       for f in ("model.zip", "transition.pt", "source.json") if (folder / f).is_file()}
@@ -94,10 +98,14 @@ def check_sources_record(out: Path, sources: list[Path], write: bool) -> None:
     record = out / SOURCES_RECORD
     digests = source_digests(sources)
     if record.is_file():
-        made_with = json.loads(record.read_text())
+        try:
+            made_with = json.loads(record.read_text())
+        except ValueError:
+            raise UsageError(f"{record} is not JSON; pass another --out") from None
         if made_with != digests:
-            raise UsageError(f"{out} holds results made with other sources ({', '.join(made_with)}, see "
-                             f"{record}); pass another --out")  # fmt: skip
+            differ = sorted(set(made_with) ^ set(digests) | {n for n in digests if made_with.get(n) != digests[n]})
+            raise UsageError(f"{out} holds results made with other sources (differing: {', '.join(differ)}; "
+                             f"see {record}); pass another --out")  # fmt: skip
         return
     if out.is_dir() and any(out.rglob("*.json")):
         raise UsageError(f"{out} holds results without {SOURCES_RECORD} (which sources made them is unknown); "

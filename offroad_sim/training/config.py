@@ -30,9 +30,9 @@ class PPOConfig:
     gae_lambda: float = 0.95
     clip_range: float = 0.2
     ent_coef: float = 0.01
-    """Entropy bonus. Without one the concrete source never learned its task on the ridges (two runs, 600k
-    and 400k steps): exploring at friction 0.9 rolls the tall car often, and the policy learned to stay
-    away from the ridge (docs/results/offroad.md)."""
+    """Entropy bonus. Without one the concrete source never learned its task on session 7's ridges (two runs,
+    600k and 400k steps); with it, it learned on this design's ridges on both seeds tried
+    (docs/results/offroad.md)."""
     net_arch: tuple[int, ...] = (64, 64)
     log_std_init: float = -0.5
 

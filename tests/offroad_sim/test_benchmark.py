@@ -115,8 +115,13 @@ def test_a_folder_made_with_other_sources_is_refused_before_any_work(carded_sour
             benchmark.main([argv[0], "--out", str(out), *argv[1:]])
         assert stop.value.code == 2
         err = capsys.readouterr().err.strip().splitlines()
-        assert "made with other sources" in err[-1] and "Traceback" not in "".join(err)
+        assert "made with other sources (differing: grass;" in err[-1] and "Traceback" not in "".join(err)
     assert [p.stat().st_mtime_ns for p in results] == stamps
+
+    (out / benchmark.SOURCES_RECORD).write_text("{not json")
+    with pytest.raises(SystemExit) as stop:
+        benchmark.main(["premise", "--out", str(out), *sources])
+    assert stop.value.code == 2 and "is not JSON" in capsys.readouterr().err
 
     (out / benchmark.SOURCES_RECORD).unlink()  # results with no record of their sources: refused too
     with pytest.raises(SystemExit) as stop:

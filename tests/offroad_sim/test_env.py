@@ -321,3 +321,18 @@ def test_soak_cli_defaults_and_output_file(tmp_path, capsys):
     # The job plan covers every step exactly once, whatever the chunking.
     assert sum(job["steps"] for job in plan(1_000_000, 10_000)) == 1_000_000
     assert sum(job["steps"] for job in plan(37, 2)) == 37
+
+
+def test_a_kind_with_a_route_starts_on_it_where_the_map_holds_it_and_anywhere_inside_otherwise():
+    """`ridge` and `rock` start at (-6, 0) with the goal at (6, 0) on the presets' 20 m maps; a map too small
+    for the route (6 m) falls back to the random start inside the map instead of placing the car off it."""
+    from terrains import GENERATORS
+
+    env = OffroadNavEnv(terrain="rock")
+    _, info = env.reset(seed=3)
+    assert np.allclose(info["position"][:2], GENERATORS["rock"].route[:2], atol=0.05)
+    assert np.allclose(info["goal"], GENERATORS["rock"].route[2:])
+    small = OffroadNavEnv(terrain=TerrainSpec(kind="rock", seed=3, size_x=6.0, size_y=6.0))
+    for seed in range(3):
+        _, info = small.reset(seed=seed)
+        assert not info["physics_diverged"] and np.all(np.abs(info["position"][:2]) <= 2.0)

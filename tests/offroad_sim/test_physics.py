@@ -192,7 +192,7 @@ def _max_abs_roll_in_a_full_lock_turn(spec, friction, speed=2.0):
 
 
 def test_grip_decides_whether_a_hard_turn_rolls_the_car(slope_spec):
-    """The tall car (static stability factor 0.73, vehicle.xml): a full-lock turn at 2 m/s asks for about
+    """The tall car (static stability factor 0.72, vehicle.xml): a full-lock turn at 2 m/s asks for about
     0.7 g; friction 0.9 holds it and the car tips past the env's 70-degree rollover limit, friction 0.4 does
     not and the car slides with little roll. At 1 m/s it rolls at neither."""
     assert _max_abs_roll_in_a_full_lock_turn(slope_spec, 0.9) > 70.0
@@ -202,7 +202,7 @@ def test_grip_decides_whether_a_hard_turn_rolls_the_car(slope_spec):
 
 @pytest.mark.parametrize("degrees, tips", [(30.0, False), (40.0, True)])
 def test_parked_across_a_flank_the_car_stands_on_30_degrees_and_tips_on_40(slope_spec, degrees, tips):
-    """Why the ridge's flanks are 26-30 degrees: the car's sideways tip slope is 36 degrees (atan 0.73), so
+    """Why the ridge's flanks are 26-30 degrees: the car's sideways tip slope is 36 degrees (atan 0.72), so
     at friction 0.9 (which holds it against sliding up to 42 degrees) it stands across a 30-degree flank and
     rolls over on a 40-degree one."""
     heights = slope_heightmap(slope_spec, degrees=degrees, start_x=-3.0)

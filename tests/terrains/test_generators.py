@@ -74,8 +74,26 @@ def test_the_ridge_crosses_the_route_with_the_drawn_height_and_slope_and_has_an_
         gy, gx = np.gradient(h, spec.cell_size)
         steepest = np.degrees(np.arctan(np.hypot(gx, gy).max()))
         assert p["ridge_slope_min"] - 0.5 <= steepest <= p["ridge_slope_max"] + 0.5, (seed, steepest)
-        along_crest = h[:, round(spec.size_x / 2 / spec.cell_size)]  # x = 0: along the crest (+-20 degrees)
-        assert along_crest.min() < 0.3 * crest, seed  # at least one end lies inside the map
+        # the crest crosses every row (y) within +-20 degrees of the y axis; past an end inside the map a
+        # whole row stays low (a crest spanning the map would keep every row's maximum near `crest`)
+        assert h.max(axis=1).min() < 0.3 * crest, seed
+
+
+def test_no_rock_or_boulder_reaches_the_routes_start_or_goal():
+    from terrains.generators import GENERATORS, ROUTE_CLEARANCE
+
+    x0, y0, xg, yg = GENERATORS["rock"].route
+    for seed in range(5):
+        spec = TerrainSpec(kind="rock", seed=seed)
+        h = generate(spec)
+        bare = generate(spec.replace(params={"rocks_per_100m2": 0.0, "boulders_per_100m2": 0.0}))
+        xs = np.linspace(-spec.size_x / 2, spec.size_x / 2, spec.shape[1])
+        ys = np.linspace(-spec.size_y / 2, spec.size_y / 2, spec.shape[0])
+        xx, yy = np.meshgrid(xs, ys)
+        for x, y in ((x0, y0), (xg, yg)):
+            disc = np.hypot(xx - x, yy - y) < ROUTE_CLEARANCE
+            assert np.array_equal(h[disc], bare[disc]), seed
+        assert not np.array_equal(h, bare)
 
 
 def test_rock_field_has_hundreds_of_rocks_and_some_boulders():
