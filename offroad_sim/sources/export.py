@@ -98,7 +98,8 @@ def export_source(
 
     The card's evaluation runs `eval_episodes` per preset; the transition model is fitted on
     `context_episodes` episodes on `terrain`. The card's git commit is the training run's (from
-    `train_config`, recorded when training started), else the one at the start of this export."""
+    `train_config`, recorded when training started), else the one at the start of this export; its export
+    git commit is always the latter (the transition model and the evaluation are made by this export)."""
     started = time.perf_counter()
     commit = git_commit()  # before this export writes into the repository (its own outputs would read as dirty)
     prepare_output_dir(out_dir, force)
@@ -143,6 +144,7 @@ def export_source(
         },
         "versions": versions(),
         "git_commit": train_info.get("git_commit", commit),
+        "export_git_commit": commit,
         "export_wall_time_s": round(time.perf_counter() - started, 1),
     }
     write_json(out_dir / "model_card.json", card)
