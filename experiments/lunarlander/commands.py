@@ -14,8 +14,8 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from experiments.lunarlander import cli_common, comparison, context, report
-from experiments.lunarlander.sources import SourceSettings, refit_transition, train_source
+from experiments.lunarlander import checkpoints, cli_common, comparison, context, report
+from experiments.lunarlander.sources import SourceSettings, recipe_settings, refit_transition, train_source
 from experiments.lunarlander.tasks import SOURCE_TASKS, TARGET_TASKS, target_name
 from runkit.cli import (
     ArgumentParser,
@@ -94,15 +94,23 @@ def _train_one(job: tuple[str, SourceSettings, Path, str]) -> dict[str, Any]:
 
 
 def run_sources(args: argparse.Namespace) -> int:
-    """Train the TD3 or DQN source for each named task (one process per --jobs)."""
-    settings = SourceSettings(algorithm=args.algorithm, timesteps=args.timesteps or DEFAULT_STEPS[args.algorithm],
-                              seed=args.seed)
+    """Train the TD3 or DQN source for each named task (one process per --jobs); a source whose folder holds a
+    checkpoint of the same settings continues from it (--force starts over)."""
+    default_steps = DEFAULT_STEPS[args.algorithm] if args.recipe == "paper" else None
+    settings = recipe_settings(args.recipe, args.algorithm, timesteps=args.timesteps or default_steps,
+                               seed=args.seed, paper_net=args.paper_net)  # fmt: skip
     if args.transition_steps:
         settings = replace(settings, transition_steps=args.transition_steps)
     folders = {name: args.out / args.algorithm / name for name in args.tasks}
     for folder in folders.values():
         check_output_dir(folder, "--out", force=True)  # a file in the way or an unwritable place
         cli_common.check_writable(folder, args.force)
+        state = checkpoints.read_state(checkpoints.checkpoint_folder(folder))
+        if state is not None and not args.force and not checkpoints.same_settings(state, settings):
+            raise UsageError(f"{folder} holds a checkpoint made with other settings; pass --force to start over")
+    if args.force:
+        for folder in folders.values():
+            checkpoints.remove(checkpoints.checkpoint_folder(folder))
     command = cli_common.command_line()
     cli_common.run_jobs(_train_one, [(n, settings, f, command) for n, f in folders.items()], args.jobs,
                         args.backend, args.address)
@@ -277,8 +285,13 @@ def build_parser() -> argparse.ArgumentParser:
                      help="td3: continuous lander (Algorithm 3 sources); dqn: discrete lander (Algorithm 2)")
     src.add_argument("--tasks", nargs="+", choices=sorted(SOURCE_TASKS), default=sorted(SOURCE_TASKS),
                      help="source tasks to train (default all four)")
+    src.add_argument("--recipe", choices=["paper", "zoo"], default="paper",
+                     help="hyperparameters: paper (AdamW, lr 4e-4, the paper's network) or zoo (RL Baselines3 "
+                          "Zoo's tuned ones, experiments.lunarlander.sources.ZOO_RECIPES)")
+    src.add_argument("--paper-net", action="store_true", help="the paper's {96, 192, 96} network with any recipe")
     src.add_argument("--timesteps", type=positive_int, default=None,
-                     help=f"env steps per source (default td3 {DEFAULT_STEPS['td3']}, dqn {DEFAULT_STEPS['dqn']})")
+                     help=f"env steps per source (default: paper td3 {DEFAULT_STEPS['td3']}, dqn "
+                          f"{DEFAULT_STEPS['dqn']}; zoo td3 300000, dqn 150000)")
     src.add_argument("--transition-steps", type=positive_int, default=None,
                      help="env steps of data for each transition model (default 20000)")
     src.add_argument("--seed", type=nonnegative_int, default=0, help="seed of the SB3 model, exploration and data")

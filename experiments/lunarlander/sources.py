@@ -19,6 +19,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.noise import NormalActionNoise
 
 import carol
+from experiments.lunarlander import checkpoints
 from experiments.lunarlander.env import make_lunar_lander
 from experiments.lunarlander.tasks import Task
 from experiments.lunarlander.transitions import TRANSITION_TARGET_DIMS, collect_airborne
@@ -33,9 +34,15 @@ SOURCE_EPISODE_STEPS = 1000
 SOLVED_RETURN = 200.0
 
 
+Recipe = Literal["paper", "zoo"]
+
+
 @dataclass(frozen=True)
 class SourceSettings:
-    """Hyperparameters of one source run (paper: AdamW, lr 4e-4, gamma 0.98; the rest chosen for the budget)."""
+    """Hyperparameters of one source run. The defaults are the "paper" recipe (paper: AdamW, lr 4e-4,
+    gamma 0.98, the {96, 192, 96} network; the rest chosen for the budget); `recipe_settings` gives the
+    others. train_freq counts env steps, or episodes with train_freq_unit "episode"; gradient_steps -1: as
+    many gradient steps as env steps collected since the last training."""
 
     algorithm: Algorithm
     timesteps: int
@@ -54,6 +61,40 @@ class SourceSettings:
     transition_steps: int = 20_000
     transition_epochs: int = 60
     eval_episodes: int = 20
+    net: tuple[int, ...] = SOURCE_NET
+    optimizer: Literal["adamw", "adam"] = "adamw"
+    train_freq_unit: Literal["step", "episode"] = "step"
+    checkpoint_every: int = 25_000  # env steps between checkpoints (experiments.lunarlander.checkpoints)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "net", tuple(self.net))  # a model card stores it as a list
+
+
+ZOO_RECIPES: dict[str, dict[str, Any]] = {
+    "td3": {"timesteps": 300_000, "learning_rate": 1e-3, "gamma": 0.98, "batch_size": 256, "buffer_size": 200_000,
+            "learning_starts": 10_000, "exploration_std": 0.1, "train_freq": 1, "train_freq_unit": "episode",
+            "gradient_steps": -1, "net": (400, 300), "optimizer": "adam"},
+    "dqn": {"timesteps": 150_000, "learning_rate": 8.8e-4, "gamma": 0.99, "batch_size": 32, "buffer_size": 1_000_000,
+            "learning_starts": 0, "target_update_interval": 10_000, "train_freq": 16, "gradient_steps": -1,
+            "exploration_fraction": 0.2, "exploration_final_eps": 0.1, "net": (256, 256), "optimizer": "adam"},
+}  # fmt: skip
+"""RL Baselines3 Zoo's tuned hyperparameters (hyperparams/td3.yml LunarLanderContinuous-v2, dqn.yml
+LunarLander-v2; SB3's defaults where the zoo sets none: TD3's batch 256 and Adam)."""
+
+
+def recipe_settings(recipe: Recipe, algorithm: Algorithm, *, timesteps: int | None = None, seed: int = 0,
+                    paper_net: bool = False) -> SourceSettings:
+    """The settings of `recipe` ("paper": SourceSettings' defaults; "zoo": ZOO_RECIPES) for `algorithm`;
+    `timesteps` replaces the recipe's env steps (required for "paper"), `paper_net` its network by the
+    paper's {96, 192, 96}."""
+    values: dict[str, Any] = dict(ZOO_RECIPES[algorithm]) if recipe == "zoo" else {}
+    if timesteps is not None:
+        values["timesteps"] = timesteps
+    if "timesteps" not in values:
+        raise ValueError(f"recipe {recipe!r} needs timesteps")
+    if paper_net:
+        values["net"] = SOURCE_NET
+    return SourceSettings(algorithm=algorithm, seed=seed, **values)
 
 
 def continuous(algorithm: str) -> bool:
@@ -61,15 +102,21 @@ def continuous(algorithm: str) -> bool:
     return algorithm == "td3"
 
 
-def build_model(settings: SourceSettings, task: Task, net: tuple[int, ...] = SOURCE_NET) -> BaseAlgorithm:
-    """An untrained SB3 TD3 / DQN on task (g, F_w) with the paper's network and optimiser."""
-    env = make_lunar_lander(*task, continuous=continuous(settings.algorithm), max_episode_steps=SOURCE_EPISODE_STEPS)
-    policy_kwargs = {"net_arch": list(net), "optimizer_class": torch.optim.AdamW}
+def source_env(settings: SourceSettings, task: Task) -> Any:
+    """The lander of task (g, F_w) that a source of `settings` trains on."""
+    return make_lunar_lander(*task, continuous=continuous(settings.algorithm), max_episode_steps=SOURCE_EPISODE_STEPS)
+
+
+def build_model(settings: SourceSettings, task: Task) -> BaseAlgorithm:
+    """An untrained SB3 TD3 / DQN on task (g, F_w) with the network and optimiser of `settings`."""
+    env = source_env(settings, task)
+    optimizer = {"adamw": torch.optim.AdamW, "adam": torch.optim.Adam}[settings.optimizer]
+    policy_kwargs = {"net_arch": list(settings.net), "optimizer_class": optimizer}
     common: dict[str, Any] = {
         "learning_rate": settings.learning_rate,
         "gamma": settings.gamma,
         "batch_size": settings.batch_size,
-        "train_freq": settings.train_freq,
+        "train_freq": (settings.train_freq, settings.train_freq_unit),
         "gradient_steps": settings.gradient_steps,
         "learning_starts": settings.learning_starts,
         "buffer_size": settings.buffer_size,
@@ -96,6 +143,10 @@ class _ProgressLog(BaseCallback):
     def __init__(self, every: int, label: str) -> None:
         super().__init__()
         self.every, self.label, self.returns, self._ret, self.start = every, label, [], 0.0, time.perf_counter()
+        self.start_steps = 0
+
+    def _on_training_start(self) -> None:
+        self.start_steps = self.num_timesteps  # a resumed run starts here
 
     def _on_step(self) -> bool:
         self._ret += float(self.locals["rewards"][0])
@@ -105,7 +156,7 @@ class _ProgressLog(BaseCallback):
         if self.num_timesteps % self.every == 0:
             recent = self.returns[-20:]
             mean = f"{np.mean(recent):8.1f}" if recent else "     n/a"
-            rate = self.num_timesteps / (time.perf_counter() - self.start)
+            rate = (self.num_timesteps - self.start_steps) / (time.perf_counter() - self.start)
             print(f"[{self.label}] {self.num_timesteps:>8d} steps  train return (last 20) {mean}  {rate:5.0f} steps/s",
                   flush=True)
         return True
@@ -185,20 +236,38 @@ def refit_transition(folder: Path, task: Task, settings: SourceSettings) -> dict
 def train_source(
     name: str, task: Task, settings: SourceSettings, out: Path, *, progress_every: int = 10_000
 ) -> dict[str, Any]:
-    """Train, fit the transition model, evaluate and save one source into ``out``; returns the card body."""
+    """Train, fit the transition model, evaluate and save one source into ``out``; returns the card body.
+    Training keeps a checkpoint in ``out`` (experiments.lunarlander.checkpoints) and continues from it when
+    there is one (made with the same settings; ValueError otherwise); it is removed when the source is saved."""
     torch.set_num_threads(1)
-    start = time.perf_counter()
-    model = build_model(settings, task)
-    model.learn(settings.timesteps, callback=_ProgressLog(progress_every, f"{settings.algorithm} {name}"))
-    train_seconds = time.perf_counter() - start
+    folder = checkpoints.checkpoint_folder(out)
+    state = checkpoints.read_state(folder)
+    if state is None:
+        model, steps_before, seconds_before = build_model(settings, task), 0, 0.0
+    elif not checkpoints.same_settings(state, settings):
+        raise ValueError(f"{folder} holds a checkpoint made with other settings")
+    else:
+        model, state = checkpoints.restore(folder, TD3 if continuous(settings.algorithm) else DQN,
+                                           source_env(settings, task))  # fmt: skip
+        if continuous(settings.algorithm):  # the noise object is not part of the saved model
+            model.action_noise = NormalActionNoise(np.zeros(2), settings.exploration_std * np.ones(2))
+        steps_before, seconds_before = state["steps"], state["train_seconds"]
+        print(f"[{settings.algorithm} {name}] resuming from the checkpoint at {steps_before} steps", flush=True)
+    saver = checkpoints.CheckpointEvery(folder, settings, settings.checkpoint_every, seconds_before)
+    if settings.timesteps > steps_before:
+        model.learn(settings.timesteps - steps_before, reset_num_timesteps=steps_before == 0,
+                    callback=[_ProgressLog(progress_every, f"{settings.algorithm} {name}"), saver])  # fmt: skip
+    train_seconds = saver.train_seconds()
     transition, report = fit_source_transition(model, settings, task)
     carol.save_source(carol.Source(name, model, transition), out)
+    checkpoints.remove(folder)
     returns = evaluate_returns(model, task, settings.algorithm, settings.eval_episodes, seed=10_000)
     return {
         "name": name,
         "task": {"gravity": task[0], "wind_power": task[1]},
         "algorithm": settings.algorithm.upper(),
-        "network": {"hidden": list(SOURCE_NET), "activation": "ReLU", "optimizer": "AdamW"},
+        "network": {"hidden": list(settings.net), "activation": "ReLU", "optimizer": settings.optimizer},
+        "resumed_from_steps": steps_before or None,
         "settings": asdict(settings),
         "train_seconds": round(train_seconds, 1),
         "own_task_return": return_summary(returns),

@@ -189,3 +189,39 @@ def test_context_keeps_only_free_flight_and_is_deterministic():
     dvx, dvy = (data.next_obs - data.obs)[coast][:, 2:4].T
     assert dvx.mean() > 0 and dvy.mean() < 0
     assert dvy.std() < 0.05 * abs(dvy.mean())
+
+
+@pytest.mark.parametrize("algorithm", ["dqn", "td3"])
+def test_a_stopped_source_run_continues_from_its_checkpoint_and_removes_it_when_done(algorithm, tmp_path,
+                                                                                     monkeypatch):
+    from experiments.lunarlander import checkpoints, sources
+
+    settings = sources.recipe_settings("zoo", algorithm, timesteps=600, paper_net=True)
+    settings = dataclasses.replace(settings, checkpoint_every=200, learning_starts=100, buffer_size=1000,
+                                   transition_steps=300, transition_epochs=1, eval_episodes=1)  # fmt: skip
+    assert settings.net == sources.SOURCE_NET and settings.optimizer == "adam"
+    task, out = SOURCE_TASKS["T1"], tmp_path / "T1"
+
+    class Stop(Exception):
+        pass
+
+    def stop_after_450(self):
+        if self.num_timesteps == 450:
+            raise Stop
+        return True
+
+    with monkeypatch.context() as patch:
+        patch.setattr(sources._ProgressLog, "_on_step", stop_after_450)
+        with pytest.raises(Stop):
+            sources.train_source("T1", task, settings, out)
+    state = checkpoints.read_state(checkpoints.checkpoint_folder(out))
+    assert state["steps"] == 400 and sorted(p.name for p in checkpoints.checkpoint_folder(out).iterdir()) == [
+        "buffer-400.pkl", "model-400.zip", "state.json"]  # the pair of 200 steps was removed
+    with pytest.raises(ValueError, match="other settings"):
+        sources.train_source("T1", task, dataclasses.replace(settings, learning_rate=1e-2), out)
+
+    card = sources.train_source("T1", task, settings, out)
+    assert card["resumed_from_steps"] == 400 and card["network"]["hidden"] == list(sources.SOURCE_NET)
+    model = sources.DQN.load(out / "model.zip") if algorithm == "dqn" else sources.TD3.load(out / "model.zip")
+    assert model.num_timesteps >= 600  # SB3 finishes the rollout that passes it (16 steps, or an episode)
+    assert not checkpoints.checkpoint_folder(out).exists()
