@@ -343,8 +343,7 @@ def hills(spec: GridSpec, p: dict[str, float], rng: np.random.Generator) -> np.n
     bump_correlation (small-scale unevenness), hills_per_100m2 (dimensionless density), hill_height_min/max,
     hill_slope_min/max (degrees, the steepest flank), hill_elongation_min/max (dimensionless).
     """
-    h = undulation(spec, rng, p["base_std"], p["base_wavelength_min"], p["base_wavelength_max"])
-    h += smooth_noise(spec, rng, p["bump_std"], p["bump_correlation"])
+    h = rolling_ground(spec, rng, p)
     count = round(p["hills_per_100m2"] * spec.size_x * spec.size_y / 100.0)
     stamp_hills(
         spec, rng, h, count,
@@ -380,6 +379,13 @@ def stamp_ridge(spec: GridSpec, rng: np.random.Generator, h: np.ndarray, p: dict
     h += top * np.exp(-0.5 * (v**2 + beyond**2) / sigma**2)
 
 
+def rolling_ground(spec: GridSpec, rng: np.random.Generator, p: dict[str, float]) -> np.ndarray:
+    """The `hills` and `ridge` kinds' ground: waves of base_std over base_wavelength_min/max plus bumps of
+    bump_std and bump_correlation (metres; ROLLING_GROUND_DEFAULTS)."""
+    h = undulation(spec, rng, p["base_std"], p["base_wavelength_min"], p["base_wavelength_max"])
+    h += smooth_noise(spec, rng, p["bump_std"], p["bump_correlation"])
+    return h
+
 def ridge(spec: GridSpec, p: dict[str, float], rng: np.random.Generator) -> np.ndarray:
     """One long ridge (`stamp_ridge`) across the route from (-6, 0) to (6, 0) (`RIDGE_ROUTE`) on the `hills`
     kind's rolling ground: the source tasks' layout, where friction decides between climbing over the crest
@@ -388,8 +394,7 @@ def ridge(spec: GridSpec, p: dict[str, float], rng: np.random.Generator) -> np.n
     Parameters: the ridge_* ones of `stamp_ridge` (RIDGE_DEFAULTS), and base_std, base_wavelength_min/max,
     bump_std, bump_correlation (metres; the rolling ground, as in `hills`).
     """
-    h = undulation(spec, rng, p["base_std"], p["base_wavelength_min"], p["base_wavelength_max"])
-    h += smooth_noise(spec, rng, p["bump_std"], p["bump_correlation"])
+    h = rolling_ground(spec, rng, p)
     stamp_ridge(spec, rng, h, p)
     return _finish(spec, h)
 
@@ -427,6 +432,16 @@ _RIDGE_CHECKS = {
     ),
     "below": (("ridge_slope_max", 80.0), ("ridge_angle_max", 90.0), ("ridge_offset_max", 0.5)),
 }
+
+ROLLING_GROUND_DEFAULTS = {
+    "base_std": 0.05,
+    "base_wavelength_min": 3.0,
+    "base_wavelength_max": 9.0,
+    "bump_std": 0.01,
+    "bump_correlation": 0.12,
+}
+"""The rolling ground under the `hills` and `ridge` kinds (`rolling_ground`), metres."""
+ROLLING_GROUND_NON_NEGATIVE = ("base_std", "bump_std", "bump_correlation")
 
 HILL_DEFAULTS = {
     "hills_per_100m2": 8.0,
@@ -499,31 +514,17 @@ GENERATORS: dict[str, Generator] = {
     ),
     "hills": Generator(
         hills,
-        {
-            "base_std": 0.05,
-            "base_wavelength_min": 3.0,
-            "base_wavelength_max": 9.0,
-            "bump_std": 0.01,
-            "bump_correlation": 0.12,
-            **HILL_DEFAULTS,
-        },
+        {**ROLLING_GROUND_DEFAULTS, **HILL_DEFAULTS},
         positive=("base_wavelength_min", *_HILL_CHECKS["positive"]),
-        non_negative=("base_std", "bump_std", "bump_correlation", *_HILL_CHECKS["non_negative"]),
+        non_negative=(*ROLLING_GROUND_NON_NEGATIVE, *_HILL_CHECKS["non_negative"]),
         ordered=(("base_wavelength_min", "base_wavelength_max"), *_HILL_CHECKS["ordered"]),
         below=_HILL_CHECKS["below"],
     ),
     "ridge": Generator(
         ridge,
-        {
-            "base_std": 0.05,
-            "base_wavelength_min": 3.0,
-            "base_wavelength_max": 9.0,
-            "bump_std": 0.01,
-            "bump_correlation": 0.12,
-            **RIDGE_DEFAULTS,
-        },
+        {**ROLLING_GROUND_DEFAULTS, **RIDGE_DEFAULTS},
         positive=("base_wavelength_min", *_RIDGE_CHECKS["positive"]),
-        non_negative=("base_std", "bump_std", "bump_correlation", *_RIDGE_CHECKS["non_negative"]),
+        non_negative=(*ROLLING_GROUND_NON_NEGATIVE, *_RIDGE_CHECKS["non_negative"]),
         ordered=(("base_wavelength_min", "base_wavelength_max"), *_RIDGE_CHECKS["ordered"]),
         below=_RIDGE_CHECKS["below"],
         route=RIDGE_ROUTE,
