@@ -14,7 +14,8 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from experiments.lunarlander import checkpoints, cli_common, comparison, context, report
+from carol.similarity import REDUCTIONS
+from experiments.lunarlander import checkpoints, cli_common, comparison, context, report, sk_matrix, weights_study
 from experiments.lunarlander.sources import SourceSettings, recipe_settings, refit_transition, train_source
 from experiments.lunarlander.tasks import SOURCE_TASKS, TARGET_TASKS, target_name
 from runkit.cli import (
@@ -143,17 +144,69 @@ def run_transitions(args: argparse.Namespace) -> int:
 
 
 def run_weights(args: argparse.Namespace) -> int:
-    """Print (and write) the context-weights table next to the paper's Table III."""
+    """Print (and write) the context-weights table next to the paper's Table III; with several context seeds
+    also each weight's interval over them and, on the source tasks a..d, the temperature sensitivity."""
     check_input_dir(args.sources, "--sources")
     if args.json is not None:
         check_output_file(args.json, "--json", args.force)
     sources = load_checked_sources(args.sources, args.algorithm)
     table = context.weights_table(sources, args.algorithm, steps=args.context_steps, seed=args.seed,
-                                  temperature=args.temperature, targets=args.targets)
-    print(context.format_weights_table(table))
+                                  temperature=args.temperature, reduction=args.reduction, targets=args.targets)
+    print(context.format_weights_table(table), flush=True)
+    record: dict[str, Any] = {"algorithm": args.algorithm, "temperature": args.temperature,
+                              "reduction": args.reduction, "context_steps": args.context_steps, "table": table}
+    if args.context_seeds > 1:
+        seeds = list(range(args.seed, args.seed + args.context_seeds))
+        rows = weights_study.collect_errors(sources, args.algorithm, list(table), seeds, steps=args.context_steps,
+                                            reduction=args.reduction)
+        summary = weights_study.weights_summary(rows, args.temperature)
+        print(f"\nWeights over context seeds {seeds[0]}..{seeds[-1]}: mean [95% seed-bootstrap interval]\n")
+        print(weights_study.format_weights_summary(summary), flush=True)
+        if all(t in rows for t in sk_matrix.OWN_TARGET):
+            print("\nOwn-source weight on the source tasks against the temperature\n")
+            print(weights_study.sensitivity_table(rows), flush=True)
+        record.update({"context_seeds": seeds, "errors": rows, "summary": summary})
     if args.json:
-        write_json(args.json, {"algorithm": args.algorithm, "temperature": args.temperature,
-                               "context_steps": args.context_steps, "table": table, **cli_common.provenance()})
+        write_json(args.json, {**record, **cli_common.provenance()})
+    return 0
+
+
+def run_calibrate(args: argparse.Namespace) -> int:
+    """Choose eq. 4's temperature on the held-out calibration tasks (weights_study.choose_temperature)."""
+    check_input_dir(args.sources, "--sources")
+    if args.json is not None:
+        check_output_file(args.json, "--json", args.force)
+    sources = load_checked_sources(args.sources, args.algorithm)
+    seeds = list(range(args.context_seeds))
+    rows = weights_study.collect_errors(sources, args.algorithm, list(weights_study.CALIBRATION_TASKS), seeds,
+                                        steps=args.context_steps, reduction=args.reduction)
+    chosen = weights_study.choose_temperature(rows)
+    print(weights_study.calibration_table(rows))
+    print(f"\nchosen temperature: {chosen:g} (the largest of the grid at which every calibration task gives "
+          f"its nearest source a mean weight >= {weights_study.OWN_WEIGHT})", flush=True)
+    if args.json:
+        write_json(args.json, {"algorithm": args.algorithm, "reduction": args.reduction, "context_seeds": seeds,
+                               "context_steps": args.context_steps,
+                               "calibration_tasks": weights_study.CALIBRATION_TASKS, "chosen_temperature": chosen,
+                               "errors": rows, **cli_common.provenance()})
+    return 0
+
+
+def run_sk(args: argparse.Namespace) -> int:
+    """The SK matrix: each source on each target, 1000-step episodes (one process per source)."""
+    check_input_dir(args.sources, "--sources")
+    if args.json is not None:
+        check_output_file(args.json, "--json", args.force)
+    load_checked_sources(args.sources, args.algorithm)
+    targets = args.targets or list(TARGET_TASKS)
+    jobs = [(args.sources / args.algorithm / name, args.algorithm, targets, args.episodes) for name in SOURCE_TASKS]
+    rows = cli_common.run_jobs(sk_matrix.source_row, jobs, args.jobs, args.backend, args.address)
+    matrix = dict(zip(SOURCE_TASKS, rows, strict=True))
+    record = sk_matrix.summary(matrix, args.episodes)
+    print(sk_matrix.format_matrix(matrix))
+    print(f"\nown source best on its task: {record['own_source_best']}", flush=True)
+    if args.json:
+        write_json(args.json, {**record, "algorithm": args.algorithm, **cli_common.provenance()})
     return 0
 
 
@@ -320,10 +373,36 @@ def build_parser() -> argparse.ArgumentParser:
                      help="random-action env steps of context per target")
     wts.add_argument("--temperature", type=positive_float, default=context.TEMPERATURE,
                      help="softmax temperature (eq. 4)")
-    wts.add_argument("--seed", type=nonnegative_int, default=0, help="seed of the context episodes")
+    wts.add_argument("--reduction", choices=list(REDUCTIONS), default=context.REDUCTION,
+                     help="eq. 3's reduction over samples (carol.prediction_errors)")
+    wts.add_argument("--seed", type=nonnegative_int, default=0, help="first context seed")
+    wts.add_argument("--context-seeds", type=positive_int, default=1,
+                     help="context seeds SEED..SEED+N-1; with N > 1 also each weight's interval over them")
     wts.add_argument("--json", type=Path, default=None, help="also write the table as JSON here")
     wts.add_argument("--force", action="store_true", help="overwrite an existing --json file")
     wts.set_defaults(run=run_weights)
+
+    cal = sub.add_parser("calibrate", help="choose eq. 4's temperature on held-out calibration tasks")
+    _add_common(cal, out=False)
+    cal.add_argument("--context-steps", type=positive_int, default=context.CONTEXT_STEPS,
+                     help="random-action env steps of context per task and seed")
+    cal.add_argument("--reduction", choices=list(REDUCTIONS), default=context.REDUCTION,
+                     help="eq. 3's reduction over samples (carol.prediction_errors)")
+    cal.add_argument("--context-seeds", type=positive_int, default=10, help="context seeds 0..N-1 per task")
+    cal.add_argument("--json", type=Path, default=None, help="also write the errors and the choice as JSON here")
+    cal.add_argument("--force", action="store_true", help="overwrite an existing --json file")
+    cal.set_defaults(run=run_calibrate)
+
+    skm = sub.add_parser("sk", help="the SK matrix: each source applied directly to each target")
+    _add_common(skm, out=False)
+    skm.add_argument("--targets", nargs="+", type=target_argument, default=None,
+                     help="targets a..j or g,F_w (e.g. -7.5,4); default a..j")
+    skm.add_argument("--episodes", type=positive_int, default=100, help="deterministic 1000-step episodes per cell")
+    skm.add_argument("--jobs", type=positive_int, default=1, help="sources evaluated in parallel (one process each)")
+    add_backend_arguments(skm)
+    skm.add_argument("--json", type=Path, default=None, help="also write the matrix as JSON here")
+    skm.add_argument("--force", action="store_true", help="overwrite an existing --json file")
+    skm.set_defaults(run=run_sk)
 
     cmp_ = sub.add_parser("compare", help="adaptation comparison CARoL / CARoL+ / PD / LfS / SK on targets")
     _add_common(cmp_)

@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 import carol
+from carol.similarity import Reduction
 from experiments.lunarlander.env import make_lunar_lander
 from experiments.lunarlander.sources import continuous
 from experiments.lunarlander.tasks import PAPER_WEIGHTS, SOURCE_TASKS, TARGET_TASKS, Task, target_task
@@ -19,6 +20,10 @@ from runkit.errors import UsageError
 #: error space a wind of 10 vs 0 differs by only ~0.15 (gravity -5 vs -10: ~0.5), and 0.1 gives a source task
 #: about 0.8 of its own weight against its wind twin. Calibrated on the four source tasks, not on the targets.
 TEMPERATURE = 0.05
+#: Eq. 3's reduction over samples (carol.prediction_errors): Huber, as in the off-road benchmark, so that the
+#: few steps with a large, nearly unpredictable velocity jump (an engine's random dispersion at its extreme, a
+#: contact the free-flight filter leaves at an episode's edge) cannot carry a source's mean error.
+REDUCTION: Reduction = "huber"
 #: Env steps of context collected on each target (uniform random actions; about 30 short episodes).
 CONTEXT_STEPS = 3000
 
@@ -44,7 +49,7 @@ def target_context(task: Task, algorithm: str, steps: int, seed: int) -> carol.T
 
 def weights_table(
     sources: list[carol.Source], algorithm: str, *, steps: int = CONTEXT_STEPS, seed: int = 0,
-    temperature: float = TEMPERATURE, targets: list[str] | None = None,
+    temperature: float = TEMPERATURE, reduction: Reduction = REDUCTION, targets: list[str] | None = None,
 ) -> dict[str, dict[str, object]]:
     """Per target: task, prediction errors Y_i, weights w_i, the paper's weights and the top source."""
     table: dict[str, dict[str, object]] = {}
@@ -52,8 +57,8 @@ def weights_table(
     if any(m is None for m in models):
         raise UsageError("every source needs a transition model (transition.pt) for the context weights")
     for name in targets or list(TARGET_TASKS):
-        data = target_context(target_task(name), algorithm, steps, seed + context_seed_offset(name))
-        errors = carol.prediction_errors(models, data)  # type: ignore[arg-type]
+        data = target_context(target_task(name), algorithm, steps, context_seed(name, seed))
+        errors = carol.prediction_errors(models, data, reduction=reduction)  # type: ignore[arg-type]
         weights = carol.similarity_weights(errors, temperature)
         paper = PAPER_WEIGHTS.get(name)
         table[name] = {
@@ -67,11 +72,13 @@ def weights_table(
     return table
 
 
-def context_seed_offset(name: str) -> int:
-    """Offset of target ``name``'s context seed, so that a target gets the same context in any subset of
-    targets: its place in a..j, or for a written-out "g,F_w" target 10 + crc32(name) mod 100,000."""
+def context_seed(name: str, seed: int) -> int:
+    """The reset seed of context ``seed`` on target ``name``, the same in any subset of targets: its place in
+    a..j, or for a written-out "g,F_w" target 10 + crc32(name) mod 100,000, plus 1,000,000 per context seed
+    (so that no two (target, seed) pairs share one)."""
     order = list(TARGET_TASKS)
-    return order.index(name) if name in TARGET_TASKS else len(order) + zlib.crc32(name.encode()) % 100_000
+    offset = order.index(name) if name in TARGET_TASKS else len(order) + zlib.crc32(name.encode()) % 100_000
+    return offset + 1_000_000 * seed
 
 
 def format_weights_table(table: dict[str, dict[str, object]]) -> str:

@@ -60,7 +60,7 @@ class SourceSettings:
     target_update_interval: int = 250  # DQN
     transition_steps: int = 20_000
     transition_epochs: int = 60
-    eval_episodes: int = 20
+    eval_episodes: int = 100
     net: tuple[int, ...] = SOURCE_NET
     optimizer: Literal["adamw", "adam"] = "adamw"
     train_freq_unit: Literal["step", "episode"] = "step"

@@ -111,10 +111,17 @@ def test_bad_budget_is_refused(tmp_path):
     assert result.returncode == 2
 
 
-def test_quick_reproduction_runs_end_to_end_and_refuses_to_retrain_over_sources(tmp_path):
-    out = tmp_path / "ll"
+@pytest.fixture(scope="module")
+def quick_run(tmp_path_factory) -> Path:
+    """The folder of one `all --quick` run (tiny sources under OUT/sources), shared by the tests below."""
+    out = tmp_path_factory.mktemp("quick") / "ll"
     result = cli("all", "--quick", "--out", str(out), "--jobs", "2")
     assert result.returncode == 0, result.stderr[-2000:]
+    return out
+
+
+def test_quick_reproduction_runs_end_to_end_and_refuses_to_retrain_over_sources(quick_run):
+    out = quick_run
     for algorithm in ("td3", "dqn"):
         summary = json.loads((out / f"summary_{algorithm}.json").read_text())
         assert set(summary) == ({"a", "i"} if algorithm == "td3" else {"i"})
@@ -135,6 +142,31 @@ def test_quick_reproduction_runs_end_to_end_and_refuses_to_retrain_over_sources(
     assert card["settings"]["timesteps"] == 2000 and "versions" in card and "git_commit" in card
     again = cli("sources", "--tasks", "T1", "--timesteps", "100", "--out", str(out / "sources"))
     assert again.returncode == 2 and "--force" in again.stderr
+
+
+def test_sk_matrix_calibration_and_weights_over_context_seeds_run_on_trained_sources(quick_run):
+    out = quick_run
+    common = ("--sources", str(out / "sources"), "--algorithm", "dqn")
+    result = cli("sk", *common, "--targets", "a", "i", "--episodes", "2", "--json", str(out / "sk.json"))
+    assert result.returncode == 0, result.stderr[-2000:]
+    sk = json.loads((out / "sk.json").read_text())
+    assert set(sk["matrix"]) == set(SOURCE_TASKS) and all(set(row) == {"a", "i"} for row in sk["matrix"].values())
+    assert set(sk["own_source_best"]) == {"a"} and sk["episodes"] == 2
+    result = cli("calibrate", *common, "--context-seeds", "2", "--context-steps", "300", "--json", str(out / "t.json"))
+    assert result.returncode == 0, result.stderr[-2000:]
+    calibration = json.loads((out / "t.json").read_text())
+    from experiments.lunarlander import weights_study
+
+    assert calibration["chosen_temperature"] in weights_study.TEMPERATURE_GRID
+    assert weights_study.choose_temperature(calibration["errors"]) == calibration["chosen_temperature"]
+    result = cli("weights", *common, "--targets", "a", "b", "c", "d", "--context-seeds", "3", "--context-steps", "300",
+                 "--json", str(out / "w.json"))
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert "eq. 3 as written" in result.stdout
+    weights = json.loads((out / "w.json").read_text())
+    assert weights["context_seeds"] == [0, 1, 2] and all(len(r["errors"]) == 3 for r in weights["errors"].values())
+    for row in weights["summary"].values():
+        assert sum(w["mean"] for w in row["weights"].values()) == pytest.approx(1.0)
 
 
 def test_resume_refuses_runs_made_with_other_settings(tmp_path):

@@ -1,0 +1,60 @@
+"""The SK matrix: each source applied directly to each target, in the sources' own 1000-step episodes."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import torch
+
+import carol
+from experiments.lunarlander.sources import SOURCE_EPISODE_STEPS, evaluate_returns, return_summary
+from experiments.lunarlander.tasks import SOURCE_TASKS, target_task
+
+#: Reset seeds of the matrix's episodes: SK_SEED, SK_SEED + 1, ... on every target, for every source (paired),
+#: apart from the model cards' 10,000.. and the adaptation's evaluations (20,000.., 30,000..).
+SK_SEED = 40_000
+#: The source task each of targets a..d repeats.
+OWN_TARGET = {"a": "T1", "b": "T2", "c": "T3", "d": "T4"}
+
+
+def source_row(job: tuple[Path, str, list[str], int]) -> dict[str, dict[str, float]]:
+    """One source (its folder) on each target: mean, std and solved fraction of ``episodes`` deterministic
+    episodes, reset seeds SK_SEED.."""
+    folder, algorithm, targets, episodes = job
+    torch.set_num_threads(1)
+    model = carol.load_source(folder).model
+    return {t: return_summary(evaluate_returns(model, target_task(t), algorithm, episodes, SK_SEED)) for t in targets}
+
+
+def diagonal(matrix: dict[str, dict[str, dict[str, float]]]) -> dict[str, bool]:
+    """For each source-task target a..d in the matrix (matrix[source][target]): does its own source have the
+    highest mean return there?"""
+    out = {}
+    for target, own in OWN_TARGET.items():
+        if own in matrix and all(target in row for row in matrix.values()):
+            best = max(matrix, key=lambda s: matrix[s][target]["mean"])
+            out[target] = best == own
+    return out
+
+
+def format_matrix(matrix: dict[str, dict[str, dict[str, float]]]) -> str:
+    """Markdown: one row per target, one column per source: mean return (solved fraction); the best in bold."""
+    sources = [s for s in SOURCE_TASKS if s in matrix]
+    targets = list(next(iter(matrix.values())))
+    lines = ["| target (g, F_w) | " + " | ".join(sources) + " |", "|---|" + "---|" * len(sources)]
+    for target in targets:
+        g, w = target_task(target)
+        best = max(sources, key=lambda s: matrix[s][target]["mean"])
+        cells = []
+        for s in sources:
+            cell = f"{matrix[s][target]['mean']:.0f} ({matrix[s][target]['solved_fraction']:.0%})"
+            cells.append(f"**{cell}**" if s == best else cell)
+        lines.append(f"| {target}: ({g:g}, {w:g}) | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def summary(matrix: dict[str, dict[str, dict[str, float]]], episodes: int) -> dict[str, Any]:
+    """The JSON record: the matrix, the diagonal check and how it was measured."""
+    return {"matrix": matrix, "own_source_best": diagonal(matrix), "episodes": episodes,
+            "episode_steps": SOURCE_EPISODE_STEPS, "reset_seeds": f"{SK_SEED}..{SK_SEED + episodes - 1}"}

@@ -1,0 +1,72 @@
+"""experiments.lunarlander.weights_study and sk_matrix: the temperature rule, the intervals, the SK diagonal."""
+
+import math
+
+import pytest
+
+pytest.importorskip("Box2D", reason="needs the box2d extra")
+
+from experiments.lunarlander import sk_matrix, weights_study  # noqa: E402
+from experiments.lunarlander.context import context_seed  # noqa: E402
+from experiments.lunarlander.tasks import SOURCE_TASKS, TARGET_TASKS  # noqa: E402
+
+
+def calibration_with_margin(margin: float, seeds: int = 3) -> dict:
+    """Every calibration task: its nearest source's error 0, the other three `margin`."""
+    names = list(SOURCE_TASKS)
+    rows = {}
+    for task, own in weights_study.CALIBRATION_TASKS.items():
+        errors = [[0.0 if n == own else margin for n in names] for _ in range(seeds)]
+        rows[task] = {"errors": errors, "paper_errors": errors}
+    return rows
+
+
+def test_the_temperature_rule_picks_the_largest_grid_value_that_identifies_every_neighbour():
+    # w_own = 1 / (1 + 3 exp(-margin / T)) >= 0.9  <=>  T <= margin / ln 27
+    for margin in (0.05, 0.5, 2.0):
+        limit = margin / math.log(27)
+        expected = max(t for t in weights_study.TEMPERATURE_GRID if t <= limit)
+        assert weights_study.choose_temperature(calibration_with_margin(margin)) == expected
+    # no temperature tells tied sources apart: the sharpest of the grid
+    assert weights_study.choose_temperature(calibration_with_margin(0.0)) == min(weights_study.TEMPERATURE_GRID)
+
+
+def test_calibration_tasks_are_held_out_and_next_to_their_source():
+    from experiments.lunarlander.tasks import target_task
+
+    named = set(TARGET_TASKS.values())
+    for task, own in weights_study.CALIBRATION_TASKS.items():
+        g, w = target_task(task)
+        assert (g, w) not in named
+        distances = {n: math.hypot((g - sg) / 5, (w - sw) / 10) for n, (sg, sw) in SOURCE_TASKS.items()}
+        assert min(distances, key=distances.get) == own and distances[own] <= 0.15
+
+
+def test_weight_intervals_bracket_the_seed_mean_and_collapse_on_identical_seeds():
+    errors = [[0.1, 0.5, 0.9, 1.3], [0.2, 0.4, 0.9, 1.3], [0.4, 0.2, 0.9, 1.3]]
+    intervals = weights_study.weight_intervals(errors, 0.1)
+    means = weights_study.seed_weights(errors, 0.1).mean(axis=0)
+    assert [i.mean for i in intervals] == pytest.approx(means)
+    assert sum(i.mean for i in intervals) == pytest.approx(1.0)
+    assert all(i.low <= i.mean <= i.high for i in intervals)
+    same = weights_study.weight_intervals([errors[0]] * 4, 0.1)
+    assert all(i.low == pytest.approx(i.high) for i in same)
+
+
+def test_context_seeds_differ_for_every_target_and_seed_and_keep_seed_zero():
+    names = list(TARGET_TASKS) + list(weights_study.CALIBRATION_TASKS) + ["-7.5,4"]
+    seeds = [context_seed(n, s) for n in names for s in range(10)]
+    assert len(set(seeds)) == len(seeds)
+    assert [context_seed(n, 0) for n in TARGET_TASKS] == list(range(len(TARGET_TASKS)))
+
+
+def test_the_sk_diagonal_asks_whether_each_source_is_best_on_its_own_task():
+    def cell(mean):
+        return {"mean": mean, "std": 0.0, "solved_fraction": 0.0, "episodes": 1}
+
+    matrix = {s: {t: cell(10.0 if sk_matrix.OWN_TARGET[t] == s else 0.0) for t in "abcd"} for s in SOURCE_TASKS}
+    assert sk_matrix.diagonal(matrix) == {"a": True, "b": True, "c": True, "d": True}
+    matrix["T3"]["a"] = cell(20.0)
+    assert sk_matrix.diagonal(matrix) == {"a": False, "b": True, "c": True, "d": True}
+    assert "**20 (0%)**" in sk_matrix.format_matrix(matrix)
+    assert len(sk_matrix.format_matrix(matrix).splitlines()) == 2 + 4
