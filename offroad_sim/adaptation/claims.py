@@ -80,7 +80,8 @@ def target_report(runs: list[SeedResult]) -> dict[str, Any]:
         table[name]["auc"] = _dict(interval(per_seed(runs, name, "auc")))
     weights = np.array([r.context.weights for r in runs])
     diffs: dict[str, Any] = {}
-    for other in [*sk, "PD", "LfS", "Oracle"]:
+    long_lfs = [n for n in names if n.startswith("LfS x")]
+    for other in [*sk, "PD", "LfS", *long_lfs, "Oracle"]:
         if other in names:
             diffs[f"CARoL - {other}"] = {m: _dict(paired(runs, "CARoL", other, m)) for m in METRICS}
     diffs["CARoL - LfS"]["auc"] = _dict(paired(runs, "CARoL", "LfS", "auc"))

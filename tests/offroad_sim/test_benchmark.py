@@ -62,7 +62,7 @@ def test_run_resumes_from_its_parts_and_the_report_has_every_method(carded_sourc
         success = row["success"]
         assert 0.0 <= success["low"] <= success["mean"] <= success["high"] <= 1.0
     assert set(report["paired_differences"]) == {f"CARoL - {m}" for m in ("SK concrete", "SK grass", "PD", "LfS",
-                                                                         "Oracle")}  # fmt: skip
+                                                                         "LfS x2", "Oracle")}  # fmt: skip
     assert report["claims"]["C4"].keys() == {"auc vs LfS", "success vs PD"}
     with pytest.raises(SystemExit) as stop:  # an existing report is kept without --force
         benchmark.main(["report", "--out", str(tmp_path), "--json", str(out), *sources])
