@@ -6,6 +6,7 @@ model_card.json (command, seed, steps, hyperparameters, own-task return, package
 
 from __future__ import annotations
 
+import json
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -65,6 +66,8 @@ class SourceSettings:
     optimizer: Literal["adamw", "adam"] = "adamw"
     train_freq_unit: Literal["step", "episode"] = "step"
     checkpoint_every: int = 25_000  # env steps between checkpoints (experiments.lunarlander.checkpoints)
+    curve_every: int = 25_000  # env steps between the learning curve's evaluations (0: none)
+    curve_episodes: int = 20  # deterministic episodes per evaluation of the learning curve
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "net", tuple(self.net))  # a model card stores it as a list
@@ -162,6 +165,36 @@ class _ProgressLog(BaseCallback):
         return True
 
 
+CURVE_FILE = "learning_curve.jsonl"
+#: Reset seeds of the learning curve's episodes: CURVE_SEED.. at every point (apart from the card's 10,000..).
+CURVE_SEED = 50_000
+
+
+class _LearningCurve(BaseCallback):
+    """Every ``settings.curve_every`` env steps: the own-task return of ``settings.curve_episodes``
+    deterministic episodes (reset seeds CURVE_SEED..), one JSON line appended to ``path``."""
+
+    def __init__(self, path: Path, task: Task, settings: SourceSettings) -> None:
+        super().__init__()
+        self.path, self.task, self.settings = path, task, settings
+
+    def _on_step(self) -> bool:
+        if self.settings.curve_every and self.num_timesteps % self.settings.curve_every == 0:
+            returns = evaluate_returns(self.model, self.task, self.settings.algorithm, self.settings.curve_episodes,
+                                       CURVE_SEED)  # fmt: skip
+            with self.path.open("a") as f:
+                f.write(json.dumps({"steps": int(self.num_timesteps), **return_summary(returns)}) + "\n")
+        return True
+
+
+def read_curve(path: Path, up_to: int | None = None) -> list[dict[str, Any]]:
+    """The learning curve's points in ``path`` (none if it is missing), those after ``up_to`` steps left out."""
+    if not path.is_file():
+        return []
+    points = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+    return [p for p in points if up_to is None or p["steps"] <= up_to]
+
+
 def fit_source_transition(
     model: BaseAlgorithm, settings: SourceSettings, task: Task
 ) -> tuple[carol.TransitionModel, carol.TransitionFitReport]:
@@ -254,12 +287,18 @@ def train_source(
         steps_before, seconds_before = state["steps"], state["train_seconds"]
         print(f"[{settings.algorithm} {name}] resuming from the checkpoint at {steps_before} steps", flush=True)
     saver = checkpoints.CheckpointEvery(folder, settings, settings.checkpoint_every, seconds_before)
+    folder.mkdir(parents=True, exist_ok=True)
+    curve_path = folder / CURVE_FILE  # kept with the checkpoint until the card takes it
+    kept = read_curve(curve_path, up_to=steps_before)  # points after the checkpoint are measured again
+    curve_path.write_text("".join(json.dumps(p) + "\n" for p in kept))
     if settings.timesteps > steps_before:
+        log = _ProgressLog(progress_every, f"{settings.algorithm} {name}")
         model.learn(settings.timesteps - steps_before, reset_num_timesteps=steps_before == 0,
-                    callback=[_ProgressLog(progress_every, f"{settings.algorithm} {name}"), saver])  # fmt: skip
+                    callback=[log, _LearningCurve(curve_path, task, settings), saver])  # fmt: skip
     train_seconds = saver.train_seconds()
     transition, report = fit_source_transition(model, settings, task)
     carol.save_source(carol.Source(name, model, transition), out)
+    curve = read_curve(curve_path)
     checkpoints.remove(folder)
     returns = evaluate_returns(model, task, settings.algorithm, settings.eval_episodes, seed=10_000)
     return {
@@ -273,5 +312,6 @@ def train_source(
         "own_task_return": return_summary(returns),
         "own_task_episode_returns": [round(r, 4) for r in returns],
         "evaluation": f"{settings.eval_episodes} deterministic episodes, reset seeds 10000..",
+        "learning_curve": curve,
         "transition_model": transition_card(transition, report, settings),
     }

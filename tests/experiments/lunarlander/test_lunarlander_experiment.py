@@ -230,7 +230,8 @@ def test_a_stopped_source_run_continues_from_its_checkpoint_and_removes_it_when_
 
     settings = sources.recipe_settings("zoo", algorithm, timesteps=600, paper_net=True)
     settings = dataclasses.replace(settings, checkpoint_every=200, learning_starts=100, buffer_size=1000,
-                                   transition_steps=300, transition_epochs=1, eval_episodes=1)  # fmt: skip
+                                   transition_steps=300, transition_epochs=1, eval_episodes=1, curve_every=425,
+                                   curve_episodes=1)  # fmt: skip
     assert settings.net == sources.SOURCE_NET and settings.optimizer == "adam"
     task, out = SOURCE_TASKS["T1"], tmp_path / "T1"
 
@@ -248,12 +249,16 @@ def test_a_stopped_source_run_continues_from_its_checkpoint_and_removes_it_when_
             sources.train_source("T1", task, settings, out)
     state = checkpoints.read_state(checkpoints.checkpoint_folder(out))
     assert state["steps"] == 400 and sorted(p.name for p in checkpoints.checkpoint_folder(out).iterdir()) == [
-        "buffer-400.pkl", "model-400.zip", "state.json"]  # the pair of 200 steps was removed
+        "buffer-400.pkl", "learning_curve.jsonl", "model-400.zip", "state.json"]  # the pair of 200 steps was removed
+    curve_file = checkpoints.checkpoint_folder(out) / sources.CURVE_FILE
+    assert [p["steps"] for p in sources.read_curve(curve_file)] == [425]  # a point after the checkpoint
     with pytest.raises(ValueError, match="other settings"):
         sources.train_source("T1", task, dataclasses.replace(settings, learning_rate=1e-2), out)
 
     card = sources.train_source("T1", task, settings, out)
     assert card["resumed_from_steps"] == 400 and card["network"]["hidden"] == list(sources.SOURCE_NET)
+    assert [p["steps"] for p in card["learning_curve"]] == [425]  # measured again after the resume, once
+    assert card["learning_curve"][0]["episodes"] == 1
     model = sources.DQN.load(out / "model.zip") if algorithm == "dqn" else sources.TD3.load(out / "model.zip")
     assert model.num_timesteps >= 600  # SB3 finishes the rollout that passes it (16 steps, or an episode)
     assert not checkpoints.checkpoint_folder(out).exists()
