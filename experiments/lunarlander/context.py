@@ -15,10 +15,10 @@ from experiments.lunarlander.tasks import PAPER_WEIGHTS, SOURCE_TASKS, TARGET_TA
 from experiments.lunarlander.transitions import collect_airborne
 from runkit.errors import UsageError
 
-#: Similarity temperature of eq. 4 on mean, normalised errors. Half the library default (0.1): under random
-#: actions the engines' random dispersion dominates the variance of the velocity change, so in the normalised
-#: error space a wind of 10 vs 0 differs by only ~0.15 (gravity -5 vs -10: ~0.5), and 0.1 gives a source task
-#: about 0.8 of its own weight against its wind twin. Calibrated on the four source tasks, not on the targets.
+#: Similarity temperature of eq. 4 on Huber, normalised errors: the value `calibrate` chooses for both source
+#: families (weights_study.choose_temperature: the largest of its grid at which every held-out calibration task
+#: next to a source task gives that source >= 0.9; benchmarks/results/lunarlander/weights/calibrate_*.json).
+#: It is chosen on the calibration tasks, not on the targets a..j that the sanity check judges.
 TEMPERATURE = 0.05
 #: Eq. 3's reduction over samples (carol.prediction_errors): Huber, as in the off-road benchmark, so that the
 #: few steps with a large, nearly unpredictable velocity jump (an engine's random dispersion at its extreme, a

@@ -70,3 +70,18 @@ def test_the_sk_diagonal_asks_whether_each_source_is_best_on_its_own_task():
     assert sk_matrix.diagonal(matrix) == {"a": False, "b": True, "c": True, "d": True}
     assert "**20 (0%)**" in sk_matrix.format_matrix(matrix)
     assert len(sk_matrix.format_matrix(matrix).splitlines()) == 2 + 4
+
+
+@pytest.mark.parametrize("algorithm", ["td3", "dqn"])
+def test_the_shipped_temperature_is_the_rules_choice_on_the_recorded_calibration(algorithm):
+    import json
+    from pathlib import Path
+
+    from experiments.lunarlander import context
+
+    folder = Path(__file__).resolve().parents[3] / "benchmarks/results/lunarlander/weights"
+    calibration = json.loads((folder / f"calibrate_{algorithm}.json").read_text())
+    assert calibration["reduction"] == context.REDUCTION
+    assert set(calibration["errors"]) == set(weights_study.CALIBRATION_TASKS)
+    chosen = weights_study.choose_temperature(calibration["errors"])
+    assert chosen == calibration["chosen_temperature"] == context.TEMPERATURE
