@@ -40,7 +40,7 @@ def test_cards_are_complete(algorithm):
         card = json.loads((ROOT / algorithm / source.name / "model_card.json").read_text())
         for key in ("command", "settings", "own_task_return", "versions", "git_commit", "network"):
             assert key in card, key
-        assert card["network"]["hidden"] == [96, 192, 96]
+        assert card["network"]["hidden"] == list(source.model.policy.net_arch)  # the paper's or a recipe's
         assert len(card["own_task_episode_returns"]) == card["settings"]["eval_episodes"]
         assert (ROOT / algorithm / source.name / "model.zip").stat().st_size < 5_000_000
 
