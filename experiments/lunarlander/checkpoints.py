@@ -39,10 +39,16 @@ def read_state(folder: Path) -> dict[str, Any] | None:
     return json.loads(path.read_text()) if path.is_file() else None
 
 
+#: Settings a run may change when it resumes: its length (a run may go longer) and what happens outside the
+#: training itself (the learning curve's and the card's evaluations, the transition model fitted at the end).
+RESUME_FREE = ("timesteps", "eval_episodes", "curve_every", "curve_episodes", "transition_steps", "transition_epochs")
+
+
 def same_settings(state: dict[str, Any], settings: Any) -> bool:
-    """True when the checkpoint was made with ``settings`` (a dataclass), timesteps apart (a run may go longer)."""
+    """True when the checkpoint was made with ``settings`` (a dataclass), apart from those in RESUME_FREE."""
     made, now = dict(state["settings"]), asdict(settings)
-    made.pop("timesteps", None), now.pop("timesteps", None)
+    for key in RESUME_FREE:
+        made.pop(key, None), now.pop(key, None)
     return json.loads(json.dumps(now)) == made
 
 

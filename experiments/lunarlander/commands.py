@@ -17,7 +17,7 @@ from typing import Any
 from carol.similarity import REDUCTIONS
 from experiments.lunarlander import checkpoints, cli_common, comparison, context, report, sk_matrix, weights_study
 from experiments.lunarlander.sources import SourceSettings, recipe_settings, refit_transition, train_source
-from experiments.lunarlander.tasks import SOURCE_TASKS, TARGET_TASKS, target_name
+from experiments.lunarlander.tasks import OWN_TARGET, SOURCE_TASKS, TARGET_TASKS, target_name
 from runkit.cli import (
     ArgumentParser,
     check_input_dir,
@@ -162,7 +162,7 @@ def run_weights(args: argparse.Namespace) -> int:
         summary = weights_study.weights_summary(rows, args.temperature)
         print(f"\nWeights over context seeds {seeds[0]}..{seeds[-1]}: mean [95% seed-bootstrap interval]\n")
         print(weights_study.format_weights_summary(summary), flush=True)
-        if all(t in rows for t in sk_matrix.OWN_TARGET):
+        if all(t in rows for t in OWN_TARGET):
             print("\nOwn-source weight on the source tasks against the temperature\n")
             print(weights_study.sensitivity_table(rows), flush=True)
         record.update({"context_seeds": seeds, "errors": rows, "summary": summary})
@@ -182,8 +182,11 @@ def run_calibrate(args: argparse.Namespace) -> int:
                                         steps=args.context_steps, reduction=args.reduction)
     chosen = weights_study.choose_temperature(rows)
     print(weights_study.calibration_table(rows))
-    print(f"\nchosen temperature: {chosen:g} (the largest of the grid at which every calibration task gives "
-          f"its nearest source a mean weight >= {weights_study.OWN_WEIGHT})", flush=True)
+    rule = f"every calibration task gives its nearest source a mean weight >= {weights_study.OWN_WEIGHT}"
+    if chosen is None:
+        print(f"\nno temperature of the grid meets the rule ({rule}); none chosen", flush=True)
+    else:
+        print(f"\nchosen temperature: {chosen:g} (the largest of the grid at which {rule})", flush=True)
     if args.json:
         write_json(args.json, {"algorithm": args.algorithm, "reduction": args.reduction, "context_seeds": seeds,
                                "context_steps": args.context_steps,
@@ -223,8 +226,8 @@ def compare(algorithm: str, targets: list[str], methods: list[str], seeds: list[
     write_json(out / f"sk_{algorithm}.json", sk)
     jobs_list = [(comparison.RunSpec(algorithm, t, m, s), settings, sources_root, out, table[t]["weights"])
                  for s in seeds for t in targets for m in methods]
-    for spec, *_ in jobs_list:
-        comparison.check_resumable(spec, settings, out)
+    for spec, _, _, _, weights in jobs_list:
+        comparison.check_resumable(spec, settings, out, weights)
     if "MAML" in methods:  # one meta-initialisation per seed, shared by every target
         cli_common.run_jobs(comparison.meta_train, [(algorithm, s, settings, out) for s in seeds], jobs, backend,
                             address)

@@ -25,6 +25,7 @@ from stable_baselines3.common.noise import NormalActionNoise
 import carol
 from experiments.lunarlander.context import load_sources
 from experiments.lunarlander.env import make_lunar_lander
+from experiments.lunarlander.sk_matrix import returns_on_targets
 from experiments.lunarlander.sources import continuous, evaluate_returns, return_summary
 from experiments.lunarlander.tasks import SOURCE_TASKS, Task, target_task
 from runkit.atomic import atomic_write
@@ -198,11 +199,24 @@ def method_weights(method: str, context: list[float]) -> np.ndarray | None:
     return None
 
 
-def check_resumable(spec: RunSpec, settings: AdaptSettings, out: Path) -> None:
-    """UsageError if a finished run of ``spec`` exists in ``out`` but was made with other settings."""
+def check_resumable(spec: RunSpec, settings: AdaptSettings, out: Path, context: list[float]) -> None:
+    """UsageError if a finished run of ``spec`` exists in ``out`` but was made with other settings, or with
+    other weights than the target's ``context`` weights give this method now (new sources, another temperature
+    or error form)."""
     path = spec.path(out)
-    if path.is_file() and json.loads(path.read_text())["settings"] != asdict(settings):
+    if not path.is_file():
+        return
+    record = json.loads(path.read_text())
+    if record["settings"] != asdict(settings):
         raise UsageError(f"{path} was made with other settings; pass --force or choose another --out")
+    weights = method_weights(spec.method, context)
+    if record.get("weights") != (None if weights is None else rounded(weights)):
+        raise UsageError(f"{path} was made with other context weights; pass --force or choose another --out")
+
+
+def rounded(weights: np.ndarray) -> list[float]:
+    """Weights as a run's record stores them (4 decimals)."""
+    return [round(float(w), 4) for w in weights]
 
 
 def run_one(job: tuple[RunSpec, AdaptSettings, Path, Path, list[float]]) -> dict[str, Any]:
@@ -229,7 +243,7 @@ def run_one(job: tuple[RunSpec, AdaptSettings, Path, Path, list[float]]) -> dict
     record = {
         **asdict(spec),
         "task": list(target_task(spec.target)),
-        "weights": None if weights is None else [round(float(w), 4) for w in weights],
+        "weights": None if weights is None else rounded(weights),
         "settings": asdict(settings),
         "curve": recorder.curve,
         "train_episodes": recorder.episodes,
@@ -246,13 +260,9 @@ def run_one(job: tuple[RunSpec, AdaptSettings, Path, Path, list[float]]) -> dict
 
 
 def source_knowledge(sources_root: Path, algorithm: str, targets: list[str], episodes: int) -> dict[str, Any]:
-    """SK baseline: each source applied directly to each target (deterministic, 500-step episodes)."""
-    sources = load_sources(sources_root, algorithm)
-    table: dict[str, Any] = {}
-    for target in targets:
-        table[target] = {
-            src.name: return_summary(mean_return(src.model, target_task(target), algorithm, episodes,
-                                                 FINAL_EVAL_SEED))
-            for src in sources
-        }
-    return table
+    """SK baseline of the comparison: each source applied directly to each target in the adaptation's 500-step
+    episodes, reset seeds FINAL_EVAL_SEED.. (table[target][source])."""
+    rows = {src.name: returns_on_targets(src.model, algorithm, targets, episodes, FINAL_EVAL_SEED,
+                                         TARGET_EPISODE_STEPS)
+            for src in load_sources(sources_root, algorithm)}  # fmt: skip
+    return {target: {name: row[target] for name, row in rows.items()} for target in targets}

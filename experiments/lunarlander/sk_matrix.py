@@ -6,25 +6,31 @@ from pathlib import Path
 from typing import Any
 
 import torch
+from stable_baselines3.common.base_class import BaseAlgorithm
 
 import carol
 from experiments.lunarlander.sources import SOURCE_EPISODE_STEPS, evaluate_returns, return_summary
-from experiments.lunarlander.tasks import SOURCE_TASKS, target_task
+from experiments.lunarlander.tasks import OWN_TARGET, SOURCE_TASKS, target_task
 
 #: Reset seeds of the matrix's episodes: SK_SEED, SK_SEED + 1, ... on every target, for every source (paired),
 #: apart from the model cards' 10,000.. and the adaptation's evaluations (20,000.., 30,000..).
 SK_SEED = 40_000
-#: The source task each of targets a..d repeats.
-OWN_TARGET = {"a": "T1", "b": "T2", "c": "T3", "d": "T4"}
+
+
+def returns_on_targets(model: BaseAlgorithm, algorithm: str, targets: list[str], episodes: int, seed: int,
+                       episode_steps: int = SOURCE_EPISODE_STEPS) -> dict[str, dict[str, float]]:
+    """One source policy applied directly to each target: mean, std and solved fraction of ``episodes``
+    deterministic episodes of ``episode_steps`` steps, reset seeds seed.. (the SK baseline)."""
+    return {t: return_summary(evaluate_returns(model, target_task(t), algorithm, episodes, seed, episode_steps))
+            for t in targets}  # fmt: skip
 
 
 def source_row(job: tuple[Path, str, list[str], int]) -> dict[str, dict[str, float]]:
-    """One source (its folder) on each target: mean, std and solved fraction of ``episodes`` deterministic
-    episodes, reset seeds SK_SEED.."""
+    """`returns_on_targets` for the source in a folder, in its own 1000-step episodes, reset seeds SK_SEED..
+    (one job of the `sk` command)."""
     folder, algorithm, targets, episodes = job
     torch.set_num_threads(1)
-    model = carol.load_source(folder).model
-    return {t: return_summary(evaluate_returns(model, target_task(t), algorithm, episodes, SK_SEED)) for t in targets}
+    return returns_on_targets(carol.load_source(folder).model, algorithm, targets, episodes, SK_SEED)
 
 
 def diagonal(matrix: dict[str, dict[str, dict[str, float]]]) -> dict[str, bool]:

@@ -43,6 +43,12 @@ PAPER_WEIGHTS: dict[str, tuple[float, float, float, float]] = {
 }
 
 
+#: The source task each of the targets a..d repeats (the sanity rows of Table III).
+OWN_TARGET: dict[str, str] = {
+    target: source for target, task in TARGET_TASKS.items() for source, own in SOURCE_TASKS.items() if task == own
+}
+
+
 def in_source_hull(task: Task) -> bool:
     """True if (g, F_w) lies in the (closed) rectangle spanned by the source tasks."""
     gs = [g for g, _ in SOURCE_TASKS.values()]

@@ -10,7 +10,7 @@ import numpy as np
 import carol
 from carol.similarity import Reduction
 from experiments.lunarlander.context import context_seed, target_context
-from experiments.lunarlander.tasks import SOURCE_TASKS, target_task
+from experiments.lunarlander.tasks import OWN_TARGET, SOURCE_TASKS, target_task
 
 #: Held-out calibration tasks (none is a named target a..j), each next to one source task: 0.5 off in gravity
 #: and 1 off in wind, once towards the sources' centre and once away from it (wind stays >= 0). A step of 0.5 in
@@ -66,20 +66,20 @@ def own_weight(errors: list[list[float]], source: str, temperature: float) -> ca
     return weight_intervals(errors, temperature)[list(SOURCE_TASKS).index(source)]
 
 
-def choose_temperature(calibration: dict[str, dict[str, list[list[float]]]]) -> float:
-    """The rule, stated before any weight was looked at: the largest temperature of TEMPERATURE_GRID at which
-    every calibration task gives its nearest source a mean weight of at least OWN_WEIGHT (the softest
-    weighting that still tells a source task's neighbours apart); the smallest of the grid if none does."""
+def choose_temperature(calibration: dict[str, dict[str, list[list[float]]]]) -> float | None:
+    """The rule, stated before the targets' weights were looked at: the largest temperature of TEMPERATURE_GRID
+    at which every calibration task gives its nearest source a mean weight of at least OWN_WEIGHT (the softest
+    weighting that still tells a source task's neighbours apart); None if no temperature of the grid does."""
     for temperature in sorted(TEMPERATURE_GRID, reverse=True):
         if all(own_weight(calibration[t]["errors"], s, temperature).mean >= OWN_WEIGHT
                for t, s in CALIBRATION_TASKS.items()):  # fmt: skip
             return temperature
-    return min(TEMPERATURE_GRID)
+    return None
 
 
 def calibration_table(calibration: dict[str, dict[str, list[list[float]]]]) -> str:
     """Markdown: the nearest source's mean weight on every calibration task at each grid temperature."""
-    head = "| T | " + " | ".join(f"{t} ({s})" for t, s in CALIBRATION_TASKS.items()) + " | all >= 0.9 |"
+    head = "| T | " + " | ".join(f"{t} ({s})" for t, s in CALIBRATION_TASKS.items()) + f" | all >= {OWN_WEIGHT} |"
     lines = [head, "|---|" + "---|" * (len(CALIBRATION_TASKS) + 1)]
     for temperature in TEMPERATURE_GRID:
         means = [own_weight(calibration[t]["errors"], s, temperature).mean for t, s in CALIBRATION_TASKS.items()]
@@ -91,7 +91,7 @@ def calibration_table(calibration: dict[str, dict[str, list[list[float]]]]) -> s
 def sensitivity_table(source_rows: dict[str, dict[str, list[list[float]]]]) -> str:
     """Markdown: on each source task (a..d), its own source's weight, mean [95% bootstrap interval] over the
     context seeds, at each temperature of SENSITIVITY_TEMPERATURES and for eqs. 3-4 as written."""
-    own = dict(zip(("a", "b", "c", "d"), SOURCE_TASKS, strict=True))
+    own = OWN_TARGET
     head = "| weights | " + " | ".join(f"{t} (own {s})" for t, s in own.items()) + " |"
     lines = [head, "|---|" + "---|" * len(own)]
 

@@ -96,6 +96,9 @@ def test_bad_numbers_and_outputs_are_one_line_before_any_work(tmp_path):
         (("compare", "--seeds", "-1"), "argument --seeds: expected a non-negative integer"),
         (("sources", "--timesteps", "0"), "argument --timesteps: expected a positive integer"),
         (("weights", "--json", str(tmp_path / "existing.json")), "already exists; pass --force"),
+        (("calibrate", "--json", str(tmp_path / "existing.json")), "already exists; pass --force"),
+        (("sk", "--json", str(tmp_path / "existing.json")), "already exists; pass --force"),
+        (("sk", "--episodes", "0"), "argument --episodes: expected a positive integer"),
         (("report", "--out", str(tmp_path / "none")), "no such folder"),
     ):
         result = cli(*args)
@@ -157,7 +160,7 @@ def test_sk_matrix_calibration_and_weights_over_context_seeds_run_on_trained_sou
     calibration = json.loads((out / "t.json").read_text())
     from experiments.lunarlander import weights_study
 
-    assert calibration["chosen_temperature"] in weights_study.TEMPERATURE_GRID
+    assert calibration["chosen_temperature"] in (*weights_study.TEMPERATURE_GRID, None)  # tiny sources
     assert weights_study.choose_temperature(calibration["errors"]) == calibration["chosen_temperature"]
     result = cli("weights", *common, "--targets", "a", "b", "c", "d", "--context-seeds", "3", "--context-steps", "300",
                  "--json", str(out / "w.json"))
@@ -173,13 +176,19 @@ def test_resume_refuses_runs_made_with_other_settings(tmp_path):
     from experiments.lunarlander.comparison import AdaptSettings, RunSpec, check_resumable
     from runkit.errors import UsageError
 
-    spec = RunSpec("td3", "f", "CARoL", 0)
-    check_resumable(spec, AdaptSettings(), tmp_path)  # nothing there yet: fine
+    spec, context = RunSpec("td3", "f", "CARoL", 0), [0.1, 0.0, 0.9, 0.0]
+    check_resumable(spec, AdaptSettings(), tmp_path, context)  # nothing there yet: fine
     spec.path(tmp_path).parent.mkdir(parents=True)
-    spec.path(tmp_path).write_text(json.dumps({"settings": dataclasses.asdict(AdaptSettings())}))
-    check_resumable(spec, AdaptSettings(), tmp_path)  # same settings: resumable
+    spec.path(tmp_path).write_text(json.dumps({"settings": dataclasses.asdict(AdaptSettings()), "weights": context}))
+    check_resumable(spec, AdaptSettings(), tmp_path, context)  # same settings and weights: resumable
     with pytest.raises(UsageError, match="other settings"):
-        check_resumable(spec, AdaptSettings(timesteps=123), tmp_path)
+        check_resumable(spec, AdaptSettings(timesteps=123), tmp_path, context)
+    with pytest.raises(UsageError, match="other context weights"):  # e.g. refit models or another temperature
+        check_resumable(spec, AdaptSettings(), tmp_path, [0.0, 0.0, 1.0, 0.0])
+    lfs = RunSpec("td3", "f", "LfS", 0)  # no weights: any context resumes it
+    lfs.path(tmp_path).parent.mkdir(parents=True)
+    lfs.path(tmp_path).write_text(json.dumps({"settings": dataclasses.asdict(AdaptSettings()), "weights": None}))
+    check_resumable(lfs, AdaptSettings(), tmp_path, [0.0, 0.0, 1.0, 0.0])
 
 
 def test_free_flight_comes_from_box2d_contacts_not_the_leg_flags():
@@ -230,7 +239,7 @@ def test_a_stopped_source_run_continues_from_its_checkpoint_and_removes_it_when_
 
     settings = sources.recipe_settings("zoo", algorithm, timesteps=600, paper_net=True)
     settings = dataclasses.replace(settings, checkpoint_every=200, learning_starts=100, buffer_size=1000,
-                                   transition_steps=300, transition_epochs=1, eval_episodes=1, curve_every=425,
+                                   transition_steps=300, transition_epochs=1, eval_episodes=1, curve_every=140,
                                    curve_episodes=1)  # fmt: skip
     assert settings.net == sources.SOURCE_NET and settings.optimizer == "adam"
     task, out = SOURCE_TASKS["T1"], tmp_path / "T1"
@@ -250,14 +259,16 @@ def test_a_stopped_source_run_continues_from_its_checkpoint_and_removes_it_when_
     state = checkpoints.read_state(checkpoints.checkpoint_folder(out))
     assert state["steps"] == 400 and sorted(p.name for p in checkpoints.checkpoint_folder(out).iterdir()) == [
         "buffer-400.pkl", "learning_curve.jsonl", "model-400.zip", "state.json"]  # the pair of 200 steps was removed
+    longer = dataclasses.replace(settings, timesteps=10**6, eval_episodes=7, curve_every=0, transition_steps=5)
+    assert checkpoints.same_settings(state, longer)  # length and evaluation-only settings may change on resume
     curve_file = checkpoints.checkpoint_folder(out) / sources.CURVE_FILE
-    assert [p["steps"] for p in sources.read_curve(curve_file)] == [425]  # a point after the checkpoint
+    assert [p["steps"] for p in sources.read_curve(curve_file)] == [140, 280, 420]  # 420: after the checkpoint
     with pytest.raises(ValueError, match="other settings"):
         sources.train_source("T1", task, dataclasses.replace(settings, learning_rate=1e-2), out)
 
     card = sources.train_source("T1", task, settings, out)
     assert card["resumed_from_steps"] == 400 and card["network"]["hidden"] == list(sources.SOURCE_NET)
-    assert [p["steps"] for p in card["learning_curve"]] == [425]  # measured again after the resume, once
+    assert [p["steps"] for p in card["learning_curve"]] == [140, 280, 420, 560]  # 420 measured again, once
     assert card["learning_curve"][0]["episodes"] == 1
     model = sources.DQN.load(out / "model.zip") if algorithm == "dqn" else sources.TD3.load(out / "model.zip")
     assert model.num_timesteps >= 600  # SB3 finishes the rollout that passes it (16 steps, or an episode)

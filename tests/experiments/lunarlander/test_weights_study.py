@@ -8,7 +8,7 @@ pytest.importorskip("Box2D", reason="needs the box2d extra")
 
 from experiments.lunarlander import sk_matrix, weights_study  # noqa: E402
 from experiments.lunarlander.context import context_seed  # noqa: E402
-from experiments.lunarlander.tasks import SOURCE_TASKS, TARGET_TASKS  # noqa: E402
+from experiments.lunarlander.tasks import OWN_TARGET, SOURCE_TASKS, TARGET_TASKS  # noqa: E402
 
 
 def calibration_with_margin(margin: float, seeds: int = 3) -> dict:
@@ -21,14 +21,14 @@ def calibration_with_margin(margin: float, seeds: int = 3) -> dict:
     return rows
 
 
-def test_the_temperature_rule_picks_the_largest_grid_value_that_identifies_every_neighbour():
+def test_the_temperature_rule_picks_the_largest_grid_value_that_identifies_every_neighbour_or_none():
     # w_own = 1 / (1 + 3 exp(-margin / T)) >= 0.9  <=>  T <= margin / ln 27
     for margin in (0.05, 0.5, 2.0):
         limit = margin / math.log(27)
         expected = max(t for t in weights_study.TEMPERATURE_GRID if t <= limit)
         assert weights_study.choose_temperature(calibration_with_margin(margin)) == expected
-    # no temperature tells tied sources apart: the sharpest of the grid
-    assert weights_study.choose_temperature(calibration_with_margin(0.0)) == min(weights_study.TEMPERATURE_GRID)
+    # no temperature tells tied sources apart: none is chosen
+    assert weights_study.choose_temperature(calibration_with_margin(0.0)) is None
 
 
 def test_calibration_tasks_are_held_out_and_next_to_their_source():
@@ -64,7 +64,7 @@ def test_the_sk_diagonal_asks_whether_each_source_is_best_on_its_own_task():
     def cell(mean):
         return {"mean": mean, "std": 0.0, "solved_fraction": 0.0, "episodes": 1}
 
-    matrix = {s: {t: cell(10.0 if sk_matrix.OWN_TARGET[t] == s else 0.0) for t in "abcd"} for s in SOURCE_TASKS}
+    matrix = {s: {t: cell(10.0 if OWN_TARGET[t] == s else 0.0) for t in "abcd"} for s in SOURCE_TASKS}
     assert sk_matrix.diagonal(matrix) == {"a": True, "b": True, "c": True, "d": True}
     matrix["T3"]["a"] = cell(20.0)
     assert sk_matrix.diagonal(matrix) == {"a": False, "b": True, "c": True, "d": True}
