@@ -102,6 +102,8 @@ def run_sources(args: argparse.Namespace) -> int:
                                seed=args.seed, paper_net=args.paper_net)  # fmt: skip
     if args.transition_steps:
         settings = replace(settings, transition_steps=args.transition_steps)
+    if args.keep_best:
+        settings = replace(settings, keep_best=True)
     folders = {name: args.out / args.algorithm / name for name in args.tasks}
     for folder in folders.values():
         check_output_dir(folder, "--out", force=True)  # a file in the way or an unwritable place
@@ -345,6 +347,10 @@ def build_parser() -> argparse.ArgumentParser:
                      help="hyperparameters: paper (AdamW, lr 4e-4, the paper's network) or zoo (RL Baselines3 "
                           "Zoo's tuned ones, experiments.lunarlander.sources.ZOO_RECIPES)")
     src.add_argument("--paper-net", action="store_true", help="the paper's {96, 192, 96} network with any recipe")
+    src.add_argument("--keep-best", action="store_true",
+                     help="ship the learning curve's best point (solved fraction, then mean return over its 20 "
+                          "episodes, reset seeds 50000..) instead of the last model; the card still evaluates "
+                          "on other seeds (10000..)")
     src.add_argument("--timesteps", type=positive_int, default=None,
                      help=f"env steps per source (default: paper td3 {DEFAULT_STEPS['td3']}, dqn "
                           f"{DEFAULT_STEPS['dqn']}; zoo td3 300000, dqn 150000)")

@@ -68,6 +68,7 @@ class SourceSettings:
     checkpoint_every: int = 25_000  # env steps between checkpoints (experiments.lunarlander.checkpoints)
     curve_every: int = 25_000  # env steps between the learning curve's evaluations (0: none)
     curve_episodes: int = 20  # deterministic episodes per evaluation of the learning curve
+    keep_best: bool = False  # ship the learning curve's best point (solved fraction, then mean), not the last
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "net", tuple(self.net))  # a model card stores it as a list
@@ -170,20 +171,37 @@ CURVE_FILE = "learning_curve.jsonl"
 CURVE_SEED = 50_000
 
 
+def curve_score(point: dict[str, Any]) -> tuple[float, float]:
+    """How a learning-curve point ranks for `keep_best`: solved fraction, then mean return."""
+    return (point["solved_fraction"], point["mean"])
+
+
+def best_models(folder: Path) -> dict[int, Path]:
+    """The models `keep_best` saved in a checkpoint folder, by env steps: each point that beat every earlier
+    one, so the one with the most steps is the best."""
+    return {int(p.stem.removeprefix("best-")): p for p in folder.glob("best-*.zip")}
+
+
 class _LearningCurve(BaseCallback):
     """Every ``settings.curve_every`` env steps: the own-task return of ``settings.curve_episodes``
-    deterministic episodes (reset seeds CURVE_SEED..), one JSON line appended to ``path``."""
+    deterministic episodes (reset seeds CURVE_SEED..), one JSON line appended to ``path``; with
+    ``settings.keep_best`` the model is also saved beside it (best-STEPS.zip) whenever a point beats
+    ``best`` (the curve_score of the best point so far)."""
 
-    def __init__(self, path: Path, task: Task, settings: SourceSettings) -> None:
+    def __init__(self, path: Path, task: Task, settings: SourceSettings, best: tuple[float, float] | None) -> None:
         super().__init__()
-        self.path, self.task, self.settings = path, task, settings
+        self.path, self.task, self.settings, self.best = path, task, settings, best
 
     def _on_step(self) -> bool:
         if self.settings.curve_every and self.num_timesteps % self.settings.curve_every == 0:
             returns = evaluate_returns(self.model, self.task, self.settings.algorithm, self.settings.curve_episodes,
                                        CURVE_SEED)  # fmt: skip
+            point = {"steps": int(self.num_timesteps), **return_summary(returns)}
             with self.path.open("a") as f:
-                f.write(json.dumps({"steps": int(self.num_timesteps), **return_summary(returns)}) + "\n")
+                f.write(json.dumps(point) + "\n")
+            if self.settings.keep_best and (self.best is None or curve_score(point) > self.best):
+                self.model.save(self.path.parent / f"best-{point['steps']}.zip")
+                self.best = curve_score(point)
         return True
 
 
@@ -291,11 +309,20 @@ def train_source(
     curve_path = folder / CURVE_FILE  # kept with the checkpoint until the card takes it
     kept = read_curve(curve_path, up_to=steps_before)  # points after the checkpoint are measured again
     curve_path.write_text("".join(json.dumps(p) + "\n" for p in kept))
+    for steps, path in best_models(folder).items():
+        if steps > steps_before:
+            path.unlink()
+    saved = best_models(folder)
+    best = next((curve_score(p) for p in kept if saved and p["steps"] == max(saved)), None)
     if settings.timesteps > steps_before:
         log = _ProgressLog(progress_every, f"{settings.algorithm} {name}")
         model.learn(settings.timesteps - steps_before, reset_num_timesteps=steps_before == 0,
-                    callback=[log, _LearningCurve(curve_path, task, settings), saver])  # fmt: skip
-    train_seconds = saver.train_seconds()
+                    callback=[log, _LearningCurve(curve_path, task, settings, best), saver])  # fmt: skip
+    train_seconds, final_steps = saver.train_seconds(), int(model.num_timesteps)
+    selected = best_models(folder) if settings.keep_best else {}
+    if selected:
+        model = (TD3 if continuous(settings.algorithm) else DQN).load(selected[max(selected)],
+                                                                      env=source_env(settings, task))
     transition, report = fit_source_transition(model, settings, task)
     carol.save_source(carol.Source(name, model, transition), out)
     curve = read_curve(curve_path)
@@ -307,6 +334,8 @@ def train_source(
         "algorithm": settings.algorithm.upper(),
         "network": {"hidden": list(settings.net), "activation": "ReLU", "optimizer": settings.optimizer},
         "resumed_from_steps": steps_before or None,
+        "final_steps": final_steps,
+        "shipped_steps": max(selected) if selected else final_steps,
         "settings": asdict(settings),
         "train_seconds": round(train_seconds, 1),
         "own_task_return": return_summary(returns),

@@ -273,3 +273,36 @@ def test_a_stopped_source_run_continues_from_its_checkpoint_and_removes_it_when_
     model = sources.DQN.load(out / "model.zip") if algorithm == "dqn" else sources.TD3.load(out / "model.zip")
     assert model.num_timesteps >= 600  # SB3 finishes the rollout that passes it (16 steps, or an episode)
     assert not checkpoints.checkpoint_folder(out).exists()
+
+
+def test_keep_best_ships_the_learning_curves_best_point_and_survives_a_resume(tmp_path, monkeypatch):
+    from experiments.lunarlander import checkpoints, sources
+
+    settings = sources.recipe_settings("zoo", "dqn", timesteps=800, paper_net=True)
+    settings = dataclasses.replace(settings, checkpoint_every=200, learning_starts=100, buffer_size=1000,
+                                   transition_steps=300, transition_epochs=1, eval_episodes=1, curve_every=200,
+                                   curve_episodes=1, keep_best=True)  # fmt: skip
+    curve_returns = {200: 100.0, 400: 300.0, 600: 50.0, 800: 250.0}  # the best point: 400 steps
+
+    def fake_returns(model, task, algorithm, episodes, seed, episode_steps=1000):
+        return [curve_returns.get(int(model.num_timesteps), 0.0)] * episodes
+
+    class Stop(Exception):
+        pass
+
+    def stop_after_650(self):
+        if self.num_timesteps == 650:
+            raise Stop
+        return True
+
+    monkeypatch.setattr(sources, "evaluate_returns", fake_returns)
+    out = tmp_path / "T1"
+    with monkeypatch.context() as patch:
+        patch.setattr(sources._ProgressLog, "_on_step", stop_after_650)
+        with pytest.raises(Stop):
+            sources.train_source("T1", SOURCE_TASKS["T1"], settings, out)
+    assert sorted(sources.best_models(checkpoints.checkpoint_folder(out))) == [200, 400]
+    card = sources.train_source("T1", SOURCE_TASKS["T1"], settings, out)  # resumes at 600
+    assert [p["steps"] for p in card["learning_curve"]] == [200, 400, 600, 800]
+    assert card["final_steps"] >= 800 and card["shipped_steps"] == 400
+    assert sources.DQN.load(out / "model.zip").num_timesteps == 400
