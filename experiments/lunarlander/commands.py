@@ -98,8 +98,11 @@ def run_sources(args: argparse.Namespace) -> int:
     """Train the TD3 or DQN source for each named task (one process per --jobs); a source whose folder holds a
     checkpoint of the same settings continues from it (--force starts over)."""
     default_steps = DEFAULT_STEPS[args.algorithm] if args.recipe == "paper" else None
-    settings = recipe_settings(args.recipe, args.algorithm, timesteps=args.timesteps or default_steps,
-                               seed=args.seed, paper_net=args.paper_net)  # fmt: skip
+    try:
+        settings = recipe_settings(args.recipe, args.algorithm, timesteps=args.timesteps or default_steps,
+                                   seed=args.seed, paper_net=args.paper_net)  # fmt: skip
+    except ValueError as err:
+        raise UsageError(f"--recipe: {err}") from None
     if args.transition_steps:
         settings = replace(settings, transition_steps=args.transition_steps)
     if args.keep_best:
@@ -343,9 +346,10 @@ def build_parser() -> argparse.ArgumentParser:
                      help="td3: continuous lander (Algorithm 3 sources); dqn: discrete lander (Algorithm 2)")
     src.add_argument("--tasks", nargs="+", choices=sorted(SOURCE_TASKS), default=sorted(SOURCE_TASKS),
                      help="source tasks to train (default all four)")
-    src.add_argument("--recipe", choices=["paper", "zoo"], default="paper",
-                     help="hyperparameters: paper (AdamW, lr 4e-4, the paper's network) or zoo (RL Baselines3 "
-                          "Zoo's tuned ones, experiments.lunarlander.sources.ZOO_RECIPES)")
+    src.add_argument("--recipe", choices=["paper", "zoo", "zoo-early"], default="paper",
+                     help="hyperparameters: paper (AdamW, lr 4e-4, the paper's network), zoo (RL Baselines3 "
+                          "Zoo's tuned ones, experiments.lunarlander.sources.ZOO_RECIPES) or zoo-early (DQN "
+                          "only: an earlier zoo entry, ZOO_EARLY_RECIPES)")
     src.add_argument("--paper-net", action="store_true", help="the paper's {96, 192, 96} network with any recipe")
     src.add_argument("--keep-best", action="store_true",
                      help="ship the learning curve's best point (solved fraction, then mean return over its 20 "

@@ -35,7 +35,7 @@ SOURCE_EPISODE_STEPS = 1000
 SOLVED_RETURN = 200.0
 
 
-Recipe = Literal["paper", "zoo"]
+Recipe = Literal["paper", "zoo", "zoo-early"]
 
 
 @dataclass(frozen=True)
@@ -86,12 +86,24 @@ ZOO_RECIPES: dict[str, dict[str, Any]] = {
 LunarLander-v2; SB3's defaults where the zoo sets none: TD3's batch 256 and Adam)."""
 
 
+ZOO_EARLY_RECIPES: dict[str, dict[str, Any]] = {
+    "dqn": {"timesteps": 100_000, "learning_rate": 6.3e-4, "gamma": 0.99, "batch_size": 128, "buffer_size": 50_000,
+            "learning_starts": 0, "target_update_interval": 250, "train_freq": 4, "gradient_steps": -1,
+            "exploration_fraction": 0.12, "exploration_final_eps": 0.1, "net": (256, 256), "optimizer": "adam"},
+}  # fmt: skip
+"""An earlier version of the zoo's dqn.yml LunarLander-v2 entry (the one third-party code quotes as the zoo's
+tuned LunarLander DQN; the zoo's current entry is ZOO_RECIPES["dqn"]). DQN only."""
+RECIPES: dict[str, dict[str, dict[str, Any]]] = {"zoo": ZOO_RECIPES, "zoo-early": ZOO_EARLY_RECIPES}
+
+
 def recipe_settings(recipe: Recipe, algorithm: Algorithm, *, timesteps: int | None = None, seed: int = 0,
                     paper_net: bool = False) -> SourceSettings:
-    """The settings of `recipe` ("paper": SourceSettings' defaults; "zoo": ZOO_RECIPES) for `algorithm`;
-    `timesteps` replaces the recipe's env steps (required for "paper"), `paper_net` its network by the
-    paper's {96, 192, 96}."""
-    values: dict[str, Any] = dict(ZOO_RECIPES[algorithm]) if recipe == "zoo" else {}
+    """The settings of `recipe` ("paper": SourceSettings' defaults; "zoo", "zoo-early": RECIPES) for
+    `algorithm`; `timesteps` replaces the recipe's env steps (required for "paper"), `paper_net` its network
+    by the paper's {96, 192, 96}. ValueError for a recipe that has no settings for `algorithm`."""
+    if recipe != "paper" and algorithm not in RECIPES[recipe]:
+        raise ValueError(f"recipe {recipe!r} has no {algorithm} settings (it has: {', '.join(RECIPES[recipe])})")
+    values: dict[str, Any] = dict(RECIPES[recipe][algorithm]) if recipe != "paper" else {}
     if timesteps is not None:
         values["timesteps"] = timesteps
     if "timesteps" not in values:

@@ -99,6 +99,7 @@ def test_bad_numbers_and_outputs_are_one_line_before_any_work(tmp_path):
         (("calibrate", "--json", str(tmp_path / "existing.json")), "already exists; pass --force"),
         (("sk", "--json", str(tmp_path / "existing.json")), "already exists; pass --force"),
         (("sk", "--episodes", "0"), "argument --episodes: expected a positive integer"),
+        (("sources", "--algorithm", "td3", "--recipe", "zoo-early"), "recipe 'zoo-early' has no td3 settings"),
         (("report", "--out", str(tmp_path / "none")), "no such folder"),
     ):
         result = cli(*args)
