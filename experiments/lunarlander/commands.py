@@ -110,10 +110,11 @@ def run_sources(args: argparse.Namespace) -> int:
     folders = {name: args.out / args.algorithm / name for name in args.tasks}
     for folder in folders.values():
         check_output_dir(folder, "--out", force=True)  # a file in the way or an unwritable place
-        cli_common.check_writable(folder, args.force)
         state = checkpoints.read_state(checkpoints.checkpoint_folder(folder))
         if state is not None and not args.force and not checkpoints.same_settings(state, settings):
             raise UsageError(f"{folder} holds a checkpoint made with other settings; pass --force to start over")
+        if state is None or args.force:  # resuming a run goes on over the source it was started to replace
+            cli_common.check_writable(folder, args.force)
     if args.force:
         for folder in folders.values():
             checkpoints.remove(checkpoints.checkpoint_folder(folder))
