@@ -42,7 +42,8 @@ def test_cards_are_complete(algorithm):
             assert key in card, key
         assert card["network"]["hidden"] == list(source.model.policy.net_arch)  # the paper's or a recipe's
         assert len(card["own_task_episode_returns"]) == card["settings"]["eval_episodes"]
-        assert (ROOT / algorithm / source.name / "model.zip").stat().st_size < 5_000_000
+        # a few MB: the zoo TD3's [400, 300] actor and twin critics, their targets and Adam state take 6.0 MB
+        assert (ROOT / algorithm / source.name / "model.zip").stat().st_size < 8_000_000
 
 
 @pytest.mark.parametrize("algorithm", ALGORITHMS)
