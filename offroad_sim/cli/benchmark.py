@@ -4,6 +4,7 @@
     python -m offroad_sim.benchmark context [--seeds 0 ... 9]          # weights vs friction on rock
     python -m offroad_sim.benchmark run [--targets rock-field ...]     # CARoL and the baselines, resumable
     python -m offroad_sim.benchmark report [--markdown F] [--json F]   # seed-level bootstrap CIs, claims
+                                           [--targets ...] [--seeds ...]   # other pipeline seeds than each target's
 
 Every unit of work (one source on one preset, one context seed on one target, one pipeline seed's unit on
 one target) writes its own JSON file under --out (default runs/benchmark) when it ends, atomically; running
@@ -62,10 +63,11 @@ def build_parser() -> argparse.ArgumentParser:
         "--seeds", nargs="+", type=nonnegative_int, default=list(range(10)), help="context seeds"
     )
     subs["context"].add_argument("--trials", type=positive_int, default=20, help="context episodes per seed")
-    subs["run"].add_argument("--targets", nargs="+", choices=TARGETS, default=list(TARGETS), help="targets")
-    subs["run"].add_argument(
-        "--seeds", nargs="+", type=nonnegative_int, default=None, help="pipeline seeds (default: each target's)"
-    )
+    for name in ("run", "report"):
+        subs[name].add_argument("--targets", nargs="+", choices=TARGETS, default=list(TARGETS), help="targets")
+        subs[name].add_argument(
+            "--seeds", nargs="+", type=nonnegative_int, default=None, help="pipeline seeds (default: each target's)"
+        )
     subs["report"].add_argument("--markdown", type=Path, default=None, help="also write the report here")
     subs["report"].add_argument("--json", type=Path, default=None, help="also write the numbers here")
     subs["report"].add_argument("--force", action="store_true", help="overwrite existing --markdown/--json files")
@@ -279,14 +281,17 @@ def cmd_report(args: argparse.Namespace) -> None:
     names = [s.name for s in sources]
     reports, text = {}, ["# Off-road benchmark: CARoL on the held-out rock targets", ""]
     for name, target in TARGETS.items():
+        if name not in args.targets:
+            continue
         folder = target_folder(args.out, target)
         cfg = target_config(target)
         oracle = oracle_for(cfg, args.sources)
+        seeds = args.seeds or target.seeds
         text += [f"## {name}: {target.description}", ""]
-        runs, missing = read_runs(cfg, sources, target.seeds, folder, oracle)
+        runs, missing = read_runs(cfg, sources, seeds, folder, oracle)
         short = dataclasses.replace(cfg, lfs_multiplier=0)
-        if missing and len(shorter := read_runs(short, sources, target.seeds, folder, oracle)[0]) > len(runs):
-            runs, missing = shorter, [s for s in target.seeds if s not in {r.seed for r in shorter}]
+        if missing and len(shorter := read_runs(short, sources, seeds, folder, oracle)[0]) > len(runs):
+            runs, missing = shorter, [s for s in seeds if s not in {r.seed for r in shorter}]
             text += [f"LfS x{cfg.lfs_multiplier} is not finished on every seed: the table leaves it out.", ""]
         if not runs:
             text += [f"No finished seed yet (run: python -m offroad_sim.benchmark run --targets {name}).", ""]

@@ -91,12 +91,13 @@ def weights() -> tuple[np.ndarray, np.ndarray]:
 
 
 def artifacts() -> dict[str, str]:
-    """Relative path -> sha256 of every shipped artifact under policies/."""
+    """Relative path -> sha256 of every shipped artifact under policies/ (not a training run's checkpoint/,
+    which git ignores)."""
     root = REPO / "policies"
     return {
         str(p.relative_to(REPO)): hashlib.sha256(p.read_bytes()).hexdigest()
         for p in sorted(root.rglob("*"))
-        if p.is_file()
+        if p.is_file() and "checkpoint" not in p.relative_to(root).parts
     }
 
 
