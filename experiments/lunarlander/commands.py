@@ -149,13 +149,19 @@ def run_transitions(args: argparse.Namespace) -> int:
     return 0
 
 
-def run_weights(args: argparse.Namespace) -> int:
-    """Print (and write) the context-weights table next to the paper's Table III; with several context seeds
-    also each weight's interval over them and, on the source tasks a..d, the temperature sensitivity."""
+def _sources_for_study(args: argparse.Namespace) -> list:
+    """The checks of `weights`, `calibrate` and `sk` before any work (--sources, --json without --force),
+    then the checked sources of --algorithm."""
     check_input_dir(args.sources, "--sources")
     if args.json is not None:
         check_output_file(args.json, "--json", args.force)
-    sources = load_checked_sources(args.sources, args.algorithm)
+    return load_checked_sources(args.sources, args.algorithm)
+
+
+def run_weights(args: argparse.Namespace) -> int:
+    """Print (and write) the context-weights table next to the paper's Table III; with several context seeds
+    also each weight's interval over them and, on the source tasks a..d, the temperature sensitivity."""
+    sources = _sources_for_study(args)
     table = context.weights_table(sources, args.algorithm, steps=args.context_steps, seed=args.seed,
                                   temperature=args.temperature, reduction=args.reduction, targets=args.targets)
     print(context.format_weights_table(table), flush=True)
@@ -179,10 +185,7 @@ def run_weights(args: argparse.Namespace) -> int:
 
 def run_calibrate(args: argparse.Namespace) -> int:
     """Choose eq. 4's temperature on the held-out calibration tasks (weights_study.choose_temperature)."""
-    check_input_dir(args.sources, "--sources")
-    if args.json is not None:
-        check_output_file(args.json, "--json", args.force)
-    sources = load_checked_sources(args.sources, args.algorithm)
+    sources = _sources_for_study(args)
     seeds = list(range(args.context_seeds))
     rows = weights_study.collect_errors(sources, args.algorithm, list(weights_study.CALIBRATION_TASKS), seeds,
                                         steps=args.context_steps, reduction=args.reduction)
@@ -203,10 +206,7 @@ def run_calibrate(args: argparse.Namespace) -> int:
 
 def run_sk(args: argparse.Namespace) -> int:
     """The SK matrix: each source on each target, 1000-step episodes (one process per source)."""
-    check_input_dir(args.sources, "--sources")
-    if args.json is not None:
-        check_output_file(args.json, "--json", args.force)
-    load_checked_sources(args.sources, args.algorithm)
+    _sources_for_study(args)
     targets = args.targets or list(TARGET_TASKS)
     jobs = [(args.sources / args.algorithm / name, args.algorithm, targets, args.episodes) for name in SOURCE_TASKS]
     rows = cli_common.run_jobs(sk_matrix.source_row, jobs, args.jobs, args.backend, args.address)

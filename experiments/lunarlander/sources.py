@@ -225,6 +225,21 @@ def read_curve(path: Path, up_to: int | None = None) -> list[dict[str, Any]]:
     return [p for p in points if up_to is None or p["steps"] <= up_to]
 
 
+def _rewind_curve(folder: Path, steps: int) -> tuple[float, float] | None:
+    """Take the learning curve in checkpoint folder ``folder`` back to the checkpoint at ``steps`` (0: none):
+    drop its points and best models after it (the resumed run measures them again); returns the curve_score
+    of the best model kept, None if there is none."""
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / CURVE_FILE
+    kept = read_curve(path, up_to=steps)
+    path.write_text("".join(json.dumps(p) + "\n" for p in kept))
+    for at, model in best_models(folder).items():
+        if at > steps:
+            model.unlink()
+    saved = best_models(folder)
+    return next((curve_score(p) for p in kept if p["steps"] == max(saved)), None) if saved else None
+
+
 def fit_source_transition(
     model: BaseAlgorithm, settings: SourceSettings, task: Task
 ) -> tuple[carol.TransitionModel, carol.TransitionFitReport]:
@@ -317,15 +332,8 @@ def train_source(
         steps_before, seconds_before = state["steps"], state["train_seconds"]
         print(f"[{settings.algorithm} {name}] resuming from the checkpoint at {steps_before} steps", flush=True)
     saver = checkpoints.CheckpointEvery(folder, settings, settings.checkpoint_every, seconds_before)
-    folder.mkdir(parents=True, exist_ok=True)
     curve_path = folder / CURVE_FILE  # kept with the checkpoint until the card takes it
-    kept = read_curve(curve_path, up_to=steps_before)  # points after the checkpoint are measured again
-    curve_path.write_text("".join(json.dumps(p) + "\n" for p in kept))
-    for steps, path in best_models(folder).items():
-        if steps > steps_before:
-            path.unlink()
-    saved = best_models(folder)
-    best = next((curve_score(p) for p in kept if saved and p["steps"] == max(saved)), None)
+    best = _rewind_curve(folder, steps_before)
     if settings.timesteps > steps_before:
         log = _ProgressLog(progress_every, f"{settings.algorithm} {name}")
         model.learn(settings.timesteps - steps_before, reset_num_timesteps=steps_before == 0,

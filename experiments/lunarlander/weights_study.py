@@ -12,9 +12,10 @@ from carol.similarity import Reduction
 from experiments.lunarlander.context import context_seed, target_context
 from experiments.lunarlander.tasks import OWN_TARGET, SOURCE_TASKS, target_task
 
-#: Held-out calibration tasks (none is a named target a..j), each next to one source task: 0.5 off in gravity
-#: and 1 off in wind, once towards the sources' centre and once away from it (wind stays >= 0). A step of 0.5 in
-#: g and 1 in F_w is a tenth of the spacing between the sources, so the nearest source is never in doubt.
+#: Held-out calibration tasks (none is a named target a..j), two next to each source task: 0.5 off in gravity
+#: (once towards the sources' centre, once away) and 1 off in wind (towards the centre; away only for T3 and T4,
+#: since wind stays >= 0). That is a tenth of the spacing between the sources, so the nearest source is never in
+#: doubt.
 CALIBRATION_TASKS: dict[str, str] = {
     "-5.5,1": "T1", "-4.5,1": "T1",
     "-9.5,1": "T2", "-10.5,1": "T2",
@@ -91,12 +92,11 @@ def calibration_table(calibration: dict[str, dict[str, list[list[float]]]]) -> s
 def sensitivity_table(source_rows: dict[str, dict[str, list[list[float]]]]) -> str:
     """Markdown: on each source task (a..d), its own source's weight, mean [95% bootstrap interval] over the
     context seeds, at each temperature of SENSITIVITY_TEMPERATURES and for eqs. 3-4 as written."""
-    own = OWN_TARGET
-    head = "| weights | " + " | ".join(f"{t} (own {s})" for t, s in own.items()) + " |"
-    lines = [head, "|---|" + "---|" * len(own)]
+    head = "| weights | " + " | ".join(f"{t} (own {s})" for t, s in OWN_TARGET.items()) + " |"
+    lines = [head, "|---|" + "---|" * len(OWN_TARGET)]
 
     def row(label: str, key: str, temperature: float) -> str:
-        cells = [own_weight(source_rows[t][key], s, temperature) for t, s in own.items()]
+        cells = [own_weight(source_rows[t][key], s, temperature) for t, s in OWN_TARGET.items()]
         return f"| {label} | " + " | ".join(f"{c.mean:.2f} [{c.low:.2f}, {c.high:.2f}]" for c in cells) + " |"
 
     lines += [row(f"T = {t:g}", "errors", t) for t in SENSITIVITY_TEMPERATURES]

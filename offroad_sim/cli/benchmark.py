@@ -294,7 +294,8 @@ def cmd_report(args: argparse.Namespace) -> None:
             runs, missing = shorter, [s for s in seeds if s not in {r.seed for r in shorter}]
             text += [f"LfS x{cfg.lfs_multiplier} is not finished on every seed: the table leaves it out.", ""]
         if not runs:
-            text += [f"No finished seed yet (run: python -m offroad_sim.benchmark run --targets {name}).", ""]
+            again = f"--targets {name}" + (" --seeds " + " ".join(map(str, args.seeds)) if args.seeds else "")
+            text += [f"No finished seed yet (run: python -m offroad_sim.benchmark run {again}).", ""]
             continue
         reports[name] = {**target_report(runs), "unfinished_seeds": missing}
         text += [markdown(reports[name], names), ""]

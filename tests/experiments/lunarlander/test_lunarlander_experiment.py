@@ -233,6 +233,21 @@ def test_context_keeps_only_free_flight_and_is_deterministic():
     assert dvy.std() < 0.05 * abs(dvy.mean())
 
 
+class Stop(Exception):
+    """Raised by `stop_at` to interrupt a source run, as a kill would."""
+
+
+def stop_at(steps: int):
+    """A callback `_on_step` that stops training at env step ``steps``."""
+
+    def on_step(self):
+        if self.num_timesteps == steps:
+            raise Stop
+        return True
+
+    return on_step
+
+
 @pytest.mark.parametrize("algorithm", ["dqn", "td3"])
 def test_a_stopped_source_run_continues_from_its_checkpoint_and_removes_it_when_done(algorithm, tmp_path,
                                                                                      monkeypatch):
@@ -245,16 +260,8 @@ def test_a_stopped_source_run_continues_from_its_checkpoint_and_removes_it_when_
     assert settings.net == sources.SOURCE_NET and settings.optimizer == "adam"
     task, out = SOURCE_TASKS["T1"], tmp_path / "T1"
 
-    class Stop(Exception):
-        pass
-
-    def stop_after_450(self):
-        if self.num_timesteps == 450:
-            raise Stop
-        return True
-
     with monkeypatch.context() as patch:
-        patch.setattr(sources._ProgressLog, "_on_step", stop_after_450)
+        patch.setattr(sources._ProgressLog, "_on_step", stop_at(450))
         with pytest.raises(Stop):
             sources.train_source("T1", task, settings, out)
     state = checkpoints.read_state(checkpoints.checkpoint_folder(out))
@@ -288,18 +295,10 @@ def test_keep_best_ships_the_learning_curves_best_point_and_survives_a_resume(tm
     def fake_returns(model, task, algorithm, episodes, seed, episode_steps=1000):
         return [curve_returns.get(int(model.num_timesteps), 0.0)] * episodes
 
-    class Stop(Exception):
-        pass
-
-    def stop_after_650(self):
-        if self.num_timesteps == 650:
-            raise Stop
-        return True
-
     monkeypatch.setattr(sources, "evaluate_returns", fake_returns)
     out = tmp_path / "T1"
     with monkeypatch.context() as patch:
-        patch.setattr(sources._ProgressLog, "_on_step", stop_after_650)
+        patch.setattr(sources._ProgressLog, "_on_step", stop_at(650))
         with pytest.raises(Stop):
             sources.train_source("T1", SOURCE_TASKS["T1"], settings, out)
     assert sorted(sources.best_models(checkpoints.checkpoint_folder(out))) == [200, 400]
