@@ -32,7 +32,7 @@ from carol.losses import (
 from carol.meta_learning import MetaTraining, fine_tune, reptile
 from carol.policy_adaptation import CarolPPO, adapt_policy
 from carol.similarity import REDUCTIONS, context_weights, prediction_errors, similarity_weights
-from carol.statistics import Interval, bootstrap_mean, paired_difference
+from carol.statistics import Interval, bootstrap_mean, paired_difference, verdict
 from carol.transition import (
     PAPER_TRANSITION_HIDDEN,
     TransitionFitReport,
@@ -49,6 +49,7 @@ __all__ = [
     "MetaTraining",
     "bootstrap_mean",
     "paired_difference",
+    "verdict",
     "PAPER_TRANSITION_HIDDEN",
     "CarolAlgorithm",
     "CarolDQN",

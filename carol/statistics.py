@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Interval", "bootstrap_mean", "paired_difference"]
+__all__ = ["Interval", "bootstrap_mean", "paired_difference", "verdict"]
 
 BOOTSTRAP_RESAMPLES = 10_000
 """Bootstrap resamples per interval."""
@@ -71,3 +71,13 @@ def paired_difference(
     if a.shape != b.shape:
         raise ValueError(f"paired values need the same shape, got {a.shape} and {b.shape}")
     return bootstrap_mean(a - b, level, resamples, seed)
+
+
+def verdict(diff: Interval | None, higher_is_better: bool = True) -> str:
+    """A claim read from the interval of a paired difference: 'supported' when it lies on the better side of 0,
+    'contradicted' when on the worse side, 'undecided' when it contains 0 (or there is no interval)."""
+    if diff is None:
+        return "undecided"
+    better = diff.low > 0 if higher_is_better else diff.high < 0
+    worse = diff.high < 0 if higher_is_better else diff.low > 0
+    return "supported" if better else "contradicted" if worse else "undecided"

@@ -105,8 +105,7 @@ def run_sources(args: argparse.Namespace) -> int:
         raise UsageError(f"--recipe: {err}") from None
     if args.transition_steps:
         settings = replace(settings, transition_steps=args.transition_steps)
-    if args.keep_best:
-        settings = replace(settings, keep_best=True)
+    settings = replace(settings, keep_best=args.keep_best, curve_episodes=args.curve_episodes)
     folders = {name: args.out / args.algorithm / name for name in args.tasks}
     for folder in folders.values():
         check_output_dir(folder, "--out", force=True)  # a file in the way or an unwritable place
@@ -353,9 +352,12 @@ def build_parser() -> argparse.ArgumentParser:
                           "only: an earlier zoo entry, ZOO_EARLY_RECIPES)")
     src.add_argument("--paper-net", action="store_true", help="the paper's {96, 192, 96} network with any recipe")
     src.add_argument("--keep-best", action="store_true",
-                     help="ship the learning curve's best point (solved fraction, then mean return over its 20 "
-                          "episodes, reset seeds 50000..) instead of the last model; the card still evaluates "
-                          "on other seeds (10000..)")
+                     help="ship the learning curve's best point (solved fraction, then mean return over its "
+                          "--curve-episodes, reset seeds 50000..) instead of the last model; the card still "
+                          "evaluates on other seeds (10000..)")
+    src.add_argument("--curve-episodes", type=positive_int, default=SourceSettings.curve_episodes,
+                     help="deterministic episodes per learning-curve point, every 25000 env steps (default "
+                          "%(default)s)")
     src.add_argument("--timesteps", type=positive_int, default=None,
                      help=f"env steps per source (default: paper td3 {DEFAULT_STEPS['td3']}, dqn "
                           f"{DEFAULT_STEPS['dqn']}; zoo td3 300000, dqn 150000)")

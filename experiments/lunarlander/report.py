@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+import carol
 from experiments.lunarlander.comparison import METHODS
 from experiments.lunarlander.tasks import in_source_hull, ordered_targets, target_task
 
@@ -33,6 +34,35 @@ def curve_matrix(records: list[dict[str, Any]]) -> tuple[np.ndarray, np.ndarray]
     return steps, np.array([[v for _, v in r["curve"][:n]] for r in records])
 
 
+def per_seed(records: list[dict[str, Any]], metric: str, checkpoints: int | None = None) -> dict[int, float]:
+    """{seed: value} of one method's runs. ``final``: the mean return of the final evaluation; ``auc``: the
+    area under the evaluation curve as its mean return over the first ``checkpoints`` evaluations (default:
+    those every run shares), the same evaluation episode seeds at every point for every method."""
+    if metric == "final":
+        return {r["seed"]: float(r["final"]["mean"]) for r in records}
+    if metric == "auc":
+        n = checkpoints or min(len(r["curve"]) for r in records)
+        return {r["seed"]: float(np.mean([v for _, v in r["curve"][:n]])) for r in records}
+    raise ValueError(f"unknown metric {metric!r}")
+
+
+#: The paired differences reported on every target: (method a, method b); each for both metrics.
+PAIRS = (("CARoL", "LfS"), ("CARoL+", "LfS"), ("CARoL", "PD"), ("CARoL", "MAML"), ("CARoL+", "CARoL"))
+METRICS = ("auc", "final")
+
+
+def paired(by_method: dict[str, list[dict[str, Any]]], a: str, b: str, metric: str) -> carol.Interval | None:
+    """Seed-bootstrap interval of a - b over the seeds both methods ran (None when they share none)."""
+    if a not in by_method or b not in by_method:
+        return None
+    n = min(len(r["curve"]) for r in by_method[a] + by_method[b])
+    x, y = per_seed(by_method[a], metric, n), per_seed(by_method[b], metric, n)
+    seeds = sorted(set(x) & set(y))
+    if not seeds:
+        return None
+    return carol.paired_difference([x[s] for s in seeds], [y[s] for s in seeds])
+
+
 def steps_to_reach(steps: np.ndarray, mean_curve: np.ndarray, level: float) -> int | None:
     """First checkpoint (env steps) where the seed-mean evaluation return reaches ``level``; None if never."""
     hit = np.nonzero(mean_curve >= level)[0]
@@ -45,8 +75,9 @@ def sk_level(best_sk: float, tolerance: float = 0.2) -> float:
 
 
 def summarise(runs: dict[str, dict[str, list[dict[str, Any]]]], sk: dict[str, Any]) -> dict[str, Any]:
-    """Per target and method: seeds, final return (mean, std over seeds), area under the curve (mean of the
-    evaluation curve), env steps until the seed-mean curve reaches :func:`sk_level` of the best SK, claims."""
+    """Per target and method: seeds, final return and area under the curve (mean with its 95% seed-bootstrap
+    interval; the final's std over seeds), env steps until the seed-mean curve reaches :func:`sk_level` of the
+    best SK; the paired differences of :data:`PAIRS` and the claims read from them."""
     summary: dict[str, Any] = {}
     for target in ordered_targets(runs):
         best_sk = max(v["mean"] for v in sk[target].values()) if target in sk else None
@@ -55,56 +86,81 @@ def summarise(runs: dict[str, dict[str, list[dict[str, Any]]]], sk: dict[str, An
         for method in [m for m in METHODS if m in runs[target]]:
             records = runs[target][method]
             steps, curves = curve_matrix(records)
-            finals = np.array([r["final"]["mean"] for r in records])
+            finals = np.array(list(per_seed(records, "final").values()))
             rows[method] = {
                 "seeds": [r["seed"] for r in records],
-                "final_mean": round(float(finals.mean()), 1),
+                "final": _rounded(carol.bootstrap_mean(finals)),
                 "final_std": round(float(finals.std()), 1),
-                "auc_mean_return": round(float(curves.mean()), 1),
+                "auc": _rounded(carol.bootstrap_mean(list(per_seed(records, "auc").values()))),
                 "steps_to_level": None if level is None else steps_to_reach(steps, curves.mean(0), level),
             }
+        differences = {
+            f"{a} - {b}": {metric: _rounded(paired(runs[target], a, b, metric)) for metric in METRICS}
+            for a, b in PAIRS if a in runs[target] and b in runs[target]
+        }
         summary[target] = {
             "task": target_task(target),
             "in_source_hull": in_source_hull(target_task(target)),
             "best_sk": best_sk,
             "level": None if level is None else round(level, 1),
             "methods": rows,
-            "claims": claims(rows),
+            "paired": differences,
+            "claims": claims(runs[target]),
         }
     return summary
 
 
-def claims(rows: dict[str, Any]) -> dict[str, bool | None]:
-    """The issue's claims on one target: CARoL faster than LfS (larger area under the curve) and CARoL+'s
-    seed-mean final return >= LfS's."""
-    if "LfS" not in rows:
-        return {}
-    lfs = rows["LfS"]
-    out: dict[str, bool | None] = {}
-    if "CARoL" in rows:
-        out["carol_auc_above_lfs"] = rows["CARoL"]["auc_mean_return"] > lfs["auc_mean_return"]
-    if "CARoL+" in rows:
-        out["carol_plus_final_at_least_lfs"] = rows["CARoL+"]["final_mean"] >= lfs["final_mean"]
+def claims(by_method: dict[str, list[dict[str, Any]]]) -> dict[str, str]:
+    """The issue's claims on one target, each 'supported', 'contradicted' or 'undecided' by the paired seed
+    interval (carol.verdict): C4, CARoL converges faster than LfS (area under the curve); C5, CARoL+'s final
+    return is at least LfS's (supported: above; contradicted: below)."""
+    out: dict[str, str] = {}
+    if "CARoL" in by_method and "LfS" in by_method:
+        out["C4 CARoL auc vs LfS"] = carol.verdict(paired(by_method, "CARoL", "LfS", "auc"))
+    if "CARoL+" in by_method and "LfS" in by_method:
+        out["C5 CARoL+ final vs LfS"] = carol.verdict(paired(by_method, "CARoL+", "LfS", "final"))
     return out
 
 
+def _rounded(interval: carol.Interval | None) -> dict[str, float] | None:
+    if interval is None:
+        return None
+    return {k: round(v, 1) if isinstance(v, float) and k != "level" else v for k, v in interval.to_dict().items()}
+
+
+def _interval_text(cell: dict[str, float] | None, signed: bool = False) -> str:
+    if cell is None:
+        return "-"
+    sign = "+" if signed else ""
+    return f"{cell['mean']:{sign}.0f} [{cell['low']:{sign}.0f}, {cell['high']:{sign}.0f}]"
+
+
 def format_summary(summary: dict[str, Any], sk: dict[str, Any]) -> str:
-    """Markdown: one row per target, final return mean +- std over seeds per method, best SK, AUC."""
+    """Markdown: per target the best SK and each method's final return and AUC (mean [95% seed-bootstrap
+    interval]); the paired differences; the env steps until each method reaches the best SK's level."""
     methods = [m for m in METHODS if any(m in s["methods"] for s in summary.values())]
-    head = ("| target (g, F_w) | hull | best SK | " + " | ".join(f"{m} final" for m in methods) + " | "
-            + " | ".join(f"{m} AUC" for m in methods) + " |")
-    lines = [head, "|" + "---|" * (3 + 2 * len(methods))]
+    seeds = sorted({seed for s in summary.values() for row in s["methods"].values() for seed in row["seeds"]})
+    lines = [f"Seeds {', '.join(map(str, seeds))}; mean [95% seed-bootstrap interval].", "",
+             "| target (g, F_w) | hull | best SK | " + " | ".join(f"{m} final" for m in methods) + " | "
+             + " | ".join(f"{m} AUC" for m in methods) + " |", "|" + "---|" * (3 + 2 * len(methods))]
     for target, s in summary.items():
         g, w = s["task"]
         best = sk.get(target, {})
         best_txt = (max(best.items(), key=lambda kv: kv[1]["mean"]) if best else None)
         sk_txt = f"{best_txt[1]['mean']:.0f} ({best_txt[0]})" if best_txt else "-"
-        finals = " | ".join(
-            f"{s['methods'][m]['final_mean']:.0f} +- {s['methods'][m]['final_std']:.0f}" if m in s["methods"] else "-"
-            for m in methods)
-        aucs = " | ".join(f"{s['methods'][m]['auc_mean_return']:.0f}" if m in s["methods"] else "-" for m in methods)
+        cells = [_interval_text(s["methods"][m]["final"]) if m in s["methods"] else "-" for m in methods]
+        cells += [_interval_text(s["methods"][m]["auc"]) if m in s["methods"] else "-" for m in methods]
         lines.append(f"| {target}: ({g:g}, {w:g}) | {'in' if s['in_source_hull'] else 'out'} | {sk_txt} | "
-                     f"{finals} | {aucs} |")
+                     + " | ".join(cells) + " |")
+    pairs = [f"{a} - {b}" for a, b in PAIRS if any(f"{a} - {b}" in s["paired"] for s in summary.values())]
+    lines += ["", "Paired differences over the shared seeds (the same evaluation episodes for every method), "
+              "mean [95% seed-bootstrap interval]:", "",
+              "| target | " + " | ".join(f"{p} {m}" for p in pairs for m in METRICS) + " | claims |",
+              "|" + "---|" * (2 + len(METRICS) * len(pairs))]
+    for target, s in summary.items():
+        cells = [_interval_text(s["paired"].get(p, {}).get(m), signed=True) for p in pairs for m in METRICS]
+        verdicts = "; ".join(f"{claim}: {v}" for claim, v in s["claims"].items()) or "-"
+        lines.append(f"| {target} | " + " | ".join(cells) + f" | {verdicts} |")
     lines += ["", "Env steps until the seed-mean evaluation return reaches the best SK's level (best SK - 20 %):", "",
               "| target | level | " + " | ".join(methods) + " |", "|" + "---|" * (2 + len(methods))]
     for target, s in summary.items():

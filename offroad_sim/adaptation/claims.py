@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from carol import Interval, bootstrap_mean, paired_difference
+from carol import Interval, bootstrap_mean, paired_difference, verdict
 from offroad_sim.adaptation.pipeline import SeedResult
 
 METRICS = ("success", "roll", "pitch", "time")
@@ -55,16 +55,6 @@ def paired(runs: list[SeedResult], a: str, b: str, metric: str) -> Interval | No
     x, y = per_seed(runs, a, metric), per_seed(runs, b, metric)
     keep = np.isfinite(x) & np.isfinite(y)
     return paired_difference(x[keep], y[keep]) if keep.any() else None
-
-
-def verdict(diff: Interval | None, higher_is_better: bool) -> str:
-    """'supported' when the CI of the difference lies on the better side of 0, 'contradicted' when on the worse
-    side, 'undecided' when it contains 0."""
-    if diff is None:
-        return "undecided"
-    better = diff.low > 0 if higher_is_better else diff.high < 0
-    worse = diff.high < 0 if higher_is_better else diff.low > 0
-    return "supported" if better else "contradicted" if worse else "undecided"
 
 
 def target_report(runs: list[SeedResult]) -> dict[str, Any]:

@@ -73,11 +73,27 @@ def test_summary_arithmetic_on_known_curves():
     assert s["level"] == 80.0  # best SK minus 20 %
     assert report.sk_level(-50.0) == -60.0  # below a negative best SK, too
     carol, lfs = s["methods"]["CARoL"], s["methods"]["LfS"]
-    assert carol["final_mean"] == 110.0 and carol["final_std"] == 10.0
+    assert carol["final"]["mean"] == 110.0 and carol["final_std"] == 10.0 and carol["final"]["n"] == 2
+    assert 100.0 <= carol["final"]["low"] <= carol["final"]["high"] <= 120.0
     assert carol["steps_to_level"] == 2000  # seed-mean curve 0, 70, 110: first >= 80 at the third checkpoint
     assert lfs["steps_to_level"] is None
-    assert carol["auc_mean_return"] == pytest.approx(np.mean([0, 80, 100, 0, 60, 120]), abs=0.05)
-    assert s["claims"] == {"carol_auc_above_lfs": True}
+    assert carol["auc"]["mean"] == pytest.approx(np.mean([0, 80, 100, 0, 60, 120]), abs=0.05)
+    # Paired by seed: the final differs by +90 on both seeds, so its interval is the point +90.
+    final = s["paired"]["CARoL - LfS"]["final"]
+    assert (final["mean"], final["low"], final["high"]) == (90.0, 90.0, 90.0)
+    assert s["claims"] == {"C4 CARoL auc vs LfS": "supported"}
+
+
+def test_claims_read_the_paired_interval_seed_by_seed():
+    # CARoL+ is above LfS on seed 0 and below on seed 1: undecided although its mean is higher.
+    runs = {"f": {"CARoL+": [record("CARoL+", 0, [0, 0], 100), record("CARoL+", 1, [0, 0], -20)],
+                  "LfS": [record("LfS", 0, [0, 0], 0), record("LfS", 1, [0, 0], 0), record("LfS", 2, [0, 0], 500)],
+                  "CARoL": [record("CARoL", 1, [-90, -90], 0), record("CARoL", 2, [-50, -50], 0)]}}
+    s = report.summarise(runs, {})["f"]
+    assert s["claims"] == {"C4 CARoL auc vs LfS": "contradicted", "C5 CARoL+ final vs LfS": "undecided"}
+    assert s["paired"]["CARoL - LfS"]["auc"]["n"] == 2  # only the seeds both methods ran (1, 2)
+    text = report.format_summary(report.summarise(runs, {}), {})
+    assert "C5 CARoL+ final vs LfS: undecided" in text and "| -70 [-90, -50] |" in text
 
 
 def test_missing_sources_is_a_clear_error(tmp_path):
