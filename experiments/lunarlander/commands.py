@@ -263,7 +263,8 @@ def settings_from(args: argparse.Namespace) -> comparison.AdaptSettings:
     timesteps = args.timesteps or DEFAULT_ADAPT_STEPS[args.algorithm]
     return comparison.AdaptSettings(timesteps=timesteps, eval_every=args.eval_every,
                                     eval_episodes=args.eval_episodes, final_eval_episodes=args.final_eval_episodes,
-                                    learning_starts=args.learning_starts)
+                                    learning_starts=args.learning_starts, maml_iterations=args.maml_iterations,
+                                    maml_inner_timesteps=args.maml_inner_timesteps)
 
 
 def check_budget(settings: comparison.AdaptSettings) -> None:
@@ -356,8 +357,7 @@ def build_parser() -> argparse.ArgumentParser:
                           "--curve-episodes, reset seeds 50000..) instead of the last model; the card still "
                           "evaluates on other seeds (10000..)")
     src.add_argument("--curve-episodes", type=positive_int, default=SourceSettings.curve_episodes,
-                     help="deterministic episodes per learning-curve point, every 25000 env steps (default "
-                          "%(default)s)")
+                     help="deterministic episodes per learning-curve point, every 25000 env steps")
     src.add_argument("--timesteps", type=positive_int, default=None,
                      help=f"env steps per source (default: paper td3 {DEFAULT_STEPS['td3']}, dqn "
                           f"{DEFAULT_STEPS['dqn']}; zoo td3 300000, dqn 150000)")
@@ -439,6 +439,10 @@ def build_parser() -> argparse.ArgumentParser:
                       help="deterministic episodes of the final evaluation")
     cmp_.add_argument("--learning-starts", type=nonnegative_int, default=defaults.learning_starts,
                       help="random-action steps before the first update")
+    cmp_.add_argument("--maml-iterations", type=positive_int, default=defaults.maml_iterations,
+                      help="MAML's Reptile iterations over the source tasks")
+    cmp_.add_argument("--maml-inner-timesteps", type=positive_int, default=defaults.maml_inner_timesteps,
+                      help="env steps per Reptile iteration, on one source task")
     cmp_.add_argument("--sk-episodes", type=positive_int, default=20, help="episodes per source in the SK table")
     cmp_.add_argument("--context-steps", type=positive_int, default=context.CONTEXT_STEPS,
                       help="random-action env steps of context per target")
