@@ -153,14 +153,15 @@ def format_summary(summary: dict[str, Any], sk: dict[str, Any]) -> str:
         lines.append(f"| {target}: ({g:g}, {w:g}) | {'in' if s['in_source_hull'] else 'out'} | {sk_txt} | "
                      + " | ".join(cells) + " |")
     pairs = [f"{a} - {b}" for a, b in PAIRS if any(f"{a} - {b}" in s["paired"] for s in summary.values())]
-    lines += ["", "Paired differences over the shared seeds (the same evaluation episodes for every method), "
-              "mean [95% seed-bootstrap interval]:", "",
-              "| target | " + " | ".join(f"{p} {m}" for p in pairs for m in METRICS) + " | claims |",
-              "|" + "---|" * (2 + len(METRICS) * len(pairs))]
-    for target, s in summary.items():
-        cells = [_interval_text(s["paired"].get(p, {}).get(m), signed=True) for p in pairs for m in METRICS]
-        verdicts = "; ".join(f"{claim}: {v}" for claim, v in s["claims"].items()) or "-"
-        lines.append(f"| {target} | " + " | ".join(cells) + f" | {verdicts} |")
+    if pairs:
+        lines += ["", "Paired differences over the shared seeds (the same evaluation episodes for every method), "
+                  "mean [95% seed-bootstrap interval]:", "",
+                  "| target | " + " | ".join(f"{p} {m}" for p in pairs for m in METRICS) + " | claims |",
+                  "|" + "---|" * (2 + len(METRICS) * len(pairs))]
+        for target, s in summary.items():
+            cells = [_interval_text(s["paired"].get(p, {}).get(m), signed=True) for p in pairs for m in METRICS]
+            verdicts = "; ".join(f"{claim}: {v}" for claim, v in s["claims"].items()) or "-"
+            lines.append(f"| {target} | " + " | ".join(cells) + f" | {verdicts} |")
     lines += ["", "Env steps until the seed-mean evaluation return reaches the best SK's level (best SK - 20 %):", "",
               "| target | level | " + " | ".join(methods) + " |", "|" + "---|" * (2 + len(methods))]
     for target, s in summary.items():
