@@ -91,11 +91,11 @@ def summarise(runs: dict[str, dict[str, list[dict[str, Any]]]], sk: dict[str, An
                 "seeds": [r["seed"] for r in records],
                 "final": _rounded(carol.bootstrap_mean(finals)),
                 "final_std": round(float(finals.std()), 1),
-                "auc": _rounded(carol.bootstrap_mean(list(per_seed(records, "auc").values()))),
+                "auc": _rounded(carol.bootstrap_mean(curves.mean(axis=1))),
                 "steps_to_level": None if level is None else steps_to_reach(steps, curves.mean(0), level),
             }
         differences = {
-            f"{a} - {b}": {metric: _rounded(paired(runs[target], a, b, metric)) for metric in METRICS}
+            f"{a} - {b}": {metric: paired(runs[target], a, b, metric) for metric in METRICS}
             for a, b in PAIRS if a in runs[target] and b in runs[target]
         }
         summary[target] = {
@@ -104,28 +104,30 @@ def summarise(runs: dict[str, dict[str, list[dict[str, Any]]]], sk: dict[str, An
             "best_sk": best_sk,
             "level": None if level is None else round(level, 1),
             "methods": rows,
-            "paired": differences,
-            "claims": claims(runs[target]),
+            "paired": {pair: {m: _rounded(d) for m, d in by_metric.items()} for pair, by_metric in differences.items()},
+            "claims": claims(differences),
         }
     return summary
 
 
-def claims(by_method: dict[str, list[dict[str, Any]]]) -> dict[str, str]:
-    """The issue's claims on one target, each 'supported', 'contradicted' or 'undecided' by the paired seed
-    interval (carol.verdict): C4, CARoL converges faster than LfS (area under the curve); C5, CARoL+'s final
-    return is at least LfS's (supported: above; contradicted: below)."""
+def claims(differences: dict[str, dict[str, carol.Interval | None]]) -> dict[str, str]:
+    """The issue's claims on one target, read from its paired differences ({"A - B": {metric: interval}}) as
+    'supported', 'contradicted' or 'undecided' (carol.verdict): C4, CARoL converges faster than LfS (area under
+    the curve); C5, CARoL+'s final return is at least LfS's (supported: above; contradicted: below)."""
     out: dict[str, str] = {}
-    if "CARoL" in by_method and "LfS" in by_method:
-        out["C4 CARoL auc vs LfS"] = carol.verdict(paired(by_method, "CARoL", "LfS", "auc"))
-    if "CARoL+" in by_method and "LfS" in by_method:
-        out["C5 CARoL+ final vs LfS"] = carol.verdict(paired(by_method, "CARoL+", "LfS", "final"))
+    if "CARoL - LfS" in differences:
+        out["C4 CARoL auc vs LfS"] = carol.verdict(differences["CARoL - LfS"]["auc"])
+    if "CARoL+ - LfS" in differences:
+        out["C5 CARoL+ final vs LfS"] = carol.verdict(differences["CARoL+ - LfS"]["final"])
     return out
 
 
 def _rounded(interval: carol.Interval | None) -> dict[str, float] | None:
+    """An interval as the summary stores it: mean and bounds to 0.1."""
     if interval is None:
         return None
-    return {k: round(v, 1) if isinstance(v, float) and k != "level" else v for k, v in interval.to_dict().items()}
+    return {**interval.to_dict(), "mean": round(interval.mean, 1), "low": round(interval.low, 1),
+            "high": round(interval.high, 1)}
 
 
 def _interval_text(cell: dict[str, float] | None, signed: bool = False) -> str:
