@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import hashlib
 import importlib.metadata
 import subprocess
 import sys
 from pathlib import Path
+
+from runkit.errors import UsageError
 
 REPO_DIR = Path(__file__).resolve().parents[1]
 """The checkout this package lives in (git_commit reads its HEAD)."""
@@ -39,3 +42,20 @@ def git_commit() -> str:
     except (OSError, subprocess.CalledProcessError):
         return "unknown"
     return head.stdout.strip() + ("-dirty" if dirty.stdout.strip() else "")
+
+
+SOURCE_FILES = ("model.zip", "transition.pt", "source.json")
+"""The files of a carol source folder whose bytes decide what a result made with it is."""
+
+
+def source_digests(sources: list[Path]) -> dict[str, dict[str, str]]:
+    """sha256 of every file of every source folder (SOURCE_FILES that exist), by folder name (UsageError when
+    two folders share a name)."""
+    names = [folder.name for folder in sources]
+    if len(set(names)) < len(names):
+        raise UsageError(f"--sources: the source folders need distinct names, got {', '.join(names)}")
+    return {
+        folder.name: {f: hashlib.sha256((folder / f).read_bytes()).hexdigest()
+                      for f in SOURCE_FILES if (folder / f).is_file()}
+        for folder in sources
+    }  # fmt: skip

@@ -28,6 +28,7 @@ from runkit.cli import (
     positive_int,
 )
 from runkit.errors import UsageError
+from runkit.provenance import source_digests
 from runkit.runs import prepare_output_dir, write_json
 from runkit.sweep import add_backend_arguments
 
@@ -229,10 +230,11 @@ def compare(algorithm: str, targets: list[str], methods: list[str], seeds: list[
     print(context.format_weights_table(table), flush=True)
     sk = comparison.source_knowledge(sources_root, algorithm, targets, sk_episodes)
     write_json(out / f"sk_{algorithm}.json", sk)
-    jobs_list = [(comparison.RunSpec(algorithm, t, m, s), settings, sources_root, out, table[t]["weights"])
+    digests = source_digests([sources_root / algorithm / name for name in SOURCE_TASKS])
+    jobs_list = [(comparison.RunSpec(algorithm, t, m, s), settings, sources_root, out, table[t]["weights"], digests)
                  for s in seeds for t in targets for m in methods]
-    for spec, _, _, _, weights in jobs_list:
-        comparison.check_resumable(spec, settings, out, weights)
+    for spec, _, _, _, weights, _ in jobs_list:
+        comparison.check_resumable(spec, settings, out, weights, digests)
     if "MAML" in methods:  # one meta-initialisation per seed, shared by every target
         cli_common.run_jobs(comparison.meta_train, [(algorithm, s, settings, out) for s in seeds], jobs, backend,
                             address)

@@ -199,10 +199,21 @@ def method_weights(method: str, context: list[float]) -> np.ndarray | None:
     return None
 
 
-def check_resumable(spec: RunSpec, settings: AdaptSettings, out: Path, context: list[float]) -> None:
-    """UsageError if a finished run of ``spec`` exists in ``out`` but was made with other settings, or with
-    other weights than the target's ``context`` weights give this method now (new sources, another temperature
-    or error form)."""
+def uses_sources(method: str) -> bool:
+    """Whether a method's learner distils the sources (CARoL, CARoL+, PD), so its result depends on their files."""
+    return METHODS[method][1] > 0
+
+
+def source_record(method: str, digests: dict[str, dict[str, str]]) -> dict[str, dict[str, str]] | None:
+    """What a run records of the sources it was made with: their files' sha256, or None where it uses none."""
+    return digests if uses_sources(method) else None
+
+
+def check_resumable(spec: RunSpec, settings: AdaptSettings, out: Path, context: list[float],
+                    digests: dict[str, dict[str, str]]) -> None:
+    """UsageError if a finished run of ``spec`` exists in ``out`` but was made with other settings, with other
+    weights than the target's ``context`` weights give this method now (another temperature or error form), or
+    with other source files (``digests``: runkit.provenance.source_digests; LfS and MAML use none)."""
     path = spec.path(out)
     if not path.is_file():
         return
@@ -212,6 +223,9 @@ def check_resumable(spec: RunSpec, settings: AdaptSettings, out: Path, context: 
     weights = method_weights(spec.method, context)
     if record.get("weights") != (None if weights is None else rounded(weights)):
         raise UsageError(f"{path} was made with other context weights; pass --force or choose another --out")
+    if record.get("sources") != source_record(spec.method, digests):
+        raise UsageError(f"{path} was made with other sources (or before runs recorded them); pass --force or "
+                         "choose another --out")
 
 
 def rounded(weights: np.ndarray) -> list[float]:
@@ -219,9 +233,10 @@ def rounded(weights: np.ndarray) -> list[float]:
     return [round(float(w), 4) for w in weights]
 
 
-def run_one(job: tuple[RunSpec, AdaptSettings, Path, Path, list[float]]) -> dict[str, Any]:
-    """Run (or skip, if its file exists) one adaptation and write its JSON; returns the record."""
-    spec, settings, sources_root, out, context = job
+def run_one(job: tuple[RunSpec, AdaptSettings, Path, Path, list[float], dict[str, dict[str, str]]]) -> dict[str, Any]:
+    """Run (or skip, if its file exists) one adaptation and write its JSON; returns the record. ``job``: spec,
+    settings, sources root, output folder, the target's context weights, the sources' file digests."""
+    spec, settings, sources_root, out, context, digests = job
     path = spec.path(out)
     if path.is_file():
         return json.loads(path.read_text())
@@ -244,6 +259,7 @@ def run_one(job: tuple[RunSpec, AdaptSettings, Path, Path, list[float]]) -> dict
         **asdict(spec),
         "task": list(target_task(spec.target)),
         "weights": None if weights is None else rounded(weights),
+        "sources": source_record(spec.method, digests),
         "settings": asdict(settings),
         "curve": recorder.curve,
         "train_episodes": recorder.episodes,

@@ -28,7 +28,7 @@ from offroad_sim.cli.common import FRICTION, add_sweep_arguments, check_source_f
 from offroad_sim.constants import POLICIES_DIR
 from runkit.cli import ArgumentParser, check_output_file, nonnegative_int, positive_int
 from runkit.errors import UsageError, fail
-from runkit.provenance import git_commit, versions
+from runkit.provenance import git_commit, source_digests, versions
 from runkit.runs import write_json
 
 DEFAULT_SOURCES = (POLICIES_DIR / "concrete", POLICIES_DIR / "grass")
@@ -76,21 +76,6 @@ def build_parser() -> argparse.ArgumentParser:
 
 SOURCES_RECORD = "sources.json"
 """The file in a benchmark folder that names the sources its results were made with (sha256 of their files)."""
-
-
-def source_digests(sources: list[Path]) -> dict[str, dict[str, str]]:
-    """sha256 of every file of every source folder (model.zip, transition.pt, source.json), by folder name
-    (UsageError when two folders share a name)."""
-    import hashlib
-
-    names = [folder.name for folder in sources]
-    if len(set(names)) < len(names):
-        raise UsageError(f"--sources: the source folders need distinct names, got {', '.join(names)}")
-    return {
-        folder.name: {f: hashlib.sha256((folder / f).read_bytes()).hexdigest()
-                      for f in ("model.zip", "transition.pt", "source.json") if (folder / f).is_file()}
-        for folder in sources
-    }  # fmt: skip
 
 
 def check_sources_record(out: Path, sources: list[Path], write: bool) -> None:

@@ -189,23 +189,35 @@ def test_sk_matrix_calibration_and_weights_over_context_seeds_run_on_trained_sou
         assert sum(w["mean"] for w in row["weights"].values()) == pytest.approx(1.0)
 
 
-def test_resume_refuses_runs_made_with_other_settings(tmp_path):
+def test_resume_refuses_runs_made_with_other_settings_weights_or_sources(tmp_path):
     from experiments.lunarlander.comparison import AdaptSettings, RunSpec, check_resumable
     from runkit.errors import UsageError
 
     spec, context = RunSpec("td3", "f", "CARoL", 0), [0.1, 0.0, 0.9, 0.0]
-    check_resumable(spec, AdaptSettings(), tmp_path, context)  # nothing there yet: fine
+    digests = {"T1": {"model.zip": "aa"}, "T2": {"model.zip": "bb"}}
+    retrained = {"T1": {"model.zip": "cc"}, "T2": {"model.zip": "bb"}}
+    check_resumable(spec, AdaptSettings(), tmp_path, context, digests)  # nothing there yet: fine
     spec.path(tmp_path).parent.mkdir(parents=True)
-    spec.path(tmp_path).write_text(json.dumps({"settings": dataclasses.asdict(AdaptSettings()), "weights": context}))
-    check_resumable(spec, AdaptSettings(), tmp_path, context)  # same settings and weights: resumable
+    spec.path(tmp_path).write_text(json.dumps({"settings": dataclasses.asdict(AdaptSettings()), "weights": context,
+                                               "sources": digests}))  # fmt: skip
+    check_resumable(spec, AdaptSettings(), tmp_path, context, digests)  # same settings, weights, sources: resumable
     with pytest.raises(UsageError, match="other settings"):
-        check_resumable(spec, AdaptSettings(timesteps=123), tmp_path, context)
+        check_resumable(spec, AdaptSettings(timesteps=123), tmp_path, context, digests)
     with pytest.raises(UsageError, match="other context weights"):  # e.g. refit models or another temperature
-        check_resumable(spec, AdaptSettings(), tmp_path, [0.0, 0.0, 1.0, 0.0])
-    lfs = RunSpec("td3", "f", "LfS", 0)  # no weights: any context resumes it
+        check_resumable(spec, AdaptSettings(), tmp_path, [0.0, 0.0, 1.0, 0.0], digests)
+    with pytest.raises(UsageError, match="other sources"):  # a retrained policy leaves the weights as they were
+        check_resumable(spec, AdaptSettings(), tmp_path, context, retrained)
+    pd = RunSpec("td3", "f", "PD", 0)  # uniform weights whatever the context: only the record of sources tells
+    pd.path(tmp_path).parent.mkdir(parents=True)
+    pd.path(tmp_path).write_text(json.dumps({"settings": dataclasses.asdict(AdaptSettings()),
+                                             "weights": [0.25] * 4, "sources": digests}))  # fmt: skip
+    with pytest.raises(UsageError, match="other sources"):
+        check_resumable(pd, AdaptSettings(), tmp_path, context, retrained)
+    lfs = RunSpec("td3", "f", "LfS", 0)  # no weights, no sources: any context and any sources resume it
     lfs.path(tmp_path).parent.mkdir(parents=True)
-    lfs.path(tmp_path).write_text(json.dumps({"settings": dataclasses.asdict(AdaptSettings()), "weights": None}))
-    check_resumable(lfs, AdaptSettings(), tmp_path, [0.0, 0.0, 1.0, 0.0])
+    lfs.path(tmp_path).write_text(json.dumps({"settings": dataclasses.asdict(AdaptSettings()), "weights": None,
+                                              "sources": None}))  # fmt: skip
+    check_resumable(lfs, AdaptSettings(), tmp_path, [0.0, 0.0, 1.0, 0.0], retrained)
 
 
 def test_free_flight_comes_from_box2d_contacts_not_the_leg_flags():
