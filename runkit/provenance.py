@@ -1,4 +1,5 @@
-"""What every run folder and model card records about where it came from: package versions, git commit."""
+"""What every run folder and model card records about where it came from: package versions, git commit, and
+the sha256 of the source files a result was made with."""
 
 from __future__ import annotations
 
