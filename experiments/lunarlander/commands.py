@@ -246,7 +246,7 @@ def write_report(out: Path, algorithm: str) -> dict:
     """summary_ALG.json, summary_ALG.md and curves_ALG.png from the finished runs in ``out``."""
     runs = report.load_runs(out, algorithm)
     if not runs:
-        raise UsageError(f"no finished {algorithm} runs under {out / 'runs' / algorithm}")
+        raise UsageError(f"no finished {algorithm} runs under {out / comparison.RESULTS_FOLDER / algorithm}")
     sk_path = out / f"sk_{algorithm}.json"
     sk = json.loads(sk_path.read_text()) if sk_path.is_file() else {}
     summary = report.summarise(runs, sk)

@@ -46,6 +46,9 @@ METHODS: dict[str, tuple[float, float, str | None]] = {
     "MAML": (1.0, 0.0, None),
 }
 EVAL_SEED, FINAL_EVAL_SEED = 20_000, 30_000
+#: The subfolder of a comparison's output that holds one JSON file per finished run. Not "runs": the
+#: repository ignores every folder of that name (generated output), and a finished study is committed.
+RESULTS_FOLDER = "results"
 
 
 @dataclass(frozen=True)
@@ -81,7 +84,8 @@ class RunSpec:
     seed: int
 
     def path(self, root: Path) -> Path:
-        return root / "runs" / self.algorithm / self.target / self.method / f"seed{self.seed}.json"
+        """``root/results/ALGORITHM/TARGET/METHOD/seedN.json``."""
+        return root / RESULTS_FOLDER / self.algorithm / self.target / self.method / f"seed{self.seed}.json"
 
 
 def target_env(task: Task, algorithm: str) -> Any:

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 import carol
-from experiments.lunarlander.comparison import METHODS
+from experiments.lunarlander.comparison import METHODS, RESULTS_FOLDER
 from experiments.lunarlander.tasks import in_source_hull, ordered_targets, target_task
 
 COLORS = {"CARoL": "tab:red", "CARoL+": "tab:purple", "PD": "tab:green", "LfS": "tab:blue", "MAML": "tab:orange"}
@@ -18,7 +18,7 @@ COLORS = {"CARoL": "tab:red", "CARoL+": "tab:purple", "PD": "tab:green", "LfS": 
 def load_runs(out: Path, algorithm: str) -> dict[str, dict[str, list[dict[str, Any]]]]:
     """{target: {method: [run records sorted by seed]}} of every finished run under ``out``."""
     runs: dict[str, dict[str, list[dict[str, Any]]]] = {}
-    for path in sorted((out / "runs" / algorithm).glob("*/*/seed*.json")):
+    for path in sorted((out / RESULTS_FOLDER / algorithm).glob("*/*/seed*.json")):
         record = json.loads(path.read_text())
         runs.setdefault(record["target"], {}).setdefault(record["method"], []).append(record)
     for by_method in runs.values():

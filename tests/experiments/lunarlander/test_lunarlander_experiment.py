@@ -149,12 +149,12 @@ def test_quick_reproduction_runs_end_to_end_and_refuses_to_retrain_over_sources(
             assert set(target["methods"]) == {"CARoL", "CARoL+", "PD", "LfS", "MAML"}
         meta = json.loads((out / "meta" / algorithm / "seed0.json").read_text())
         assert meta["env_steps"] == 2 * 600 and len(meta["tasks_drawn"]) == 2  # --quick: 2 iterations of 600
-        run = json.loads((out / "runs" / algorithm / "i" / "MAML" / "seed0.json").read_text())
+        run = json.loads((out / "results" / algorithm / "i" / "MAML" / "seed0.json").read_text())
         assert run["meta_training"]["env_steps"] == meta["env_steps"]
         initial = run["curve"][0][1]  # step 0: the meta-initialisation, not LfS's random start
-        lfs = json.loads((out / "runs" / algorithm / "i" / "LfS" / "seed0.json").read_text())
+        lfs = json.loads((out / "results" / algorithm / "i" / "LfS" / "seed0.json").read_text())
         assert initial != lfs["curve"][0][1]
-        distilled = json.loads((out / "runs" / algorithm / "i" / "PD" / "seed0.json").read_text())
+        distilled = json.loads((out / "results" / algorithm / "i" / "PD" / "seed0.json").read_text())
         assert set(distilled["sources"]) == {"T1", "T2", "T3", "T4"} and lfs["sources"] is None  # sha256 records
         assert (out / f"curves_{algorithm}.png").stat().st_size > 10_000
         weights = json.loads((out / f"weights_{algorithm}.json").read_text())["table"]
