@@ -23,6 +23,7 @@ from runkit.cli import (
     check_input_dir,
     check_output_dir,
     check_output_file,
+    float_range,
     nonnegative_int,
     positive_float,
     positive_int,
@@ -101,7 +102,7 @@ def run_sources(args: argparse.Namespace) -> int:
     default_steps = DEFAULT_STEPS[args.algorithm] if args.recipe == "paper" else None
     try:
         settings = recipe_settings(args.recipe, args.algorithm, timesteps=args.timesteps or default_steps,
-                                   seed=args.seed, paper_net=args.paper_net)  # fmt: skip
+                                   seed=args.seed, paper_net=args.paper_net, gamma=args.gamma)  # fmt: skip
     except ValueError as err:
         raise UsageError(f"--recipe: {err}") from None
     if args.transition_steps:
@@ -354,6 +355,9 @@ def build_parser() -> argparse.ArgumentParser:
                           "Zoo's tuned ones, experiments.lunarlander.sources.ZOO_RECIPES) or zoo-early (DQN "
                           "only: an earlier zoo entry, ZOO_EARLY_RECIPES)")
     src.add_argument("--paper-net", action="store_true", help="the paper's {96, 192, 96} network with any recipe")
+    src.add_argument("--gamma", type=float_range(0.0, 1.0, include_high=False), default=None,
+                     help="discount factor in [0, 1), replacing the recipe's (default: the recipe's; paper and "
+                          "zoo TD3 0.98, zoo DQN 0.99)")
     src.add_argument("--keep-best", action="store_true",
                      help="ship the learning curve's best point (solved fraction, then mean return over its "
                           "--curve-episodes, reset seeds 50000..) instead of the last model; the card still "

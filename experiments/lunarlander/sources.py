@@ -97,10 +97,11 @@ RECIPES: dict[str, dict[str, dict[str, Any]]] = {"zoo": ZOO_RECIPES, "zoo-early"
 
 
 def recipe_settings(recipe: Recipe, algorithm: Algorithm, *, timesteps: int | None = None, seed: int = 0,
-                    paper_net: bool = False) -> SourceSettings:
+                    paper_net: bool = False, gamma: float | None = None) -> SourceSettings:
     """The settings of `recipe` ("paper": SourceSettings' defaults; "zoo", "zoo-early": RECIPES) for
     `algorithm`; `timesteps` replaces the recipe's env steps (required for "paper"), `paper_net` its network
-    by the paper's {96, 192, 96}. ValueError for a recipe that has no settings for `algorithm`."""
+    by the paper's {96, 192, 96}, `gamma` its discount. ValueError for a recipe that has no settings for
+    `algorithm`."""
     if recipe != "paper" and algorithm not in RECIPES[recipe]:
         raise ValueError(f"recipe {recipe!r} has no {algorithm} settings (it has: {', '.join(RECIPES[recipe])})")
     values: dict[str, Any] = dict(RECIPES[recipe][algorithm]) if recipe != "paper" else {}
@@ -110,6 +111,8 @@ def recipe_settings(recipe: Recipe, algorithm: Algorithm, *, timesteps: int | No
         raise ValueError(f"recipe {recipe!r} needs timesteps")
     if paper_net:
         values["net"] = SOURCE_NET
+    if gamma is not None:
+        values["gamma"] = gamma
     return SourceSettings(algorithm=algorithm, seed=seed, **values)
 
 

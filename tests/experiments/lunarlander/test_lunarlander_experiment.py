@@ -116,12 +116,23 @@ def test_bad_numbers_and_outputs_are_one_line_before_any_work(tmp_path):
         (("sk", "--json", str(tmp_path / "existing.json")), "already exists; pass --force"),
         (("sk", "--episodes", "0"), "argument --episodes: expected a positive integer"),
         (("sources", "--algorithm", "td3", "--recipe", "zoo-early"), "recipe 'zoo-early' has no td3 settings"),
+        (("sources", "--gamma", "1"), "argument --gamma: expected a number in [0, 1), got '1'"),
         (("report", "--out", str(tmp_path / "none")), "no such folder"),
     ):
         result = cli(*args)
         assert result.returncode == 2, (args, result.stderr)
         assert message in result.stderr and len(result.stderr.strip().splitlines()) == 1, result.stderr
     assert (tmp_path / "existing.json").read_text() == "{}"
+
+
+def test_a_recipes_discount_is_replaced_only_when_asked():
+    from experiments.lunarlander import sources
+
+    zoo = sources.recipe_settings("zoo", "td3")
+    assert zoo.gamma == sources.ZOO_RECIPES["td3"]["gamma"] == 0.98
+    changed = sources.recipe_settings("zoo", "td3", gamma=0.99)
+    assert changed == dataclasses.replace(zoo, gamma=0.99)  # nothing else changes
+    assert sources.recipe_settings("paper", "dqn", timesteps=10, gamma=0.9).gamma == 0.9
 
 
 def test_bad_budget_is_refused(tmp_path):
