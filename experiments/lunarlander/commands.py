@@ -163,16 +163,17 @@ def run_weights(args: argparse.Namespace) -> int:
     """Print (and write) the context-weights table next to the paper's Table III; with several context seeds
     also each weight's interval over them and, on the source tasks a..d, the temperature sensitivity."""
     sources = _sources_for_study(args)
+    temperature = context.TEMPERATURES[args.algorithm] if args.temperature is None else args.temperature
     table = context.weights_table(sources, args.algorithm, steps=args.context_steps, seed=args.seed,
-                                  temperature=args.temperature, reduction=args.reduction, targets=args.targets)
+                                  temperature=temperature, reduction=args.reduction, targets=args.targets)
     print(context.format_weights_table(table), flush=True)
-    record: dict[str, Any] = {"algorithm": args.algorithm, "temperature": args.temperature,
+    record: dict[str, Any] = {"algorithm": args.algorithm, "temperature": temperature,
                               "reduction": args.reduction, "context_steps": args.context_steps, "table": table}
     if args.context_seeds > 1:
         seeds = list(range(args.seed, args.seed + args.context_seeds))
         rows = weights_study.collect_errors(sources, args.algorithm, list(table), seeds, steps=args.context_steps,
                                             reduction=args.reduction)
-        summary = weights_study.weights_summary(rows, args.temperature)
+        summary = weights_study.weights_summary(rows, temperature)
         print(f"\nWeights over context seeds {seeds[0]}..{seeds[-1]}: mean [95% seed-bootstrap interval]\n")
         print(weights_study.format_weights_summary(summary), flush=True)
         if all(t in rows for t in OWN_TARGET):
@@ -393,8 +394,9 @@ def build_parser() -> argparse.ArgumentParser:
                      help="targets a..j or g,F_w (e.g. -7.5,4); default a..j")
     wts.add_argument("--context-steps", type=positive_int, default=context.CONTEXT_STEPS,
                      help="random-action env steps of context per target")
-    wts.add_argument("--temperature", type=positive_float, default=context.TEMPERATURE,
-                     help="softmax temperature (eq. 4)")
+    wts.add_argument("--temperature", type=positive_float, default=None,
+                     help="softmax temperature (eq. 4); default the family's calibrated value "
+                          f"({', '.join(f'{a} {t:g}' for a, t in context.TEMPERATURES.items())})")
     wts.add_argument("--reduction", choices=list(REDUCTIONS), default=context.REDUCTION,
                      help="eq. 3's reduction over samples (carol.prediction_errors)")
     wts.add_argument("--seed", type=nonnegative_int, default=0, help="first context seed")

@@ -15,11 +15,12 @@ from experiments.lunarlander.tasks import PAPER_WEIGHTS, SOURCE_TASKS, TARGET_TA
 from experiments.lunarlander.transitions import collect_airborne
 from runkit.errors import UsageError
 
-#: Similarity temperature of eq. 4 on Huber, normalised errors: the value `calibrate` chooses for both source
-#: families (weights_study.choose_temperature: the largest of its grid at which every held-out calibration task
-#: next to a source task gives that source >= 0.9; benchmarks/results/lunarlander/weights/calibrate_*.json).
-#: It is chosen on the calibration tasks, not on the targets a..j that the sanity check judges.
-TEMPERATURE = 0.05
+#: Similarity temperature of eq. 4 on Huber, normalised errors, per source family: the value `calibrate` chooses
+#: for the shipped sources (weights_study.choose_temperature: the largest of its grid at which every held-out
+#: calibration task next to a source task gives that source >= 0.9;
+#: benchmarks/results/lunarlander/weights/calibrate_ALGORITHM.json). It is chosen on the calibration tasks, not
+#: on the targets a..j that the sanity check judges, and changes when a source's transition model does.
+TEMPERATURES: dict[str, float] = {"td3": 0.01, "dqn": 0.05}
 #: Eq. 3's reduction over samples (carol.prediction_errors): Huber, as in the off-road benchmark, so that the
 #: few steps with a large, nearly unpredictable velocity jump (an engine's random dispersion at its extreme, a
 #: contact the free-flight filter leaves at an episode's edge) cannot carry a source's mean error.
@@ -49,9 +50,11 @@ def target_context(task: Task, algorithm: str, steps: int, seed: int) -> carol.T
 
 def weights_table(
     sources: list[carol.Source], algorithm: str, *, steps: int = CONTEXT_STEPS, seed: int = 0,
-    temperature: float = TEMPERATURE, reduction: Reduction = REDUCTION, targets: list[str] | None = None,
+    temperature: float | None = None, reduction: Reduction = REDUCTION, targets: list[str] | None = None,
 ) -> dict[str, dict[str, object]]:
-    """Per target: task, prediction errors Y_i, weights w_i, the paper's weights and the top source."""
+    """Per target: task, prediction errors Y_i, weights w_i, the paper's weights and the top source; the
+    temperature defaults to the family's TEMPERATURES entry."""
+    temperature = TEMPERATURES[algorithm] if temperature is None else temperature
     table: dict[str, dict[str, object]] = {}
     models = [s.transition_model for s in sources]
     if any(m is None for m in models):

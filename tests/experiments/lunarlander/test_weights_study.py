@@ -84,4 +84,4 @@ def test_the_shipped_temperature_is_the_rules_choice_on_the_recorded_calibration
     assert calibration["reduction"] == context.REDUCTION
     assert set(calibration["errors"]) == set(weights_study.CALIBRATION_TASKS)
     chosen = weights_study.choose_temperature(calibration["errors"])
-    assert chosen == calibration["chosen_temperature"] == context.TEMPERATURE
+    assert chosen == calibration["chosen_temperature"] == context.TEMPERATURES[algorithm]
