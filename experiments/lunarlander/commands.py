@@ -163,7 +163,7 @@ def run_weights(args: argparse.Namespace) -> int:
     """Print (and write) the context-weights table next to the paper's Table III; with several context seeds
     also each weight's interval over them and, on the source tasks a..d, the temperature sensitivity."""
     sources = _sources_for_study(args)
-    temperature = context.TEMPERATURES[args.algorithm] if args.temperature is None else args.temperature
+    temperature = context.family_temperature(args.algorithm, args.temperature)
     table = context.weights_table(sources, args.algorithm, steps=args.context_steps, seed=args.seed,
                                   temperature=temperature, reduction=args.reduction, targets=args.targets)
     print(context.format_weights_table(table), flush=True)

@@ -48,13 +48,18 @@ def target_context(task: Task, algorithm: str, steps: int, seed: int) -> carol.T
     return collect_airborne(make_lunar_lander(*task, continuous=continuous(algorithm)), steps, seed=seed)
 
 
+def family_temperature(algorithm: str, temperature: float | None = None) -> float:
+    """``temperature`` if given, else the family's calibrated TEMPERATURES entry."""
+    return TEMPERATURES[algorithm] if temperature is None else temperature
+
+
 def weights_table(
     sources: list[carol.Source], algorithm: str, *, steps: int = CONTEXT_STEPS, seed: int = 0,
     temperature: float | None = None, reduction: Reduction = REDUCTION, targets: list[str] | None = None,
 ) -> dict[str, dict[str, object]]:
     """Per target: task, prediction errors Y_i, weights w_i, the paper's weights and the top source; the
     temperature defaults to the family's TEMPERATURES entry."""
-    temperature = TEMPERATURES[algorithm] if temperature is None else temperature
+    temperature = family_temperature(algorithm, temperature)
     table: dict[str, dict[str, object]] = {}
     models = [s.transition_model for s in sources]
     if any(m is None for m in models):
