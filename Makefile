@@ -33,12 +33,15 @@ $(STAMP): pyproject.toml $(LOCK)
 install: $(STAMP)
 
 ## test: the default suite (fast; slow tests excluded). Fails on zero collected tests.
+# The suite's worker processes (pytest-xdist): auto = one per core, 0 = all tests in one process. A file is
+# the unit of distribution (--dist loadfile), so each module-scoped fixture is built once.
+TEST_WORKERS ?= auto
 test: $(STAMP)
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile
 
 ## test-all: include the slow tests too (100k-step physics stress per terrain, ~10 min)
 test-all: $(STAMP)
-	$(PY) -m pytest -q -m ""
+	$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile -m ""
 
 ## demo: the main job: held-out adaptation of the shipped sources to rock (reduced: 20 evaluation episodes)
 demo: $(STAMP)

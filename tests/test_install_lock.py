@@ -127,21 +127,24 @@ def test_ci_runs_exactly_make_test():
 @needs_make
 @pytest.mark.parametrize("pytest_exit", [0, 1, 5])
 def test_ci_fails_unless_pytest_passes(tmp_path, pytest_exit):
-    """.ci/run -> make test -> `$(PY) -m pytest -q`, with a stand-in python exiting as pytest would."""
+    """.ci/run -> make test -> `$(PY) -m pytest -q -n auto --dist loadfile`, with a stand-in python exiting as
+    pytest would."""
     (tmp_path / "stamp").touch()  # newer than pyproject.toml and the lock: no install
     fake = tmp_path / "python"
     fake.write_text(f'#!/bin/sh\necho "$@" > {tmp_path / "args"}\nexit {pytest_exit}\n')
     fake.chmod(0o755)
     run = subprocess.run([str(CI)], capture_output=True, text=True, timeout=60,
                          env={**os.environ, "MAKEFLAGS": f"PY={fake} STAMP={tmp_path / 'stamp'}"})
-    assert (tmp_path / "args").read_text().split() == ["-m", "pytest", "-q"], run.stdout + run.stderr
+    assert (tmp_path / "args").read_text().split() == ["-m", "pytest", "-q", "-n", "auto", "--dist", "loadfile"], (
+        run.stdout + run.stderr)
     assert (run.returncode == 0) == (pytest_exit == 0), (run.returncode, run.stdout, run.stderr)
 
 
-def test_pytest_reports_no_tests_collected_as_exit_code_5(tmp_path):
-    """Nothing in the project's pytest options turns an empty run into a pass."""
+@pytest.mark.parametrize("workers", [[], ["-n", "2", "--dist", "loadfile"]], ids=["one-process", "xdist"])
+def test_pytest_reports_no_tests_collected_as_exit_code_5(tmp_path, workers):
+    """Nothing in the project's pytest options, nor make test's worker processes, turns an empty run into a pass."""
     (tmp_path / "test_nothing.py").write_text("")
-    run = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider",
+    run = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", *workers,
                           "-c", str(REPO_DIR / "pyproject.toml"), "--rootdir", str(tmp_path), str(tmp_path)],
                          capture_output=True, text=True, timeout=60)
     assert run.returncode == 5, run.stdout + run.stderr

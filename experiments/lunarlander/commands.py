@@ -41,8 +41,8 @@ DEFAULT_ADAPT_STEPS = {"td3": 8_000, "dqn": 10_000}
 #: Targets of the value-based (Algorithm 2) comparison by default: in the hull (f, g) and outside it (i).
 DQN_TARGETS = ["f", "g", "i"]
 #: --quick: a smoke test of the whole pipeline in a few minutes (numbers meaningless).
-QUICK = {"source_steps": 2_000, "transition_steps": 2_000, "timesteps": 1_000, "eval_every": 500,
-         "eval_episodes": 2, "final_eval_episodes": 3, "learning_starts": 500, "maml_iterations": 2,
+QUICK = {"source_steps": 1_000, "transition_steps": 1_000, "timesteps": 600, "eval_every": 300,
+         "eval_episodes": 2, "final_eval_episodes": 3, "learning_starts": 300, "maml_iterations": 2,
          "maml_inner_timesteps": 600, "targets": ["a", "i"], "dqn_targets": ["i"], "seeds": [0], "sk_episodes": 2}
 
 

@@ -24,6 +24,7 @@ import pytest
 import torch
 from stable_baselines3 import PPO
 
+from offroad_sim.cli import adapt, train
 from offroad_sim.constants import REPO_DIR
 
 SIGNALS = (signal.SIGKILL, pytest.param(signal.SIGINT, marks=pytest.mark.slow), signal.SIGTERM)
@@ -103,6 +104,14 @@ def _interrupt(proc: subprocess.Popen, sig: signal.Signals) -> str:
     return output
 
 
+def _refused(capsys, command, argv: list[str]) -> tuple[int, str]:
+    """Exit code and standard error of a command that must refuse `argv` before any work, run in this process
+    (a refusal needs no process of its own; the runs around it do)."""
+    with pytest.raises(SystemExit) as stop:
+        command(argv)
+    return stop.value.code, capsys.readouterr().err
+
+
 def _rows(path: Path) -> list[dict[str, str]]:
     with open(path) as handle:
         return [{k: v for k, v in row.items() if k not in WALL_CLOCK_COLUMNS} for row in csv.DictReader(handle)]
@@ -140,7 +149,7 @@ def _flatten(tree, prefix: str = "") -> dict:
 
 
 @pytest.mark.parametrize("sig", SIGNALS, ids=lambda s: s.name)
-def test_train_resumes_to_the_uninterrupted_result(uninterrupted_train, tmp_path, sig):
+def test_train_resumes_to_the_uninterrupted_result(uninterrupted_train, tmp_path, capsys, sig):
     out = tmp_path / "run"
     proc = _start("offroad_sim.train", *TRAIN, "--out", str(out))
     _wait_for(lambda: (out / "checkpoints" / "latest.zip").is_file(), proc)
@@ -149,9 +158,8 @@ def test_train_resumes_to_the_uninterrupted_result(uninterrupted_train, tmp_path
     if sig != signal.SIGKILL:
         assert f"--resume {out}" in output
 
-    refused = subprocess.run([sys.executable, "-m", "offroad_sim.train", *TRAIN, "--out", str(out)],
-                             capture_output=True, text=True, cwd=REPO_DIR)  # fmt: skip
-    assert refused.returncode == 2 and "--resume" in refused.stderr and "--force" in refused.stderr
+    code, err = _refused(capsys, train.main, [*TRAIN, "--out", str(out)])
+    assert code == 2 and "--resume" in err and "--force" in err
 
     _run("offroad_sim.train", "--resume", str(out), "--no-progress")
     _same_learner(uninterrupted_train / "final_model.zip", out / "final_model.zip")
@@ -164,10 +172,9 @@ def test_train_resumes_to_the_uninterrupted_result(uninterrupted_train, tmp_path
     assert config["config"]["terrain"] == "grass" and len(config["resumes"]) == 1
 
 
-def test_resume_refuses_other_settings_and_a_finished_run_is_left_alone(uninterrupted_train):
-    result = subprocess.run([sys.executable, "-m", "offroad_sim.train", "--resume", str(uninterrupted_train),
-                             "--terrain", "concrete"], capture_output=True, text=True, cwd=REPO_DIR)  # fmt: skip
-    assert result.returncode == 2 and "--terrain concrete differs from the run's grass" in result.stderr
+def test_resume_refuses_other_settings_and_a_finished_run_is_left_alone(uninterrupted_train, capsys):
+    code, err = _refused(capsys, train.main, ["--resume", str(uninterrupted_train), "--terrain", "concrete"])
+    assert code == 2 and "--terrain concrete differs from the run's grass" in err
     digest = {p: hashlib.sha256(p.read_bytes()).hexdigest() for p in uninterrupted_train.rglob("*") if p.is_file()}
     result = subprocess.run([sys.executable, "-m", "offroad_sim.train", "--resume", str(uninterrupted_train)],
                             capture_output=True, text=True, cwd=REPO_DIR)  # fmt: skip
@@ -209,7 +216,7 @@ def _parts(out: Path) -> dict[str, str]:
 
 
 @pytest.mark.parametrize("sig", SIGNALS, ids=lambda s: s.name)
-def test_adapt_resumes_to_the_uninterrupted_result(tiny_sources, uninterrupted_adapt, tmp_path, sig):
+def test_adapt_resumes_to_the_uninterrupted_result(tiny_sources, uninterrupted_adapt, tmp_path, capsys, sig):
     out = tmp_path / "run"
     proc = _start("offroad_sim.adapt", *_adapt_args(tiny_sources), "--out", str(out))
     _wait_for(lambda: (out / "parts" / "seed0" / "SK_grass.json").is_file(), proc)
@@ -217,9 +224,8 @@ def test_adapt_resumes_to_the_uninterrupted_result(tiny_sources, uninterrupted_a
     before = _parts(out)
     assert before and not (out / "results.json").exists()
 
-    refused = subprocess.run([sys.executable, "-m", "offroad_sim.adapt", *_adapt_args(tiny_sources), "--out",
-                              str(out)], capture_output=True, text=True, cwd=REPO_DIR)  # fmt: skip
-    assert refused.returncode == 2 and "--resume" in refused.stderr
+    code, err = _refused(capsys, adapt.main, [*_adapt_args(tiny_sources), "--out", str(out)])
+    assert code == 2 and "--resume" in err
 
     _run("offroad_sim.adapt", "--resume", str(out), "--no-progress")
     assert _results(out) == _results(uninterrupted_adapt)

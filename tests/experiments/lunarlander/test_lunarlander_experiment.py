@@ -1,7 +1,9 @@
 """experiments.lunarlander: task grid, report arithmetic, CLI errors and the --quick end-to-end run."""
 
 import dataclasses
+import functools
 import json
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -20,6 +22,30 @@ REPO_DIR = Path(__file__).resolve().parents[3]
 def cli(*args: str, cwd=REPO_DIR) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "experiments.lunarlander", *args], cwd=cwd,
                           capture_output=True, text=True, timeout=600)
+
+
+def in_process(capsys, monkeypatch, *args: str) -> tuple[int, str, str]:
+    """Exit code, standard output and standard error of `python -m experiments.lunarlander ARGS` run in this
+    process, from the repository root (a process start costs seconds of imports here; `cli` and
+    tests/reliability cover the interpreter boundary)."""
+    from experiments.lunarlander.__main__ import main
+
+    monkeypatch.chdir(REPO_DIR)
+    handler = signal.getsignal(signal.SIGTERM)  # main() installs its own
+    try:
+        code = main(list(args))
+    except SystemExit as stop:
+        code = stop.code
+    finally:
+        signal.signal(signal.SIGTERM, handler)
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def cli_error(capsys, monkeypatch, *args: str) -> tuple[int, str]:
+    """Exit code and standard error of `in_process(ARGS)`: for input refused before any work."""
+    code, _, err = in_process(capsys, monkeypatch, *args)
+    return code, err
 
 
 def test_task_grid_matches_the_paper():
@@ -96,16 +122,14 @@ def test_claims_read_the_paired_interval_seed_by_seed():
     assert "C5 CARoL+ final vs LfS: undecided" in text and "| -70 [-90, -50] |" in text
 
 
-def test_missing_sources_is_a_clear_error(tmp_path):
-    result = cli("weights", "--sources", str(tmp_path / "nowhere"))
-    assert result.returncode == 2
-    assert "--sources" in result.stderr and "no such folder" in result.stderr and "Traceback" not in result.stderr
-    result = cli("weights", "--sources", str(tmp_path))
-    assert result.returncode == 2
-    assert "no td3 source T1" in result.stderr and "Traceback" not in result.stderr
+def test_missing_sources_is_a_clear_error(tmp_path, capsys, monkeypatch):
+    code, err = cli_error(capsys, monkeypatch, "weights", "--sources", str(tmp_path / "nowhere"))
+    assert code == 2 and "--sources" in err and "no such folder" in err and len(err.strip().splitlines()) == 1
+    code, err = cli_error(capsys, monkeypatch, "weights", "--sources", str(tmp_path))
+    assert code == 2 and "no td3 source T1" in err and len(err.strip().splitlines()) == 1
 
 
-def test_bad_numbers_and_outputs_are_one_line_before_any_work(tmp_path):
+def test_bad_numbers_and_outputs_are_one_line_before_any_work(tmp_path, capsys, monkeypatch):
     (tmp_path / "existing.json").write_text("{}")
     for args, message in (
         (("weights", "--temperature", "nan"), "argument --temperature: expected a finite number > 0"),
@@ -119,9 +143,9 @@ def test_bad_numbers_and_outputs_are_one_line_before_any_work(tmp_path):
         (("sources", "--gamma", "1"), "argument --gamma: expected a number in [0, 1), got '1'"),
         (("report", "--out", str(tmp_path / "none")), "no such folder"),
     ):
-        result = cli(*args)
-        assert result.returncode == 2, (args, result.stderr)
-        assert message in result.stderr and len(result.stderr.strip().splitlines()) == 1, result.stderr
+        code, err = cli_error(capsys, monkeypatch, *args)
+        assert code == 2, (args, err)
+        assert message in err and len(err.strip().splitlines()) == 1, err
     assert (tmp_path / "existing.json").read_text() == "{}"
 
 
@@ -135,23 +159,24 @@ def test_a_recipes_discount_is_replaced_only_when_asked():
     assert sources.recipe_settings("paper", "dqn", timesteps=10, gamma=0.9).gamma == 0.9
 
 
-def test_bad_budget_is_refused(tmp_path):
-    result = cli("compare", "--timesteps", "100", "--eval-every", "500", "--out", str(tmp_path))
-    assert result.returncode == 2 and "--eval-every" in result.stderr
-    result = cli("compare", "--targets", "z")
-    assert result.returncode == 2
+def test_bad_budget_is_refused(tmp_path, capsys, monkeypatch):
+    code, err = cli_error(capsys, monkeypatch, "compare", "--timesteps", "100", "--eval-every", "500", "--out",
+                          str(tmp_path))
+    assert code == 2 and "--eval-every" in err
+    code, err = cli_error(capsys, monkeypatch, "compare", "--targets", "z")
+    assert code == 2 and "--targets" in err
 
 
 @pytest.fixture(scope="module")
 def quick_run(tmp_path_factory) -> Path:
     """The folder of one `all --quick` run (tiny sources under OUT/sources), shared by the tests below."""
     out = tmp_path_factory.mktemp("quick") / "ll"
-    result = cli("all", "--quick", "--out", str(out), "--jobs", "2")
+    result = cli("all", "--quick", "--out", str(out), "--jobs", "1")  # one process: no workers to start
     assert result.returncode == 0, result.stderr[-2000:]
     return out
 
 
-def test_quick_reproduction_runs_end_to_end_and_refuses_to_retrain_over_sources(quick_run):
+def test_quick_reproduction_runs_end_to_end_and_refuses_to_retrain_over_sources(quick_run, capsys, monkeypatch):
     out = quick_run
     for algorithm in ("td3", "dqn"):
         summary = json.loads((out / f"summary_{algorithm}.json").read_text())
@@ -172,30 +197,33 @@ def test_quick_reproduction_runs_end_to_end_and_refuses_to_retrain_over_sources(
         for row in weights.values():
             assert sum(row["weights"]) == pytest.approx(1.0)
     card = json.loads((out / "sources" / "td3" / "T1" / "model_card.json").read_text())
-    assert card["settings"]["timesteps"] == 2000 and "versions" in card and "git_commit" in card
-    again = cli("sources", "--tasks", "T1", "--timesteps", "100", "--out", str(out / "sources"))
-    assert again.returncode == 2 and "--force" in again.stderr
+    assert card["settings"]["timesteps"] == 1000 and "versions" in card and "git_commit" in card
+    code, err = cli_error(capsys, monkeypatch, "sources", "--tasks", "T1", "--timesteps", "100", "--out",
+                          str(out / "sources"))
+    assert code == 2 and "--force" in err
 
 
-def test_sk_matrix_calibration_and_weights_over_context_seeds_run_on_trained_sources(quick_run):
+def test_sk_matrix_calibration_and_weights_over_context_seeds_run_on_trained_sources(quick_run, capsys, monkeypatch):
     out = quick_run
     common = ("--sources", str(out / "sources"), "--algorithm", "dqn")
-    result = cli("sk", *common, "--targets", "a", "i", "--episodes", "2", "--json", str(out / "sk.json"))
-    assert result.returncode == 0, result.stderr[-2000:]
+    run = functools.partial(in_process, capsys, monkeypatch)
+    code, _, err = run("sk", *common, "--targets", "a", "i", "--episodes", "2", "--json", str(out / "sk.json"))
+    assert code == 0, err[-2000:]
     sk = json.loads((out / "sk.json").read_text())
     assert set(sk["matrix"]) == set(SOURCE_TASKS) and all(set(row) == {"a", "i"} for row in sk["matrix"].values())
     assert set(sk["own_source_best"]) == {"a"} and sk["episodes"] == 2
-    result = cli("calibrate", *common, "--context-seeds", "2", "--context-steps", "300", "--json", str(out / "t.json"))
-    assert result.returncode == 0, result.stderr[-2000:]
+    code, _, err = run("calibrate", *common, "--context-seeds", "2", "--context-steps", "300", "--json",
+                       str(out / "t.json"))
+    assert code == 0, err[-2000:]
     calibration = json.loads((out / "t.json").read_text())
     from experiments.lunarlander import weights_study
 
     assert calibration["chosen_temperature"] in (*weights_study.TEMPERATURE_GRID, None)  # tiny sources
     assert weights_study.choose_temperature(calibration["errors"]) == calibration["chosen_temperature"]
-    result = cli("weights", *common, "--targets", "a", "b", "c", "d", "--context-seeds", "3", "--context-steps", "300",
-                 "--json", str(out / "w.json"))
-    assert result.returncode == 0, result.stderr[-2000:]
-    assert "eq. 3 as written" in result.stdout
+    code, stdout, err = run("weights", *common, "--targets", "a", "b", "c", "d", "--context-seeds", "3",
+                            "--context-steps", "300", "--json", str(out / "w.json"))
+    assert code == 0, err[-2000:]
+    assert "eq. 3 as written" in stdout
     weights = json.loads((out / "w.json").read_text())
     assert weights["context_seeds"] == [0, 1, 2] and all(len(r["errors"]) == 3 for r in weights["errors"].values())
     for row in weights["summary"].values():
