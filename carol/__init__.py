@@ -32,7 +32,7 @@ from carol.losses import (
 from carol.meta_learning import MetaTraining, fine_tune, reptile
 from carol.policy_adaptation import CarolPPO, adapt_policy
 from carol.similarity import REDUCTIONS, context_weights, prediction_errors, similarity_weights
-from carol.statistics import Interval, bootstrap_mean, paired_difference, verdict
+from carol.statistics import MIN_SEEDS_FOR_VERDICT, Interval, bootstrap_mean, paired_difference, verdict
 from carol.transition import (
     PAPER_TRANSITION_HIDDEN,
     TransitionFitReport,
@@ -46,6 +46,7 @@ from carol.value_adaptation import CarolDQN, adapt_value
 __all__ = [
     "REDUCTIONS",
     "Interval",
+    "MIN_SEEDS_FOR_VERDICT",
     "MetaTraining",
     "bootstrap_mean",
     "paired_difference",

@@ -8,10 +8,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Interval", "bootstrap_mean", "paired_difference", "verdict"]
+__all__ = ["MIN_SEEDS_FOR_VERDICT", "Interval", "bootstrap_mean", "paired_difference", "verdict"]
 
 BOOTSTRAP_RESAMPLES = 10_000
 """Bootstrap resamples per interval."""
+
+MIN_SEEDS_FOR_VERDICT = 5
+"""Fewest seeds from which `verdict` reads a claim. A percentile bootstrap interval over n seeds excludes 0
+whenever all n paired differences share a sign, which without any effect happens with probability 2^(1-n):
+50%, 25%, 12.5% for 2, 3, 4 seeds, 6.25% for 5. Five is also the experiments' protocol minimum."""
 
 
 @dataclass(frozen=True)
@@ -73,10 +78,11 @@ def paired_difference(
     return bootstrap_mean(a - b, level, resamples, seed)
 
 
-def verdict(diff: Interval | None, higher_is_better: bool = True) -> str:
+def verdict(diff: Interval | None, higher_is_better: bool = True, min_seeds: int = MIN_SEEDS_FOR_VERDICT) -> str:
     """A claim read from the interval of a paired difference: 'supported' when it lies on the better side of 0,
-    'contradicted' when on the worse side, 'undecided' when it contains 0 (or there is no interval)."""
-    if diff is None:
+    'contradicted' when on the worse side, 'undecided' when it contains 0, rests on fewer than `min_seeds`
+    seeds (MIN_SEEDS_FOR_VERDICT), or there is no interval."""
+    if diff is None or diff.n < min_seeds:
         return "undecided"
     better = diff.low > 0 if higher_is_better else diff.high < 0
     worse = diff.high < 0 if higher_is_better else diff.low > 0

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+import carol
 from carol import bootstrap_mean, paired_difference
 
 
@@ -40,3 +41,17 @@ def test_bad_input_is_refused(bad):
         paired_difference([1.0, 2.0], [1.0])
     with pytest.raises(ValueError, match="level"):
         bootstrap_mean([1.0], level=1.0)
+
+
+def test_a_verdict_needs_the_minimum_number_of_seeds():
+    # Every seed agrees in sign, so every bootstrap interval excludes 0; below the minimum that is no evidence.
+    for n in range(1, carol.MIN_SEEDS_FOR_VERDICT):
+        diff = carol.paired_difference([1.0 + k for k in range(n)], [0.0] * n)
+        assert diff.excludes_zero and carol.verdict(diff) == "undecided", n
+    n = carol.MIN_SEEDS_FOR_VERDICT
+    assert carol.verdict(carol.paired_difference([1.0 + k for k in range(n)], [0.0] * n)) == "supported"
+    assert carol.verdict(carol.paired_difference([0.0] * n, [1.0 + k for k in range(n)])) == "contradicted"
+    assert carol.verdict(carol.paired_difference([0.0] * n, [1.0 + k for k in range(n)]), False) == "supported"
+    assert carol.verdict(carol.paired_difference([1.0, -1.0] * 3, [0.0] * 6)) == "undecided"  # straddles 0
+    assert carol.verdict(carol.paired_difference([1.0, 2.0], [0.0, 0.0]), min_seeds=2) == "supported"
+    assert carol.verdict(None) == "undecided"

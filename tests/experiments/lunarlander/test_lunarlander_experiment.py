@@ -107,19 +107,25 @@ def test_summary_arithmetic_on_known_curves():
     # Paired by seed: the final differs by +90 on both seeds, so its interval is the point +90.
     final = s["paired"]["CARoL - LfS"]["final"]
     assert (final["mean"], final["low"], final["high"]) == (90.0, 90.0, 90.0)
-    assert s["claims"] == {"C4 CARoL auc vs LfS": "supported"}
+    assert s["claims"] == {"C4 CARoL auc vs LfS": "undecided"}  # 2 seeds: too few for a verdict
 
 
 def test_claims_read_the_paired_interval_seed_by_seed():
-    # CARoL+ is above LfS on seed 0 and below on seed 1: undecided although its mean is higher.
-    runs = {"f": {"CARoL+": [record("CARoL+", 0, [0, 0], 100), record("CARoL+", 1, [0, 0], -20)],
-                  "LfS": [record("LfS", 0, [0, 0], 0), record("LfS", 1, [0, 0], 0), record("LfS", 2, [0, 0], 500)],
-                  "CARoL": [record("CARoL", 1, [-90, -90], 0), record("CARoL", 2, [-50, -50], 0)]}}
-    s = report.summarise(runs, {})["f"]
+    # LfS ran seeds 0-6; CARoL seeds 1-5, below LfS on each (AUC); CARoL+ seeds 0-4, above LfS on four of them and
+    # below on one: undecided although its mean is higher. CARoL is also below on seeds 1-2 of a second target,
+    # where two shared seeds are too few for a verdict.
+    lfs = [record("LfS", k, [0, 0], 500 if k == 5 else 0) for k in range(7)]
+    carol = [record("CARoL", k, [-50 - 10 * k, -50 - 10 * k], 0) for k in range(1, 6)]
+    plus = [record("CARoL+", k, [0, 0], -400 if k == 4 else 100) for k in range(5)]
+    runs = {"f": {"CARoL+": plus, "LfS": lfs, "CARoL": carol}, "g": {"LfS": lfs, "CARoL": carol[:2]}}
+    summary = report.summarise(runs, {})
+    s = summary["f"]
     assert s["claims"] == {"C4 CARoL auc vs LfS": "contradicted", "C5 CARoL+ final vs LfS": "undecided"}
-    assert s["paired"]["CARoL - LfS"]["auc"]["n"] == 2  # only the seeds both methods ran (1, 2)
-    text = report.format_summary(report.summarise(runs, {}), {})
-    assert "C5 CARoL+ final vs LfS: undecided" in text and "| -70 [-90, -50] |" in text
+    assert s["paired"]["CARoL - LfS"]["auc"]["n"] == 5  # only the seeds both methods ran (1-5)
+    assert s["paired"]["CARoL+ - LfS"]["final"]["mean"] == 0.0  # (4 x 100 - 400) / 5
+    assert summary["g"]["claims"] == {"C4 CARoL auc vs LfS": "undecided"}
+    text = report.format_summary(summary, {})
+    assert "C5 CARoL+ final vs LfS: undecided" in text and "| -80 [-92, -68] |" in text
 
 
 def test_missing_sources_is_a_clear_error(tmp_path, capsys, monkeypatch):
