@@ -112,17 +112,17 @@ def test_summary_arithmetic_on_known_curves():
 
 def test_claims_read_the_paired_interval_seed_by_seed():
     # LfS ran seeds 0-6; CARoL seeds 1-5, below LfS on each (AUC); CARoL+ seeds 0-4, above LfS on four of them and
-    # below on one: undecided although its mean is higher. CARoL is also below on seeds 1-2 of a second target,
+    # below on one: undecided although its mean is higher (+20). CARoL is also below on seeds 1-2 of a second target,
     # where two shared seeds are too few for a verdict.
     lfs = [record("LfS", k, [0, 0], 500 if k == 5 else 0) for k in range(7)]
     carol = [record("CARoL", k, [-50 - 10 * k, -50 - 10 * k], 0) for k in range(1, 6)]
-    plus = [record("CARoL+", k, [0, 0], -400 if k == 4 else 100) for k in range(5)]
+    plus = [record("CARoL+", k, [0, 0], -300 if k == 4 else 100) for k in range(5)]
     runs = {"f": {"CARoL+": plus, "LfS": lfs, "CARoL": carol}, "g": {"LfS": lfs, "CARoL": carol[:2]}}
     summary = report.summarise(runs, {})
     s = summary["f"]
     assert s["claims"] == {"C4 CARoL auc vs LfS": "contradicted", "C5 CARoL+ final vs LfS": "undecided"}
     assert s["paired"]["CARoL - LfS"]["auc"]["n"] == 5  # only the seeds both methods ran (1-5)
-    assert s["paired"]["CARoL+ - LfS"]["final"]["mean"] == 0.0  # (4 x 100 - 400) / 5
+    assert s["paired"]["CARoL+ - LfS"]["final"]["mean"] == 20.0  # (4 x 100 - 300) / 5
     assert summary["g"]["claims"] == {"C4 CARoL auc vs LfS": "undecided"}
     text = report.format_summary(summary, {})
     assert "C5 CARoL+ final vs LfS: undecided" in text and "| -80 [-92, -68] |" in text
