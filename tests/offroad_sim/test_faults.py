@@ -104,14 +104,6 @@ def _interrupt(proc: subprocess.Popen, sig: signal.Signals) -> str:
     return output
 
 
-def _refused(capsys, command, argv: list[str]) -> tuple[int, str]:
-    """Exit code and standard error of a command that must refuse `argv` before any work, run in this process
-    (a refusal needs no process of its own; the runs around it do)."""
-    with pytest.raises(SystemExit) as stop:
-        command(argv)
-    return stop.value.code, capsys.readouterr().err
-
-
 def _rows(path: Path) -> list[dict[str, str]]:
     with open(path) as handle:
         return [{k: v for k, v in row.items() if k not in WALL_CLOCK_COLUMNS} for row in csv.DictReader(handle)]
@@ -149,7 +141,7 @@ def _flatten(tree, prefix: str = "") -> dict:
 
 
 @pytest.mark.parametrize("sig", SIGNALS, ids=lambda s: s.name)
-def test_train_resumes_to_the_uninterrupted_result(uninterrupted_train, tmp_path, capsys, sig):
+def test_train_resumes_to_the_uninterrupted_result(uninterrupted_train, tmp_path, refusal, sig):
     out = tmp_path / "run"
     proc = _start("offroad_sim.train", *TRAIN, "--out", str(out))
     _wait_for(lambda: (out / "checkpoints" / "latest.zip").is_file(), proc)
@@ -158,8 +150,8 @@ def test_train_resumes_to_the_uninterrupted_result(uninterrupted_train, tmp_path
     if sig != signal.SIGKILL:
         assert f"--resume {out}" in output
 
-    code, err = _refused(capsys, train.main, [*TRAIN, "--out", str(out)])
-    assert code == 2 and "--resume" in err and "--force" in err
+    err = refusal(train.main, [*TRAIN, "--out", str(out)])
+    assert "--resume" in err and "--force" in err
 
     _run("offroad_sim.train", "--resume", str(out), "--no-progress")
     _same_learner(uninterrupted_train / "final_model.zip", out / "final_model.zip")
@@ -172,9 +164,9 @@ def test_train_resumes_to_the_uninterrupted_result(uninterrupted_train, tmp_path
     assert config["config"]["terrain"] == "grass" and len(config["resumes"]) == 1
 
 
-def test_resume_refuses_other_settings_and_a_finished_run_is_left_alone(uninterrupted_train, capsys):
-    code, err = _refused(capsys, train.main, ["--resume", str(uninterrupted_train), "--terrain", "concrete"])
-    assert code == 2 and "--terrain concrete differs from the run's grass" in err
+def test_resume_refuses_other_settings_and_a_finished_run_is_left_alone(uninterrupted_train, refusal):
+    err = refusal(train.main, ["--resume", str(uninterrupted_train), "--terrain", "concrete"])
+    assert "--terrain concrete differs from the run's grass" in err
     digest = {p: hashlib.sha256(p.read_bytes()).hexdigest() for p in uninterrupted_train.rglob("*") if p.is_file()}
     result = subprocess.run([sys.executable, "-m", "offroad_sim.train", "--resume", str(uninterrupted_train)],
                             capture_output=True, text=True, cwd=REPO_DIR)  # fmt: skip
@@ -216,7 +208,7 @@ def _parts(out: Path) -> dict[str, str]:
 
 
 @pytest.mark.parametrize("sig", SIGNALS, ids=lambda s: s.name)
-def test_adapt_resumes_to_the_uninterrupted_result(tiny_sources, uninterrupted_adapt, tmp_path, capsys, sig):
+def test_adapt_resumes_to_the_uninterrupted_result(tiny_sources, uninterrupted_adapt, tmp_path, refusal, sig):
     out = tmp_path / "run"
     proc = _start("offroad_sim.adapt", *_adapt_args(tiny_sources), "--out", str(out))
     _wait_for(lambda: (out / "parts" / "seed0" / "SK_grass.json").is_file(), proc)
@@ -224,8 +216,8 @@ def test_adapt_resumes_to_the_uninterrupted_result(tiny_sources, uninterrupted_a
     before = _parts(out)
     assert before and not (out / "results.json").exists()
 
-    code, err = _refused(capsys, adapt.main, [*_adapt_args(tiny_sources), "--out", str(out)])
-    assert code == 2 and "--resume" in err
+    err = refusal(adapt.main, [*_adapt_args(tiny_sources), "--out", str(out)])
+    assert "--resume" in err
 
     _run("offroad_sim.adapt", "--resume", str(out), "--no-progress")
     assert _results(out) == _results(uninterrupted_adapt)

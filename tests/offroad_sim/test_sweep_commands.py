@@ -9,7 +9,6 @@ import csv
 import json
 from pathlib import Path
 
-import pytest
 import torch
 from stable_baselines3 import PPO
 
@@ -17,16 +16,6 @@ from offroad_sim.cli import adapt, context, train
 from offroad_sim.training.config import TrainConfig
 
 WALL_CLOCK = {"time_s", "timings", "wall_time_s", "compute_time_s", "time/fps", "time/time_elapsed"}
-
-
-def _error(capsys, command, argv: list[str]) -> str:
-    """The one-line error of `command(argv)`, which must exit with code 2."""
-    with pytest.raises(SystemExit) as stop:
-        command(argv)
-    err = capsys.readouterr().err
-    assert stop.value.code == 2, err
-    assert len(err.strip().splitlines()) == 1 and err.startswith("error: "), err
-    return err
 
 
 def _untimed(tree):
@@ -64,19 +53,19 @@ def test_adapt_seeds_on_two_workers_equal_one_worker_and_a_resume_keeps_finished
     assert _json(tmp_path / "pool" / "results.json") == _json(tmp_path / "sequential" / "results.json")
 
 
-def test_adapt_rerun_needs_this_process(tiny_sources, tmp_path, capsys):
+def test_adapt_rerun_needs_this_process(tiny_sources, tmp_path, refusal):
     sources = ["--sources", *map(str, tiny_sources)]
     rrd = str(tmp_path / "adapt.rrd")
-    err = _error(capsys, adapt.main, [*sources, "--seeds", "0", "1", "--workers", "2", "--rerun", rrd])
+    err = refusal(adapt.main, [*sources, "--seeds", "0", "1", "--workers", "2", "--rerun", rrd])
     assert "--rerun records in this process: with several --seeds it needs --workers 1" in err
-    err = _error(capsys, adapt.main, [*sources, "--rerun", rrd, "--backend", "ray"])
+    err = refusal(adapt.main, [*sources, "--rerun", rrd, "--backend", "ray"])
     assert "--rerun records in this process: it needs --backend local" in err
-    _error(capsys, adapt.main, [*sources, "--workers", "0"])
+    refusal(adapt.main, [*sources, "--workers", "0"])
     assert not any(tmp_path.iterdir())  # before any work
 
 
 # ------------------------------------------------------------------------------------------------ context
-def test_context_weights_on_two_workers_equal_one_worker_in_the_same_order(tiny_sources, tmp_path, capsys):
+def test_context_weights_on_two_workers_equal_one_worker_in_the_same_order(tiny_sources, tmp_path, capsys, refusal):
     common = ["weights", "--sources", *map(str, tiny_sources), "--terrains", "grass", "rock", "--frictions", "0.4",
               "0.8", "--seeds", "0", "1", "--trials", "1"]  # fmt: skip
     tables = []
@@ -86,7 +75,7 @@ def test_context_weights_on_two_workers_equal_one_worker_in_the_same_order(tiny_
     assert tables[0] == tables[1] and len(tables[0]) == 2 + 8
     assert [line.split(" | ")[:3] for line in tables[0][2:4]] == [["| grass", "0.40", "0"], ["| grass", "0.40", "1"]]
     assert (tmp_path / "2.json").read_text() == (tmp_path / "1.json").read_text()
-    _error(capsys, context.main, [*common, "--workers", "0"])
+    refusal(context.main, [*common, "--workers", "0"])
 
 
 # ------------------------------------------------------------------------------------------------ train
@@ -137,7 +126,7 @@ def test_train_sweep_on_two_workers_equals_one_worker_and_a_rerun_skips_or_resum
     ]
 
 
-def test_train_sweep_folders_and_bad_flag_combinations(tmp_path, capsys, monkeypatch):
+def test_train_sweep_folders_and_bad_flag_combinations(tmp_path, refusal, monkeypatch):
     from runkit import sweep
 
     planned = []
@@ -158,14 +147,14 @@ def test_train_sweep_folders_and_bad_flag_combinations(tmp_path, capsys, monkeyp
         (["--friction", "0.5", "0.5"], "--friction repeats a value: [0.5, 0.5]"),
         (["--workers", "0"], "--workers: expected a positive integer, got '0'"),
     ):
-        assert message in _error(capsys, train.main, [*sweep_args, *flags]), flags
-    assert "--terrain is required" in _error(capsys, train.main, ["--seed", "0", "1"])
+        assert message in refusal(train.main, [*sweep_args, *flags]), flags
+    assert "--terrain is required" in refusal(train.main, ["--seed", "0", "1"])
     (tmp_path / "grass-seed1").mkdir()
     (tmp_path / "grass-seed1" / "notes.txt").write_text("keep")
-    assert "not a run folder (no config.json)" in _error(capsys, train.main, sweep_args)
+    assert "not a run folder (no config.json)" in refusal(train.main, sweep_args)
     recorded = TrainConfig(terrain="grass", seed=1, n_envs=1, eval_every=5)
     (tmp_path / "grass-seed1" / "config.json").write_text(json.dumps({"config": recorded.to_dict()}))
-    assert "--eval-every 25000 differs from the run's 5" in _error(
-        capsys, train.main, [*sweep_args, "--eval-every", "25000"]
+    assert "--eval-every 25000 differs from the run's 5" in refusal(
+        train.main, [*sweep_args, "--eval-every", "25000"]
     )
     assert (tmp_path / "grass-seed1" / "notes.txt").read_text() == "keep"

@@ -1,9 +1,7 @@
 """experiments.lunarlander: task grid, report arithmetic, CLI errors and the --quick end-to-end run."""
 
 import dataclasses
-import functools
 import json
-import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -24,28 +22,24 @@ def cli(*args: str, cwd=REPO_DIR) -> subprocess.CompletedProcess:
                           capture_output=True, text=True, timeout=600)
 
 
-def in_process(capsys, monkeypatch, *args: str) -> tuple[int, str, str]:
-    """Exit code, standard output and standard error of `python -m experiments.lunarlander ARGS` run in this
-    process, from the repository root (a process start costs seconds of imports here; `cli` and
-    tests/reliability cover the interpreter boundary)."""
+@pytest.fixture
+def lunarlander(run_main, monkeypatch):
+    """`lunarlander(*args)`: `python -m experiments.lunarlander ARGS` run in this process from the repository
+    root, as a CommandResult (`cli` and tests/reliability cover the interpreter boundary)."""
     from experiments.lunarlander.__main__ import main
 
     monkeypatch.chdir(REPO_DIR)
-    handler = signal.getsignal(signal.SIGTERM)  # main() installs its own
-    try:
-        code = main(list(args))
-    except SystemExit as stop:
-        code = stop.code
-    finally:
-        signal.signal(signal.SIGTERM, handler)
-    out, err = capsys.readouterr()
-    return code, out, err
+    return lambda *args: run_main(main, args)
 
 
-def cli_error(capsys, monkeypatch, *args: str) -> tuple[int, str]:
-    """Exit code and standard error of `in_process(ARGS)`: for input refused before any work."""
-    code, _, err = in_process(capsys, monkeypatch, *args)
-    return code, err
+@pytest.fixture
+def refused(refusal, monkeypatch):
+    """`refused(*args)`: the one-line error of `python -m experiments.lunarlander ARGS`, refused before any work
+    (the `refusal` fixture's checks), run in this process from the repository root."""
+    from experiments.lunarlander.__main__ import main
+
+    monkeypatch.chdir(REPO_DIR)
+    return lambda *args: refusal(main, args)
 
 
 def test_task_grid_matches_the_paper():
@@ -128,14 +122,13 @@ def test_claims_read_the_paired_interval_seed_by_seed():
     assert "C5 CARoL+ final vs LfS: undecided" in text and "| -80 [-92, -68] |" in text
 
 
-def test_missing_sources_is_a_clear_error(tmp_path, capsys, monkeypatch):
-    code, err = cli_error(capsys, monkeypatch, "weights", "--sources", str(tmp_path / "nowhere"))
-    assert code == 2 and "--sources" in err and "no such folder" in err and len(err.strip().splitlines()) == 1
-    code, err = cli_error(capsys, monkeypatch, "weights", "--sources", str(tmp_path))
-    assert code == 2 and "no td3 source T1" in err and len(err.strip().splitlines()) == 1
+def test_missing_sources_is_a_clear_error(tmp_path, refused):
+    err = refused("weights", "--sources", str(tmp_path / "nowhere"))
+    assert "--sources" in err and "no such folder" in err
+    assert "no td3 source T1" in refused("weights", "--sources", str(tmp_path))
 
 
-def test_bad_numbers_and_outputs_are_one_line_before_any_work(tmp_path, capsys, monkeypatch):
+def test_bad_numbers_and_outputs_are_one_line_before_any_work(tmp_path, refused):
     (tmp_path / "existing.json").write_text("{}")
     for args, message in (
         (("weights", "--temperature", "nan"), "argument --temperature: expected a finite number > 0"),
@@ -149,9 +142,8 @@ def test_bad_numbers_and_outputs_are_one_line_before_any_work(tmp_path, capsys, 
         (("sources", "--gamma", "1"), "argument --gamma: expected a number in [0, 1), got '1'"),
         (("report", "--out", str(tmp_path / "none")), "no such folder"),
     ):
-        code, err = cli_error(capsys, monkeypatch, *args)
-        assert code == 2, (args, err)
-        assert message in err and len(err.strip().splitlines()) == 1, err
+        err = refused(*args)
+        assert message in err, (args, err)
     assert (tmp_path / "existing.json").read_text() == "{}"
 
 
@@ -165,12 +157,9 @@ def test_a_recipes_discount_is_replaced_only_when_asked():
     assert sources.recipe_settings("paper", "dqn", timesteps=10, gamma=0.9).gamma == 0.9
 
 
-def test_bad_budget_is_refused(tmp_path, capsys, monkeypatch):
-    code, err = cli_error(capsys, monkeypatch, "compare", "--timesteps", "100", "--eval-every", "500", "--out",
-                          str(tmp_path))
-    assert code == 2 and "--eval-every" in err
-    code, err = cli_error(capsys, monkeypatch, "compare", "--targets", "z")
-    assert code == 2 and "--targets" in err
+def test_bad_budget_is_refused(tmp_path, refused):
+    assert "--eval-every" in refused("compare", "--timesteps", "100", "--eval-every", "500", "--out", str(tmp_path))
+    assert "--targets" in refused("compare", "--targets", "z")
 
 
 @pytest.fixture(scope="module")
@@ -182,7 +171,7 @@ def quick_run(tmp_path_factory) -> Path:
     return out
 
 
-def test_quick_reproduction_runs_end_to_end_and_refuses_to_retrain_over_sources(quick_run, capsys, monkeypatch):
+def test_quick_reproduction_runs_end_to_end_and_refuses_to_retrain_over_sources(quick_run, refused):
     out = quick_run
     for algorithm in ("td3", "dqn"):
         summary = json.loads((out / f"summary_{algorithm}.json").read_text())
@@ -204,15 +193,13 @@ def test_quick_reproduction_runs_end_to_end_and_refuses_to_retrain_over_sources(
             assert sum(row["weights"]) == pytest.approx(1.0)
     card = json.loads((out / "sources" / "td3" / "T1" / "model_card.json").read_text())
     assert card["settings"]["timesteps"] == 1000 and "versions" in card and "git_commit" in card
-    code, err = cli_error(capsys, monkeypatch, "sources", "--tasks", "T1", "--timesteps", "100", "--out",
-                          str(out / "sources"))
-    assert code == 2 and "--force" in err
+    assert "--force" in refused("sources", "--tasks", "T1", "--timesteps", "100", "--out", str(out / "sources"))
 
 
-def test_sk_matrix_calibration_and_weights_over_context_seeds_run_on_trained_sources(quick_run, capsys, monkeypatch):
+def test_sk_matrix_calibration_and_weights_over_context_seeds_run_on_trained_sources(quick_run, lunarlander):
     out = quick_run
     common = ("--sources", str(out / "sources"), "--algorithm", "dqn")
-    run = functools.partial(in_process, capsys, monkeypatch)
+    run = lunarlander
     code, _, err = run("sk", *common, "--targets", "a", "i", "--episodes", "2", "--json", str(out / "sk.json"))
     assert code == 0, err[-2000:]
     sk = json.loads((out / "sk.json").read_text())
