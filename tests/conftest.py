@@ -27,10 +27,12 @@ class CommandResult(NamedTuple):
 
 @pytest.fixture
 def run_main(capsys: pytest.CaptureFixture[str]) -> Callable[[Main, Sequence[str]], CommandResult]:
-    """`run_main(main, argv)`: run `main(argv)` here and return its CommandResult. The SIGTERM and SIGINT
-    handlers the command installs (the long commands stop cleanly on a signal) are restored after it."""
+    """`run_main(main, argv)`: run `main(argv)` here and return its CommandResult (only what the command
+    printed). The SIGTERM and SIGINT handlers it installs (the long commands stop cleanly on a signal) are
+    restored after it."""
 
     def run(main: Main, argv: Sequence[str]) -> CommandResult:
+        capsys.readouterr()  # what the test printed before is not the command's
         handlers = {sig: signal.getsignal(sig) for sig in (signal.SIGTERM, signal.SIGINT)}
         try:
             code = main(list(argv))

@@ -24,8 +24,10 @@ class AdaptConfig:
     source + noise)."""
     explorer_noise: float = 0.1
     """Std of the explorer's action noise."""
-    context_trials: int = 20
-    """Episodes of target data for the similarity weights (the paper: 20 manual trials)."""
+    context_trials: int = 40
+    """Episodes of target data for the similarity weights. The paper drives 20 manual trials; 40 here, the
+    smallest doubling of 20 at which the off-road weights repeat across context seeds (90% interval narrower
+    than 0.3 on every rock target; docs/results/offroad.md, section 3)."""
     reduction: str = "huber"
     """Eq. 3 over samples: 'huber' (default: robust to the rare huge error of a collision), 'median', 'mean'
     or 'sum' (as written in the paper); see carol.prediction_errors."""

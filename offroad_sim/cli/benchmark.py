@@ -24,6 +24,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from offroad_sim.adaptation.config import AdaptConfig
 from offroad_sim.cli.common import FRICTION, add_sweep_arguments, check_source_folders
 from offroad_sim.constants import POLICIES_DIR
 from runkit.cli import ArgumentParser, check_output_file, nonnegative_int, positive_int
@@ -62,7 +63,9 @@ def build_parser() -> argparse.ArgumentParser:
     subs["context"].add_argument(
         "--seeds", nargs="+", type=nonnegative_int, default=list(range(10)), help="context seeds"
     )
-    subs["context"].add_argument("--trials", type=positive_int, default=20, help="context episodes per seed")
+    subs["context"].add_argument(
+        "--trials", type=positive_int, default=AdaptConfig().context_trials, help="context episodes per seed"
+    )
     for name in ("run", "report"):
         subs[name].add_argument("--targets", nargs="+", choices=TARGETS, default=list(TARGETS), help="targets")
         subs[name].add_argument(
@@ -231,9 +234,25 @@ def cmd_context(args: argparse.Namespace) -> None:
     print(context_summary([json.loads(Path(t[5]).read_text()) for t in tasks]))
 
 
+def check_protocol(folder: Path, config: AdaptConfig) -> None:
+    """Refuse (UsageError) a target folder whose recorded settings (its config.json, written by the first `run`)
+    differ from `config`: its parts were made under another protocol, and mixing them would be silent."""
+    path = folder / "config.json"
+    if not path.is_file():
+        return
+    recorded = json.loads(path.read_text()).get("config", {})
+    wanted = json.loads(json.dumps(dataclasses.asdict(config)))
+    changed = [f"{key} {recorded.get(key)!r} (now {value!r})" for key, value in wanted.items()
+               if recorded.get(key) != value]  # fmt: skip
+    if changed:
+        raise UsageError(f"{folder} was made with other settings: {', '.join(changed)}; use another --out")
+
+
 def cmd_run(args: argparse.Namespace) -> None:
     from offroad_sim.adaptation.protocol import TARGETS, target_config, target_folder
 
+    for name in args.targets:  # before any work
+        check_protocol(target_folder(args.out, TARGETS[name]), target_config(TARGETS[name]))
     per_target = []
     for name in args.targets:
         target = TARGETS[name]
@@ -270,6 +289,7 @@ def cmd_report(args: argparse.Namespace) -> None:
             continue
         folder = target_folder(args.out, target)
         cfg = target_config(target)
+        check_protocol(folder, cfg)
         oracle = oracle_for(cfg, args.sources)
         seeds = args.seeds or target.seeds
         text += [f"## {name}: {target.description}", ""]

@@ -38,7 +38,7 @@ def carded_sources(tmp_path_factory):
     return folders
 
 
-def test_run_resumes_from_its_parts_and_the_report_has_every_method(carded_sources, tmp_path, monkeypatch):
+def test_run_resumes_from_its_parts_and_the_report_has_every_method(carded_sources, tmp_path, monkeypatch, refusal):
     tiny = dataclasses.replace(protocol.PROTOCOL, iterations=1, episodes_per_iteration=1, eval_episodes=2,
                                lfs_multiplier=2, context_trials=1)  # fmt: skip
     target = dataclasses.replace(protocol.TARGETS["rock-0.45"], seeds=(0,))
@@ -67,6 +67,13 @@ def test_run_resumes_from_its_parts_and_the_report_has_every_method(carded_sourc
     with pytest.raises(SystemExit) as stop:  # an existing report is kept without --force
         benchmark.main(["report", "--out", str(tmp_path), "--json", str(out), *sources])
     assert stop.value.code == 2
+
+    # Another protocol (here more context trials) never reuses these parts: run and report refuse the folder.
+    monkeypatch.setattr(protocol, "PROTOCOL", dataclasses.replace(tiny, context_trials=2))
+    for command in ("run", "report"):
+        err = refusal(benchmark.main, [command, "--out", str(tmp_path), *sources])
+        assert "was made with other settings: context_trials 1 (now 2); use another --out" in err
+    assert {p: p.stat().st_mtime_ns for p in parts} == stamps
 
 
 def test_oracle_weights_are_linear_in_friction_between_the_sources():
