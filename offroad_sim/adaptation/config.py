@@ -26,8 +26,9 @@ class AdaptConfig:
     """Std of the explorer's action noise."""
     context_trials: int = 40
     """Episodes of target data for the similarity weights. The paper drives 20 manual trials; 40 here, the
-    smallest doubling of 20 at which the off-road weights repeat across context seeds (90% interval narrower
-    than 0.3 on every rock target; docs/results/offroad.md, section 3)."""
+    smallest doubling of 20 at which the off-road weights repeat across context seeds (90% interval over 10
+    seeds narrower than 0.3 on the benchmark's three rock targets; not at friction 0.6, where both sources'
+    models predict equally well; docs/results/offroad.md, section 3)."""
     reduction: str = "huber"
     """Eq. 3 over samples: 'huber' (default: robust to the rare huge error of a collision), 'median', 'mean'
     or 'sum' (as written in the paper); see carol.prediction_errors."""
