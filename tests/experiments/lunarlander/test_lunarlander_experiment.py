@@ -23,23 +23,26 @@ def cli(*args: str, cwd=REPO_DIR) -> subprocess.CompletedProcess:
 
 
 @pytest.fixture
-def lunarlander(run_main, monkeypatch):
-    """`lunarlander(*args)`: `python -m experiments.lunarlander ARGS` run in this process from the repository
-    root, as a CommandResult (`cli` and tests/reliability cover the interpreter boundary)."""
+def lunarlander_main(monkeypatch):
+    """The command's `main`, with the working folder at the repository root (its default paths are relative)."""
     from experiments.lunarlander.__main__ import main
 
     monkeypatch.chdir(REPO_DIR)
-    return lambda *args: run_main(main, args)
+    return main
 
 
 @pytest.fixture
-def refused(refusal, monkeypatch):
-    """`refused(*args)`: the one-line error of `python -m experiments.lunarlander ARGS`, refused before any work
-    (the `refusal` fixture's checks), run in this process from the repository root."""
-    from experiments.lunarlander.__main__ import main
+def lunarlander(run_main, lunarlander_main):
+    """`lunarlander(*args)`: `python -m experiments.lunarlander ARGS` run in this process, as a CommandResult
+    (`cli` and tests/reliability cover the interpreter boundary)."""
+    return lambda *args: run_main(lunarlander_main, args)
 
-    monkeypatch.chdir(REPO_DIR)
-    return lambda *args: refusal(main, args)
+
+@pytest.fixture
+def refused(refusal, lunarlander_main):
+    """`refused(*args)`: the one-line error of `python -m experiments.lunarlander ARGS`, refused before any work
+    (the `refusal` fixture's checks), run in this process."""
+    return lambda *args: refusal(lunarlander_main, args)
 
 
 def test_task_grid_matches_the_paper():
@@ -199,22 +202,21 @@ def test_quick_reproduction_runs_end_to_end_and_refuses_to_retrain_over_sources(
 def test_sk_matrix_calibration_and_weights_over_context_seeds_run_on_trained_sources(quick_run, lunarlander):
     out = quick_run
     common = ("--sources", str(out / "sources"), "--algorithm", "dqn")
-    run = lunarlander
-    code, _, err = run("sk", *common, "--targets", "a", "i", "--episodes", "2", "--json", str(out / "sk.json"))
+    code, _, err = lunarlander("sk", *common, "--targets", "a", "i", "--episodes", "2", "--json", str(out / "sk.json"))
     assert code == 0, err[-2000:]
     sk = json.loads((out / "sk.json").read_text())
     assert set(sk["matrix"]) == set(SOURCE_TASKS) and all(set(row) == {"a", "i"} for row in sk["matrix"].values())
     assert set(sk["own_source_best"]) == {"a"} and sk["episodes"] == 2
-    code, _, err = run("calibrate", *common, "--context-seeds", "2", "--context-steps", "300", "--json",
-                       str(out / "t.json"))
+    code, _, err = lunarlander("calibrate", *common, "--context-seeds", "2", "--context-steps", "300", "--json",
+                               str(out / "t.json"))
     assert code == 0, err[-2000:]
     calibration = json.loads((out / "t.json").read_text())
     from experiments.lunarlander import weights_study
 
     assert calibration["chosen_temperature"] in (*weights_study.TEMPERATURE_GRID, None)  # tiny sources
     assert weights_study.choose_temperature(calibration["errors"]) == calibration["chosen_temperature"]
-    code, stdout, err = run("weights", *common, "--targets", "a", "b", "c", "d", "--context-seeds", "3",
-                            "--context-steps", "300", "--json", str(out / "w.json"))
+    code, stdout, err = lunarlander("weights", *common, "--targets", "a", "b", "c", "d", "--context-seeds", "3",
+                                    "--context-steps", "300", "--json", str(out / "w.json"))
     assert code == 0, err[-2000:]
     assert "eq. 3 as written" in stdout
     weights = json.loads((out / "w.json").read_text())
