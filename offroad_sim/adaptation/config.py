@@ -6,8 +6,9 @@ import dataclasses
 
 EXPLORERS = ("manoeuvres", "scripted", "random", "policy")
 """Who drives the context trials (see `AdaptConfig.explorer`)."""
-REDUCTIONS = ("huber", "median", "mean", "sum")
-"""Eq. 3's reductions over samples (carol.similarity.REDUCTIONS, listed here without importing torch)."""
+REDUCTIONS = ("sum", "mean", "huber", "median")
+"""Eq. 3's reductions over samples: carol.similarity.REDUCTIONS, listed here without importing torch (a test
+keeps the two equal)."""
 
 
 @dataclasses.dataclass(frozen=True)

@@ -10,17 +10,12 @@ import pytest
 from stable_baselines3 import PPO
 
 from carol import Source, fit_transition_model, save_source
+from carol.similarity import REDUCTIONS as CAROL_REDUCTIONS
+from offroad_sim.adaptation.config import REDUCTIONS
 from offroad_sim.cli.adapt import main
 
 
-def _run(capsys, *args):
-    """Run the CLI in-process; returns (exit code, stderr)."""
-    with pytest.raises(SystemExit) as exit_info:
-        main(list(args))
-    return exit_info.value.code, capsys.readouterr().err
-
-
-def test_bad_input_exits_2_with_one_line(tiny_sources, tmp_path, capsys):
+def test_bad_input_exits_2_with_one_line(tiny_sources, tmp_path, refusal):
     sources = ["--sources", *map(str, tiny_sources)]
     for args, message in (
         (["--target", "moon", *sources], "invalid choice: 'moon'"),
@@ -31,25 +26,28 @@ def test_bad_input_exits_2_with_one_line(tiny_sources, tmp_path, capsys):
         (["--seeds", "1", "1", *sources], "--seeds repeats a seed: [1, 1]"),
         (["--resume", str(tmp_path / "nothing")], "no such folder"),
     ):
-        code, err = _run(capsys, *args)
-        assert code == 2, (args, err)
-        assert message in err and len(err.strip().splitlines()) == 1
+        assert message in refusal(main, args), args
     result = subprocess.run(
         [sys.executable, "-m", "offroad_sim.adapt", "--target", "moon"], capture_output=True, text=True
     )
     assert result.returncode == 2 and "Traceback" not in result.stderr
 
 
-def test_sources_with_mismatched_spaces_are_rejected(tiny_sources, tmp_path, capsys):
+def test_reduction_choices_are_carols():
+    """The CLI's torch-free copy of eq. 3's reductions is carol's list."""
+    assert REDUCTIONS == CAROL_REDUCTIONS
+
+
+def test_sources_with_mismatched_spaces_are_rejected(tiny_sources, tmp_path, refusal):
     pendulum = PPO("MlpPolicy", gym.make("Pendulum-v1"), n_steps=64, device="cpu")
     data = (np.zeros((4, 3), np.float32), np.zeros((4, 1), np.float32), np.zeros((4, 3), np.float32))
     transition, _ = fit_transition_model(*data, epochs=1, val_fraction=0.0)
     odd = save_source(Source("pendulum", pendulum, transition), tmp_path / "pendulum")
-    code, err = _run(capsys, "--sources", str(tiny_sources[0]), str(odd))
-    assert code == 2 and "pendulum" in err and "space" in err
+    err = refusal(main, ["--sources", str(tiny_sources[0]), str(odd)])
+    assert "pendulum" in err and "space" in err
 
 
-def test_tiny_end_to_end_run(tiny_sources, tmp_path, capsys):
+def test_tiny_end_to_end_run(tiny_sources, tmp_path, refusal):
     out = tmp_path / "run"
     main(
         [
@@ -86,5 +84,4 @@ def test_tiny_end_to_end_run(tiny_sources, tmp_path, capsys):
 
     entities = str(RrdReader(tmp_path / "adapt.rrd").store().summary())
     assert "/adaptation/weights" in entities and "/adaptation/table" in entities
-    code, err = _run(capsys, "--sources", *map(str, tiny_sources), "--out", str(out))
-    assert code == 2 and "--force" in err
+    assert "--force" in refusal(main, ["--sources", *map(str, tiny_sources), "--out", str(out)])
