@@ -2,7 +2,8 @@
 
 Every argument is checked before any work starts (numbers at parse time; folders and files, and the
 sources' policies and transition models against the lander's observation and action sizes, before any
-training): bad input prints one line ``error: ...`` and exits with code 2.
+training): bad input prints one line ``error: ...`` and exits with code 2. The parser needs only the light
+experiments.lunarlander.settings; each subcommand imports torch, SB3 and carol when it runs.
 """
 
 from __future__ import annotations
@@ -14,9 +15,16 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from carol.similarity import REDUCTIONS
-from experiments.lunarlander import checkpoints, cli_common, comparison, context, report, sk_matrix, weights_study
-from experiments.lunarlander.sources import SourceSettings, recipe_settings, refit_transition, train_source
+from experiments.lunarlander import cli_common
+from experiments.lunarlander.settings import (
+    CONTEXT_STEPS,
+    METHODS,
+    REDUCTION,
+    REDUCTIONS,
+    TEMPERATURES,
+    AdaptSettings,
+    SourceSettings,
+)
 from experiments.lunarlander.tasks import OWN_TARGET, SOURCE_TASKS, TARGET_TASKS, target_name
 from runkit.cli import (
     ArgumentParser,
@@ -71,11 +79,12 @@ def load_checked_sources(root: Path, algorithm: str) -> list:
     """The sources T1..T4 of ``algorithm`` under ``root``, their policies and transition models checked
     against the lander's spaces (UsageError naming the file on a missing, unreadable or mismatched one)."""
     import carol
+    from experiments.lunarlander.context import load_sources
     from experiments.lunarlander.env import make_lunar_lander
     from experiments.lunarlander.sources import continuous
 
     try:
-        sources = context.load_sources(root, algorithm)
+        sources = load_sources(root, algorithm)
         env = make_lunar_lander(*SOURCE_TASKS["T1"], continuous=continuous(algorithm))
         carol.check_sources(sources, env.observation_space, env.action_space)
     except (FileNotFoundError, carol.SourceLoadError, carol.SpaceMismatchError,
@@ -85,6 +94,8 @@ def load_checked_sources(root: Path, algorithm: str) -> list:
 
 
 def _train_one(job: tuple[str, SourceSettings, Path, str]) -> dict[str, Any]:
+    from experiments.lunarlander.sources import train_source
+
     name, settings, folder, command = job
     folder.mkdir(parents=True, exist_ok=True)
     body = train_source(name, SOURCE_TASKS[name], settings, folder)
@@ -99,6 +110,9 @@ def _train_one(job: tuple[str, SourceSettings, Path, str]) -> dict[str, Any]:
 def run_sources(args: argparse.Namespace) -> int:
     """Train the TD3 or DQN source for each named task (one process per --jobs); a source whose folder holds a
     checkpoint of the same settings continues from it (--force starts over)."""
+    from experiments.lunarlander import checkpoints
+    from experiments.lunarlander.sources import recipe_settings
+
     default_steps = DEFAULT_STEPS[args.algorithm] if args.recipe == "paper" else None
     try:
         settings = recipe_settings(args.recipe, args.algorithm, timesteps=args.timesteps or default_steps,
@@ -126,6 +140,8 @@ def run_sources(args: argparse.Namespace) -> int:
 
 
 def _refit_one(job: tuple[str, Path, str]) -> None:
+    from experiments.lunarlander.sources import refit_transition
+
     name, folder, command = job
     card = json.loads((folder / cli_common.CARD_FILE).read_text())
     settings = SourceSettings(**card["settings"])
@@ -163,6 +179,7 @@ def run_weights(args: argparse.Namespace) -> int:
     """Print (and write) the context-weights table next to the paper's Table III; with several context seeds
     also each weight's interval over them and, on the source tasks a..d, the temperature sensitivity."""
     sources = _sources_for_study(args)
+    from experiments.lunarlander import context, weights_study  # after the checks of the arguments
     temperature = context.family_temperature(args.algorithm, args.temperature)
     table = context.weights_table(sources, args.algorithm, steps=args.context_steps, seed=args.seed,
                                   temperature=temperature, reduction=args.reduction, targets=args.targets)
@@ -188,6 +205,7 @@ def run_weights(args: argparse.Namespace) -> int:
 def run_calibrate(args: argparse.Namespace) -> int:
     """Choose eq. 4's temperature on the held-out calibration tasks (weights_study.choose_temperature)."""
     sources = _sources_for_study(args)
+    from experiments.lunarlander import weights_study  # after the checks of the arguments
     seeds = list(range(args.context_seeds))
     rows = weights_study.collect_errors(sources, args.algorithm, list(weights_study.CALIBRATION_TASKS), seeds,
                                         steps=args.context_steps, reduction=args.reduction)
@@ -209,6 +227,7 @@ def run_calibrate(args: argparse.Namespace) -> int:
 def run_sk(args: argparse.Namespace) -> int:
     """The SK matrix: each source on each target, 1000-step episodes (one process per source)."""
     _sources_for_study(args)
+    from experiments.lunarlander import sk_matrix  # after the checks of the arguments
     targets = args.targets or list(TARGET_TASKS)
     jobs = [(args.sources / args.algorithm / name, args.algorithm, targets, args.episodes) for name in SOURCE_TASKS]
     rows = cli_common.run_jobs(sk_matrix.source_row, jobs, args.jobs, args.backend, args.address)
@@ -222,10 +241,12 @@ def run_sk(args: argparse.Namespace) -> int:
 
 
 def compare(algorithm: str, targets: list[str], methods: list[str], seeds: list[int],
-            settings: comparison.AdaptSettings, sources_root: Path, out: Path, jobs: int,
+            settings: AdaptSettings, sources_root: Path, out: Path, jobs: int,
             sk_episodes: int, context_steps: int, backend: str, address: str | None) -> dict:
     """Weights, SK table and every (target, method, seed) run of one algorithm (in ``jobs`` processes, or on
     Ray: cli_common.run_jobs); writes summary + figure."""
+    from experiments.lunarlander import comparison, context
+
     sources = load_checked_sources(sources_root, algorithm)
     table = context.weights_table(sources, algorithm, steps=context_steps, targets=targets)
     write_json(out / f"weights_{algorithm}.json", {"table": table, **cli_common.provenance()})
@@ -246,9 +267,12 @@ def compare(algorithm: str, targets: list[str], methods: list[str], seeds: list[
 
 def write_report(out: Path, algorithm: str) -> dict:
     """summary_ALG.json, summary_ALG.md and curves_ALG.png from the finished runs in ``out``."""
+    from experiments.lunarlander import report
+    from experiments.lunarlander.comparison import RESULTS_FOLDER
+
     runs = report.load_runs(out, algorithm)
     if not runs:
-        raise UsageError(f"no finished {algorithm} runs under {out / comparison.RESULTS_FOLDER / algorithm}")
+        raise UsageError(f"no finished {algorithm} runs under {out / RESULTS_FOLDER / algorithm}")
     sk_path = out / f"sk_{algorithm}.json"
     sk = json.loads(sk_path.read_text()) if sk_path.is_file() else {}
     summary = report.summarise(runs, sk)
@@ -263,15 +287,15 @@ def write_report(out: Path, algorithm: str) -> dict:
     return summary
 
 
-def settings_from(args: argparse.Namespace) -> comparison.AdaptSettings:
+def settings_from(args: argparse.Namespace) -> AdaptSettings:
     timesteps = args.timesteps or DEFAULT_ADAPT_STEPS[args.algorithm]
-    return comparison.AdaptSettings(timesteps=timesteps, eval_every=args.eval_every,
+    return AdaptSettings(timesteps=timesteps, eval_every=args.eval_every,
                                     eval_episodes=args.eval_episodes, final_eval_episodes=args.final_eval_episodes,
                                     learning_starts=args.learning_starts, maml_iterations=args.maml_iterations,
                                     maml_inner_timesteps=args.maml_inner_timesteps)
 
 
-def check_budget(settings: comparison.AdaptSettings) -> None:
+def check_budget(settings: AdaptSettings) -> None:
     if settings.eval_every > settings.timesteps:
         raise UsageError(f"--eval-every ({settings.eval_every}) exceeds --timesteps ({settings.timesteps})")
 
@@ -320,12 +344,12 @@ def run_all(args: argparse.Namespace) -> int:
     sk_episodes = quick["sk_episodes"] if quick else 20
     for algorithm, targets in (("td3", quick["targets"] if quick else list(TARGET_TASKS)),
                                ("dqn", quick["dqn_targets"] if quick else DQN_TARGETS)):
-        adapt = comparison.AdaptSettings(
+        adapt = AdaptSettings(
             **({k: quick[k] for k in ("timesteps", "eval_every", "eval_episodes", "final_eval_episodes",
                                       "learning_starts", "maml_iterations", "maml_inner_timesteps")}
                if quick else {"timesteps": DEFAULT_ADAPT_STEPS[algorithm]}))
-        compare(algorithm, targets, list(comparison.METHODS), seeds, adapt, sources_root, args.out, args.jobs,
-                sk_episodes, context.CONTEXT_STEPS, args.backend, args.address)
+        compare(algorithm, targets, list(METHODS), seeds, adapt, sources_root, args.out, args.jobs,
+                sk_episodes, CONTEXT_STEPS, args.backend, args.address)
     return 0
 
 
@@ -392,12 +416,12 @@ def build_parser() -> argparse.ArgumentParser:
     _add_common(wts, out=False)
     wts.add_argument("--targets", nargs="+", type=target_argument, default=None,
                      help="targets a..j or g,F_w (e.g. -7.5,4); default a..j")
-    wts.add_argument("--context-steps", type=positive_int, default=context.CONTEXT_STEPS,
+    wts.add_argument("--context-steps", type=positive_int, default=CONTEXT_STEPS,
                      help="random-action env steps of context per target")
     wts.add_argument("--temperature", type=positive_float, default=None,
                      help="softmax temperature (eq. 4); default the family's calibrated value "
-                          f"({', '.join(f'{a} {t:g}' for a, t in context.TEMPERATURES.items())})")
-    wts.add_argument("--reduction", choices=list(REDUCTIONS), default=context.REDUCTION,
+                          f"({', '.join(f'{a} {t:g}' for a, t in TEMPERATURES.items())})")
+    wts.add_argument("--reduction", choices=list(REDUCTIONS), default=REDUCTION,
                      help="eq. 3's reduction over samples (carol.prediction_errors)")
     wts.add_argument("--seed", type=nonnegative_int, default=0, help="first context seed")
     wts.add_argument("--context-seeds", type=positive_int, default=1,
@@ -408,9 +432,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     cal = sub.add_parser("calibrate", help="choose eq. 4's temperature on held-out calibration tasks")
     _add_common(cal, out=False)
-    cal.add_argument("--context-steps", type=positive_int, default=context.CONTEXT_STEPS,
+    cal.add_argument("--context-steps", type=positive_int, default=CONTEXT_STEPS,
                      help="random-action env steps of context per task and seed")
-    cal.add_argument("--reduction", choices=list(REDUCTIONS), default=context.REDUCTION,
+    cal.add_argument("--reduction", choices=list(REDUCTIONS), default=REDUCTION,
                      help="eq. 3's reduction over samples (carol.prediction_errors)")
     cal.add_argument("--context-seeds", type=positive_int, default=10, help="context seeds 0..N-1 per task")
     cal.add_argument("--json", type=Path, default=None, help="also write the errors and the choice as JSON here")
@@ -433,10 +457,10 @@ def build_parser() -> argparse.ArgumentParser:
     cmp_.add_argument("--targets", nargs="+", type=target_argument, default=None,
                       help=f"targets a..j or g,F_w (e.g. -7.5,4); default: all ten for td3, {' '.join(DQN_TARGETS)} "
                            "for dqn")
-    cmp_.add_argument("--methods", nargs="+", choices=list(comparison.METHODS), default=list(comparison.METHODS))
+    cmp_.add_argument("--methods", nargs="+", choices=list(METHODS), default=list(METHODS))
     cmp_.add_argument("--seeds", nargs="+", type=nonnegative_int, default=[0, 1, 2],
                       help="seeds per (target, method)")
-    defaults = comparison.AdaptSettings()
+    defaults = AdaptSettings()
     cmp_.add_argument("--timesteps", type=positive_int, default=None,
                       help="env steps per run (default td3 {td3}, dqn {dqn})".format(**DEFAULT_ADAPT_STEPS))
     cmp_.add_argument("--eval-every", type=positive_int, default=defaults.eval_every,
@@ -452,7 +476,7 @@ def build_parser() -> argparse.ArgumentParser:
     cmp_.add_argument("--maml-inner-timesteps", type=positive_int, default=defaults.maml_inner_timesteps,
                       help="env steps per Reptile iteration, on one source task")
     cmp_.add_argument("--sk-episodes", type=positive_int, default=20, help="episodes per source in the SK table")
-    cmp_.add_argument("--context-steps", type=positive_int, default=context.CONTEXT_STEPS,
+    cmp_.add_argument("--context-steps", type=positive_int, default=CONTEXT_STEPS,
                       help="random-action env steps of context per target")
     cmp_.add_argument("--jobs", type=positive_int, default=1, help="runs in parallel (one process each)")
     add_backend_arguments(cmp_)

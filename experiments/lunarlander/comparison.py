@@ -25,6 +25,7 @@ from stable_baselines3.common.noise import NormalActionNoise
 import carol
 from experiments.lunarlander.context import load_sources
 from experiments.lunarlander.env import make_lunar_lander
+from experiments.lunarlander.settings import METHODS, AdaptSettings
 from experiments.lunarlander.sk_matrix import returns_on_targets
 from experiments.lunarlander.sources import continuous, evaluate_returns, return_summary
 from experiments.lunarlander.tasks import SOURCE_TASKS, Task, target_task
@@ -36,42 +37,10 @@ from runkit.runs import write_json
 TARGET_NET = (48, 96, 48)
 #: Adaptation episodes are capped at 500 steps, as in the paper (sources: 1000).
 TARGET_EPISODE_STEPS = 500
-#: (rl_coef, knowledge_coef, weights) of each method; "context" = the target's context weights. MAML is LfS's
-#: learner started from the meta-initialisation.
-METHODS: dict[str, tuple[float, float, str | None]] = {
-    "CARoL": (0.0, 1.0, "context"),
-    "CARoL+": (1.0, 1.0, "context"),
-    "PD": (0.0, 1.0, "uniform"),
-    "LfS": (1.0, 0.0, None),
-    "MAML": (1.0, 0.0, None),
-}
 EVAL_SEED, FINAL_EVAL_SEED = 20_000, 30_000
 #: The subfolder of a comparison's output that holds one JSON file per finished run. Not "runs": the
 #: repository ignores every folder of that name (generated output), and a finished study is committed.
 RESULTS_FOLDER = "results"
-
-
-@dataclass(frozen=True)
-class AdaptSettings:
-    """One adaptation run's budget and learner settings (paper: AdamW, lr 4e-4, gamma 0.98, {48, 96, 48})."""
-
-    timesteps: int = 8_000
-    eval_every: int = 1_000
-    eval_episodes: int = 3
-    final_eval_episodes: int = 10
-    learning_rate: float = 4e-4
-    gamma: float = 0.98
-    batch_size: int = 128
-    train_freq: int = 2
-    learning_starts: int = 1_000
-    exploration_std: float = 0.1  # TD3
-    exploration_fraction: float = 0.1  # DQN
-    exploration_final_eps: float = 0.05  # DQN
-    target_update_interval: int = 250  # DQN
-    beta: float = 1.0  # Algorithm 3, the paper's LunarLander setting
-    maml_iterations: int = 20  # Reptile iterations over the source tasks (MAML's meta-training)
-    maml_inner_timesteps: int = 4_000  # env steps per iteration, on one source task
-    maml_meta_step: float = 0.1  # initial outer step, annealed linearly to 0
 
 
 @dataclass(frozen=True)

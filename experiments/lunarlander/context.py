@@ -10,23 +10,11 @@ import numpy as np
 import carol
 from carol.similarity import Reduction
 from experiments.lunarlander.env import make_lunar_lander
+from experiments.lunarlander.settings import CONTEXT_STEPS, REDUCTION, TEMPERATURES
 from experiments.lunarlander.sources import continuous
 from experiments.lunarlander.tasks import PAPER_WEIGHTS, SOURCE_TASKS, TARGET_TASKS, Task, target_task
 from experiments.lunarlander.transitions import collect_airborne
 from runkit.errors import UsageError
-
-#: Similarity temperature of eq. 4 on Huber, normalised errors, per source family: the value `calibrate` chooses
-#: for the shipped sources (weights_study.choose_temperature: the largest of its grid at which every held-out
-#: calibration task next to a source task gives that source >= 0.9;
-#: benchmarks/results/lunarlander/weights/calibrate_ALGORITHM.json). It is chosen on the calibration tasks, not
-#: on the targets a..j that the sanity check judges, and changes when a source's transition model does.
-TEMPERATURES: dict[str, float] = {"td3": 0.01, "dqn": 0.05}
-#: Eq. 3's reduction over samples (carol.prediction_errors): Huber, as in the off-road benchmark, so that the
-#: few steps with a large, nearly unpredictable velocity jump (an engine's random dispersion at its extreme, a
-#: contact the free-flight filter leaves at an episode's edge) cannot carry a source's mean error.
-REDUCTION: Reduction = "huber"
-#: Env steps of context collected on each target (uniform random actions; about 30 short episodes).
-CONTEXT_STEPS = 3000
 
 
 def load_sources(root: Path, algorithm: str) -> list[carol.Source]:

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import json
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any, Literal
 
@@ -22,13 +22,10 @@ from stable_baselines3.common.noise import NormalActionNoise
 import carol
 from experiments.lunarlander import checkpoints
 from experiments.lunarlander.env import make_lunar_lander
+from experiments.lunarlander.settings import SOURCE_NET, Algorithm, SourceSettings
 from experiments.lunarlander.tasks import Task
 from experiments.lunarlander.transitions import TRANSITION_TARGET_DIMS, collect_airborne
 
-Algorithm = Literal["td3", "dqn"]
-
-#: The paper's source network (actor and critic / Q-network hidden layers), Sec. V-B.
-SOURCE_NET = (96, 192, 96)
 #: The lander's episodes: LunarLander-v3's own limit.
 SOURCE_EPISODE_STEPS = 1000
 #: A LunarLander episode with at least this return counts as solved (gymnasium's threshold).
@@ -36,43 +33,6 @@ SOLVED_RETURN = 200.0
 
 
 Recipe = Literal["paper", "zoo", "zoo-early"]
-
-
-@dataclass(frozen=True)
-class SourceSettings:
-    """Hyperparameters of one source run. The defaults are the "paper" recipe (paper: AdamW, lr 4e-4,
-    gamma 0.98, the {96, 192, 96} network; the rest chosen for the budget); `recipe_settings` gives the
-    others. train_freq counts env steps, or episodes with train_freq_unit "episode"; gradient_steps -1: as
-    many gradient steps as env steps collected since the last training."""
-
-    algorithm: Algorithm
-    timesteps: int
-    seed: int = 0
-    learning_rate: float = 4e-4
-    gamma: float = 0.98
-    batch_size: int = 128
-    train_freq: int = 2
-    gradient_steps: int = 1
-    learning_starts: int = 5000
-    buffer_size: int = 200_000
-    exploration_std: float = 0.1  # TD3 Gaussian action noise, action units
-    exploration_fraction: float = 0.12  # DQN epsilon schedule
-    exploration_final_eps: float = 0.05
-    target_update_interval: int = 250  # DQN
-    transition_steps: int = 20_000
-    transition_epochs: int = 60
-    eval_episodes: int = 100
-    net: tuple[int, ...] = SOURCE_NET
-    optimizer: Literal["adamw", "adam"] = "adamw"
-    train_freq_unit: Literal["step", "episode"] = "step"
-    checkpoint_every: int = 25_000  # env steps between checkpoints (experiments.lunarlander.checkpoints)
-    curve_every: int = 25_000  # env steps between the learning curve's evaluations (0: none)
-    curve_episodes: int = 20  # deterministic episodes per evaluation of the learning curve
-    keep_best: bool = False  # ship the learning curve's best point (solved fraction, then mean), not the last
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "net", tuple(self.net))  # a model card stores it as a list
-
 
 ZOO_RECIPES: dict[str, dict[str, Any]] = {
     "td3": {"timesteps": 300_000, "learning_rate": 1e-3, "gamma": 0.98, "batch_size": 256, "buffer_size": 200_000,

@@ -150,6 +150,24 @@ def test_bad_numbers_and_outputs_are_one_line_before_any_work(tmp_path, refused)
     assert (tmp_path / "existing.json").read_text() == "{}"
 
 
+def test_the_command_line_parses_without_torch_sb3_or_carol():
+    """--help and every parse-time refusal stay fast: the parser needs only experiments.lunarlander.settings."""
+    code = (
+        "import sys; from experiments.lunarlander.commands import build_parser; "
+        "build_parser().parse_args(['compare', '--targets', 'f', '-7.5,4']); "
+        "bad = [m for m in sys.modules if m.split('.')[0] in ('torch', 'stable_baselines3', 'carol')]; "
+        "assert not bad, bad"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True, cwd=REPO_DIR)
+
+
+def test_the_settings_reduction_names_are_carols():
+    from carol.similarity import REDUCTIONS
+    from experiments.lunarlander import settings
+
+    assert settings.REDUCTIONS == REDUCTIONS and settings.REDUCTION in REDUCTIONS
+
+
 def test_a_recipes_discount_is_replaced_only_when_asked():
     from experiments.lunarlander import sources
 
@@ -226,7 +244,8 @@ def test_sk_matrix_calibration_and_weights_over_context_seeds_run_on_trained_sou
 
 
 def test_resume_refuses_runs_made_with_other_settings_weights_or_sources(tmp_path):
-    from experiments.lunarlander.comparison import AdaptSettings, RunSpec, check_resumable
+    from experiments.lunarlander.comparison import RunSpec, check_resumable
+    from experiments.lunarlander.settings import AdaptSettings
     from runkit.errors import UsageError
 
     spec, context = RunSpec("td3", "f", "CARoL", 0), [0.1, 0.0, 0.9, 0.0]

@@ -77,11 +77,11 @@ def test_the_shipped_temperature_is_the_rules_choice_on_the_recorded_calibration
     import json
     from pathlib import Path
 
-    from experiments.lunarlander import context
+    from experiments.lunarlander import settings
 
     folder = Path(__file__).resolve().parents[3] / "benchmarks/results/lunarlander/weights"
     calibration = json.loads((folder / f"calibrate_{algorithm}.json").read_text())
-    assert calibration["reduction"] == context.REDUCTION
+    assert calibration["reduction"] == settings.REDUCTION
     assert set(calibration["errors"]) == set(weights_study.CALIBRATION_TASKS)
     chosen = weights_study.choose_temperature(calibration["errors"])
-    assert chosen == calibration["chosen_temperature"] == context.TEMPERATURES[algorithm]
+    assert chosen == calibration["chosen_temperature"] == settings.TEMPERATURES[algorithm]
