@@ -289,10 +289,9 @@ def write_report(out: Path, algorithm: str) -> dict:
 
 def settings_from(args: argparse.Namespace) -> AdaptSettings:
     timesteps = args.timesteps or DEFAULT_ADAPT_STEPS[args.algorithm]
-    return AdaptSettings(timesteps=timesteps, eval_every=args.eval_every,
-                                    eval_episodes=args.eval_episodes, final_eval_episodes=args.final_eval_episodes,
-                                    learning_starts=args.learning_starts, maml_iterations=args.maml_iterations,
-                                    maml_inner_timesteps=args.maml_inner_timesteps)
+    return AdaptSettings(timesteps=timesteps, eval_every=args.eval_every, eval_episodes=args.eval_episodes,
+                         final_eval_episodes=args.final_eval_episodes, learning_starts=args.learning_starts,
+                         maml_iterations=args.maml_iterations, maml_inner_timesteps=args.maml_inner_timesteps)
 
 
 def check_budget(settings: AdaptSettings) -> None:
