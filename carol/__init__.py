@@ -31,7 +31,7 @@ from carol.losses import (
 )
 from carol.meta_learning import MetaTraining, fine_tune, reptile
 from carol.policy_adaptation import CarolPPO, adapt_policy
-from carol.similarity import REDUCTIONS, context_weights, prediction_errors, similarity_weights
+from carol.similarity import REDUCTIONS, context_weights, prediction_errors, similarity_weights, weight_interval
 from carol.statistics import MIN_SEEDS_FOR_VERDICT, Interval, bootstrap_mean, paired_difference, verdict
 from carol.transition import (
     PAPER_TRANSITION_HIDDEN,
@@ -88,4 +88,5 @@ __all__ = [
     "weighted_bootstrap_target",
     "weighted_critic_loss",
     "weighted_policy_loss",
+    "weight_interval",
 ]

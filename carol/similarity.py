@@ -11,7 +11,7 @@ import torch
 from carol.data import Transitions
 from carol.transition import TransitionModel
 
-__all__ = ["HUBER_DELTA", "REDUCTIONS", "context_weights", "prediction_errors", "similarity_weights"]
+__all__ = ["HUBER_DELTA", "REDUCTIONS", "context_weights", "prediction_errors", "similarity_weights", "weight_interval"]
 
 Reduction = Literal["sum", "mean", "huber", "median"]
 REDUCTIONS = ("sum", "mean", "huber", "median")
@@ -42,6 +42,57 @@ def prediction_errors(
     sources, so no dimension dominates by its units and an error of len(target_dims) (1.0 per predicted
     dim) means "as bad as predicting the average change".
     """
+    data = _checked(models, transitions, reduction, space)
+    return _errors(*_predictions(models, data), reduction, space, len(models[0].target_dims))
+
+
+def weight_interval(
+    models: Sequence[TransitionModel],
+    transitions: Transitions | tuple[np.ndarray, np.ndarray, np.ndarray],
+    episode_lengths: Sequence[int],
+    *,
+    reduction: Reduction = "mean",
+    space: Space = "normalized",
+    temperature: float = 0.1,
+    level: float = 0.9,
+    resamples: int = 200,
+    seed: int = 0,
+) -> np.ndarray:
+    """Percentile-bootstrap interval at `level` of each model's eq. 4 weight, shape (n_models, 2): the target
+    episodes (consecutive runs of `episode_lengths` transitions, summing to len(transitions)) are resampled
+    with replacement and eqs. 3-4 recomputed on each resample, the normalising scale included. It estimates
+    how much the weights would move with other trials of the same number on the same target (how far the
+    context data have determined them). Deterministic for a fixed `seed`."""
+    data = _checked(models, transitions, reduction, space)
+    lengths = np.asarray(episode_lengths, dtype=np.int64)
+    if lengths.ndim != 1 or len(lengths) == 0 or np.any(lengths < 1) or lengths.sum() != len(data):
+        raise ValueError(
+            f"episode_lengths must be positive and sum to the {len(data)} transitions, got {lengths.sum()}"
+        )
+    if not 0 < level < 1:
+        raise ValueError(f"level must be in (0, 1), got {level}")
+    if resamples < 1:
+        raise ValueError(f"resamples must be positive, got {resamples}")
+    predicted, true_next, change = _predictions(models, data)
+    starts = np.concatenate([[0], np.cumsum(lengths)[:-1]])
+    rng = np.random.default_rng(seed)
+    weights = np.empty((resamples, len(models)))
+    for k in range(resamples):
+        picked = rng.integers(0, len(lengths), len(lengths))
+        index = torch.as_tensor(np.concatenate([np.arange(starts[e], starts[e] + lengths[e]) for e in picked]))
+        errors = _errors(predicted[:, index], true_next[index], change[index], reduction, space, true_next.shape[1])
+        weights[k] = similarity_weights(errors, temperature)
+    tail = (1 - level) / 2
+    return np.quantile(weights, [tail, 1 - tail], axis=0).T
+
+
+def _checked(
+    models: Sequence[TransitionModel],
+    transitions: Transitions | tuple[np.ndarray, np.ndarray, np.ndarray],
+    reduction: str,
+    space: str,
+) -> Transitions:
+    """The transitions as a non-empty Transitions, after checking the models and options (ValueError)."""
     if not models:
         raise ValueError("prediction_errors needs at least one model")
     if reduction not in REDUCTIONS:
@@ -54,20 +105,38 @@ def prediction_errors(
     data = Transitions.coerce(transitions)
     if len(data) == 0:
         raise ValueError("prediction_errors needs at least one transition")
+    return data
+
+
+def _predictions(
+    models: Sequence[TransitionModel], data: Transitions
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Each model's prediction of the target dims of s' (n_models, N, n_dims), the true s' there (N, n_dims)
+    and the observed change s' - s of those dims (N, n_dims)."""
+    dims = list(models[0].target_dims)
     obs = torch.as_tensor(np.asarray(data.obs, dtype=np.float32)).reshape(len(data), -1)
     nxt = torch.as_tensor(np.asarray(data.next_obs, dtype=np.float32)).reshape(obs.shape)
     actions = torch.as_tensor(np.asarray(data.actions))
-    true_next = nxt[:, list(dims)]
+    with torch.no_grad():
+        predicted = torch.stack([model(obs, actions) for model in models])
+    return predicted, nxt[:, dims], nxt[:, dims] - obs[:, dims]
+
+
+def _errors(
+    predicted: torch.Tensor,
+    true_next: torch.Tensor,
+    change: torch.Tensor,
+    reduction: Reduction,
+    space: Space,
+    n_dims: int,
+) -> np.ndarray:
+    """Eq. 3 per model from `_predictions`' tensors (see `prediction_errors`)."""
     if space == "normalized":
-        var = (true_next - obs[:, list(dims)]).var(0, unbiased=False)
+        var = change.var(0, unbiased=False)
         scale = torch.where(var < 1e-12, torch.ones_like(var), var)
     else:
-        scale = torch.ones(len(dims))
-    errors = []
-    with torch.no_grad():
-        for model in models:
-            per_sample = (((model(obs, actions) - true_next) ** 2) / scale).sum(1).double()
-            errors.append(_reduce(per_sample, reduction, len(dims)))
+        scale = torch.ones(n_dims)
+    errors = [_reduce((((p - true_next) ** 2) / scale).sum(1).double(), reduction, n_dims) for p in predicted]
     return torch.stack(errors).numpy()
 
 
@@ -112,6 +181,4 @@ def context_weights(
     temperature: float = 0.1,
 ) -> np.ndarray:
     """:func:`prediction_errors` followed by :func:`similarity_weights`."""
-    return similarity_weights(
-        prediction_errors(models, transitions, reduction=reduction, space=space), temperature
-    )
+    return similarity_weights(prediction_errors(models, transitions, reduction=reduction, space=space), temperature)

@@ -26,10 +26,15 @@ class AdaptConfig:
     explorer_noise: float = 0.1
     """Std of the explorer's action noise."""
     context_trials: int = 40
-    """Episodes of target data for the similarity weights. The paper drives 20 manual trials; 40 here, the
-    smallest doubling of 20 at which the off-road weights repeat across context seeds (90% interval over 10
-    seeds narrower than 0.3 on the benchmark's three rock targets; not at friction 0.6, where both sources'
-    models predict equally well; docs/results/offroad.md, section 3)."""
+    """Episodes of target data for the similarity weights, first batch. The paper drives 20 manual trials; 40
+    here, the smallest doubling of 20 at which the off-road weights repeat across context seeds on the
+    benchmark's three rock targets (docs/results/offroad.md, section 3)."""
+    context_max_trials: int = 320
+    """The sequential budget's cap: while some weight's bootstrap 90% interval over the episodes is wider than
+    `context_width`, the trials double, up to this many (equal to `context_trials`: a fixed budget). Where the
+    sources' models predict about equally well (friction 0.6 on rock), 40 trials leave the weight undecided."""
+    context_width: float = 0.2
+    """Stop collecting context trials once every weight's bootstrap 90% interval is at most this wide."""
     reduction: str = "huber"
     """Eq. 3 over samples: 'huber' (default: robust to the rare huge error of a collision), 'median', 'mean'
     or 'sum' (as written in the paper); see carol.prediction_errors."""

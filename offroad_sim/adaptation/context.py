@@ -8,10 +8,12 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+from tqdm import tqdm
 
-from carol import Source, prediction_errors, similarity_weights
+from carol import Source, Transitions, prediction_errors, similarity_weights, weight_interval
 from offroad_sim import seeds
 from offroad_sim.adaptation.config import AdaptConfig
 from offroad_sim.driver import ScriptedDriver
@@ -20,6 +22,8 @@ from offroad_sim.episodes import deterministic_policy
 from offroad_sim.sources.context_data import collect_episodes, context_explorer, noisy
 
 Policy = Callable[[np.ndarray], np.ndarray]
+FIELDS = ("obs", "actions", "next_obs")
+"""The arrays of a carol.Transitions."""
 
 
 @dataclass(frozen=True)
@@ -32,6 +36,26 @@ class ContextWeights:
     """Eq. 4 softmax weights per source, summing to 1."""
     transitions: int
     """Number of (s, a, s') samples the errors were measured on."""
+    trials: int
+    """Number of context episodes they came from."""
+    interval: np.ndarray
+    """Bootstrap 90% interval of each weight over the episodes (carol.weight_interval), shape (n_sources, 2)."""
+
+    @property
+    def width(self) -> float:
+        """The widest weight interval (0: the data have pinned every weight; 1: nothing is known)."""
+        return float(np.ptp(self.interval, axis=1).max())
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready: errors, weights, transitions, trials, interval, width."""
+        return {"errors": self.errors.tolist(), "weights": self.weights.tolist(), "transitions": self.transitions,
+                "trials": self.trials, "interval": self.interval.tolist(), "width": self.width}  # fmt: skip
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> ContextWeights:
+        """The inverse of `to_dict` (extra keys, such as a part's time_s, are ignored)."""
+        return cls(np.asarray(data["errors"]), np.asarray(data["weights"]), data["transitions"], data["trials"],
+                   np.asarray(data["interval"]))  # fmt: skip
 
 
 def explorer_policy(cfg: AdaptConfig, sources: list[Source], seed: int) -> Policy:
@@ -55,15 +79,43 @@ def measure_context(
     trials: int,
     seed: int,
     *,
+    max_trials: int | None = None,
+    width: float = 1.0,
     reduction: str = "huber",
     space: str = "normalized",
     temperature: float = 0.1,
     desc: str = "context trials",
     progress: bool = True,
 ) -> ContextWeights:
-    """`trials` episodes of `act` on the target (reset seeds seeds.TARGET_CONTEXT of run `seed`), each source's
-    prediction error on them (carol.prediction_errors) and the similarity weights (carol.similarity_weights)."""
+    """Episodes of `act` on the target (reset seeds seeds.TARGET_CONTEXT of run `seed`), each source's prediction
+    error on them (carol.prediction_errors) and the similarity weights (carol.similarity_weights).
+
+    A sequential budget: first `trials` episodes; then, while the bootstrap 90% interval of some weight over the
+    episodes (carol.weight_interval) is wider than `width` and fewer than `max_trials` (default: `trials`, a
+    fixed budget) were driven, as many again (doubling, at most up to `max_trials`). The episodes are the same
+    prefix of one stream whatever the budget, so a seed that stops at `trials` has exactly the fixed-budget
+    result. The bootstrap needs several episodes: from a single one it gives width 0."""
+    cap = trials if max_trials is None else max_trials
+    if cap < trials:
+        raise ValueError(f"max_trials ({cap}) must be at least trials ({trials})")
     env = OffroadNavEnv(terrain=terrain, friction=friction)
-    data, _ = collect_episodes(env, act, seeds.phase_seeds(seeds.TARGET_CONTEXT, seed, trials), desc, progress)
-    errors = prediction_errors([s.transition_model for s in sources], data, reduction=reduction, space=space)
-    return ContextWeights(errors, similarity_weights(errors, temperature), len(data))
+    reset_seeds = seeds.phase_seeds(seeds.TARGET_CONTEXT, seed, cap)
+    models = [s.transition_model for s in sources]
+    parts, lengths = [], []
+    with tqdm(total=trials, desc=desc, leave=False, disable=not progress) as bar:
+        while True:
+            for reset_seed in reset_seeds[len(lengths) : trials]:
+                episode, _ = collect_episodes(env, act, [reset_seed], progress=False)
+                parts.append(episode)
+                lengths.append(len(episode))
+                bar.update(1)
+            data = Transitions(*(np.concatenate([getattr(p, f) for p in parts]) for f in FIELDS))
+            errors = prediction_errors(models, data, reduction=reduction, space=space)
+            interval = weight_interval(models, data, lengths, reduction=reduction, space=space,
+                                       temperature=temperature, seed=seed)  # fmt: skip
+            found = ContextWeights(errors, similarity_weights(errors, temperature), len(data), trials, interval)
+            if found.width <= width or trials >= cap:
+                return found
+            trials = min(2 * trials, cap)
+            bar.total = trials
+            bar.refresh()

@@ -37,20 +37,31 @@ def temperature_sensitivity(rows: list[dict[str, Any]], temperatures=SENSITIVITY
     return "\n".join(lines)
 
 
+def trials_cell(group: list[dict[str, Any]]) -> str:
+    """The context trials a target's seeds used: `n` when all used the same, else `mean (min-max)`; '-' for
+    files that did not record it."""
+    trials = [g["trials"] for g in group if "trials" in g]
+    if not trials:
+        return "-"
+    if min(trials) == max(trials):
+        return str(trials[0])
+    return f"{np.mean(trials):.0f} ({min(trials)}-{max(trials)})"
+
+
 def context_summary(rows: list[dict[str, Any]]) -> str:
-    """Markdown: per target, the weight of the highest-friction source (mean and 90% interval over context
-    seeds), each source's normalised error (mean over seeds) and the matching source's (the nearest in
-    friction; the larger of the two at a tie), then Spearman(friction, weight) over the fixed-friction rock
-    targets, on the seed means and per seed."""
+    """Markdown: per target, the context trials used, the weight of the highest-friction source (mean and 90%
+    interval over context seeds), each source's normalised error (mean over seeds) and the matching source's
+    (the nearest in friction; the larger of the two at a tie), then Spearman(friction, weight) over the
+    fixed-friction rock targets, on the seed means and per seed."""
     names, frictions = rows[0]["sources"], rows[0]["source_frictions"]
     high = int(np.argmax(frictions))
     groups: dict[tuple[str, float | None], list[dict[str, Any]]] = defaultdict(list)
     for row in rows:
         groups[(row["terrain"], row["friction"])].append(row)
     lines = [
-        f"| target | friction | seeds | w {names[high]} mean | 90% interval | width | "
+        f"| target | friction | seeds | trials | w {names[high]} mean | 90% interval | width | "
         + " | ".join(f"error {n}" for n in names) + " | matching error |",
-        "|---|---|---|---|---|---|" + "---|" * len(names) + "---|",
+        "|---|---|---|---|---|---|---|" + "---|" * len(names) + "---|",
     ]  # fmt: skip
     fixed: list[tuple[float, float]] = []
     per_seed: dict[int, list[tuple[float, float]]] = defaultdict(list)
@@ -64,7 +75,8 @@ def context_summary(rows: list[dict[str, Any]]) -> str:
             distance = np.abs(np.asarray(frictions) - friction)
             matching = f"{errors[np.isclose(distance, distance.min())].max():.3f}"
         lines.append(
-            f"| {terrain} | {'preset' if friction is None else friction} | {len(group)} | {w.mean():.3f} | "
+            f"| {terrain} | {'preset' if friction is None else friction} | {len(group)} | {trials_cell(group)} | "
+            f"{w.mean():.3f} | "
             f"[{low:.3f}, {up:.3f}] | {up - low:.3f} | " + " | ".join(f"{e:.3f}" for e in errors) + f" | {matching} |"
         )
         if terrain == "rock" and friction is not None:

@@ -215,13 +215,14 @@ def run_pipeline(
     def context() -> dict[str, Any]:
         act = explorer_policy(cfg, sources, seed)
         found = measure_context(
-            sources, cfg.target, cfg.friction, act, cfg.context_trials, seed,
-            reduction=cfg.reduction, space=cfg.space, temperature=cfg.temperature, progress=progress,
+            sources, cfg.target, cfg.friction, act, cfg.context_trials, seed, max_trials=cfg.context_max_trials,
+            width=cfg.context_width, reduction=cfg.reduction, space=cfg.space, temperature=cfg.temperature,
+            progress=progress,
         )  # fmt: skip
-        return {"errors": found.errors.tolist(), "weights": found.weights.tolist(), "transitions": found.transitions}
+        return found.to_dict()
 
     ctx, stored = parts.get_or_make(seed, "context", timed(context))
-    context_weights = ContextWeights(np.asarray(ctx["errors"]), np.asarray(ctx["weights"]), ctx["transitions"])
+    context_weights = ContextWeights.from_dict(ctx)
     if recorder is not None and not stored:
         recorder.log_weights([s.name for s in sources], context_weights.weights)
     timings = {"context_s": ctx["time_s"]}

@@ -30,6 +30,7 @@ from typing import TYPE_CHECKING, Any
 from offroad_sim.adaptation.config import EXPLORERS, REDUCTIONS, AdaptConfig
 from offroad_sim.cli.common import (
     FRICTION,
+    WEIGHT_WIDTH,
     add_rerun_argument,
     add_run_folder_arguments,
     add_sweep_arguments,
@@ -88,7 +89,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--explorer-noise", type=nonnegative_float, default=d.explorer_noise, help="explorer action noise std"
     )
-    p.add_argument("--context-trials", type=positive_int, default=d.context_trials, help="target episodes for weights")
+    p.add_argument(
+        "--context-trials", type=positive_int, default=d.context_trials, help="target episodes for weights, first batch"
+    )
+    p.add_argument("--context-max-trials", type=positive_int, default=d.context_max_trials,
+                   help="cap of the sequential budget (= --context-trials: a fixed budget)")  # fmt: skip
+    p.add_argument("--context-width", type=WEIGHT_WIDTH, default=d.context_width,
+                   help="double the trials while a weight's bootstrap 90%% interval is wider than this")  # fmt: skip
     p.add_argument(
         "--reduction",
         choices=REDUCTIONS,
@@ -152,6 +159,10 @@ def config_from_args(args: argparse.Namespace) -> AdaptConfig:
     check_rerun_target(args.rerun, force=args.force)
     if len(set(args.seeds)) != len(args.seeds):
         raise UsageError(f"--seeds repeats a seed: {args.seeds}")
+    if args.context_max_trials < args.context_trials:
+        raise UsageError(
+            f"--context-max-trials {args.context_max_trials} is below --context-trials {args.context_trials}"
+        )
     if args.rerun is not None and args.backend != "local":
         raise UsageError("--rerun records in this process: it needs --backend local")
     if args.rerun is not None and len(args.seeds) > 1 and (args.workers or 1) > 1:
@@ -168,6 +179,8 @@ def config_from_args(args: argparse.Namespace) -> AdaptConfig:
         explorer=args.explorer,
         explorer_noise=args.explorer_noise,
         context_trials=args.context_trials,
+        context_max_trials=args.context_max_trials,
+        context_width=args.context_width,
         reduction=args.reduction,
         space=args.space,
         temperature=args.temperature,

@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from offroad_sim.adaptation.config import AdaptConfig
-from offroad_sim.cli.common import FRICTION, add_sweep_arguments, check_source_folders
+from offroad_sim.cli.common import FRICTION, WEIGHT_WIDTH, add_sweep_arguments, check_source_folders
 from offroad_sim.constants import POLICIES_DIR
 from runkit.cli import ArgumentParser, check_output_file, nonnegative_int, positive_int
 from runkit.errors import UsageError, fail
@@ -63,9 +63,14 @@ def build_parser() -> argparse.ArgumentParser:
     subs["context"].add_argument(
         "--seeds", nargs="+", type=nonnegative_int, default=list(range(10)), help="context seeds"
     )
+    d = AdaptConfig()
     subs["context"].add_argument(
-        "--trials", type=positive_int, default=AdaptConfig().context_trials, help="context episodes per seed"
+        "--trials", type=positive_int, default=d.context_trials, help="context episodes per seed, first batch"
     )
+    subs["context"].add_argument("--max-trials", type=positive_int, default=d.context_max_trials,
+                                 help="sequential budget's cap (= --trials: a fixed budget)")  # fmt: skip
+    subs["context"].add_argument("--width", type=WEIGHT_WIDTH, default=d.context_width,
+                                 help="double the trials while a weight's 90%% interval is wider")  # fmt: skip
     for name in ("run", "report"):
         subs[name].add_argument("--targets", nargs="+", choices=TARGETS, default=list(TARGETS), help="targets")
         subs[name].add_argument(
@@ -141,9 +146,10 @@ def premise_unit(task: tuple[str, str, int, str]) -> str:
     return path
 
 
-def context_unit(task: tuple[list[str], str, float | None, int, int, str]) -> str:
-    """One context seed on one target: the weights (offroad_sim.adaptation.context.measure_context)."""
-    folders, terrain, friction, seed, trials, path = task
+def context_unit(task: tuple[list[str], str, float | None, int, tuple[int, int, float], str]) -> str:
+    """One context seed on one target: the weights (offroad_sim.adaptation.context.measure_context) with the
+    budget (first batch, cap, width)."""
+    folders, terrain, friction, seed, (trials, max_trials, width), path = task
     _worker_setup()
     from offroad_sim.adaptation.config import AdaptConfig
     from offroad_sim.adaptation.context import measure_context
@@ -155,13 +161,13 @@ def context_unit(task: tuple[list[str], str, float | None, int, int, str]) -> st
     frictions = [source_friction(Path(f)) for f in folders]
     started = time.perf_counter()
     found = measure_context(sources, terrain, friction, context_explorer(seed, cfg.explorer_noise), trials, seed,
-                            reduction=cfg.reduction, space=cfg.space, temperature=cfg.temperature,
-                            progress=False)  # fmt: skip
+                            max_trials=max_trials, width=width, reduction=cfg.reduction, space=cfg.space,
+                            temperature=cfg.temperature, progress=False)  # fmt: skip
     write_json(Path(path), {"terrain": terrain, "friction": friction, "seed": seed,
                             "sources": [s.name for s in sources],
                             "source_frictions": frictions, "target_dims": len(sources[0].transition_model.target_dims),
-                            "errors": found.errors.tolist(), "weights": found.weights.tolist(),
-                            "transitions": found.transitions, "time_s": time.perf_counter() - started})  # fmt: skip
+                            "budget": {"trials": trials, "max_trials": max_trials, "width": width},
+                            **found.to_dict(), "time_s": time.perf_counter() - started})  # fmt: skip
     return path
 
 
@@ -218,15 +224,24 @@ def cmd_premise(args: argparse.Namespace) -> None:
               f"{tilt.mean:.2f} [{tilt.low:.2f}, {tilt.high:.2f}] | {data['summary']['outcomes']} |")  # fmt: skip
 
 
+def context_file_stem(label: str, seed: int, trials: int, max_trials: int, width: float) -> str:
+    """A context unit's file name: `<label>-seed<k>-trials<n>` for a fixed budget, else with the cap and width."""
+    budget = f"trials{trials}" if max_trials == trials else f"trials{trials}to{max_trials}-width{width}"
+    return f"{label}-seed{seed}-{budget}"
+
+
 def cmd_context(args: argparse.Namespace) -> None:
+    if args.max_trials < args.trials:
+        raise UsageError(f"--max-trials {args.max_trials} is below --trials {args.trials}")
     folder = args.out / "context"
+    budget = (args.trials, args.max_trials, args.width)
     targets = [("rock", f) for f in args.frictions] + [("rock", None), ("concrete", None), ("grass", None)]
     tasks = []
     for terrain, friction in targets:
         label = f"{terrain}-{'preset' if friction is None else friction}"
         for seed in args.seeds:
-            path = folder / f"{label}-seed{seed}-trials{args.trials}.json"
-            tasks.append(([str(s) for s in args.sources], terrain, friction, seed, args.trials, str(path)))
+            path = folder / f"{context_file_stem(label, seed, *budget)}.json"
+            tasks.append(([str(s) for s in args.sources], terrain, friction, seed, budget, str(path)))
     todo = [t for t in tasks if not Path(t[5]).is_file()]
     run_units(context_unit, todo, args.workers, "context", args.backend, args.address)
     from offroad_sim.adaptation.context_study import context_summary

@@ -16,11 +16,13 @@ from runkit.errors import UsageError
 from runkit.sweep import add_backend_arguments
 from terrains.spec import MAX_FRICTION, MIN_FRICTION
 
-__all__ = ["FRICTION", "RERUN_SPAWN", "add_rerun_argument", "add_run_folder_arguments", "check_rerun_target",
-           "check_source_folders"]  # fmt: skip
+__all__ = ["FRICTION", "RERUN_SPAWN", "WEIGHT_WIDTH", "add_rerun_argument", "add_run_folder_arguments",
+           "check_rerun_target", "check_source_folders"]  # fmt: skip
 
 FRICTION = float_range(MIN_FRICTION, MAX_FRICTION)
 """argparse `type=` of every --friction flag: the range TerrainSpec accepts (terrains.spec is the one source)."""
+WEIGHT_WIDTH = float_range(0.0, 1.0)
+"""argparse `type=` of the context budget's width flags: an interval of a weight (in [0, 1]) is at most 1 wide."""
 
 
 def check_rerun_target(target: str | None, force: bool | None = None) -> None:

@@ -24,7 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from offroad_sim.adaptation.config import REDUCTIONS, AdaptConfig
-from offroad_sim.cli.common import FRICTION, add_sweep_arguments, check_source_folders
+from offroad_sim.cli.common import FRICTION, WEIGHT_WIDTH, add_sweep_arguments, check_source_folders
 from offroad_sim.constants import POLICIES_DIR
 from runkit.cli import (
     ArgumentParser,
@@ -69,7 +69,13 @@ def build_parser() -> argparse.ArgumentParser:
         help=f"target frictions, each in {FRICTION.interval}",
     )
     d = AdaptConfig()
-    weights.add_argument("--trials", type=positive_int, default=d.context_trials, help="context episodes per target")
+    weights.add_argument(
+        "--trials", type=positive_int, default=d.context_trials, help="context episodes per target, first batch"
+    )
+    weights.add_argument("--max-trials", type=positive_int, default=d.context_max_trials,
+                         help="sequential budget's cap (= --trials: a fixed budget)")  # fmt: skip
+    weights.add_argument("--width", type=WEIGHT_WIDTH, default=d.context_width,
+                         help="double the trials while a weight's 90%% interval is wider than this")  # fmt: skip
     weights.add_argument(
         "--temperature", type=positive_float, default=d.temperature, help="softmax temperature of eq. 4"
     )
@@ -103,6 +109,8 @@ def check_weights_args(args: argparse.Namespace) -> None:
         if terrain not in PRESETS:
             raise UsageError(f"unknown terrain {terrain!r}; choose one of: {', '.join(PRESETS)}")
     check_source_folders(args.sources)
+    if args.max_trials < args.trials:
+        raise UsageError(f"--max-trials {args.max_trials} is below --trials {args.trials}")
     if args.json is not None:
         check_output_file(args.json, "--json", args.force)
 
@@ -133,10 +141,14 @@ def _sources(folders: tuple[Path, ...]) -> list[Any]:
     return load_sources(list(folders))
 
 
-def weights_row(task: tuple[tuple[Path, ...], str, float, int, int, str, float, bool]) -> dict[str, Any]:
+Budget = tuple[int, int, float]
+"""A context budget: first batch of trials, cap, width (see AdaptConfig.context_max_trials)."""
+
+
+def weights_row(task: tuple[tuple[Path, ...], str, float, int, Budget, str, float, bool]) -> dict[str, Any]:
     """A runkit.sweep task: the context weights of one target (terrain, friction) from context seed `seed`'s
-    `trials` episodes of the context explorer; the table row as a dict."""
-    folders, terrain, friction, seed, trials, reduction, temperature, progress = task
+    episodes of the context explorer under the budget (first batch, cap, width); the table row as a dict."""
+    folders, terrain, friction, seed, (trials, max_trials, width), reduction, temperature, progress = task
     import torch
 
     from offroad_sim.adaptation.context import measure_context
@@ -144,11 +156,11 @@ def weights_row(task: tuple[tuple[Path, ...], str, float, int, int, str, float, 
 
     torch.set_num_threads(1)
     found = measure_context(
-        _sources(folders), terrain, friction, context_explorer(seed), trials, seed,
-        reduction=reduction, temperature=temperature, desc=f"{terrain} {friction} seed {seed}", progress=progress,
+        _sources(folders), terrain, friction, context_explorer(seed), trials, seed, max_trials=max_trials,
+        width=width, reduction=reduction, temperature=temperature, desc=f"{terrain} {friction} seed {seed}",
+        progress=progress,
     )  # fmt: skip
-    return {"terrain": terrain, "friction": friction, "seed": seed, "errors": found.errors.tolist(),
-            "weights": found.weights.tolist(), "transitions": found.transitions}  # fmt: skip
+    return {"terrain": terrain, "friction": friction, "seed": seed, **found.to_dict()}
 
 
 def run_weights(args: argparse.Namespace) -> None:
@@ -160,10 +172,11 @@ def run_weights(args: argparse.Namespace) -> None:
     folders = tuple(args.sources)
     names = [s.name for s in _sources(folders)]
     progress = args.workers == 1 and args.backend == "local"
-    tasks = [(folders, terrain, friction, seed, args.trials, args.reduction, args.temperature, progress)
+    budget = (args.trials, args.max_trials, args.width)
+    tasks = [(folders, terrain, friction, seed, budget, args.reduction, args.temperature, progress)
              for terrain in args.terrains for friction in args.frictions for seed in args.seeds]  # fmt: skip
-    print("| target | friction | seed | " + " | ".join(f"w {n}" for n in names) + " |")
-    print("|---|---|---|" + "---|" * len(names))
+    print("| target | friction | seed | trials | " + " | ".join(f"w {n}" for n in names) + " | 90% width |")
+    print("|---|---|---|---|" + "---|" * len(names) + "---|")
     finished: dict[int, dict[str, Any]] = {}
     shown = 0
 
@@ -173,8 +186,9 @@ def run_weights(args: argparse.Namespace) -> None:
         finished[index] = row
         while shown in finished:
             row = finished.pop(shown)
-            print(f"| {row['terrain']} | {row['friction']:.2f} | {row['seed']} | "
-                  + " | ".join(f"{w:.3f}" for w in row["weights"]) + " |", flush=True)  # fmt: skip
+            print(f"| {row['terrain']} | {row['friction']:.2f} | {row['seed']} | {row['trials']} | "
+                  + " | ".join(f"{w:.3f}" for w in row["weights"]) + f" | {row['width']:.3f} |",
+                  flush=True)  # fmt: skip
             shown += 1
 
     rows = run_tasks(weights_row, tasks, args.workers, print_in_order, args.backend, args.address)
@@ -186,6 +200,8 @@ def run_weights(args: argparse.Namespace) -> None:
                 "temperature": args.temperature,
                 "reduction": args.reduction,
                 "trials": args.trials,
+                "max_trials": args.max_trials,
+                "width": args.width,
                 "explorer": "manoeuvres",
                 "rows": rows,
             },

@@ -7,7 +7,14 @@ import numpy as np
 import pytest
 import torch
 
-from carol import Transitions, collect_transitions, context_weights, fit_transition_model, prediction_errors
+from carol import (
+    Transitions,
+    collect_transitions,
+    context_weights,
+    fit_transition_model,
+    prediction_errors,
+    weight_interval,
+)
 from carol import similarity_weights as sw
 
 
@@ -153,3 +160,48 @@ def test_robust_reductions_known_answers_and_outliers(gravity_models):
     for reduction in ("huber", "median"):
         w = context_weights(gravity_models, d, reduction=reduction)
         assert w[0] > 0.9, (reduction, w)
+
+
+def _episodes(g: float, n: int, steps: int, seed: int) -> tuple[Transitions, list[int]]:
+    """`n` Pendulum episodes of `steps` random steps each at gravity `g`, concatenated, and their lengths."""
+    parts = [collect_transitions(gym.make("Pendulum-v1", g=g), steps, seed=seed + i) for i in range(n)]
+    data = Transitions(*(np.concatenate([getattr(p, f) for p in parts]) for f in ("obs", "actions", "next_obs")))
+    return data, [steps] * n
+
+
+def test_weight_interval_brackets_the_weights_and_narrows_with_data(gravity_models):
+    """The interval holds the point weight; a target between the sources (g = 10) leaves the weights open, and
+    four times the episodes narrow them; a source's own data pin its weight near 1."""
+    few, few_lengths = _episodes(10.0, 5, 40, seed=200)
+    many, many_lengths = _episodes(10.0, 20, 40, seed=200)
+    w = context_weights(gravity_models, few, temperature=0.05)
+    interval = weight_interval(gravity_models, few, few_lengths, temperature=0.05, seed=1)
+    assert interval.shape == (2, 2)
+    assert np.all(interval[:, 0] <= w + 1e-12) and np.all(w <= interval[:, 1] + 1e-12)
+    narrow = weight_interval(gravity_models, many, many_lengths, temperature=0.05, seed=1)
+    assert np.ptp(narrow, axis=1).max() < np.ptp(interval, axis=1).max()
+    own, own_lengths = _episodes(5.0, 10, 40, seed=300)
+    assert weight_interval(gravity_models, own, own_lengths)[0, 0] > 0.9
+
+
+def test_weight_interval_is_deterministic_and_equals_the_point_estimate_for_identical_episodes(gravity_models):
+    data, lengths = _episodes(10.0, 6, 30, seed=400)
+    first = weight_interval(gravity_models, data, lengths, seed=3)
+    np.testing.assert_array_equal(first, weight_interval(gravity_models, data, lengths, seed=3))
+    one, _ = _episodes(10.0, 1, 30, seed=400)
+    copies = Transitions(*(np.concatenate([getattr(one, f)] * 4) for f in ("obs", "actions", "next_obs")))
+    same = weight_interval(gravity_models, copies, [30] * 4)
+    np.testing.assert_allclose(same, np.repeat(context_weights(gravity_models, one)[:, None], 2, axis=1), atol=1e-9)
+
+
+def test_weight_interval_input_checks(gravity_models):
+    data, lengths = _episodes(10.0, 3, 10, seed=0)
+    for bad in ([10, 10], [10, 10, 11], [30, 0, 0], []):
+        with pytest.raises(ValueError, match="episode_lengths"):
+            weight_interval(gravity_models, data, bad)
+    with pytest.raises(ValueError, match="level"):
+        weight_interval(gravity_models, data, lengths, level=1.0)
+    with pytest.raises(ValueError, match="resamples"):
+        weight_interval(gravity_models, data, lengths, resamples=0)
+    with pytest.raises(ValueError, match="reduction"):
+        weight_interval(gravity_models, data, lengths, reduction="trimmed")  # type: ignore[arg-type]
