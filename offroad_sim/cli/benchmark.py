@@ -231,8 +231,6 @@ def context_file_stem(label: str, seed: int, trials: int, max_trials: int, width
 
 
 def cmd_context(args: argparse.Namespace) -> None:
-    if args.max_trials < args.trials:
-        raise UsageError(f"--max-trials {args.max_trials} is below --trials {args.trials}")
     folder = args.out / "context"
     budget = (args.trials, args.max_trials, args.width)
     targets = [("rock", f) for f in args.frictions] + [("rock", None), ("concrete", None), ("grass", None)]
@@ -347,6 +345,8 @@ def main(argv: list[str] | None = None) -> None:
     args = build_parser().parse_args(argv)
     try:
         check_source_folders(args.sources)
+        if args.command == "context" and args.max_trials < args.trials:
+            raise UsageError(f"--max-trials {args.max_trials} is below --trials {args.trials}")
         check_sources_record(args.out, args.sources, write=args.command != "report")
         {"premise": cmd_premise, "context": cmd_context, "run": cmd_run, "report": cmd_report}[args.command](args)
     except UsageError as err:

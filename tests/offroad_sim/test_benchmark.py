@@ -94,6 +94,8 @@ def test_oracle_weights_are_linear_in_friction_between_the_sources():
         (["run", "--workers", "0"], "--workers"),
         (["run", "--targets", "moon"], "--targets"),
         (["context", "--frictions", "nan"], "--frictions"),
+        (["context", "--trials", "40", "--max-trials", "20"], "--max-trials 20 is below --trials 40"),
+        (["context", "--width", "-0.1"], "--width: expected a number in [0, 1]"),
         (["premise", "--sources", "/nonexistent/source"], "/nonexistent/source"),
     ],
 )
