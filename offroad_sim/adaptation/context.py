@@ -101,14 +101,16 @@ def measure_context(
     env = OffroadNavEnv(terrain=terrain, friction=friction)
     reset_seeds = seeds.phase_seeds(seeds.TARGET_CONTEXT, seed, cap)
     models = [s.transition_model for s in sources]
-    parts, lengths = [], []
+    parts, lengths, driven = [], [], 0
     with tqdm(total=trials, desc=desc, leave=False, disable=not progress) as bar:
         while True:
-            for reset_seed in reset_seeds[len(lengths) : trials]:
+            for reset_seed in reset_seeds[driven:trials]:
                 episode, _ = collect_episodes(env, act, [reset_seed], progress=False)
-                parts.append(episode)
-                lengths.append(len(episode))
+                driven += 1
                 bar.update(1)
+                if len(episode):  # none when the physics diverged on the first step
+                    parts.append(episode)
+                    lengths.append(len(episode))
             data = Transitions(*(np.concatenate([getattr(p, f) for p in parts]) for f in FIELDS))
             errors = prediction_errors(models, data, reduction=reduction, space=space)
             interval = weight_interval(models, data, lengths, reduction=reduction, space=space,

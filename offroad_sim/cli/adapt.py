@@ -30,10 +30,11 @@ from typing import TYPE_CHECKING, Any
 from offroad_sim.adaptation.config import EXPLORERS, REDUCTIONS, AdaptConfig
 from offroad_sim.cli.common import (
     FRICTION,
-    WEIGHT_WIDTH,
+    add_context_budget_arguments,
     add_rerun_argument,
     add_run_folder_arguments,
     add_sweep_arguments,
+    check_context_budget,
     check_rerun_target,
 )
 from offroad_sim.constants import POLICIES_DIR
@@ -89,13 +90,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--explorer-noise", type=nonnegative_float, default=d.explorer_noise, help="explorer action noise std"
     )
-    p.add_argument(
-        "--context-trials", type=positive_int, default=d.context_trials, help="target episodes for weights, first batch"
-    )
-    p.add_argument("--context-max-trials", type=positive_int, default=d.context_max_trials,
-                   help="cap of the sequential budget (= --context-trials: a fixed budget)")  # fmt: skip
-    p.add_argument("--context-width", type=WEIGHT_WIDTH, default=d.context_width,
-                   help="double the trials while a weight's bootstrap 90%% interval is wider than this")  # fmt: skip
+    add_context_budget_arguments(p, "context-")
     p.add_argument(
         "--reduction",
         choices=REDUCTIONS,
@@ -159,10 +154,7 @@ def config_from_args(args: argparse.Namespace) -> AdaptConfig:
     check_rerun_target(args.rerun, force=args.force)
     if len(set(args.seeds)) != len(args.seeds):
         raise UsageError(f"--seeds repeats a seed: {args.seeds}")
-    if args.context_max_trials < args.context_trials:
-        raise UsageError(
-            f"--context-max-trials {args.context_max_trials} is below --context-trials {args.context_trials}"
-        )
+    check_context_budget(args, "context-")
     if args.rerun is not None and args.backend != "local":
         raise UsageError("--rerun records in this process: it needs --backend local")
     if args.rerun is not None and len(args.seeds) > 1 and (args.workers or 1) > 1:

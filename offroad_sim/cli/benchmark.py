@@ -25,7 +25,13 @@ from pathlib import Path
 from typing import Any
 
 from offroad_sim.adaptation.config import AdaptConfig
-from offroad_sim.cli.common import FRICTION, WEIGHT_WIDTH, add_sweep_arguments, check_source_folders
+from offroad_sim.cli.common import (
+    FRICTION,
+    add_context_budget_arguments,
+    add_sweep_arguments,
+    check_context_budget,
+    check_source_folders,
+)
 from offroad_sim.constants import POLICIES_DIR
 from runkit.cli import ArgumentParser, check_output_file, nonnegative_int, positive_int
 from runkit.errors import UsageError, fail
@@ -63,14 +69,7 @@ def build_parser() -> argparse.ArgumentParser:
     subs["context"].add_argument(
         "--seeds", nargs="+", type=nonnegative_int, default=list(range(10)), help="context seeds"
     )
-    d = AdaptConfig()
-    subs["context"].add_argument(
-        "--trials", type=positive_int, default=d.context_trials, help="context episodes per seed, first batch"
-    )
-    subs["context"].add_argument("--max-trials", type=positive_int, default=d.context_max_trials,
-                                 help="sequential budget's cap (= --trials: a fixed budget)")  # fmt: skip
-    subs["context"].add_argument("--width", type=WEIGHT_WIDTH, default=d.context_width,
-                                 help="double the trials while a weight's 90%% interval is wider")  # fmt: skip
+    add_context_budget_arguments(subs["context"])
     for name in ("run", "report"):
         subs[name].add_argument("--targets", nargs="+", choices=TARGETS, default=list(TARGETS), help="targets")
         subs[name].add_argument(
@@ -345,8 +344,8 @@ def main(argv: list[str] | None = None) -> None:
     args = build_parser().parse_args(argv)
     try:
         check_source_folders(args.sources)
-        if args.command == "context" and args.max_trials < args.trials:
-            raise UsageError(f"--max-trials {args.max_trials} is below --trials {args.trials}")
+        if args.command == "context":
+            check_context_budget(args)
         check_sources_record(args.out, args.sources, write=args.command != "report")
         {"premise": cmd_premise, "context": cmd_context, "run": cmd_run, "report": cmd_report}[args.command](args)
     except UsageError as err:

@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from offroad_sim.adaptation.config import AdaptConfig
 from offroad_sim.constants import RERUN_SPAWN
 from offroad_sim.training.config import default_n_envs
 from runkit.cli import check_input_dir, check_input_file, check_output_file, float_range, positive_int
@@ -16,13 +17,12 @@ from runkit.errors import UsageError
 from runkit.sweep import add_backend_arguments
 from terrains.spec import MAX_FRICTION, MIN_FRICTION
 
-__all__ = ["FRICTION", "RERUN_SPAWN", "WEIGHT_WIDTH", "add_rerun_argument", "add_run_folder_arguments",
-           "check_rerun_target", "check_source_folders"]  # fmt: skip
+__all__ = ["FRICTION", "RERUN_SPAWN", "add_context_budget_arguments", "add_rerun_argument",
+           "add_run_folder_arguments", "check_context_budget", "check_rerun_target",
+           "check_source_folders"]  # fmt: skip
 
 FRICTION = float_range(MIN_FRICTION, MAX_FRICTION)
 """argparse `type=` of every --friction flag: the range TerrainSpec accepts (terrains.spec is the one source)."""
-WEIGHT_WIDTH = float_range(0.0, 1.0)
-"""argparse `type=` of the context budget's width flags: an interval of a weight (in [0, 1]) is at most 1 wide."""
 
 
 def check_rerun_target(target: str | None, force: bool | None = None) -> None:
@@ -68,6 +68,26 @@ def check_source_folders(folders: list[Path], flag: str = "--sources") -> None:
             if not (folder / name).exists():
                 raise UsageError(f"{flag} {folder}: no {name} (a source folder holds model.zip and transition.pt)")
             check_input_file(folder / name, flag)
+
+
+def add_context_budget_arguments(parser: argparse.ArgumentParser, prefix: str = "") -> None:
+    """The sequential context budget's flags, `--<prefix>trials`, `--<prefix>max-trials`, `--<prefix>width`, with
+    AdaptConfig's defaults (offroad_sim.adaptation.context.measure_context)."""
+    d = AdaptConfig()
+    parser.add_argument(f"--{prefix}trials", type=positive_int, default=d.context_trials,
+                        help="context episodes per target, first batch")  # fmt: skip
+    parser.add_argument(f"--{prefix}max-trials", type=positive_int, default=d.context_max_trials,
+                        help=f"cap of the sequential budget (= --{prefix}trials: a fixed budget)")  # fmt: skip
+    parser.add_argument(f"--{prefix}width", type=float_range(0.0, 1.0), default=d.context_width,
+                        help="double the trials while a weight's 90%% bootstrap interval is wider")  # fmt: skip
+
+
+def check_context_budget(args: argparse.Namespace, prefix: str = "") -> None:
+    """UsageError when the budget's cap is below its first batch (the flags of add_context_budget_arguments)."""
+    dest = prefix.replace("-", "_")
+    trials, cap = getattr(args, f"{dest}trials"), getattr(args, f"{dest}max_trials")
+    if cap < trials:
+        raise UsageError(f"--{prefix}max-trials {cap} is below --{prefix}trials {trials}")
 
 
 def add_sweep_arguments(parser: argparse.ArgumentParser, what: str, default: int | None = default_n_envs()) -> None:

@@ -24,7 +24,13 @@ from pathlib import Path
 from typing import Any
 
 from offroad_sim.adaptation.config import REDUCTIONS, AdaptConfig
-from offroad_sim.cli.common import FRICTION, WEIGHT_WIDTH, add_sweep_arguments, check_source_folders
+from offroad_sim.cli.common import (
+    FRICTION,
+    add_context_budget_arguments,
+    add_sweep_arguments,
+    check_context_budget,
+    check_source_folders,
+)
 from offroad_sim.constants import POLICIES_DIR
 from runkit.cli import (
     ArgumentParser,
@@ -69,13 +75,7 @@ def build_parser() -> argparse.ArgumentParser:
         help=f"target frictions, each in {FRICTION.interval}",
     )
     d = AdaptConfig()
-    weights.add_argument(
-        "--trials", type=positive_int, default=d.context_trials, help="context episodes per target, first batch"
-    )
-    weights.add_argument("--max-trials", type=positive_int, default=d.context_max_trials,
-                         help="sequential budget's cap (= --trials: a fixed budget)")  # fmt: skip
-    weights.add_argument("--width", type=WEIGHT_WIDTH, default=d.context_width,
-                         help="double the trials while a weight's 90%% interval is wider than this")  # fmt: skip
+    add_context_budget_arguments(weights)
     weights.add_argument(
         "--temperature", type=positive_float, default=d.temperature, help="softmax temperature of eq. 4"
     )
@@ -109,8 +109,7 @@ def check_weights_args(args: argparse.Namespace) -> None:
         if terrain not in PRESETS:
             raise UsageError(f"unknown terrain {terrain!r}; choose one of: {', '.join(PRESETS)}")
     check_source_folders(args.sources)
-    if args.max_trials < args.trials:
-        raise UsageError(f"--max-trials {args.max_trials} is below --trials {args.trials}")
+    check_context_budget(args)
     if args.json is not None:
         check_output_file(args.json, "--json", args.force)
 
