@@ -89,6 +89,7 @@ def target_report(runs: list[SeedResult]) -> dict[str, Any]:
             "mean": weights.mean(axis=0).tolist(),
             "interval90": np.quantile(weights, [0.05, 0.95], axis=0).tolist(),
             "per_seed": weights.tolist(),
+            "context_trials_per_seed": [r.context.trials for r in runs],
         },
         "best_sk": best_sk,
         "methods": table,
@@ -113,7 +114,8 @@ def markdown(report: dict[str, Any], source_names: list[str]) -> str:
         + ", ".join(
             f"{n} {m:.3f} [{lo:.3f}, {hi:.3f}]"
             for n, m, lo, hi in zip(source_names, w["mean"], w["interval90"][0], w["interval90"][1], strict=True)
-        ),
+        )
+        + f"; context trials per seed {w['context_trials_per_seed']}",
         "",
         "| method | success | abs roll deg | abs pitch deg | time s (successes) | adaptation AUC |",
         "|---|---|---|---|---|---|",
