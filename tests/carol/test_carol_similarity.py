@@ -205,3 +205,17 @@ def test_weight_interval_input_checks(gravity_models):
         weight_interval(gravity_models, data, lengths, resamples=0)
     with pytest.raises(ValueError, match="reduction"):
         weight_interval(gravity_models, data, lengths, reduction="trimmed")  # type: ignore[arg-type]
+
+
+def test_weight_interval_predicts_how_far_the_weights_move_between_datasets(gravity_models):
+    """What the bootstrap claims, checked against its definition: from one dataset it estimates the spread of
+    the weight over other datasets of the same size on the same target. Over 20 independent 8-episode datasets
+    at g = 10 (between the sources, where the weight is uncertain) the seeds' 90% range and the median
+    single-dataset bootstrap width agree within a factor of 2 (here about 0.63 and 0.56)."""
+    weights, widths = [], []
+    for k in range(20):
+        data, lengths = _episodes(10.0, 8, 25, seed=1000 + 100 * k)
+        weights.append(context_weights(gravity_models, data, temperature=0.05)[0])
+        widths.append(np.ptp(weight_interval(gravity_models, data, lengths, temperature=0.05, seed=k)[0]))
+    low, high = np.quantile(weights, [0.05, 0.95])
+    assert 0.5 < np.median(widths) / (high - low) < 2.0
