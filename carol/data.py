@@ -33,6 +33,13 @@ class Transitions:
         return len(self.obs)
 
     @classmethod
+    def concatenate(cls, parts: list[Transitions]) -> Transitions:
+        """One batch holding `parts` in order (e.g. the episodes of one collection)."""
+        if not parts:
+            raise ValueError("Transitions.concatenate needs at least one part")
+        return cls(*(np.concatenate([getattr(p, f) for p in parts]) for f in ("obs", "actions", "next_obs")))
+
+    @classmethod
     def coerce(cls, data: Transitions | tuple[np.ndarray, np.ndarray, np.ndarray]) -> Transitions:
         """Accept a ``Transitions`` or an ``(obs, actions, next_obs)`` tuple."""
         if isinstance(data, Transitions):

@@ -22,8 +22,6 @@ from offroad_sim.episodes import deterministic_policy
 from offroad_sim.sources.context_data import collect_episodes, context_explorer, noisy
 
 Policy = Callable[[np.ndarray], np.ndarray]
-FIELDS = ("obs", "actions", "next_obs")
-"""The arrays of a carol.Transitions."""
 
 
 @dataclass(frozen=True)
@@ -113,7 +111,7 @@ def measure_context(
                 if len(episode):  # none when the physics diverged on the first step
                     parts.append(episode)
                     lengths.append(len(episode))
-            data = Transitions(*(np.concatenate([getattr(p, f) for p in parts]) for f in FIELDS))
+            data = Transitions.concatenate(parts)
             errors = prediction_errors(models, data, reduction=reduction, space=space)
             interval = weight_interval(models, data, lengths, reduction=reduction, space=space,
                                        temperature=temperature, seed=seed)  # fmt: skip

@@ -27,6 +27,7 @@ from typing import Any
 from offroad_sim.adaptation.config import AdaptConfig
 from offroad_sim.cli.common import (
     FRICTION,
+    ContextBudget,
     add_context_budget_arguments,
     add_sweep_arguments,
     check_context_budget,
@@ -145,7 +146,7 @@ def premise_unit(task: tuple[str, str, int, str]) -> str:
     return path
 
 
-def context_unit(task: tuple[list[str], str, float | None, int, tuple[int, int, float], str]) -> str:
+def context_unit(task: tuple[list[str], str, float | None, int, ContextBudget, str]) -> str:
     """One context seed on one target: the weights (offroad_sim.adaptation.context.measure_context) with the
     budget (first batch, cap, width)."""
     folders, terrain, friction, seed, (trials, max_trials, width), path = task

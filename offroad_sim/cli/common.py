@@ -17,7 +17,7 @@ from runkit.errors import UsageError
 from runkit.sweep import add_backend_arguments
 from terrains.spec import MAX_FRICTION, MIN_FRICTION
 
-__all__ = ["FRICTION", "RERUN_SPAWN", "add_context_budget_arguments", "add_rerun_argument",
+__all__ = ["FRICTION", "RERUN_SPAWN", "ContextBudget", "add_context_budget_arguments", "add_rerun_argument",
            "add_run_folder_arguments", "check_context_budget", "check_rerun_target",
            "check_source_folders"]  # fmt: skip
 
@@ -68,6 +68,10 @@ def check_source_folders(folders: list[Path], flag: str = "--sources") -> None:
             if not (folder / name).exists():
                 raise UsageError(f"{flag} {folder}: no {name} (a source folder holds model.zip and transition.pt)")
             check_input_file(folder / name, flag)
+
+
+ContextBudget = tuple[int, int, float]
+"""A context budget as the sweep tasks carry it: first batch of trials, cap, width (the flags below)."""
 
 
 def add_context_budget_arguments(parser: argparse.ArgumentParser, prefix: str = "") -> None:

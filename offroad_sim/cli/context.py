@@ -26,6 +26,7 @@ from typing import Any
 from offroad_sim.adaptation.config import REDUCTIONS, AdaptConfig
 from offroad_sim.cli.common import (
     FRICTION,
+    ContextBudget,
     add_context_budget_arguments,
     add_sweep_arguments,
     check_context_budget,
@@ -140,11 +141,7 @@ def _sources(folders: tuple[Path, ...]) -> list[Any]:
     return load_sources(list(folders))
 
 
-Budget = tuple[int, int, float]
-"""A context budget: first batch of trials, cap, width (see AdaptConfig.context_max_trials)."""
-
-
-def weights_row(task: tuple[tuple[Path, ...], str, float, int, Budget, str, float, bool]) -> dict[str, Any]:
+def weights_row(task: tuple[tuple[Path, ...], str, float, int, ContextBudget, str, float, bool]) -> dict[str, Any]:
     """A runkit.sweep task: the context weights of one target (terrain, friction) from context seed `seed`'s
     episodes of the context explorer under the budget (first batch, cap, width); the table row as a dict."""
     folders, terrain, friction, seed, (trials, max_trials, width), reduction, temperature, progress = task

@@ -99,4 +99,4 @@ def source_context_data(
         geometry = TerrainSpec(kind=DIVERSE_KIND, seed=TRAINING_SEEDS[seed + k], friction=mu)
         reset_seeds = list(range(seed + own + k * episodes, seed + own + k * episodes + count))
         parts.append(collect_episodes(OffroadNavEnv(terrain=geometry), act, reset_seeds, "context data", progress)[0])
-    return Transitions(*(np.concatenate([getattr(p, f) for p in parts]) for f in ("obs", "actions", "next_obs")))
+    return Transitions.concatenate(parts)

@@ -165,7 +165,7 @@ def test_robust_reductions_known_answers_and_outliers(gravity_models):
 def _episodes(g: float, n: int, steps: int, seed: int) -> tuple[Transitions, list[int]]:
     """`n` Pendulum episodes of `steps` random steps each at gravity `g`, concatenated, and their lengths."""
     parts = [collect_transitions(gym.make("Pendulum-v1", g=g), steps, seed=seed + i) for i in range(n)]
-    data = Transitions(*(np.concatenate([getattr(p, f) for p in parts]) for f in ("obs", "actions", "next_obs")))
+    data = Transitions.concatenate(parts)
     return data, [steps] * n
 
 
@@ -189,7 +189,7 @@ def test_weight_interval_is_deterministic_and_equals_the_point_estimate_for_iden
     first = weight_interval(gravity_models, data, lengths, seed=3)
     np.testing.assert_array_equal(first, weight_interval(gravity_models, data, lengths, seed=3))
     one, _ = _episodes(10.0, 1, 30, seed=400)
-    copies = Transitions(*(np.concatenate([getattr(one, f)] * 4) for f in ("obs", "actions", "next_obs")))
+    copies = Transitions.concatenate([one] * 4)
     same = weight_interval(gravity_models, copies, [30] * 4)
     np.testing.assert_allclose(same, np.repeat(context_weights(gravity_models, one)[:, None], 2, axis=1), atol=1e-9)
 

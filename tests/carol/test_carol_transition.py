@@ -115,3 +115,16 @@ def test_collect_transitions_keep_filters_steps_but_not_the_stream():
     np.testing.assert_array_equal(upright.next_obs, every.next_obs[mask])
     with pytest.raises(ValueError, match="no transition"):
         collect_transitions(gym.make("Pendulum-v1"), 10, seed=3, keep=lambda s, s2, done: False)
+
+
+def test_transitions_concatenate_keeps_order_and_refuses_nothing():
+    from carol import Transitions
+
+    first = Transitions(np.zeros((2, 3)), np.zeros((2, 1)), np.ones((2, 3)))
+    second = Transitions(np.full((1, 3), 2.0), np.ones((1, 1)), np.full((1, 3), 3.0))
+    both = Transitions.concatenate([first, second])
+    assert len(both) == 3
+    np.testing.assert_array_equal(both.obs[:, 0], [0.0, 0.0, 2.0])
+    np.testing.assert_array_equal(both.actions[:, 0], [0.0, 0.0, 1.0])
+    with pytest.raises(ValueError, match="at least one part"):
+        Transitions.concatenate([])
