@@ -25,7 +25,7 @@ from experiments.lunarlander.settings import (
     AdaptSettings,
     SourceSettings,
 )
-from experiments.lunarlander.tasks import OWN_TARGET, SOURCE_TASKS, TARGET_TASKS, target_name
+from experiments.lunarlander.tasks import OWN_TARGET, SOURCE_TASKS, TARGET_TASKS, ordered_targets, target_name
 from runkit.cli import (
     ArgumentParser,
     check_input_dir,
@@ -248,10 +248,13 @@ def compare(algorithm: str, targets: list[str], methods: list[str], seeds: list[
     from experiments.lunarlander import comparison, context
 
     sources = load_checked_sources(sources_root, algorithm)
-    table = context.weights_table(sources, algorithm, steps=context_steps, targets=targets)
+    # The weights and SK files describe every target with runs in `out`, not only this call's `targets`: the
+    # report reads them for all of its runs. Both are recomputed with the current sources on every call.
+    described = ordered_targets(set(targets) | set(comparison.finished_targets(out, algorithm)))
+    table = context.weights_table(sources, algorithm, steps=context_steps, targets=described)
     write_json(out / f"weights_{algorithm}.json", {"table": table, **cli_common.provenance()})
     print(context.format_weights_table(table), flush=True)
-    sk = comparison.source_knowledge(sources_root, algorithm, targets, sk_episodes)
+    sk = comparison.source_knowledge(sources_root, algorithm, described, sk_episodes)
     write_json(out / f"sk_{algorithm}.json", sk)
     digests = source_digests([sources_root / algorithm / name for name in SOURCE_TASKS])
     jobs_list = [(comparison.RunSpec(algorithm, t, m, s), settings, sources_root, out, table[t]["weights"], digests)

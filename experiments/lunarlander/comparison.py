@@ -57,6 +57,12 @@ class RunSpec:
         return root / RESULTS_FOLDER / self.algorithm / self.target / self.method / f"seed{self.seed}.json"
 
 
+def finished_targets(out: Path, algorithm: str) -> list[str]:
+    """The targets that have a folder of runs under ``out`` (`RunSpec.path`'s layout), by name."""
+    root = out / RESULTS_FOLDER / algorithm
+    return sorted(p.name for p in root.iterdir() if p.is_dir()) if root.is_dir() else []
+
+
 def target_env(task: Task, algorithm: str) -> Any:
     return make_lunar_lander(*task, continuous=continuous(algorithm), max_episode_steps=TARGET_EPISODE_STEPS)
 

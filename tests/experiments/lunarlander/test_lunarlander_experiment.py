@@ -217,6 +217,35 @@ def test_quick_reproduction_runs_end_to_end_and_refuses_to_retrain_over_sources(
     assert "--force" in refused("sources", "--tasks", "T1", "--timesteps", "100", "--out", str(out / "sources"))
 
 
+def test_a_compare_of_fewer_targets_keeps_the_weights_and_sk_of_every_target_with_runs(quick_run, monkeypatch):
+    """The report reads sk_ALG.json and weights_ALG.json for every target of the folder, so a call with fewer
+    --targets recomputes them for all of them (session 18: `--targets j` had dropped f and i)."""
+    from experiments.lunarlander import cli_common, commands, comparison, context
+    from experiments.lunarlander.settings import AdaptSettings
+
+    out = quick_run
+    asked = {}
+
+    def weights_table(sources, algorithm, steps, targets):
+        asked["weights"] = list(targets)
+        return {t: {"weights": [0.25] * 4} for t in targets}
+
+    def source_knowledge(sources_root, algorithm, targets, episodes):
+        asked["sk"] = list(targets)
+        return {t: {} for t in targets}
+
+    monkeypatch.setattr(context, "weights_table", weights_table)
+    monkeypatch.setattr(context, "format_weights_table", lambda table: "")
+    monkeypatch.setattr(comparison, "source_knowledge", source_knowledge)
+    monkeypatch.setattr(comparison, "check_resumable", lambda *args: None)
+    monkeypatch.setattr(cli_common, "run_jobs", lambda *args: [])
+    monkeypatch.setattr(commands, "write_report", lambda out, algorithm: {})
+    commands.compare("td3", ["i"], ["LfS"], [0], AdaptSettings(), out / "sources", out, 1, 2, 300, "local", None)
+    assert asked == {"weights": ["a", "i"], "sk": ["a", "i"]}  # the quick run's td3 targets
+    assert set(json.loads((out / "sk_td3.json").read_text())) == {"a", "i"}
+    assert set(json.loads((out / "weights_td3.json").read_text())["table"]) == {"a", "i"}
+
+
 def test_sk_matrix_calibration_and_weights_over_context_seeds_run_on_trained_sources(quick_run, lunarlander):
     out = quick_run
     common = ("--sources", str(out / "sources"), "--algorithm", "dqn")
