@@ -217,13 +217,17 @@ def test_quick_reproduction_runs_end_to_end_and_refuses_to_retrain_over_sources(
     assert "--force" in refused("sources", "--tasks", "T1", "--timesteps", "100", "--out", str(out / "sources"))
 
 
-def test_a_compare_of_fewer_targets_keeps_the_weights_and_sk_of_every_target_with_runs(quick_run, monkeypatch):
+def test_a_compare_of_fewer_targets_keeps_the_weights_and_sk_of_every_target_with_runs(quick_run, tmp_path,
+                                                                                     monkeypatch):
     """The report reads sk_ALG.json and weights_ALG.json for every target of the folder, so a call with fewer
     --targets recomputes them for all of them (session 18: `--targets j` had dropped f and i)."""
+    import shutil
+
     from experiments.lunarlander import cli_common, commands, comparison, context
     from experiments.lunarlander.settings import AdaptSettings
 
-    out = quick_run
+    out = tmp_path  # a copy of the quick run's td3 runs: the shared folder keeps its own files
+    shutil.copytree(quick_run / "results" / "td3", out / "results" / "td3")
     asked = {}
 
     def weights_table(sources, algorithm, steps, targets):
@@ -240,7 +244,8 @@ def test_a_compare_of_fewer_targets_keeps_the_weights_and_sk_of_every_target_wit
     monkeypatch.setattr(comparison, "check_resumable", lambda *args: None)
     monkeypatch.setattr(cli_common, "run_jobs", lambda *args: [])
     monkeypatch.setattr(commands, "write_report", lambda out, algorithm: {})
-    commands.compare("td3", ["i"], ["LfS"], [0], AdaptSettings(), out / "sources", out, 1, 2, 300, "local", None)
+    commands.compare("td3", ["i"], ["LfS"], [0], AdaptSettings(), quick_run / "sources", out, 1, 2, 300, "local",
+                     None)
     assert asked == {"weights": ["a", "i"], "sk": ["a", "i"]}  # the quick run's td3 targets
     assert set(json.loads((out / "sk_td3.json").read_text())) == {"a", "i"}
     assert set(json.loads((out / "weights_td3.json").read_text())["table"]) == {"a", "i"}
