@@ -248,9 +248,9 @@ def compare(algorithm: str, targets: list[str], methods: list[str], seeds: list[
     from experiments.lunarlander import comparison, context
 
     sources = load_checked_sources(sources_root, algorithm)
-    # The weights and SK files describe every target with runs in `out`, not only this call's `targets`: the
+    # The weights and SK files describe every target of the study in `out`, not only this call's `targets`: the
     # report reads them for all of its runs. Both are recomputed with the current sources on every call.
-    described = ordered_targets(set(targets) | set(comparison.finished_targets(out, algorithm)))
+    described = ordered_targets(set(targets) | set(comparison.described_targets(out, algorithm)))
     table = context.weights_table(sources, algorithm, steps=context_steps, targets=described)
     write_json(out / f"weights_{algorithm}.json", {"table": table, **cli_common.provenance()})
     print(context.format_weights_table(table), flush=True)

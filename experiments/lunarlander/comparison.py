@@ -57,10 +57,19 @@ class RunSpec:
         return root / RESULTS_FOLDER / self.algorithm / self.target / self.method / f"seed{self.seed}.json"
 
 
-def finished_targets(out: Path, algorithm: str) -> list[str]:
-    """The targets that have a folder of runs under ``out`` (`RunSpec.path`'s layout), by name."""
+def described_targets(out: Path, algorithm: str) -> list[str]:
+    """The targets that ``out``'s study describes, by name: every one with a folder of runs (`RunSpec.path`'s
+    layout) or a row in its weights_ALG.json (a target a study asked for before its first run finished);
+    UsageError when that file cannot be read."""
     root = out / RESULTS_FOLDER / algorithm
-    return sorted(p.name for p in root.iterdir() if p.is_dir()) if root.is_dir() else []
+    names = {p.name for p in root.iterdir() if p.is_dir()} if root.is_dir() else set()
+    weights = out / f"weights_{algorithm}.json"
+    if weights.is_file():
+        try:
+            names |= set(json.loads(weights.read_text())["table"])
+        except (OSError, ValueError, KeyError, TypeError) as exc:
+            raise UsageError(f"cannot read the study's weights file {weights}: {exc!r}") from None
+    return sorted(names)
 
 
 def target_env(task: Task, algorithm: str) -> Any:

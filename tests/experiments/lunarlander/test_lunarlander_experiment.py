@@ -217,14 +217,17 @@ def test_quick_reproduction_runs_end_to_end_and_refuses_to_retrain_over_sources(
     assert "--force" in refused("sources", "--tasks", "T1", "--timesteps", "100", "--out", str(out / "sources"))
 
 
-def test_a_compare_of_fewer_targets_keeps_the_weights_and_sk_of_every_target_with_runs(quick_run, tmp_path,
-                                                                                     monkeypatch):
+def test_a_compare_of_fewer_targets_keeps_the_weights_and_sk_of_every_target_of_the_study(quick_run, tmp_path,
+                                                                                        monkeypatch):
     """The report reads sk_ALG.json and weights_ALG.json for every target of the folder, so a call with fewer
-    --targets recomputes them for all of them (session 18: `--targets j` had dropped f and i)."""
+    --targets recomputes them for all of them: those with runs (session 18: `--targets j` had dropped f and i)
+    and those an earlier call described before any of their runs finished (session 19: `--targets f` had
+    dropped j). An unreadable weights file is refused with a one-line error."""
     import shutil
 
     from experiments.lunarlander import cli_common, commands, comparison, context
     from experiments.lunarlander.settings import AdaptSettings
+    from runkit.errors import UsageError
 
     out = tmp_path  # a copy of the quick run's td3 runs: the shared folder keeps its own files
     shutil.copytree(quick_run / "results" / "td3", out / "results" / "td3")
@@ -244,11 +247,23 @@ def test_a_compare_of_fewer_targets_keeps_the_weights_and_sk_of_every_target_wit
     monkeypatch.setattr(comparison, "check_resumable", lambda *args: None)
     monkeypatch.setattr(cli_common, "run_jobs", lambda *args: [])
     monkeypatch.setattr(commands, "write_report", lambda out, algorithm: {})
-    commands.compare("td3", ["i"], ["LfS"], [0], AdaptSettings(), quick_run / "sources", out, 1, 2, 300, "local",
-                     None)
+    def compare() -> None:
+        commands.compare("td3", ["i"], ["LfS"], [0], AdaptSettings(), quick_run / "sources", out, 1, 2, 300, "local",
+                         None)
+
+    compare()
     assert asked == {"weights": ["a", "i"], "sk": ["a", "i"]}  # the quick run's td3 targets
     assert set(json.loads((out / "sk_td3.json").read_text())) == {"a", "i"}
     assert set(json.loads((out / "weights_td3.json").read_text())["table"]) == {"a", "i"}
+
+    (out / "weights_td3.json").write_text(json.dumps({"table": {"a": {}, "i": {}, "j": {}}}))  # j: no runs yet
+    compare()
+    assert asked == {"weights": ["a", "i", "j"], "sk": ["a", "i", "j"]}
+    assert set(json.loads((out / "weights_td3.json").read_text())["table"]) == {"a", "i", "j"}
+
+    (out / "weights_td3.json").write_text("{not json")
+    with pytest.raises(UsageError, match="cannot read the study's weights file"):
+        compare()
 
 
 def test_sk_matrix_calibration_and_weights_over_context_seeds_run_on_trained_sources(quick_run, lunarlander):
