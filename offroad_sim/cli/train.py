@@ -46,7 +46,7 @@ from offroad_sim.cli.common import (
     add_sweep_arguments,
     check_rerun_target,
 )
-from offroad_sim.training.config import CHECKPOINT, FINAL_MODEL, TrainConfig
+from offroad_sim.training.config import CHECKPOINT, FINAL_MODEL, PPOConfig, TrainConfig
 from runkit.cli import ArgumentParser, check_input_dir, check_output_dir, positive_int
 from runkit.errors import UsageError, fail
 from runkit.interrupts import Interrupted, StopSignals
@@ -92,6 +92,13 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--eval-episodes", type=positive_int, default=None, help="episodes per evaluation (20)")
     parser.add_argument("--checkpoint-every", type=positive_int, default=None, help="env steps between checkpoints")
     parser.add_argument(
+        "--batch-size",
+        type=positive_int,
+        default=None,
+        help=f"PPO minibatch size, in samples: at least 2, at most n_steps x --n-envs ({PPOConfig.n_steps} per env; "
+        f"default {PPOConfig.batch_size})",
+    )
+    parser.add_argument(
         "--export",
         type=Path,
         default=None,
@@ -117,10 +124,20 @@ def run_count(args: argparse.Namespace) -> int:
     return math.prod(len(getattr(args, name) or [None]) for name in SWEEP_FLAGS)
 
 
-def new_config(args: argparse.Namespace) -> TrainConfig:
-    """The TrainConfig of the flags given in `args` (one run), the defaults for the others."""
+def new_config(args: argparse.Namespace, default_n_envs: int | None = None) -> TrainConfig:
+    """The TrainConfig of the flags given in `args` (one run), the defaults for the others (`default_n_envs`, when
+    given, for --n-envs); UsageError for a --batch-size that PPO cannot split the rollout into."""
     values = {name: getattr(args, name) for name in (*CONFIG_FLAGS, "timesteps")}
-    return TrainConfig(**{k: v for k, v in values.items() if v is not None})
+    if values["n_envs"] is None:
+        values["n_envs"] = default_n_envs
+    cfg = TrainConfig(**{k: v for k, v in values.items() if v is not None})
+    if args.batch_size is not None:
+        cfg = dataclasses.replace(cfg, ppo=dataclasses.replace(cfg.ppo, batch_size=args.batch_size))
+    rollout = cfg.ppo.n_steps * cfg.n_envs
+    if not 2 <= cfg.ppo.batch_size <= rollout:
+        raise UsageError(f"--batch-size {cfg.ppo.batch_size} must lie in [2, {rollout}] (n_steps "
+                         f"{cfg.ppo.n_steps} x {cfg.n_envs} env processes per PPO iteration)")  # fmt: skip
+    return cfg
 
 
 def run_name(cfg: TrainConfig) -> str:
@@ -149,6 +166,9 @@ def resumed_config(args: argparse.Namespace, out: Path):
             raise UsageError(
                 f"--{flag} {given} differs from the run's {recorded} ({out / 'config.json'}); a resumed run keeps it"
             )
+    if args.batch_size is not None and args.batch_size != cfg.ppo.batch_size:
+        raise UsageError(f"--batch-size {args.batch_size} differs from the run's {cfg.ppo.batch_size} "
+                         f"({out / 'config.json'}); a resumed run keeps it")  # fmt: skip
     return dataclasses.replace(cfg, timesteps=args.timesteps) if args.timesteps else cfg
 
 
@@ -229,7 +249,7 @@ def plan_sweep(args: argparse.Namespace) -> tuple[list[tuple[TrainConfig, Path]]
     todo, skipped = [], 0
     for terrain, seed, friction in itertools.product(args.terrain, args.seed or [None], args.friction or [None]):
         run = one_run(args, terrain=terrain, seed=seed, friction=friction)
-        cfg = dataclasses.replace(new_config(run), n_envs=args.n_envs or 1)
+        cfg = new_config(run, default_n_envs=1)
         out = (args.out or SWEEP_OUT) / run_name(cfg)
         if (out / "config.json").is_file():
             cfg = resumed_config(run, out)
@@ -247,8 +267,8 @@ def plan_sweep(args: argparse.Namespace) -> tuple[list[tuple[TrainConfig, Path]]
 
 
 def config_flags(cfg: TrainConfig) -> list[str]:
-    """The command line of a new run of `cfg` (its PPO settings are the defaults)."""
-    values = {name: getattr(cfg, name) for name in (*CONFIG_FLAGS, "timesteps")}
+    """The command line of a new run of `cfg` (its PPO settings are the defaults but for the minibatch)."""
+    values = {name: getattr(cfg, name) for name in (*CONFIG_FLAGS, "timesteps")} | {"batch_size": cfg.ppo.batch_size}
     return [word for name, value in values.items() if value is not None
             for word in (f"--{name.replace('_', '-')}", str(value))]  # fmt: skip
 

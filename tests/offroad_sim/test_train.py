@@ -26,6 +26,9 @@ def _cli(*args, cwd=None):
         (["--terrain", "grass", "--resume", "does/not/exist.zip"], "--resume does/not/exist.zip: no such folder"),
         (["--terrain", "grass", "--friction", "5"], "--friction: expected a number in [0.05, 2], got '5'"),
         (["--timesteps", "10"], "--terrain is required (or --resume RUN to continue a run)"),
+        (["--terrain", "grass", "--n-envs", "1", "--batch-size", "2000"],
+         "--batch-size 2000 must lie in [2, 1024] (n_steps 1024 x 1 env processes per PPO iteration)"),
+        (["--terrain", "grass", "--n-envs", "2", "--batch-size", "1"], "--batch-size 1 must lie in [2, 2048]"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_code_2(args, message):
@@ -58,7 +61,8 @@ def test_smoke_run_resume_and_export(tmp_path):
         "1024",
         "--no-progress",
     ]
-    main([*common, "--timesteps", "2048", "--out", str(run), "--rerun", str(tmp_path / "train.rrd")])
+    rerun = str(tmp_path / "train.rrd")
+    main([*common, "--timesteps", "2048", "--batch-size", "512", "--out", str(run), "--rerun", rerun])
     for name in (
         "config.json",
         "progress.csv",
@@ -70,6 +74,7 @@ def test_smoke_run_resume_and_export(tmp_path):
         assert (run / name).is_file(), name
     config = json.loads((run / "config.json").read_text())
     assert config["config"]["seed"] == 0 and "mujoco" in config["versions"] and config["git_commit"]
+    assert config["config"]["ppo"]["batch_size"] == 512 and PPO.load(run / "final_model.zip").batch_size == 512
     assert json.loads((run / "summary.json").read_text())["timesteps"] == 2048
     first_rows = len(list(csv.DictReader(open(run / "eval.csv"))))
     from rerun.chunk import RrdReader

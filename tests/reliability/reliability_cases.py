@@ -82,6 +82,8 @@ CASES: list[Case] = [
         "error: --export full already exists and is not empty; pass --force to overwrite it"),
     cli("python -m offroad_sim.train --timesteps 1000",
         "error: --terrain is required (or --resume RUN to continue a run)"),
+    cli("python -m offroad_sim.train --terrain grass --n-envs 1 --batch-size 4096",
+        "error: --batch-size 4096 must lie in [2, 1024] (n_steps 1024 x 1 env processes per PPO iteration)"),
     cli("python -m offroad_sim.train --terrain grass --out trainrun",
         "error: --out trainrun already exists and is not empty; pass --force to overwrite it "
         "(or continue it with --resume trainrun)"),
