@@ -1,11 +1,12 @@
 """PPO training throughput against the pure env rate of the same processes, printed as JSON.
 
     python -m benchmarks.train_throughput [--terrain grass] [--timesteps 16384] [--env-steps 3000]
-        [--n-envs 1 2] [--seed 0] [--repeats 1]
+        [--n-envs 1 2] [--seed 0] [--repeats 1] [--batch-size N]
 
 For each `--n-envs` N:
 - train_steps_per_s: env steps per second of `model.learn` with the training recipe
-  (offroad_sim.training: PPOConfig, make_vec_env, one torch thread), rollouts and updates
+  (offroad_sim.training: PPOConfig, with --batch-size as its minibatch when given; make_vec_env, one torch
+  thread), rollouts and updates
   included, evaluation and checkpoints excluded; timed after a first warm-up iteration (process start,
   the first compile of the numba kernels, the first rollout's resets).
 - env_steps_per_s: N processes each stepping its own OffroadNav env with random actions, resets included,
@@ -24,6 +25,7 @@ import time
 
 import numpy as np
 
+from offroad_sim.training.config import PPOConfig
 from terrains import PRESETS
 
 
@@ -61,8 +63,9 @@ def env_rate(terrain: str, n_envs: int, steps: int, seed: int) -> float:
     return sum(n for n, _ in measured) / max(t for _, t in measured)
 
 
-def train_rate(terrain: str, n_envs: int, timesteps: int, seed: int) -> dict[str, float]:
-    """Env steps per second of PPO training (warm-up iteration excluded) and its update share."""
+def train_rate(terrain: str, n_envs: int, timesteps: int, seed: int, batch_size: int | None = None) -> dict[str, float]:
+    """Env steps per second of PPO training (warm-up iteration excluded) and its update share; `batch_size`
+    replaces the recipe's minibatch."""
     import torch
     from stable_baselines3.common.callbacks import BaseCallback
 
@@ -87,7 +90,8 @@ def train_rate(terrain: str, n_envs: int, timesteps: int, seed: int) -> dict[str
             return True
 
     torch.set_num_threads(1)
-    cfg = TrainConfig(terrain=terrain, timesteps=timesteps, seed=seed, n_envs=n_envs)
+    ppo = PPOConfig() if batch_size is None else PPOConfig(batch_size=batch_size)
+    cfg = TrainConfig(terrain=terrain, timesteps=timesteps, seed=seed, n_envs=n_envs, ppo=ppo)
     model = new_model(cfg, make_vec_env(terrain, n_envs, seed))
     clock = Clock()
     try:
@@ -114,21 +118,25 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--n-envs", type=int, nargs="+", default=[1, 2], help="env process counts (default 1 2)")
     parser.add_argument("--seed", type=int, default=0, help="seed of PPO and the envs (default 0)")
     parser.add_argument("--repeats", type=int, default=1, help="times the whole measurement runs (default 1)")
+    parser.add_argument("--batch-size", type=int, default=None,
+                        help="PPO minibatch size (default: the training recipe's)")  # fmt: skip
     args = parser.parse_args(argv)
     if args.timesteps <= 0 or args.env_steps <= 0 or min(args.n_envs) <= 0 or args.repeats <= 0:
         parser.error("--timesteps, --env-steps, --n-envs and --repeats must be positive")
+    if args.batch_size is not None and not 2 <= args.batch_size <= PPOConfig.n_steps * min(args.n_envs):
+        parser.error(f"--batch-size must lie in [2, {PPOConfig.n_steps} x the smallest --n-envs] (n_steps per env)")
     np.random.seed(args.seed)
     rows = []
     for repeat in range(args.repeats):  # the whole sweep again: drift of the machine hits every count alike
         for n_envs in args.n_envs:
             env_steps_per_s = env_rate(args.terrain, n_envs, args.env_steps, args.seed)
-            train = train_rate(args.terrain, n_envs, args.timesteps, args.seed)
+            train = train_rate(args.terrain, n_envs, args.timesteps, args.seed, args.batch_size)
             rows.append({"repeat": repeat, "n_envs": n_envs, "env_steps_per_s": round(env_steps_per_s, 1),
                          "train_steps_per_s": round(train["train_steps_per_s"], 1),
                          "update_share": round(train["update_share"], 3),
                          "efficiency": round(train["train_steps_per_s"] / env_steps_per_s, 3)})  # fmt: skip
     result: dict = {"terrain": args.terrain, "timesteps": args.timesteps, "cpu_count": multiprocessing.cpu_count(),
-                    "rows": rows}  # fmt: skip
+                    "batch_size": args.batch_size or PPOConfig.batch_size, "rows": rows}  # fmt: skip
     if 1 in args.n_envs and len(set(args.n_envs)) > 1:
         top = max(args.n_envs)
         rate = {(row["repeat"], row["n_envs"]): row["train_steps_per_s"] for row in rows}
