@@ -136,7 +136,7 @@ def test_train_sweep_folders_and_bad_flag_combinations(tmp_path, refusal, monkey
                                                      "rock-f0.7-seed3"]  # fmt: skip
     assert planned[0][0][:4] == ["--terrain", "grass", "--seed", "3"] and "--n-envs" in planned[0][0]
     assert planned[0][0][planned[0][0].index("--n-envs") + 1] == "1"  # a sweep's runs: one env process each
-    assert planned[0][0][planned[0][0].index("--batch-size") + 1] == "256"  # the recipe's minibatch, explicit
+    assert planned[0][0][planned[0][0].index("--batch-size") + 1] == "512"  # the recipe's minibatch, explicit
     assert not any(tmp_path.iterdir())  # the stand-in runner trained nothing
 
     sweep_args = ["--terrain", "grass", "--seed", "0", "1", "--out", str(tmp_path)]
@@ -158,6 +158,6 @@ def test_train_sweep_folders_and_bad_flag_combinations(tmp_path, refusal, monkey
     assert "--eval-every 25000 differs from the run's 5" in refusal(
         train.main, [*sweep_args, "--eval-every", "25000"]
     )
-    assert "--batch-size 512 differs from the run's 256" in refusal(train.main, [*sweep_args, "--batch-size", "512"])
+    assert "--batch-size 256 differs from the run's 512" in refusal(train.main, [*sweep_args, "--batch-size", "256"])
     assert "--batch-size 2000 must lie in [2, 1024]" in refusal(train.main, [*sweep_args, "--batch-size", "2000"])
     assert (tmp_path / "grass-seed1" / "notes.txt").read_text() == "keep"

@@ -62,7 +62,7 @@ def test_smoke_run_resume_and_export(tmp_path):
         "--no-progress",
     ]
     rerun = str(tmp_path / "train.rrd")
-    main([*common, "--timesteps", "2048", "--batch-size", "512", "--out", str(run), "--rerun", rerun])
+    main([*common, "--timesteps", "2048", "--batch-size", "256", "--out", str(run), "--rerun", rerun])
     for name in (
         "config.json",
         "progress.csv",
@@ -74,7 +74,7 @@ def test_smoke_run_resume_and_export(tmp_path):
         assert (run / name).is_file(), name
     config = json.loads((run / "config.json").read_text())
     assert config["config"]["seed"] == 0 and "mujoco" in config["versions"] and config["git_commit"]
-    assert config["config"]["ppo"]["batch_size"] == 512 and PPO.load(run / "final_model.zip").batch_size == 512
+    assert config["config"]["ppo"]["batch_size"] == 256 and PPO.load(run / "final_model.zip").batch_size == 256
     assert json.loads((run / "summary.json").read_text())["timesteps"] == 2048
     first_rows = len(list(csv.DictReader(open(run / "eval.csv"))))
     from rerun.chunk import RrdReader
