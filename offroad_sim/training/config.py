@@ -26,8 +26,9 @@ class PPOConfig:
     n_steps: int = 1024
     batch_size: int = 512
     """Minibatch, samples. 512 since session 19 (the shipped off-road sources used 256, `--batch-size 256`): a third
-    less of the update's share of the wall time at --n-envs 2, at the learning quality of 256 by a rule fixed
-    before the runs (docs/scale.md, Training on every core)."""
+    less of the update's share of the wall time at --n-envs 2; it met a rule fixed before the runs (own-terrain
+    success within 3 points of 256's, seed 0, 50 episodes). Two seeds do not rank the recipes further
+    (docs/scale.md, Training on every core)."""
     n_epochs: int = 10
     gamma: float = 0.99
     gae_lambda: float = 0.95
