@@ -25,7 +25,7 @@ import time
 
 import numpy as np
 
-from offroad_sim.training.config import PPOConfig
+from offroad_sim.training.config import PPOConfig, minibatch_bounds
 from terrains import PRESETS
 
 
@@ -123,8 +123,9 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     if args.timesteps <= 0 or args.env_steps <= 0 or min(args.n_envs) <= 0 or args.repeats <= 0:
         parser.error("--timesteps, --env-steps, --n-envs and --repeats must be positive")
-    if args.batch_size is not None and not 2 <= args.batch_size <= PPOConfig.n_steps * min(args.n_envs):
-        parser.error(f"--batch-size must lie in [2, {PPOConfig.n_steps} x the smallest --n-envs] (n_steps per env)")
+    low, high = minibatch_bounds(PPOConfig.n_steps, min(args.n_envs))
+    if args.batch_size is not None and not low <= args.batch_size <= high:
+        parser.error(f"--batch-size must lie in [{low}, {high}] (n_steps {PPOConfig.n_steps} x the smallest --n-envs)")
     np.random.seed(args.seed)
     rows = []
     for repeat in range(args.repeats):  # the whole sweep again: drift of the machine hits every count alike

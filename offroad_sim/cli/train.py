@@ -46,7 +46,7 @@ from offroad_sim.cli.common import (
     add_sweep_arguments,
     check_rerun_target,
 )
-from offroad_sim.training.config import CHECKPOINT, FINAL_MODEL, PPOConfig, TrainConfig
+from offroad_sim.training.config import CHECKPOINT, FINAL_MODEL, PPOConfig, TrainConfig, minibatch_bounds
 from runkit.cli import ArgumentParser, check_input_dir, check_output_dir, positive_int
 from runkit.errors import UsageError, fail
 from runkit.interrupts import Interrupted, StopSignals
@@ -133,9 +133,9 @@ def new_config(args: argparse.Namespace, default_n_envs: int | None = None) -> T
     cfg = TrainConfig(**{k: v for k, v in values.items() if v is not None})
     if args.batch_size is not None:
         cfg = dataclasses.replace(cfg, ppo=dataclasses.replace(cfg.ppo, batch_size=args.batch_size))
-    rollout = cfg.ppo.n_steps * cfg.n_envs
-    if not 2 <= cfg.ppo.batch_size <= rollout:
-        raise UsageError(f"--batch-size {cfg.ppo.batch_size} must lie in [2, {rollout}] (n_steps "
+    low, high = minibatch_bounds(cfg.ppo.n_steps, cfg.n_envs)
+    if not low <= cfg.ppo.batch_size <= high:
+        raise UsageError(f"--batch-size {cfg.ppo.batch_size} must lie in [{low}, {high}] (n_steps "
                          f"{cfg.ppo.n_steps} x {cfg.n_envs} env processes per PPO iteration)")  # fmt: skip
     return cfg
 

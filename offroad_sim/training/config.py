@@ -41,6 +41,11 @@ class PPOConfig:
     log_std_init: float = -0.5
 
 
+def minibatch_bounds(n_steps: int, n_envs: int) -> tuple[int, int]:
+    """(smallest, largest) PPO minibatch, samples: SB3 needs at least 2, and an iteration holds n_steps x n_envs."""
+    return 2, n_steps * n_envs
+
+
 @dataclasses.dataclass(frozen=True)
 class TrainConfig:
     """Everything a training run's result depends on (config.json of the run folder)."""
