@@ -10,7 +10,10 @@ For each `--n-envs` N:
   included, evaluation and checkpoints excluded; timed after a first warm-up iteration (process start,
   the first compile of the numba kernels, the first rollout's resets).
 - env_steps_per_s: N processes each stepping its own OffroadNav env with random actions, resets included,
-  started together: the sum of their steps over the wall time (the limit training could reach).
+  started together: the sum of their steps over the wall time (the limit training could reach). Measured
+  right before and right after the training (env_before_steps_per_s, env_after_steps_per_s) and averaged,
+  so that a drift of the machine's speed during the row (up to 25 % between runs a minute apart on a
+  shared virtual machine) cancels to first order instead of landing in the ratio.
 - efficiency = train / env rate.
 Then speedup = train rate at the largest N / train rate at N = 1 (when 1 is among them), per repeat, and
 the median of each rate and efficiency per N over the repeats.
@@ -130,9 +133,12 @@ def main(argv: list[str] | None = None) -> None:
     rows = []
     for repeat in range(args.repeats):  # the whole sweep again: drift of the machine hits every count alike
         for n_envs in args.n_envs:
-            env_steps_per_s = env_rate(args.terrain, n_envs, args.env_steps, args.seed)
+            before = env_rate(args.terrain, n_envs, args.env_steps, args.seed)
             train = train_rate(args.terrain, n_envs, args.timesteps, args.seed, args.batch_size)
-            rows.append({"repeat": repeat, "n_envs": n_envs, "env_steps_per_s": round(env_steps_per_s, 1),
+            after = env_rate(args.terrain, n_envs, args.env_steps, args.seed)
+            env_steps_per_s = (before + after) / 2
+            rows.append({"repeat": repeat, "n_envs": n_envs, "env_before_steps_per_s": round(before, 1),
+                         "env_after_steps_per_s": round(after, 1), "env_steps_per_s": round(env_steps_per_s, 1),
                          "train_steps_per_s": round(train["train_steps_per_s"], 1),
                          "update_share": round(train["update_share"], 3),
                          "efficiency": round(train["train_steps_per_s"] / env_steps_per_s, 3)})  # fmt: skip
