@@ -12,8 +12,9 @@ For each `--n-envs` N:
 - env_steps_per_s: N processes each stepping its own OffroadNav env with random actions, resets included,
   started together: the sum of their steps over the wall time (the limit training could reach). Measured
   right before and right after the training (env_before_steps_per_s, env_after_steps_per_s) and averaged,
-  so that a drift of the machine's speed during the row (up to 25 % between runs a minute apart on a
-  shared virtual machine) cancels to first order instead of landing in the ratio.
+  so that a linear drift of the machine's speed during the row (on a shared virtual machine up to 25 %
+  between runs a minute apart, and 35 % inside one row in session 20) cancels to first order instead of
+  landing in the ratio.
 - efficiency = train / env rate.
 Then speedup = train rate at the largest N / train rate at N = 1 (when 1 is among them), per repeat, and
 the median of each rate and efficiency per N over the repeats.
