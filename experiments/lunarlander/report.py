@@ -212,6 +212,6 @@ def plot_curves(runs: dict[str, dict[str, list[dict[str, Any]]]], sk: dict[str, 
     fig.suptitle(title, fontsize=10)
     fig.tight_layout(rect=(0, 0.05, 1, 0.97))
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=110, bbox_inches="tight")  # the one-row legend can be wider than the panels
     plt.close(fig)
     return path
