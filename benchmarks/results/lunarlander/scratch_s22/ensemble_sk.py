@@ -2,7 +2,9 @@
 study's targets, beside the best single source, on the study's final-evaluation episodes (reset seeds 30,000..,
 500 steps). PD's actor loss, sum_i 0.25 ||a_i - a||^2, is minimised by that mean action.
 
-Run: PYTHONPATH=. python benchmarks/results/lunarlander/scratch_s22/ensemble_sk.py [EPISODES]
+Run: PYTHONPATH=. python benchmarks/results/lunarlander/scratch_s22/ensemble_sk.py [EPISODES]; then, from the saved
+ensemble_sk.json, `... ensemble_sk.py paired` prints mean action - best source per target (carol.paired_difference
+over the episodes).
 """
 
 import json
@@ -12,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+import carol
 from experiments.lunarlander.comparison import FINAL_EVAL_SEED, mean_return
 from experiments.lunarlander.context import load_sources
 from experiments.lunarlander.sources import return_summary
@@ -28,7 +31,16 @@ class MeanAction:
         return np.mean([m.predict(obs, deterministic=True)[0] for m in self.models], axis=0), None
 
 
+def paired() -> None:
+    result = json.loads(Path(__file__).with_name("ensemble_sk.json").read_text())["result"]
+    for target, rows in result.items():
+        best = max((n for n in rows if n.startswith("T")), key=lambda n: rows[n]["mean"])
+        print(target, best, carol.paired_difference(rows["mean of T1..T4"]["returns"], rows[best]["returns"]))
+
+
 def main() -> None:
+    if sys.argv[1:] == ["paired"]:
+        return paired()
     torch.set_num_threads(1)
     episodes = int(sys.argv[1]) if len(sys.argv) > 1 else 50
     sources = load_sources(Path("policies/lunarlander"), "td3")
