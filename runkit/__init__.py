@@ -4,6 +4,7 @@
 - `runkit.cli`: an `ArgumentParser` whose errors are one line, argparse `type=` checks for numbers, and
   path checks that run before any work starts and create nothing.
 - `runkit.atomic`: `atomic_write` (temp file in the same folder, fsync, rename).
+- `runkit.locking`: `exclusive_lock` (an flock that processes sharing a folder take in turn).
 """
 
 from runkit.atomic import atomic_write

@@ -37,6 +37,7 @@ from runkit.cli import (
     positive_int,
 )
 from runkit.errors import UsageError
+from runkit.locking import exclusive_lock
 from runkit.provenance import source_digests
 from runkit.runs import prepare_output_dir, write_json
 from runkit.sweep import add_backend_arguments
@@ -249,13 +250,16 @@ def compare(algorithm: str, targets: list[str], methods: list[str], seeds: list[
 
     sources = load_checked_sources(sources_root, algorithm)
     # The weights and SK files describe every target of the study in `out`, not only this call's `targets`: the
-    # report reads them for all of its runs. Both are recomputed with the current sources on every call.
-    described = ordered_targets(set(targets) | set(comparison.described_targets(out, algorithm)))
-    table = context.weights_table(sources, algorithm, steps=context_steps, targets=described)
-    write_json(out / f"weights_{algorithm}.json", {"table": table, **cli_common.provenance()})
-    print(context.format_weights_table(table), flush=True)
-    sk = comparison.source_knowledge(sources_root, algorithm, described, sk_episodes)
-    write_json(out / f"sk_{algorithm}.json", sk)
+    # report reads them for all of its runs. Both are recomputed with the current sources on every call. The
+    # lock makes concurrent calls on one `out` (say one per target) take turns, so none of them writes files
+    # read before another call added its targets.
+    with exclusive_lock(out / f".compare_{algorithm}.lock"):
+        described = ordered_targets(set(targets) | set(comparison.described_targets(out, algorithm)))
+        table = context.weights_table(sources, algorithm, steps=context_steps, targets=described)
+        write_json(out / f"weights_{algorithm}.json", {"table": table, **cli_common.provenance()})
+        print(context.format_weights_table(table), flush=True)
+        sk = comparison.source_knowledge(sources_root, algorithm, described, sk_episodes)
+        write_json(out / f"sk_{algorithm}.json", sk)
     digests = source_digests([sources_root / algorithm / name for name in SOURCE_TASKS])
     jobs_list = [(comparison.RunSpec(algorithm, t, m, s), settings, sources_root, out, table[t]["weights"], digests)
                  for s in seeds for t in targets for m in methods]

@@ -5,6 +5,10 @@ from __future__ import annotations
 import argparse
 import os
 import stat
+import subprocess
+import sys
+import time
+from pathlib import Path
 
 import pytest
 
@@ -23,6 +27,7 @@ from runkit.cli import (
     positive_int,
 )
 from runkit.errors import UsageError, fail
+from runkit.locking import exclusive_lock
 
 
 def test_fail_prints_one_line_and_exits_2(capsys):
@@ -193,3 +198,33 @@ def test_atomic_write_replaces_whole_or_not_at_all(tmp_path):
     with pytest.raises(RuntimeError):
         atomic_write(path, broken)
     assert path.read_bytes() == b"one" and sorted(p.name for p in path.parent.iterdir()) == ["f.bin"]
+
+
+def _lock_holder(lock: Path, held: Path) -> subprocess.Popen:
+    """A child process that takes `lock`, then touches `held` and sleeps until killed."""
+    code = ("import sys, time, pathlib; from runkit.locking import exclusive_lock\n"
+            "with exclusive_lock(sys.argv[1]):\n"
+            "    pathlib.Path(sys.argv[2]).touch(); time.sleep(600)\n")
+    child = subprocess.Popen([sys.executable, "-c", code, str(lock), str(held)], cwd=Path(__file__).parents[2])
+    for _ in range(600):
+        if held.exists() or child.poll() is not None:
+            break
+        time.sleep(0.05)
+    assert held.exists(), "the child never took the lock"
+    return child
+
+
+def test_exclusive_lock_excludes_other_processes_until_its_holder_ends_even_when_killed(tmp_path):
+    lock = tmp_path / "sub" / ".study.lock"
+    child = _lock_holder(lock, tmp_path / "held")
+    try:
+        with pytest.raises(BlockingIOError), exclusive_lock(lock, blocking=False):
+            pass
+    finally:
+        child.kill()  # SIGKILL: no clean-up code runs in the holder
+        child.wait()
+    with exclusive_lock(lock, blocking=False) as path:  # the kernel released it with the dead process
+        assert path == lock
+        with pytest.raises(BlockingIOError), exclusive_lock(lock, blocking=False):
+            pass  # a second take in the same process waits its turn too
+    assert lock.is_file()  # the lock file stays: removing it would let two holders lock different files

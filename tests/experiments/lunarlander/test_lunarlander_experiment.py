@@ -222,12 +222,15 @@ def test_a_compare_of_fewer_targets_keeps_the_weights_and_sk_of_every_target_of_
     """The report reads sk_ALG.json and weights_ALG.json for every target of the folder, so a call with fewer
     --targets recomputes them for all of them: those with runs (session 18: `--targets j` had dropped f and i)
     and those an earlier call described before any of their runs finished (session 19: `--targets f` had
-    dropped j). An unreadable weights file is refused with a one-line error."""
+    dropped j). It does so holding the folder's lock, so that concurrent calls (one per target) take turns
+    instead of writing files read before the other added its targets. An unreadable weights file is refused
+    with a one-line error."""
     import shutil
 
     from experiments.lunarlander import cli_common, commands, comparison, context
     from experiments.lunarlander.settings import AdaptSettings
     from runkit.errors import UsageError
+    from runkit.locking import exclusive_lock
 
     out = tmp_path  # a copy of the quick run's td3 runs: the shared folder keeps its own files
     shutil.copytree(quick_run / "results" / "td3", out / "results" / "td3")
@@ -239,6 +242,8 @@ def test_a_compare_of_fewer_targets_keeps_the_weights_and_sk_of_every_target_of_
 
     def source_knowledge(sources_root, algorithm, targets, episodes):
         asked["sk"] = list(targets)
+        with pytest.raises(BlockingIOError), exclusive_lock(out / ".compare_td3.lock", blocking=False):
+            pass  # another compare on this folder would wait here until these files are written
         return {t: {} for t in targets}
 
     monkeypatch.setattr(context, "weights_table", weights_table)
