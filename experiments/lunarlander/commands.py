@@ -252,7 +252,7 @@ def compare(algorithm: str, targets: list[str], methods: list[str], seeds: list[
     # The weights and SK files describe every target of the study in `out`, not only this call's `targets`: the
     # report reads them for all of its runs. Both are recomputed with the current sources on every call. The
     # lock makes concurrent calls on one `out` (say one per target) take turns, so none of them writes files
-    # read before another call added its targets.
+    # read before another call added its targets; they take it again for the report (below).
     with exclusive_lock(out / f".compare_{algorithm}.lock"):
         described = ordered_targets(set(targets) | set(comparison.described_targets(out, algorithm)))
         table = context.weights_table(sources, algorithm, steps=context_steps, targets=described)
@@ -269,7 +269,8 @@ def compare(algorithm: str, targets: list[str], methods: list[str], seeds: list[
         cli_common.run_jobs(comparison.meta_train, [(algorithm, s, settings, out) for s in seeds], jobs, backend,
                             address)
     cli_common.run_jobs(comparison.run_one, jobs_list, jobs, backend, address)
-    return write_report(out, algorithm)
+    with exclusive_lock(out / f".compare_{algorithm}.lock"):  # the last of concurrent calls reports every run
+        return write_report(out, algorithm)
 
 
 def write_report(out: Path, algorithm: str) -> dict:

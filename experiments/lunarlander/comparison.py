@@ -31,6 +31,7 @@ from experiments.lunarlander.sources import continuous, evaluate_returns, return
 from experiments.lunarlander.tasks import SOURCE_TASKS, Task, target_task
 from runkit.atomic import atomic_write
 from runkit.errors import UsageError
+from runkit.locking import exclusive_lock
 from runkit.runs import write_json
 
 #: The paper's lighter target network (actor and critic / Q-network hidden layers), Sec. V-B.
@@ -157,21 +158,25 @@ def meta_train(job: tuple[str, int, AdaptSettings, Path]) -> dict[str, Any]:
     algorithm, seed, settings, out = job
     path = meta_path(out, algorithm, seed)
     card = path.with_suffix(".json")
-    if path.is_file() and card.is_file():
-        found = json.loads(card.read_text())
-        if found["settings"] != asdict(settings):
-            raise UsageError(f"{path} was made with other settings; pass --force or choose another --out")
-        return found
-    torch.set_num_threads(1)
-    tasks = [lambda task=task: target_env(task, algorithm) for task in SOURCE_TASKS.values()]
-    result = carol.reptile(lambda env, s: learner_on(env, algorithm, "MAML", [], None, settings, s), tasks,
-                           iterations=settings.maml_iterations, inner_timesteps=settings.maml_inner_timesteps,
-                           meta_step=settings.maml_meta_step, seed=seed)  # fmt: skip
-    atomic_write(path, lambda f: torch.save(result.state, f))
-    body = {"algorithm": algorithm, "seed": seed, "source_tasks": list(SOURCE_TASKS),
-            "tasks_drawn": [list(SOURCE_TASKS)[t] for t in result.tasks], "env_steps": result.env_steps,
-            "wall_seconds": round(result.wall_seconds, 1), "settings": asdict(settings)}  # fmt: skip
-    write_json(card, body)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    # Calls on one `out` with other targets share this seed's initialisation: the first meta-trains it, the
+    # others wait here and then find it, so it is trained once and its state and card come from one process.
+    with exclusive_lock(path.parent / f".{path.name}.lock"):
+        if path.is_file() and card.is_file():
+            found = json.loads(card.read_text())
+            if found["settings"] != asdict(settings):
+                raise UsageError(f"{path} was made with other settings; pass --force or choose another --out")
+            return found
+        torch.set_num_threads(1)
+        tasks = [lambda task=task: target_env(task, algorithm) for task in SOURCE_TASKS.values()]
+        result = carol.reptile(lambda env, s: learner_on(env, algorithm, "MAML", [], None, settings, s), tasks,
+                               iterations=settings.maml_iterations, inner_timesteps=settings.maml_inner_timesteps,
+                               meta_step=settings.maml_meta_step, seed=seed)  # fmt: skip
+        atomic_write(path, lambda f: torch.save(result.state, f))
+        body = {"algorithm": algorithm, "seed": seed, "source_tasks": list(SOURCE_TASKS),
+                "tasks_drawn": [list(SOURCE_TASKS)[t] for t in result.tasks], "env_steps": result.env_steps,
+                "wall_seconds": round(result.wall_seconds, 1), "settings": asdict(settings)}  # fmt: skip
+        write_json(card, body)
     print(f"[{algorithm} MAML meta-training seed {seed}] {result.env_steps} env steps, {result.wall_seconds:.0f} s",
           flush=True)
     return body

@@ -200,17 +200,19 @@ def test_atomic_write_replaces_whole_or_not_at_all(tmp_path):
     assert path.read_bytes() == b"one" and sorted(p.name for p in path.parent.iterdir()) == ["f.bin"]
 
 
-def _lock_holder(lock: Path, held: Path) -> subprocess.Popen:
+def _lock_holder(lock: Path, held: Path) -> subprocess.Popen[bytes]:
     """A child process that takes `lock`, then touches `held` and sleeps until killed."""
     code = ("import sys, time, pathlib; from runkit.locking import exclusive_lock\n"
             "with exclusive_lock(sys.argv[1]):\n"
             "    pathlib.Path(sys.argv[2]).touch(); time.sleep(600)\n")
     child = subprocess.Popen([sys.executable, "-c", code, str(lock), str(held)], cwd=Path(__file__).parents[2])
-    for _ in range(600):
+    for _ in range(1200):
         if held.exists() or child.poll() is not None:
             break
         time.sleep(0.05)
-    assert held.exists(), "the child never took the lock"
+    if not held.exists():
+        child.kill()
+        raise AssertionError(f"the child never took the lock (exit code {child.wait()})")
     return child
 
 

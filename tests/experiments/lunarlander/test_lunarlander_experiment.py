@@ -236,25 +236,36 @@ def test_a_compare_of_fewer_targets_keeps_the_weights_and_sk_of_every_target_of_
     shutil.copytree(quick_run / "results" / "td3", out / "results" / "td3")
     asked = {}
 
+    def assert_locked() -> None:
+        with pytest.raises(BlockingIOError), exclusive_lock(out / ".compare_td3.lock", blocking=False):
+            pass  # another compare on this folder would wait here
+
     def weights_table(sources, algorithm, steps, targets):
+        assert_locked()  # from the read of the folder's targets ...
         asked["weights"] = list(targets)
         return {t: {"weights": [0.25] * 4} for t in targets}
 
     def source_knowledge(sources_root, algorithm, targets, episodes):
+        assert_locked()  # ... until the SK file is written
         asked["sk"] = list(targets)
-        with pytest.raises(BlockingIOError), exclusive_lock(out / ".compare_td3.lock", blocking=False):
-            pass  # another compare on this folder would wait here until these files are written
+        assert set(json.loads((out / "weights_td3.json").read_text())["table"]) == set(targets)
         return {t: {} for t in targets}
+
+    def write_report(out, algorithm):
+        assert_locked()  # the report too: the last of concurrent calls reads every finished run
+        return {}
 
     monkeypatch.setattr(context, "weights_table", weights_table)
     monkeypatch.setattr(context, "format_weights_table", lambda table: "")
     monkeypatch.setattr(comparison, "source_knowledge", source_knowledge)
     monkeypatch.setattr(comparison, "check_resumable", lambda *args: None)
     monkeypatch.setattr(cli_common, "run_jobs", lambda *args: [])
-    monkeypatch.setattr(commands, "write_report", lambda out, algorithm: {})
+    monkeypatch.setattr(commands, "write_report", write_report)
     def compare() -> None:
         commands.compare("td3", ["i"], ["LfS"], [0], AdaptSettings(), quick_run / "sources", out, 1, 2, 300, "local",
                          None)
+        with exclusive_lock(out / ".compare_td3.lock", blocking=False):
+            pass  # released on return
 
     compare()
     assert asked == {"weights": ["a", "i"], "sk": ["a", "i"]}  # the quick run's td3 targets
@@ -443,3 +454,31 @@ def test_keep_best_ships_the_learning_curves_best_point_and_survives_a_resume(tm
     assert [p["steps"] for p in card["learning_curve"]] == [200, 400, 600, 800]
     assert card["final_steps"] >= 800 and card["shipped_steps"] == 400
     assert sources.DQN.load(out / "model.zip").num_timesteps == 400
+
+
+def test_meta_training_of_a_seed_holds_its_lock_and_a_later_call_finds_it(tmp_path, monkeypatch):
+    """Compare calls on one folder with other targets share a seed's MAML initialisation: it is trained under a
+    lock on its file, so a concurrent call waits and then finds it instead of training it again."""
+    import torch
+
+    import carol
+    from carol.meta_learning import MetaTraining
+    from experiments.lunarlander import comparison
+    from experiments.lunarlander.settings import AdaptSettings
+    from runkit.locking import exclusive_lock
+
+    path = comparison.meta_path(tmp_path, "dqn", 3)
+    trained = []
+
+    def reptile(make_learner, tasks, iterations, inner_timesteps, meta_step, seed):
+        with pytest.raises(BlockingIOError), exclusive_lock(path.parent / ".seed3.pt.lock", blocking=False):
+            pass
+        trained.append(seed)
+        return MetaTraining(state={"w": torch.zeros(2)}, tasks=(0, 3), env_steps=20, wall_seconds=0.5)
+
+    monkeypatch.setattr(carol, "reptile", reptile)
+    job = ("dqn", 3, AdaptSettings(), tmp_path)
+    card = comparison.meta_train(job)
+    assert trained == [3] and card["tasks_drawn"] == ["T1", "T4"] and card["env_steps"] == 20
+    assert comparison.meta_train(job) == card and trained == [3]  # found, not trained again
+    assert torch.load(path, weights_only=True)["w"].shape == (2,)
