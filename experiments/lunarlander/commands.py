@@ -253,18 +253,21 @@ def compare(algorithm: str, targets: list[str], methods: list[str], seeds: list[
     # report reads them for all of its runs. Both are recomputed with the current sources on every call. The
     # lock makes concurrent calls on one `out` (say one per target) take turns, so none of them writes files
     # read before another call added its targets; they take it again for the report (below).
+    # A finished run or meta-initialisation made otherwise is refused before either file is rewritten.
+    digests = source_digests([sources_root / algorithm / name for name in SOURCE_TASKS])
     with exclusive_lock(out / f".compare_{algorithm}.lock"):
         described = ordered_targets(set(targets) | set(comparison.described_targets(out, algorithm)))
         table = context.weights_table(sources, algorithm, steps=context_steps, targets=described)
+        jobs_list = [(comparison.RunSpec(algorithm, t, m, s), settings, sources_root, out, table[t]["weights"],
+                      digests) for s in seeds for t in targets for m in methods]
+        for spec, _, _, _, weights, _ in jobs_list:
+            comparison.check_resumable(spec, settings, out, weights, digests)
+        for seed in seeds if "MAML" in methods else []:
+            comparison.found_meta_training(out, algorithm, seed, settings)
         write_json(out / f"weights_{algorithm}.json", {"table": table, **cli_common.provenance()})
         print(context.format_weights_table(table), flush=True)
         sk = comparison.source_knowledge(sources_root, algorithm, described, sk_episodes)
         write_json(out / f"sk_{algorithm}.json", sk)
-    digests = source_digests([sources_root / algorithm / name for name in SOURCE_TASKS])
-    jobs_list = [(comparison.RunSpec(algorithm, t, m, s), settings, sources_root, out, table[t]["weights"], digests)
-                 for s in seeds for t in targets for m in methods]
-    for spec, _, _, _, weights, _ in jobs_list:
-        comparison.check_resumable(spec, settings, out, weights, digests)
     if "MAML" in methods:  # one meta-initialisation per seed, shared by every target
         cli_common.run_jobs(comparison.meta_train, [(algorithm, s, settings, out) for s in seeds], jobs, backend,
                             address)

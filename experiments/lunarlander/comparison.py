@@ -152,6 +152,19 @@ def meta_path(out: Path, algorithm: str, seed: int) -> Path:
     return out / "meta" / algorithm / f"seed{seed}.pt"
 
 
+def found_meta_training(out: Path, algorithm: str, seed: int, settings: AdaptSettings) -> dict[str, Any] | None:
+    """The card of (algorithm, seed)'s meta-initialisation in ``out`` when its state and card exist, else None;
+    UsageError when it was made with other settings."""
+    path = meta_path(out, algorithm, seed)
+    card = path.with_suffix(".json")
+    if not (path.is_file() and card.is_file()):
+        return None
+    found = json.loads(card.read_text())
+    if found["settings"] != asdict(settings):
+        raise UsageError(f"{path} was made with other settings; pass --force or choose another --out")
+    return found
+
+
 def meta_train(job: tuple[str, int, AdaptSettings, Path]) -> dict[str, Any]:
     """Meta-train (or find, if its files exist) MAML's initialisation of (algorithm, seed) over the source
     tasks T1..T4 (500-step episodes, as the targets'); returns its card (env steps, seconds, tasks drawn)."""
@@ -162,10 +175,8 @@ def meta_train(job: tuple[str, int, AdaptSettings, Path]) -> dict[str, Any]:
     # Calls on one `out` with other targets share this seed's initialisation: the first meta-trains it, the
     # others wait here and then find it, so it is trained once and its state and card come from one process.
     with exclusive_lock(path.parent / f".{path.name}.lock"):
-        if path.is_file() and card.is_file():
-            found = json.loads(card.read_text())
-            if found["settings"] != asdict(settings):
-                raise UsageError(f"{path} was made with other settings; pass --force or choose another --out")
+        found = found_meta_training(out, algorithm, seed, settings)
+        if found is not None:
             return found
         torch.set_num_threads(1)
         tasks = [lambda task=task: target_env(task, algorithm) for task in SOURCE_TASKS.values()]

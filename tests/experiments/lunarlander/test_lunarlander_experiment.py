@@ -465,6 +465,7 @@ def test_meta_training_of_a_seed_holds_its_lock_and_a_later_call_finds_it(tmp_pa
     from carol.meta_learning import MetaTraining
     from experiments.lunarlander import comparison
     from experiments.lunarlander.settings import AdaptSettings
+    from runkit.errors import UsageError
     from runkit.locking import exclusive_lock
 
     path = comparison.meta_path(tmp_path, "dqn", 3)
@@ -482,3 +483,26 @@ def test_meta_training_of_a_seed_holds_its_lock_and_a_later_call_finds_it(tmp_pa
     assert trained == [3] and card["tasks_drawn"] == ["T1", "T4"] and card["env_steps"] == 20
     assert comparison.meta_train(job) == card and trained == [3]  # found, not trained again
     assert torch.load(path, weights_only=True)["w"].shape == (2,)
+    with pytest.raises(UsageError, match="was made with other settings"):  # compare checks this before writing
+        comparison.found_meta_training(tmp_path, "dqn", 3, AdaptSettings(maml_iterations=7))
+
+
+def test_a_compare_refused_for_a_run_made_otherwise_rewrites_nothing(quick_run, tmp_path, lunarlander):
+    """A finished run made with other settings is refused (exit 2, one line) before the study's weights and SK
+    files are rewritten."""
+    import hashlib
+    import shutil
+
+    out = tmp_path / "study"
+    shutil.copytree(quick_run, out, ignore=shutil.ignore_patterns("sources"))
+    def digests() -> dict[Path, str]:
+        return {p: hashlib.sha256(p.read_bytes()).hexdigest() for p in out.rglob("*") if p.is_file()}
+
+    before = digests()
+    code, _, err = lunarlander("compare", "--algorithm", "td3", "--targets", "a", "--seeds", "0", "--methods", "LfS",
+                               "--timesteps", "900", "--eval-every", "300", "--eval-episodes", "2",
+                               "--final-eval-episodes", "3", "--learning-starts", "300", "--context-steps", "300",
+                               "--sources",
+                               str(quick_run / "sources"), "--out", str(out))
+    assert code == 2 and "was made with other settings" in err and len(err.strip().splitlines()) == 1, err
+    assert digests() == before  # the lock files were there already: the quick run made them
