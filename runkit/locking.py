@@ -16,11 +16,11 @@ def exclusive_lock(path: str | os.PathLike[str], blocking: bool = True) -> Itera
     """Hold an exclusive ``flock`` on ``path`` (created empty if missing, never removed) for the ``with`` block.
 
     Other processes, and other ``exclusive_lock`` calls in this process, that ask for the same ``path`` wait
-    until it is released, or raise ``BlockingIOError`` at once when ``blocking`` is False. The kernel releases
-    the lock when its holder exits, killed or not, so a crash leaves no stale lock behind. POSIX only. On NFS
-    Linux emulates flock with a process-wide byte-range lock: it still excludes other processes, but not a
-    second take in the same process; a mount with ``local_lock=flock|all`` or ``nolock`` excludes nothing
-    across machines.
+    until it is released, or raise ``BlockingIOError`` at once when ``blocking`` is False. It is not
+    re-entrant: a blocking take nested inside a held one waits forever. The kernel releases the lock when its
+    holder exits, killed or not, so a crash leaves no stale lock behind. POSIX only. On NFS Linux emulates
+    flock with a process-wide byte-range lock: it still excludes other processes, but not a second take in
+    the same process; a mount with ``local_lock=flock|all`` or ``nolock`` excludes nothing across machines.
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

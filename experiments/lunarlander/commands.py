@@ -250,20 +250,21 @@ def compare(algorithm: str, targets: list[str], methods: list[str], seeds: list[
 
     sources = load_checked_sources(sources_root, algorithm)
     # The weights and SK files describe every target of the study in `out`, not only this call's `targets`: the
-    # report reads them for all of its runs. Both are recomputed with the current sources on every call. The
+    # report reads them for all of its runs. Both are recomputed with the current sources on every call, after
+    # the finished runs (and meta-initialisations) this call would resume have been checked against them. The
     # lock makes concurrent calls on one `out` (say one per target) take turns, so none of them writes files
-    # read before another call added its targets; they take it again for the report (below).
-    # A finished run or meta-initialisation made otherwise is refused before either file is rewritten.
+    # read before another call added its targets; they take it again for the report.
     digests = source_digests([sources_root / algorithm / name for name in SOURCE_TASKS])
-    with exclusive_lock(out / f".compare_{algorithm}.lock"):
+    with exclusive_lock(comparison.study_lock(out, algorithm)):
         described = ordered_targets(set(targets) | set(comparison.described_targets(out, algorithm)))
         table = context.weights_table(sources, algorithm, steps=context_steps, targets=described)
         jobs_list = [(comparison.RunSpec(algorithm, t, m, s), settings, sources_root, out, table[t]["weights"],
                       digests) for s in seeds for t in targets for m in methods]
         for spec, _, _, _, weights, _ in jobs_list:
             comparison.check_resumable(spec, settings, out, weights, digests)
-        for seed in seeds if "MAML" in methods else []:
-            comparison.found_meta_training(out, algorithm, seed, settings)
+        if "MAML" in methods:
+            for seed in seeds:
+                comparison.found_meta_training(out, algorithm, seed, settings)
         write_json(out / f"weights_{algorithm}.json", {"table": table, **cli_common.provenance()})
         print(context.format_weights_table(table), flush=True)
         sk = comparison.source_knowledge(sources_root, algorithm, described, sk_episodes)
@@ -272,7 +273,7 @@ def compare(algorithm: str, targets: list[str], methods: list[str], seeds: list[
         cli_common.run_jobs(comparison.meta_train, [(algorithm, s, settings, out) for s in seeds], jobs, backend,
                             address)
     cli_common.run_jobs(comparison.run_one, jobs_list, jobs, backend, address)
-    with exclusive_lock(out / f".compare_{algorithm}.lock"):  # the last of concurrent calls reports every run
+    with exclusive_lock(comparison.study_lock(out, algorithm)):  # the last of concurrent calls reports every run
         return write_report(out, algorithm)
 
 

@@ -152,6 +152,12 @@ def meta_path(out: Path, algorithm: str, seed: int) -> Path:
     return out / "meta" / algorithm / f"seed{seed}.pt"
 
 
+def study_lock(out: Path, algorithm: str) -> Path:
+    """The lock file that concurrent ``compare`` calls on ``out`` take in turn (runkit.locking.exclusive_lock)
+    for the study's weights, SK and report files."""
+    return out / f".compare_{algorithm}.lock"
+
+
 def found_meta_training(out: Path, algorithm: str, seed: int, settings: AdaptSettings) -> dict[str, Any] | None:
     """The card of (algorithm, seed)'s meta-initialisation in ``out`` when its state and card exist, else None;
     UsageError when it was made with other settings."""
@@ -171,7 +177,6 @@ def meta_train(job: tuple[str, int, AdaptSettings, Path]) -> dict[str, Any]:
     algorithm, seed, settings, out = job
     path = meta_path(out, algorithm, seed)
     card = path.with_suffix(".json")
-    path.parent.mkdir(parents=True, exist_ok=True)
     # Calls on one `out` with other targets share this seed's initialisation: the first meta-trains it, the
     # others wait here and then find it, so it is trained once and its state and card come from one process.
     with exclusive_lock(path.parent / f".{path.name}.lock"):

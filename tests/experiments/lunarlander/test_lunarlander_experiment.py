@@ -237,7 +237,7 @@ def test_a_compare_of_fewer_targets_keeps_the_weights_and_sk_of_every_target_of_
     asked = {}
 
     def assert_locked() -> None:
-        with pytest.raises(BlockingIOError), exclusive_lock(out / ".compare_td3.lock", blocking=False):
+        with pytest.raises(BlockingIOError), exclusive_lock(comparison.study_lock(out, "td3"), blocking=False):
             pass  # another compare on this folder would wait here
 
     def weights_table(sources, algorithm, steps, targets):
@@ -264,7 +264,7 @@ def test_a_compare_of_fewer_targets_keeps_the_weights_and_sk_of_every_target_of_
     def compare() -> None:
         commands.compare("td3", ["i"], ["LfS"], [0], AdaptSettings(), quick_run / "sources", out, 1, 2, 300, "local",
                          None)
-        with exclusive_lock(out / ".compare_td3.lock", blocking=False):
+        with exclusive_lock(comparison.study_lock(out, "td3"), blocking=False):
             pass  # released on return
 
     compare()
@@ -495,6 +495,7 @@ def test_a_compare_refused_for_a_run_made_otherwise_rewrites_nothing(quick_run, 
 
     out = tmp_path / "study"
     shutil.copytree(quick_run, out, ignore=shutil.ignore_patterns("sources"))
+
     def digests() -> dict[Path, str]:
         return {p: hashlib.sha256(p.read_bytes()).hexdigest() for p in out.rglob("*") if p.is_file()}
 
@@ -502,7 +503,6 @@ def test_a_compare_refused_for_a_run_made_otherwise_rewrites_nothing(quick_run, 
     code, _, err = lunarlander("compare", "--algorithm", "td3", "--targets", "a", "--seeds", "0", "--methods", "LfS",
                                "--timesteps", "900", "--eval-every", "300", "--eval-episodes", "2",
                                "--final-eval-episodes", "3", "--learning-starts", "300", "--context-steps", "300",
-                               "--sources",
-                               str(quick_run / "sources"), "--out", str(out))
+                               "--sources", str(quick_run / "sources"), "--out", str(out))
     assert code == 2 and "was made with other settings" in err and len(err.strip().splitlines()) == 1, err
     assert digests() == before  # the lock files were there already: the quick run made them
