@@ -1,4 +1,4 @@
-"""An advisory lock between processes that share a folder: one holds it, the others wait their turn."""
+"""Advisory locks between processes that share a folder: one holds a lock, the others wait their turn or pass."""
 
 from __future__ import annotations
 
@@ -8,25 +8,47 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-__all__ = ["exclusive_lock"]
+__all__ = ["claim", "exclusive_lock", "lock_file_for"]
+
+
+def lock_file_for(path: str | os.PathLike[str]) -> Path:
+    """The lock file that claims ``path`` while it is made: ``.NAME.lock`` beside it (``.gitignore``: ``.*.lock``)."""
+    path = Path(path)
+    return path.parent / f".{path.name}.lock"
 
 
 @contextmanager
-def exclusive_lock(path: str | os.PathLike[str], blocking: bool = True) -> Iterator[Path]:
-    """Hold an exclusive ``flock`` on ``path`` (created empty if missing, never removed) for the ``with`` block.
+def claim(path: str | os.PathLike[str], wait: bool = True) -> Iterator[bool]:
+    """Take an exclusive ``flock`` on ``path`` (created empty if missing, never removed) for the ``with`` block;
+    yields True once it is held. Other processes, and other takes in this process, that ask for the same
+    ``path`` wait until it is released; with ``wait`` False they do not wait and get False (not held) instead.
 
-    Other processes, and other ``exclusive_lock`` calls in this process, that ask for the same ``path`` wait
-    until it is released, or raise ``BlockingIOError`` at once when ``blocking`` is False. It is not
-    re-entrant: a blocking take nested inside a held one waits forever. The kernel releases the lock when its
-    holder exits, killed or not, so a crash leaves no stale lock behind. POSIX only. On NFS Linux emulates
-    flock with a process-wide byte-range lock: it still excludes other processes, but not a second take in
-    the same process; a mount with ``local_lock=flock|all`` or ``nolock`` excludes nothing across machines.
+    It is not re-entrant: a waiting take nested inside a held one waits forever. The kernel releases the lock
+    when its holder exits, killed or not, so a crash leaves no stale lock behind. POSIX only. On NFS Linux
+    emulates flock with a process-wide byte-range lock: it still excludes other processes, but not a second
+    take in the same process; a mount with ``local_lock=flock|all`` or ``nolock`` excludes nothing across
+    machines.
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
     try:
-        fcntl.flock(fd, fcntl.LOCK_EX | (0 if blocking else fcntl.LOCK_NB))
-        yield path
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | (0 if wait else fcntl.LOCK_NB))
+        except BlockingIOError:
+            held = False
+        else:
+            held = True
+        yield held
     finally:
         os.close(fd)  # closing the descriptor releases the lock
+
+
+@contextmanager
+def exclusive_lock(path: str | os.PathLike[str], blocking: bool = True) -> Iterator[Path]:
+    """`claim` that must be held: yields ``path``, or raises ``BlockingIOError`` at once when ``blocking`` is
+    False and another holds it."""
+    with claim(path, wait=blocking) as held:
+        if not held:
+            raise BlockingIOError(f"{path} is locked by another holder")
+        yield Path(path)

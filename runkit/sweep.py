@@ -2,7 +2,9 @@
 (backend "local", the default) or as Ray tasks on a cluster (backend "ray", runkit.ray_backend; docs/scale.md).
 
 Each task must be self-contained (seeded by its own arguments) and should write its own result file
-atomically, so that a sweep that stops keeps every finished task and a rerun skips them.
+atomically, so that a sweep that stops keeps every finished task and a rerun skips them. Sweeps that several
+calls may run at once on one output folder (`run_shared_tasks`) also claim each task's file with a lock, so a
+task is computed by one call only.
 """
 
 from __future__ import annotations
@@ -11,13 +13,14 @@ import importlib.util
 import multiprocessing as mp
 import os
 from collections.abc import Callable, Iterable
+from functools import partial
 from typing import TypeVar
 
 from runkit.cli import ArgumentParser
 from runkit.errors import UsageError
 from runkit.processes import die_with_parent, ignore_interrupt
 
-__all__ = ["BACKENDS", "RAY_MISSING", "add_backend_arguments", "check_backend", "run_tasks"]
+__all__ = ["BACKENDS", "RAY_MISSING", "add_backend_arguments", "check_backend", "run_shared_tasks", "run_tasks"]
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -102,6 +105,31 @@ def run_tasks(
         pool.join()
     finally:
         pool.terminate()  # on an error or a stop signal: SIGTERM (the workers do not ignore it), then join
+    return results
+
+
+def run_shared_tasks(
+    function: Callable[..., R | None],
+    items: Iterable[T],
+    workers: int,
+    backend: str = "local",
+    address: str | None = None,
+) -> list[R]:
+    """`run_tasks` for tasks that other calls on the same output folder may be running at the same time.
+    `function(x, wait)` claims x's result file (runkit.locking.claim) and returns x's result; with `wait`
+    False it returns None at once when another call holds the claim. Every task is first tried with `wait`
+    False, so this call computes the tasks no other call is computing; the ones held elsewhere are then run
+    with `wait` True, which waits for their holders and reads what they wrote (or computes a task whose holder
+    died first). Results in the order of `items`."""
+    items = list(items)
+    results = run_tasks(partial(function, wait=False), items, workers, backend=backend, address=address)
+    busy = [i for i, result in enumerate(results) if result is None]
+    if busy:
+        print(f"{len(busy)} of {len(items)} tasks are being run by another call: waiting for them", flush=True)
+        waited = run_tasks(partial(function, wait=True), [items[i] for i in busy], workers, backend=backend,
+                           address=address)
+        for i, result in zip(busy, waited, strict=True):
+            results[i] = result
     return results
 
 

@@ -40,7 +40,7 @@ from runkit.errors import UsageError
 from runkit.locking import exclusive_lock
 from runkit.provenance import source_digests
 from runkit.runs import prepare_output_dir, write_json
-from runkit.sweep import add_backend_arguments
+from runkit.sweep import add_backend_arguments, run_shared_tasks
 
 DEFAULT_SOURCES = Path("policies/lunarlander")
 DEFAULT_OUT = Path("runs/lunarlander")
@@ -269,10 +269,10 @@ def compare(algorithm: str, targets: list[str], methods: list[str], seeds: list[
         print(context.format_weights_table(table), flush=True)
         sk = comparison.source_knowledge(sources_root, algorithm, described, sk_episodes)
         write_json(out / f"sk_{algorithm}.json", sk)
+    # Shared tasks: another call on `out` may be computing some of them; each is computed by one call only.
     if "MAML" in methods:  # one meta-initialisation per seed, shared by every target
-        cli_common.run_jobs(comparison.meta_train, [(algorithm, s, settings, out) for s in seeds], jobs, backend,
-                            address)
-    cli_common.run_jobs(comparison.run_one, jobs_list, jobs, backend, address)
+        run_shared_tasks(comparison.meta_train, [(algorithm, s, settings, out) for s in seeds], jobs, backend, address)
+    run_shared_tasks(comparison.run_one, jobs_list, jobs, backend, address)
     with exclusive_lock(comparison.study_lock(out, algorithm)):  # the last of concurrent calls reports every run
         return write_report(out, algorithm)
 

@@ -7,6 +7,8 @@ four source tasks, once per (algorithm, seed) and shared by every target (`meta_
 Every run writes a JSON file with its deterministic evaluation curve (mean return of ``eval_episodes``
 fixed-seed episodes every ``eval_every`` env steps), its training-episode returns and a final evaluation.
 Finished runs are skipped when the comparison is re-run, so an interrupted sweep resumes where it stopped.
+Each run (and each meta-initialisation) is claimed with a lock on its file while it is computed, so calls that
+share an output folder can be given overlapping runs: each is computed once.
 """
 
 from __future__ import annotations
@@ -31,7 +33,7 @@ from experiments.lunarlander.sources import continuous, evaluate_returns, return
 from experiments.lunarlander.tasks import SOURCE_TASKS, Task, target_task
 from runkit.atomic import atomic_write
 from runkit.errors import UsageError
-from runkit.locking import exclusive_lock
+from runkit.locking import claim, lock_file_for
 from runkit.runs import write_json
 
 #: The paper's lighter target network (actor and critic / Q-network hidden layers), Sec. V-B.
@@ -171,17 +173,18 @@ def found_meta_training(out: Path, algorithm: str, seed: int, settings: AdaptSet
     return found
 
 
-def meta_train(job: tuple[str, int, AdaptSettings, Path]) -> dict[str, Any]:
+def meta_train(job: tuple[str, int, AdaptSettings, Path], wait: bool = True) -> dict[str, Any] | None:
     """Meta-train (or find, if its files exist) MAML's initialisation of (algorithm, seed) over the source
-    tasks T1..T4 (500-step episodes, as the targets'); returns its card (env steps, seconds, tasks drawn)."""
+    tasks T1..T4 (500-step episodes, as the targets'); returns its card (env steps, seconds, tasks drawn), or
+    None when ``wait`` is False and another call is training it (runkit.sweep.run_shared_tasks)."""
     algorithm, seed, settings, out = job
     path = meta_path(out, algorithm, seed)
     card = path.with_suffix(".json")
-    # Calls on one `out` with other targets share this seed's initialisation: the first meta-trains it, the
-    # others wait here and then find it, so it is trained once and its state and card come from one process.
-    with exclusive_lock(path.parent / f".{path.name}.lock"):
+    # Calls on one `out` with other targets share this seed's initialisation: the first claims it and trains
+    # it, the others pass it or wait for it and then find it, so it is trained once, by one process.
+    with claim(lock_file_for(path), wait) as held:
         found = found_meta_training(out, algorithm, seed, settings)
-        if found is not None:
+        if found is not None or not held:
             return found
         torch.set_num_threads(1)
         tasks = [lambda task=task: target_env(task, algorithm) for task in SOURCE_TASKS.values()]
@@ -242,13 +245,33 @@ def rounded(weights: np.ndarray) -> list[float]:
     return [round(float(w), 4) for w in weights]
 
 
-def run_one(job: tuple[RunSpec, AdaptSettings, Path, Path, list[float], dict[str, dict[str, str]]]) -> dict[str, Any]:
-    """Run (or skip, if its file exists) one adaptation and write its JSON; returns the record. ``job``: spec,
-    settings, sources root, output folder, the target's context weights, the sources' file digests."""
+def run_one(job: tuple[RunSpec, AdaptSettings, Path, Path, list[float], dict[str, dict[str, str]]],
+            wait: bool = True) -> dict[str, Any] | None:
+    """Run (or find, if its file exists) one adaptation and write its JSON; returns the record, or None when
+    ``wait`` is False and another call is running it (runkit.sweep.run_shared_tasks). ``job``: spec, settings,
+    sources root, output folder, the target's context weights, the sources' file digests."""
     spec, settings, sources_root, out, context, digests = job
     path = spec.path(out)
     if path.is_file():
         return json.loads(path.read_text())
+    # Concurrent calls on one `out` may be given the same run: the first claims it, the others pass it (or
+    # wait and then find its file), so it is computed once.
+    with claim(lock_file_for(path), wait) as held:
+        if path.is_file():  # finished by another call since the check above
+            return json.loads(path.read_text())
+        if not held:
+            return None
+        record = adapt(spec, settings, sources_root, out, context, digests)
+        write_json(path, record)
+    print(f"[{spec.algorithm} {spec.target} {spec.method} seed {spec.seed}] final {record['final']['mean']:.1f} "
+          f"({record['seconds']:.0f} s)", flush=True)
+    return record
+
+
+def adapt(spec: RunSpec, settings: AdaptSettings, sources_root: Path, out: Path, context: list[float],
+          digests: dict[str, dict[str, str]]) -> dict[str, Any]:
+    """Train one method's target learner for ``settings.timesteps`` env steps, with its evaluation curve and
+    final evaluation; returns the run's record (`run_one` writes it)."""
     torch.set_num_threads(1)
     start = time.perf_counter()
     sources = load_sources(sources_root, spec.algorithm)
@@ -277,10 +300,6 @@ def run_one(job: tuple[RunSpec, AdaptSettings, Path, Path, list[float], dict[str
     }
     if meta is not None:
         record["meta_training"] = {"env_steps": meta["env_steps"], "wall_seconds": meta["wall_seconds"]}
-    path.parent.mkdir(parents=True, exist_ok=True)
-    write_json(path, record)
-    print(f"[{spec.algorithm} {spec.target} {spec.method} seed {spec.seed}] final {record['final']['mean']:.1f} "
-          f"({record['seconds']:.0f} s)", flush=True)
     return record
 
 

@@ -7,6 +7,7 @@ import os
 import stat
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -27,7 +28,8 @@ from runkit.cli import (
     positive_int,
 )
 from runkit.errors import UsageError, fail
-from runkit.locking import exclusive_lock
+from runkit.locking import claim, exclusive_lock, lock_file_for
+from runkit.sweep import run_shared_tasks
 
 
 def test_fail_prints_one_line_and_exits_2(capsys):
@@ -230,3 +232,57 @@ def test_exclusive_lock_excludes_other_processes_until_its_holder_ends_even_when
         with pytest.raises(BlockingIOError), exclusive_lock(lock, blocking=False):
             pass  # a second take in the same process waits its turn too
     assert lock.is_file()  # the lock file stays: removing it would let two holders lock different files
+
+
+def test_claim_without_waiting_passes_a_lock_another_process_holds(tmp_path):
+    lock = lock_file_for(tmp_path / "results" / "seed0.json")
+    assert lock == tmp_path / "results" / ".seed0.json.lock"
+    child = _lock_holder(lock, tmp_path / "held")
+    try:
+        with claim(lock, wait=False) as held:
+            assert held is False
+    finally:
+        child.kill()
+        child.wait()
+    with claim(lock, wait=False) as held:
+        assert held is True
+        with claim(lock, wait=False) as again:
+            assert again is False  # a second take in the same process passes too
+
+
+def _claimed_square(item: tuple[Path, int], wait: bool) -> int | None:
+    """A shared task: x squared, written to FOLDER/x.txt under its claim; None when another holds it."""
+    folder, x = item
+    out = folder / f"{x}.txt"
+    with claim(lock_file_for(out), wait) as held:
+        if out.is_file():
+            return int(out.read_text())
+        if not held:
+            return None
+        out.write_text(str(x * x))
+        return x * x
+
+
+@pytest.mark.parametrize("holder_writes", [True, False])
+def test_shared_tasks_compute_what_no_other_call_holds_then_wait_for_the_rest(tmp_path, holder_writes):
+    """Another process holds task 2's claim: tasks 1 and 3 are computed without waiting for it; task 2 is then
+    read from what the holder wrote, or computed here when the holder died without writing it."""
+    child = _lock_holder(lock_file_for(tmp_path / "2.txt"), tmp_path / "held")
+    done_before_release = []
+
+    def release() -> None:
+        time.sleep(1.0)
+        done_before_release.extend(sorted(p.name for p in tmp_path.glob("[0-9].txt")))
+        if holder_writes:
+            (tmp_path / "2.txt").write_text("-4")  # the other call's result, distinguishable from this call's
+        child.kill()
+        child.wait()
+
+    releaser = threading.Thread(target=release)
+    releaser.start()
+    try:
+        results = run_shared_tasks(_claimed_square, [(tmp_path, x) for x in (1, 2, 3)], workers=1)
+    finally:
+        releaser.join()
+    assert done_before_release == ["1.txt", "3.txt"]
+    assert results == [1, -4 if holder_writes else 4, 9]

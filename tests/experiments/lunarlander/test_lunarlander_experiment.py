@@ -227,7 +227,7 @@ def test_a_compare_of_fewer_targets_keeps_the_weights_and_sk_of_every_target_of_
     with a one-line error."""
     import shutil
 
-    from experiments.lunarlander import cli_common, commands, comparison, context
+    from experiments.lunarlander import commands, comparison, context
     from experiments.lunarlander.settings import AdaptSettings
     from runkit.errors import UsageError
     from runkit.locking import exclusive_lock
@@ -259,7 +259,7 @@ def test_a_compare_of_fewer_targets_keeps_the_weights_and_sk_of_every_target_of_
     monkeypatch.setattr(context, "format_weights_table", lambda table: "")
     monkeypatch.setattr(comparison, "source_knowledge", source_knowledge)
     monkeypatch.setattr(comparison, "check_resumable", lambda *args: None)
-    monkeypatch.setattr(cli_common, "run_jobs", lambda *args: [])
+    monkeypatch.setattr(commands, "run_shared_tasks", lambda *args: [])
     monkeypatch.setattr(commands, "write_report", write_report)
     def compare() -> None:
         commands.compare("td3", ["i"], ["LfS"], [0], AdaptSettings(), quick_run / "sources", out, 1, 2, 300, "local",
@@ -482,9 +482,40 @@ def test_meta_training_of_a_seed_holds_its_lock_and_a_later_call_finds_it(tmp_pa
     card = comparison.meta_train(job)
     assert trained == [3] and card["tasks_drawn"] == ["T1", "T4"] and card["env_steps"] == 20
     assert comparison.meta_train(job) == card and trained == [3]  # found, not trained again
+    with exclusive_lock(comparison.meta_path(tmp_path, "dqn", 4).parent / ".seed4.pt.lock"):  # another call's
+        assert comparison.meta_train(("dqn", 4, AdaptSettings(), tmp_path), wait=False) is None
+    assert trained == [3]
     assert torch.load(path, weights_only=True)["w"].shape == (2,)
     with pytest.raises(UsageError, match="was made with other settings"):  # compare checks this before writing
         comparison.found_meta_training(tmp_path, "dqn", 3, AdaptSettings(maml_iterations=7))
+
+
+def test_a_run_another_call_holds_is_passed_then_found_and_a_free_one_is_run_once(tmp_path, monkeypatch):
+    """Concurrent compare calls on one folder may be given the same run: a call that finds it claimed passes it
+    (run_one returns None, writes nothing), and finds the holder's file once it is written."""
+    from experiments.lunarlander import comparison
+    from experiments.lunarlander.settings import AdaptSettings
+    from runkit.locking import exclusive_lock, lock_file_for
+    from runkit.runs import write_json
+
+    spec = comparison.RunSpec("td3", "-7.5,5", "LfS", 2)
+    path = spec.path(tmp_path)
+    job = (spec, AdaptSettings(), tmp_path / "sources", tmp_path, [0.25] * 4, {})
+    adapted = []
+
+    def adapt(spec, *args):
+        adapted.append(spec)
+        return {"final": {"mean": 1.0}, "seconds": 0.1}
+
+    monkeypatch.setattr(comparison, "adapt", adapt)
+    with exclusive_lock(lock_file_for(path)):  # another call is running it
+        assert comparison.run_one(job, wait=False) is None and not path.exists()
+        write_json(path, {"by": "the other call"})
+        assert comparison.run_one(job, wait=False) == {"by": "the other call"}
+    path.unlink()
+    record = comparison.run_one(job, wait=False)
+    assert adapted == [spec] and json.loads(path.read_text()) == record
+    assert comparison.run_one(job) == record and adapted == [spec]  # found, not run again
 
 
 def test_a_compare_refused_for_a_run_made_otherwise_rewrites_nothing(quick_run, tmp_path, lunarlander):
