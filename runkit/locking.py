@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import fcntl
 import os
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -18,10 +18,12 @@ def lock_file_for(path: str | os.PathLike[str]) -> Path:
 
 
 @contextmanager
-def claim(path: str | os.PathLike[str], wait: bool = True) -> Iterator[bool]:
+def claim(path: str | os.PathLike[str], wait: bool = True,
+          on_wait: Callable[[], None] | None = None) -> Iterator[bool]:
     """Take an exclusive ``flock`` on ``path`` (created empty if missing, never removed) for the ``with`` block;
     yields True once it is held. Other processes, and other takes in this process, that ask for the same
-    ``path`` wait until it is released; with ``wait`` False they do not wait and get False (not held) instead.
+    ``path`` wait until it is released (calling ``on_wait()`` first, if given, when they have to wait); with
+    ``wait`` False they do not wait and get False (not held) instead.
 
     It is not re-entrant: a waiting take nested inside a held one waits forever. The kernel releases the lock
     when its holder exits, killed or not, so a crash leaves no stale lock behind. POSIX only. On NFS Linux
@@ -33,22 +35,31 @@ def claim(path: str | os.PathLike[str], wait: bool = True) -> Iterator[bool]:
     path.parent.mkdir(parents=True, exist_ok=True)
     fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
     try:
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | (0 if wait else fcntl.LOCK_NB))
-        except BlockingIOError:
-            held = False
-        else:
-            held = True
-        yield held
+        yield _take(fd, wait, on_wait)
     finally:
         os.close(fd)  # closing the descriptor releases the lock
 
 
+def _take(fd: int, wait: bool, on_wait: Callable[[], None] | None) -> bool:
+    """flock ``fd`` exclusively: True once held; False at once when another holds it and ``wait`` is False."""
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        return True
+    except BlockingIOError:
+        if not wait:
+            return False
+    if on_wait is not None:
+        on_wait()
+    fcntl.flock(fd, fcntl.LOCK_EX)
+    return True
+
+
 @contextmanager
-def exclusive_lock(path: str | os.PathLike[str], blocking: bool = True) -> Iterator[Path]:
+def exclusive_lock(path: str | os.PathLike[str], blocking: bool = True,
+                   on_wait: Callable[[], None] | None = None) -> Iterator[Path]:
     """`claim` that must be held: yields ``path``, or raises ``BlockingIOError`` at once when ``blocking`` is
     False and another holds it."""
-    with claim(path, wait=blocking) as held:
+    with claim(path, wait=blocking, on_wait=on_wait) as held:
         if not held:
             raise BlockingIOError(f"{path} is locked by another holder")
         yield Path(path)

@@ -255,7 +255,12 @@ def compare(algorithm: str, targets: list[str], methods: list[str], seeds: list[
     # lock makes concurrent calls on one `out` (say one per target) take turns, so none of them writes files
     # read before another call added its targets; they take it again for the report.
     digests = source_digests([sources_root / algorithm / name for name in SOURCE_TASKS])
-    with exclusive_lock(comparison.study_lock(out, algorithm)):
+    lock = comparison.study_lock(out, algorithm)
+
+    def waiting() -> None:
+        print(f"another compare call holds {lock}: waiting for its turn", flush=True)
+
+    with exclusive_lock(lock, on_wait=waiting):
         described = ordered_targets(set(targets) | set(comparison.described_targets(out, algorithm)))
         table = context.weights_table(sources, algorithm, steps=context_steps, targets=described)
         jobs_list = [(comparison.RunSpec(algorithm, t, m, s), settings, sources_root, out, table[t]["weights"],
@@ -273,7 +278,7 @@ def compare(algorithm: str, targets: list[str], methods: list[str], seeds: list[
     if "MAML" in methods:  # one meta-initialisation per seed, shared by every target
         run_shared_tasks(comparison.meta_train, [(algorithm, s, settings, out) for s in seeds], jobs, backend, address)
     run_shared_tasks(comparison.run_one, jobs_list, jobs, backend, address)
-    with exclusive_lock(comparison.study_lock(out, algorithm)):  # the last of concurrent calls reports every run
+    with exclusive_lock(lock, on_wait=waiting):  # the last of concurrent calls reports every run
         return write_report(out, algorithm)
 
 

@@ -286,3 +286,21 @@ def test_shared_tasks_compute_what_no_other_call_holds_then_wait_for_the_rest(tm
         releaser.join()
     assert done_before_release == ["1.txt", "3.txt"]
     assert results == [1, -4 if holder_writes else 4, 9]
+
+
+def test_a_waiting_take_announces_itself_only_when_it_has_to_wait(tmp_path):
+    lock = tmp_path / ".study.lock"
+    announced = []
+    with exclusive_lock(lock, on_wait=lambda: announced.append("free")):
+        pass
+    assert announced == []
+    child = _lock_holder(lock, tmp_path / "held")
+    killer = threading.Timer(0.5, child.kill)
+    killer.start()
+    try:
+        with exclusive_lock(lock, on_wait=lambda: announced.append("held")) as path:
+            assert path == lock and child.poll() is not None  # taken only once the holder is gone
+    finally:
+        killer.join()
+        child.wait()
+    assert announced == ["held"]
