@@ -518,6 +518,26 @@ def test_a_run_another_call_holds_is_passed_then_found_and_a_free_one_is_run_onc
     assert comparison.run_one(job) == record and adapted == [spec]  # found, not run again
 
 
+def test_two_compare_processes_given_the_same_runs_compute_each_once(quick_run, tmp_path):
+    """Two real compare processes with one command on one folder: every run is computed by one of them only,
+    and both end with every run's file in place."""
+    import re
+
+    out = tmp_path / "study"
+    args = ["compare", "--algorithm", "td3", "--targets", "i", "--seeds", "0", "1", "--methods", "LfS", "CARoL",
+            "--timesteps", "600", "--eval-every", "300", "--eval-episodes", "2", "--final-eval-episodes", "2",
+            "--learning-starts", "100", "--sk-episodes", "1", "--jobs", "1", "--sources", str(quick_run / "sources"),
+            "--out", str(out)]  # fmt: skip
+    calls = [subprocess.Popen([sys.executable, "-m", "experiments.lunarlander", *args], cwd=REPO_DIR, text=True,
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE) for _ in range(2)]  # fmt: skip
+    outputs = [call.communicate(timeout=600) for call in calls]
+    assert [call.returncode for call in calls] == [0, 0], [err[-2000:] for _, err in outputs]
+    computed = [run for stdout, _ in outputs for run in re.findall(r"^\[td3 i (\S+) seed (\d)\] final", stdout, re.M)]
+    assert sorted(computed) == [("CARoL", "0"), ("CARoL", "1"), ("LfS", "0"), ("LfS", "1")]
+    assert sorted(str(p.relative_to(out)) for p in out.glob("results/td3/i/*/seed*.json")) == [
+        f"results/td3/i/{m}/seed{s}.json" for m in ("CARoL", "LfS") for s in (0, 1)]
+
+
 def test_a_compare_refused_for_a_run_made_otherwise_rewrites_nothing(quick_run, tmp_path, lunarlander):
     """A finished run made with other settings is refused (exit 2, one line) before the study's weights and SK
     files are rewritten."""
