@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import errno
 import fcntl
 import os
 from collections.abc import Callable, Iterator
@@ -61,5 +62,5 @@ def exclusive_lock(path: str | os.PathLike[str], blocking: bool = True,
     False and another holds it."""
     with claim(path, wait=blocking, on_wait=on_wait) as held:
         if not held:
-            raise BlockingIOError(f"{path} is locked by another holder")
+            raise BlockingIOError(errno.EWOULDBLOCK, "locked by another holder", str(path))
         yield Path(path)

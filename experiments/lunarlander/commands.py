@@ -245,7 +245,7 @@ def compare(algorithm: str, targets: list[str], methods: list[str], seeds: list[
             settings: AdaptSettings, sources_root: Path, out: Path, jobs: int,
             sk_episodes: int, context_steps: int, backend: str, address: str | None) -> dict:
     """Weights, SK table and every (target, method, seed) run of one algorithm (in ``jobs`` processes, or on
-    Ray: cli_common.run_jobs); writes summary + figure."""
+    Ray: runkit.sweep.run_shared_tasks, beside any other call on ``out``); writes summary + figure."""
     from experiments.lunarlander import comparison, context
 
     sources = load_checked_sources(sources_root, algorithm)

@@ -240,6 +240,15 @@ def check_resumable(spec: RunSpec, settings: AdaptSettings, out: Path, context: 
                          "choose another --out")
 
 
+def found_run(spec: RunSpec, settings: AdaptSettings, out: Path, context: list[float],
+              digests: dict[str, dict[str, str]]) -> dict[str, Any] | None:
+    """The record of ``spec``'s finished run in ``out``, or None when it has no file yet; UsageError when it was
+    made otherwise (`check_resumable`), for example by a concurrent call with other settings."""
+    check_resumable(spec, settings, out, context, digests)
+    path = spec.path(out)
+    return json.loads(path.read_text()) if path.is_file() else None
+
+
 def rounded(weights: np.ndarray) -> list[float]:
     """Weights as a run's record stores them (4 decimals)."""
     return [round(float(w), 4) for w in weights]
@@ -252,15 +261,15 @@ def run_one(job: tuple[RunSpec, AdaptSettings, Path, Path, list[float], dict[str
     sources root, output folder, the target's context weights, the sources' file digests."""
     spec, settings, sources_root, out, context, digests = job
     path = spec.path(out)
-    if path.is_file():
-        return json.loads(path.read_text())
+    found = found_run(spec, settings, out, context, digests)
+    if found is not None:
+        return found
     # Concurrent calls on one `out` may be given the same run: the first claims it, the others pass it (or
     # wait and then find its file), so it is computed once.
     with claim(lock_file_for(path), wait) as held:
-        if path.is_file():  # finished by another call since the check above
-            return json.loads(path.read_text())
-        if not held:
-            return None
+        found = found_run(spec, settings, out, context, digests)  # finished by another call since the check above
+        if found is not None or not held:
+            return found
         record = adapt(spec, settings, sources_root, out, context, digests)
         write_json(path, record)
     print(f"[{spec.algorithm} {spec.target} {spec.method} seed {spec.seed}] final {record['final']['mean']:.1f} "

@@ -270,8 +270,10 @@ def test_shared_tasks_compute_what_no_other_call_holds_then_wait_for_the_rest(tm
     child = _lock_holder(lock_file_for(tmp_path / "2.txt"), tmp_path / "held")
     done_before_release = []
 
-    def release() -> None:
-        time.sleep(1.0)
+    def release() -> None:  # the other call: it finishes once this call has done what it could
+        deadline = time.monotonic() + 120
+        while not (tmp_path / "3.txt").exists() and time.monotonic() < deadline:
+            time.sleep(0.02)
         done_before_release.extend(sorted(p.name for p in tmp_path.glob("[0-9].txt")))
         if holder_writes:
             (tmp_path / "2.txt").write_text("-4")  # the other call's result, distinguishable from this call's
@@ -295,12 +297,15 @@ def test_a_waiting_take_announces_itself_only_when_it_has_to_wait(tmp_path):
         pass
     assert announced == []
     child = _lock_holder(lock, tmp_path / "held")
-    killer = threading.Timer(0.5, child.kill)
-    killer.start()
+
+    def holder_ends() -> None:  # called while the take waits: the holder goes, so the take gets the lock
+        announced.append("held")
+        child.kill()
+
     try:
-        with exclusive_lock(lock, on_wait=lambda: announced.append("held")) as path:
-            assert path == lock and child.poll() is not None  # taken only once the holder is gone
+        with exclusive_lock(lock, on_wait=holder_ends) as path:
+            assert path == lock
     finally:
-        killer.join()
+        child.kill()
         child.wait()
     assert announced == ["held"]

@@ -492,26 +492,36 @@ def test_meta_training_of_a_seed_holds_its_lock_and_a_later_call_finds_it(tmp_pa
 
 def test_a_run_another_call_holds_is_passed_then_found_and_a_free_one_is_run_once(tmp_path, monkeypatch):
     """Concurrent compare calls on one folder may be given the same run: a call that finds it claimed passes it
-    (run_one returns None, writes nothing), and finds the holder's file once it is written."""
+    (run_one returns None, writes nothing), and finds the holder's file once it is written; a file the other
+    call made with other settings is refused. A free run is computed holding its claim."""
+    from dataclasses import asdict
+
     from experiments.lunarlander import comparison
     from experiments.lunarlander.settings import AdaptSettings
-    from runkit.locking import exclusive_lock, lock_file_for
+    from runkit.errors import UsageError
+    from runkit.locking import claim, exclusive_lock, lock_file_for
     from runkit.runs import write_json
 
     spec = comparison.RunSpec("td3", "-7.5,5", "LfS", 2)
     path = spec.path(tmp_path)
     job = (spec, AdaptSettings(), tmp_path / "sources", tmp_path, [0.25] * 4, {})
+    other_call = {"settings": asdict(AdaptSettings()), "weights": None, "sources": None, "by": "the other call"}
     adapted = []
 
     def adapt(spec, *args):
+        with claim(lock_file_for(path), wait=False) as held:
+            assert not held  # run_one holds the run's claim while it computes it
         adapted.append(spec)
-        return {"final": {"mean": 1.0}, "seconds": 0.1}
+        return {**other_call, "by": "this call", "final": {"mean": 1.0}, "seconds": 0.1}
 
     monkeypatch.setattr(comparison, "adapt", adapt)
     with exclusive_lock(lock_file_for(path)):  # another call is running it
         assert comparison.run_one(job, wait=False) is None and not path.exists()
-        write_json(path, {"by": "the other call"})
-        assert comparison.run_one(job, wait=False) == {"by": "the other call"}
+        write_json(path, other_call)
+        assert comparison.run_one(job, wait=False) == other_call
+        write_json(path, {**other_call, "settings": asdict(AdaptSettings(timesteps=1000))})
+        with pytest.raises(UsageError, match="was made with other settings"):
+            comparison.run_one(job, wait=False)
     path.unlink()
     record = comparison.run_one(job, wait=False)
     assert adapted == [spec] and json.loads(path.read_text()) == record
