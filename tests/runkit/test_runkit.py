@@ -263,16 +263,17 @@ def _claimed_square(item: tuple[Path, int], wait: bool) -> int | None:
         return x * x
 
 
-@pytest.mark.parametrize("holder_writes", [True, False])
-def test_shared_tasks_compute_what_no_other_call_holds_then_wait_for_the_rest(tmp_path, holder_writes):
+@pytest.mark.parametrize(("holder_writes", "workers"), [(True, 1), (False, 1), (True, 2)])
+def test_shared_tasks_compute_what_no_other_call_holds_then_wait_for_the_rest(tmp_path, holder_writes, workers):
     """Another process holds task 2's claim: tasks 1 and 3 are computed without waiting for it; task 2 is then
-    read from what the holder wrote, or computed here when the holder died without writing it."""
+    read from what the holder wrote, or computed here when the holder died without writing it. With 2 workers
+    the tasks run in spawned processes (the task function is pickled with its `wait` argument)."""
     child = _lock_holder(lock_file_for(tmp_path / "2.txt"), tmp_path / "held")
     done_before_release = []
 
     def release() -> None:  # the other call: it finishes once this call has done what it could
         deadline = time.monotonic() + 120
-        while not (tmp_path / "3.txt").exists() and time.monotonic() < deadline:
+        while not all((tmp_path / f"{x}.txt").exists() for x in (1, 3)) and time.monotonic() < deadline:
             time.sleep(0.02)
         done_before_release.extend(sorted(p.name for p in tmp_path.glob("[0-9].txt")))
         if holder_writes:
@@ -283,7 +284,7 @@ def test_shared_tasks_compute_what_no_other_call_holds_then_wait_for_the_rest(tm
     releaser = threading.Thread(target=release)
     releaser.start()
     try:
-        results = run_shared_tasks(_claimed_square, [(tmp_path, x) for x in (1, 2, 3)], workers=1)
+        results = run_shared_tasks(_claimed_square, [(tmp_path, x) for x in (1, 2, 3)], workers=workers)
     finally:
         releaser.join()
     assert done_before_release == ["1.txt", "3.txt"]
