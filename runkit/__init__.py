@@ -4,8 +4,8 @@
 - `runkit.cli`: an `ArgumentParser` whose errors are one line, argparse `type=` checks for numbers, and
   path checks that run before any work starts and create nothing.
 - `runkit.atomic`: `atomic_write` (temp file in the same folder, fsync, rename).
-- `runkit.locking`: `exclusive_lock` and `claim` (an flock that processes sharing a folder take in turn, or
-  pass while another holds it).
+- `runkit.locking`: `exclusive_lock`, `claim` (an flock that processes sharing a folder take in turn, or pass
+  while another holds it) and `compute_once` (a result file made by one of those processes only).
 """
 
 from runkit.atomic import atomic_write

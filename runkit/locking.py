@@ -8,8 +8,11 @@ import os
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from typing import TypeVar
 
-__all__ = ["claim", "exclusive_lock", "lock_file_for"]
+__all__ = ["claim", "compute_once", "exclusive_lock", "lock_file_for"]
+
+R = TypeVar("R")
 
 
 def lock_file_for(path: str | os.PathLike[str]) -> Path:
@@ -64,3 +67,19 @@ def exclusive_lock(path: str | os.PathLike[str], blocking: bool = True,
         if not held:
             raise BlockingIOError(errno.EWOULDBLOCK, "locked by another holder", str(path))
         yield Path(path)
+
+
+def compute_once(path: str | os.PathLike[str], wait: bool, find: Callable[[], R | None],
+                 make: Callable[[], R]) -> R | None:
+    """The result that lives at ``path``, computed by one process only among those sharing the folder:
+    ``find()`` (the result when its files exist, else None), checked again once ``path``'s claim
+    (`lock_file_for`) is held, else ``make()``, which computes and writes it holding the claim. None when
+    ``wait`` is False and another process holds the claim (runkit.sweep.run_shared_tasks)."""
+    found = find()
+    if found is not None:
+        return found
+    with claim(lock_file_for(path), wait) as held:
+        found = find()  # made by another process since the check above
+        if found is not None or not held:
+            return found
+        return make()

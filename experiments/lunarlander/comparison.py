@@ -33,7 +33,7 @@ from experiments.lunarlander.sources import continuous, evaluate_returns, return
 from experiments.lunarlander.tasks import SOURCE_TASKS, Task, target_task
 from runkit.atomic import atomic_write
 from runkit.errors import UsageError
-from runkit.locking import claim, lock_file_for
+from runkit.locking import compute_once
 from runkit.runs import write_json
 
 #: The paper's lighter target network (actor and critic / Q-network hidden layers), Sec. V-B.
@@ -179,13 +179,8 @@ def meta_train(job: tuple[str, int, AdaptSettings, Path], wait: bool = True) -> 
     None when ``wait`` is False and another call is training it (runkit.sweep.run_shared_tasks)."""
     algorithm, seed, settings, out = job
     path = meta_path(out, algorithm, seed)
-    card = path.with_suffix(".json")
-    # Calls on one `out` with other targets share this seed's initialisation: the first claims it and trains
-    # it, the others pass it or wait for it and then find it, so it is trained once, by one process.
-    with claim(lock_file_for(path), wait) as held:
-        found = found_meta_training(out, algorithm, seed, settings)
-        if found is not None or not held:
-            return found
+
+    def train() -> dict[str, Any]:
         torch.set_num_threads(1)
         tasks = [lambda task=task: target_env(task, algorithm) for task in SOURCE_TASKS.values()]
         result = carol.reptile(lambda env, s: learner_on(env, algorithm, "MAML", [], None, settings, s), tasks,
@@ -195,10 +190,13 @@ def meta_train(job: tuple[str, int, AdaptSettings, Path], wait: bool = True) -> 
         body = {"algorithm": algorithm, "seed": seed, "source_tasks": list(SOURCE_TASKS),
                 "tasks_drawn": [list(SOURCE_TASKS)[t] for t in result.tasks], "env_steps": result.env_steps,
                 "wall_seconds": round(result.wall_seconds, 1), "settings": asdict(settings)}  # fmt: skip
-        write_json(card, body)
-    print(f"[{algorithm} MAML meta-training seed {seed}] {result.env_steps} env steps, {result.wall_seconds:.0f} s",
-          flush=True)
-    return body
+        write_json(path.with_suffix(".json"), body)  # the card last: found_meta_training needs both files
+        print(f"[{algorithm} MAML meta-training seed {seed}] {result.env_steps} env steps, "
+              f"{result.wall_seconds:.0f} s", flush=True)
+        return body
+
+    # Calls on one `out` with other targets share this seed's initialisation: it is trained once, by one process.
+    return compute_once(path, wait, lambda: found_meta_training(out, algorithm, seed, settings), train)
 
 
 def method_weights(method: str, context: list[float]) -> np.ndarray | None:
@@ -260,21 +258,16 @@ def run_one(job: tuple[RunSpec, AdaptSettings, Path, Path, list[float], dict[str
     ``wait`` is False and another call is running it (runkit.sweep.run_shared_tasks). ``job``: spec, settings,
     sources root, output folder, the target's context weights, the sources' file digests."""
     spec, settings, sources_root, out, context, digests = job
-    path = spec.path(out)
-    found = found_run(spec, settings, out, context, digests)
-    if found is not None:
-        return found
-    # Concurrent calls on one `out` may be given the same run: the first claims it, the others pass it (or
-    # wait and then find its file), so it is computed once.
-    with claim(lock_file_for(path), wait) as held:
-        found = found_run(spec, settings, out, context, digests)  # finished by another call since the check above
-        if found is not None or not held:
-            return found
+
+    def run() -> dict[str, Any]:
         record = adapt(spec, settings, sources_root, out, context, digests)
-        write_json(path, record)
-    print(f"[{spec.algorithm} {spec.target} {spec.method} seed {spec.seed}] final {record['final']['mean']:.1f} "
-          f"({record['seconds']:.0f} s)", flush=True)
-    return record
+        write_json(spec.path(out), record)
+        print(f"[{spec.algorithm} {spec.target} {spec.method} seed {spec.seed}] final "
+              f"{record['final']['mean']:.1f} ({record['seconds']:.0f} s)", flush=True)
+        return record
+
+    # Concurrent calls on one `out` may be given the same run: it is computed once, by one process.
+    return compute_once(spec.path(out), wait, lambda: found_run(spec, settings, out, context, digests), run)
 
 
 def adapt(spec: RunSpec, settings: AdaptSettings, sources_root: Path, out: Path, context: list[float],

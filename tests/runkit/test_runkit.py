@@ -28,7 +28,7 @@ from runkit.cli import (
     positive_int,
 )
 from runkit.errors import UsageError, fail
-from runkit.locking import claim, exclusive_lock, lock_file_for
+from runkit.locking import claim, compute_once, exclusive_lock, lock_file_for
 from runkit.sweep import run_shared_tasks
 
 
@@ -251,16 +251,15 @@ def test_claim_without_waiting_passes_a_lock_another_process_holds(tmp_path):
 
 
 def _claimed_square(item: tuple[Path, int], wait: bool) -> int | None:
-    """A shared task: x squared, written to FOLDER/x.txt under its claim; None when another holds it."""
+    """A shared task: x squared, written to FOLDER/x.txt by one process only; None when another holds it."""
     folder, x = item
     out = folder / f"{x}.txt"
-    with claim(lock_file_for(out), wait) as held:
-        if out.is_file():
-            return int(out.read_text())
-        if not held:
-            return None
+
+    def make() -> int:
         out.write_text(str(x * x))
         return x * x
+
+    return compute_once(out, wait, lambda: int(out.read_text()) if out.is_file() else None, make)
 
 
 @pytest.mark.parametrize(("holder_writes", "workers"), [(True, 1), (False, 1), (True, 2)])
