@@ -116,7 +116,7 @@ def run_shared_tasks(
     address: str | None = None,
 ) -> list[R]:
     """`run_tasks` for tasks that other calls on the same output folder may be running at the same time.
-    `function(x, wait)` claims x's result file (runkit.locking.claim) and returns x's result; with `wait`
+    `function(x, wait)` claims x's result file (runkit.locking.compute_once) and returns x's result; with `wait`
     False it returns None at once when another call holds the claim. Every task is first tried with `wait`
     False, so this call computes the tasks no other call is computing; the ones held elsewhere are then run
     with `wait` True, which waits for their holders and reads what they wrote (or computes a task whose holder
