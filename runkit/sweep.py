@@ -14,16 +14,19 @@ import multiprocessing as mp
 import os
 from collections.abc import Callable, Iterable
 from functools import partial
-from typing import TypeVar
+from typing import Protocol, TypeVar
 
 from runkit.cli import ArgumentParser
 from runkit.errors import UsageError
 from runkit.processes import die_with_parent, ignore_interrupt
 
-__all__ = ["BACKENDS", "RAY_MISSING", "add_backend_arguments", "check_backend", "run_shared_tasks", "run_tasks"]
+__all__ = ["BACKENDS", "RAY_MISSING", "SharedTask", "add_backend_arguments", "check_backend", "run_shared_tasks",
+           "run_tasks"]
 
 T = TypeVar("T")
 R = TypeVar("R")
+T_contra = TypeVar("T_contra", contravariant=True)
+R_co = TypeVar("R_co", covariant=True)
 
 BACKENDS = ("local", "ray")
 RAY_MISSING = "--backend ray needs the ray package: pip install -e '.[ray]'"
@@ -108,8 +111,15 @@ def run_tasks(
     return results
 
 
+class SharedTask(Protocol[T_contra, R_co]):
+    """A task of `run_shared_tasks`: ``task(item, wait)`` returns the item's result, or None when ``wait`` is
+    False and another call holds the claim on the item's result file."""
+
+    def __call__(self, item: T_contra, /, wait: bool = True) -> R_co | None: ...
+
+
 def run_shared_tasks(
-    function: Callable[..., R | None],
+    function: SharedTask[T, R],
     items: Iterable[T],
     workers: int,
     backend: str = "local",

@@ -266,7 +266,7 @@ def compare(algorithm: str, targets: list[str], methods: list[str], seeds: list[
         jobs_list = [(comparison.RunSpec(algorithm, t, m, s), settings, sources_root, out, table[t]["weights"],
                       digests) for s in seeds for t in targets for m in methods]
         for spec, _, _, _, weights, _ in jobs_list:
-            comparison.check_resumable(spec, settings, out, weights, digests)
+            comparison.found_run(spec, settings, out, weights, digests)  # UsageError before any work
         if "MAML" in methods:
             for seed in seeds:
                 comparison.found_meta_training(out, algorithm, seed, settings)

@@ -219,14 +219,15 @@ def source_record(method: str, digests: dict[str, dict[str, str]]) -> dict[str, 
     return digests if uses_sources(method) else None
 
 
-def check_resumable(spec: RunSpec, settings: AdaptSettings, out: Path, context: list[float],
-                    digests: dict[str, dict[str, str]]) -> None:
-    """UsageError if a finished run of ``spec`` exists in ``out`` but was made with other settings, with other
-    weights than the target's ``context`` weights give this method now (another temperature or error form), or
-    with other source files (``digests``: runkit.provenance.source_digests; LfS and MAML use none)."""
+def found_run(spec: RunSpec, settings: AdaptSettings, out: Path, context: list[float],
+              digests: dict[str, dict[str, str]]) -> dict[str, Any] | None:
+    """The record of ``spec``'s finished run in ``out``, or None when it has no file yet. UsageError when it was
+    made with other settings, with other weights than the target's ``context`` weights give this method now
+    (another temperature or error form), or with other source files (``digests``:
+    runkit.provenance.source_digests; LfS and MAML use none): by an earlier call, or by a concurrent one."""
     path = spec.path(out)
     if not path.is_file():
-        return
+        return None
     record = json.loads(path.read_text())
     if record["settings"] != asdict(settings):
         raise UsageError(f"{path} was made with other settings; pass --force or choose another --out")
@@ -236,15 +237,7 @@ def check_resumable(spec: RunSpec, settings: AdaptSettings, out: Path, context: 
     if record.get("sources") != source_record(spec.method, digests):
         raise UsageError(f"{path} was made with other sources (or before runs recorded them); pass --force or "
                          "choose another --out")
-
-
-def found_run(spec: RunSpec, settings: AdaptSettings, out: Path, context: list[float],
-              digests: dict[str, dict[str, str]]) -> dict[str, Any] | None:
-    """The record of ``spec``'s finished run in ``out``, or None when it has no file yet; UsageError when it was
-    made otherwise (`check_resumable`), for example by a concurrent call with other settings."""
-    check_resumable(spec, settings, out, context, digests)
-    path = spec.path(out)
-    return json.loads(path.read_text()) if path.is_file() else None
+    return record
 
 
 def rounded(weights: np.ndarray) -> list[float]:

@@ -258,7 +258,7 @@ def test_a_compare_of_fewer_targets_keeps_the_weights_and_sk_of_every_target_of_
     monkeypatch.setattr(context, "weights_table", weights_table)
     monkeypatch.setattr(context, "format_weights_table", lambda table: "")
     monkeypatch.setattr(comparison, "source_knowledge", source_knowledge)
-    monkeypatch.setattr(comparison, "check_resumable", lambda *args: None)
+    monkeypatch.setattr(comparison, "found_run", lambda *args: None)
     monkeypatch.setattr(commands, "run_shared_tasks", lambda *args: [])
     monkeypatch.setattr(commands, "write_report", write_report)
     def compare() -> None:
@@ -309,35 +309,35 @@ def test_sk_matrix_calibration_and_weights_over_context_seeds_run_on_trained_sou
 
 
 def test_resume_refuses_runs_made_with_other_settings_weights_or_sources(tmp_path):
-    from experiments.lunarlander.comparison import RunSpec, check_resumable
+    from experiments.lunarlander.comparison import RunSpec, found_run
     from experiments.lunarlander.settings import AdaptSettings
     from runkit.errors import UsageError
 
     spec, context = RunSpec("td3", "f", "CARoL", 0), [0.1, 0.0, 0.9, 0.0]
     digests = {"T1": {"model.zip": "aa"}, "T2": {"model.zip": "bb"}}
     retrained = {"T1": {"model.zip": "cc"}, "T2": {"model.zip": "bb"}}
-    check_resumable(spec, AdaptSettings(), tmp_path, context, digests)  # nothing there yet: fine
+    assert found_run(spec, AdaptSettings(), tmp_path, context, digests) is None  # nothing there yet
     spec.path(tmp_path).parent.mkdir(parents=True)
-    spec.path(tmp_path).write_text(json.dumps({"settings": dataclasses.asdict(AdaptSettings()), "weights": context,
-                                               "sources": digests}))  # fmt: skip
-    check_resumable(spec, AdaptSettings(), tmp_path, context, digests)  # same settings, weights, sources: resumable
+    record = {"settings": dataclasses.asdict(AdaptSettings()), "weights": context, "sources": digests}
+    spec.path(tmp_path).write_text(json.dumps(record))
+    assert found_run(spec, AdaptSettings(), tmp_path, context, digests) == record  # same everything: resumable
     with pytest.raises(UsageError, match="other settings"):
-        check_resumable(spec, AdaptSettings(timesteps=123), tmp_path, context, digests)
+        found_run(spec, AdaptSettings(timesteps=123), tmp_path, context, digests)
     with pytest.raises(UsageError, match="other context weights"):  # e.g. refit models or another temperature
-        check_resumable(spec, AdaptSettings(), tmp_path, [0.0, 0.0, 1.0, 0.0], digests)
+        found_run(spec, AdaptSettings(), tmp_path, [0.0, 0.0, 1.0, 0.0], digests)
     with pytest.raises(UsageError, match="other sources"):  # a retrained policy leaves the weights as they were
-        check_resumable(spec, AdaptSettings(), tmp_path, context, retrained)
+        found_run(spec, AdaptSettings(), tmp_path, context, retrained)
     pd = RunSpec("td3", "f", "PD", 0)  # uniform weights whatever the context: only the record of sources tells
     pd.path(tmp_path).parent.mkdir(parents=True)
     pd.path(tmp_path).write_text(json.dumps({"settings": dataclasses.asdict(AdaptSettings()),
                                              "weights": [0.25] * 4, "sources": digests}))  # fmt: skip
     with pytest.raises(UsageError, match="other sources"):
-        check_resumable(pd, AdaptSettings(), tmp_path, context, retrained)
+        found_run(pd, AdaptSettings(), tmp_path, context, retrained)
     lfs = RunSpec("td3", "f", "LfS", 0)  # no weights, no sources: any context and any sources resume it
     lfs.path(tmp_path).parent.mkdir(parents=True)
     lfs.path(tmp_path).write_text(json.dumps({"settings": dataclasses.asdict(AdaptSettings()), "weights": None,
                                               "sources": None}))  # fmt: skip
-    check_resumable(lfs, AdaptSettings(), tmp_path, [0.0, 0.0, 1.0, 0.0], retrained)
+    assert found_run(lfs, AdaptSettings(), tmp_path, [0.0, 0.0, 1.0, 0.0], retrained)["weights"] is None
 
 
 def test_free_flight_comes_from_box2d_contacts_not_the_leg_flags():
