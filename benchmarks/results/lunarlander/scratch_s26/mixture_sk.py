@@ -40,7 +40,6 @@ def main() -> None:
     torch.set_num_threads(1)
     sources = load_sources(Path("policies/lunarlander"), "td3")
     runs = load_runs(Path("benchmarks/results/lunarlander/study_td3"), "td3")
-    table = {}
     for target in TARGETS:
         task = target_task(target)
         row = {s.name: return_summary(mean_return(s.model, task, "td3", EPISODES, FINAL_EVAL_SEED))["mean"]
@@ -51,7 +50,6 @@ def main() -> None:
         for method in ("PD", "CARoL"):
             finals = [r["final"]["mean"] for r in runs.get(target, {}).get(method, [])]
             row[f"{method} finals (seeds)"] = finals
-        table[target] = row
         print(target, json.dumps(row), flush=True)
 
 
