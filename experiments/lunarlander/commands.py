@@ -21,6 +21,7 @@ from experiments.lunarlander.settings import (
     METHODS,
     REDUCTION,
     REDUCTIONS,
+    SK_SEED,
     TEMPERATURES,
     AdaptSettings,
     SourceSettings,
@@ -230,12 +231,15 @@ def run_sk(args: argparse.Namespace) -> int:
     _sources_for_study(args)
     from experiments.lunarlander import sk_matrix  # after the checks of the arguments
     targets = args.targets or list(TARGET_TASKS)
-    jobs = [(args.sources / args.algorithm / name, args.algorithm, targets, args.episodes) for name in SOURCE_TASKS]
+    jobs = [(args.sources / args.algorithm / name, args.algorithm, targets, args.episodes, args.seed)
+            for name in SOURCE_TASKS]  # fmt: skip
     rows = cli_common.run_jobs(sk_matrix.source_row, jobs, args.jobs, args.backend, args.address)
-    matrix = dict(zip(SOURCE_TASKS, rows, strict=True))
-    record = sk_matrix.summary(matrix, args.episodes)
-    print(sk_matrix.format_matrix(matrix))
+    record = sk_matrix.summary(dict(zip(SOURCE_TASKS, rows, strict=True)), args.episodes, args.seed)
+    print(sk_matrix.format_matrix(record["matrix"]))
     print(f"\nown source best on its task: {record['own_source_best']}", flush=True)
+    if record["diagonal_margins"]:
+        print("\nOwn source minus each other source, paired over the episodes: mean [95% bootstrap interval]\n")
+        print(sk_matrix.format_margins(record["diagonal_margins"]), flush=True)
     if args.json:
         write_json(args.json, {**record, "algorithm": args.algorithm, **cli_common.provenance()})
     return 0
@@ -462,6 +466,8 @@ def build_parser() -> argparse.ArgumentParser:
     skm.add_argument("--targets", nargs="+", type=target_argument, default=None,
                      help="targets a..j or g,F_w (e.g. -7.5,4); default a..j")
     skm.add_argument("--episodes", type=positive_int, default=100, help="deterministic 1000-step episodes per cell")
+    skm.add_argument("--seed", type=nonnegative_int, default=SK_SEED,
+                     help="reset seed of the first episode (seed, seed + 1, ... on every target, for every source)")
     skm.add_argument("--jobs", type=positive_int, default=1, help="sources evaluated in parallel (one process each)")
     add_backend_arguments(skm)
     skm.add_argument("--json", type=Path, default=None, help="also write the matrix as JSON here")

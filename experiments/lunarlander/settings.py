@@ -21,6 +21,11 @@ REDUCTION: Final = "huber"
 #: benchmarks/results/lunarlander/weights/calibrate_ALGORITHM.json). It is chosen on the calibration tasks, not
 #: on the targets a..j that the sanity check judges, and changes when a source's transition model does.
 TEMPERATURES: dict[str, float] = {"td3": 0.01, "dqn": 0.05}
+#: First reset seed of the SK matrix's episodes (`sk`'s default --seed): SK_SEED, SK_SEED + 1, ... on every
+#: target, for every source (paired), apart from the model cards' 10,000.. and the adaptation's evaluations
+#: (20,000.., 30,000..).
+SK_SEED = 40_000
+
 #: Env steps of context collected on each target (uniform random actions; about 30 short episodes).
 CONTEXT_STEPS = 3000
 

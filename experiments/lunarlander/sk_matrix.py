@@ -12,25 +12,27 @@ import carol
 from experiments.lunarlander.sources import SOURCE_EPISODE_STEPS, evaluate_returns, return_summary
 from experiments.lunarlander.tasks import OWN_TARGET, SOURCE_TASKS, target_task
 
-#: Reset seeds of the matrix's episodes: SK_SEED, SK_SEED + 1, ... on every target, for every source (paired),
-#: apart from the model cards' 10,000.. and the adaptation's evaluations (20,000.., 30,000..).
-SK_SEED = 40_000
+
+def episode_returns(model: BaseAlgorithm, algorithm: str, targets: list[str], episodes: int, seed: int,
+                    episode_steps: int = SOURCE_EPISODE_STEPS) -> dict[str, list[float]]:
+    """One source policy applied directly to each target: the returns of ``episodes`` deterministic episodes
+    of ``episode_steps`` steps, reset seeds seed.. (the same seeds on every target)."""
+    return {t: evaluate_returns(model, target_task(t), algorithm, episodes, seed, episode_steps) for t in targets}
 
 
 def returns_on_targets(model: BaseAlgorithm, algorithm: str, targets: list[str], episodes: int, seed: int,
                        episode_steps: int = SOURCE_EPISODE_STEPS) -> dict[str, dict[str, float]]:
-    """One source policy applied directly to each target: mean, std and solved fraction of ``episodes``
-    deterministic episodes of ``episode_steps`` steps, reset seeds seed.. (the SK baseline)."""
-    return {t: return_summary(evaluate_returns(model, target_task(t), algorithm, episodes, seed, episode_steps))
-            for t in targets}  # fmt: skip
+    """`episode_returns` as mean, std and solved fraction per target (the SK baseline)."""
+    returns = episode_returns(model, algorithm, targets, episodes, seed, episode_steps)
+    return {t: return_summary(r) for t, r in returns.items()}
 
 
-def source_row(job: tuple[Path, str, list[str], int]) -> dict[str, dict[str, float]]:
-    """`returns_on_targets` for the source in a folder, in its own 1000-step episodes, reset seeds SK_SEED..
-    (one job of the `sk` command)."""
-    folder, algorithm, targets, episodes = job
+def source_row(job: tuple[Path, str, list[str], int, int]) -> dict[str, list[float]]:
+    """`episode_returns` of the source in a folder, in its own 1000-step episodes, reset seeds seed.. (one job
+    of the `sk` command: folder, algorithm, targets, episodes, seed)."""
+    folder, algorithm, targets, episodes, seed = job
     torch.set_num_threads(1)
-    return returns_on_targets(carol.load_source(folder).model, algorithm, targets, episodes, SK_SEED)
+    return episode_returns(carol.load_source(folder).model, algorithm, targets, episodes, seed)
 
 
 def diagonal(matrix: dict[str, dict[str, dict[str, float]]]) -> dict[str, bool]:
@@ -42,6 +44,32 @@ def diagonal(matrix: dict[str, dict[str, dict[str, float]]]) -> dict[str, bool]:
             best = max(matrix, key=lambda s: matrix[s][target]["mean"])
             out[target] = best == own
     return out
+
+
+def diagonal_margins(returns: dict[str, dict[str, list[float]]]) -> dict[str, dict[str, Any]]:
+    """For each source-task target a..d in ``returns`` (returns[source][target], paired episodes): the paired
+    difference own source - each other source (carol.paired_difference, 95 % bootstrap over episodes) and the
+    row's verdict: 'supported' when every difference lies above 0, 'contradicted' when one lies below 0,
+    otherwise 'undecided'."""
+    out: dict[str, dict[str, Any]] = {}
+    for target, own in OWN_TARGET.items():
+        if own not in returns or not all(target in row for row in returns.values()):
+            continue
+        diffs = {other: carol.paired_difference(returns[own][target], row[target])
+                 for other, row in returns.items() if other != own}  # fmt: skip
+        verdict = ("supported" if all(d.low > 0 for d in diffs.values())
+                   else "contradicted" if any(d.high < 0 for d in diffs.values()) else "undecided")
+        out[target] = {"own": own, "verdict": verdict, "minus": {o: d.to_dict() for o, d in diffs.items()}}
+    return out
+
+
+def format_margins(margins: dict[str, dict[str, Any]]) -> str:
+    """One line per row a..d: own - other, mean [95 % interval], for each other source, and the verdict."""
+    def interval(d: dict[str, float]) -> str:
+        return f"{d['mean']:+.1f} [{d['low']:+.1f}, {d['high']:+.1f}]"
+
+    return "\n".join(f"{t}: " + ", ".join(f"{m['own']} - {o} {interval(d)}" for o, d in m["minus"].items())
+                     + f": {m['verdict']}" for t, m in margins.items())
 
 
 def format_matrix(matrix: dict[str, dict[str, dict[str, float]]]) -> str:
@@ -60,7 +88,10 @@ def format_matrix(matrix: dict[str, dict[str, dict[str, float]]]) -> str:
     return "\n".join(lines)
 
 
-def summary(matrix: dict[str, dict[str, dict[str, float]]], episodes: int) -> dict[str, Any]:
-    """The JSON record: the matrix, the diagonal check and how it was measured."""
-    return {"matrix": matrix, "own_source_best": diagonal(matrix), "episodes": episodes,
-            "episode_steps": SOURCE_EPISODE_STEPS, "reset_seeds": f"{SK_SEED}..{SK_SEED + episodes - 1}"}
+def summary(returns: dict[str, dict[str, list[float]]], episodes: int, seed: int) -> dict[str, Any]:
+    """The JSON record of the per-episode ``returns`` (returns[source][target]): the matrix of summaries, the
+    diagonal check, its paired margins and how it was measured."""
+    matrix = {s: {t: return_summary(r) for t, r in row.items()} for s, row in returns.items()}
+    return {"matrix": matrix, "own_source_best": diagonal(matrix), "diagonal_margins": diagonal_margins(returns),
+            "episodes": episodes, "episode_steps": SOURCE_EPISODE_STEPS,
+            "reset_seeds": f"{seed}..{seed + episodes - 1}"}

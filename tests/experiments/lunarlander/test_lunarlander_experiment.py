@@ -289,7 +289,18 @@ def test_sk_matrix_calibration_and_weights_over_context_seeds_run_on_trained_sou
     assert code == 0, err[-2000:]
     sk = json.loads((out / "sk.json").read_text())
     assert set(sk["matrix"]) == set(SOURCE_TASKS) and all(set(row) == {"a", "i"} for row in sk["matrix"].values())
-    assert set(sk["own_source_best"]) == {"a"} and sk["episodes"] == 2
+    assert set(sk["own_source_best"]) == {"a"} and sk["episodes"] == 2 and sk["reset_seeds"] == "40000..40001"
+    assert set(sk["diagonal_margins"]) == {"a"} and set(sk["diagonal_margins"]["a"]["minus"]) == {"T2", "T3", "T4"}
+    # --seed moves every cell's episodes; the same seed repeats the same returns
+    code, _, err = lunarlander("sk", *common, "--targets", "a", "--episodes", "2", "--seed", "40000", "--json",
+                               str(out / "sk_again.json"))
+    assert code == 0, err[-2000:]
+    again = json.loads((out / "sk_again.json").read_text())
+    assert all(again["matrix"][s]["a"] == sk["matrix"][s]["a"] for s in SOURCE_TASKS)
+    code, _, err = lunarlander("sk", *common, "--targets", "a", "--episodes", "2", "--seed", "300000", "--json",
+                               str(out / "sk_moved.json"))
+    assert code == 0, err[-2000:]
+    assert json.loads((out / "sk_moved.json").read_text())["reset_seeds"] == "300000..300001"
     code, _, err = lunarlander("calibrate", *common, "--context-seeds", "2", "--context-steps", "300", "--json",
                                str(out / "t.json"))
     assert code == 0, err[-2000:]

@@ -72,6 +72,32 @@ def test_the_sk_diagonal_asks_whether_each_source_is_best_on_its_own_task():
     assert len(sk_matrix.format_matrix(matrix).splitlines()) == 2 + 4
 
 
+def test_the_diagonal_margins_pair_the_episodes_and_decide_only_when_every_interval_clears_zero():
+    noise = [(-1.0) ** k * (k % 7) for k in range(200)]  # shared by every source: pairing cancels it
+
+    def returns(own_lead: float, t2_on_a: float) -> dict:
+        rows = {s: {t: [x + (own_lead if OWN_TARGET[t] == s else 0.0) for x in noise] for t in "abcd"}
+                for s in SOURCE_TASKS}
+        rows["T2"]["a"] = [x + t2_on_a for x in noise]
+        return rows
+
+    margins = sk_matrix.diagonal_margins(returns(5.0, 0.0))
+    assert {t: m["verdict"] for t, m in margins.items()} == dict.fromkeys("abcd", "supported")
+    # the paired difference of two sources with the same episode noise is exact, with a zero-width interval
+    assert margins["a"]["own"] == "T1" and margins["a"]["minus"]["T2"] == {"mean": 5.0, "low": 5.0, "high": 5.0,
+                                                                           "n": 200, "level": 0.95}
+    assert sk_matrix.diagonal_margins(returns(5.0, 5.0))["a"]["verdict"] == "undecided"  # an exact tie
+    tied = returns(5.0, 0.0)
+    tied["T2"]["a"] = [x + 5.0 + (3.0 if k % 2 else -3.0) for k, x in enumerate(noise)]  # a noisy tie
+    assert sk_matrix.diagonal_margins(tied)["a"]["verdict"] == "undecided"
+    assert sk_matrix.diagonal_margins(returns(5.0, 6.0))["a"]["verdict"] == "contradicted"
+    record = sk_matrix.summary(returns(5.0, 6.0), 200, 300_000)
+    assert record["own_source_best"]["a"] is False and record["reset_seeds"] == "300000..300199"
+    assert "T1 - T2 -1.0 [-1.0, -1.0]" in sk_matrix.format_margins(record["diagonal_margins"])
+    # targets other than a..d have no own source: no margin
+    assert sk_matrix.diagonal_margins({s: {"i": noise} for s in SOURCE_TASKS}) == {}
+
+
 @pytest.mark.parametrize("algorithm", ["td3", "dqn"])
 def test_the_shipped_temperature_is_the_rules_choice_on_the_recorded_calibration(algorithm):
     import json
