@@ -68,8 +68,8 @@ def env_rate(terrain: str, n_envs: int, steps: int, seed: int) -> float:
 
 
 def train_rate(terrain: str, n_envs: int, timesteps: int, seed: int, batch_size: int | None = None) -> dict[str, float]:
-    """Env steps per second of PPO training (warm-up iteration excluded) and its update share; `batch_size`
-    replaces the recipe's minibatch."""
+    """Env steps per second of PPO training (warm-up iteration excluded), its update share and its minibatch;
+    `batch_size` replaces the recipe's minibatch (None: the recipe's for `n_envs`)."""
     import torch
     from stable_baselines3.common.callbacks import BaseCallback
 
@@ -94,7 +94,7 @@ def train_rate(terrain: str, n_envs: int, timesteps: int, seed: int, batch_size:
             return True
 
     torch.set_num_threads(1)
-    ppo = PPOConfig() if batch_size is None else PPOConfig(batch_size=batch_size)
+    ppo = PPOConfig(batch_size=batch_size)
     cfg = TrainConfig(terrain=terrain, timesteps=timesteps, seed=seed, n_envs=n_envs, ppo=ppo)
     model = new_model(cfg, make_vec_env(terrain, n_envs, seed))
     clock = Clock()
@@ -110,7 +110,8 @@ def train_rate(terrain: str, n_envs: int, timesteps: int, seed: int, batch_size:
     (t0, n0), total_steps = starts[1], model.num_timesteps  # from the second iteration on
     rollout = sum(e - s for (s, _), (e, _) in zip(starts[1:], ends[1:], strict=True))
     elapsed = end - t0
-    return {"train_steps_per_s": (total_steps - n0) / elapsed, "update_share": 1.0 - rollout / elapsed}
+    return {"train_steps_per_s": (total_steps - n0) / elapsed, "update_share": 1.0 - rollout / elapsed,
+            "batch_size": cfg.ppo.batch_size}
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -141,10 +142,10 @@ def main(argv: list[str] | None = None) -> None:
             rows.append({"repeat": repeat, "n_envs": n_envs, "env_before_steps_per_s": round(before, 1),
                          "env_after_steps_per_s": round(after, 1), "env_steps_per_s": round(env_steps_per_s, 1),
                          "train_steps_per_s": round(train["train_steps_per_s"], 1),
-                         "update_share": round(train["update_share"], 3),
+                         "update_share": round(train["update_share"], 3), "batch_size": train["batch_size"],
                          "efficiency": round(train["train_steps_per_s"] / env_steps_per_s, 3)})  # fmt: skip
     result: dict = {"terrain": args.terrain, "timesteps": args.timesteps, "cpu_count": multiprocessing.cpu_count(),
-                    "batch_size": args.batch_size or PPOConfig.batch_size, "rows": rows}  # fmt: skip
+                    "batch_size": args.batch_size, "rows": rows}  # fmt: skip
     if 1 in args.n_envs and len(set(args.n_envs)) > 1:
         top = max(args.n_envs)
         rate = {(row["repeat"], row["n_envs"]): row["train_steps_per_s"] for row in rows}

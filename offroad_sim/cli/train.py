@@ -46,7 +46,15 @@ from offroad_sim.cli.common import (
     add_sweep_arguments,
     check_rerun_target,
 )
-from offroad_sim.training.config import CHECKPOINT, FINAL_MODEL, PPOConfig, TrainConfig, minibatch_bounds
+from offroad_sim.training.config import (
+    CHECKPOINT,
+    FINAL_MODEL,
+    MINIBATCH_CAP,
+    PPOConfig,
+    TrainConfig,
+    default_minibatch,
+    minibatch_bounds,
+)
 from runkit.cli import ArgumentParser, check_input_dir, check_output_dir, positive_int
 from runkit.errors import UsageError, fail
 from runkit.interrupts import Interrupted, StopSignals
@@ -96,7 +104,8 @@ def build_parser() -> argparse.ArgumentParser:
         type=positive_int,
         default=None,
         help=f"PPO minibatch size, in samples: at least 2, at most n_steps x --n-envs ({PPOConfig.n_steps} per env; "
-        f"default {PPOConfig.batch_size})",
+        f"default: half of that, at most {MINIBATCH_CAP}: {default_minibatch(PPOConfig.n_steps, 1)} at --n-envs 1, "
+        f"{MINIBATCH_CAP} at 2 or more)",
     )
     parser.add_argument(
         "--export",

@@ -24,11 +24,9 @@ class PPOConfig:
 
     learning_rate: float = 3e-4
     n_steps: int = 1024
-    batch_size: int = 512
-    """Minibatch, samples. 512 since session 19 (the shipped off-road sources used 256, `--batch-size 256`): a third
-    less of the update's share of the wall time at --n-envs 2; it met a rule fixed before the runs (own-terrain
-    success within 3 points of 256's, seed 0, 50 episodes). Two seeds do not rank the recipes further
-    (docs/scale.md, Training on every core)."""
+    batch_size: int | None = None
+    """Minibatch, samples; None: `default_minibatch` of the run's n_steps and n_envs, which the TrainConfig holding
+    this sets (the shipped off-road sources used 256, `--batch-size 256`)."""
     n_epochs: int = 10
     gamma: float = 0.99
     gae_lambda: float = 0.95
@@ -39,6 +37,19 @@ class PPOConfig:
     (docs/results/offroad.md)."""
     net_arch: tuple[int, ...] = (64, 64)
     log_std_init: float = -0.5
+
+
+MINIBATCH_CAP = 1024
+"""Largest default PPO minibatch, samples (`default_minibatch`)."""
+
+
+def default_minibatch(n_steps: int, n_envs: int) -> int:
+    """The default PPO minibatch, samples: half of an iteration's n_steps x n_envs (two minibatches per epoch), at
+    most MINIBATCH_CAP; 512 at one env process and 1024 at two or more with n_steps 1024. Session 27 chose it by
+    rules fixed before the runs (own-terrain success within 3 points of 512's, seed 0, 50 episodes): 1024 met it
+    at --n-envs 2 and missed it at --n-envs 1, where it is the whole rollout (docs/scale.md, Training on every
+    core). Before session 27 the default was 512 at every n_envs, before session 19 256."""
+    return min(MINIBATCH_CAP, n_steps * n_envs // 2)
 
 
 def minibatch_bounds(n_steps: int, n_envs: int) -> tuple[int, int]:
@@ -67,6 +78,12 @@ class TrainConfig:
     checkpoint_every: int = 25_000
     """Env steps between checkpoints (taken at the first iteration boundary after each multiple)."""
     ppo: PPOConfig = dataclasses.field(default_factory=PPOConfig)
+    """PPO's settings; a minibatch of None becomes `default_minibatch(ppo.n_steps, n_envs)`."""
+
+    def __post_init__(self) -> None:
+        if self.ppo.batch_size is None:
+            minibatch = default_minibatch(self.ppo.n_steps, self.n_envs)
+            object.__setattr__(self, "ppo", dataclasses.replace(self.ppo, batch_size=minibatch))
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)

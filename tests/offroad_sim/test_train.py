@@ -38,6 +38,18 @@ def test_bad_input_is_one_line_and_exit_code_2(args, message):
     assert len(result.stderr.strip().splitlines()) == 1
 
 
+def test_the_default_minibatch_is_half_the_rollout_at_most_1024_and_a_given_or_recorded_one_is_kept():
+    from offroad_sim.training.config import PPOConfig, TrainConfig, default_minibatch
+
+    assert [TrainConfig(terrain="grass", n_envs=n).ppo.batch_size for n in (1, 2, 3, 8)] == [512, 1024, 1024, 1024]
+    assert default_minibatch(256, 1) == 128 and default_minibatch(256, 4) == 512  # half an iteration's samples
+    assert TrainConfig(terrain="grass", n_envs=2, ppo=PPOConfig(batch_size=256)).ppo.batch_size == 256
+    # a run recorded before the rule (512 at two envs) resumes with its own minibatch
+    old = TrainConfig(terrain="grass", n_envs=2, ppo=PPOConfig(batch_size=512)).to_dict()
+    assert TrainConfig.from_dict(old).ppo.batch_size == 512 and TrainConfig.from_dict(old).to_dict() == old
+    assert PPOConfig().batch_size is None  # resolved only where n_envs is known
+
+
 def test_existing_output_folder_is_refused_without_force(tmp_path):
     (tmp_path / "run").mkdir()
     (tmp_path / "run" / "keep.txt").write_text("precious")
