@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 from typing import Any
 
@@ -29,10 +30,16 @@ def returns_on_targets(model: BaseAlgorithm, algorithm: str, targets: list[str],
 
 def source_row(job: tuple[Path, str, list[str], int, int]) -> dict[str, list[float]]:
     """`episode_returns` of the source in a folder, in its own 1000-step episodes, reset seeds seed.. (one job
-    of the `sk` command: folder, algorithm, targets, episodes, seed)."""
+    of the `sk` command: folder, algorithm, targets, episodes, seed), with a line per target as it is done."""
     folder, algorithm, targets, episodes, seed = job
     torch.set_num_threads(1)
-    return episode_returns(carol.load_source(folder).model, algorithm, targets, episodes, seed)
+    model, returns = carol.load_source(folder).model, {}
+    for target in targets:
+        start = time.perf_counter()
+        returns |= episode_returns(model, algorithm, [target], episodes, seed)
+        print(f"[sk {algorithm} {folder.name}] {target}: {episodes} episodes in {time.perf_counter() - start:.0f} s",
+              flush=True)
+    return returns
 
 
 def diagonal(matrix: dict[str, dict[str, dict[str, float]]]) -> dict[str, bool]:
