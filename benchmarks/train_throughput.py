@@ -16,6 +16,9 @@ For each `--n-envs` N:
   between runs a minute apart, and 35 % inside one row in session 20) cancels to first order instead of
   landing in the ratio.
 - efficiency = train / env rate.
+- batch_size: each row's PPO minibatch; at the top, the --batch-size given (null: each row's recipe default,
+  offroad_sim.training.config.default_minibatch, 512 at one env and 1024 at two; files made before session
+  27 give the minibatch used there, then 512 at every count).
 Then speedup = train rate at the largest N / train rate at N = 1 (when 1 is among them), per repeat, and
 the median of each rate and efficiency per N over the repeats.
 """

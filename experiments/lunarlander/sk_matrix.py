@@ -56,16 +56,17 @@ def diagonal(matrix: dict[str, dict[str, dict[str, float]]]) -> dict[str, bool]:
 def diagonal_margins(returns: dict[str, dict[str, list[float]]]) -> dict[str, dict[str, Any]]:
     """For each source-task target a..d in ``returns`` (returns[source][target], paired episodes): the paired
     difference own source - each other source (carol.paired_difference, 95 % bootstrap over episodes) and the
-    row's verdict: 'supported' when every difference lies above 0, 'contradicted' when one lies below 0,
-    otherwise 'undecided'."""
+    row's verdict from carol.verdict of each difference: 'supported' when all three are, 'contradicted' when
+    one is, otherwise 'undecided' (also below carol.MIN_SEEDS_FOR_VERDICT episodes)."""
     out: dict[str, dict[str, Any]] = {}
     for target, own in OWN_TARGET.items():
         if own not in returns or not all(target in row for row in returns.values()):
             continue
         diffs = {other: carol.paired_difference(returns[own][target], row[target])
                  for other, row in returns.items() if other != own}  # fmt: skip
-        verdict = ("supported" if all(d.low > 0 for d in diffs.values())
-                   else "contradicted" if any(d.high < 0 for d in diffs.values()) else "undecided")
+        verdicts = {carol.verdict(d) for d in diffs.values()}
+        verdict = ("supported" if verdicts == {"supported"}
+                   else "contradicted" if "contradicted" in verdicts else "undecided")
         out[target] = {"own": own, "verdict": verdict, "minus": {o: d.to_dict() for o, d in diffs.items()}}
     return out
 

@@ -49,7 +49,7 @@ def default_minibatch(n_steps: int, n_envs: int) -> int:
     rules fixed before the runs (own-terrain success within 3 points of 512's, seed 0, 50 episodes): 1024 met it
     at --n-envs 2 and missed it at --n-envs 1, where it is the whole rollout (docs/scale.md, Training on every
     core). Before session 27 the default was 512 at every n_envs, before session 19 256."""
-    return min(MINIBATCH_CAP, n_steps * n_envs // 2)
+    return max(2, min(MINIBATCH_CAP, n_steps * n_envs // 2))
 
 
 def minibatch_bounds(n_steps: int, n_envs: int) -> tuple[int, int]:
@@ -78,9 +78,11 @@ class TrainConfig:
     checkpoint_every: int = 25_000
     """Env steps between checkpoints (taken at the first iteration boundary after each multiple)."""
     ppo: PPOConfig = dataclasses.field(default_factory=PPOConfig)
-    """PPO's settings; a minibatch of None becomes `default_minibatch(ppo.n_steps, n_envs)`."""
+    """PPO's settings; a minibatch of None becomes `default_minibatch(ppo.n_steps, n_envs)` at construction, so
+    a `dataclasses.replace` that changes n_envs or ppo.n_steps keeps the minibatch already resolved."""
 
     def __post_init__(self) -> None:
+        """Resolve a default (None) minibatch for this config's n_steps and n_envs."""
         if self.ppo.batch_size is None:
             minibatch = default_minibatch(self.ppo.n_steps, self.n_envs)
             object.__setattr__(self, "ppo", dataclasses.replace(self.ppo, batch_size=minibatch))

@@ -43,6 +43,7 @@ def test_the_default_minibatch_is_half_the_rollout_at_most_1024_and_a_given_or_r
 
     assert [TrainConfig(terrain="grass", n_envs=n).ppo.batch_size for n in (1, 2, 3, 8)] == [512, 1024, 1024, 1024]
     assert default_minibatch(256, 1) == 128 and default_minibatch(256, 4) == 512  # half an iteration's samples
+    assert default_minibatch(2, 1) == 2  # never below SB3's smallest minibatch
     assert TrainConfig(terrain="grass", n_envs=2, ppo=PPOConfig(batch_size=256)).ppo.batch_size == 256
     # a run recorded before the rule (512 at two envs) resumes with its own minibatch
     old = TrainConfig(terrain="grass", n_envs=2, ppo=PPOConfig(batch_size=512)).to_dict()

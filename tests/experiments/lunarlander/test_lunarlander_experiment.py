@@ -300,7 +300,9 @@ def test_sk_matrix_calibration_and_weights_over_context_seeds_run_on_trained_sou
     code, _, err = lunarlander("sk", *common, "--targets", "a", "--episodes", "2", "--seed", "300000", "--json",
                                str(out / "sk_moved.json"))
     assert code == 0, err[-2000:]
-    assert json.loads((out / "sk_moved.json").read_text())["reset_seeds"] == "300000..300001"
+    moved = json.loads((out / "sk_moved.json").read_text())
+    assert moved["reset_seeds"] == "300000..300001"
+    assert any(moved["matrix"][s]["a"] != sk["matrix"][s]["a"] for s in SOURCE_TASKS)  # other episodes
     code, _, err = lunarlander("calibrate", *common, "--context-seeds", "2", "--context-steps", "300", "--json",
                                str(out / "t.json"))
     assert code == 0, err[-2000:]
