@@ -4,9 +4,10 @@ between, on the same state. Run from the repository root with PYTHONPATH=."""
 
 import timeit
 
+import mujoco
 import numpy as np
 
-from offroad_sim.env import _BADQACC, _BADQPOS, _BADQVEL, OffroadNavEnv
+from offroad_sim.env import OffroadNavEnv
 
 
 def cost(stmt: str, names: dict, n: int = 20_000) -> float:
@@ -18,7 +19,8 @@ if __name__ == "__main__":
     env.reset(seed=0)
     names = {"env": env, "a": env.action_space.sample(), "np": np, "w": env.data.warning.number,
              "obs": np.empty(env.observation_space.shape, np.float32),
-             "q": _BADQPOS, "v": _BADQVEL, "acc": _BADQACC}
+             "q": int(mujoco.mjtWarning.mjWARN_BADQPOS), "v": int(mujoco.mjtWarning.mjWARN_BADQVEL),
+             "acc": int(mujoco.mjtWarning.mjWARN_BADQACC)}
     for label, stmt in [("_divergence_warnings", "env._divergence_warnings()"),
                         ("the same from a cached view", "int(w[q]) + int(w[v]) + int(w[acc])"),
                         ("np.asarray(action)", "np.asarray(a, dtype=np.float64)"),
