@@ -14,29 +14,24 @@ from experiments.lunarlander.sources import SOURCE_EPISODE_STEPS, evaluate_retur
 from experiments.lunarlander.tasks import OWN_TARGET, SOURCE_TASKS, target_task
 
 
-def episode_returns(model: BaseAlgorithm, algorithm: str, targets: list[str], episodes: int, seed: int,
-                    episode_steps: int = SOURCE_EPISODE_STEPS) -> dict[str, list[float]]:
-    """One source policy applied directly to each target: the returns of ``episodes`` deterministic episodes
-    of ``episode_steps`` steps, reset seeds seed.. (the same seeds on every target)."""
-    return {t: evaluate_returns(model, target_task(t), algorithm, episodes, seed, episode_steps) for t in targets}
-
-
 def returns_on_targets(model: BaseAlgorithm, algorithm: str, targets: list[str], episodes: int, seed: int,
                        episode_steps: int = SOURCE_EPISODE_STEPS) -> dict[str, dict[str, float]]:
-    """`episode_returns` as mean, std and solved fraction per target (the SK baseline)."""
-    returns = episode_returns(model, algorithm, targets, episodes, seed, episode_steps)
-    return {t: return_summary(r) for t, r in returns.items()}
+    """One source policy applied directly to each target: mean, std and solved fraction of ``episodes``
+    deterministic episodes of ``episode_steps`` steps, reset seeds seed.. (the SK baseline)."""
+    return {t: return_summary(evaluate_returns(model, target_task(t), algorithm, episodes, seed, episode_steps))
+            for t in targets}  # fmt: skip
 
 
 def source_row(job: tuple[Path, str, list[str], int, int]) -> dict[str, list[float]]:
-    """`episode_returns` of the source in a folder, in its own 1000-step episodes, reset seeds seed.. (one job
-    of the `sk` command: folder, algorithm, targets, episodes, seed), with a line per target as it is done."""
+    """The episode returns of the source in a folder on each target, in its own 1000-step episodes, reset seeds
+    seed.. on every target (one job of the `sk` command: folder, algorithm, targets, episodes, seed), with a
+    line per target as it is done."""
     folder, algorithm, targets, episodes, seed = job
     torch.set_num_threads(1)
     model, returns = carol.load_source(folder).model, {}
     for target in targets:
         start = time.perf_counter()
-        returns |= episode_returns(model, algorithm, [target], episodes, seed)
+        returns[target] = evaluate_returns(model, target_task(target), algorithm, episodes, seed)
         print(f"[sk {algorithm} {folder.name}] {target}: {episodes} episodes in {time.perf_counter() - start:.0f} s",
               flush=True)
     return returns

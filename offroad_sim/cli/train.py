@@ -105,7 +105,7 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help=f"PPO minibatch size, in samples: at least 2, at most n_steps x --n-envs ({PPOConfig.n_steps} per env; "
         f"default: half of that, at most {MINIBATCH_CAP}: {default_minibatch(PPOConfig.n_steps, 1)} at --n-envs 1, "
-        f"{MINIBATCH_CAP} at 2 or more)",
+        f"{default_minibatch(PPOConfig.n_steps, 2)} at 2 or more)",
     )
     parser.add_argument(
         "--export",

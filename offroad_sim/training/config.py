@@ -49,7 +49,7 @@ def default_minibatch(n_steps: int, n_envs: int) -> int:
     rules fixed before the runs (own-terrain success within 3 points of 512's, seed 0, 50 episodes): 1024 met it
     at --n-envs 2 and missed it at --n-envs 1, where it is the whole rollout (docs/scale.md, Training on every
     core). Before session 27 the default was 512 at every n_envs, before session 19 256."""
-    return max(2, min(MINIBATCH_CAP, n_steps * n_envs // 2))
+    return max(minibatch_bounds(n_steps, n_envs)[0], min(MINIBATCH_CAP, n_steps * n_envs // 2))
 
 
 def minibatch_bounds(n_steps: int, n_envs: int) -> tuple[int, int]:
