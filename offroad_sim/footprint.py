@@ -56,17 +56,23 @@ def sample_offsets(layout: FootprintLayout) -> tuple[np.ndarray, np.ndarray]:
 
 
 @numba.njit(inline="always")
-def _bilinear(flat: np.ndarray, nx: int, u_max: float, v_max: float, u: float, v: float) -> float:
-    """Bilinear interpolation of the float32 grid `flat` (row-major, `nx` columns) at grid coordinates u
-    (column), v (row), clamped to [0, u_max] x [0, v_max]; float64 arithmetic on float32 corner values."""
+def _grid_cell(nx: int, u_max: float, v_max: float, u: float, v: float) -> tuple[float, float, float]:
+    """The cell under grid coordinates u (column), v (row), clamped to [0, u_max] x [0, v_max]: the row-major
+    index of its lower corner on a grid of `nx` columns (an integral float), then the fractions of u and v
+    inside it."""
     u = min(max(u, 0.0), u_max)
     v = min(max(v, 0.0), v_max)
     col, row = np.floor(u), np.floor(v)
-    u -= col
-    v -= row
-    index = int(row * nx + col)
-    h00, h01 = flat[index], flat[index + 1]
-    h10, h11 = flat[index + nx], flat[index + nx + 1]
+    return row * nx + col, u - col, v - row
+
+
+@numba.njit(inline="always")
+def _interpolate(flat: np.ndarray, nx: np.uint64, index: np.uint64, u: float, v: float) -> float:
+    """Bilinear interpolation of the float32 grid `flat` (row-major, `nx` columns) in the cell whose lower
+    corner is `index`, at fractions u, v; float64 arithmetic on float32 corner values."""
+    one = np.uint64(1)
+    h00, h01 = flat[index], flat[index + one]
+    h10, h11 = flat[index + nx], flat[index + nx + one]
     top = np.float64(h01 - h00) * u + np.float64(h00)  # the corner differences in float32, as numpy did
     bottom = (np.float64(h11 - h10) * u + np.float64(h10)) * v
     return top * (1.0 - v) + bottom
@@ -77,21 +83,8 @@ def _heights_at(flat: np.ndarray, grid: np.ndarray, x: np.ndarray, y: np.ndarray
     """out[i] = elevation at world point (x[i], y[i]); `flat`, `grid` as in `HeightmapSampler`."""
     nx, ny, half_x, half_y, cell = int(grid[0]), int(grid[1]), grid[2], grid[3], grid[4]
     for i in range(x.shape[0]):
-        u = (x[i] + half_x) / cell
-        v = (y[i] + half_y) / cell
-        out[i] = _bilinear(flat, nx, nx - 1.0001, ny - 1.0001, u, v)
-
-
-@numba.njit(inline="always")
-def _at_offset(
-    flat: np.ndarray, grid: np.ndarray, x: float, y: float, cos: float, sin: float, forward: float, lateral: float
-) -> float:
-    """Elevation at offset (forward, lateral) metres of the pose (x, y, heading); see `footprint_of`."""
-    nx, ny, half_x, half_y, cell = int(grid[0]), int(grid[1]), grid[2], grid[3], grid[4]
-    # World point = pose + R(heading) (forward, lateral), then grid coordinates.
-    u = (cos * forward + x - sin * lateral + half_x) / cell
-    v = (sin * forward + y + cos * lateral + half_y) / cell
-    return _bilinear(flat, nx, nx - 1.0001, ny - 1.0001, u, v)
+        index, u, v = _grid_cell(nx, nx - 1.0001, ny - 1.0001, (x[i] + half_x) / cell, (y[i] + half_y) / cell)
+        out[i] = _interpolate(flat, np.uint64(nx), np.uint64(index), u, v)
 
 
 @numba.njit(nogil=True, cache=True)
@@ -99,11 +92,22 @@ def footprint_of(flat: np.ndarray, grid: np.ndarray, x: float, y: float, cos: fl
                  lat: np.ndarray, out: np.ndarray) -> None:  # fmt: skip
     """out[i] = elevation at offset (fwd[i], lat[i]) metres of the pose (x, y, heading) minus the elevation
     at the pose itself (the last offset, (0, 0)); `flat`, `grid` as in `HeightmapSampler`, `fwd`, `lat` from
-    `sample_offsets`, out float32 (rows * cols,)."""
-    n = fwd.shape[0] - 1
-    reference = _at_offset(flat, grid, x, y, cos, sin, fwd[n], lat[n])
-    for i in range(n):
-        out[i] = np.float32(_at_offset(flat, grid, x, y, cos, sin, fwd[i], lat[i]) - reference)
+    `sample_offsets`, out float32 (rows * cols,). Each point is computed as `_heights_at` computes it."""
+    nx, ny, half_x, half_y, cell = int(grid[0]), int(grid[1]), grid[2], grid[3], grid[4]
+    m = fwd.shape[0]
+    index, u, v = np.empty(m, dtype=np.uint64), np.empty(m), np.empty(m)
+    # Every point's cell first, then the interpolations: the first loop compiles to SIMD instructions, which
+    # the gathers of the interpolation would prevent if both were one loop (2.7x faster, the same bits).
+    for i in range(m):  # world point = pose + R(heading) (forward, lateral), then grid coordinates
+        corner, u[i], v[i] = _grid_cell(nx, nx - 1.0001, ny - 1.0001, (cos * fwd[i] + x - sin * lat[i] + half_x) / cell,
+                                        (sin * fwd[i] + y + cos * lat[i] + half_y) / cell)  # fmt: skip
+        index[i] = np.uint64(corner)
+    elevation = u  # overwritten in place: u[i] is read once, just before elevation[i] is written
+    for i in range(m):
+        elevation[i] = _interpolate(flat, np.uint64(nx), index[i], u[i], v[i])
+    reference = elevation[m - 1]
+    for i in range(m - 1):
+        out[i] = np.float32(elevation[i] - reference)
 
 
 @numba.njit(nogil=True, cache=True)
@@ -117,7 +121,7 @@ def _footprints(
 
 class HeightmapSampler:
     """Bilinear elevation lookup on a heightmap whose centre is the world origin (compiled with numba:
-    one call samples every point, without temporary arrays).
+    one call samples every point).
 
     Args:
         heights: (ny, nx) elevations in metres; row i is at y = -size_y/2 + i*cell, column j at

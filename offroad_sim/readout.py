@@ -1,5 +1,5 @@
 """The env's per-step readout, compiled: the car's kinematics, whether the state is valid, the footprint
-patch and the proprioceptive observation entries, in one numba call without temporary arrays (the terrain
+patch and the proprioceptive observation entries, in one numba call (the terrain
 encoder then codes the patch). Each quantity is computed by the same formula, in the same order, as its own function
 (`offroad_sim.vehicle.Vehicle.kinematics`, `offroad_sim.footprint.HeightmapSampler.footprints`), so the
 results are bitwise equal to calling those one by one.

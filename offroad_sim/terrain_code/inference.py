@@ -1,7 +1,7 @@
 """Compiled inference of the trained SWAE encoder (the env's terrain code); importing it never imports torch.
 
 `SWAEEncoder` re-implements the encoder of `offroad_sim.terrain_code.network` as one numba kernel per batch
-(float32, scale/gain/mean folded into the weights, no temporary arrays); it matches the torch encoder to
+(float32, scale/gain/mean folded into the weights, its buffers allocated once per call); it matches the torch encoder to
 ~1e-5 and costs about 10 us per patch. `load_shipped_encoder` loads policies/swae/swae.npz.
 """
 
@@ -26,10 +26,15 @@ def _encode(x: np.ndarray, rows: int, cols: int, w1: np.ndarray, b1: np.ndarray,
     c1, c2 = w1.shape[1], w2.shape[1]
     rows4, cols4, rows8, cols8 = rows // 4, cols // 4, rows // 8, cols // 8
     texture = projector.shape[0] > 0
+    zero = np.float32(0.0)
     blocks = np.empty((rows4 * cols4, 16), dtype=np.float32)
+    h1 = np.empty((rows4 * cols4, c1), dtype=np.float32)
     taps = np.empty((rows8 * cols8, 4 * c1), dtype=np.float32)
+    h2 = np.empty((rows8 * cols8, c2), dtype=np.float32)
+    deplaned = np.empty((rows4 * cols4, projector.shape[1]), dtype=np.float32)
     features = np.empty(w_all.shape[0], dtype=np.float32)
     features[-1] = 1.0  # the bias row
+    code = np.empty(w_all.shape[1], dtype=np.float32)
     pixels, conv_end = rows * cols, rows * cols + rows8 * cols8 * c2
     for n in range(x.shape[0]):
         patch = x[n]
@@ -39,7 +44,10 @@ def _encode(x: np.ndarray, rows: int, cols: int, w1: np.ndarray, b1: np.ndarray,
                 for kh in range(4):
                     for kw in range(4):
                         blocks[br * cols4 + bc, kh * 4 + kw] = patch[(4 * br + kh) * cols + 4 * bc + kw]
-        h1 = np.maximum(np.dot(blocks, w1) + b1, np.float32(0.0))  # conv 4x4 stride 4, ReLU
+        np.dot(blocks, w1, h1)  # conv 4x4 stride 4, then bias and ReLU in place
+        for i in range(h1.shape[0]):
+            for j in range(c1):
+                h1[i, j] = np.maximum(h1[i, j] + b1[j], zero)
         for r2 in range(rows8):  # conv 2x2 stride 2 on the channels-last (rows/4, cols/4, c1) map
             for c2i in range(cols8):
                 for kh in range(2):
@@ -47,19 +55,23 @@ def _encode(x: np.ndarray, rows: int, cols: int, w1: np.ndarray, b1: np.ndarray,
                         taps[r2 * cols8 + c2i, (kh * 2 + kw) * c1 : (kh * 2 + kw + 1) * c1] = h1[
                             (2 * r2 + kh) * cols4 + 2 * c2i + kw
                         ]
-        h2 = np.maximum(np.dot(taps, w2) + b2, np.float32(0.0))
-        features[pixels:conv_end] = h2.ravel()
+        np.dot(taps, w2, h2)
+        for i in range(h2.shape[0]):  # bias and ReLU, written row-major into the features
+            for j in range(c2):
+                features[pixels + i * c2 + j] = np.maximum(h2[i, j] + b2[j], zero)
         if texture:  # de-planed blocks squared, summed per quadrant; ln(ms + eps) = log1p(ms / eps) + ln(eps)
-            r = np.dot(blocks, projector)
+            np.dot(blocks, projector, deplaned)
             features[conv_end : conv_end + 4] = 0.0
-            for b in range(r.shape[0]):
-                squares = np.float32(0.0)  # np.sum(r[b] * r[b]), without the temporary array
-                for t in range(r.shape[1]):
-                    squares += r[b, t] * r[b, t]
+            for b in range(deplaned.shape[0]):
+                squares = zero  # np.sum(deplaned[b] ** 2), without a temporary array
+                for t in range(deplaned.shape[1]):
+                    squares += deplaned[b, t] * deplaned[b, t]
                 features[conv_end + quadrant[b]] += squares
             for q in range(4):
                 features[conv_end + q] = np.log1p(features[conv_end + q] * texture_scale)
-        out[n] = np.tanh(np.dot(features, w_all))
+        np.dot(features, w_all, code)
+        for j in range(code.shape[0]):
+            out[n, j] = np.tanh(code[j])
 
 
 class SWAEEncoder:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from offroad_sim.footprint import FOOTPRINT, HeightmapSampler
+from offroad_sim.footprint import FOOTPRINT, HeightmapSampler, sample_offsets
 from terrains import generate, get_preset
 
 
@@ -56,3 +56,19 @@ def test_footprints_are_heading_aligned_samples_relative_to_the_ground_under_the
         expected = bilinear(heights, cell, wx, wy) - bilinear(heights, cell, x[k:k + 1], y[k:k + 1])
         np.testing.assert_allclose(patches[k], expected, rtol=0, atol=1e-6)  # float32 output
     np.testing.assert_array_equal(sampler.footprint(x[3], y[3], heading[3]), patches[3])
+
+
+def test_a_footprint_is_the_point_sampler_at_its_world_points_bit_for_bit(terrain):
+    """The footprint kernel (cells first in a SIMD loop, then the interpolations) computes every point exactly
+    as `height` does, on and off the map: the same bits, on one machine."""
+    heights, cell = terrain
+    sampler = HeightmapSampler(heights, cell)
+    fwd, lat = sample_offsets(FOOTPRINT)
+    rng = np.random.default_rng(2)
+    x, y, heading = rng.uniform(-12, 12, 60), rng.uniform(-12, 12, 60), rng.uniform(-4, 4, 60)
+    poses = np.stack([x, y, np.cos(heading), np.sin(heading)], axis=1)
+    patches = np.empty((60, FOOTPRINT.rows * FOOTPRINT.cols), dtype=np.float32)
+    sampler.footprints_into(poses, patches)
+    for (px, py, c, s), patch in zip(poses, patches, strict=True):
+        elevation = sampler.height(c * fwd + px - s * lat, s * fwd + py + c * lat)  # the kernel's operation order
+        np.testing.assert_array_equal(patch, (elevation[:-1] - elevation[-1]).astype(np.float32))
