@@ -138,6 +138,8 @@ class OffroadNavEnv(gym.Env):
 
     metadata = {"render_modes": ["rgb_array", "human"] if has_display() else ["rgb_array"], "render_fps": 10}
     observation_structure = observation.STRUCTURE
+    _DATA_VIEWS = ("_qpos", "_qvel", "_sensordata", "_warning_counts")
+    """The attributes `_bind_data_views` sets."""
 
     def __init__(
         self,
@@ -184,6 +186,7 @@ class OffroadNavEnv(gym.Env):
         self.model = build_model(layout, np.zeros(layout.shape, dtype=np.float32), scene)
         self.data = mujoco.MjData(self.model)
         self.vehicle = Vehicle(self.model, self.data)
+        self._bind_data_views()
         self.n_substeps = round(1.0 / (self.config.control_hz * self.model.opt.timestep))
         self.half_extent = (layout.size_x / 2, layout.size_y / 2)
 
@@ -194,6 +197,8 @@ class OffroadNavEnv(gym.Env):
         self.observation_space = gym.spaces.Box(-high, high, dtype=np.float32)
 
         self.terrain_spec: TerrainSpec | None = None
+        self._geometry_key: str | None = None
+        """`terrain_spec.geometry_key()`, kept: a reset that keeps the geometry skips its hashing."""
         self._sampler: HeightmapSampler | None = None
         self._episodes_on_terrain = 0
         self.goal = np.zeros(2)
@@ -231,10 +236,12 @@ class OffroadNavEnv(gym.Env):
         else:
             geometry = self.terrain_spec
         spec = geometry.replace(friction=self._draw_friction(rng, geometry.friction))
-        if self.terrain_spec is None or spec.geometry_key() != self.terrain_spec.geometry_key():
+        key = self._geometry_key if geometry is self.terrain_spec else geometry.geometry_key()
+        if key != self._geometry_key:
             heights = self._heights(spec)
             set_heights(self.model, spec, heights)
             self._sampler = HeightmapSampler(heights, spec.cell_size)
+            self._geometry_key = key
         set_friction(self.model, spec.friction)
         self.terrain_spec = spec
 
@@ -323,10 +330,13 @@ class OffroadNavEnv(gym.Env):
         """The first half of `step`: check `action` and write the controls; True when this episode has
         diverged, so the physics must not run. The physics then runs (`n_substeps` mj_steps) and `end_step`
         finishes; front ends that step the physics themselves (offroad_sim.dm_control_env) call the halves."""
-        action = np.asarray(action, dtype=np.float64)
-        if action.shape != (2,):
-            raise ValueError(f"action must have shape (2,), got {action.shape}")
-        steer, throttle = float(action[0]), float(action[1])  # Python floats: cheaper than numpy per step
+        if type(action) is np.ndarray and action.shape == (2,) and action.dtype.kind == "f":  # no conversion
+            steer, throttle = action.tolist()  # Python floats: cheaper than numpy per step
+        else:
+            action = np.asarray(action, dtype=np.float64)
+            if action.shape != (2,):
+                raise ValueError(f"action must have shape (2,), got {action.shape}")
+            steer, throttle = float(action[0]), float(action[1])
         if not (math.isfinite(steer) and math.isfinite(throttle)):
             raise ValueError(f"action must be finite, got {action.tolist()}")
         steer, throttle = min(1.0, max(-1.0, steer)), min(1.0, max(-1.0, throttle))
@@ -426,18 +436,31 @@ class OffroadNavEnv(gym.Env):
             self._viewer = None
 
     def __getstate__(self) -> dict[str, Any]:
-        """Pickle without the OpenGL renderer or the viewer (a copy makes its own on its first frame)."""
-        return {**self.__dict__, "_renderer": None, "_viewer": None}
+        """Pickle without the OpenGL renderer or the viewer (a copy makes its own on its first frame) and without
+        the views of `data` (a copy binds its own)."""
+        views = dict.fromkeys(self._DATA_VIEWS)
+        return {**self.__dict__, **views, "_renderer": None, "_viewer": None}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._bind_data_views()
+
+    def _bind_data_views(self) -> None:
+        """Keep views of the `data` arrays that every step reads (`_DATA_VIEWS`): MuJoCo's bindings build a new
+        numpy view on each attribute access, 0.1-0.7 us apiece."""
+        data = self.data
+        self._qpos, self._qvel, self._sensordata = data.qpos, data.qvel, data.sensordata
+        self._warning_counts = data.warning.number
 
     # ----------------------------------------------------------------------------------------- helpers
     def _divergence_warnings(self) -> int:
         """Sum of MuJoCo's BADQPOS, BADQVEL and BADQACC counters (each one means MuJoCo reset the state)."""
-        warnings = self.data.warning.number.tolist()
+        warnings = self._warning_counts.tolist()
         return warnings[_BADQPOS] + warnings[_BADQVEL] + warnings[_BADQACC]
 
     def _state_broken(self) -> bool:
         """True when the state is non-finite or the chassis is below the heightfield's solid base."""
-        return not state_valid(self.data.qpos, self.data.qvel, self._root_z, C.TERRAIN_BASE_DEPTH)
+        return not state_valid(self._qpos, self._qvel, self._root_z, C.TERRAIN_BASE_DEPTH)
 
     def _settle_failed(self, start: np.ndarray) -> bool:
         """True when the settled car is broken, off the map, below the terrain or far from its drop point
@@ -462,8 +485,8 @@ class OffroadNavEnv(gym.Env):
     def _read_observation(self, obs: np.ndarray) -> _Pose | None:
         """Read the simulation's state into `obs` (one compiled `read_step`, then the terrain code) and
         return its pose; None, with `obs` unwritten, when the state is broken (see `_state_broken`)."""
-        data, sampler, (fwd, lat) = self.data, self._sampler, self._footprint_offsets
-        valid = read_step(data.sensordata, data.qpos, data.qvel, self._root_z, C.TERRAIN_BASE_DEPTH,
+        sampler, (fwd, lat) = self._sampler, self._footprint_offsets
+        valid = read_step(self._sensordata, self._qpos, self._qvel, self._root_z, C.TERRAIN_BASE_DEPTH,
                           self.vehicle.kinematics_at, C.WHEEL_RADIUS, sampler.flat, sampler.grid, fwd, lat,
                           self.config.v_max, observation.YAW_RATE_SCALE, self._proprioception, self._kinematics,
                           self._patch, obs)  # fmt: skip

@@ -63,8 +63,9 @@ class Vehicle:
             for short, name in C.SENSORS.items()
         }
         self._wheel_dofs = np.array([model.joint(name).dofadr[0] for name in C.DRIVE_JOINTS])
-        self._steer_ids = [int(model.actuator(name).id) for name in C.STEER_ACTUATORS]
-        self._drive_ids = [int(model.actuator(name).id) for name in C.DRIVE_ACTUATORS]
+        self._actuators = np.array([model.actuator(name).id for name in (*C.STEER_ACTUATORS, *C.DRIVE_ACTUATORS)])
+        """The actuator indices `write_controls` writes: steering left, right, then drive fl, fr, rl, rr."""
+        self._geometry = np.array([C.MAX_STEER, C.WHEELBASE, C.TRACK, C.WHEEL_RADIUS])
         start = {short: int(index.start) for short, index in self._sensor.items()}
         self.kinematics_at = np.array(
             [start["position"], start["orientation"], start["velocimeter"], start["gyro"] + 2, *self._wheel_dofs]
@@ -151,23 +152,31 @@ class Vehicle:
 
     def apply(self, steer: float, speed: float) -> None:
         """Command a steering angle of the virtual centre wheel (radians, positive left) and a target
-        forward speed (m/s).
+        forward speed (m/s); see `write_controls`."""
+        write_controls(self.data.ctrl, self._actuators, self._geometry, steer, speed)
 
-        Ackermann split: each front wheel steers toward the common turning centre; an electronic
-        differential gives each side its speed about that centre, so wheels roll without scrubbing.
-        """
-        steer = max(-C.MAX_STEER, min(C.MAX_STEER, steer))
-        ctrl = self.data.ctrl
-        (left_steer, right_steer), drive = self._steer_ids, self._drive_ids
-        if abs(steer) < 1e-4:
-            ctrl[left_steer] = ctrl[right_steer] = 0.0
-            for i in drive:
-                ctrl[i] = speed / C.WHEEL_RADIUS
-            return
-        radius = C.WHEELBASE / math.tan(steer)  # signed: positive turns left
-        half_track = C.TRACK / 2
-        ctrl[left_steer] = math.atan(C.WHEELBASE / (radius - half_track))
-        ctrl[right_steer] = math.atan(C.WHEELBASE / (radius + half_track))
-        left, right = speed * (1 - half_track / radius), speed * (1 + half_track / radius)
-        for i, side in zip(drive, (left, right, left, right), strict=True):  # drive order: fl, fr, rl, rr
-            ctrl[i] = side / C.WHEEL_RADIUS
+
+@numba.njit(nogil=True, cache=True)
+def write_controls(ctrl: np.ndarray, actuators: np.ndarray, geometry: np.ndarray, steer: float, speed: float) -> None:
+    """Write into `ctrl` the controls of a steering angle `steer` (radians, positive left, clipped to +-max_steer)
+    of the virtual centre wheel and a target forward speed `speed` (m/s). `actuators`: the indices of the left
+    and right steering, then the fl, fr, rl, rr drive actuators; `geometry`: (max_steer radians, wheelbase,
+    track, wheel radius metres), an argument rather than globals so that a compiled cache never keeps an old value.
+
+    Ackermann split: each front wheel steers toward the common turning centre; an electronic
+    differential gives each side its speed about that centre, so wheels roll without scrubbing.
+    """
+    max_steer, wheelbase, track, wheel_radius = geometry[0], geometry[1], geometry[2], geometry[3]
+    left_steer, right_steer, front_left, front_right, rear_left, rear_right = actuators
+    steer = max(-max_steer, min(max_steer, steer))
+    if abs(steer) < 1e-4:
+        ctrl[left_steer] = ctrl[right_steer] = 0.0
+        ctrl[front_left] = ctrl[front_right] = ctrl[rear_left] = ctrl[rear_right] = speed / wheel_radius
+        return
+    radius = wheelbase / math.tan(steer)  # signed: positive turns left
+    half_track = track / 2
+    ctrl[left_steer] = math.atan(wheelbase / (radius - half_track))
+    ctrl[right_steer] = math.atan(wheelbase / (radius + half_track))
+    left, right = speed * (1 - half_track / radius), speed * (1 + half_track / radius)
+    ctrl[front_left] = ctrl[rear_left] = left / wheel_radius
+    ctrl[front_right] = ctrl[rear_right] = right / wheel_radius

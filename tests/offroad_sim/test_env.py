@@ -1,5 +1,6 @@
 """OffroadNav: the Gymnasium contract, determinism, rewards, robustness."""
 
+import copy
 import os
 import pickle
 import subprocess
@@ -224,6 +225,17 @@ def test_env_pickles_and_continues_identically():
         b = clone.step(np.array([0.3, 0.5]))
         np.testing.assert_array_equal(a[0], b[0])
         assert a[1] == b[1]
+
+
+@pytest.mark.parametrize("copy_env", [lambda env: pickle.loads(pickle.dumps(env)), copy.deepcopy])
+def test_a_copied_env_watches_its_own_physics(copy_env):
+    """A copy reads its own MjData (the env keeps views of it), so it sees its own divergence warnings."""
+    env = OffroadNavEnv(terrain="concrete")
+    env.reset(seed=0)
+    clone = copy_env(env)
+    clone.data.qvel[:] = 1e12  # MuJoCo's BADQVEL in the copy's physics: it resets the copy's state
+    assert clone.step(np.zeros(2))[4]["physics_diverged"]
+    assert not env.step(np.zeros(2))[4]["physics_diverged"]
 
 
 def test_works_in_subproc_vec_env():
