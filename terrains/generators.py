@@ -158,34 +158,86 @@ def stamp_rocks(
 ) -> None:
     """Place `count` rocks on `h` in place. Each rock is a rotated elliptic dome whose top is `height`
     (metres, uniform in the range) above the ground at its centre; semi-axes are uniform in `radius`
-    (metres) and elongated up to 1.8:1. Rocks merge with the ground and each other by maximum. `clear`:
-    (x, y, r) discs, metres, that no rock reaches into; a rock drawn there is left out (its random numbers
-    are still drawn, so the other rocks stay where they are)."""
+    (metres) and elongated up to 1.8:1. Rocks merge with the ground and each other by maximum, in the order
+    drawn. `clear`: (x, y, r) discs, metres, that no rock reaches into; a rock drawn there is left out (its
+    random numbers are still drawn, so the other rocks stay where they are).
+
+    All rocks are drawn and shaped at once (their domes do not depend on `h`), then merged one by one
+    (`_merge_rocks`): the same numbers as stamping each rock with numpy in turn, computed in the same order.
+    """
     ny, nx = spec.shape
     cell = spec.cell_size
-    for _ in range(count):
-        cx, cy = rng.uniform(0, nx - 1), rng.uniform(0, ny - 1)
-        a = rng.uniform(*radius) / cell
-        b = a / rng.uniform(1.0, 1.8)
-        top = rng.uniform(*height)
-        angle = rng.uniform(0, np.pi)
-        sharpness = rng.uniform(0.5, 1.0)
-        x, y = cx * cell - spec.size_x / 2, cy * cell - spec.size_y / 2
-        if any(np.hypot(x - px, y - py) < r_clear + a * cell for px, py, r_clear in clear):
+
+    def uniform(column: np.ndarray, low: float, high: float) -> np.ndarray:
+        return low + (high - low) * column  # Generator.uniform's own formula on its next double
+
+    draws = rng.random((count, 7))  # each rock's seven uniform draws, in the order one rock made them
+    cx, cy = uniform(draws[:, 0], 0.0, nx - 1.0), uniform(draws[:, 1], 0.0, ny - 1.0)
+    a = uniform(draws[:, 2], *radius) / cell
+    b = a / uniform(draws[:, 3], 1.0, 1.8)
+    top = uniform(draws[:, 4], *height)
+    angle = uniform(draws[:, 5], 0.0, np.pi)
+    sharpness = uniform(draws[:, 6], 0.5, 1.0)
+    x, y = cx * cell - spec.size_x / 2, cy * cell - spec.size_y / 2
+    keep = np.ones(count, dtype=bool)
+    for px, py, r_clear in clear:
+        keep &= ~(np.hypot(x - px, y - py) < r_clear + a * cell)
+    windows, offsets, q = _rock_windows(cx, cy, a, b, np.cos(angle), np.sin(angle), keep, nx, ny)
+    sizes = np.diff(offsets)
+    dome = np.repeat(top, sizes) * np.clip(q, 0.0, None) ** np.repeat(sharpness, sizes)
+    base_row = np.clip(np.rint(cy), 0, ny - 1).astype(np.int64)  # the ground at the centre (round half to even)
+    base_col = np.clip(np.rint(cx), 0, nx - 1).astype(np.int64)
+    _merge_rocks(h, windows, offsets, q, dome, base_row, base_col)
+
+
+@numba.njit(nogil=True, cache=True)
+def _rock_windows(cx: np.ndarray, cy: np.ndarray, a: np.ndarray, b: np.ndarray, cos: np.ndarray, sin: np.ndarray,
+                  keep: np.ndarray, nx: int, ny: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+    """Each rock's window of cells and dome shape: windows[k] = (r0, r1, c0, c1), rows r0..r1-1 and columns
+    c0..c1-1 (empty for a rock not kept or off the map); offsets[k]:offsets[k+1] its cells, row-major, in `q`,
+    q = 1 - (u / a)^2 - (v / b)^2 with (u, v) the cell's offset from the centre in the rock's axes (cells)."""
+    n = cx.shape[0]
+    windows = np.zeros((n, 4), dtype=np.int64)
+    offsets = np.zeros(n + 1, dtype=np.int64)
+    for k in range(n):
+        r = int(np.ceil(a[k])) + 1
+        c0, c1 = max(int(cx[k]) - r, 0), min(int(cx[k]) + r + 1, nx)
+        r0, r1 = max(int(cy[k]) - r, 0), min(int(cy[k]) + r + 1, ny)
+        if keep[k] and c0 < c1 and r0 < r1:
+            windows[k] = (r0, r1, c0, c1)
+        offsets[k + 1] = offsets[k] + (windows[k, 1] - windows[k, 0]) * (windows[k, 3] - windows[k, 2])
+    q = np.empty(offsets[n])
+    for k in range(n):
+        r0, r1, c0, c1 = windows[k]
+        i = offsets[k]
+        for row in range(r0, r1):
+            dy = row - cy[k]
+            for col in range(c0, c1):
+                dx = col - cx[k]
+                u = dx * cos[k] + dy * sin[k]
+                v = -dx * sin[k] + dy * cos[k]
+                ua, vb = u / a[k], v / b[k]
+                q[i] = 1.0 - ua * ua - vb * vb
+                i += 1
+    return windows, offsets, q
+
+
+@numba.njit(nogil=True, cache=True)
+def _merge_rocks(h: np.ndarray, windows: np.ndarray, offsets: np.ndarray, q: np.ndarray, dome: np.ndarray,
+                 base_row: np.ndarray, base_col: np.ndarray) -> None:  # fmt: skip
+    """Rock by rock, in order: h = max(h, ground at the rock's centre + dome) where q > 0 (`_rock_windows`);
+    each rock stands on the ground as the rocks before it left it."""
+    for k in range(windows.shape[0]):
+        r0, r1, c0, c1 = windows[k]
+        if r0 == r1:
             continue
-        r = int(np.ceil(a)) + 1
-        c0, c1 = max(int(cx) - r, 0), min(int(cx) + r + 1, nx)
-        r0, r1 = max(int(cy) - r, 0), min(int(cy) + r + 1, ny)
-        if c0 >= c1 or r0 >= r1:
-            continue
-        cols, rows = np.meshgrid(np.arange(c0, c1) - cx, np.arange(r0, r1) - cy)
-        u = cols * np.cos(angle) + rows * np.sin(angle)
-        v = -cols * np.sin(angle) + rows * np.cos(angle)
-        q = 1.0 - (u / a) ** 2 - (v / b) ** 2
-        dome = top * np.clip(q, 0.0, None) ** sharpness
-        base = h[int(np.clip(round(cy), 0, ny - 1)), int(np.clip(round(cx), 0, nx - 1))]
-        window = h[r0:r1, c0:c1]
-        np.maximum(window, np.where(q > 0, base + dome, -np.inf), out=window)
+        base = h[base_row[k], base_col[k]]
+        i = offsets[k]
+        for row in range(r0, r1):
+            for col in range(c0, c1):
+                if q[i] > 0:
+                    h[row, col] = max(h[row, col], base + dome[i])
+                i += 1
 
 
 def stamp_slabs(

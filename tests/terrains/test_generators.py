@@ -183,3 +183,49 @@ def test_compiled_hills_and_waves_equal_the_formulas_evaluated_on_the_full_grid(
         expected += w * np.sin(2 * np.pi * (xx * np.cos(th) + yy * np.sin(th)) / lam + ph)
     expected *= 0.1 / np.sqrt(np.sum(weight**2) / 2)
     np.testing.assert_allclose(waves, expected, rtol=0, atol=1e-12)
+
+
+def _stamp_rocks_one_by_one(spec, rng, h, count, radius, height, clear=()):
+    """Reference: each rock drawn and stamped with numpy in turn (the generator's earlier implementation)."""
+    ny, nx = spec.shape
+    cell = spec.cell_size
+    for _ in range(count):
+        cx, cy = rng.uniform(0, nx - 1), rng.uniform(0, ny - 1)
+        a = rng.uniform(*radius) / cell
+        b = a / rng.uniform(1.0, 1.8)
+        top, angle, sharpness = rng.uniform(*height), rng.uniform(0, np.pi), rng.uniform(0.5, 1.0)
+        x, y = cx * cell - spec.size_x / 2, cy * cell - spec.size_y / 2
+        if any(np.hypot(x - px, y - py) < r_clear + a * cell for px, py, r_clear in clear):
+            continue
+        r = int(np.ceil(a)) + 1
+        c0, c1 = max(int(cx) - r, 0), min(int(cx) + r + 1, nx)
+        r0, r1 = max(int(cy) - r, 0), min(int(cy) + r + 1, ny)
+        cols, rows = np.meshgrid(np.arange(c0, c1) - cx, np.arange(r0, r1) - cy)
+        u = cols * np.cos(angle) + rows * np.sin(angle)
+        v = -cols * np.sin(angle) + rows * np.cos(angle)
+        q = 1.0 - (u / a) ** 2 - (v / b) ** 2
+        dome = top * np.clip(q, 0.0, None) ** sharpness
+        base = h[int(np.clip(round(cy), 0, ny - 1)), int(np.clip(round(cx), 0, nx - 1))]
+        window = h[r0:r1, c0:c1]
+        np.maximum(window, np.where(q > 0, base + dome, -np.inf), out=window)
+
+
+@pytest.mark.parametrize("cell_size", [0.05, 0.1])
+def test_rocks_stamped_at_once_equal_rocks_stamped_one_by_one_bit_for_bit(cell_size):
+    """stamp_rocks draws and shapes every rock in one pass, then merges them in order: the same float64
+    map and the same generator state as drawing and stamping each rock in turn (rocks overlap, some fall
+    in the clear discs, some reach over the map's edge)."""
+    from terrains.generators import stamp_rocks
+
+    spec = get_preset("rock").spec(seed=2).replace(cell_size=cell_size)
+    for seed in range(3):
+        ground = np.random.default_rng(seed).normal(0.0, 0.05, spec.shape)
+        maps, states = [], []
+        for stamp in (stamp_rocks, _stamp_rocks_one_by_one):
+            h, rng = ground.copy(), np.random.default_rng(seed)
+            stamp(spec, rng, h, 300, (0.1, 1.0), (0.05, 0.5), ((-6.0, 0.0, 0.5), (6.0, 0.0, 0.5)))
+            stamp(spec, rng, h, 40, (0.5, 3.0), (0.2, 0.8))
+            maps.append(h)
+            states.append(rng.random())
+        np.testing.assert_array_equal(maps[0].view(np.uint64), maps[1].view(np.uint64))
+        assert states[0] == states[1] and not np.array_equal(maps[0], ground)
