@@ -52,9 +52,8 @@ def _encode(x: np.ndarray, rows: int, cols: int, w1: np.ndarray, b1: np.ndarray,
             for c2i in range(cols8):
                 for kh in range(2):
                     for kw in range(2):
-                        taps[r2 * cols8 + c2i, (kh * 2 + kw) * c1 : (kh * 2 + kw + 1) * c1] = h1[
-                            (2 * r2 + kh) * cols4 + 2 * c2i + kw
-                        ]
+                        for c in range(c1):
+                            taps[r2 * cols8 + c2i, (kh * 2 + kw) * c1 + c] = h1[(2 * r2 + kh) * cols4 + 2 * c2i + kw, c]
         np.dot(taps, w2, h2)
         for i in range(h2.shape[0]):  # bias and ReLU, written row-major into the features
             for j in range(c2):
