@@ -330,8 +330,8 @@ class OffroadNavEnv(gym.Env):
         """The first half of `step`: check `action` and write the controls; True when this episode has
         diverged, so the physics must not run. The physics then runs (`n_substeps` mj_steps) and `end_step`
         finishes; front ends that step the physics themselves (offroad_sim.dm_control_env) call the halves."""
-        if type(action) is np.ndarray and action.shape == (2,) and action.dtype.kind == "f":  # no conversion
-            steer, throttle = action.tolist()  # Python floats: cheaper than numpy per step
+        if type(action) is np.ndarray and action.shape == (2,) and action.dtype.kind == "f":  # no array conversion
+            steer, throttle = (float(value) for value in action.tolist())  # Python floats: cheaper than numpy
         else:
             action = np.asarray(action, dtype=np.float64)
             if action.shape != (2,):
@@ -442,7 +442,11 @@ class OffroadNavEnv(gym.Env):
         return {**self.__dict__, **views, "_renderer": None, "_viewer": None}
 
     def __setstate__(self, state: dict[str, Any]) -> None:
+        """Unpickle, then bind the views of the new `data`. A state pickled before session 28 (a checkpoint's
+        env snapshot) lacks `_geometry_key`: it is derived from its terrain."""
         self.__dict__.update(state)
+        if "_geometry_key" not in state:
+            self._geometry_key = self.terrain_spec.geometry_key() if self.terrain_spec is not None else None
         self._bind_data_views()
 
     def _bind_data_views(self) -> None:

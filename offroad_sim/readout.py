@@ -1,8 +1,13 @@
 """The env's per-step readout, compiled: the car's kinematics, whether the state is valid, the footprint
-patch and the proprioceptive observation entries, in one numba call (the terrain
-encoder then codes the patch). Each quantity is computed by the same formula, in the same order, as its own function
+patch and the proprioceptive observation entries, in one numba call (the terrain encoder then codes the
+patch). Each quantity is computed by the same formula, in the same order, as its own function
 (`offroad_sim.vehicle.Vehicle.kinematics`, `offroad_sim.footprint.HeightmapSampler.footprints`), so the
 results are bitwise equal to calling those one by one.
+
+numba's on-disk cache checks only this file's time stamp: after editing `footprint_of` or `read_kinematics`,
+touch this file (or delete its __pycache__), or `read_step` keeps the old code compiled in.
+tests/offroad_sim/test_readout.py compares the two paths bit for bit, so it fails when a stale cache gives
+other bits.
 """
 
 from __future__ import annotations

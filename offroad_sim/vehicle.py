@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import mujoco
 import numba
@@ -63,9 +63,7 @@ class Vehicle:
             for short, name in C.SENSORS.items()
         }
         self._wheel_dofs = np.array([model.joint(name).dofadr[0] for name in C.DRIVE_JOINTS])
-        self._actuators = np.array([model.actuator(name).id for name in (*C.STEER_ACTUATORS, *C.DRIVE_ACTUATORS)])
-        """The actuator indices `write_controls` writes: steering left, right, then drive fl, fr, rl, rr."""
-        self._geometry = np.array([C.MAX_STEER, C.WHEELBASE, C.TRACK, C.WHEEL_RADIUS])
+        self._actuators, self._geometry = _control_layout(model)
         start = {short: int(index.start) for short, index in self._sensor.items()}
         self.kinematics_at = np.array(
             [start["position"], start["orientation"], start["velocimeter"], start["gyro"] + 2, *self._wheel_dofs]
@@ -152,8 +150,24 @@ class Vehicle:
 
     def apply(self, steer: float, speed: float) -> None:
         """Command a steering angle of the virtual centre wheel (radians, positive left) and a target
-        forward speed (m/s); see `write_controls`."""
-        write_controls(self.data.ctrl, self._actuators, self._geometry, steer, speed)
+        forward speed (m/s), both taken as float64; see `write_controls`."""
+        write_controls(self.data.ctrl, self._actuators, self._geometry, float(steer), float(speed))
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        """Unpickle; a Vehicle pickled before session 28 (inside a checkpoint's env snapshot) gets its control
+        layout from its model."""
+        self.__dict__.update(state)
+        if "_actuators" not in state:
+            for old_name in ("_steer_ids", "_drive_ids"):
+                self.__dict__.pop(old_name, None)
+            self._actuators, self._geometry = _control_layout(self.model)
+
+
+def _control_layout(model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
+    """What `write_controls` needs of the car: the actuator indices of the left and right steering, then the
+    fl, fr, rl, rr drive; and (max_steer radians, wheelbase, track, wheel radius metres)."""
+    actuators = np.array([model.actuator(name).id for name in (*C.STEER_ACTUATORS, *C.DRIVE_ACTUATORS)])
+    return actuators, np.array([C.MAX_STEER, C.WHEELBASE, C.TRACK, C.WHEEL_RADIUS])
 
 
 @numba.njit(nogil=True, cache=True)

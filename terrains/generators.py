@@ -165,6 +165,9 @@ def stamp_rocks(
     All rocks are drawn and shaped at once (their domes do not depend on `h`), then merged one by one
     (`_merge_rocks`): the same numbers as stamping each rock with numpy in turn, computed in the same order.
     """
+    for name, (low, high) in (("radius", radius), ("height", height)):
+        if not (np.isfinite(high - low) and high >= low):  # what Generator.uniform would refuse
+            raise ValueError(f"rock {name} range must be finite with low <= high, got ({low}, {high})")
     ny, nx = spec.shape
     cell = spec.cell_size
 

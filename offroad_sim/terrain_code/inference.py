@@ -2,7 +2,7 @@
 
 `SWAEEncoder` re-implements the encoder of `offroad_sim.terrain_code.network` as one numba kernel per batch
 (float32, scale/gain/mean folded into the weights, its buffers allocated once per call); it matches the torch encoder to
-~1e-5 and costs about 10 us per patch. `load_shipped_encoder` loads policies/swae/swae.npz.
+~1e-5 and costs about 8-11 us per patch. `load_shipped_encoder` loads policies/swae/swae.npz.
 """
 
 from __future__ import annotations
@@ -83,8 +83,8 @@ class SWAEEncoder:
     The input scale, PCA mean, components, coefficient std and gain are folded at load time into one
     (features, d) matrix whose last row is the bias, and the input scale into the first convolution. The
     kernel (`_encode`) then runs per patch: the PCA part, the two stride == kernel convolutions with ReLU,
-    the texture features, one tanh; float32 throughout (12 us for one patch, 10 us per patch in a batch of
-    6,000, on the development machine).
+    the texture features, one tanh; float32 throughout (7.8-11 us for one patch, 9 us per patch in a batch of
+    6,000, on session 28's development machine, whose speed varies by that much).
 
     Args:
         config: the architecture the weights belong to.

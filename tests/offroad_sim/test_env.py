@@ -238,6 +238,23 @@ def test_a_copied_env_watches_its_own_physics(copy_env):
     assert not env.step(np.zeros(2))[4]["physics_diverged"]
 
 
+def test_an_env_pickled_before_session_28_continues_identically():
+    """A checkpoint's env snapshot written by session 27's code has no kept geometry key and the vehicle's
+    controls under their old names: unpickling derives what is missing, and the run continues as before."""
+    env = OffroadNavEnv(terrain="grass")
+    env.reset(seed=3)
+    old = copy.deepcopy(env)
+    del old.__dict__["_geometry_key"]
+    vehicle = old.vehicle.__dict__
+    actuators = vehicle.pop("_actuators").tolist()
+    del vehicle["_geometry"]
+    vehicle["_steer_ids"], vehicle["_drive_ids"] = actuators[:2], actuators[2:]
+    restored = pickle.loads(pickle.dumps(old))
+    for _ in range(5):
+        np.testing.assert_array_equal(restored.step(np.array([0.4, 0.8]))[0], env.step(np.array([0.4, 0.8]))[0])
+    np.testing.assert_array_equal(restored.reset()[0], env.reset()[0])  # the same geometry kept, no regeneration
+
+
 def test_works_in_subproc_vec_env():
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 

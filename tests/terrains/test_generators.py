@@ -229,3 +229,12 @@ def test_rocks_stamped_at_once_equal_rocks_stamped_one_by_one_bit_for_bit(cell_s
             states.append(rng.random())
         np.testing.assert_array_equal(maps[0].view(np.uint64), maps[1].view(np.uint64))
         assert states[0] == states[1] and not np.array_equal(maps[0], ground)
+
+
+@pytest.mark.parametrize("radius", [(1.0, 0.5), (0.1, float("inf")), (float("nan"), 1.0)])
+def test_stamp_rocks_refuses_a_reversed_or_infinite_range(radius):
+    from terrains.generators import stamp_rocks
+
+    spec = get_preset("rock").spec(seed=0)
+    with pytest.raises(ValueError, match="rock radius range must be finite with low <= high"):
+        stamp_rocks(spec, np.random.default_rng(0), np.zeros(spec.shape), 3, radius, (0.1, 0.2))

@@ -58,5 +58,21 @@ def main(n=60):
     print("float64 stamping bitwise equal (and rng state)", eq64, "/", total)
 
 
+def warm_times(maps: int = 12) -> None:
+    """Median ms per rock map of each generator, after one warm-up map each (numba compiled), alternating."""
+    preset = get_preset("rock")
+    specs = [preset.spec(seed=s) for s in preset.seeds[:maps]]
+    old.generate(specs[0])
+    new.generate(specs[0])
+    for module in (old, new, old, new):
+        times = []
+        for spec in specs[1:]:
+            start = time.perf_counter()
+            module.generate(spec)
+            times.append(time.perf_counter() - start)
+        print(module.__name__, "median ms per warm map", round(float(np.median(times)) * 1e3, 1))
+
+
 if __name__ == "__main__":
     main()
+    warm_times()
