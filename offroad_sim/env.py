@@ -442,8 +442,8 @@ class OffroadNavEnv(gym.Env):
         return {**self.__dict__, **views, "_renderer": None, "_viewer": None}
 
     def __setstate__(self, state: dict[str, Any]) -> None:
-        """Unpickle, then bind the views of the new `data`. A state pickled before session 28 (a checkpoint's
-        env snapshot) lacks `_geometry_key`: it is derived from its terrain."""
+        """Unpickle, then bind the views of the new `data`. A state pickled by an earlier version of this class
+        (a checkpoint's env snapshot) may lack `_geometry_key`: it is derived from its terrain."""
         self.__dict__.update(state)
         if "_geometry_key" not in state:
             self._geometry_key = self.terrain_spec.geometry_key() if self.terrain_spec is not None else None

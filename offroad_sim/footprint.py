@@ -97,7 +97,7 @@ def footprint_of(flat: np.ndarray, grid: np.ndarray, x: float, y: float, cos: fl
     m = fwd.shape[0]
     index, u, v = np.empty(m, dtype=np.uint64), np.empty(m), np.empty(m)
     # Every point's cell first, then the interpolations: the first loop compiles to SIMD instructions, which
-    # the gathers of the interpolation would prevent if both were one loop (2.7x faster, the same bits).
+    # the gathers of the interpolation would prevent if both were one loop (3x faster here, the same bits).
     for i in range(m):  # world point = pose + R(heading) (forward, lateral), then grid coordinates
         corner, u[i], v[i] = _grid_cell(nx, nx - 1.0001, ny - 1.0001, (cos * fwd[i] + x - sin * lat[i] + half_x) / cell,
                                         (sin * fwd[i] + y + cos * lat[i] + half_y) / cell)  # fmt: skip

@@ -154,8 +154,8 @@ class Vehicle:
         write_controls(self.data.ctrl, self._actuators, self._geometry, float(steer), float(speed))
 
     def __setstate__(self, state: dict[str, Any]) -> None:
-        """Unpickle; a Vehicle pickled before session 28 (inside a checkpoint's env snapshot) gets its control
-        layout from its model."""
+        """Unpickle; a Vehicle pickled by an earlier version of this class (inside a checkpoint's env snapshot),
+        which kept `_steer_ids` and `_drive_ids`, gets its control layout from its model."""
         self.__dict__.update(state)
         if "_actuators" not in state:
             for old_name in ("_steer_ids", "_drive_ids"):

@@ -238,9 +238,9 @@ def test_a_copied_env_watches_its_own_physics(copy_env):
     assert not env.step(np.zeros(2))[4]["physics_diverged"]
 
 
-def test_an_env_pickled_before_session_28_continues_identically():
-    """A checkpoint's env snapshot written by session 27's code has no kept geometry key and the vehicle's
-    controls under their old names: unpickling derives what is missing, and the run continues as before."""
+def test_an_env_pickled_by_an_earlier_version_continues_identically():
+    """A checkpoint's env snapshot written by the code before the kept geometry key and the compiled controls
+    (session 27's) lacks them: unpickling derives what is missing, and the run continues as before."""
     env = OffroadNavEnv(terrain="grass")
     env.reset(seed=3)
     old = copy.deepcopy(env)
