@@ -103,6 +103,20 @@ def test_friction_override_and_full_spec():
         OffroadNavEnv(terrain="lava")
 
 
+def test_an_action_steps_alike_whatever_its_type():
+    """Arrays of any float or int dtype, lists and tuples step as the float64 array of the same values."""
+    action = np.array([0.25, -0.5])
+    kinds = [action.astype(np.float32), action.astype(np.float16), action.astype(np.longdouble), action.tolist(),
+             tuple(action.tolist()), np.array([1, -1]), np.array([[0.25], [-0.5]])[:, 0]]  # fmt: skip
+    for other in kinds:
+        reference, env = OffroadNavEnv(terrain="concrete"), OffroadNavEnv(terrain="concrete")
+        reference.reset(seed=0)
+        env.reset(seed=0)
+        expected = np.asarray(other, dtype=np.float64)
+        for _ in range(3):
+            np.testing.assert_array_equal(env.step(other)[0], reference.step(expected)[0])
+
+
 @pytest.mark.parametrize("bad", [[np.nan, 0.0], [0.0, np.inf], [0.5]])
 def test_bad_actions_raise(bad):
     env = OffroadNavEnv(terrain="concrete")
