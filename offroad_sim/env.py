@@ -197,8 +197,6 @@ class OffroadNavEnv(gym.Env):
         self.observation_space = gym.spaces.Box(-high, high, dtype=np.float32)
 
         self.terrain_spec: TerrainSpec | None = None
-        self._geometry_key: str | None = None
-        """`terrain_spec.geometry_key()`, kept: a reset that keeps the geometry skips its hashing."""
         self._sampler: HeightmapSampler | None = None
         self._episodes_on_terrain = 0
         self.goal = np.zeros(2)
@@ -236,12 +234,11 @@ class OffroadNavEnv(gym.Env):
         else:
             geometry = self.terrain_spec
         spec = geometry.replace(friction=self._draw_friction(rng, geometry.friction))
-        key = self._geometry_key if geometry is self.terrain_spec else geometry.geometry_key()
-        if key != self._geometry_key:
+        kept = geometry is self.terrain_spec  # the last episode's map, not hashed again
+        if not kept and (self.terrain_spec is None or geometry.geometry_key() != self.terrain_spec.geometry_key()):
             heights = self._heights(spec)
             set_heights(self.model, spec, heights)
             self._sampler = HeightmapSampler(heights, spec.cell_size)
-            self._geometry_key = key
         set_friction(self.model, spec.friction)
         self.terrain_spec = spec
 
@@ -442,11 +439,8 @@ class OffroadNavEnv(gym.Env):
         return {**self.__dict__, **views, "_renderer": None, "_viewer": None}
 
     def __setstate__(self, state: dict[str, Any]) -> None:
-        """Unpickle, then bind the views of the new `data`. A state pickled by an earlier version of this class
-        (a checkpoint's env snapshot) may lack `_geometry_key`: it is derived from its terrain."""
+        """Unpickle, then bind the views of the new `data`."""
         self.__dict__.update(state)
-        if "_geometry_key" not in state:
-            self._geometry_key = self.terrain_spec.geometry_key() if self.terrain_spec is not None else None
         self._bind_data_views()
 
     def _bind_data_views(self) -> None:

@@ -253,12 +253,12 @@ def test_a_copied_env_watches_its_own_physics(copy_env):
 
 
 def test_an_env_pickled_by_an_earlier_version_continues_identically():
-    """A checkpoint's env snapshot written by the code before the kept geometry key and the compiled controls
-    (session 27's) lacks them: unpickling derives what is missing, and the run continues as before."""
+    """A checkpoint's env snapshot written by the code before the compiled controls (session 27's) keeps the
+    vehicle's actuators under their old names: unpickling derives what is missing, and the run continues as
+    before."""
     env = OffroadNavEnv(terrain="grass")
     env.reset(seed=3)
     old = copy.deepcopy(env)
-    del old.__dict__["_geometry_key"]
     vehicle = old.vehicle.__dict__
     actuators = vehicle.pop("_actuators").tolist()
     del vehicle["_geometry"]
