@@ -178,13 +178,15 @@ class CarolPPO(CarolAlgorithm, PPO):
         episodes_per_iteration: int | None = None,
         callback: MetricsCallback | None = None,
         progress_bar: bool = False,
+        desc: str = "CARoL policy adaptation",
         reset_num_timesteps: bool = True,
     ) -> CarolPPO:
         """Run ``iterations`` of collect-then-update (Algorithm 1's outer loop).
 
         Each iteration collects ``episodes_per_iteration`` complete episodes with the current policy (with
         several envs, unfinished episodes continue into the next iteration), or ``n_steps`` per env when
-        None, then runs :meth:`train`. ``callback`` gets one metrics dict per iteration.
+        None, then runs :meth:`train`. ``callback`` gets one metrics dict per iteration; ``desc`` labels the
+        progress bar.
         """
         if iterations < 1 or (episodes_per_iteration is not None and episodes_per_iteration < 1):
             raise ValueError("iterations and episodes_per_iteration must be >= 1")
@@ -195,7 +197,7 @@ class CarolPPO(CarolAlgorithm, PPO):
         )
         sb3_callback.on_training_start(locals(), globals())
         assert self.env is not None
-        with tqdm(total=iterations, desc="CARoL policy adaptation", disable=not progress_bar) as bar:
+        with tqdm(total=iterations, desc=desc, disable=not progress_bar) as bar:
             for iteration in range(1, iterations + 1):
                 if episodes_per_iteration is None:
                     if not self.collect_rollouts(self.env, sb3_callback, self.rollout_buffer, self.n_steps):
@@ -282,6 +284,7 @@ def adapt_policy(
     seed: int = 0,
     callback: MetricsCallback | None = None,
     progress_bar: bool = False,
+    desc: str = "CARoL policy adaptation",
     **ppo_kwargs: Any,
 ) -> CarolPPO:
     """Build a :class:`CarolPPO` target (MLP ``net_arch``, actor and critic) and run :meth:`CarolPPO.adapt`.
@@ -306,4 +309,5 @@ def adapt_policy(
         episodes_per_iteration=episodes_per_iteration,
         callback=callback,
         progress_bar=progress_bar,
+        desc=desc,
     )

@@ -101,6 +101,7 @@ def adapt_one(
         seed=seed,
         callback=record,
         progress_bar=progress,
+        desc=f"adapt {method.name}",
     )
     return model, curve
 
