@@ -29,6 +29,15 @@ def versions(packages: tuple[str, ...] = NUMERICS_PACKAGES) -> dict[str, str]:
     return found
 
 
+def repo_relative(path: Path | str) -> str:
+    """`path` as a result file records it: relative to the repository when it lies inside it, else absolute."""
+    resolved = Path(path).resolve()
+    try:
+        return str(resolved.relative_to(REPO_DIR))
+    except ValueError:
+        return str(resolved)
+
+
 def git_commit() -> str:
     """HEAD of the repository (with '-dirty' when tracked files changed), or 'unknown' outside git."""
     try:

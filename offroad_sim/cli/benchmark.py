@@ -36,7 +36,7 @@ from offroad_sim.cli.common import (
 from offroad_sim.constants import POLICIES_DIR
 from runkit.cli import ArgumentParser, check_output_file, nonnegative_int, positive_int
 from runkit.errors import UsageError, fail
-from runkit.provenance import git_commit, source_digests, versions
+from runkit.provenance import git_commit, repo_relative, source_digests, versions
 from runkit.runs import write_json
 
 DEFAULT_SOURCES = (POLICIES_DIR / "concrete", POLICIES_DIR / "grass")
@@ -113,7 +113,7 @@ def check_sources_record(out: Path, sources: list[Path], write: bool) -> None:
 def provenance(sources: list[Path]) -> dict[str, Any]:
     return {
         "command": "python -m offroad_sim.benchmark " + " ".join(sys.argv[1:]),
-        "sources": [str(s) for s in sources],
+        "sources": [repo_relative(s) for s in sources],
         "versions": versions(),
         "git_commit": git_commit(),
     }
@@ -140,7 +140,7 @@ def premise_unit(task: tuple[str, str, int, str]) -> str:
     act = deterministic_policy(source.model)
     started = time.perf_counter()
     results = [run_episode(env, act, seeds.CARD_EVAL + i) for i in range(episodes)]
-    write_json(Path(path), {"source": folder, "terrain": terrain, "summary": summarise(results),
+    write_json(Path(path), {"source": repo_relative(folder), "terrain": terrain, "summary": summarise(results),
                             "episodes": [r.to_dict() for r in results],
                             "time_s": time.perf_counter() - started})  # fmt: skip
     return path
