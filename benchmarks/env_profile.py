@@ -5,8 +5,8 @@
 Runs `--steps` random-action steps (resets included, as benchmarks.env_throughput) under cProfile and
 prints the `--top` functions by own time, then one JSON line: total profiled seconds, the seconds inside
 mj_step (physics) and the rest (the env's overhead). cProfile adds its own cost to every Python call, so the
-overhead it shows is larger than the unprofiled one; compare profiles with profiles
-(benchmarks/results/env_profile/ keeps the before and after of issue 16).
+overhead it shows is larger than the unprofiled one; compare profiles with profiles. Files of the
+repository are named relative to it.
 """
 
 from __future__ import annotations
@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from offroad_sim.env import OffroadNavEnv
+from runkit.provenance import REPO_DIR
 from terrains import PRESETS
 
 
@@ -50,7 +51,7 @@ def profile(terrain: str, steps: int, seed: int, top: int) -> tuple[str, dict[st
         "mj_step_s": round(physics, 3),
         "overhead_s": round(stats.total_tt - physics, 3),
     }
-    return table.getvalue(), summary
+    return table.getvalue().replace(f"{REPO_DIR}/", ""), summary
 
 
 def main(argv: list[str] | None = None) -> None:
