@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from carol import Interval, bootstrap_mean, paired_difference, verdict
+from offroad_sim.adaptation.methods import FRICTION_LINEAR
 from offroad_sim.adaptation.pipeline import SeedResult
 
 METRICS = ("success", "roll", "pitch", "time")
@@ -71,7 +72,7 @@ def target_report(runs: list[SeedResult]) -> dict[str, Any]:
     weights = np.array([r.context.weights for r in runs])
     diffs: dict[str, Any] = {}
     long_lfs = [n for n in names if n.startswith("LfS x")]
-    for other in [*sk, "PD", "LfS", *long_lfs, "Oracle"]:
+    for other in [*sk, "PD", "LfS", *long_lfs, FRICTION_LINEAR]:
         if other in names:
             diffs[f"CARoL - {other}"] = {m: _dict(paired(runs, "CARoL", other, m)) for m in METRICS}
     diffs["CARoL - LfS"]["auc"] = _dict(paired(runs, "CARoL", "LfS", "auc"))

@@ -56,8 +56,8 @@ class AdaptConfig:
     """Also run CARoL+ (the PPO loss added)."""
     lfs_multiplier: int = 0
     """Also run LfS with this many times the budget (0: off)."""
-    oracle: bool = True
-    """Also run the oracle: CARoL's distillation with weights from the true friction (see
-    offroad_sim.adaptation.methods.oracle_weights) instead of the context models'."""
+    friction_linear: bool = True
+    """Also run friction-linear weights: CARoL's distillation with weights linear in the true friction (see
+    offroad_sim.adaptation.methods.friction_linear_weights) instead of the context models'."""
     eval_episodes: int = 50
     """Evaluation episodes per method."""

@@ -196,11 +196,11 @@ def run_pipeline(
     models: Path,
     progress: bool = True,
     recorder=None,
-    oracle: np.ndarray | None = None,
+    friction_linear: np.ndarray | None = None,
 ) -> SeedResult:
     """The whole pipeline for one seed: weights, adapted models (saved under `models`), curves, evaluation
     results, timings. Finished units come from `parts` (see PartStore), the others are computed and stored.
-    `oracle`: the weights of the oracle method (methods.oracle_weights), run when given and cfg.oracle.
+    `friction_linear`: the weights of methods.FRICTION_LINEAR, run when given and cfg.friction_linear.
     An offroad_sim.viz.EpisodeRecorder, if given, receives the weights, the curves and one evaluation
     episode per method, of the units computed in this call."""
 
@@ -238,7 +238,7 @@ def run_pipeline(
 
         part, _ = parts.get_or_make(seed, name, timed(sk))
         results[name] = [EpisodeResult(**r) for r in part["results"]]
-    for method in methods(cfg, len(sources), context_weights.weights, oracle):
+    for method in methods(cfg, len(sources), context_weights.weights, friction_linear):
         name = method.name
 
         def adapt(name=name, method=method) -> dict[str, Any]:

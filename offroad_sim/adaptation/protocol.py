@@ -32,7 +32,7 @@ class Target:
 
     @property
     def friction_centre(self) -> float:
-        """The friction the oracle is given: the fixed value, or the middle of the preset's range."""
+        """The friction friction-linear weights are given: the fixed value, or the middle of the preset's range."""
         from terrains import get_preset
 
         return self.friction if self.friction is not None else sum(get_preset(self.terrain).friction_range) / 2
@@ -50,9 +50,9 @@ TARGETS: dict[str, Target] = {
 """The three rock targets: the paper's (its friction range centres on the sources' midpoint, so the right
 weights are about 0.5 / 0.5) and one near each source (where the weights have a clear right answer)."""
 
-PROTOCOL = AdaptConfig(eval_episodes=100, lfs_multiplier=10, plus=True, oracle=True)
+PROTOCOL = AdaptConfig(eval_episodes=100, lfs_multiplier=10, plus=True, friction_linear=True)
 """Every target's settings apart from terrain and friction: the paper's budget (10 iterations x 8 episodes),
-CARoL, CARoL+, PD, LfS, LfS x10 and the oracle, 100 evaluation episodes per method and seed (the same reset
+CARoL, CARoL+, PD, LfS, LfS x10 and friction-linear weights, 100 evaluation episodes per method and seed (the same reset
 seeds for every method)."""
 
 

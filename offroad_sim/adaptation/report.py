@@ -7,8 +7,34 @@ from pathlib import Path
 
 import numpy as np
 
+from offroad_sim.adaptation.config import AdaptConfig
+from offroad_sim.adaptation.methods import FRICTION_LINEAR
 from offroad_sim.adaptation.pipeline import SeedResult
 from offroad_sim.episodes import EpisodeResult, summarise
+
+METHOD_NOTES = {
+    "CARoL": "the sources distilled with the context's similarity weights (Algorithm 1, no RL loss).",
+    "CARoL+": "CARoL with the PPO loss added.",
+    "PD": "policy distillation with equal weights on all sources (no context).",
+    "LfS": "learning from scratch: PPO on the target, no sources, the same budget.",
+    FRICTION_LINEAR: "CARoL's distillation with weights linear in the target's true friction between the "
+    "sources' frictions (it is told the friction the other methods must infer).",
+}
+"""One line per adaptation method (offroad_sim.adaptation.methods), for the summary's legend."""
+
+
+def method_note(name: str) -> str:
+    """What method or source row `name` of the comparison table is, in one line."""
+    if name.startswith("SK "):
+        return f"the {name[3:]} source policy as it is, no adaptation (source knowledge)."
+    if name.startswith("LfS x"):
+        return f"LfS with {name[5:]} times the budget."
+    return METHOD_NOTES[name]
+
+
+def methods_legend(names: list[str]) -> str:
+    """Markdown list: one line per row name of the comparison table."""
+    return "\n".join(f"- **{name}**: {method_note(name)}" for name in names)
 
 
 def weights_table(source_names: list[str], runs: list[SeedResult]) -> str:
@@ -35,13 +61,32 @@ def comparison_table(runs: list[SeedResult]) -> str:
         s = summarise(pooled)
         per_seed = [summarise(r.results[name])["success_rate"] for r in runs]
         low, high = s["success_ci95"]
+        time = "no successes" if np.isnan(s["time_mean"]) else f"{s['time_mean']:.2f} +- {s['time_std']:.2f}"
         lines.append(
             f"| {name} | {sum(e.success for e in pooled)}/{len(pooled)} ({s['success_rate']:.2f}) | "
             f"[{low:.2f}, {high:.2f}] | {s['roll_mean']:.2f} +- {s['roll_std']:.2f} | "
-            f"{s['pitch_mean']:.2f} +- {s['pitch_std']:.2f} | {s['time_mean']:.2f} +- {s['time_std']:.2f} | "
+            f"{s['pitch_mean']:.2f} +- {s['pitch_std']:.2f} | {time} | "
             f"{np.mean(per_seed):.2f} +- {np.std(per_seed):.2f} |"
         )
     return "\n".join(lines)
+
+
+def run_title(cfg: AdaptConfig) -> str:
+    """The heading of a run's summary and curves."""
+    return f"CARoL on held-out {cfg.target}: {cfg.iterations} iterations x {cfg.episodes_per_iteration} episodes"
+
+
+def summary_markdown(cfg: AdaptConfig, command: str, source_names: list[str], runs: list[SeedResult]) -> str:
+    """A run's summary.md: command, methods legend, weights, held-out evaluation and the curves' link."""
+    return (
+        f"# {run_title(cfg)}\n\nCommand: `{command}`\n\n"
+        f"Seeds: {[r.seed for r in runs]}; {cfg.eval_episodes} evaluation episodes per method and seed; "
+        f"compute time {sum(r.timings['total_s'] for r in runs):.0f} s.\n\n"
+        f"## Methods\n\n{methods_legend(list(runs[0].results))}\n\n"
+        f"## Similarity weights\n\n{weights_table(source_names, runs)}\n\n"
+        f"## Held-out evaluation\n\n{comparison_table(runs)}\n\n"
+        "Success rate (training episodes) and episode reward per adaptation episode: [curves.png](curves.png).\n"
+    )
 
 
 def write_episodes_csv(path: Path, runs: list[SeedResult]) -> None:

@@ -4,8 +4,8 @@
     python -m offroad_sim.adapt --resume runs/adapt-rock
 
 Pipeline per seed (see offroad_sim.adaptation): context trials with the explorer -> similarity weights
--> CARoL (Algorithm 1), CARoL+ (PPO loss added), PD (equal weights), LfS (no knowledge) and the oracle
-(CARoL with weights from the true friction), all on the same budget (10 iterations x 8 episodes by
+-> CARoL (Algorithm 1), CARoL+ (PPO loss added), PD (equal weights), LfS (no knowledge) and friction-linear
+weights (CARoL with weights linear in the true friction), all on the same budget (10 iterations x 8 episodes by
 default) -> evaluation of every method and each source (SK) on the same held-out episodes. The run folder
 receives config.json, weights.json, results.json,
 episodes.csv, summary.md, curves.png and models/<method>-seed<k>.zip.
@@ -115,8 +115,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-plus", action="store_true", help="skip CARoL+ (CARoL with the PPO loss added)")
     p.add_argument("--lfs-multiplier", type=nonnegative_int, default=0, help="also run LfS with N times the budget")
     p.add_argument(
-        "--no-oracle", action="store_true", help="skip the oracle (weights from the true friction, linear between "
-        "the sources' frictions from their model cards)"
+        "--no-friction-linear", action="store_true", help="skip friction-linear weights (CARoL's distillation "
+        "with weights linear in the true friction between the sources' frictions from their model cards)"
     )
     p.add_argument("--eval-episodes", type=positive_int, default=d.eval_episodes, help="evaluation episodes per method")
     p.add_argument("--seeds", type=nonnegative_int, nargs="+", default=[0], help="run the whole pipeline for each seed")
@@ -181,22 +181,9 @@ def config_from_args(args: argparse.Namespace) -> AdaptConfig:
         divergence=args.divergence,
         plus=not args.no_plus,
         lfs_multiplier=args.lfs_multiplier,
-        oracle=not getattr(args, "no_oracle", False),
+        friction_linear=not getattr(args, "no_friction_linear", False),
         eval_episodes=args.eval_episodes,
     )
-
-
-def oracle_for(cfg: AdaptConfig, folders: list[Path]) -> Any:
-    """The oracle's weights for the target of `cfg` (its friction, or the middle of the preset's range) from the
-    sources' frictions in their model cards; None when cfg.oracle is off or a card is missing."""
-    from offroad_sim.adaptation.methods import oracle_weights
-    from offroad_sim.sources.loading import source_friction
-
-    frictions = [source_friction(folder) for folder in folders]
-    if not cfg.oracle or any(f is None for f in frictions):
-        return None
-    target = cfg.friction if cfg.friction is not None else sum(PRESETS[cfg.target].friction_range) / 2
-    return oracle_weights(frictions, target)
 
 
 def recorded_run(out: Path) -> dict[str, Any]:
@@ -251,13 +238,14 @@ def seed_pipeline(task: tuple[AdaptConfig, list[Path], int, Path, bool, EpisodeR
     cfg, folders, seed, out, progress, recorder = task
     import torch
 
+    from offroad_sim.adaptation.methods import friction_linear_for
     from offroad_sim.adaptation.pipeline import PartStore, run_pipeline
     from offroad_sim.sources.loading import load_sources
 
     torch.set_num_threads(1)
     sources = load_sources(folders)
     return run_pipeline(cfg, sources, seed, PartStore(out / "parts"), out / "models", progress, recorder,
-                        oracle_for(cfg, folders))  # fmt: skip
+                        friction_linear_for(cfg, folders))  # fmt: skip
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -272,13 +260,14 @@ def main(argv: list[str] | None = None) -> None:
             hint = f"(or continue it with --resume {out})" if (out / "config.json").is_file() else ""
             check_output_dir(out, "--out", args.force, hint=hint)
         cfg = config_from_args(args)
+        from offroad_sim.adaptation.methods import friction_linear_for
         from offroad_sim.sources.loading import load_sources  # imports torch: after the argument checks
 
         names = [s.name for s in load_sources(args.sources)]
-        oracle_for(cfg, args.sources)  # a model card without a friction: UsageError before any work
+        friction_linear_for(cfg, args.sources)  # a model card without a friction: UsageError before any work
     except UsageError as err:
         fail(str(err))
-    from offroad_sim.adaptation.report import comparison_table, plot_curves, weights_table, write_episodes_csv
+    from offroad_sim.adaptation.report import plot_curves, run_title, summary_markdown, write_episodes_csv
     from runkit.sweep import run_tasks
 
     started = time.perf_counter()
@@ -348,16 +337,8 @@ def main(argv: list[str] | None = None) -> None:
         [{"seed": r.seed, "summary": r.summary, "curves": r.curves, "timings": r.timings} for r in runs]
         + [{"wall_time_s": wall, "compute_time_s": sum(r.timings["total_s"] for r in runs)}],
     )
-    title = f"CARoL on held-out {cfg.target}: {cfg.iterations} iterations x {cfg.episodes_per_iteration} episodes"
-    plot_curves(out / "curves.png", runs, title)
-    command = json.loads((out / "config.json").read_text())["command"]
-    summary = (
-        f"# {title}\n\nCommand: `{command}`\n\n"
-        f"Seeds: {args.seeds}; {cfg.eval_episodes} evaluation episodes per method and seed; "
-        f"compute time {sum(r.timings['total_s'] for r in runs):.0f} s.\n\n"
-        f"## Similarity weights\n\n{weights_table(names, runs)}\n\n"
-        f"## Held-out evaluation\n\n{comparison_table(runs)}\n"
-    )
+    plot_curves(out / "curves.png", runs, run_title(cfg))
+    summary = summary_markdown(cfg, json.loads((out / "config.json").read_text())["command"], names, runs)
     atomic_write(out / "summary.md", lambda f: f.write(summary.encode()))
     if recorder is not None:
         recorder.log_table(summary)

@@ -176,9 +176,9 @@ def pipeline_unit(task: tuple[list[str], str, int, str, bool]) -> str:
     `long_baseline`, all but LfS with the long budget."""
     folders, target_name, seed, out, long_baseline = task
     _worker_setup()
+    from offroad_sim.adaptation.methods import friction_linear_for
     from offroad_sim.adaptation.pipeline import PartStore, run_pipeline
     from offroad_sim.adaptation.protocol import TARGETS, target_config, target_folder
-    from offroad_sim.cli.adapt import oracle_for
     from offroad_sim.sources.loading import load_sources
 
     target = TARGETS[target_name]
@@ -187,7 +187,7 @@ def pipeline_unit(task: tuple[list[str], str, int, str, bool]) -> str:
     sources = load_sources(paths)
     folder = target_folder(Path(out), target)
     run_pipeline(cfg, sources, seed, PartStore(folder / "parts"), folder / "models", False, None,
-                 oracle_for(cfg, paths))  # fmt: skip
+                 friction_linear_for(cfg, paths))  # fmt: skip
     return f"{target_name} seed {seed}"
 
 
@@ -290,8 +290,8 @@ def cmd_report(args: argparse.Namespace) -> None:
         if path is not None:
             check_output_file(path, "--markdown" if path is args.markdown else "--json", args.force)
     from offroad_sim.adaptation.claims import markdown, target_report
+    from offroad_sim.adaptation.methods import friction_linear_for
     from offroad_sim.adaptation.protocol import TARGETS, target_config, target_folder
-    from offroad_sim.cli.adapt import oracle_for
     from offroad_sim.sources.loading import load_sources
 
     sources = load_sources(args.sources)
@@ -303,12 +303,12 @@ def cmd_report(args: argparse.Namespace) -> None:
         folder = target_folder(args.out, target)
         cfg = target_config(target)
         check_protocol(folder, cfg)
-        oracle = oracle_for(cfg, args.sources)
+        weights = friction_linear_for(cfg, args.sources)
         seeds = args.seeds or target.seeds
         text += [f"## {name}: {target.description}", ""]
-        runs, missing = read_runs(cfg, sources, seeds, folder, oracle)
+        runs, missing = read_runs(cfg, sources, seeds, folder, weights)
         short = dataclasses.replace(cfg, lfs_multiplier=0)
-        if missing and len(shorter := read_runs(short, sources, seeds, folder, oracle)[0]) > len(runs):
+        if missing and len(shorter := read_runs(short, sources, seeds, folder, weights)[0]) > len(runs):
             runs, missing = shorter, [s for s in seeds if s not in {r.seed for r in shorter}]
             text += [f"LfS x{cfg.lfs_multiplier} is not finished on every seed: the table leaves it out.", ""]
         if not runs:
@@ -327,15 +327,16 @@ def cmd_report(args: argparse.Namespace) -> None:
         write_json(args.json, {**provenance(args.sources), "targets": reports})
 
 
-def read_runs(cfg, sources, seeds, folder: Path, oracle) -> tuple[list, list[int]]:
-    """The SeedResults of the seeds whose every unit of `cfg` is in `folder`/parts, and the seeds that are not."""
+def read_runs(cfg, sources, seeds, folder: Path, friction_linear) -> tuple[list, list[int]]:
+    """The SeedResults of the seeds whose every unit of `cfg` is in `folder`/parts, and the seeds that are not
+    (`friction_linear`: the weights of methods.FRICTION_LINEAR)."""
     from offroad_sim.adaptation.pipeline import MissingPart, PartStore, run_pipeline
 
     runs, missing = [], []
     for seed in seeds:
         try:
             runs.append(run_pipeline(cfg, sources, seed, PartStore(folder / "parts", read_only=True),
-                                     folder / "models", False, None, oracle))  # fmt: skip
+                                     folder / "models", False, None, friction_linear))  # fmt: skip
         except MissingPart:
             missing.append(seed)
     return runs, missing

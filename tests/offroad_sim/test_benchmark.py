@@ -12,7 +12,7 @@ from offroad_sim.cli import benchmark
 @pytest.fixture(scope="module")
 def carded_sources(tmp_path_factory):
     """Two untrained PPO policies with transition models fitted on a few context episodes (the real input and
-    target dims) and model cards giving their frictions (for the oracle)."""
+    target dims) and model cards giving their frictions (for friction-linear weights)."""
     from stable_baselines3 import PPO
 
     from carol import Source, fit_transition_model, save_source
@@ -48,7 +48,8 @@ def test_run_resumes_from_its_parts_and_the_report_has_every_method(carded_sourc
     benchmark.main(["run", "--out", str(tmp_path), "--workers", "1", *sources])
     parts = sorted((tmp_path / target.name / "parts").rglob("*.json"))
     names = {p.stem for p in parts if p.parent.name == "seed0"}
-    assert names == {"context", "SK_concrete", "SK_grass", "CARoL", "CARoLplus", "PD", "LfS", "LfS_x2", "Oracle"}
+    assert names == {"context", "SK_concrete", "SK_grass", "CARoL", "CARoLplus", "PD", "LfS", "LfS_x2",
+                     "Friction-linear"}  # fmt: skip
     stamps = {p: p.stat().st_mtime_ns for p in parts}
     benchmark.main(["run", "--out", str(tmp_path), "--workers", "1", *sources])  # finished: nothing recomputed
     assert {p: p.stat().st_mtime_ns for p in parts} == stamps
@@ -57,12 +58,13 @@ def test_run_resumes_from_its_parts_and_the_report_has_every_method(carded_sourc
     benchmark.main(["report", "--out", str(tmp_path), "--json", str(out), *sources])
     report = json.loads(out.read_text())["targets"][target.name]
     assert report["seeds"] == [0] and report["episodes_per_method_and_seed"] == 2
-    assert set(report["methods"]) == {"SK concrete", "SK grass", "CARoL", "CARoL+", "PD", "LfS", "LfS x2", "Oracle"}
+    assert set(report["methods"]) == {"SK concrete", "SK grass", "CARoL", "CARoL+", "PD", "LfS", "LfS x2",
+                                      "Friction-linear"}  # fmt: skip
     for row in report["methods"].values():
         success = row["success"]
         assert 0.0 <= success["low"] <= success["mean"] <= success["high"] <= 1.0
     assert set(report["paired_differences"]) == {f"CARoL - {m}" for m in ("SK concrete", "SK grass", "PD", "LfS",
-                                                                         "LfS x2", "Oracle")}  # fmt: skip
+                                                                         "LfS x2", "Friction-linear")}  # fmt: skip
     assert report["claims"]["C4"].keys() == {"auc vs LfS", "success vs PD"}
     with pytest.raises(SystemExit) as stop:  # an existing report is kept without --force
         benchmark.main(["report", "--out", str(tmp_path), "--json", str(out), *sources])
@@ -76,16 +78,16 @@ def test_run_resumes_from_its_parts_and_the_report_has_every_method(carded_sourc
     assert {p: p.stat().st_mtime_ns for p in parts} == stamps
 
 
-def test_oracle_weights_are_linear_in_friction_between_the_sources():
-    from offroad_sim.adaptation.methods import oracle_weights
+def test_friction_linear_weights_are_linear_between_the_sources_frictions():
+    from offroad_sim.adaptation.methods import friction_linear_weights
 
-    assert oracle_weights([0.9, 0.4], 0.65).tolist() == pytest.approx([0.5, 0.5])
-    assert oracle_weights([0.9, 0.4], 0.45).tolist() == pytest.approx([0.1, 0.9])
-    assert oracle_weights([0.9, 0.4], 0.9).tolist() == pytest.approx([1.0, 0.0])
-    assert oracle_weights([0.9, 0.4], 0.2).tolist() == pytest.approx([0.0, 1.0])  # outside: the nearest source
-    assert oracle_weights([0.25, 0.4, 0.9, 1.2], 1.0).tolist() == pytest.approx([0, 0, 2 / 3, 1 / 3])
+    assert friction_linear_weights([0.9, 0.4], 0.65).tolist() == pytest.approx([0.5, 0.5])
+    assert friction_linear_weights([0.9, 0.4], 0.45).tolist() == pytest.approx([0.1, 0.9])
+    assert friction_linear_weights([0.9, 0.4], 0.9).tolist() == pytest.approx([1.0, 0.0])
+    assert friction_linear_weights([0.9, 0.4], 0.2).tolist() == pytest.approx([0.0, 1.0])  # outside: the nearest source
+    assert friction_linear_weights([0.25, 0.4, 0.9, 1.2], 1.0).tolist() == pytest.approx([0, 0, 2 / 3, 1 / 3])
     with pytest.raises(ValueError):
-        oracle_weights([0.4, 0.4], 0.5)
+        friction_linear_weights([0.4, 0.4], 0.5)
 
 
 @pytest.mark.parametrize(
