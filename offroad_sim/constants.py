@@ -1,6 +1,7 @@
 """Names and paths shared across offroad_sim (MuJoCo Playground style: one place for magic strings)."""
 
 from pathlib import Path
+from xml.etree import ElementTree
 
 PACKAGE_DIR = Path(__file__).resolve().parent
 ASSETS_DIR = PACKAGE_DIR / "assets"
@@ -53,12 +54,20 @@ SENSORS = {name: vehicle_name(name) for name in ("gyro", "accelerometer", "veloc
 CAMERAS = {"chase": vehicle_name("chase"), "top": vehicle_name("top")}
 """Render camera -> the composed model's camera: behind and above the chassis, or above it looking down."""
 
-WHEEL_RADIUS = 0.055
-"""Wheel radius (metres); must match vehicle.xml."""
-WHEELBASE = 0.32
-"""Front-to-rear axle distance (metres); must match vehicle.xml."""
-TRACK = 0.20
-"""Left-to-right wheel distance (metres); must match vehicle.xml."""
+
+def vehicle_geometry(path: Path = VEHICLE_XML) -> tuple[float, float, float]:
+    """(wheel radius, wheelbase, track) in metres, read from the vehicle MJCF at `path`: the "wheel" default
+    class's sphere radius, the x distance of the front-left and rear-left knuckles and the y distance of the
+    front-left and front-right knuckles."""
+    root = ElementTree.parse(path).getroot()
+    radius = float(root.findall("./default/default[@class='wheel']/geom")[0].get("size", ""))
+    pos = {body.get("name"): [float(v) for v in body.get("pos", "").split()] for body in root.iter("body")}
+    return radius, pos["fl_knuckle"][0] - pos["rl_knuckle"][0], pos["fl_knuckle"][1] - pos["fr_knuckle"][1]
+
+
+WHEEL_RADIUS, WHEELBASE, TRACK = vehicle_geometry()
+"""Wheel radius, front-to-rear axle distance and left-to-right wheel distance, metres: read from vehicle.xml,
+the one place they are written."""
 MAX_STEER = 0.5
 """Largest steering angle of the virtual centre wheel (radians)."""
 

@@ -225,33 +225,27 @@ class OffroadNavEnv(gym.Env):
         return self._cache.get(spec) if self._cache else generate(spec)
 
     def _draw_terrain(self, new_geometry: bool) -> None:
-        """Choose this episode's terrain: the geometry (regenerated only when it changes), then the friction."""
-        rng = self.np_random
+        """Choose this episode's terrain: the geometry (regenerated only when it changes) and the friction.
+
+        A preset draws both (`TerrainPreset.sample_spec`: the geometry seed, then the friction) or, keeping the
+        last geometry, the friction alone (`TerrainPreset.draw_friction`); a TerrainSpec keeps its own. The
+        `friction` argument then replaces the drawn value, so it changes nothing else of the episode."""
+        previous = self.terrain_spec
         if self._fixed_spec is not None:
-            geometry = self._fixed_spec
-        elif new_geometry or self.terrain_spec is None:
-            geometry = self.preset.sample_spec(rng, friction=self.preset.friction_range[0])
-        else:
-            geometry = self.terrain_spec
-        spec = geometry.replace(friction=self._draw_friction(rng, geometry.friction))
-        kept = geometry is self.terrain_spec  # the last episode's map, not hashed again
-        if not kept and (self.terrain_spec is None or geometry.geometry_key() != self.terrain_spec.geometry_key()):
+            spec, same_map = self._fixed_spec, previous is not None
+        elif new_geometry or previous is None:
+            spec = self.preset.sample_spec(self.np_random)
+            same_map = previous is not None and spec.geometry_key() == previous.geometry_key()
+        else:  # the last episode's map, not hashed again
+            spec, same_map = previous.replace(friction=self.preset.draw_friction(self.np_random)), True
+        if self.friction_override is not None:
+            spec = spec.replace(friction=float(self.friction_override))
+        if not same_map:
             heights = self._heights(spec)
             set_heights(self.model, spec, heights)
             self._sampler = HeightmapSampler(heights, spec.cell_size)
         set_friction(self.model, spec.friction)
         self.terrain_spec = spec
-
-    def _draw_friction(self, rng: np.random.Generator, spec_friction: float) -> float:
-        """This episode's friction, drawn once: the preset's per-episode draw (a fixed value or uniform in its
-        range), replaced by the `friction` argument when one was given; a TerrainSpec keeps its own."""
-        friction = spec_friction
-        if self.preset is not None:
-            low, high = self.preset.friction_range
-            friction = low if low == high else float(rng.uniform(low, high))
-        if self.friction_override is not None:
-            friction = float(self.friction_override)
-        return friction
 
     def _draw_start_goal(self) -> tuple[np.ndarray, np.ndarray]:
         rng, cfg = self.np_random, self.config

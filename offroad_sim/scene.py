@@ -9,9 +9,7 @@ with the vehicle MJCF attached to it. The Gymnasium env and the dm_control front
 The vehicle is its own model (offroad_sim/assets/vehicle.xml, `vehicle_model()`); `compose(spec, vehicle)`
 attaches another one, which must provide the names in offroad_sim.constants (sensors, actuators, wheel
 geoms, cameras). Attachment prefixes the vehicle's names ("car/chassis") and turns its worldbody into the
-attachment frame "car/", which gets the free joint. The compiled model has the same bodies, joints,
-actuators and parameters as the single-file model it replaced, plus visual-only elements (the vehicle's two
-cameras, a skybox texture): the same trajectories, bit for bit (tests/offroad_sim/test_scene.py).
+attachment frame "car/", which gets the free joint.
 """
 
 from __future__ import annotations

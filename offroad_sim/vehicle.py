@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from typing import Any, NamedTuple
+from typing import NamedTuple
 
 import mujoco
 import numba
@@ -152,15 +152,6 @@ class Vehicle:
         """Command a steering angle of the virtual centre wheel (radians, positive left) and a target
         forward speed (m/s), both taken as float64; see `write_controls`."""
         write_controls(self.data.ctrl, self._actuators, self._geometry, float(steer), float(speed))
-
-    def __setstate__(self, state: dict[str, Any]) -> None:
-        """Unpickle; a Vehicle pickled by an earlier version of this class (inside a checkpoint's env snapshot),
-        which kept `_steer_ids` and `_drive_ids`, gets its control layout from its model."""
-        self.__dict__.update(state)
-        if "_actuators" not in state:
-            for old_name in ("_steer_ids", "_drive_ids"):
-                self.__dict__.pop(old_name, None)
-            self._actuators, self._geometry = _control_layout(self.model)
 
 
 def _control_layout(model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:

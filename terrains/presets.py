@@ -61,13 +61,16 @@ class TerrainPreset:
         """True when the preset draws only from HELDOUT_SEEDS."""
         return self.seeds.start >= HELDOUT_SEEDS.start and self.seeds.stop <= HELDOUT_SEEDS.stop
 
-    def sample_spec(self, rng: np.random.Generator, friction: float | None = None) -> TerrainSpec:
-        """A spec with a geometry seed drawn from `seeds` and friction drawn from `friction_range`
-        (unless `friction` overrides it)."""
-        seed = int(self.seeds[int(rng.integers(len(self.seeds)))])
+    def draw_friction(self, rng: np.random.Generator) -> float:
+        """An episode's friction (dimensionless): uniform in `friction_range`, or its value without a draw
+        when the range is one value. The only place a preset's friction is drawn."""
         low, high = self.friction_range
-        mu = friction if friction is not None else (low if low == high else float(rng.uniform(low, high)))
-        return self.spec(seed=seed, friction=mu)
+        return low if low == high else float(rng.uniform(low, high))
+
+    def sample_spec(self, rng: np.random.Generator) -> TerrainSpec:
+        """A spec with a geometry seed drawn from `seeds`, then its friction from `draw_friction`."""
+        seed = int(self.seeds[int(rng.integers(len(self.seeds)))])
+        return self.spec(seed=seed, friction=self.draw_friction(rng))
 
     def spec(self, seed: int, friction: float | None = None) -> TerrainSpec:
         """The spec of geometry `seed` (friction defaults to the middle of the range)."""

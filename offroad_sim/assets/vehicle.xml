@@ -1,7 +1,8 @@
 <!--
   1/10-scale four-wheel-drive off-road car (0.48 m long, 3.3 kg), tall and narrow: an MJCF model of its own, attached to the
   terrain arena by offroad_sim.scene.compose (dm_control.mjcf). Attachment prefixes every name with the model
-  name ("car/chassis"); offroad_sim.constants holds the prefixed names.
+  name ("car/chassis"); offroad_sim.constants holds the prefixed names and reads the wheel radius, wheelbase
+  and track from this file (the "wheel" class's size and the knuckle positions).
   Body frame: x forward, y left, z up. The worldbody's contents are the chassis: attached, they become the
   attachment frame body "car/", which carries the free joint, so the chassis centre is the frame's origin.
   - Front wheels steer about z (position servos); the env applies an Ackermann split between them.

@@ -103,6 +103,30 @@ def test_friction_override_and_full_spec():
         OffroadNavEnv(terrain="lava")
 
 
+def test_a_friction_override_changes_only_the_friction():
+    """The override replaces the drawn friction: every draw after it (the start-goal pair, the next geometry)
+    is that of the same seed without it."""
+    pairs = tuple((-3.0, float(k), 3.0, float(-k)) for k in range(-3, 4))
+    config = OffroadNavConfig(terrain_resample_every=2, start_goal_pairs=pairs)
+    plain = OffroadNavEnv(terrain="rock", config=config)
+    forced = OffroadNavEnv(terrain="rock", friction=0.3, config=config)
+    for seed in (0, 1):
+        episodes = [(plain.reset(seed=seed)[1], forced.reset(seed=seed)[1])]
+        episodes += [(plain.reset()[1], forced.reset()[1]) for _ in range(5)]
+        for a, b in episodes:
+            assert b["friction"] == 0.3 and 0.57 <= a["friction"] <= 0.73
+            assert a["terrain_seed"] == b["terrain_seed"]
+            np.testing.assert_array_equal(a["goal"], b["goal"])
+        assert len({info["terrain_seed"] for info, _ in episodes}) == 3
+
+
+def test_a_preset_draws_a_new_friction_every_episode_on_a_kept_geometry():
+    env = OffroadNavEnv(terrain="rock", config=OffroadNavConfig(terrain_resample_every=4))
+    infos = [env.reset(seed=0)[1]] + [env.reset()[1] for _ in range(3)]
+    assert len({info["terrain_seed"] for info in infos}) == 1
+    assert len({info["friction"] for info in infos}) == 4
+
+
 def test_an_action_steps_alike_whatever_its_type():
     """Arrays of any float or int dtype, lists and tuples step as the float64 array of the same values."""
     action = np.array([0.25, -0.5])
@@ -239,6 +263,7 @@ def test_env_pickles_and_continues_identically():
         b = clone.step(np.array([0.3, 0.5]))
         np.testing.assert_array_equal(a[0], b[0])
         assert a[1] == b[1]
+    np.testing.assert_array_equal(clone.reset()[0], env.reset()[0])  # the same geometry kept, the same draws
 
 
 @pytest.mark.parametrize("copy_env", [lambda env: pickle.loads(pickle.dumps(env)), copy.deepcopy])
@@ -250,23 +275,6 @@ def test_a_copied_env_watches_its_own_physics(copy_env):
     clone.data.qvel[:] = 1e12  # MuJoCo's BADQVEL in the copy's physics: it resets the copy's state
     assert clone.step(np.zeros(2))[4]["physics_diverged"]
     assert not env.step(np.zeros(2))[4]["physics_diverged"]
-
-
-def test_an_env_pickled_by_an_earlier_version_continues_identically():
-    """A checkpoint's env snapshot written by the code before the compiled controls (session 27's) keeps the
-    vehicle's actuators under their old names: unpickling derives what is missing, and the run continues as
-    before."""
-    env = OffroadNavEnv(terrain="grass")
-    env.reset(seed=3)
-    old = copy.deepcopy(env)
-    vehicle = old.vehicle.__dict__
-    actuators = vehicle.pop("_actuators").tolist()
-    del vehicle["_geometry"]
-    vehicle["_steer_ids"], vehicle["_drive_ids"] = actuators[:2], actuators[2:]
-    restored = pickle.loads(pickle.dumps(old))
-    for _ in range(5):
-        np.testing.assert_array_equal(restored.step(np.array([0.4, 0.8]))[0], env.step(np.array([0.4, 0.8]))[0])
-    np.testing.assert_array_equal(restored.reset()[0], env.reset()[0])  # the same geometry kept, no regeneration
 
 
 def test_works_in_subproc_vec_env():

@@ -1,6 +1,7 @@
 """Vehicle, scene and heightfield behaviour below the task level."""
 
 import math
+from xml.etree import ElementTree
 
 import mujoco
 import numpy as np
@@ -116,6 +117,27 @@ def test_ackermann_split_steers_the_inner_wheel_more(slope_spec):
     assert left > 0.4 > right > 0  # left turn: the left wheel is the inner one
     drive = [data.ctrl[model.actuator(n).id] for n in C.DRIVE_ACTUATORS]
     assert drive[0] < drive[1] and drive[2] < drive[3]  # inner side rolls slower
+
+
+def test_the_control_geometry_is_the_compiled_cars(slope_spec):
+    """The wheel radius, wheelbase and track the controls use are those of the car MuJoCo simulates."""
+    model = build_model(slope_spec, np.zeros(slope_spec.shape, dtype=np.float32))
+    fl, fr, rl, rr = (model.body(name).pos for name in C.KNUCKLE_BODIES)
+    assert C.WHEELBASE == fl[0] - rl[0] == fr[0] - rr[0] > 0
+    assert C.TRACK == fl[1] - fr[1] == rl[1] - rr[1] > 0
+    assert all(model.geom(name).size[0] == C.WHEEL_RADIUS for name in C.WHEEL_GEOMS)
+
+
+def test_the_geometry_is_read_from_the_vehicle_mjcf(tmp_path):
+    """An edited vehicle.xml gives the edited numbers: the MJCF is the one place they are written."""
+    root = ElementTree.parse(C.VEHICLE_XML).getroot()
+    root.find("./default/default[@class='wheel']/geom").set("size", "0.07")
+    for body, pos in (("fl_knuckle", "0.2 0.15 -0.04"), ("fr_knuckle", "0.2 -0.13 -0.04"),
+                      ("rl_knuckle", "-0.18 0.15 -0.04")):  # fmt: skip
+        root.find(f".//body[@name='{body}']").set("pos", pos)
+    edited = tmp_path / "vehicle.xml"
+    ElementTree.ElementTree(root).write(edited)
+    assert C.vehicle_geometry(edited) == pytest.approx((0.07, 0.38, 0.28), abs=1e-12)
 
 
 def test_set_terrain_rejects_a_mismatched_heightmap(slope_spec):

@@ -129,6 +129,23 @@ def test_heldout_friction_is_drawn_uniformly_in_range_and_seeded():
     assert preset.sample_spec(np.random.default_rng(5)) == preset.sample_spec(np.random.default_rng(5))
 
 
+def test_a_fixed_friction_is_drawn_without_randomness_and_a_range_with_one_uniform():
+    fixed, ranged = get_preset("grass"), get_preset("rock")
+    rng, untouched = np.random.default_rng(3), np.random.default_rng(3)
+    assert fixed.draw_friction(rng) == 0.4
+    assert rng.random() == untouched.random()  # the stream did not move
+    rng, reference = np.random.default_rng(4), np.random.default_rng(4)
+    assert ranged.draw_friction(rng) == reference.uniform(0.57, 0.73)
+    spec = ranged.sample_spec(np.random.default_rng(6))
+    assert spec.friction == ranged.draw_friction(_after_one_integer(np.random.default_rng(6), len(ranged.seeds)))
+
+
+def _after_one_integer(rng: np.random.Generator, bound: int) -> np.random.Generator:
+    """`rng` after the geometry seed's draw (one integer below `bound`)."""
+    rng.integers(bound)
+    return rng
+
+
 def test_unknown_preset_lists_the_choices():
     with pytest.raises(ValueError, match="concrete, grass, rock"):
         get_preset("snow")
