@@ -12,6 +12,8 @@ from carol.actor_critic_adaptation import CarolTD3, adapt_actor_critic
 from carol.algorithm import CarolAlgorithm
 from carol.baselines import evaluate_source, learn_from_scratch, policy_distillation, uniform_weights
 from carol.data import Transitions, collect_transitions
+from carol.data_report import DataReport, WeightsReport, data_report, read_weights
+from carol.datasets import ContextData, DatasetError, check_context_data, load_context_data
 from carol.knowledge import (
     Source,
     SourceLoadError,
@@ -56,6 +58,14 @@ __all__ = [
     "CarolDQN",
     "CarolPPO",
     "CarolTD3",
+    "ContextData",
+    "DataReport",
+    "DatasetError",
+    "WeightsReport",
+    "check_context_data",
+    "data_report",
+    "load_context_data",
+    "read_weights",
     "Source",
     "SourceLoadError",
     "SpaceMismatchError",
