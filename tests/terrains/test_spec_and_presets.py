@@ -75,6 +75,17 @@ def test_spec_rejects_generator_parameters_out_of_range(kind, params, message):
         TerrainSpec(kind=kind, params=params)
 
 
+@pytest.mark.parametrize("changes", [{"friction": 9.0}, {"kind": "lava"}, {"seed": -1}, {"params": {"nope": 1.0}}])
+def test_a_bad_spec_is_caught_by_except_value_error(changes):
+    """What a user's `except ValueError` catches: every bad field, as the TerrainSpecError that names it."""
+    try:
+        TerrainSpec(**{"kind": "rock", **changes})
+    except ValueError as error:
+        assert type(error) is TerrainSpecError
+    else:
+        pytest.fail(f"{changes} was accepted")
+
+
 def test_friction_range_is_min_to_max_friction_inclusive():
     assert 0 < MIN_FRICTION < min(p.friction_range[0] for p in PRESETS.values())
     assert TerrainSpec(kind="grass", friction=MIN_FRICTION).friction == MIN_FRICTION
