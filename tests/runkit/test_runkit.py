@@ -309,3 +309,10 @@ def test_a_waiting_take_announces_itself_only_when_it_has_to_wait(tmp_path):
         child.kill()
         child.wait()
     assert announced == ["held"]
+
+
+def test_a_recorded_path_is_relative_to_the_repository_inside_it_and_absolute_outside(tmp_path):
+    from runkit.provenance import REPO_DIR, repo_relative
+
+    assert repo_relative(REPO_DIR / "policies" / "grass") == "policies/grass"
+    assert repo_relative(tmp_path / "x") == str((tmp_path / "x").resolve())
