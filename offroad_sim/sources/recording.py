@@ -109,10 +109,12 @@ def record_context_dataset(
 
     The episodes are those of `measure_context` with the same `seed`: reset seeds
     seeds.phase_seeds(TARGET_CONTEXT, seed, trials), driven by `act` (default: context_explorer(seed), as
-    `python -m offroad_sim.context weights` uses). ValueError when `dataset_id` exists already or no episode
-    has a step."""
+    `python -m offroad_sim.context weights` uses). ValueError when `dataset_id` is malformed (Minari's
+    ``(namespace/)name-v<version>``, no dots) or exists already, or when no episode has a step."""
     import minari
+    from minari.dataset.minari_dataset import parse_dataset_id
 
+    parse_dataset_id(dataset_id)  # ValueError for a malformed id, before any episode is driven
     if dataset_id in minari.list_local_datasets():
         raise ValueError(f"a Minari dataset {dataset_id!r} exists already")
     env = EpisodeRecorder(OffroadNavEnv(terrain=terrain, friction=friction))
