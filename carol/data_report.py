@@ -71,7 +71,7 @@ def outside_share(model: TransitionModel, transitions: Transitions) -> float:
     """Share of ``transitions`` whose state inputs lie outside ``model``'s training distribution (see module)."""
     obs = torch.as_tensor(np.asarray(transitions.obs, dtype=np.float32)).reshape(len(transitions), -1)
     n_state = len(model.input_dims)
-    mean, std = model.in_mean[:n_state], model.in_std[:n_state]
+    mean, std = torch.as_tensor(model.in_mean)[:n_state], torch.as_tensor(model.in_std)[:n_state]
     with torch.no_grad():
         z = (obs[:, list(model.input_dims)] - mean) / std
     return float((z.abs() > OUTSIDE_Z).any(dim=1).double().mean())

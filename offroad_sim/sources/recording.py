@@ -90,8 +90,13 @@ class EpisodeRecorder(gym.Wrapper[np.ndarray, np.ndarray, np.ndarray, np.ndarray
 
 def observation_layout() -> dict[str, list[int]]:
     """OffroadNav's observation fields as name -> [start, stop) (observation.STRUCTURE, JSON-ready)."""
-    spans = {n: (s.start, s.stop) if isinstance(s, slice) else (s, s + 1) for n, s in STRUCTURE.items()}
-    return {name: [int(start), int(stop)] for name, (start, stop) in spans.items()}
+    layout = {}
+    for name, where in STRUCTURE.items():
+        if isinstance(where, slice):
+            layout[name] = [int(where.start), int(where.stop)]
+        else:
+            layout[name] = [int(where), int(where) + 1]  # type: ignore[call-overload]
+    return layout
 
 
 def record_context_dataset(
