@@ -5,7 +5,8 @@ Context: :func:`fit_transition_model` per source; similarity: :func:`prediction_
 :func:`adapt_value` (Algorithm 2, DQN), :func:`adapt_actor_critic` (Algorithm 3, TD3); ``rl_coef > 0`` gives
 CARoL+. Baselines: :func:`evaluate_source` (SK), :func:`policy_distillation` (PD), :func:`learn_from_scratch`
 (LfS), :func:`reptile` + :func:`fine_tune` (MAML, first order). All three targets share :class:`CarolAlgorithm`
-(the source contract). See docs/carol.md.
+(the source contract). Online context: :class:`OnlineWeights` (weights that follow the stream of target
+transitions), :class:`MixturePolicy`, :class:`OnlineWeightsWrapper` (docs/carol_online.md). See docs/carol.md.
 """
 
 from carol.actor_critic_adaptation import CarolTD3, adapt_actor_critic
@@ -32,6 +33,7 @@ from carol.losses import (
     weighted_policy_loss,
 )
 from carol.meta_learning import MetaTraining, fine_tune, reptile
+from carol.online import MixturePolicy, OnlineWeights, OnlineWeightsWrapper, change_variance
 from carol.policy_adaptation import CarolPPO, adapt_policy
 from carol.similarity import REDUCTIONS, context_weights, prediction_errors, similarity_weights, weight_interval
 from carol.statistics import MIN_SEEDS_FOR_VERDICT, Interval, bootstrap_mean, paired_difference, verdict
@@ -50,6 +52,10 @@ __all__ = [
     "Interval",
     "MIN_SEEDS_FOR_VERDICT",
     "MetaTraining",
+    "MixturePolicy",
+    "OnlineWeights",
+    "OnlineWeightsWrapper",
+    "change_variance",
     "bootstrap_mean",
     "paired_difference",
     "verdict",
