@@ -16,7 +16,7 @@ from offroad_sim.config import OffroadNavConfig
 from offroad_sim.display import has_display
 from offroad_sim.footprint import HeightmapSampler, sample_offsets
 from offroad_sim.readout import observe_kinematics, read_step, state_valid
-from offroad_sim.render import FrameRenderer, add_goal_disc
+from offroad_sim.render import CAMERAS, FrameRenderer, add_goal_disc
 from offroad_sim.scene import Scene, build_model, set_friction, set_heights
 from offroad_sim.terrain_code import TerrainEncoder, load_shipped_encoder
 from offroad_sim.terrain_code.base import encode_into
@@ -118,11 +118,12 @@ class OffroadNavEnv(gym.Env):
     ## Rendering
     `render_mode="rgb_array"`: `render()` returns a uint8 (height, width, 3) RGB frame, 480 x 640 by default,
     from `camera` ("chase": behind and above the car, turning with it; "top": 3.5 m above it, looking down,
-    north up), with the goal drawn as a yellow disc of `goal_radius`. Offscreen through MuJoCo's OpenGL
-    renderer (offroad_sim.render: EGL or OSMesa without a display, chosen when the first frame is made;
-    RenderError when none works). `"human"` (offered only where a display exists) opens MuJoCo's passive
-    viewer and refreshes it after every reset and step. Without a render mode nothing is rendered or
-    allocated. `metadata["render_fps"]` is the control rate, so Gymnasium's RecordVideo plays in real time.
+    north up; "overview": behind and above the car, the goal in view), with the goal drawn as a yellow disc of
+    `goal_radius` and a red pole. Offscreen through MuJoCo's OpenGL renderer (offroad_sim.render: EGL or
+    OSMesa without a display, chosen when the first frame is made; RenderError when none works). `"human"`
+    (offered only where a display exists) opens MuJoCo's passive viewer and refreshes it after every reset
+    and step. Without a render mode nothing is rendered or allocated. `metadata["render_fps"]` is the control
+    rate, so Gymnasium's RecordVideo plays in real time.
 
     ## Arguments
     terrain: preset name ("concrete", "grass", "rock") or a full TerrainSpec (fixed geometry).
@@ -130,7 +131,7 @@ class OffroadNavEnv(gym.Env):
     [0.05, 2], `terrains.spec`).
     config: OffroadNavConfig. encoder: TerrainEncoder (default: the shipped SWAE, policies/swae/).
     terrain_cache_dir: optional folder for an on-disk heightmap cache.
-    render_mode: None, "rgb_array" or (with a display) "human". camera: "chase" or "top".
+    render_mode: None, "rgb_array" or (with a display) "human". camera: "chase", "top" or "overview".
     width, height: frame size in pixels.
     scene: builds the MJCF model for the terrain layout (default `offroad_sim.scene.compose`); a function
     that edits what `compose` returns adds obstacles, sensors or cameras, or attaches another vehicle.
@@ -158,8 +159,8 @@ class OffroadNavEnv(gym.Env):
             needs = " (human needs a display)" if render_mode == "human" else ""
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None{needs}, "
                              f"got {render_mode!r}")  # fmt: skip
-        if camera not in C.CAMERAS:
-            raise ValueError(f"unknown camera {camera!r}; choose one of: {', '.join(C.CAMERAS)}")
+        if camera not in CAMERAS:
+            raise ValueError(f"unknown camera {camera!r}; choose one of: {', '.join(CAMERAS)}")
         if not (width >= 1 and height >= 1):
             raise ValueError(f"frame size must be positive, got {width} x {height}")
         self.render_mode, self.camera, self.width, self.height = render_mode, camera, int(width), int(height)
@@ -409,8 +410,9 @@ class OffroadNavEnv(gym.Env):
 
             self._viewer = mujoco.viewer.launch_passive(self.model, self.data)
             with self._viewer.lock():  # the window starts on `camera`; the user may move it
-                self._viewer.cam.type = mujoco.mjtCamera.mjCAMERA_FIXED
-                self._viewer.cam.fixedcamid = self.model.camera(C.CAMERAS[self.camera]).id
+                if self.camera in C.CAMERAS:  # overview: the viewer's own free camera
+                    self._viewer.cam.type = mujoco.mjtCamera.mjCAMERA_FIXED
+                    self._viewer.cam.fixedcamid = self.model.camera(C.CAMERAS[self.camera]).id
         with self._viewer.lock():
             self._viewer.user_scn.ngeom = 0
             if goal is not None:

@@ -2,6 +2,7 @@
 
     renderer = FrameRenderer(env.model, width=640, height=480)
     frame = renderer.render(env.data, "chase")           # uint8 (480, 640, 3), RGB
+    frame = renderer.render(env.data, "overview", goal)  # the car and the goal (x, y, z, metres) in view
     renderer.close()
 
     env = VideoWriter(OffroadNavEnv(terrain="rock", render_mode="rgb_array"), "rock.mp4")   # a frame per step
@@ -11,6 +12,9 @@ The OpenGL backend is chosen when the first renderer is made, not at import: MUJ
 (egl, osmesa, glfw); otherwise GLFW where a display exists, else EGL (GPU or Mesa), else OSMesa (software).
 `RenderError` says what was tried and how to fix it when none works. Nothing here runs unless a frame is
 asked for: an env without a render mode never makes a renderer.
+
+Frames are lit by a low sun (SUN_DIRECTION) and a dim headlight, so that the relief (rocks, ridge) shows
+as light and shade; the goal is a disc with a pole. These are drawing settings only: the model is unchanged.
 """
 
 from __future__ import annotations
@@ -34,20 +38,68 @@ DISABLED = ("disable", "disabled", "off", "false", "0")
 """MUJOCO_GL values that turn rendering off (MuJoCo's own list)."""
 GOAL_RGBA = (1.0, 0.85, 0.1, 0.7)
 """Colour of the goal disc drawn into frames (RGBA)."""
+POLE_RGBA = (1.0, 0.2, 0.1, 1.0)
+"""Colour of the pole at the goal's centre (RGBA)."""
+POLE_SIZE = (0.04, 0.6)
+"""The goal pole's radius and half-height, metres."""
+CAMERAS = ("chase", "top", "overview")
+"""Render cameras: the car's own two (constants.CAMERAS) and "overview", a free camera behind and above the
+car looking along the way to the goal (`overview_camera`), so that the car and the goal are in view."""
+SUN_ELEVATION, SUN_AZIMUTH = 35.0, 225.0
+"""Where the sun shines from, degrees: above the horizon, and anticlockwise from +x (225: the south-west)."""
+HEADLIGHT = (0.25, 0.2)
+"""The camera headlight's ambient and diffuse intensity (MuJoCo's default, 0.1 and 0.4, flattens the relief)."""
+
+
+def sun_direction(elevation: float = SUN_ELEVATION, azimuth: float = SUN_AZIMUTH) -> np.ndarray:
+    """Unit vector the sunlight travels along (world frame) for a sun at `elevation`, `azimuth` degrees."""
+    el, az = np.radians(elevation), np.radians(azimuth)
+    return -np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
 
 
 class RenderError(RuntimeError):
     """No OpenGL backend could make an offscreen context (the message names each backend's failure)."""
 
 
-def add_goal_disc(scene: mujoco.MjvScene, goal: Sequence[float], radius: float) -> None:
-    """Append a flat disc of `radius` metres centred at `goal` (x, y, z, metres) to `scene` (if it has room)."""
+def add_cylinder(scene: mujoco.MjvScene, centre: Sequence[float], size: Sequence[float], rgba: Sequence[float]) -> None:
+    """Append an upright cylinder (radius, half-height, metres) centred at `centre` to `scene` (if it has room)."""
     if scene.ngeom < scene.maxgeom:
         mujoco.mjv_initGeom(
-            scene.geoms[scene.ngeom], mujoco.mjtGeom.mjGEOM_CYLINDER, np.array([radius, 0.01, 0.0]),
-            np.asarray(goal, dtype=np.float64), np.eye(3).ravel(), np.array(GOAL_RGBA, dtype=np.float32),
+            scene.geoms[scene.ngeom], mujoco.mjtGeom.mjGEOM_CYLINDER, np.array([*size, 0.0]),
+            np.asarray(centre, dtype=np.float64), np.eye(3).ravel(), np.array(rgba, dtype=np.float32),
         )  # fmt: skip
         scene.ngeom += 1
+
+
+def add_goal_disc(scene: mujoco.MjvScene, goal: Sequence[float], radius: float) -> None:
+    """Append a flat disc of `radius` metres centred at `goal` (x, y, z, metres) and a pole standing at its
+    centre to `scene` (as far as it has room)."""
+    add_cylinder(scene, goal, (radius, 0.01), GOAL_RGBA)
+    add_cylinder(scene, np.asarray(goal, dtype=np.float64) + [0.0, 0.0, POLE_SIZE[1]], POLE_SIZE, POLE_RGBA)
+
+
+def overview_camera(car: Sequence[float], goal: Sequence[float], fovy: float) -> mujoco.MjvCamera:
+    """A free camera behind and above `car` looking along the way to `goal` (x, y, z, metres), far enough
+    back that both fit the vertical field of view `fovy` (degrees); turned 20 degrees off the line, so
+    that the relief in between is seen from the side."""
+    car, goal = np.asarray(car, dtype=np.float64), np.asarray(goal, dtype=np.float64)
+    way = goal - car
+    camera = mujoco.MjvCamera()
+    camera.type = mujoco.mjtCamera.mjCAMERA_FREE
+    camera.lookat[:] = car + 0.4 * way
+    camera.azimuth = float(np.degrees(np.arctan2(way[1], way[0]))) + 20.0
+    camera.elevation = -30.0
+    camera.distance = 0.4 * float(np.linalg.norm(way[:2])) / np.tan(np.radians(fovy) / 2) + 2.0
+    return camera
+
+
+def light_scene(scene: mujoco.MjvScene) -> None:
+    """Set the headlight to HEADLIGHT and every other directional light to the sun (`sun_direction`)."""
+    for light in scene.lights[: scene.nlight]:
+        if light.headlight:
+            light.ambient[:], light.diffuse[:] = HEADLIGHT[0], HEADLIGHT[1]
+        elif light.type == mujoco.mjtLightType.mjLIGHT_DIRECTIONAL:
+            light.dir[:] = sun_direction()
 
 
 def backend_candidates() -> tuple[str, ...]:
@@ -84,7 +136,8 @@ class FrameRenderer:
 
     The model's offscreen buffer is enlarged to the frame size when it is smaller (a visual setting only).
     Shadows and reflections are off: with a software renderer (Mesa's llvmpipe behind EGL) they make a frame
-    of the 400 x 400 heightfield 2-4 times slower. One OpenGL context per renderer; `close()` frees it.
+    of the 400 x 400 heightfield 2-4 times slower. The heightfield is uploaded again when its data changed
+    since the last frame (a new terrain). One OpenGL context per renderer; `close()` frees it.
     """
 
     def __init__(self, model: mujoco.MjModel, width: int = 640, height: int = 480, max_geom: int = 1000) -> None:
@@ -102,6 +155,8 @@ class FrameRenderer:
         self._option = mujoco.MjvOption()
         self._camera = mujoco.MjvCamera()
         self._camera.type = mujoco.mjtCamera.mjCAMERA_FIXED
+        self._car = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, C.CHASSIS_BODY)
+        self._heights = model.hfield_data.copy()  # as uploaded by MjrContext
         self._viewport = mujoco.MjrRect(0, 0, width, height)
         self._pixels = np.empty((height, width, 3), dtype=np.uint8)
 
@@ -110,18 +165,31 @@ class FrameRenderer:
         name = C.CAMERAS.get(camera, camera)
         camera_id = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_CAMERA, name)
         if camera_id < 0:
-            raise ValueError(f"unknown camera {camera!r}; choose one of: {', '.join(C.CAMERAS)}")
+            raise ValueError(f"unknown camera {camera!r}; choose one of: {', '.join(CAMERAS)}")
         return camera_id
+
+    def view(self, data: mujoco.MjData, camera: str, goal: Sequence[float] | None) -> mujoco.MjvCamera:
+        """The camera of a frame of `data`: a model camera, or "overview" (which needs the `goal`)."""
+        if camera != "overview":
+            self._camera.fixedcamid = self.camera_id(camera)
+            return self._camera
+        if goal is None:
+            raise ValueError("the overview camera needs the goal")
+        return overview_camera(data.xpos[self._car], goal, self.model.vis.global_.fovy)
 
     def render(
         self, data: mujoco.MjData, camera: str, goal: Sequence[float] | None = None, goal_radius: float = 0.5
     ) -> np.ndarray:
-        """A new uint8 (height, width, 3) RGB frame of `data` from `camera`, with a goal disc of `goal_radius`
-        metres at `goal` (x, y, z, metres) when given."""
+        """A new uint8 (height, width, 3) RGB frame of `data` from `camera` (one of CAMERAS, or a model camera's
+        full name), with a goal disc of `goal_radius` metres and a pole at `goal` (x, y, z, metres) when given."""
         self._gl.make_current()
-        self._camera.fixedcamid = self.camera_id(camera)
-        scene = self._scene
-        mujoco.mjv_updateScene(self.model, data, self._option, None, self._camera, mujoco.mjtCatBit.mjCAT_ALL, scene)
+        if not np.array_equal(self.model.hfield_data, self._heights):
+            self._heights[:] = self.model.hfield_data
+            for hfield in range(self.model.nhfield):
+                mujoco.mjr_uploadHField(self.model, self._context, hfield)
+        scene, view = self._scene, self.view(data, camera, goal)
+        mujoco.mjv_updateScene(self.model, data, self._option, None, view, mujoco.mjtCatBit.mjCAT_ALL, scene)
+        light_scene(scene)
         if goal is not None:
             add_goal_disc(scene, goal, goal_radius)
         mujoco.mjr_render(self._viewport, scene, self._context)

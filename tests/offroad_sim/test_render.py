@@ -69,6 +69,36 @@ def test_an_rgb_array_frame_shows_the_car_and_the_terrain(preset):
     env.close()
 
 
+def test_the_overview_has_the_car_and_the_goal_marker_in_view(monkeypatch):
+    import offroad_sim.render as render
+
+    env = OffroadNavEnv(terrain="rock", render_mode="rgb_array", camera="overview")
+    for seed in range(3):
+        env.reset(seed=seed)
+        frame, _, car = car_pixels(env)
+        monkeypatch.setattr(render, "GOAL_RGBA", (*render.GOAL_RGBA[:3], 0.0))
+        monkeypatch.setattr(render, "POLE_RGBA", (*render.POLE_RGBA[:3], 0.0))
+        goal = np.abs(frame.astype(int) - env.render().astype(int)).max(axis=2) > 24
+        monkeypatch.undo()
+        assert car.sum() > 50 and goal.sum() > 50, (seed, car.sum(), goal.sum())
+        rows, cols = np.nonzero(goal)
+        assert rows.mean() < np.nonzero(car)[0].mean(), seed  # the goal lies ahead, higher in the frame
+    env.close()
+
+
+def test_a_new_terrain_is_drawn_after_a_reset():
+    """The renderer uploads the heightfield again when the next episode's map differs."""
+    env = OffroadNavEnv(terrain="rock", render_mode="rgb_array", camera="top", width=160, height=120)
+    env.reset(seed=1)
+    env.render()
+    env.reset(seed=2)
+    fresh = OffroadNavEnv(terrain="rock", render_mode="rgb_array", camera="top", width=160, height=120)
+    fresh.reset(seed=2)
+    assert np.array_equal(env.render(), fresh.render())
+    env.close()
+    fresh.close()
+
+
 def test_frames_follow_the_state_and_size_and_the_env_still_pickles():
     env = OffroadNavEnv(terrain="grass", render_mode="rgb_array", width=160, height=120, config=SHORT)
     env.reset(seed=2)
