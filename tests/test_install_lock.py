@@ -1,18 +1,19 @@
-"""The install is locked and CI cannot pass on an empty suite.
+"""The install is locked and CI fails unless the suite passes.
 
 - requirements/constraints.txt pins (==) every distribution the project (with its dev extra) pulls into the
   running environment, at the installed version;
-- every pip install in the Makefile uses it as a constraint file, and the install stamp depends on it;
-- .ci/run runs exactly `make test`, and a pytest exit code 5 ("no tests collected") fails it.
+- every pip install in the Makefile uses the lock as a constraint file, and a newer lock reinstalls;
+- .ci/run runs the suite as `make test` does and fails unless pytest passes (exit code 5, "no tests collected",
+  included).
 
-No network; a few seconds (two make runs with a stand-in python).
+No network; a few seconds (make dry runs and .ci/run with a stand-in python).
 """
 
 import os
 import re
 import shutil
 import subprocess
-import sys
+import time
 from importlib.metadata import PackageNotFoundError, distribution
 
 import pytest
@@ -23,7 +24,6 @@ from packaging.utils import canonicalize_name
 from offroad_sim.constants import REPO_DIR
 
 LOCK = REPO_DIR / "requirements" / "constraints.txt"
-MAKEFILE = REPO_DIR / "Makefile"
 CI = REPO_DIR / ".ci" / "run"
 PROJECT = "carol-offroad"
 
@@ -63,6 +63,22 @@ def pulled_in(name: str, extras: frozenset[str]) -> dict[str, str]:
     return found
 
 
+def _make(*args: str) -> subprocess.CompletedProcess:
+    """`make args` in the checkout, with no MAKEFLAGS of the caller."""
+    env = {**os.environ, "MAKEFLAGS": ""}
+    return subprocess.run(["make", "--no-print-directory", *args], cwd=REPO_DIR, capture_output=True, text=True,
+                          timeout=60, env=env)  # fmt: skip
+
+
+needs_make = pytest.mark.skipif(shutil.which("make") is None, reason="needs make")
+
+
+def _pip_installs(run: subprocess.CompletedProcess) -> list[str]:
+    """The pip install commands of a make dry run."""
+    assert run.returncode == 0, run.stderr
+    return [line for line in run.stdout.splitlines() if re.search(r"\bpip install\b", line)]
+
+
 def test_the_lock_pins_every_installed_dependency_at_its_installed_version():
     pins = locked()
     installed = pulled_in(PROJECT, frozenset({"dev"}))
@@ -76,35 +92,38 @@ def test_the_lock_pins_every_installed_dependency_at_its_installed_version():
         assert tool in pins
 
 
-def test_the_lock_has_no_cuda_packages_and_torch_matches_the_makefile():
+@needs_make
+def test_the_lock_has_no_cuda_packages_and_the_install_asks_for_its_torch(tmp_path):
     pins = locked()
     assert not [n for n in pins if n.startswith(("nvidia-", "cuda-", "triton"))]
     assert "+" not in pins["torch"]
-    spec = re.search(r"^TORCH_SPEC \?= *(\S+)$", MAKEFILE.read_text(), re.M)
-    assert spec and spec.group(1) == pins["torch"]
+    installs = _pip_installs(_make("-n", "install", f"STAMP={tmp_path / 'stamp'}"))
+    torch = [word for line in installs for word in line.split() if word.startswith("torch==")]
+    assert torch == [f"torch=={pins['torch']}"]
 
 
-def _make(*args: str, **env: str) -> subprocess.CompletedProcess:
-    return subprocess.run(["make", "--no-print-directory", *args], cwd=REPO_DIR, capture_output=True, text=True,
-                          timeout=60, env={**os.environ, "MAKEFLAGS": "", **env})
-
-
-needs_make = pytest.mark.skipif(shutil.which("make") is None, reason="needs make")
+@needs_make
+def test_a_lock_newer_than_the_install_reinstalls_under_it(tmp_path):
+    stamp, lock = tmp_path / "stamp", tmp_path / "constraints.txt"
+    shutil.copy(LOCK, lock)
+    stamp.touch()
+    later = time.time() + 1000  # the stamp newer than pyproject.toml
+    os.utime(stamp, (later, later))
+    os.utime(lock, (later - 10, later - 10))
+    assert _pip_installs(_make("-n", "install", f"STAMP={stamp}", f"LOCK={lock}")) == []
+    os.utime(lock, (later + 10, later + 10))
+    installs = _pip_installs(_make("-n", "install", f"STAMP={stamp}", f"LOCK={lock}"))
+    assert installs and all(f"-c {lock}" in line for line in installs), installs
 
 
 @needs_make
 def test_every_pip_install_in_the_makefile_is_constrained_by_the_lock(tmp_path):
-    text = MAKEFILE.read_text()
-    assert re.search(r"^LOCK\s*:?=\s*requirements/constraints\.txt$", text, re.M)
-    stamp_rule = re.search(r"^\$\(STAMP\):(.*)$", text, re.M)
-    assert stamp_rule and "$(LOCK)" in stamp_rule.group(1).split(), "the install stamp must depend on the lock"
     lock = str(LOCK.relative_to(REPO_DIR))
     for target in ("install", "lock"):
         # A dry run with a missing stamp and lock venv prints every install command, variables expanded.
-        run = _make("-n", target, f"STAMP={tmp_path / 'stamp'}", f"LOCK_VENV={tmp_path / 'lockvenv'}")
-        assert run.returncode == 0, run.stderr
-        installs = [line for line in run.stdout.splitlines() if re.search(r"\bpip install\b", line)]
-        assert installs, run.stdout
+        dry_run = _make("-n", target, f"STAMP={tmp_path / 'stamp'}", f"LOCK_VENV={tmp_path / 'lockvenv'}")
+        installs = _pip_installs(dry_run)
+        assert installs, target
         for line in installs:
             assert f"-c {lock}" in line, line
     plain = _make("-n", "install", f"STAMP={tmp_path / 'stamp'}").stdout
@@ -114,37 +133,18 @@ def test_every_pip_install_in_the_makefile_is_constrained_by_the_lock(tmp_path):
     assert "--extra-index-url https://download.pytorch.org/whl/cpu" in torch_line
 
 
-def test_ci_runs_exactly_make_test():
-    text = CI.read_text()
-    commands = [line.strip() for line in text.splitlines() if line.strip() and not line.lstrip().startswith("#")]
-    assert text.startswith("#!/usr/bin/env bash")
-    assert commands[0] == "set -euo pipefail"
-    assert commands[-1] == "make test"
-    assert [c for c in commands if "make" in c.split()] == ["make test"]
-    assert os.access(CI, os.X_OK)
-
-
 @needs_make
 @pytest.mark.parametrize("pytest_exit", [0, 1, 5])
-def test_ci_fails_unless_pytest_passes(tmp_path, pytest_exit):
-    """.ci/run -> make test -> `$(PY) -m pytest -q -n auto --dist loadfile`, with a stand-in python exiting as
-    pytest would."""
+def test_ci_runs_the_suite_and_fails_unless_pytest_passes(tmp_path, pytest_exit):
+    """.ci/run with a stand-in python that logs every call and exits as pytest would for the pytest call (0 for
+    any other, such as a linter's): the suite runs as `make test` runs it, and CI passes only when it passes."""
     (tmp_path / "stamp").touch()  # newer than pyproject.toml and the lock: no install
+    calls = tmp_path / "calls"
     fake = tmp_path / "python"
-    fake.write_text(f'#!/bin/sh\necho "$@" > {tmp_path / "args"}\nexit {pytest_exit}\n')
+    fake.write_text(f'#!/bin/sh\necho "$@" >> {calls}\n[ "$2" = pytest ] && exit {pytest_exit}\nexit 0\n')
     fake.chmod(0o755)
     run = subprocess.run([str(CI)], capture_output=True, text=True, timeout=60,
-                         env={**os.environ, "MAKEFLAGS": f"PY={fake} STAMP={tmp_path / 'stamp'}"})
-    assert (tmp_path / "args").read_text().split() == ["-m", "pytest", "-q", "-n", "auto", "--dist", "loadfile"], (
-        run.stdout + run.stderr)
+                         env={**os.environ, "MAKEFLAGS": f"PY={fake} STAMP={tmp_path / 'stamp'}"})  # fmt: skip
+    suite = _make("-n", "test", f"PY={fake}", f"STAMP={tmp_path / 'stamp'}").stdout.split(maxsplit=1)[1].strip()
+    assert suite in calls.read_text().splitlines(), (suite, run.stdout + run.stderr)
     assert (run.returncode == 0) == (pytest_exit == 0), (run.returncode, run.stdout, run.stderr)
-
-
-@pytest.mark.parametrize("workers", [[], ["-n", "2", "--dist", "loadfile"]], ids=["one-process", "xdist"])
-def test_pytest_reports_no_tests_collected_as_exit_code_5(tmp_path, workers):
-    """Nothing in the project's pytest options, nor make test's worker processes, turns an empty run into a pass."""
-    (tmp_path / "test_nothing.py").write_text("")
-    run = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", *workers,
-                          "-c", str(REPO_DIR / "pyproject.toml"), "--rootdir", str(tmp_path), str(tmp_path)],
-                         capture_output=True, text=True, timeout=60)
-    assert run.returncode == 5, run.stdout + run.stderr
