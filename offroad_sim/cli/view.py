@@ -2,16 +2,16 @@
 
     python -m offroad_sim.view --terrain rock --policy policies/grass [--episodes 3] [--rerun spawn] [--force]
     python -m offroad_sim.view --terrain rock --policy scripted --episodes 1 --video rock.mp4 [--camera top]
-    python -m offroad_sim.view --terrain rock --policy scripted --episodes 1 --frame docs/img/rock.png
+    python -m offroad_sim.view --terrain rock --policy scripted --episodes 1 --frame docs/img/rock_field.png
 
 --rerun spawn (the default, unless --video or --frame is given) opens a viewer when a display exists;
 otherwise, or with --rerun PATH.rrd, the recording is saved to a file: open it with `rerun PATH.rrd`
 (docs/viz.md); --rerun-frames adds the camera frames to it. --video writes every episode, one after the
 other, into one MP4 at 10 frames per second (real time); --frame writes the first episode's first frame
-(the car settled at its start) as a PNG. Frames come from the env's render_mode "rgb_array" (EGL or OSMesa
-without a display). Episode i starts from env.reset(seed=seed_offset + i), as in offroad_sim.evaluate. Every
-argument is checked before any work starts (bad input: one line `error: ...`, exit code 2); an existing
-output file is kept unless --force.
+(the car settled at its start) as a PNG, from the overview camera unless --camera says otherwise. Frames
+come from the env's render_mode "rgb_array" (EGL or OSMesa without a display). Episode i starts from
+env.reset(seed=seed_offset + i), as in offroad_sim.evaluate. Every argument is checked before any work starts
+(bad input: one line `error: ...`, exit code 2); an existing output file is kept unless --force.
 """
 
 from __future__ import annotations
@@ -21,9 +21,9 @@ import contextlib
 import sys
 from pathlib import Path
 
-from offroad_sim import constants as C
 from offroad_sim.cli.common import RERUN_SPAWN, add_rerun_argument
 from offroad_sim.cli.evaluate import add_run_arguments, checked_env_and_policy, evaluate
+from offroad_sim.render import CAMERAS
 from offroad_sim.viz import EpisodeRecorder
 from runkit.cli import ArgumentParser, check_output_file, positive_int
 from runkit.errors import UsageError, fail
@@ -36,8 +36,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--rerun-frames", action="store_true", help="also record the camera frames (--camera)")
     parser.add_argument("--video", type=Path, metavar="PATH.mp4", help="write the episodes as an MP4 video")
     parser.add_argument("--frame", type=Path, metavar="PATH.png", help="write the first episode's first frame")
-    parser.add_argument("--camera", choices=sorted(C.CAMERAS), default="chase",
-                        help="chase: behind the car; top: above it, north up")  # fmt: skip
+    parser.add_argument("--camera", choices=CAMERAS, default=None,
+                        help="chase: behind the car; top: above it, north up; overview: behind and above the car, "
+                        "the goal in view (default: overview with --frame, else chase)")  # fmt: skip
     parser.add_argument("--width", type=positive_int, default=640, help="frame width, pixels")
     parser.add_argument("--height", type=positive_int, default=480, help="frame height, pixels")
     return parser
@@ -45,6 +46,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> None:
     args = build_parser().parse_args(argv)
+    args.camera = args.camera or ("overview" if args.frame else "chase")
     name = f"view-{args.terrain}"
     if args.rerun is None and (args.rerun_frames or not (args.video or args.frame)):
         args.rerun = RERUN_SPAWN
