@@ -531,9 +531,9 @@ GENERATORS: dict[str, Generator] = {
             "base_wavelength_max": 9.0,
             "rough_std": 0.01,
             "rough_correlation": 0.1,
-            # rocks and boulders low enough that the tall car can cross the field at all: with round 2's
-            # heights (boulders 0.15-0.4 m, rocks up to 0.08 m, 6 and 80 per 100 m^2) the round-3 sources
-            # reached 0.25 and 0.10 there (docs/results/offroad.md)
+            # rocks and boulders low enough that the tall car can cross the field at all: on higher ones
+            # (boulders 0.15-0.4 m, rocks up to 0.08 m, 6 and 80 per 100 m^2) trained sources measured a
+            # success rate of 0.25 and 0.10 (docs/results/offroad.md)
             "rocks_per_100m2": 60.0,
             "rock_radius_min": 0.06,
             "rock_radius_max": 0.2,

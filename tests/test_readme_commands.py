@@ -1,6 +1,5 @@
-"""The README's commands that regenerate the shipped off-road sources train what the model cards say was trained
-(the README once kept the grass source at 1,000,000 steps after the shipped one was trained for 400,000), with
-the minibatch the cards record (256; the training default is now half an iteration's samples, at most 1024)."""
+"""The README's commands that regenerate the shipped off-road sources train what the model cards say was trained,
+with the minibatch the cards record (a card's command records its minibatch in the card's `ppo`)."""
 
 import json
 import shlex

@@ -186,7 +186,7 @@ def test_compiled_hills_and_waves_equal_the_formulas_evaluated_on_the_full_grid(
 
 
 def _stamp_rocks_one_by_one(spec, rng, h, count, radius, height, clear=()):
-    """Reference: each rock drawn and stamped with numpy in turn (the generator's earlier implementation)."""
+    """Reference: each rock drawn and stamped with numpy in turn (the plain loop that `stamp_rocks` must equal)."""
     ny, nx = spec.shape
     cell = spec.cell_size
     for _ in range(count):
