@@ -61,7 +61,9 @@ class RenderError(RuntimeError):
     """No OpenGL backend could make an offscreen context (the message names each backend's failure)."""
 
 
-def add_cylinder(scene: mujoco.MjvScene, centre: Sequence[float], size: Sequence[float], rgba: Sequence[float]) -> None:
+def add_cylinder(
+    scene: mujoco.MjvScene, centre: Sequence[float] | np.ndarray, size: Sequence[float], rgba: Sequence[float]
+) -> None:
     """Append an upright cylinder (radius, half-height, metres) centred at `centre` to `scene` (if it has room)."""
     if scene.ngeom < scene.maxgeom:
         mujoco.mjv_initGeom(
@@ -82,11 +84,11 @@ def overview_camera(car: Sequence[float], goal: Sequence[float], fovy: float) ->
     """A free camera behind and above `car` looking along the way to `goal` (x, y, z, metres), far enough
     back that both fit the vertical field of view `fovy` (degrees); turned 20 degrees off the line, so
     that the relief in between is seen from the side."""
-    car, goal = np.asarray(car, dtype=np.float64), np.asarray(goal, dtype=np.float64)
-    way = goal - car
+    start = np.asarray(car, dtype=np.float64)
+    way = np.asarray(goal, dtype=np.float64) - start
     camera = mujoco.MjvCamera()
     camera.type = mujoco.mjtCamera.mjCAMERA_FREE
-    camera.lookat[:] = car + 0.4 * way
+    camera.lookat[:] = start + 0.4 * way
     camera.azimuth = float(np.degrees(np.arctan2(way[1], way[0]))) + 20.0
     camera.elevation = -30.0
     camera.distance = 0.4 * float(np.linalg.norm(way[:2])) / np.tan(np.radians(fovy) / 2) + 2.0
