@@ -35,7 +35,7 @@ class ContextWeights:
     transitions: int
     """Number of (s, a, s') samples the errors were measured on."""
     trials: int
-    """Number of context episodes they came from (0: not recorded, a part of an older version)."""
+    """Number of context episodes they came from."""
     interval: np.ndarray
     """Bootstrap 90% interval of each weight over the episodes (carol.weight_interval), shape (n_sources, 2)."""
 
@@ -51,11 +51,9 @@ class ContextWeights:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> ContextWeights:
-        """The inverse of `to_dict` (extra keys, such as a part's time_s, are ignored). A part written before the
-        sequential budget (no trials, no interval) reads with trials 0 and a NaN interval."""
-        errors = np.asarray(data["errors"])
-        interval = np.asarray(data.get("interval", np.full((len(errors), 2), np.nan)))
-        return cls(errors, np.asarray(data["weights"]), data["transitions"], data.get("trials", 0), interval)
+        """The inverse of `to_dict` (extra keys, such as a part's time_s, are ignored)."""
+        return cls(np.asarray(data["errors"]), np.asarray(data["weights"]), data["transitions"], data["trials"],
+                   np.asarray(data["interval"]))  # fmt: skip
 
 
 def explorer_policy(cfg: AdaptConfig, sources: list[Source], seed: int) -> Policy:

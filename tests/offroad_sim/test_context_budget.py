@@ -48,15 +48,6 @@ def test_a_met_width_stops_at_the_first_batch_and_round_trips(sources):
     assert again.trials == found.trials and again.width == found.width
 
 
-def test_a_part_of_an_older_version_still_reads():
-    """Context parts written before the sequential budget hold errors, weights and transitions only."""
-    from offroad_sim.adaptation.context import ContextWeights
-
-    old = ContextWeights.from_dict({"errors": [1.0, 2.0], "weights": [0.9, 0.1], "transitions": 10, "time_s": 1.0})
-    assert old.trials == 0 and old.interval.shape == (2, 2) and np.isnan(old.width)
-    np.testing.assert_array_equal(old.weights, [0.9, 0.1])
-
-
 def test_a_cap_below_the_first_batch_is_refused(sources):
     with pytest.raises(ValueError, match="max_trials"):
         measure(sources, 4, max_trials=2)
