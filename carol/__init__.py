@@ -2,15 +2,16 @@
 
 Context: :func:`fit_transition_model` per source; similarity: :func:`prediction_errors` +
 :func:`similarity_weights` (or :func:`context_weights`); adaptation: :func:`adapt_policy` (Algorithm 1, PPO),
-:func:`adapt_value` (Algorithm 2, DQN), :func:`adapt_actor_critic` (Algorithm 3, TD3); ``rl_coef > 0`` gives
-CARoL+. Baselines: :func:`evaluate_source` (SK), :func:`policy_distillation` (PD), :func:`learn_from_scratch`
-(LfS), :func:`reptile` + :func:`fine_tune` (MAML, first order). All three targets share :class:`CarolAlgorithm`
+:func:`adapt_value` (Algorithm 2, DQN), :func:`adapt_actor_critic` (Algorithm 3, TD3), each a thin front of
+:func:`adapt_target` (build the target on the weighted sources, then adapt); ``rl_coef > 0`` gives CARoL+.
+Baselines: :func:`evaluate_source` (SK), :func:`policy_distillation` (PD), :func:`learn_from_scratch` (LfS),
+:func:`reptile` + :func:`fine_tune` (MAML, first order). All three targets share :class:`CarolAlgorithm`
 (the source contract). Online context: :class:`OnlineWeights` (weights that follow the stream of target
 transitions), :class:`MixturePolicy`, :class:`OnlineWeightsWrapper` (docs/carol_online.md). See docs/carol.md.
 """
 
 from carol.actor_critic_adaptation import CarolTD3, adapt_actor_critic
-from carol.algorithm import CarolAlgorithm
+from carol.algorithm import CarolAlgorithm, adapt_target
 from carol.baselines import evaluate_source, learn_from_scratch, policy_distillation, uniform_weights
 from carol.data import Transitions, collect_transitions
 from carol.data_report import DataReport, WeightsReport, data_report, read_weights
@@ -82,6 +83,7 @@ __all__ = [
     "action_divergence",
     "adapt_actor_critic",
     "adapt_policy",
+    "adapt_target",
     "adapt_value",
     "check_sources",
     "check_transition_model",

@@ -8,7 +8,8 @@ from typing import Any, Literal
 import gymnasium as gym
 import numpy as np
 import torch as th
-from stable_baselines3 import SAC, TD3
+from stable_baselines3 import TD3
+from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.noise import ActionNoise, NormalActionNoise
 from stable_baselines3.common.utils import polyak_update
 from stable_baselines3.common.vec_env import VecEnv
@@ -16,37 +17,45 @@ from stable_baselines3.sac.policies import SACPolicy
 from stable_baselines3.td3.policies import TD3Policy
 from torch.nn import functional as F
 
-from carol.algorithm import CarolOffPolicyAlgorithm, LossLog
-from carol.knowledge import Source
+from carol.algorithm import CarolOffPolicyAlgorithm, LossLog, adapt_target
+from carol.knowledge import Source, SourceWeights
 from carol.losses import ActionDivergence, weighted_action_loss, weighted_critic_loss
-from carol.metrics import MetricsCallback
 
 __all__ = ["CarolTD3", "adapt_actor_critic", "source_actor", "source_critic"]
 
 CriticChoice = Literal["auto", "first", "min"]
 
 
-def source_actor(model: TD3 | SAC) -> Callable[[th.Tensor], th.Tensor]:
+def source_actor(model: BaseAlgorithm) -> Callable[[th.Tensor], th.Tensor]:
     """Deterministic action in [-1, 1] of a TD3 actor or a SAC actor (mean action, squashed)."""
-    if isinstance(model, SAC):
-        return lambda obs: model.actor(obs, deterministic=True)
-    return model.actor
+    policy = _actor_critic_policy(model)
+    if isinstance(policy, SACPolicy):
+        return lambda obs: policy.actor(obs, deterministic=True)
+    return policy.actor
 
 
 def source_critic(
-    model: TD3 | SAC, critic: CriticChoice = "auto"
+    model: BaseAlgorithm, critic: CriticChoice = "auto"
 ) -> Callable[[th.Tensor, th.Tensor], th.Tensor]:
     """Q(s, a) of a source's twin critics: the first one, or the min of the twins.
 
     ``"auto"`` follows the source algorithm's own actor loss: the first critic for TD3, the min for SAC.
     """
+    policy = _actor_critic_policy(model)
     if critic == "auto":
-        critic = "min" if isinstance(model, SAC) else "first"
+        critic = "min" if isinstance(policy, SACPolicy) else "first"
     if critic == "first":
-        return model.critic.q1_forward
+        return policy.critic.q1_forward
     if critic == "min":
-        return lambda obs, act: th.min(th.cat(model.critic(obs, act), dim=1), dim=1, keepdim=True).values
+        return lambda obs, act: th.min(th.cat(policy.critic(obs, act), dim=1), dim=1, keepdim=True).values
     raise ValueError(f"critic must be 'auto', 'first' or 'min', got {critic!r}")
+
+
+def _actor_critic_policy(model: BaseAlgorithm) -> TD3Policy | SACPolicy:
+    """The policy of a TD3 or SAC model; TypeError for another model."""
+    if not isinstance(model.policy, TD3Policy | SACPolicy):
+        raise TypeError(f"a source actor and critic need TD3/SAC, got {type(model).__name__}")
+    return model.policy
 
 
 class CarolTD3(CarolOffPolicyAlgorithm, TD3):
@@ -83,7 +92,11 @@ class CarolTD3(CarolOffPolicyAlgorithm, TD3):
             raise ValueError(f"beta must be >= 0, got {beta}")
         if action_divergence not in ("mse", "softmax"):
             raise ValueError(f"action_divergence must be 'mse' or 'softmax', got {action_divergence!r}")
-        if action_divergence == "softmax" and self.action_space.shape[-1] < 2:  # type: ignore[index]
+        if (
+            action_divergence == "softmax"
+            and isinstance(self.action_space, gym.spaces.Box)
+            and self.action_space.shape[-1] < 2
+        ):
             raise ValueError("the eq. 6 softmax divergence is identically zero for a 1-D action; use 'mse'")
         if critic not in ("auto", "first", "min"):
             raise ValueError(f"critic must be 'auto', 'first' or 'min', got {critic!r}")
@@ -100,11 +113,11 @@ class CarolTD3(CarolOffPolicyAlgorithm, TD3):
         weights = weights.to(obs.device)
         actions = self.actor(obs) if actions is None else actions
         with th.no_grad():
-            source_actions = [source_actor(src.model)(obs) for src in sources]  # type: ignore[arg-type]
+            source_actions = [source_actor(src.model)(obs) for src in sources]
         policy_loss = weighted_action_loss(
             source_actions, actions, weights, kind=self.action_divergence, temperature=self.temperature
         )
-        critics = [source_critic(src.model, self.critic_choice) for src in sources]  # type: ignore[arg-type]
+        critics = [source_critic(src.model, self.critic_choice) for src in sources]
         critic_loss = weighted_critic_loss([q(obs, actions) for q in critics], weights)
         return policy_loss, critic_loss
 
@@ -115,9 +128,10 @@ class CarolTD3(CarolOffPolicyAlgorithm, TD3):
 
         actor_losses, critic_losses = [], []
         carol_log = LossLog()  # CARoL: extra logs
+        assert self.replay_buffer is not None
         for _ in range(gradient_steps):
             self._n_updates += 1
-            replay_data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
+            replay_data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)
             discounts = replay_data.discounts if replay_data.discounts is not None else self.gamma
 
             # CARoL: the target's own critic is trained only for CARoL+ (pure CARoL uses the source critics).
@@ -180,44 +194,34 @@ class CarolTD3(CarolOffPolicyAlgorithm, TD3):
 def adapt_actor_critic(
     env: gym.Env | VecEnv,
     sources: Sequence[Source],
-    weights: Sequence[float] | np.ndarray | None,
+    weights: SourceWeights | None,
     *,
     total_timesteps: int,
-    rl_coef: float = 0.0,
-    knowledge_coef: float = 1.0,
-    beta: float = 1.0,
-    action_divergence: ActionDivergence = "mse",
-    critic: CriticChoice = "auto",
     net_arch: Sequence[int] = (48, 96, 48),
     learning_rate: float = 4e-4,
     action_noise: ActionNoise | None = None,
     exploration_std: float = 0.1,
-    seed: int = 0,
-    callback: MetricsCallback | None = None,
-    progress_bar: bool = False,
-    **td3_kwargs: Any,
+    **options: Any,
 ) -> CarolTD3:
-    """Build a :class:`CarolTD3` target and run :meth:`CarolTD3.adapt`.
+    """Build a :class:`CarolTD3` target and run :meth:`CarolTD3.adapt` for ``total_timesteps``.
 
     Defaults follow the paper's LunarLander setup (target actor/critic {48, 96, 48}, lr 4e-4); exploration
     is Gaussian with ``exploration_std`` (in [-1, 1] action units) unless ``action_noise`` is given.
+    ``options``: CarolTD3's settings (``beta``, ``action_divergence``, ``temperature``, ``critic``), ``rl_coef``
+    (> 0 gives CARoL+), ``knowledge_coef``, ``seed``, ``callback``, ``progress_bar``, ``desc`` as in
+    :func:`~carol.algorithm.adapt_target`, and TD3's own arguments.
     """
-    n_act = int(np.prod(env.action_space.shape))  # type: ignore[arg-type]
+    n_act = gym.spaces.flatdim(env.action_space)
     if action_noise is None and exploration_std > 0:
         action_noise = NormalActionNoise(np.zeros(n_act), exploration_std * np.ones(n_act))
-    model = CarolTD3.mlp(
+    return adapt_target(
+        CarolTD3,
         env,
         sources,
         weights,
-        net_arch,
-        knowledge_coef=knowledge_coef,
-        rl_coef=rl_coef,
-        beta=beta,
-        action_divergence=action_divergence,
-        critic=critic,
+        total_timesteps,
+        net_arch=net_arch,
         learning_rate=learning_rate,
         action_noise=action_noise,
-        seed=seed,
-        **td3_kwargs,
+        **options,
     )
-    return model.adapt(total_timesteps, callback=callback, progress_bar=progress_bar)

@@ -2,15 +2,17 @@
 
 :class:`CarolState` (what CARoL adds to an SB3 model) and :func:`make_state` (validate and freeze the sources);
 :class:`CarolAlgorithm`, the base each target lists before its SB3 class; :class:`CarolOffPolicyAlgorithm`, its
-``adapt`` for DQN and TD3; :class:`LossLog`, the loss values one ``train()`` reports.
+``adapt`` for DQN and TD3; :func:`adapt_target`, the build-then-adapt path of the three; :class:`LossLog`, the
+loss values one ``train()`` reports.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from abc import abstractmethod
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, ClassVar, Self
+from typing import Any, ClassVar, Self, TypeVar
 
 import gymnasium as gym
 import numpy as np
@@ -20,10 +22,10 @@ from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.vec_env import VecEnv
 from tqdm.auto import tqdm
 
-from carol.knowledge import Source, check_sources, validate_weights
+from carol.knowledge import Source, SourceWeights, check_sources, validate_weights
 from carol.metrics import EpisodeMetricsCallback, MetricsCallback
 
-__all__ = ["CarolAlgorithm", "CarolOffPolicyAlgorithm", "CarolState", "LossLog", "make_state"]
+__all__ = ["CarolAlgorithm", "CarolOffPolicyAlgorithm", "CarolState", "LossLog", "adapt_target", "make_state"]
 
 
 @dataclass
@@ -53,20 +55,13 @@ class CarolState:
 
 def make_state(
     sources: Sequence[Source],
-    weights: Sequence[float] | np.ndarray | None,
+    weights: SourceWeights | None,
     knowledge_coef: float,
     rl_coef: float,
     observation_space: gym.Space,
     action_space: gym.Space,
-    *,
-    loading: bool = False,
 ) -> CarolState:
-    """Validate sources against the target's spaces and the weights; freeze the source networks.
-
-    ``loading`` (SB3's ``load`` builds the model without sources): the model continues as plain RL.
-    """
-    if loading:
-        return CarolState([], validate_weights([], 0), 0.0, 1.0)
+    """Validate sources against the target's spaces and the weights; freeze the source networks."""
     sources = list(sources)
     check_sources(sources, observation_space, action_space)
     if weights is None:
@@ -95,17 +90,20 @@ class LossLog:
 class CarolAlgorithm(BaseAlgorithm):
     """An SB3 algorithm adapted to a target task with knowledge from frozen sources (CARoL).
 
-    A target class lists it before its SB3 class (``class CarolDQN(CarolAlgorithm, DQN)``) and states only
+    A target class lists it before its SB3 class (``class CarolDQN(CarolAlgorithm, DQN)``), states
     ``source_policy`` (the SB3 policy type its sources need), ``source_requirement`` (the end of the TypeError
-    for another type) and ``carol_settings`` (its own CARoL attributes). This base validates and freezes the
-    sources (:func:`make_state`), keeps them in ``self.carol`` and keeps all of it out of the saved zip, which
-    therefore loads with the plain SB3 class.
+    for another type), ``adapt_description`` (the progress bar's label) and ``carol_settings`` (its own CARoL
+    attributes), and implements :meth:`adapt`. This base validates and freezes the sources (:func:`make_state`),
+    keeps them in ``self.carol`` and keeps all of it out of the saved zip, which therefore loads with the plain
+    SB3 class.
     """
 
     #: The SB3 policy type(s) every source's ``model.policy`` must have.
     source_policy: ClassVar[type[BasePolicy] | tuple[type[BasePolicy], ...]]
     #: Ends the TypeError for a source of another type, e.g. ``"value-based CARoL needs DQN"``.
     source_requirement: ClassVar[str]
+    #: The progress bar's label.
+    adapt_description: ClassVar[str]
     #: The subclass's own CARoL settings (attribute names), not saved either.
     carol_settings: ClassVar[tuple[str, ...]] = ()
 
@@ -117,23 +115,19 @@ class CarolAlgorithm(BaseAlgorithm):
         env: gym.Env | VecEnv | str | None,
         *,
         sources: Sequence[Source] = (),
-        weights: Sequence[float] | np.ndarray | None = None,
+        weights: SourceWeights | None = None,
         knowledge_coef: float = 1.0,
         rl_coef: float = 0.0,
         **sb3_kwargs: Any,
     ) -> None:
         super().__init__(policy, env, **sb3_kwargs)  # the SB3 algorithm that follows in the MRO
         # CARoL: validate and freeze the sources, keep the adaptation settings.
-        loading = not sb3_kwargs.get("_init_setup_model", True)  # SB3 load(): continue as plain RL
-        self.carol = make_state(
-            sources,
-            weights,
-            knowledge_coef,
-            rl_coef,
-            getattr(self, "observation_space", None),  # unset while SB3 load() builds the shell
-            getattr(self, "action_space", None),
-            loading=loading,
-        )
+        if not sb3_kwargs.get("_init_setup_model", True):  # SB3 load() builds the shell: continue as plain RL
+            self.carol = CarolState([], validate_weights([], 0), 0.0, 1.0)
+        else:
+            self.carol = make_state(
+                sources, weights, knowledge_coef, rl_coef, self.observation_space, self.action_space
+            )
         for src in self.carol.sources:
             if not isinstance(src.model.policy, self.source_policy):
                 raise TypeError(f"source {src.name!r} is {type(src.model).__name__}; {self.source_requirement}")
@@ -143,13 +137,28 @@ class CarolAlgorithm(BaseAlgorithm):
         cls,
         env: gym.Env | VecEnv,
         sources: Sequence[Source],
-        weights: Sequence[float] | np.ndarray | None,
+        weights: SourceWeights | None,
         net_arch: Sequence[int],
         **kwargs: Any,
     ) -> Self:
         """A target with SB3's ``MlpPolicy`` of hidden layers ``net_arch`` (a ``policy_kwargs`` adds to it)."""
         policy_kwargs = {"net_arch": list(net_arch), **kwargs.pop("policy_kwargs", {})}
         return cls("MlpPolicy", env, sources=sources, weights=weights, policy_kwargs=policy_kwargs, **kwargs)
+
+    @abstractmethod
+    def adapt(
+        self,
+        budget: int,
+        *,
+        callback: MetricsCallback | None = None,
+        progress_bar: bool = False,
+        desc: str | None = None,
+    ) -> Self:
+        """Adapt to the target task for ``budget`` (iterations or env steps, as the subclass says).
+
+        ``callback`` gets one metrics dict per iteration; ``desc`` labels the progress bar (default
+        ``adapt_description``).
+        """
 
     def _excluded_save_params(self) -> list[str]:
         # CARoL: the sources and CARoL settings are not part of the saved (plain SB3) model.
@@ -179,12 +188,46 @@ class CarolAlgorithm(BaseAlgorithm):
 class CarolOffPolicyAlgorithm(CarolAlgorithm):
     """A CARoL target on an SB3 off-policy algorithm (DQN, TD3), where an iteration is one finished episode."""
 
-    #: The progress bar's label.
-    adapt_description: ClassVar[str]
-
     def adapt(
-        self, total_timesteps: int, *, callback: MetricsCallback | None = None, progress_bar: bool = False
+        self,
+        total_timesteps: int,
+        *,
+        callback: MetricsCallback | None = None,
+        progress_bar: bool = False,
+        desc: str | None = None,
     ) -> Self:
-        """Run the algorithm for ``total_timesteps`` env steps; ``callback`` gets a metrics dict per episode."""
-        with tqdm(total=total_timesteps, desc=self.adapt_description, disable=not progress_bar) as bar:
+        """Run the algorithm for ``total_timesteps`` env steps; ``callback`` gets a metrics dict per finished episode."""
+        with tqdm(total=total_timesteps, desc=desc or self.adapt_description, disable=not progress_bar) as bar:
             return self.learn(total_timesteps, callback=EpisodeMetricsCallback(self.carol, callback, bar))
+
+
+TargetT = TypeVar("TargetT", bound=CarolAlgorithm)
+
+
+def adapt_target(
+    algorithm: type[TargetT],
+    env: gym.Env | VecEnv,
+    sources: Sequence[Source],
+    weights: SourceWeights | None,
+    budget: int,
+    *,
+    net_arch: Sequence[int],
+    rl_coef: float = 0.0,
+    knowledge_coef: float = 1.0,
+    seed: int = 0,
+    callback: MetricsCallback | None = None,
+    progress_bar: bool = False,
+    desc: str | None = None,
+    adapt_options: Mapping[str, Any] | None = None,
+    **settings: Any,
+) -> TargetT:
+    """Build ``algorithm``'s target on the weighted sources and run its :meth:`~CarolAlgorithm.adapt` for ``budget``.
+
+    The target is SB3's ``MlpPolicy`` with hidden layers ``net_arch``; ``algorithm`` brings the loss (its
+    ``train``). ``settings`` go to its constructor (its CARoL settings and SB3's arguments), ``adapt_options``
+    to its ``adapt``. ``rl_coef``, ``knowledge_coef`` as in :class:`CarolAlgorithm`; ``seed`` seeds SB3.
+    """
+    model = algorithm.mlp(
+        env, sources, weights, net_arch, knowledge_coef=knowledge_coef, rl_coef=rl_coef, seed=seed, **settings
+    )
+    return model.adapt(budget, callback=callback, progress_bar=progress_bar, desc=desc, **(adapt_options or {}))

@@ -42,6 +42,7 @@ def evaluate_source(
     mean, std = evaluate_policy(
         model, venv, n_eval_episodes=n_episodes, deterministic=deterministic, warn=False
     )
+    assert isinstance(mean, float) and isinstance(std, float)  # not the per-episode lists
     return float(mean), float(std)
 
 

@@ -22,6 +22,7 @@ __all__ = [
     "ALGORITHMS",
     "Source",
     "SourceLoadError",
+    "SourceWeights",
     "SpaceMismatchError",
     "check_sources",
     "check_transition_model",
@@ -34,6 +35,9 @@ __all__ = [
 ALGORITHMS: dict[str, type[BaseAlgorithm]] = {"PPO": PPO, "DQN": DQN, "TD3": TD3, "SAC": SAC}
 
 MODEL_FILE, TRANSITION_FILE, META_FILE = "model.zip", "transition.pt", "source.json"
+
+#: One weight per source: finite, non-negative, summing to 1 (:func:`validate_weights`).
+SourceWeights = Sequence[float] | np.ndarray
 
 
 class SpaceMismatchError(ValueError):
@@ -183,7 +187,7 @@ def _flat_size(space: gym.Space) -> int:
     return int(gym.spaces.flatdim(space))
 
 
-def validate_weights(weights: Sequence[float] | np.ndarray, n_sources: int) -> torch.Tensor:
+def validate_weights(weights: SourceWeights, n_sources: int) -> torch.Tensor:
     """Check ``n_sources`` finite, non-negative weights summing to 1; return them as a float32 tensor."""
     w = np.asarray(weights, dtype=np.float64).reshape(-1)
     if w.shape != (n_sources,):

@@ -137,7 +137,10 @@ def _softmax_divergence(
 
 
 def _weighted_sum(weights: torch.Tensor, items: Sequence[_T], term: Callable[[_T], torch.Tensor]) -> torch.Tensor:
-    """``sum_i w_i term(items[i])``, after checking there is one weight per item."""
+    """``sum_i w_i term(items[i])``, after checking there is one weight per item (at least one item)."""
+    if not items:
+        raise ValueError("a weighted loss needs at least one source")
     if weights.shape != (len(items),):
         raise ValueError(f"expected {len(items)} weights, got shape {tuple(weights.shape)}")
-    return sum(w * term(item) for w, item in zip(weights, items, strict=True))  # type: ignore[return-value]
+    first, *rest = (w * term(item) for w, item in zip(weights, items, strict=True))
+    return sum(rest, first)

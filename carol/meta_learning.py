@@ -15,6 +15,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -82,7 +83,7 @@ def reptile(
 
 
 def fine_tune(
-    model: BaseAlgorithm, initialisation: dict[str, torch.Tensor], total_timesteps: int, **learn_kwargs: object
+    model: BaseAlgorithm, initialisation: dict[str, torch.Tensor], total_timesteps: int, **learn_kwargs: Any
 ) -> BaseAlgorithm:
     """Load a meta-initialisation (`MetaTraining.state`) into ``model``, a learner built by the same factory,
     and train it for ``total_timesteps`` env steps on its env (``learn_kwargs`` go to ``model.learn``)."""

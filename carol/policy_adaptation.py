@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass, field
 from typing import Any
 
 import gymnasium as gym
@@ -12,17 +13,47 @@ from gymnasium import spaces
 from stable_baselines3 import PPO
 from stable_baselines3.common.buffers import RolloutBuffer
 from stable_baselines3.common.policies import ActorCriticPolicy
-from stable_baselines3.common.utils import explained_variance, obs_as_tensor
+from stable_baselines3.common.type_aliases import RolloutBufferSamples, Schedule
+from stable_baselines3.common.utils import explained_variance
 from stable_baselines3.common.vec_env import VecEnv
 from torch.nn import functional as F
 from tqdm.auto import tqdm
 
-from carol.algorithm import CarolAlgorithm, LossLog
-from carol.knowledge import Source
+from carol.algorithm import CarolAlgorithm, LossLog, adapt_target
+from carol.knowledge import Source, SourceWeights
 from carol.losses import Divergence, weighted_policy_loss
 from carol.metrics import EpisodeTracker, MetricsCallback, StepTrackerCallback, iteration_metrics
 
 __all__ = ["CarolPPO", "adapt_policy"]
+
+
+@dataclass
+class _PPOLog:
+    """PPO's own loss logs of one ``train()`` call (``approx_kl``: the last epoch's)."""
+
+    entropy: list[float] = field(default_factory=list)
+    policy_gradient: list[float] = field(default_factory=list)
+    value: list[float] = field(default_factory=list)
+    clip_fraction: list[float] = field(default_factory=list)
+    approx_kl: list[np.ndarray] = field(default_factory=list)
+
+
+def _scheduled(setting: float | Schedule, progress_remaining: float) -> float:
+    """A PPO setting at ``progress_remaining`` (SB3's ``_setup_model`` makes every such setting a schedule)."""
+    assert callable(setting)
+    return setting(progress_remaining)
+
+
+def _array_obs(obs: object) -> np.ndarray:
+    """A batch of observations of a Box or Discrete space, the kind a RolloutBuffer holds."""
+    assert isinstance(obs, np.ndarray)
+    return obs
+
+
+def _source_policy(source: Source) -> ActorCriticPolicy:
+    """The source's policy (its type is checked by :class:`~carol.algorithm.CarolAlgorithm`)."""
+    assert isinstance(source.model.policy, ActorCriticPolicy)
+    return source.model.policy
 
 
 class CarolPPO(CarolAlgorithm, PPO):
@@ -37,6 +68,7 @@ class CarolPPO(CarolAlgorithm, PPO):
 
     source_policy = ActorCriticPolicy
     source_requirement = "policy-based CARoL needs PPO/A2C"
+    adapt_description = "CARoL policy adaptation"
     carol_settings = ("divergence", "temperature")
 
     def __init__(
@@ -64,7 +96,7 @@ class CarolPPO(CarolAlgorithm, PPO):
         """L_P on a batch of observations; gradients reach only the target policy."""
         sources, weights = self.carol.contributing()
         with th.no_grad():
-            source_dists = [src.model.policy.get_distribution(obs) for src in sources]
+            source_dists = [_source_policy(src).get_distribution(obs) for src in sources]
         return weighted_policy_loss(
             source_dists,
             self.policy.get_distribution(obs),
@@ -77,65 +109,18 @@ class CarolPPO(CarolAlgorithm, PPO):
         """PPO.train with the CARoL knowledge term added (changes marked ``# CARoL:``)."""
         self.policy.set_training_mode(True)
         self._update_learning_rate(self.policy.optimizer)
-        clip_range = self.clip_range(self._current_progress_remaining)  # type: ignore[operator]
+        clip_range = _scheduled(self.clip_range, self._current_progress_remaining)
+        clip_range_vf = None
         if self.clip_range_vf is not None:
-            clip_range_vf = self.clip_range_vf(self._current_progress_remaining)  # type: ignore[operator]
-
-        entropy_losses = []
-        pg_losses, value_losses = [], []
-        clip_fractions = []
+            clip_range_vf = _scheduled(self.clip_range_vf, self._current_progress_remaining)
+        log = _PPOLog()
         carol_log = LossLog()  # CARoL: extra logs
 
         continue_training = True
         for epoch in range(self.n_epochs):
-            approx_kl_divs = []
+            log.approx_kl = []
             for rollout_data in self.rollout_buffer.get(self.batch_size):
-                actions = rollout_data.actions
-                if isinstance(self.action_space, spaces.Discrete):
-                    actions = rollout_data.actions.long().flatten()
-
-                values, log_prob, entropy = self.policy.evaluate_actions(rollout_data.observations, actions)
-                values = values.flatten()
-                advantages = rollout_data.advantages
-                if self.normalize_advantage and len(advantages) > 1:
-                    advantages = (advantages - advantages.mean()) / (advantages.std() + 1e-8)
-
-                ratio = th.exp(log_prob - rollout_data.old_log_prob)
-                policy_loss_1 = advantages * ratio
-                policy_loss_2 = advantages * th.clamp(ratio, 1 - clip_range, 1 + clip_range)
-                policy_loss = -th.min(policy_loss_1, policy_loss_2).mean()
-
-                pg_losses.append(policy_loss.item())
-                clip_fraction = th.mean((th.abs(ratio - 1) > clip_range).float()).item()
-                clip_fractions.append(clip_fraction)
-
-                if self.clip_range_vf is None:
-                    values_pred = values
-                else:
-                    values_pred = rollout_data.old_values + th.clamp(
-                        values - rollout_data.old_values, -clip_range_vf, clip_range_vf
-                    )
-                value_loss = F.mse_loss(rollout_data.returns, values_pred)
-                value_losses.append(value_loss.item())
-
-                if entropy is None:
-                    entropy_loss = -th.mean(-log_prob)
-                else:
-                    entropy_loss = -th.mean(entropy)
-                entropy_losses.append(entropy_loss.item())
-
-                loss = policy_loss + self.ent_coef * entropy_loss + self.vf_coef * value_loss
-                # CARoL: weight the PPO loss by rl_coef (0 for pure CARoL) and add the knowledge term L_P.
-                loss = self._carol_rl_loss(loss, carol_log)
-                if self.carol.active:
-                    knowledge_loss = self.knowledge_loss(rollout_data.observations)
-                    loss = self._carol_add_knowledge(loss, knowledge_loss, carol_log)
-
-                with th.no_grad():
-                    log_ratio = log_prob - rollout_data.old_log_prob
-                    approx_kl_div = th.mean((th.exp(log_ratio) - 1) - log_ratio).cpu().numpy()
-                    approx_kl_divs.append(approx_kl_div)
-
+                loss, approx_kl_div = self._minibatch_loss(rollout_data, clip_range, clip_range_vf, log, carol_log)
                 if self.target_kl is not None and approx_kl_div > 1.5 * self.target_kl:
                     continue_training = False
                     if self.verbose >= 1:
@@ -151,25 +136,80 @@ class CarolPPO(CarolAlgorithm, PPO):
             if not continue_training:
                 break
 
+        self._record_ppo_log(log, loss, clip_range, clip_range_vf)
+        # CARoL: knowledge/RL loss for logs and per-iteration metrics.
+        self._record_carol_losses(carol_log)
+
+    def _minibatch_loss(
+        self,
+        rollout_data: RolloutBufferSamples,
+        clip_range: float,
+        clip_range_vf: float | None,
+        log: _PPOLog,
+        carol_log: LossLog,
+    ) -> tuple[th.Tensor, np.ndarray]:
+        """PPO's loss on one minibatch (weighted by rl_coef) plus the knowledge term, and the approximate KL."""
+        actions = rollout_data.actions
+        if isinstance(self.action_space, spaces.Discrete):
+            actions = rollout_data.actions.long().flatten()
+
+        values, log_prob, entropy = self.policy.evaluate_actions(rollout_data.observations, actions)
+        values = values.flatten()
+        advantages = rollout_data.advantages
+        if self.normalize_advantage and len(advantages) > 1:
+            advantages = (advantages - advantages.mean()) / (advantages.std() + 1e-8)
+
+        ratio = th.exp(log_prob - rollout_data.old_log_prob)
+        policy_loss_1 = advantages * ratio
+        policy_loss_2 = advantages * th.clamp(ratio, 1 - clip_range, 1 + clip_range)
+        policy_loss = -th.min(policy_loss_1, policy_loss_2).mean()
+        log.policy_gradient.append(policy_loss.item())
+        log.clip_fraction.append(th.mean((th.abs(ratio - 1) > clip_range).float()).item())
+
+        if clip_range_vf is None:
+            values_pred = values
+        else:
+            values_pred = rollout_data.old_values + th.clamp(
+                values - rollout_data.old_values, -clip_range_vf, clip_range_vf
+            )
+        value_loss = F.mse_loss(rollout_data.returns, values_pred)
+        log.value.append(value_loss.item())
+
+        entropy_loss = -th.mean(-log_prob) if entropy is None else -th.mean(entropy)
+        log.entropy.append(entropy_loss.item())
+
+        loss = policy_loss + self.ent_coef * entropy_loss + self.vf_coef * value_loss
+        # CARoL: weight the PPO loss by rl_coef (0 for pure CARoL) and add the knowledge term L_P.
+        loss = self._carol_rl_loss(loss, carol_log)
+        if self.carol.active:
+            loss = self._carol_add_knowledge(loss, self.knowledge_loss(rollout_data.observations), carol_log)
+
+        with th.no_grad():
+            log_ratio = log_prob - rollout_data.old_log_prob
+            approx_kl_div = th.mean((th.exp(log_ratio) - 1) - log_ratio).cpu().numpy()
+        log.approx_kl.append(approx_kl_div)
+        return loss, approx_kl_div
+
+    def _record_ppo_log(
+        self, log: _PPOLog, loss: th.Tensor, clip_range: float, clip_range_vf: float | None
+    ) -> None:
+        """PPO's ``train/*`` records of one ``train()`` call."""
         explained_var = explained_variance(
             self.rollout_buffer.values.flatten(), self.rollout_buffer.returns.flatten()
         )
-
-        self.logger.record("train/entropy_loss", np.mean(entropy_losses))
-        self.logger.record("train/policy_gradient_loss", np.mean(pg_losses))
-        self.logger.record("train/value_loss", np.mean(value_losses))
-        self.logger.record("train/approx_kl", np.mean(approx_kl_divs))
-        self.logger.record("train/clip_fraction", np.mean(clip_fractions))
+        self.logger.record("train/entropy_loss", np.mean(log.entropy))
+        self.logger.record("train/policy_gradient_loss", np.mean(log.policy_gradient))
+        self.logger.record("train/value_loss", np.mean(log.value))
+        self.logger.record("train/approx_kl", np.mean(log.approx_kl))
+        self.logger.record("train/clip_fraction", np.mean(log.clip_fraction))
         self.logger.record("train/loss", loss.item())
         self.logger.record("train/explained_variance", explained_var)
         if hasattr(self.policy, "log_std"):
             self.logger.record("train/std", th.exp(self.policy.log_std).mean().item())
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
         self.logger.record("train/clip_range", clip_range)
-        if self.clip_range_vf is not None:
+        if clip_range_vf is not None:
             self.logger.record("train/clip_range_vf", clip_range_vf)
-        # CARoL: knowledge/RL loss for logs and per-iteration metrics.
-        self._record_carol_losses(carol_log)
 
     def adapt(
         self,
@@ -178,7 +218,7 @@ class CarolPPO(CarolAlgorithm, PPO):
         episodes_per_iteration: int | None = None,
         callback: MetricsCallback | None = None,
         progress_bar: bool = False,
-        desc: str = "CARoL policy adaptation",
+        desc: str | None = None,
         reset_num_timesteps: bool = True,
     ) -> CarolPPO:
         """Run ``iterations`` of collect-then-update (Algorithm 1's outer loop).
@@ -186,18 +226,17 @@ class CarolPPO(CarolAlgorithm, PPO):
         Each iteration collects ``episodes_per_iteration`` complete episodes with the current policy (with
         several envs, unfinished episodes continue into the next iteration), or ``n_steps`` per env when
         None, then runs :meth:`train`. ``callback`` gets one metrics dict per iteration; ``desc`` labels the
-        progress bar.
+        progress bar (default ``adapt_description``).
         """
         if iterations < 1 or (episodes_per_iteration is not None and episodes_per_iteration < 1):
             raise ValueError("iterations and episodes_per_iteration must be >= 1")
         tracker = EpisodeTracker(self.n_envs)
-        budget = iterations * self.n_steps * self.n_envs
         _, sb3_callback = self._setup_learn(
-            budget, StepTrackerCallback(tracker), reset_num_timesteps, "CarolPPO"
+            iterations * self.n_steps * self.n_envs, StepTrackerCallback(tracker), reset_num_timesteps, "CarolPPO"
         )
         sb3_callback.on_training_start(locals(), globals())
         assert self.env is not None
-        with tqdm(total=iterations, desc=desc, disable=not progress_bar) as bar:
+        with tqdm(total=iterations, desc=desc or self.adapt_description, disable=not progress_bar) as bar:
             for iteration in range(1, iterations + 1):
                 if episodes_per_iteration is None:
                     if not self.collect_rollouts(self.env, sb3_callback, self.rollout_buffer, self.n_steps):
@@ -225,8 +264,9 @@ class CarolPPO(CarolAlgorithm, PPO):
         steps: list[tuple[Any, ...]] = []
         finished = 0
         while finished < n_episodes:
+            last_obs = _array_obs(self._last_obs)
             with th.no_grad():
-                actions, values, log_probs = self.policy(obs_as_tensor(self._last_obs, self.device))  # type: ignore[arg-type]
+                actions, values, log_probs = self.policy(th.as_tensor(last_obs, device=self.device))
             actions = actions.cpu().numpy()
             clipped_actions = actions
             if isinstance(self.action_space, spaces.Box):
@@ -248,9 +288,15 @@ class CarolPPO(CarolAlgorithm, PPO):
                 ):
                     terminal_obs = self.policy.obs_to_tensor(infos[idx]["terminal_observation"])[0]
                     with th.no_grad():
-                        rewards[idx] += self.gamma * self.policy.predict_values(terminal_obs)[0]  # type: ignore[arg-type]
-            steps.append((self._last_obs, actions, rewards, self._last_episode_starts, values, log_probs))
-            self._last_obs, self._last_episode_starts = new_obs, dones
+                        rewards[idx] += self.gamma * self.policy.predict_values(terminal_obs)[0]
+            steps.append((last_obs, actions, rewards, self._last_episode_starts, values, log_probs))
+            self._last_obs, self._last_episode_starts = _array_obs(new_obs), dones
+        self.rollout_buffer = self._episode_buffer(steps, env.num_envs, _array_obs(self._last_obs), dones)
+
+    def _episode_buffer(
+        self, steps: list[tuple[Any, ...]], n_envs: int, last_obs: np.ndarray, dones: np.ndarray
+    ) -> RolloutBuffer:
+        """A RolloutBuffer of exactly ``steps``, its returns and advantages bootstrapped from ``last_obs``."""
         buffer = RolloutBuffer(
             len(steps),
             self.observation_space,
@@ -258,56 +304,41 @@ class CarolPPO(CarolAlgorithm, PPO):
             device=self.device,
             gamma=self.gamma,
             gae_lambda=self.gae_lambda,
-            n_envs=env.num_envs,
+            n_envs=n_envs,
         )
         for step in steps:
             buffer.add(*step)
         with th.no_grad():
-            last_values = self.policy.predict_values(obs_as_tensor(new_obs, self.device))  # type: ignore[arg-type]
+            last_values = self.policy.predict_values(th.as_tensor(last_obs, device=self.device))
         buffer.compute_returns_and_advantage(last_values=last_values, dones=dones)
-        self.rollout_buffer = buffer
+        return buffer
 
 
 def adapt_policy(
     env: gym.Env | VecEnv,
     sources: Sequence[Source],
-    weights: Sequence[float] | np.ndarray | None,
+    weights: SourceWeights | None,
     *,
     iterations: int,
     episodes_per_iteration: int | None = None,
-    rl_coef: float = 0.0,
-    knowledge_coef: float = 1.0,
-    divergence: Divergence = "kl",
-    temperature: float = 1.0,
     net_arch: Sequence[int] = (32, 32),
     learning_rate: float = 1e-3,
-    seed: int = 0,
-    callback: MetricsCallback | None = None,
-    progress_bar: bool = False,
-    desc: str = "CARoL policy adaptation",
-    **ppo_kwargs: Any,
+    **options: Any,
 ) -> CarolPPO:
     """Build a :class:`CarolPPO` target (MLP ``net_arch``, actor and critic) and run :meth:`CarolPPO.adapt`.
 
-    Defaults follow the paper's off-road setup ({32, 32} target, lr 1e-3). ``rl_coef=1`` gives CARoL+.
+    Defaults follow the paper's off-road setup ({32, 32} target, lr 1e-3). ``options``: CarolPPO's settings
+    (``divergence``, ``temperature``), ``rl_coef`` (1 gives CARoL+), ``knowledge_coef``, ``seed``, ``callback``,
+    ``progress_bar``, ``desc`` as in :func:`~carol.algorithm.adapt_target`, and PPO's own arguments.
     """
-    model = CarolPPO.mlp(
+    return adapt_target(
+        CarolPPO,
         env,
         sources,
         weights,
-        net_arch,
-        knowledge_coef=knowledge_coef,
-        rl_coef=rl_coef,
-        divergence=divergence,
-        temperature=temperature,
-        learning_rate=learning_rate,
-        seed=seed,
-        **ppo_kwargs,
-    )
-    return model.adapt(
         iterations,
-        episodes_per_iteration=episodes_per_iteration,
-        callback=callback,
-        progress_bar=progress_bar,
-        desc=desc,
+        net_arch=net_arch,
+        learning_rate=learning_rate,
+        adapt_options={"episodes_per_iteration": episodes_per_iteration},
+        **options,
     )

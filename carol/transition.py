@@ -42,6 +42,12 @@ class TransitionModel(nn.Module):
     always returned as next states in raw units. Discrete actions (``n_discrete_actions``) are one-hot.
     """
 
+    # The normalisation buffers (raw units): network input mean and std, regression target mean and std.
+    in_mean: torch.Tensor
+    in_std: torch.Tensor
+    out_mean: torch.Tensor
+    out_std: torch.Tensor
+
     def __init__(
         self,
         obs_dim: int,

@@ -13,12 +13,17 @@ from stable_baselines3.common.vec_env import VecEnv
 from stable_baselines3.dqn.policies import DQNPolicy
 from torch.nn import functional as F
 
-from carol.algorithm import CarolOffPolicyAlgorithm, LossLog
-from carol.knowledge import Source
+from carol.algorithm import CarolOffPolicyAlgorithm, LossLog, adapt_target
+from carol.knowledge import Source, SourceWeights
 from carol.losses import weighted_bootstrap_target
-from carol.metrics import MetricsCallback
 
 __all__ = ["CarolDQN", "adapt_value"]
+
+
+def _source_policy(source: Source) -> DQNPolicy:
+    """The source's policy (its type is checked by :class:`~carol.algorithm.CarolAlgorithm`)."""
+    assert isinstance(source.model.policy, DQNPolicy)
+    return source.model.policy
 
 
 class CarolDQN(CarolOffPolicyAlgorithm, DQN):
@@ -41,7 +46,7 @@ class CarolDQN(CarolOffPolicyAlgorithm, DQN):
         """The eq. 7-8 target for a batch, shape (N, 1) (no gradient)."""
         sources, weights = self.carol.contributing()
         with th.no_grad():
-            next_q = [src.model.q_net(next_obs) for src in sources]
+            next_q = [_source_policy(src).q_net(next_obs) for src in sources]
             return weighted_bootstrap_target(rewards, dones, next_q, weights.to(next_obs.device), discounts)
 
     def train(self, gradient_steps: int, batch_size: int = 100) -> None:
@@ -51,8 +56,9 @@ class CarolDQN(CarolOffPolicyAlgorithm, DQN):
 
         losses = []
         carol_log = LossLog()  # CARoL: extra logs
+        assert self.replay_buffer is not None
         for _ in range(gradient_steps):
-            replay_data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
+            replay_data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)
             discounts = replay_data.discounts if replay_data.discounts is not None else self.gamma
 
             with th.no_grad():
@@ -90,28 +96,18 @@ class CarolDQN(CarolOffPolicyAlgorithm, DQN):
 def adapt_value(
     env: gym.Env | VecEnv,
     sources: Sequence[Source],
-    weights: Sequence[float] | np.ndarray | None,
+    weights: SourceWeights | None,
     *,
     total_timesteps: int,
-    rl_coef: float = 0.0,
-    knowledge_coef: float = 1.0,
     net_arch: Sequence[int] = (32, 32),
     learning_rate: float = 1e-3,
-    seed: int = 0,
-    callback: MetricsCallback | None = None,
-    progress_bar: bool = False,
-    **dqn_kwargs: Any,
+    **options: Any,
 ) -> CarolDQN:
-    """Build a :class:`CarolDQN` target (MLP ``net_arch``) and run :meth:`CarolDQN.adapt`."""
-    model = CarolDQN.mlp(
-        env,
-        sources,
-        weights,
-        net_arch,
-        knowledge_coef=knowledge_coef,
-        rl_coef=rl_coef,
-        learning_rate=learning_rate,
-        seed=seed,
-        **dqn_kwargs,
+    """Build a :class:`CarolDQN` target (MLP ``net_arch``) and run :meth:`CarolDQN.adapt` for ``total_timesteps``.
+
+    ``options``: ``rl_coef`` (> 0 gives CARoL+), ``knowledge_coef``, ``seed``, ``callback``, ``progress_bar``,
+    ``desc`` as in :func:`~carol.algorithm.adapt_target`, and DQN's own arguments.
+    """
+    return adapt_target(
+        CarolDQN, env, sources, weights, total_timesteps, net_arch=net_arch, learning_rate=learning_rate, **options
     )
-    return model.adapt(total_timesteps, callback=callback, progress_bar=progress_bar)

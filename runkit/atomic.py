@@ -5,13 +5,13 @@ from __future__ import annotations
 import os
 import tempfile
 from collections.abc import Callable
+from io import BufferedWriter
 from pathlib import Path
-from typing import BinaryIO
 
 __all__ = ["atomic_write"]
 
 
-def atomic_write(path: str | os.PathLike[str], write: Callable[[BinaryIO], None]) -> Path:
+def atomic_write(path: str | os.PathLike[str], write: Callable[[BufferedWriter], object]) -> Path:
     """Call ``write(f)`` on a temp file next to ``path`` and atomically move it into place.
 
     The parent folder is created if missing. On any error (or interrupt) the temp file is removed and
