@@ -259,7 +259,7 @@ class OnlineWeights:
                              f"got shape {np.shape(errors)}")  # fmt: skip
         if np.any(e < 0):
             raise ValueError(f"errors must be non-negative, got {np.nanmin(e)}")
-        return self._absorb(e, ~np.isnan(e).any(axis=0))
+        return self._absorb(e, np.asarray(~np.isnan(e).any(axis=0), dtype=bool))
 
     def _absorb(self, errors: np.ndarray, finite: np.ndarray | None) -> np.ndarray:
         """Fold non-negative `errors` (N, n_sources) into the forgotten means and return the new weights.
@@ -306,8 +306,9 @@ class OnlineWeights:
         a = np.asarray(action, dtype=np.float64)
         width = 1 if self._n_discrete is not None else self._action_dim
         if o.shape[1] != self._obs_dim or nxt.size != o.size or a.size != len(o) * width:
+            shapes = f"{np.shape(obs)}, {np.shape(action)}, {np.shape(next_obs)}"
             raise ValueError(f"a transition needs {self._obs_dim} obs and next_obs values and {width} action "
-                             f"value(s), got shapes {np.shape(obs)}, {np.shape(action)}, {np.shape(next_obs)}")  # fmt: skip
+                             f"value(s), got shapes {shapes}")  # fmt: skip
         v = np.concatenate([o, a.reshape(len(o), width), nxt.reshape(o.shape), np.ones((len(o), 1))], axis=1)
         if not np.isfinite(v).all():
             raise ValueError("the transition holds NaN or inf; it is refused and the weights are unchanged")
@@ -362,13 +363,12 @@ def _action_scores(source: Source, obs: np.ndarray) -> np.ndarray:
     policy = source.model.policy
     obs_t = policy.obs_to_tensor(obs)[0]
     with torch.no_grad():
-        if isinstance(policy, ActorCriticPolicy):
-            scores = policy.get_distribution(obs_t).distribution.probs
-        elif isinstance(source.model, DQN):
-            scores = source.model.q_net(obs_t)
-        else:
-            raise TypeError(f"source {source.name!r}: discrete mixtures need actor-critic or DQN sources")
-    return scores.reshape(-1).cpu().numpy()
+        if isinstance(source.model, DQN):
+            return source.model.q_net(obs_t).reshape(-1).cpu().numpy()
+        dist = policy.get_distribution(obs_t).distribution if isinstance(policy, ActorCriticPolicy) else None
+    if not isinstance(dist, torch.distributions.Categorical):
+        raise TypeError(f"source {source.name!r}: discrete mixtures need categorical actor-critic or DQN sources")
+    return dist.probs.reshape(-1).cpu().numpy()
 
 
 class OnlineWeightsWrapper(gym.Wrapper[Any, Any, Any, Any]):
