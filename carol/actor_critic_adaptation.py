@@ -17,7 +17,7 @@ from stable_baselines3.sac.policies import SACPolicy
 from stable_baselines3.td3.policies import TD3Policy
 from torch.nn import functional as F
 
-from carol.algorithm import CarolOffPolicyAlgorithm, LossLog, adapt_target
+from carol.algorithm import CarolAlgorithm, LossLog, adapt_target
 from carol.knowledge import Source, SourceWeights
 from carol.losses import ActionDivergence, weighted_action_loss, weighted_critic_loss
 
@@ -58,7 +58,7 @@ def _actor_critic_policy(model: BaseAlgorithm) -> TD3Policy | SACPolicy:
     return model.policy
 
 
-class CarolTD3(CarolOffPolicyAlgorithm, TD3):
+class CarolTD3(CarolAlgorithm, TD3):
     """TD3 whose actor minimises ``rl_coef * L_TD3 + knowledge_coef * (L_P + beta * L_C)`` (eqs. 5, 9, 10).
 
     L_P compares deterministic actions with ``action_divergence`` (``"mse"`` default, or eq. 6 ``"softmax"``);
@@ -73,6 +73,7 @@ class CarolTD3(CarolOffPolicyAlgorithm, TD3):
     source_policy = (TD3Policy, SACPolicy)
     source_requirement = "actor-critic CARoL needs TD3/SAC"
     adapt_description = "CARoL actor-critic adaptation"
+    default_net_arch, default_learning_rate = (48, 96, 48), 4e-4
     carol_settings = ("beta", "action_divergence", "temperature", "critic_choice")
 
     def __init__(
@@ -197,31 +198,19 @@ def adapt_actor_critic(
     weights: SourceWeights | None,
     *,
     total_timesteps: int,
-    net_arch: Sequence[int] = (48, 96, 48),
-    learning_rate: float = 4e-4,
-    action_noise: ActionNoise | None = None,
     exploration_std: float = 0.1,
+    action_noise: ActionNoise | None = None,
     **options: Any,
 ) -> CarolTD3:
-    """Build a :class:`CarolTD3` target and run :meth:`CarolTD3.adapt` for ``total_timesteps``.
+    """:func:`~carol.algorithm.adapt_target` with :class:`CarolTD3`: Algorithm 3 for ``total_timesteps`` env steps.
 
     Defaults follow the paper's LunarLander setup (target actor/critic {48, 96, 48}, lr 4e-4); exploration
     is Gaussian with ``exploration_std`` (in [-1, 1] action units) unless ``action_noise`` is given.
-    ``options``: CarolTD3's settings (``beta``, ``action_divergence``, ``temperature``, ``critic``), ``rl_coef``
-    (> 0 gives CARoL+), ``knowledge_coef``, ``seed``, ``callback``, ``progress_bar``, ``desc`` as in
-    :func:`~carol.algorithm.adapt_target`, and TD3's own arguments.
+    ``options``: CarolTD3's settings (``beta``, ``action_divergence``, ``temperature``, ``critic``),
+    ``net_arch``, ``learning_rate``, ``rl_coef`` (> 0 gives CARoL+), ``knowledge_coef``, ``seed``, ``callback``,
+    ``progress_bar``, ``desc`` as in ``adapt_target``, and TD3's own arguments.
     """
     n_act = gym.spaces.flatdim(env.action_space)
     if action_noise is None and exploration_std > 0:
         action_noise = NormalActionNoise(np.zeros(n_act), exploration_std * np.ones(n_act))
-    return adapt_target(
-        CarolTD3,
-        env,
-        sources,
-        weights,
-        total_timesteps,
-        net_arch=net_arch,
-        learning_rate=learning_rate,
-        action_noise=action_noise,
-        **options,
-    )
+    return adapt_target(CarolTD3, env, sources, weights, total_timesteps, action_noise=action_noise, **options)

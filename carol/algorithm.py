@@ -1,15 +1,13 @@
 """The CARoL source contract, one home for the three targets (CarolPPO, CarolDQN, CarolTD3).
 
 :class:`CarolState` (what CARoL adds to an SB3 model) and :func:`make_state` (validate and freeze the sources);
-:class:`CarolAlgorithm`, the base each target lists before its SB3 class; :class:`CarolOffPolicyAlgorithm`, its
-``adapt`` for DQN and TD3; :func:`adapt_target`, the build-then-adapt path of the three; :class:`LossLog`, the
-loss values one ``train()`` reports.
+:class:`CarolAlgorithm`, the base each target lists before its SB3 class; :func:`adapt_target`, the
+build-then-adapt path of the three; :class:`LossLog`, the loss values one ``train()`` reports.
 """
 
 from __future__ import annotations
 
 import math
-from abc import abstractmethod
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, Self, TypeVar
@@ -25,7 +23,7 @@ from tqdm.auto import tqdm
 from carol.knowledge import Source, SourceWeights, check_sources, validate_weights
 from carol.metrics import EpisodeMetricsCallback, MetricsCallback
 
-__all__ = ["CarolAlgorithm", "CarolOffPolicyAlgorithm", "CarolState", "LossLog", "adapt_target", "make_state"]
+__all__ = ["CarolAlgorithm", "CarolState", "LossLog", "adapt_target", "make_state"]
 
 
 @dataclass
@@ -92,8 +90,9 @@ class CarolAlgorithm(BaseAlgorithm):
 
     A target class lists it before its SB3 class (``class CarolDQN(CarolAlgorithm, DQN)``), states
     ``source_policy`` (the SB3 policy type its sources need), ``source_requirement`` (the end of the TypeError
-    for another type), ``adapt_description`` (the progress bar's label) and ``carol_settings`` (its own CARoL
-    attributes), and implements :meth:`adapt`. This base validates and freezes the sources (:func:`make_state`),
+    for another type), ``adapt_description`` (the progress bar's label), ``default_net_arch`` and
+    ``default_learning_rate`` (its target's, in :func:`adapt_target`) and ``carol_settings`` (its own CARoL
+    attributes). This base validates and freezes the sources (:func:`make_state`),
     keeps them in ``self.carol`` and keeps all of it out of the saved zip, which therefore loads with the plain
     SB3 class.
     """
@@ -104,6 +103,9 @@ class CarolAlgorithm(BaseAlgorithm):
     source_requirement: ClassVar[str]
     #: The progress bar's label.
     adapt_description: ClassVar[str]
+    #: The target's hidden layers and learning rate where :func:`adapt_target` is given none (the paper's).
+    default_net_arch: ClassVar[tuple[int, ...]]
+    default_learning_rate: ClassVar[float]
     #: The subclass's own CARoL settings (attribute names), not saved either.
     carol_settings: ClassVar[tuple[str, ...]] = ()
 
@@ -145,20 +147,21 @@ class CarolAlgorithm(BaseAlgorithm):
         policy_kwargs = {"net_arch": list(net_arch), **kwargs.pop("policy_kwargs", {})}
         return cls("MlpPolicy", env, sources=sources, weights=weights, policy_kwargs=policy_kwargs, **kwargs)
 
-    @abstractmethod
     def adapt(
         self,
-        budget: int,
+        total_timesteps: int,
         *,
         callback: MetricsCallback | None = None,
         progress_bar: bool = False,
         desc: str | None = None,
     ) -> Self:
-        """Adapt to the target task for ``budget`` (iterations or env steps, as the subclass says).
+        """Run the algorithm for ``total_timesteps`` env steps, an iteration being one finished episode.
 
         ``callback`` gets one metrics dict per iteration; ``desc`` labels the progress bar (default
         ``adapt_description``).
         """
+        with tqdm(total=total_timesteps, desc=desc or self.adapt_description, disable=not progress_bar) as bar:
+            return self.learn(total_timesteps, callback=EpisodeMetricsCallback(self.carol, callback, bar))
 
     def _excluded_save_params(self) -> list[str]:
         # CARoL: the sources and CARoL settings are not part of the saved (plain SB3) model.
@@ -185,22 +188,6 @@ class CarolAlgorithm(BaseAlgorithm):
             self.logger.record("train/knowledge_loss", self.carol.train_metrics["knowledge_loss"])
 
 
-class CarolOffPolicyAlgorithm(CarolAlgorithm):
-    """A CARoL target on an SB3 off-policy algorithm (DQN, TD3), where an iteration is one finished episode."""
-
-    def adapt(
-        self,
-        total_timesteps: int,
-        *,
-        callback: MetricsCallback | None = None,
-        progress_bar: bool = False,
-        desc: str | None = None,
-    ) -> Self:
-        """Run the algorithm for ``total_timesteps`` env steps; ``callback`` gets a metrics dict per finished episode."""
-        with tqdm(total=total_timesteps, desc=desc or self.adapt_description, disable=not progress_bar) as bar:
-            return self.learn(total_timesteps, callback=EpisodeMetricsCallback(self.carol, callback, bar))
-
-
 TargetT = TypeVar("TargetT", bound=CarolAlgorithm)
 
 
@@ -211,7 +198,8 @@ def adapt_target(
     weights: SourceWeights | None,
     budget: int,
     *,
-    net_arch: Sequence[int],
+    net_arch: Sequence[int] | None = None,
+    learning_rate: float | None = None,
     rl_coef: float = 0.0,
     knowledge_coef: float = 1.0,
     seed: int = 0,
@@ -223,11 +211,20 @@ def adapt_target(
 ) -> TargetT:
     """Build ``algorithm``'s target on the weighted sources and run its :meth:`~CarolAlgorithm.adapt` for ``budget``.
 
-    The target is SB3's ``MlpPolicy`` with hidden layers ``net_arch``; ``algorithm`` brings the loss (its
-    ``train``). ``settings`` go to its constructor (its CARoL settings and SB3's arguments), ``adapt_options``
-    to its ``adapt``. ``rl_coef``, ``knowledge_coef`` as in :class:`CarolAlgorithm`; ``seed`` seeds SB3.
+    The target is SB3's ``MlpPolicy`` with hidden layers ``net_arch`` trained at ``learning_rate`` (None: the
+    algorithm's ``default_net_arch``, ``default_learning_rate``); ``algorithm`` brings the loss (its ``train``).
+    ``settings`` go to its constructor (its CARoL settings and SB3's arguments), ``adapt_options`` to its
+    ``adapt``. ``rl_coef``, ``knowledge_coef`` as in :class:`CarolAlgorithm`; ``seed`` seeds SB3.
     """
     model = algorithm.mlp(
-        env, sources, weights, net_arch, knowledge_coef=knowledge_coef, rl_coef=rl_coef, seed=seed, **settings
+        env,
+        sources,
+        weights,
+        algorithm.default_net_arch if net_arch is None else net_arch,
+        learning_rate=algorithm.default_learning_rate if learning_rate is None else learning_rate,
+        knowledge_coef=knowledge_coef,
+        rl_coef=rl_coef,
+        seed=seed,
+        **settings,
     )
     return model.adapt(budget, callback=callback, progress_bar=progress_bar, desc=desc, **(adapt_options or {}))

@@ -69,6 +69,7 @@ class CarolPPO(CarolAlgorithm, PPO):
     source_policy = ActorCriticPolicy
     source_requirement = "policy-based CARoL needs PPO/A2C"
     adapt_description = "CARoL policy adaptation"
+    default_net_arch, default_learning_rate = (32, 32), 1e-3
     carol_settings = ("divergence", "temperature")
 
     def __init__(
@@ -321,24 +322,14 @@ def adapt_policy(
     *,
     iterations: int,
     episodes_per_iteration: int | None = None,
-    net_arch: Sequence[int] = (32, 32),
-    learning_rate: float = 1e-3,
     **options: Any,
 ) -> CarolPPO:
-    """Build a :class:`CarolPPO` target (MLP ``net_arch``, actor and critic) and run :meth:`CarolPPO.adapt`.
+    """:func:`~carol.algorithm.adapt_target` with :class:`CarolPPO`: ``iterations`` of Algorithm 1.
 
-    Defaults follow the paper's off-road setup ({32, 32} target, lr 1e-3). ``options``: CarolPPO's settings
-    (``divergence``, ``temperature``), ``rl_coef`` (1 gives CARoL+), ``knowledge_coef``, ``seed``, ``callback``,
-    ``progress_bar``, ``desc`` as in :func:`~carol.algorithm.adapt_target`, and PPO's own arguments.
+    Defaults follow the paper's off-road setup (a {32, 32} actor and critic, lr 1e-3); ``episodes_per_iteration``
+    as in :meth:`CarolPPO.adapt`. ``options``: CarolPPO's settings (``divergence``, ``temperature``),
+    ``net_arch``, ``learning_rate``, ``rl_coef`` (1 gives CARoL+), ``knowledge_coef``, ``seed``, ``callback``,
+    ``progress_bar``, ``desc`` as in ``adapt_target``, and PPO's own arguments.
     """
-    return adapt_target(
-        CarolPPO,
-        env,
-        sources,
-        weights,
-        iterations,
-        net_arch=net_arch,
-        learning_rate=learning_rate,
-        adapt_options={"episodes_per_iteration": episodes_per_iteration},
-        **options,
-    )
+    episodes = {"episodes_per_iteration": episodes_per_iteration}
+    return adapt_target(CarolPPO, env, sources, weights, iterations, adapt_options=episodes, **options)

@@ -13,7 +13,7 @@ from stable_baselines3.common.vec_env import VecEnv
 from stable_baselines3.dqn.policies import DQNPolicy
 from torch.nn import functional as F
 
-from carol.algorithm import CarolOffPolicyAlgorithm, LossLog, adapt_target
+from carol.algorithm import CarolAlgorithm, LossLog, adapt_target
 from carol.knowledge import Source, SourceWeights
 from carol.losses import weighted_bootstrap_target
 
@@ -26,7 +26,7 @@ def _source_policy(source: Source) -> DQNPolicy:
     return source.model.policy
 
 
-class CarolDQN(CarolOffPolicyAlgorithm, DQN):
+class CarolDQN(CarolAlgorithm, DQN):
     """DQN whose update minimises ``rl_coef * L_TD + knowledge_coef * L_Q`` (eqs. 7-8).
 
     L_Q regresses Q_g(s, a) (squared error, as eq. 8) toward ``r + gamma sum_i w_i max_a' Q_i(s', a')`` from
@@ -39,6 +39,7 @@ class CarolDQN(CarolOffPolicyAlgorithm, DQN):
     source_policy = DQNPolicy
     source_requirement = "value-based CARoL needs DQN"
     adapt_description = "CARoL value adaptation"
+    default_net_arch, default_learning_rate = (32, 32), 1e-3
 
     def knowledge_target(
         self, rewards: th.Tensor, dones: th.Tensor, next_obs: th.Tensor, discounts: float | th.Tensor
@@ -99,15 +100,12 @@ def adapt_value(
     weights: SourceWeights | None,
     *,
     total_timesteps: int,
-    net_arch: Sequence[int] = (32, 32),
-    learning_rate: float = 1e-3,
     **options: Any,
 ) -> CarolDQN:
-    """Build a :class:`CarolDQN` target (MLP ``net_arch``) and run :meth:`CarolDQN.adapt` for ``total_timesteps``.
+    """:func:`~carol.algorithm.adapt_target` with :class:`CarolDQN`: Algorithm 2 for ``total_timesteps`` env steps.
 
-    ``options``: ``rl_coef`` (> 0 gives CARoL+), ``knowledge_coef``, ``seed``, ``callback``, ``progress_bar``,
-    ``desc`` as in :func:`~carol.algorithm.adapt_target`, and DQN's own arguments.
+    Defaults: a {32, 32} target, lr 1e-3. ``options``: ``net_arch``, ``learning_rate``, ``rl_coef`` (> 0 gives
+    CARoL+), ``knowledge_coef``, ``seed``, ``callback``, ``progress_bar``, ``desc`` as in ``adapt_target``, and
+    DQN's own arguments.
     """
-    return adapt_target(
-        CarolDQN, env, sources, weights, total_timesteps, net_arch=net_arch, learning_rate=learning_rate, **options
-    )
+    return adapt_target(CarolDQN, env, sources, weights, total_timesteps, **options)

@@ -11,8 +11,8 @@ import pytest
 import torch
 from stable_baselines3 import A2C, DQN, PPO, SAC, TD3
 
-from carol import CarolDQN, CarolPPO, CarolTD3, Source
-from carol.algorithm import CarolAlgorithm, CarolOffPolicyAlgorithm
+from carol import CarolDQN, CarolPPO, CarolTD3, Source, adapt_target, adapt_value
+from carol.algorithm import CarolAlgorithm
 
 TARGETS = {"ppo": (CarolPPO, PPO), "dqn": (CarolDQN, DQN), "td3": (CarolTD3, TD3)}
 
@@ -22,7 +22,6 @@ def test_each_target_is_a_carol_algorithm_before_its_sb3_class(kind):
     carol_cls, plain = TARGETS[kind]
     mro = carol_cls.__mro__
     assert issubclass(carol_cls, CarolAlgorithm) and mro.index(CarolAlgorithm) < mro.index(plain)
-    assert issubclass(carol_cls, CarolOffPolicyAlgorithm) == (kind != "ppo")
 
 
 @pytest.mark.parametrize(
@@ -87,3 +86,27 @@ def test_mlp_builds_the_named_hidden_layers_and_keeps_other_policy_kwargs():
     assert model.policy_kwargs == {"net_arch": [16, 8], "activation_fn": torch.nn.Tanh}
     linears = [m for m in model.q_net.q_net if isinstance(m, torch.nn.Linear)]
     assert [m.out_features for m in linears] == [16, 8, 2]
+
+
+@pytest.mark.parametrize("kind", list(TARGETS))
+def test_adapt_target_builds_the_algorithms_default_target(kind):
+    carol_cls, _ = TARGETS[kind]
+    env = gym.make("CartPole-v1" if kind == "dqn" else "Pendulum-v1")
+    budget, sb3 = (1, {"n_steps": 64, "batch_size": 32}) if kind == "ppo" else (50, {})
+    model = adapt_target(carol_cls, env, [], [], budget, rl_coef=1.0, knowledge_coef=0.0, **sb3)
+    assert isinstance(model, carol_cls)
+    assert model.policy_kwargs["net_arch"] == list(carol_cls.default_net_arch)
+    assert model.learning_rate == carol_cls.default_learning_rate and model.num_timesteps >= budget
+
+
+def test_adapt_target_with_cartpole_dqn_is_adapt_value(dqn_source):
+    def run(adapt):
+        sources = [dqn_source((1.0, 0.0), seed=1), dqn_source((0.0, 1.0), seed=2)]
+        model = adapt(sources)
+        return torch.cat([p.detach().flatten() for p in model.policy.parameters()])
+
+    fast = {"learning_starts": 50, "buffer_size": 1000, "batch_size": 32, "seed": 3}
+    env = gym.make("CartPole-v1")
+    via_value = run(lambda s: adapt_value(env, s, [0.7, 0.3], total_timesteps=150, **fast))
+    via_target = run(lambda s: adapt_target(CarolDQN, env, s, [0.7, 0.3], 150, **fast))
+    torch.testing.assert_close(via_value, via_target, rtol=0, atol=0)

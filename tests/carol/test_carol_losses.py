@@ -128,3 +128,8 @@ def test_weighted_critic_loss_sign():
     )
     with pytest.raises(ValueError, match="expected 2 weights"):
         weighted_critic_loss(q, torch.tensor([1.0]))
+
+
+def test_a_weighted_loss_over_no_source_is_refused():
+    with pytest.raises(ValueError, match="at least one source"):
+        weighted_critic_loss([], torch.zeros(0))
