@@ -155,31 +155,18 @@ class OffroadNavEnv(gym.Env):
         height: int = 480,
         scene: Scene | None = None,
     ) -> None:
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            needs = " (human needs a display)" if render_mode == "human" else ""
-            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None{needs}, "
-                             f"got {render_mode!r}")  # fmt: skip
-        if camera not in CAMERAS:
-            raise ValueError(f"unknown camera {camera!r}; choose one of: {', '.join(CAMERAS)}")
-        if not (width >= 1 and height >= 1):
-            raise ValueError(f"frame size must be positive, got {width} x {height}")
-        self.render_mode, self.camera, self.width, self.height = render_mode, camera, int(width), int(height)
-        self._renderer: FrameRenderer | None = None
-        self._viewer: Any = None
+        self._set_rendering(render_mode, camera, width, height)
         self.config = config or OffroadNavConfig()
         scales = self.config.rewards
         self._reward_scales = tuple((name, f"reward_{name}", getattr(scales, name)) for name in REWARD_TERMS)
         """(term, info key, scale) of every reward term, in REWARD_TERMS order."""
         self.metadata = {**self.metadata, "render_fps": self.config.control_hz}
-        if isinstance(terrain, TerrainSpec):
-            self.preset: TerrainPreset | None = None
-            layout = terrain
-        else:
-            self.preset = get_preset(terrain)
-            layout = self.preset.spec(seed=self.preset.seeds[0])
+        self._terrain = terrain if isinstance(terrain, TerrainSpec) else get_preset(terrain)
+        """What the episodes draw from: a preset (geometry and friction) or one fixed TerrainSpec."""
+        self.preset = self._terrain if isinstance(self._terrain, TerrainPreset) else None
+        layout = self._terrain if isinstance(self._terrain, TerrainSpec) else self._terrain.spec(self._terrain.seeds[0])
         if friction is not None:
             layout = layout.replace(friction=float(friction))  # validates the range
-        self._fixed_spec = terrain if isinstance(terrain, TerrainSpec) else None
         self.friction_override = friction
         self.encoder = encoder or load_shipped_encoder()
         self._cache = HeightmapCache(terrain_cache_dir) if terrain_cache_dir else None
@@ -197,6 +184,24 @@ class OffroadNavEnv(gym.Env):
             high[index] = bound
         self.observation_space = gym.spaces.Box(-high, high, dtype=np.float32)
 
+        self._init_episode_state()
+
+    def _set_rendering(self, render_mode: str | None, camera: str, width: int, height: int) -> None:
+        """Check and keep the rendering arguments (see the class docstring, Rendering); nothing is allocated."""
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            needs = " (human needs a display)" if render_mode == "human" else ""
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None{needs}, "
+                             f"got {render_mode!r}")  # fmt: skip
+        if camera not in CAMERAS:
+            raise ValueError(f"unknown camera {camera!r}; choose one of: {', '.join(CAMERAS)}")
+        if not (width >= 1 and height >= 1):
+            raise ValueError(f"frame size must be positive, got {width} x {height}")
+        self.render_mode, self.camera, self.width, self.height = render_mode, camera, int(width), int(height)
+        self._renderer: FrameRenderer | None = None
+        self._viewer: Any = None
+
+    def _init_episode_state(self) -> None:
+        """The per-episode state before the first reset, and the buffers every step rewrites."""
         self.terrain_spec: TerrainSpec | None = None
         self._sampler: HeightmapSampler | None = None
         self._episodes_on_terrain = 0
@@ -231,14 +236,14 @@ class OffroadNavEnv(gym.Env):
         A preset draws both (`TerrainPreset.sample_spec`: the geometry seed, then the friction) or, keeping the
         last geometry, the friction alone (`TerrainPreset.draw_friction`); a TerrainSpec keeps its own. The
         `friction` argument then replaces the drawn value, so it changes nothing else of the episode."""
-        previous = self.terrain_spec
-        if self._fixed_spec is not None:
-            spec, same_map = self._fixed_spec, previous is not None
+        source, previous = self._terrain, self.terrain_spec
+        if isinstance(source, TerrainSpec):
+            spec, same_map = source, previous is not None
         elif new_geometry or previous is None:
-            spec = self.preset.sample_spec(self.np_random)
+            spec = source.sample_spec(self.np_random)
             same_map = previous is not None and spec.geometry_key() == previous.geometry_key()
         else:  # the last episode's map, not hashed again
-            spec, same_map = previous.replace(friction=self.preset.draw_friction(self.np_random)), True
+            spec, same_map = previous.replace(friction=source.draw_friction(self.np_random)), True
         if self.friction_override is not None:
             spec = spec.replace(friction=float(self.friction_override))
         if not same_map:

@@ -19,12 +19,18 @@ import numpy as np
 class GridSpec(Protocol):
     """What a generator reads of a terrain description (terrains.spec.TerrainSpec is one): metres, a seed."""
 
-    kind: str
-    size_x: float
-    size_y: float
-    cell_size: float
-    height_scale: float
-    seed: int
+    @property
+    def kind(self) -> str: ...
+    @property
+    def size_x(self) -> float: ...
+    @property
+    def size_y(self) -> float: ...
+    @property
+    def cell_size(self) -> float: ...
+    @property
+    def height_scale(self) -> float: ...
+    @property
+    def seed(self) -> int: ...
 
     @property
     def shape(self) -> tuple[int, int]: ...
