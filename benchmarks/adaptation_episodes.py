@@ -26,7 +26,9 @@ def episodes_to_threshold(curve: list[dict], threshold: float) -> int | None:
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter, allow_abbrev=False
+    )
     parser.add_argument("--run", type=Path, required=True, help="run folder written by python -m offroad_sim.adapt")
     parser.add_argument("--threshold", type=float, default=0.8, help="success rate to reach, in (0, 1]")
     args = parser.parse_args(argv)

@@ -90,6 +90,7 @@ def run_method(
 
 def main() -> None:
     parser = argparse.ArgumentParser(
+        allow_abbrev=False,
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument("--source-g", type=float, nargs="+", default=[10.0, 4.0])

@@ -55,7 +55,9 @@ def profile(terrain: str, steps: int, seed: int, top: int) -> tuple[str, dict[st
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter, allow_abbrev=False
+    )
     parser.add_argument("--terrain", choices=sorted(PRESETS), default="grass", help="terrain preset (default grass)")
     parser.add_argument("--steps", type=int, default=3000, help="env steps to profile (default 3000)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the env and the random actions (default 0)")

@@ -84,7 +84,9 @@ def measure(
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter, allow_abbrev=False
+    )
     parser.add_argument("--terrain", choices=sorted(PRESETS), default="grass", help="terrain preset")
     parser.add_argument("--steps", type=int, default=3000, help="env steps to time (positive)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the env and the random actions")

@@ -136,6 +136,7 @@ def friction_scan(terrain: str, mu: float, resets: int, steps_per_reset: int, se
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(
+        allow_abbrev=False,
         description=__doc__,
         formatter_class=type("F", (argparse.RawDescriptionHelpFormatter, argparse.ArgumentDefaultsHelpFormatter), {}),
     )

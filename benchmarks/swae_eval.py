@@ -35,7 +35,9 @@ def encode_us(encoder, repeats: int = 5000) -> float:
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter, allow_abbrev=False
+    )
     parser.add_argument("--terrain", choices=sorted(PRESETS), default="grass", help="terrain preset")
     parser.add_argument("--steps", type=int, default=3000, help="env steps per measurement (positive)")
     parser.add_argument("--repeats", type=int, default=3, help="measurements per encoder (positive)")

@@ -15,7 +15,9 @@ from terrains import GENERATORS, TerrainSpec, generate
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter, allow_abbrev=False
+    )
     parser.add_argument("--repeats", type=int, default=10, help="maps per kind (seeds 0..N-1), positive")
     args = parser.parse_args(argv)
     if args.repeats <= 0:

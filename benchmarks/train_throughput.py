@@ -118,7 +118,9 @@ def train_rate(terrain: str, n_envs: int, timesteps: int, seed: int, batch_size:
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter, allow_abbrev=False
+    )
     parser.add_argument("--terrain", choices=sorted(PRESETS), default="grass", help="terrain preset (default grass)")
     parser.add_argument("--timesteps", type=int, default=16384, help="PPO env steps per measurement (default 16384)")
     parser.add_argument("--env-steps", type=int, default=3000,

@@ -12,15 +12,16 @@
         fail(str(err))
 
 - `ArgumentParser`: argparse's own errors are ONE line, `error: argument --x: ...`, on stderr, exit code 2
-  (no usage block); `--help` shows each option's default. Subparsers are of the same class.
+  (no usage block); abbreviated flags are refused; `--help` shows each option's default as a user types it
+  (paths relative to the working folder, lists space-separated). Subparsers are of the same class.
   `parser.add_check(check)`: a check of several arguments together, run after parsing (its UsageError is a
   parse error).
 - Number types (argparse `type=`): they reject with `argparse.ArgumentTypeError`, so the message is one
   line naming the flag: `positive_int`, `nonnegative_int`, `positive_float`, `nonnegative_float`,
   `finite_float`, `float_range(low, high)`. Every float type rejects NaN and +-inf.
-- Path checks (raise `UsageError` with a one-line message naming the flag; they create, change and delete
-  NOTHING, so they can run before any work starts): `check_input_file`, `check_input_dir`,
-  `check_output_file`, `check_output_dir`.
+- Path checks (raise `UsageError` with a one-line message naming the flag; they leave NOTHING
+  behind, so they can run before any work starts): `check_input_file`, `check_input_dir`,
+  `check_output_file`, `check_output_dir` (a writable folder is probed with a file made and removed at once).
 
 Stdlib only: runkit is the bottom layer and imports nothing of the project.
 """
@@ -30,6 +31,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import tempfile
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, NoReturn
@@ -53,12 +55,35 @@ __all__ = [
 
 
 # ------------------------------------------------------------------------------------------ the parser
+def shown_default(value: Any) -> str:
+    """`value` as a user types it on the command line: a path relative to the working folder when it lies
+    inside it, a list or tuple space-separated."""
+    if isinstance(value, (list, tuple)):
+        return " ".join(shown_default(v) for v in value)
+    if isinstance(value, Path):
+        try:
+            return str(value.resolve().relative_to(Path.cwd().resolve())) if value.is_absolute() else str(value)
+        except ValueError:
+            return str(value)
+    return str(value)
+
+
 class HelpFormatter(argparse.RawDescriptionHelpFormatter):
-    """Keeps the description's line breaks and appends `(default: X)` to an option's help.
+    """Keeps the description's line breaks and appends `(default: X)` to an option's help, X as a user types
+    it (`shown_default`).
 
     Nothing is appended when the help already says `(default...` itself, or when the default carries no
     information (None, a flag's False/True, a required option).
     """
+
+    def _expand_help(self, action: argparse.Action) -> str:  # argparse's, with the default as shown_default
+        params = {k: v for k, v in dict(vars(action), prog=self._prog).items() if v is not argparse.SUPPRESS}
+        params = {k: getattr(v, "__name__", v) for k, v in params.items()}
+        if params.get("choices") is not None:
+            params["choices"] = ", ".join(str(c) for c in params["choices"])
+        if "default" in params:
+            params["default"] = shown_default(action.default)
+        return self._get_help_string(action) % params
 
     def _get_help_string(self, action: argparse.Action) -> str:
         text = action.help or ""
@@ -79,12 +104,14 @@ class HelpFormatter(argparse.RawDescriptionHelpFormatter):
 class ArgumentParser(argparse.ArgumentParser):
     """argparse.ArgumentParser whose errors are one line `error: ...` on stderr with exit code 2.
 
-    The default formatter is `HelpFormatter` (raw description, defaults shown); `add_subparsers` makes
+    The default formatter is `HelpFormatter` (raw description, defaults shown); abbreviated flags (`--episode`
+    for `--episodes`) are refused; `add_subparsers` makes
     subparsers of this class, so they behave the same. `add_check` adds a check of several arguments together.
     """
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         kwargs.setdefault("formatter_class", HelpFormatter)
+        kwargs.setdefault("allow_abbrev", False)
         super().__init__(*args, **kwargs)
         self._checks: list[Callable[[argparse.Namespace], None]] = []
 
@@ -220,7 +247,7 @@ def check_output_file(
 
     Refused: an existing folder; a name not ending in one of `suffixes` (when given, case-insensitive); an
     existing file unless `force` (and then it must be writable); a path whose nearest existing ancestor is
-    a file or a folder that is not writable. Creates nothing.
+    a file or a folder that is not writable. Leaves nothing behind.
     """
     path = Path(path)
     if path.is_dir():
@@ -242,7 +269,7 @@ def check_output_dir(path: str | os.PathLike[str], flag: str, force: bool, hint:
 
     Refused: a file at `path`; an existing non-empty folder unless `force` (`hint`, e.g. "or --resume to
     continue it", is appended to that message); an existing folder that is not writable; a path whose
-    nearest existing ancestor is a file or a folder that is not writable. Creates and deletes nothing.
+    nearest existing ancestor is a file or a folder that is not writable. Leaves nothing behind.
     """
     path = Path(path)
     if path.exists() and not path.is_dir():
@@ -251,11 +278,25 @@ def check_output_dir(path: str | os.PathLike[str], flag: str, force: bool, hint:
         if not force and any(path.iterdir()):
             extra = f" {hint.strip()}" if hint.strip() else ""
             raise UsageError(f"{flag} {path} already exists and is not empty; pass --force to overwrite it{extra}")
-        if not os.access(path, os.W_OK | os.X_OK):
+        if not _writable_folder(path):
             raise UsageError(f"{flag} {path}: folder is not writable (permission denied)")
         return path
     _check_creatable(path, flag)
     return path
+
+
+def _writable_folder(folder: Path) -> bool:
+    """Whether a file can be made in `folder`: a probe file is made and removed at once (os.access alone
+    says yes to root on /proc and /sys, where nothing can be created)."""
+    if not os.access(folder, os.W_OK | os.X_OK):
+        return False
+    try:
+        fd, probe = tempfile.mkstemp(prefix=".write-probe-", dir=folder)
+    except OSError:
+        return False
+    os.close(fd)
+    os.unlink(probe)
+    return True
 
 
 def _check_creatable(path: Path, flag: str) -> None:
@@ -265,5 +306,5 @@ def _check_creatable(path: Path, flag: str) -> None:
         ancestor = ancestor.parent
     if not ancestor.is_dir():
         raise UsageError(f"{flag} {path}: {ancestor} is a file, not a folder")
-    if not os.access(ancestor, os.W_OK | os.X_OK):
+    if not _writable_folder(ancestor):
         raise UsageError(f"{flag} {path}: cannot create it, folder {ancestor} is not writable")

@@ -87,6 +87,7 @@ async def capture(page_url: str, out: Path, width: int, height: int, wait: float
 
 def main() -> None:
     parser = argparse.ArgumentParser(
+        allow_abbrev=False,
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument(

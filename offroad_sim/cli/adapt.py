@@ -14,7 +14,8 @@ The seeds run as tasks of runkit.sweep (docs/scale.md): in --workers processes (
 seed is seeded by itself alone, so the numbers do not depend on the worker count), or as Ray tasks with
 --backend ray. Each finished unit (a seed's weights, one SK evaluation, one adapted method) is kept at once in
 parts/seed<k>/; Ctrl-C or SIGTERM stops the run, and --resume RUN continues it (with the settings recorded in
-its config.json) to the same final numbers as an uninterrupted run.
+its config.json) to the same final numbers as an uninterrupted run. From Python:
+offroad_sim.adaptation.run.adapt(AdaptConfig(...), sources, seeds).
 """
 
 from __future__ import annotations
@@ -23,11 +24,11 @@ import argparse
 import dataclasses
 import json
 import sys
-import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from offroad_sim.adaptation.config import EXPLORERS, REDUCTIONS, AdaptConfig
+from offroad_sim.adaptation.run import DEFAULT_SOURCES, default_out
 from offroad_sim.cli.common import (
     FRICTION,
     add_context_budget_arguments,
@@ -36,10 +37,9 @@ from offroad_sim.cli.common import (
     add_sweep_arguments,
     check_context_budget,
     check_rerun_target,
+    check_run_kind,
 )
-from offroad_sim.constants import POLICIES_DIR
 from offroad_sim.training.config import default_n_envs
-from runkit.atomic import atomic_write
 from runkit.cli import (
     ArgumentParser,
     check_input_dir,
@@ -50,88 +50,58 @@ from runkit.cli import (
     positive_int,
 )
 from runkit.errors import UsageError, fail
-from runkit.interrupts import Interrupted, StopSignals
-from runkit.provenance import git_commit, versions
-from runkit.runs import prepare_output_dir, write_json
+from runkit.interrupts import Interrupted
 from terrains import PRESETS
 
 if TYPE_CHECKING:
     from offroad_sim.adaptation.pipeline import SeedResult
-    from offroad_sim.viz import EpisodeRecorder
-
-DEFAULT_SOURCES = (POLICIES_DIR / "concrete", POLICIES_DIR / "grass")
 
 
 def build_parser() -> argparse.ArgumentParser:
     d = AdaptConfig()
     p = ArgumentParser(prog="python -m offroad_sim.adapt", description=__doc__)
     p.add_argument("--target", choices=PRESETS, default=d.target, help="target terrain preset")
-    p.add_argument(
-        "--sources",
-        nargs="+",
-        type=Path,
-        default=list(DEFAULT_SOURCES),
-        help="source folders (model.zip + transition.pt); default the shipped concrete and grass",
-    )
-    p.add_argument(
-        "--friction",
-        type=FRICTION,
-        default=None,
-        help=f"override the target's friction, in {FRICTION.interval} (default: the preset's)",
-    )
-    p.add_argument(
-        "--explorer",
-        choices=EXPLORERS,
-        default=d.explorer,
-        help="who drives the context trials: manoeuvres (the context explorer the sources' models were fitted "
-        "on: pursuit, launches, steering steps), scripted pursuit + noise, uniform random actions, or the "
-        "first source's policy + noise",
-    )
-    p.add_argument(
-        "--explorer-noise", type=nonnegative_float, default=d.explorer_noise, help="explorer action noise std"
-    )
+    p.add_argument("--sources", nargs="+", type=Path, default=list(DEFAULT_SOURCES),
+                   help="source folders (model.zip + transition.pt)")
+    p.add_argument("--friction", type=FRICTION, default=None,
+                   help=f"override the target's friction, in {FRICTION.interval} (default: the preset's)")
+    p.add_argument("--explorer", choices=EXPLORERS, default=d.explorer,
+                   help="who drives the context trials: manoeuvres (the context explorer the sources' models were "
+                   "fitted on: pursuit, launches, steering steps), scripted pursuit + noise, uniform random actions, "
+                   "or the first source's policy + noise")
+    p.add_argument("--explorer-noise", type=nonnegative_float, default=d.explorer_noise,
+                   help="explorer action noise std")
     add_context_budget_arguments(p, "context-")
-    p.add_argument(
-        "--reduction",
-        choices=REDUCTIONS,
-        default=d.reduction,
-        help="eq. 3 over samples: huber (robust), median, mean, or sum (as written in the paper)",
-    )
-    p.add_argument("--space", choices=("normalized", "raw"), default=d.space, help="error space of eq. 3")
-    p.add_argument("--temperature", type=positive_float, default=d.temperature, help="softmax temperature of eq. 4")
-    p.add_argument("--iterations", type=positive_int, default=d.iterations, help="adaptation iterations (paper: 10)")
-    p.add_argument(
-        "--episodes-per-iteration",
-        type=positive_int,
-        default=d.episodes_per_iteration,
-        help="on-policy episodes per iteration (paper: 8)",
-    )
-    p.add_argument(
-        "--divergence",
-        choices=("kl", "softmax"),
-        default=d.divergence,
-        help="D in eq. 5: exact Gaussian KL (default) or the paper's eq. 6 softmax form",
-    )
-    p.add_argument("--no-plus", action="store_true", help="skip CARoL+ (CARoL with the PPO loss added)")
-    p.add_argument("--lfs-multiplier", type=nonnegative_int, default=0, help="also run LfS with N times the budget")
-    p.add_argument(
-        "--no-friction-linear", action="store_true", help="skip friction-linear weights (CARoL's distillation "
-        "with weights linear in the true friction between the sources' frictions from their model cards)"
-    )
-    p.add_argument("--eval-episodes", type=positive_int, default=d.eval_episodes, help="evaluation episodes per method")
-    p.add_argument("--seeds", type=nonnegative_int, nargs="+", default=[0], help="run the whole pipeline for each seed")
-    add_run_folder_arguments(
-        p, "runs/adapt-<target>", "run folder", "with its recorded settings, keeping its finished parts"
-    )
-    add_sweep_arguments(
-        p,
-        f"worker processes, one seed each (default: one per core, {default_n_envs()}; 1 with --rerun, "
-        "which records in this process: with several --seeds it needs --workers 1, and always --backend local)",
-        default=None,
-    )
+    add_method_arguments(p, d)
+    add_run_folder_arguments(p, "runs/adapt-<target>", "run folder",
+                             "with its recorded settings, keeping its finished parts")
+    add_sweep_arguments(p, f"worker processes, one seed each (default: one per core, {default_n_envs()}; 1 with "
+                        "--rerun, which records in this process: with several --seeds it needs --workers 1, and "
+                        "always --backend local)", default=None)
     add_rerun_argument(p, "the weights, the adaptation curves and one evaluation episode per method")
     p.add_argument("--no-progress", action="store_true", help="disable progress bars (off with several workers)")
     return p
+
+
+def add_method_arguments(p: argparse.ArgumentParser, d: AdaptConfig) -> None:
+    """The flags of eq. 3-5, the adaptation budget, the compared methods and the seeds (defaults: `d`)."""
+    p.add_argument("--reduction", choices=REDUCTIONS, default=d.reduction,
+                   help="eq. 3 over samples: huber (robust), median, mean, or sum (as written in the paper)")
+    p.add_argument("--space", choices=("normalized", "raw"), default=d.space, help="error space of eq. 3")
+    p.add_argument("--temperature", type=positive_float, default=d.temperature, help="softmax temperature of eq. 4")
+    p.add_argument("--iterations", type=positive_int, default=d.iterations, help="adaptation iterations (paper: 10)")
+    p.add_argument("--episodes-per-iteration", type=positive_int, default=d.episodes_per_iteration,
+                   help="on-policy episodes per iteration (paper: 8)")
+    p.add_argument("--divergence", choices=("kl", "softmax"), default=d.divergence,
+                   help="D in eq. 5: exact Gaussian KL or the paper's eq. 6 softmax form")
+    p.add_argument("--no-plus", action="store_true", help="skip CARoL+ (CARoL with the PPO loss added)")
+    p.add_argument("--lfs-multiplier", type=nonnegative_int, default=d.lfs_multiplier,
+                   help="also run LfS with N times the budget")
+    p.add_argument("--no-friction-linear", action="store_true", help="skip friction-linear weights (CARoL's "
+                   "distillation with weights linear in the true friction between the sources' frictions from "
+                   "their model cards)")
+    p.add_argument("--eval-episodes", type=positive_int, default=d.eval_episodes, help="evaluation episodes per method")
+    p.add_argument("--seeds", type=nonnegative_int, nargs="+", default=[0], help="run the whole pipeline for each seed")
 
 
 def given_options(parser: argparse.ArgumentParser, argv: list[str] | None) -> set[str]:
@@ -165,36 +135,21 @@ def config_from_args(args: argparse.Namespace) -> AdaptConfig:
             raise UsageError(f"source {source} has no model.zip (train and export one: see README)")
         if not (source / "transition.pt").is_file():
             raise UsageError(f"source {source} has no transition.pt (python -m offroad_sim.context fit)")
-    return AdaptConfig(
-        target=args.target,
-        friction=args.friction,
-        explorer=args.explorer,
-        explorer_noise=args.explorer_noise,
-        context_trials=args.context_trials,
-        context_max_trials=args.context_max_trials,
-        context_width=args.context_width,
-        reduction=args.reduction,
-        space=args.space,
-        temperature=args.temperature,
-        iterations=args.iterations,
-        episodes_per_iteration=args.episodes_per_iteration,
-        divergence=args.divergence,
-        plus=not args.no_plus,
-        lfs_multiplier=args.lfs_multiplier,
-        friction_linear=not getattr(args, "no_friction_linear", False),
-        eval_episodes=args.eval_episodes,
-    )
+    values = {f.name: getattr(args, f.name) for f in dataclasses.fields(AdaptConfig) if hasattr(args, f.name)}
+    return AdaptConfig(**values, plus=not args.no_plus, friction_linear=not args.no_friction_linear)
 
 
 def recorded_run(out: Path) -> dict[str, Any]:
     """The config.json of run folder `out`; UsageError if it cannot be resumed."""
     check_input_dir(out, "--resume")
+    check_run_kind(out, "offroad_sim.adapt")
     try:
         record = json.loads((out / "config.json").read_text())
     except (OSError, ValueError) as err:
         raise UsageError(f"cannot resume {out}: unreadable config.json ({type(err).__name__}: {err})") from None
     if "args" not in record:
-        raise UsageError(f"cannot resume {out}: its config.json has no recorded arguments (an older version's run)")
+        raise UsageError(f"cannot resume {out}: its config.json records no command-line arguments (a run started "
+                         "from Python: offroad_sim.adaptation.run.adapt(..., resume=True) continues it)")  # fmt: skip
     return record
 
 
@@ -208,10 +163,8 @@ def resumed_args(args: argparse.Namespace, given: set[str]) -> argparse.Namespac
     for name in sorted(given - RESUME_FREE):
         new, old = getattr(args, name), getattr(recorded, name, None)
         if _jsonable(new) != old:
-            raise UsageError(
-                f"--{name.replace('_', '-')} {_jsonable(new)} differs from the run's {old} "
-                f"({args.resume / 'config.json'}); a resumed run keeps its settings"
-            )
+            raise UsageError(f"--{name.replace('_', '-')} {_jsonable(new)} differs from the run's {old} "
+                             f"({args.resume / 'config.json'}); a resumed run keeps its settings")  # fmt: skip
     recorded.sources = [Path(p) for p in recorded.sources]
     for name in RESUME_FREE:
         setattr(recorded, name, getattr(args, name))
@@ -224,6 +177,7 @@ RESUME_FREE = {"resume", "no_progress", "rerun", "out", "force", "workers", "bac
 
 
 def _jsonable(value: Any) -> Any:
+    """`value` as config.json records it (paths as strings)."""
     if isinstance(value, Path):
         return str(value)
     if isinstance(value, list):
@@ -231,121 +185,45 @@ def _jsonable(value: Any) -> Any:
     return value
 
 
-def seed_pipeline(task: tuple[AdaptConfig, list[Path], int, Path, bool, EpisodeRecorder | None]) -> SeedResult:
-    """A runkit.sweep task: pipeline seed `seed`'s whole pipeline in run folder `out` (the finished units in
-    out/parts are kept, the others computed and stored there); returns its results. A `recorder` only where
-    the task runs in this process."""
-    cfg, folders, seed, out, progress, recorder = task
-    import torch
-
-    from offroad_sim.adaptation.methods import friction_linear_for
-    from offroad_sim.adaptation.pipeline import PartStore, run_pipeline
-    from offroad_sim.sources.loading import load_sources
-
-    torch.set_num_threads(1)
-    sources = load_sources(folders)
-    return run_pipeline(cfg, sources, seed, PartStore(out / "parts"), out / "models", progress, recorder,
-                        friction_linear_for(cfg, folders))  # fmt: skip
-
-
 def main(argv: list[str] | None = None) -> None:
     parser = build_parser()
     args = parser.parse_args(argv)
+    words = sys.argv[1:] if argv is None else argv
     try:
         if args.resume is not None:
             args = resumed_args(args, given_options(parser, argv))
-            out = args.out
         else:
-            out = args.out or Path("runs") / f"adapt-{args.target}"
-            hint = f"(or continue it with --resume {out})" if (out / "config.json").is_file() else ""
-            check_output_dir(out, "--out", args.force, hint=hint)
+            args.out = args.out or default_out(AdaptConfig(target=args.target))
+            hint = f"(or continue it with --resume {args.out})" if (args.out / "config.json").is_file() else ""
+            check_output_dir(args.out, "--out", args.force, hint=hint)
         cfg = config_from_args(args)
-        from offroad_sim.adaptation.methods import friction_linear_for
-        from offroad_sim.sources.loading import load_sources  # imports torch: after the argument checks
+        from offroad_sim.adaptation.run import adapt  # imports torch: after the argument checks
 
-        names = [s.name for s in load_sources(args.sources)]
-        friction_linear_for(cfg, args.sources)  # a model card without a friction: UsageError before any work
+        adapt(cfg, args.sources, args.seeds, args.out, resume=args.resume is not None, force=args.force,
+                     workers=args.workers, backend=args.backend, address=args.address, progress=not args.no_progress,
+                     rerun=args.rerun, command="python -m offroad_sim.adapt " + " ".join(words),
+                     args={k: _jsonable(v) for k, v in vars(args).items() if k not in RESUME_FREE},
+                     on_seed=print_weights(args.sources))  # fmt: skip
     except UsageError as err:
         fail(str(err))
-    from offroad_sim.adaptation.report import plot_curves, run_title, summary_markdown, write_episodes_csv
-    from runkit.sweep import run_tasks
+    except Interrupted as stop:
+        done = sum(1 for _ in (args.out / "parts").rglob("*.json"))
+        print(f"\n{stop}: stopped with {done} finished parts kept in {args.out / 'parts'}; "
+              f"resume with: python -m offroad_sim.adapt --resume {args.out}", file=sys.stderr)  # fmt: skip
+        raise SystemExit(stop.exit_code) from None
+    print((args.out / "summary.md").read_text())
+    print(f"run folder: {args.out}")
 
-    started = time.perf_counter()
-    if args.resume is None:
-        prepare_output_dir(out, args.force)
-        write_json(
-            out / "config.json",
-            {
-                "command": "python -m offroad_sim.adapt " + " ".join(sys.argv[1:] if argv is None else argv),
-                "args": {k: _jsonable(v) for k, v in vars(args).items() if k not in RESUME_FREE},
-                "config": dataclasses.asdict(cfg),
-                "sources": [str(p) for p in args.sources],
-                "seeds": args.seeds,
-                "versions": versions(),
-                "git_commit": git_commit(),
-            },
-        )
-    (out / "models").mkdir(exist_ok=True)
-    workers = args.workers or (1 if args.rerun is not None else default_n_envs())
-    in_process = args.backend == "local" and (workers == 1 or len(args.seeds) == 1)  # as run_tasks runs them
-    recorder = None
-    if args.rerun is not None:
-        from offroad_sim.viz import EpisodeRecorder
 
-        recorder = EpisodeRecorder(args.rerun, name=f"adapt-{cfg.target}")
-    tasks = [(cfg, args.sources, seed, out, in_process and not args.no_progress, recorder) for seed in args.seeds]
+def print_weights(folders: list[Path]) -> Any:
+    """on_seed of `adapt`: print a finished seed's similarity weights, one line."""
+    names = [folder.name for folder in folders]
 
-    def print_weights(index: int, run: SeedResult) -> None:
+    def show(run: SeedResult) -> None:
         weights = ", ".join(f"{n} {w:.3f}" for n, w in zip(names, run.context.weights, strict=True))
         print(f"seed {run.seed}: weights {weights}", flush=True)
 
-    try:
-        with StopSignals(deferred=False):
-            runs = run_tasks(seed_pipeline, tasks, workers, print_weights, args.backend, args.address)
-    except Interrupted as stop:
-        if recorder is not None:
-            recorder.close()  # keep a readable .rrd (footer)
-        done = sum(1 for _ in (out / "parts").rglob("*.json"))
-        print(
-            f"\n{stop}: stopped with {done} finished parts kept in {out / 'parts'}; "
-            f"resume with: python -m offroad_sim.adapt --resume {out}",
-            file=sys.stderr,
-        )
-        raise SystemExit(stop.exit_code) from None
-    except BaseException:
-        if recorder is not None:
-            recorder.close()  # keep a readable .rrd (footer) when the run fails
-        raise
-    wall = time.perf_counter() - started
-
-    write_json(
-        out / "weights.json",
-        [
-            {
-                "seed": r.seed,
-                "sources": names,
-                "errors": r.context.errors.tolist(),
-                "weights": r.context.weights.tolist(),
-                "context_transitions": r.context.transitions,
-            }
-            for r in runs
-        ],
-    )
-    write_episodes_csv(out / "episodes.csv", runs)
-    write_json(
-        out / "results.json",
-        [{"seed": r.seed, "summary": r.summary, "curves": r.curves, "timings": r.timings} for r in runs]
-        + [{"wall_time_s": wall, "compute_time_s": sum(r.timings["total_s"] for r in runs)}],
-    )
-    plot_curves(out / "curves.png", runs, run_title(cfg))
-    summary = summary_markdown(cfg, json.loads((out / "config.json").read_text())["command"], names, runs)
-    atomic_write(out / "summary.md", lambda f: f.write(summary.encode()))
-    if recorder is not None:
-        recorder.log_table(summary)
-        recorder.close()
-        print(f"recording: {recorder.path} (open with `rerun {recorder.path}`)")
-    print(summary)
-    print(f"run folder: {out}")
+    return show
 
 
 if __name__ == "__main__":

@@ -7,6 +7,7 @@ runkit, the bottom layer.
 from __future__ import annotations
 
 import argparse
+import json
 from pathlib import Path
 
 from offroad_sim.adaptation.config import AdaptConfig
@@ -17,9 +18,9 @@ from runkit.errors import UsageError
 from runkit.sweep import add_backend_arguments
 from terrains.spec import MAX_FRICTION, MIN_FRICTION
 
-__all__ = ["FRICTION", "RERUN_SPAWN", "ContextBudget", "add_context_budget_arguments", "add_rerun_argument",
+__all__ = ["FRICTION", "RERUN_SPAWN", "add_context_budget_arguments", "add_rerun_argument",
            "add_run_folder_arguments", "check_context_budget", "check_rerun_target",
-           "check_source_folders"]  # fmt: skip
+           "check_run_kind", "check_source_folders"]  # fmt: skip
 
 FRICTION = float_range(MIN_FRICTION, MAX_FRICTION)
 """argparse `type=` of every --friction flag: the range TerrainSpec accepts (terrains.spec is the one source)."""
@@ -38,16 +39,26 @@ def check_rerun_target(target: str | None, force: bool | None = None) -> None:
     check_output_file(Path(target), "--rerun", force is None or force, suffixes=(".rrd",))
 
 
+def check_run_kind(out: Path, module: str) -> None:
+    """UsageError when run folder `out`'s config.json records a command of another module than `module` (e.g.
+    an adapt run given to `python -m offroad_sim.train --resume`), naming the command that resumes it."""
+    try:
+        words = json.loads((out / "config.json").read_text())["command"].split()
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        return  # the resume's own checks report an unreadable config.json
+    other = words[2] if words[:2] == ["python", "-m"] and len(words) > 2 else module
+    if other != module:
+        kind = other.rpartition(".")[2]
+        raise UsageError(f"--resume {out}: this is {'an' if kind[0] in 'aeiou' else 'a'} {kind} run: "
+                         f"use python -m {other} --resume {out}")  # fmt: skip
+
+
 def add_rerun_argument(parser: argparse.ArgumentParser, what: str, default: str | None = None) -> None:
     """The --rerun flag: `what` is recorded to PATH.rrd, or 'spawn' opens a viewer (saved under runs/rerun/
     when no display exists)."""
-    parser.add_argument(
-        "--rerun",
-        default=default,
-        metavar="PATH.rrd|spawn",
-        help=f"record {what} to a Rerun PATH.rrd, or '{RERUN_SPAWN}' to open a viewer (without a display: "
-        "saved under runs/rerun/ with a warning); see docs/viz.md",
-    )
+    parser.add_argument("--rerun", default=default, metavar="PATH.rrd|spawn",
+                        help=f"record {what} to a Rerun PATH.rrd, or '{RERUN_SPAWN}' to open a viewer (without a "
+                        "display: saved under runs/rerun/ with a warning); see docs/viz.md")  # fmt: skip
 
 
 def add_run_folder_arguments(parser: argparse.ArgumentParser, default_out: str, force: str, resume: str) -> None:
@@ -68,10 +79,6 @@ def check_source_folders(folders: list[Path], flag: str = "--sources") -> None:
             if not (folder / name).exists():
                 raise UsageError(f"{flag} {folder}: no {name} (a source folder holds model.zip and transition.pt)")
             check_input_file(folder / name, flag)
-
-
-ContextBudget = tuple[int, int, float]
-"""A context budget as the sweep tasks carry it: first batch of trials, cap, width (the flags below)."""
 
 
 def add_context_budget_arguments(parser: argparse.ArgumentParser, prefix: str = "") -> None:

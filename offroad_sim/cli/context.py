@@ -12,21 +12,22 @@ same explorer, once per context seed in `--seeds`. Each (terrain, friction, seed
 arguments alone, so the table does not depend on where or in which order they ran. Every argument (numbers,
 paths, the sources' policies and transition models against the env's observation and action sizes) is checked
 before any work starts: bad input prints one line `error: ...` and exits with code 2; an existing --json file
-is kept unless --force.
+is kept unless --force. From Python: offroad_sim.adaptation.weights_table.weights_table and
+offroad_sim.sources.export.fit_context.
 """
 
 from __future__ import annotations
 
 import argparse
-import functools
 import json
 from pathlib import Path
 from typing import Any
 
 from offroad_sim.adaptation.config import REDUCTIONS, AdaptConfig
+from offroad_sim.adaptation.run import DEFAULT_SOURCES
+from offroad_sim.adaptation.weights_table import DEFAULT_FRICTIONS, DEFAULT_TERRAINS
 from offroad_sim.cli.common import (
     FRICTION,
-    ContextBudget,
     add_context_budget_arguments,
     add_sweep_arguments,
     check_context_budget,
@@ -46,8 +47,6 @@ from runkit.errors import UsageError, fail
 from runkit.runs import write_json
 from terrains import PRESETS
 
-DEFAULT_FRICTIONS = (0.2, 0.4, 0.6, 0.8, 1.0, 1.2)
-
 
 def build_parser() -> argparse.ArgumentParser:
     parser = ArgumentParser(prog="python -m offroad_sim.context", description=__doc__)
@@ -60,30 +59,18 @@ def build_parser() -> argparse.ArgumentParser:
     fit.add_argument("--seed", type=nonnegative_int, default=0, help="seed of data collection and fitting")
     fit.add_argument("--force", action="store_true", help="replace an existing transition.pt")
     weights = sub.add_parser("weights", help="print the weights table over target terrains x frictions")
-    weights.add_argument(
-        "--sources",
-        nargs="+",
-        type=Path,
-        default=[POLICIES_DIR / "concrete", POLICIES_DIR / "grass"],
-        help="source folders (model.zip + transition.pt) (default: the shipped concrete and grass)",
-    )
-    weights.add_argument("--terrains", nargs="+", default=["grass", "rock"], help="target terrain presets")
-    weights.add_argument(
-        "--frictions",
-        nargs="+",
-        type=FRICTION,
-        default=list(DEFAULT_FRICTIONS),
-        help=f"target frictions, each in {FRICTION.interval}",
-    )
+    weights.add_argument("--sources", nargs="+", type=Path, default=list(DEFAULT_SOURCES),
+                         help="source folders (model.zip + transition.pt)")  # fmt: skip
+    weights.add_argument("--terrains", nargs="+", default=list(DEFAULT_TERRAINS), help="target terrain presets")
+    weights.add_argument("--frictions", nargs="+", type=FRICTION, default=list(DEFAULT_FRICTIONS),
+                         help=f"target frictions, each in {FRICTION.interval}")  # fmt: skip
     d = AdaptConfig()
     add_context_budget_arguments(weights)
-    weights.add_argument(
-        "--temperature", type=positive_float, default=d.temperature, help="softmax temperature of eq. 4"
-    )
+    weights.add_argument("--temperature", type=positive_float, default=d.temperature,
+                         help="softmax temperature of eq. 4")  # fmt: skip
     weights.add_argument("--reduction", choices=REDUCTIONS, default=d.reduction, help="eq. 3 over samples")
-    weights.add_argument(
-        "--seeds", type=nonnegative_int, nargs="+", default=[0], help="context seeds (each: its own trials)"
-    )
+    weights.add_argument("--seeds", type=nonnegative_int, nargs="+", default=[0],
+                         help="context seeds (each: its own trials)")  # fmt: skip
     weights.add_argument("--json", type=Path, default=None, help="also write the table as JSON here")
     weights.add_argument("--force", action="store_true", help="overwrite an existing --json file")
     add_sweep_arguments(weights, "worker processes, one (terrain, friction, seed) each; progress bars only with 1")
@@ -121,87 +108,45 @@ def run_fit(args: argparse.Namespace) -> None:
 
     transition, report, n = fit_context(args.source, None, args.seed, args.episodes, args.epochs)
     transition.save(folder / "transition.pt")
-    print(
-        json.dumps(
-            {
-                "source": str(folder),
-                "samples": n,
-                "val_mse": report.val_mse,
-                "val_nochange_mse": report.val_nochange_mse,
-            }
-        )
-    )
-
-
-@functools.cache
-def _sources(folders: tuple[Path, ...]) -> list[Any]:
-    """The loaded sources of `folders`, once per process (the tasks only read them)."""
-    from offroad_sim.sources.loading import load_sources
-
-    return load_sources(list(folders))
-
-
-def weights_row(task: tuple[tuple[Path, ...], str, float, int, ContextBudget, str, float, bool]) -> dict[str, Any]:
-    """A runkit.sweep task: the context weights of one target (terrain, friction) from context seed `seed`'s
-    episodes of the context explorer under the budget (first batch, cap, width); the table row as a dict."""
-    folders, terrain, friction, seed, (trials, max_trials, width), reduction, temperature, progress = task
-    import torch
-
-    from offroad_sim.adaptation.context import measure_context
-    from offroad_sim.sources.context_data import context_explorer
-
-    torch.set_num_threads(1)
-    found = measure_context(
-        _sources(folders), terrain, friction, context_explorer(seed), trials, seed, max_trials=max_trials,
-        width=width, reduction=reduction, temperature=temperature, desc=f"{terrain} {friction} seed {seed}",
-        progress=progress,
-    )  # fmt: skip
-    return {"terrain": terrain, "friction": friction, "seed": seed, **found.to_dict()}
+    print(json.dumps({"source": str(folder), "samples": n, "val_mse": report.val_mse,
+                      "val_nochange_mse": report.val_nochange_mse}))  # fmt: skip
 
 
 def run_weights(args: argparse.Namespace) -> None:
     check_weights_args(args)
     if len(set(args.seeds)) != len(args.seeds):
         raise UsageError(f"--seeds repeats a seed: {args.seeds}")
-    from runkit.sweep import run_tasks
+    from offroad_sim.adaptation.weights_table import loaded_sources, table_json, weights_table
 
-    folders = tuple(args.sources)
-    names = [s.name for s in _sources(folders)]
-    progress = args.workers == 1 and args.backend == "local"
+    names = [s.name for s in loaded_sources(tuple(args.sources))]
     budget = (args.trials, args.max_trials, args.width)
-    tasks = [(folders, terrain, friction, seed, budget, args.reduction, args.temperature, progress)
-             for terrain in args.terrains for friction in args.frictions for seed in args.seeds]  # fmt: skip
     print("| target | friction | seed | trials | " + " | ".join(f"w {n}" for n in names) + " | 90% width |")
     print("|---|---|---|---|" + "---|" * len(names) + "---|")
-    finished: dict[int, dict[str, Any]] = {}
-    shown = 0
-
-    def print_in_order(index: int, row: dict[str, Any]) -> None:
-        """Print each row once it and every row before it are done: the table keeps the order of `tasks`."""
-        nonlocal shown
-        finished[index] = row
-        while shown in finished:
-            row = finished.pop(shown)
-            print(f"| {row['terrain']} | {row['friction']:.2f} | {row['seed']} | {row['trials']} | "
-                  + " | ".join(f"{w:.3f}" for w in row["weights"]) + f" | {row['width']:.3f} |",
-                  flush=True)  # fmt: skip
-            shown += 1
-
-    rows = run_tasks(weights_row, tasks, args.workers, print_in_order, args.backend, args.address)
+    rows = weights_table(args.sources, args.terrains, args.frictions, args.seeds, budget, args.reduction,
+                         args.temperature, args.workers, args.backend, args.address, in_order(print_row))  # fmt: skip
     if args.json:
-        write_json(
-            args.json,
-            {
-                "sources": names,
-                "temperature": args.temperature,
-                "reduction": args.reduction,
-                "trials": args.trials,
-                "max_trials": args.max_trials,
-                "width": args.width,
-                "explorer": "manoeuvres",
-                "rows": rows,
-            },
-        )
+        write_json(args.json, table_json(rows, names, budget, args.reduction, args.temperature))
+
+
+def print_row(row: dict[str, Any]) -> None:
+    """One row of the weights table on stdout."""
+    print(f"| {row['terrain']} | {row['friction']:.2f} | {row['seed']} | {row['trials']} | "
+          + " | ".join(f"{w:.3f}" for w in row["weights"]) + f" | {row['width']:.3f} |", flush=True)  # fmt: skip
+
+
+def in_order(show: Any) -> Any:
+    """An on_row callback that shows each row once it and every row before it are done (the table keeps the
+    order of the tasks, whichever finishes first)."""
+    finished: dict[int, dict[str, Any]] = {}
+    shown = [0]
+
+    def on_row(index: int, row: dict[str, Any]) -> None:
+        finished[index] = row
+        while shown[0] in finished:
+            show(finished.pop(shown[0]))
+            shown[0] += 1
+
+    return on_row
 
 
 def main(argv: list[str] | None = None) -> None:

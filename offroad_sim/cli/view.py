@@ -22,7 +22,8 @@ import sys
 from pathlib import Path
 
 from offroad_sim.cli.common import RERUN_SPAWN, add_rerun_argument
-from offroad_sim.cli.evaluate import add_run_arguments, checked_env_and_policy, evaluate
+from offroad_sim.cli.evaluate import add_run_arguments, checked_env_and_policy
+from offroad_sim.evaluation import evaluate
 from offroad_sim.render import CAMERAS
 from offroad_sim.viz import EpisodeRecorder
 from runkit.cli import ArgumentParser, check_output_file, positive_int

@@ -1,16 +1,20 @@
 """The PPO training loop behind `python -m offroad_sim.train`: evaluation, checkpoints, stop signals.
 
 A run folder holds config.json (the run's TrainConfig, versions, git commit, and one entry per resume),
-progress.csv (SB3's training log), eval.csv (periodic evaluation), checkpoints/latest.zip and, when done,
-final_model.zip and summary.json. Resume: offroad_sim.training.resume.
+progress.csv (SB3's training log), eval.csv (one row per periodic evaluation), checkpoints/latest.zip and,
+when done, final_model.zip and summary.json (strict JSON, with the final model's evaluation). Resume:
+offroad_sim.training.resume.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import json
+import math
+import shlex
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
@@ -29,7 +33,7 @@ from offroad_sim.training.vec_env import make_vec_env
 from runkit.atomic import atomic_write
 from runkit.interrupts import Interrupted, StopSignals
 from runkit.provenance import git_commit, versions
-from runkit.runs import write_json
+from runkit.runs import prepare_output_dir, write_json
 
 
 class StopTraining(Exception):
@@ -66,7 +70,9 @@ class EvalAndCheckpoint(BaseCallback):
             self.next_eval += self.cfg.eval_every
         return True
 
-    def evaluate(self) -> dict[str, float]:
+    def evaluate(self, final: bool = False) -> dict[str, float]:
+        """One evaluation on the fixed seeds: a row of eval.csv, the logger and the recording; the `final` one
+        (of the final model, after its last update) goes to summary.json only."""
         act, results = deterministic_policy(self.model), []
         for i in range(self.cfg.eval_episodes):
             seed = seeds.TRAIN_EVAL + i
@@ -86,16 +92,30 @@ class EvalAndCheckpoint(BaseCallback):
             "time_mean": s["time_mean"],
             "return_mean": float(np.mean([r.episode_return for r in results])),
         }
+        tqdm.write(eval_line(row, "final eval" if final else "eval"))
+        if final:
+            return row
         append_eval_row(self.out / "eval.csv", row)
         for key, value in row.items():
             self.logger.record(f"eval/{key}", value)
         if self.recorder is not None:
             self.recorder.log_iteration(self.num_timesteps, row)
-        tqdm.write(
-            f"[eval @ {self.num_timesteps}] success {s['success_rate']:.2f}  |roll| {s['roll_mean']:.1f}  "
-            f"|pitch| {s['pitch_mean']:.1f} deg  time {s['time_mean']:.1f} s  return {row['return_mean']:.1f}"
-        )
         return row
+
+
+def eval_line(row: dict[str, float], what: str = "eval") -> str:
+    """The printed line of one evaluation row (time to goal over the successful episodes, when there are any)."""
+    time_to_goal = "no successes" if math.isnan(row["time_mean"]) else f"time to goal {row['time_mean']:.1f} s"
+    return (f"[{what} @ {row['timesteps']}] success {row['success_rate']:.2f}  |roll| {row['roll_mean']:.1f}  "
+            f"|pitch| {row['pitch_mean']:.1f} deg  {time_to_goal}  return {row['return_mean']:.1f}")  # fmt: skip
+
+
+def write_summary(out: Path, summary: dict[str, Any]) -> None:
+    """out/summary.json as strict JSON: a NaN (a mean over no episodes) is written as null."""
+    strict = {k: ({n: None if isinstance(v, float) and math.isnan(v) else v for n, v in value.items()}
+                  if isinstance(value, dict) else value) for k, value in summary.items()}  # fmt: skip
+    text = json.dumps(strict, indent=2, allow_nan=False) + "\n"
+    atomic_write(out / "summary.json", lambda f: f.write(text.encode()))
 
 
 def new_model(cfg: TrainConfig, venv) -> ResumablePPO:
@@ -151,29 +171,46 @@ def record_resume(out: Path, cfg: TrainConfig, command: str, from_timesteps: int
     write_json(out / "config.json", config)
 
 
+def start_model(cfg: TrainConfig, out: Path, command: str, resume: bool) -> tuple[ResumablePPO, dict | None]:
+    """(the learner, its resume state or None): a new one recorded in out/config.json, or, with `resume`, the
+    one of out's checkpoint with this resume recorded; either logging to out/progress.csv."""
+    if resume:
+        model, state = resume_model(out)
+        record_resume(out, cfg, command, state["num_timesteps"])
+    else:
+        model, state = new_model(cfg, make_vec_env(cfg.terrain, cfg.n_envs, cfg.seed, cfg.friction)), None
+        record_start(out, cfg, command)
+    model.set_logger(Logger(str(out), [AppendingCSV(out / "progress.csv")]))
+    if state is not None:
+        restore_pending_log(model.logger, state["pending_log"])
+    return model, state
+
+
 def train(
     cfg: TrainConfig,
-    out: Path,
-    command: str,
+    out: Path | None = None,
+    command: str | None = None,
     resume: bool = False,
     progress: bool = True,
     rerun: str | None = None,
 ) -> Path:
-    """Train (or, with `resume`, continue from out/checkpoints/latest.zip) PPO as `cfg` says; returns the path
-    of final_model.zip. A stop signal (SIGINT, SIGTERM) ends the run at the next iteration boundary with a
-    checkpoint (exit code 128 + signal); a second one at once, keeping the last checkpoint."""
+    """Train (or, with `resume`, continue from out/checkpoints/latest.zip) PPO as `cfg` says in run folder `out`
+    (default runs/train-<terrain>-seed<seed>; a new run's must be empty or absent); returns the path of
+    final_model.zip. `command` is recorded in config.json (default: the equivalent `python -m offroad_sim.train`
+    command line). A stop signal (SIGINT, SIGTERM) ends the run at the next iteration boundary with a checkpoint
+    (exit code 128 + signal); a second one at once, keeping the last checkpoint."""
+    from offroad_sim.training.runs import default_out
+    from offroad_sim.training.sweep import config_flags
+
+    out = default_out(cfg) if out is None else out
+    if command is None:
+        command = "python -m offroad_sim.train " + shlex.join([*config_flags(cfg), "--out", str(out)])
+    if not resume:
+        prepare_output_dir(out, force=False)
     torch.set_num_threads(1)  # the update of these small nets is no faster on 2 threads (docs/scale.md)
     notice = "stopping at the end of this PPO iteration with a checkpoint (send it again to stop at once)"
     with StopSignals(deferred=True, notice=notice) as stop:
-        if resume:
-            model, state = resume_model(out)
-            record_resume(out, cfg, command, state["num_timesteps"])
-        else:
-            model, state = new_model(cfg, make_vec_env(cfg.terrain, cfg.n_envs, cfg.seed, cfg.friction)), None
-            record_start(out, cfg, command)
-        model.set_logger(Logger(str(out), [AppendingCSV(out / "progress.csv")]))
-        if state is not None:
-            restore_pending_log(model.logger, state["pending_log"])
+        model, state = start_model(cfg, out, command, resume)
         recorder = None
         if rerun is not None:
             from offroad_sim.viz import EpisodeRecorder
@@ -200,18 +237,12 @@ def train(
     final = out / FINAL_MODEL
     atomic_write(final, model.save)
     previous = json.loads((out / "summary.json").read_text()) if (out / "summary.json").is_file() else {}
-    final_eval = callback.evaluate()
+    final_eval = callback.evaluate(final=True)
     if recorder is not None:
         recorder.close()
         print(f"recording: {recorder.path}")
-    write_json(
-        out / "summary.json",
-        {
-            "timesteps": int(model.num_timesteps),
-            "final_eval": final_eval,
-            "wall_time_s": round(previous.get("wall_time_s", 0.0) + time.perf_counter() - started, 1),
-        },
-    )
+    wall = round(previous.get("wall_time_s", 0.0) + time.perf_counter() - started, 1)
+    write_summary(out, {"timesteps": int(model.num_timesteps), "final_eval": final_eval, "wall_time_s": wall})
     print(f"trained {model.num_timesteps} steps; model: {final}")
     return final
 

@@ -119,7 +119,9 @@ def measure() -> tuple[dict, dict[str, np.ndarray]]:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(prog="python tests/behaviour/fingerprint.py", description=__doc__)
+    parser = argparse.ArgumentParser(
+        prog="python tests/behaviour/fingerprint.py", description=__doc__, allow_abbrev=False
+    )
     parser.add_argument("--record", action="store_true", help="write the fingerprint files (else print JSON)")
     args = parser.parse_args()
     if args.record and not CONTEXT.is_file():

@@ -6,6 +6,7 @@ import json
 import pytest
 
 from offroad_sim.adaptation import protocol
+from offroad_sim.adaptation.benchmark import SOURCES_RECORD
 from offroad_sim.cli import benchmark
 
 
@@ -115,12 +116,12 @@ def test_a_folder_made_with_other_sources_is_refused_before_any_work(carded_sour
     out = tmp_path / "bench"
     sources = ["--sources", *map(str, carded_sources)]
     benchmark.main(["premise", "--out", str(out), "--episodes", "1", *sources])
-    record = json.loads((out / benchmark.SOURCES_RECORD).read_text())
+    record = json.loads((out / SOURCES_RECORD).read_text())
     assert set(record) == {"concrete", "grass"} and all(len(d["model.zip"]) == 64 for d in record.values())
     results = sorted((out / "premise").glob("*.json"))
     stamps = [p.stat().st_mtime_ns for p in results]
     record["grass"]["model.zip"] = "0" * 64  # as if the grass source had been retrained since
-    (out / benchmark.SOURCES_RECORD).write_text(json.dumps(record))
+    (out / SOURCES_RECORD).write_text(json.dumps(record))
     for argv in (["premise", *sources], ["report", *sources], ["run", "--workers", "1", *sources]):
         with pytest.raises(SystemExit) as stop:
             benchmark.main([argv[0], "--out", str(out), *argv[1:]])
@@ -129,12 +130,12 @@ def test_a_folder_made_with_other_sources_is_refused_before_any_work(carded_sour
         assert "made with other sources (differing: grass;" in err[-1] and "Traceback" not in "".join(err)
     assert [p.stat().st_mtime_ns for p in results] == stamps
 
-    (out / benchmark.SOURCES_RECORD).write_text("{not json")
+    (out / SOURCES_RECORD).write_text("{not json")
     with pytest.raises(SystemExit) as stop:
         benchmark.main(["premise", "--out", str(out), *sources])
     assert stop.value.code == 2 and "is not JSON" in capsys.readouterr().err
 
-    (out / benchmark.SOURCES_RECORD).unlink()  # results with no record of their sources: refused too
+    (out / SOURCES_RECORD).unlink()  # results with no record of their sources: refused too
     with pytest.raises(SystemExit) as stop:
         benchmark.main(["premise", "--out", str(out), "--episodes", "1", *sources])
     assert stop.value.code == 2 and "without sources.json" in capsys.readouterr().err

@@ -5,9 +5,9 @@ import json
 import numpy as np
 import pytest
 
-from offroad_sim.cli.evaluate import load_policy
 from offroad_sim.cli.evaluate import main as evaluate_main
 from offroad_sim.env import OffroadNavEnv
+from offroad_sim.evaluation import load_policy
 from offroad_sim.view import main as view_main
 from runkit.errors import UsageError
 
@@ -128,7 +128,7 @@ def test_policy_for_another_env_is_refused(tmp_path):
     PPO("MlpPolicy", gymnasium.make("Pendulum-v1"), n_steps=64, batch_size=64, device="cpu").save(
         tmp_path / "p.zip"
     )
-    with pytest.raises(UsageError, match="expects observations"):
+    with pytest.raises(UsageError, match="expects a PPO policy for OffroadNav with observations"):
         load_policy(str(tmp_path / "p.zip"), OffroadNavEnv(terrain="grass"))
 
 

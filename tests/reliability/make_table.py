@@ -13,7 +13,7 @@ from reliability_cases import CASES, DOC, render
 
 
 def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__)
+    parser = argparse.ArgumentParser(allow_abbrev=False, description=__doc__)
     parser.add_argument("--check", action="store_true", help="compare instead of writing")
     parser.add_argument("--probe", nargs="*", metavar="N", help="run the command-line cases (or cases N...)")
     args = parser.parse_args()

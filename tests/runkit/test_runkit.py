@@ -90,6 +90,28 @@ def test_help_shows_informative_defaults_only():
     assert "(default: 3)" not in text
 
 
+def test_help_shows_defaults_as_typed_and_abbreviated_flags_are_refused(capsys, monkeypatch, tmp_path):
+    monkeypatch.chdir(tmp_path)
+    parser = ArgumentParser(prog="tool")
+    parser.add_argument("--episodes", type=positive_int, default=20, help="episodes")
+    parser.add_argument("--sources", nargs="+", type=Path, default=[tmp_path / "policies" / "a", Path("/elsewhere")],
+                        help="sources")  # fmt: skip
+    parser.add_argument("--frictions", nargs="+", type=float, default=[0.2, 0.4], help="frictions")
+    text = " ".join(parser.format_help().split())
+    assert "(default: policies/a /elsewhere)" in text and "(default: 0.2 0.4)" in text and "PosixPath" not in text
+    assert parse_error(parser, ["--episode", "2"], capsys) == "error: unrecognized arguments: --episode 2"
+    assert parser.parse_args(["--episodes", "2"]).episodes == 2
+
+
+@pytest.mark.skipif(not Path("/proc/self").is_dir(), reason="needs Linux's /proc and /sys")
+@pytest.mark.parametrize("check", [lambda: check_output_dir("/proc/x", "--out", force=False),
+                                   lambda: check_output_file("/sys/foo.png", "--frame", force=True),
+                                   lambda: check_output_file("/proc/x/y.json", "--json", force=False)])  # fmt: skip
+def test_a_folder_where_nothing_can_be_created_is_refused_also_for_root(check):
+    with pytest.raises(UsageError, match="not writable"):
+        check()
+
+
 @pytest.mark.parametrize(
     "kind, good, bad",
     [

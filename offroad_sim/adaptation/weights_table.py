@@ -1,0 +1,82 @@
+"""The similarity weights over a sweep of targets (`python -m offroad_sim.context weights`), like the paper's
+Tables II and III: one row per (terrain, friction, context seed), each a task of runkit.sweep seeded by its own
+arguments alone, so the table does not depend on where or in which order the rows ran.
+
+    from offroad_sim.adaptation.weights_table import weights_table
+
+    rows = weights_table(terrains=["rock"], frictions=[0.4, 0.8])
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+from offroad_sim.adaptation.benchmark import DEFAULT_BUDGET, ContextBudget
+from offroad_sim.adaptation.config import AdaptConfig
+from offroad_sim.adaptation.run import DEFAULT_SOURCES
+
+DEFAULT_TERRAINS = ("grass", "rock")
+DEFAULT_FRICTIONS = (0.2, 0.4, 0.6, 0.8, 1.0, 1.2)
+RowTask = tuple[tuple[Path, ...], str, float, int, ContextBudget, str, float, bool]
+"""A row's task: source folders, terrain, friction, context seed, budget, reduction, temperature, progress bar?"""
+
+
+@functools.cache
+def loaded_sources(folders: tuple[Path, ...]) -> list[Any]:
+    """The loaded sources of `folders`, once per process (the tasks only read them)."""
+    from offroad_sim.sources.loading import load_sources
+
+    return load_sources(list(folders))
+
+
+def weights_row(task: RowTask) -> dict[str, Any]:
+    """A runkit.sweep task: the context weights of one target (terrain, friction) from context seed `seed`'s
+    episodes of the context explorer under the budget (first batch, cap, width); the table row as a dict."""
+    folders, terrain, friction, seed, (trials, max_trials, width), reduction, temperature, progress = task
+    import torch
+
+    from offroad_sim.adaptation.context import measure_context
+    from offroad_sim.sources.context_data import context_explorer
+
+    torch.set_num_threads(1)
+    found = measure_context(
+        loaded_sources(folders), terrain, friction, context_explorer(seed), trials, seed, max_trials=max_trials,
+        width=width, reduction=reduction, temperature=temperature, desc=f"{terrain} {friction} seed {seed}",
+        progress=progress,
+    )  # fmt: skip
+    return {"terrain": terrain, "friction": friction, "seed": seed, **found.to_dict()}
+
+
+def weights_table(
+    sources: Sequence[Path] = DEFAULT_SOURCES,
+    terrains: Sequence[str] = DEFAULT_TERRAINS,
+    frictions: Sequence[float] = DEFAULT_FRICTIONS,
+    seeds: Sequence[int] = (0,),
+    budget: ContextBudget = DEFAULT_BUDGET,
+    reduction: str = AdaptConfig.reduction,
+    temperature: float = AdaptConfig.temperature,
+    workers: int = 1,
+    backend: str = "local",
+    address: str | None = None,
+    on_row: Callable[[int, dict[str, Any]], None] | None = None,
+) -> list[dict[str, Any]]:
+    """The rows of every (terrain, friction, seed), in that order (`on_row(index, row)` as each ends); progress
+    bars only with one local worker."""
+    from runkit.sweep import run_tasks
+
+    folders = tuple(sources)
+    progress = workers == 1 and backend == "local"
+    tasks = [(folders, terrain, friction, seed, budget, reduction, temperature, progress)
+             for terrain in terrains for friction in frictions for seed in seeds]  # fmt: skip
+    return run_tasks(weights_row, tasks, workers, on_row, backend, address)
+
+
+def table_json(rows: list[dict[str, Any]], names: list[str], budget: ContextBudget, reduction: str,
+               temperature: float) -> dict[str, Any]:  # fmt: skip
+    """The table as `context weights --json` writes it."""
+    trials, max_trials, width = budget
+    return {"sources": names, "temperature": temperature, "reduction": reduction, "trials": trials,
+            "max_trials": max_trials, "width": width, "explorer": "manoeuvres", "rows": rows}  # fmt: skip
