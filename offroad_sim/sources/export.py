@@ -12,7 +12,7 @@ from typing import Any
 
 from stable_baselines3 import PPO
 
-from carol import Source, fit_transition_model, save_source
+from carol import Source, TransitionFitReport, fit_transition_model, save_source
 from offroad_sim import seeds
 from offroad_sim.constants import POLICIES_DIR
 from offroad_sim.env import OffroadNavEnv
@@ -82,6 +82,23 @@ def _terrain_encoder_info() -> dict[str, str]:
     return {"weights": str(SHIPPED_WEIGHTS.relative_to(POLICIES_DIR.parent)), "fingerprint": encoder.fingerprint}
 
 
+def _transition_model_card(report: TransitionFitReport, samples: int, episodes: int) -> dict[str, Any]:
+    """The model card's account of the transition model: its layout, its data (`samples` transitions from
+    `episodes` context episodes) and its fit `report`."""
+    return {
+        "file": "transition.pt",
+        "hidden": list(CONTEXT_HIDDEN),
+        "input_dims": list(CONTEXT_INPUT_DIMS),
+        "target_dims": list(CONTEXT_TARGET_DIMS),
+        "samples": samples,
+        "val_mse": report.val_mse,
+        "val_nochange_mse": report.val_nochange_mse,
+        "val_mse_per_dim": report.val_mse_per_dim,
+        "data": f"{episodes} episodes of the context explorer (offroad_sim.driver.ManoeuvreDriver, "
+        f"action noise N(0, {CONTEXT_NOISE_STD}))",
+    }
+
+
 def export_source(
     model_path: Path,
     terrain: str,
@@ -107,10 +124,9 @@ def export_source(
     transition, report, n_samples = fit_context(terrain, friction, seed, episodes=context_episodes, progress=progress)
     save_source(Source(out_dir.name, model, transition), out_dir)
     evaluation = evaluate_on_presets(deterministic_policy(model), episodes=eval_episodes, progress=progress)
-
-    run = model_path.parent
     train_info = json.loads(train_config.read_text()) if train_config and train_config.is_file() else {}
-    summary = json.loads((run / "summary.json").read_text()) if (run / "summary.json").is_file() else {}
+    summary_file = model_path.parent / "summary.json"  # the training run's
+    summary = json.loads(summary_file.read_text()) if summary_file.is_file() else {}
     card = {
         "name": out_dir.name,
         "algorithm": "PPO (stable-baselines3)",
@@ -130,18 +146,7 @@ def export_source(
             "deterministic": True,
             "results": evaluation,
         },
-        "transition_model": {
-            "file": "transition.pt",
-            "hidden": list(CONTEXT_HIDDEN),
-            "input_dims": list(CONTEXT_INPUT_DIMS),
-            "target_dims": list(CONTEXT_TARGET_DIMS),
-            "samples": n_samples,
-            "val_mse": report.val_mse,
-            "val_nochange_mse": report.val_nochange_mse,
-            "val_mse_per_dim": report.val_mse_per_dim,
-            "data": f"{context_episodes} episodes of the context explorer (offroad_sim.driver.ManoeuvreDriver, "
-            f"action noise N(0, {CONTEXT_NOISE_STD}))",
-        },
+        "transition_model": _transition_model_card(report, n_samples, context_episodes),
         "versions": versions(),
         "git_commit": train_info.get("git_commit", commit),
         "export_git_commit": commit,
