@@ -1,4 +1,5 @@
-"""`python -m offroad_sim.adapt`: the command lives in offroad_sim/cli/adapt.py (see its --help)."""
+"""`python -m offroad_sim.adapt`: its parser in offroad_sim/cli/adapt.py (see --help), its work in
+offroad_sim.adaptation.run.adapt."""
 
 from offroad_sim.cli.adapt import main
 

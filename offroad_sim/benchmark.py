@@ -1,4 +1,5 @@
-"""`python -m offroad_sim.benchmark`: the command lives in offroad_sim/cli/benchmark.py (see its --help)."""
+"""`python -m offroad_sim.benchmark`: its parser in offroad_sim/cli/benchmark.py (see --help), its work in
+offroad_sim.adaptation.benchmark."""
 
 from offroad_sim.cli.benchmark import main
 

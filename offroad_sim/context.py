@@ -1,4 +1,5 @@
-"""`python -m offroad_sim.context`: the command lives in offroad_sim/cli/context.py (see its --help)."""
+"""`python -m offroad_sim.context`: its parser in offroad_sim/cli/context.py (see --help), its work in
+offroad_sim.adaptation.weights_table."""
 
 from offroad_sim.cli.context import main
 

@@ -1,4 +1,5 @@
-"""`python -m offroad_sim.evaluate`: the command lives in offroad_sim/cli/evaluate.py (see its --help)."""
+"""`python -m offroad_sim.evaluate`: its parser in offroad_sim/cli/evaluate.py (see --help), its work in
+offroad_sim.evaluation."""
 
 from offroad_sim.cli.evaluate import main
 

@@ -1,4 +1,5 @@
-"""`python -m offroad_sim.train`: the command lives in offroad_sim/cli/train.py (see its --help)."""
+"""`python -m offroad_sim.train`: its parser in offroad_sim/cli/train.py (see --help), its work in
+offroad_sim.training.loop.train."""
 
 from offroad_sim.cli.train import main
 

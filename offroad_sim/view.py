@@ -1,4 +1,5 @@
-"""`python -m offroad_sim.view`: the command lives in offroad_sim/cli/view.py (see its --help)."""
+"""`python -m offroad_sim.view`: its parser in offroad_sim/cli/view.py (see --help), its work in
+offroad_sim.evaluation and offroad_sim.render."""
 
 from offroad_sim.cli.view import main
 
