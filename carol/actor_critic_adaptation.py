@@ -11,6 +11,7 @@ import torch as th
 from stable_baselines3 import TD3
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.noise import ActionNoise, NormalActionNoise
+from stable_baselines3.common.type_aliases import ReplayBufferSamples
 from stable_baselines3.common.utils import polyak_update
 from stable_baselines3.common.vec_env import VecEnv
 from stable_baselines3.sac.policies import SACPolicy
@@ -133,55 +134,12 @@ class CarolTD3(CarolAlgorithm, TD3):
         for _ in range(gradient_steps):
             self._n_updates += 1
             replay_data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)
-            discounts = replay_data.discounts if replay_data.discounts is not None else self.gamma
-
             # CARoL: the target's own critic is trained only for CARoL+ (pure CARoL uses the source critics).
             if self.carol.rl_coef > 0:
-                with th.no_grad():
-                    noise = replay_data.actions.clone().data.normal_(0, self.target_policy_noise)
-                    noise = noise.clamp(-self.target_noise_clip, self.target_noise_clip)
-                    next_actions = (self.actor_target(replay_data.next_observations) + noise).clamp(-1, 1)
-                    next_q_values = th.cat(
-                        self.critic_target(replay_data.next_observations, next_actions), dim=1
-                    )
-                    next_q_values, _ = th.min(next_q_values, dim=1, keepdim=True)
-                    target_q_values = (
-                        replay_data.rewards + (1 - replay_data.dones) * discounts * next_q_values
-                    )
-
-                current_q_values = self.critic(replay_data.observations, replay_data.actions)
-                critic_loss = sum(F.mse_loss(current_q, target_q_values) for current_q in current_q_values)
-                assert isinstance(critic_loss, th.Tensor)
-                critic_losses.append(critic_loss.item())
-
-                self.critic.optimizer.zero_grad()
-                critic_loss.backward()
-                self.critic.optimizer.step()
-
+                critic_losses.append(self._train_critic(replay_data))
             # CARoL: without the RL loss the actor is updated every step (no critic to wait for).
             if self.carol.rl_coef == 0 or self._n_updates % self.policy_delay == 0:
-                actions_pi = self.actor(replay_data.observations)
-                actor_loss = th.zeros((), device=self.device)
-                if self.carol.rl_coef > 0:
-                    rl_loss = -self.critic.q1_forward(replay_data.observations, actions_pi).mean()
-                    actor_loss = self._carol_rl_loss(rl_loss, carol_log)
-                # CARoL: add knowledge_coef * (L_P + beta * L_C), eq. 10.
-                if self.carol.active:
-                    policy_loss, source_critic_loss = self.knowledge_loss(
-                        replay_data.observations, actions_pi
-                    )
-                    knowledge_loss = policy_loss + self.beta * source_critic_loss
-                    actor_loss = self._carol_add_knowledge(actor_loss, knowledge_loss, carol_log)
-                actor_losses.append(actor_loss.item())
-
-                self.actor.optimizer.zero_grad()
-                actor_loss.backward()
-                self.actor.optimizer.step()
-
-                polyak_update(self.critic.parameters(), self.critic_target.parameters(), self.tau)
-                polyak_update(self.actor.parameters(), self.actor_target.parameters(), self.tau)
-                polyak_update(self.critic_batch_norm_stats, self.critic_batch_norm_stats_target, 1.0)
-                polyak_update(self.actor_batch_norm_stats, self.actor_batch_norm_stats_target, 1.0)
+                actor_losses.append(self._train_actor(replay_data.observations, carol_log))
 
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
         if len(actor_losses) > 0:
@@ -190,6 +148,48 @@ class CarolTD3(CarolAlgorithm, TD3):
             self.logger.record("train/critic_loss", np.mean(critic_losses))
         # CARoL: knowledge/RL loss for logs and per-episode metrics.
         self._record_carol_losses(carol_log)
+
+    def _train_critic(self, replay_data: ReplayBufferSamples) -> float:
+        """One step of TD3's twin-critic update (clipped double Q, target policy smoothing); the loss."""
+        discounts = replay_data.discounts if replay_data.discounts is not None else self.gamma
+        with th.no_grad():
+            noise = replay_data.actions.clone().data.normal_(0, self.target_policy_noise)
+            noise = noise.clamp(-self.target_noise_clip, self.target_noise_clip)
+            next_actions = (self.actor_target(replay_data.next_observations) + noise).clamp(-1, 1)
+            next_q_values = th.cat(self.critic_target(replay_data.next_observations, next_actions), dim=1)
+            next_q_values, _ = th.min(next_q_values, dim=1, keepdim=True)
+            target_q_values = replay_data.rewards + (1 - replay_data.dones) * discounts * next_q_values
+
+        current_q_values = self.critic(replay_data.observations, replay_data.actions)
+        critic_loss = sum(F.mse_loss(current_q, target_q_values) for current_q in current_q_values)
+        assert isinstance(critic_loss, th.Tensor)
+        self.critic.optimizer.zero_grad()
+        critic_loss.backward()
+        self.critic.optimizer.step()
+        return critic_loss.item()
+
+    def _train_actor(self, obs: th.Tensor, carol_log: LossLog) -> float:
+        """One actor step on ``rl_coef * L_TD3 + knowledge_coef * (L_P + beta * L_C)`` and the target updates."""
+        actions_pi = self.actor(obs)
+        actor_loss = th.zeros((), device=self.device)
+        if self.carol.rl_coef > 0:
+            rl_loss = -self.critic.q1_forward(obs, actions_pi).mean()
+            actor_loss = self._carol_rl_loss(rl_loss, carol_log)
+        # CARoL: add knowledge_coef * (L_P + beta * L_C), eq. 10.
+        if self.carol.active:
+            policy_loss, source_critic_loss = self.knowledge_loss(obs, actions_pi)
+            knowledge_loss = policy_loss + self.beta * source_critic_loss
+            actor_loss = self._carol_add_knowledge(actor_loss, knowledge_loss, carol_log)
+
+        self.actor.optimizer.zero_grad()
+        actor_loss.backward()
+        self.actor.optimizer.step()
+
+        polyak_update(self.critic.parameters(), self.critic_target.parameters(), self.tau)
+        polyak_update(self.actor.parameters(), self.actor_target.parameters(), self.tau)
+        polyak_update(self.critic_batch_norm_stats, self.critic_batch_norm_stats_target, 1.0)
+        polyak_update(self.actor_batch_norm_stats, self.actor_batch_norm_stats_target, 1.0)
+        return actor_loss.item()
 
 
 def adapt_actor_critic(

@@ -189,16 +189,7 @@ def fit_transition_model(
     """
     if not 0.0 <= val_fraction < 1.0:
         raise ValueError(f"val_fraction must be in [0, 1), got {val_fraction}")
-    obs_t = torch.as_tensor(np.asarray(obs, dtype=np.float32))
-    obs_t = obs_t.reshape(len(obs_t), -1)
-    next_t = torch.as_tensor(np.asarray(next_obs, dtype=np.float32)).reshape(obs_t.shape)
-    act_np = np.asarray(actions)
-    act_t = torch.as_tensor(act_np if n_discrete_actions is not None else act_np.astype(np.float32))
-    if n_discrete_actions is None:
-        act_t = act_t.reshape(len(act_t), -1)
-    if not len(obs_t) == len(act_t) == len(next_t):
-        raise ValueError(f"length mismatch: obs {len(obs_t)}, actions {len(act_t)}, next_obs {len(next_t)}")
-
+    obs_t, act_t, next_t = _fit_tensors(obs, actions, next_obs, n_discrete_actions)
     rng = np.random.default_rng(seed)
     order = rng.permutation(len(obs_t))
     n_val = int(round(val_fraction * len(order)))
@@ -217,15 +208,64 @@ def fit_transition_model(
             predict_delta=predict_delta,
             n_discrete_actions=n_discrete_actions,
         )
-    x = model.encode_inputs(obs_t, act_t)
-    y = model.raw_target(obs_t, next_t)
+    x_n, y_n = _normalise(model, model.encode_inputs(obs_t, act_t), model.raw_target(obs_t, next_t), train_idx)
+    history = _train(model, x_n, y_n, train_idx, epochs, batch_size, learning_rate, seed)
+
+    val_mse = per_dim = nochange = None
+    if n_val > 0:
+        with torch.no_grad():
+            sq = (model(obs_t[val_idx], act_t[val_idx]) - next_t[val_idx][:, list(model.target_dims)]) ** 2
+            base = (obs_t[val_idx] - next_t[val_idx])[:, list(model.target_dims)] ** 2
+        val_mse, per_dim, nochange = sq.sum(1).mean().item(), sq.mean(0).tolist(), base.sum(1).mean().item()
+    return model, TransitionFitReport(
+        n_train=len(train_idx),
+        n_val=n_val,
+        train_loss=history[-1] if history else float("nan"),
+        val_mse=val_mse,
+        val_mse_per_dim=per_dim,
+        val_nochange_mse=nochange,
+        loss_history=history,
+    )
+
+
+def _fit_tensors(
+    obs: np.ndarray, actions: np.ndarray, next_obs: np.ndarray, n_discrete_actions: int | None
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """(obs, actions, next_obs) as tensors: float32 rows, integer actions when discrete; equal lengths."""
+    obs_t = torch.as_tensor(np.asarray(obs, dtype=np.float32))
+    obs_t = obs_t.reshape(len(obs_t), -1)
+    next_t = torch.as_tensor(np.asarray(next_obs, dtype=np.float32)).reshape(obs_t.shape)
+    act_np = np.asarray(actions)
+    act_t = torch.as_tensor(act_np if n_discrete_actions is not None else act_np.astype(np.float32))
+    if n_discrete_actions is None:
+        act_t = act_t.reshape(len(act_t), -1)
+    if not len(obs_t) == len(act_t) == len(next_t):
+        raise ValueError(f"length mismatch: obs {len(obs_t)}, actions {len(act_t)}, next_obs {len(next_t)}")
+    return obs_t, act_t, next_t
+
+
+def _normalise(
+    model: TransitionModel, x: torch.Tensor, y: torch.Tensor, train_idx: torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Set ``model``'s normalisation buffers from the training rows; return the normalised inputs and targets."""
     model.in_mean.copy_(x[train_idx].mean(0))
     model.in_std.copy_(_safe_std(x[train_idx]))
     model.out_mean.copy_(y[train_idx].mean(0))
     model.out_std.copy_(_safe_std(y[train_idx]))
-    x_n = (x - model.in_mean) / model.in_std
-    y_n = (y - model.out_mean) / model.out_std
+    return (x - model.in_mean) / model.in_std, (y - model.out_mean) / model.out_std
 
+
+def _train(
+    model: TransitionModel,
+    x_n: torch.Tensor,
+    y_n: torch.Tensor,
+    train_idx: torch.Tensor,
+    epochs: int,
+    batch_size: int,
+    learning_rate: float,
+    seed: int,
+) -> list[float]:
+    """Adam on the normalised squared error over shuffled minibatches; the mean training loss per epoch."""
     optimizer = torch.optim.Adam(model.net.parameters(), lr=learning_rate)
     generator = torch.Generator().manual_seed(seed)
     history: list[float] = []
@@ -242,23 +282,7 @@ def fit_transition_model(
             total += loss.item() * len(batch)
         history.append(total / len(perm))
     model.eval()
-
-    val_mse = per_dim = nochange = None
-    if n_val > 0:
-        with torch.no_grad():
-            sq = (model(obs_t[val_idx], act_t[val_idx]) - next_t[val_idx][:, list(model.target_dims)]) ** 2
-            base = (obs_t[val_idx] - next_t[val_idx])[:, list(model.target_dims)] ** 2
-        val_mse, per_dim, nochange = sq.sum(1).mean().item(), sq.mean(0).tolist(), base.sum(1).mean().item()
-    report = TransitionFitReport(
-        n_train=len(train_idx),
-        n_val=n_val,
-        train_loss=history[-1] if history else float("nan"),
-        val_mse=val_mse,
-        val_mse_per_dim=per_dim,
-        val_nochange_mse=nochange,
-        loss_history=history,
-    )
-    return model, report
+    return history
 
 
 def _dims(dims: Sequence[int] | None, obs_dim: int, name: str) -> tuple[int, ...]:
