@@ -55,8 +55,13 @@ lunarlander: $(STAMP)
 lunarlander-quick: $(STAMP)
 	$(PY) -m experiments.lunarlander all --quick --out runs/lunarlander-quick --force
 
+## lint: ruff's rules, ruff's formatter (check only) and mypy over the typed packages (settings: pyproject.toml)
+FORMAT_PATHS := carol offroad_sim runkit terrains experiments benchmarks tests
+TYPED_PATHS  := carol offroad_sim
 lint: $(STAMP)
 	$(PY) -m ruff check .
+	$(PY) -m ruff format --check $(FORMAT_PATHS)
+	$(PY) -m mypy $(TYPED_PATHS)
 
 ## lock: re-resolve $(LOCK) from pyproject.toml (dependencies and the dev extra) and requirements/constraints.in.
 ## Existing pins are kept where they still fit; `make lock LOCK_ARGS=--upgrade` moves them all.

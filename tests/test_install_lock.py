@@ -148,3 +148,24 @@ def test_ci_runs_the_suite_and_fails_unless_pytest_passes(tmp_path, pytest_exit)
     suite = _make("-n", "test", f"PY={fake}", f"STAMP={tmp_path / 'stamp'}").stdout.split(maxsplit=1)[1].strip()
     assert suite in calls.read_text().splitlines(), (suite, run.stdout + run.stderr)
     assert (run.returncode == 0) == (pytest_exit == 0), (run.returncode, run.stdout, run.stderr)
+
+
+@needs_make
+@pytest.mark.parametrize("failing", ["ruff", "mypy", None])
+def test_ci_runs_the_lint_checks_first_and_fails_when_one_fails(tmp_path, failing):
+    """.ci/run with a stand-in python that fails the ``failing`` tool: ruff and mypy run, each before pytest; a
+    failing check fails CI before the suite runs."""
+    (tmp_path / "stamp").touch()
+    calls = tmp_path / "calls"
+    fake = tmp_path / "python"
+    fake.write_text(f'#!/bin/sh\necho "$@" >> {calls}\n[ "$2" = "{failing}" ] && exit 1\nexit 0\n')
+    fake.chmod(0o755)
+    run = subprocess.run([str(CI)], capture_output=True, text=True, timeout=60,
+                         env={**os.environ, "MAKEFLAGS": f"PY={fake} STAMP={tmp_path / 'stamp'}"})  # fmt: skip
+    tools = [line.split()[1] for line in calls.read_text().splitlines()]
+    assert (run.returncode == 0) == (failing is None), (run.returncode, run.stdout, run.stderr)
+    if failing is None:
+        assert {"ruff", "mypy"} <= set(tools) and tools[-1] == "pytest" and tools.count("pytest") == 1
+        assert max(i for i, t in enumerate(tools) if t in ("ruff", "mypy")) < tools.index("pytest")
+    else:
+        assert tools[-1] == failing and "pytest" not in tools
