@@ -48,10 +48,11 @@ class Transitions:
         the parts' in order when every part has them, else None."""
         if not parts:
             raise ValueError("Transitions.concatenate needs at least one part")
-        arrays = (np.concatenate([getattr(p, f) for p in parts]) for f in ("obs", "actions", "next_obs"))
+        fields = ("obs", "actions", "next_obs")
+        obs, actions, next_obs = (np.concatenate([getattr(p, f) for p in parts]) for f in fields)
         known = all(p.episode_lengths is not None for p in parts)
         lengths = tuple(k for p in parts for k in (p.episode_lengths or ())) if known else None
-        return cls(*arrays, episode_lengths=lengths)
+        return cls(obs, actions, next_obs, episode_lengths=lengths)
 
     @classmethod
     def coerce(cls, data: Transitions | tuple[np.ndarray, np.ndarray, np.ndarray]) -> Transitions:
