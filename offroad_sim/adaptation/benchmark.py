@@ -46,7 +46,7 @@ def check_sources_record(out: Path, sources: Sequence[Path], write: bool) -> Non
     rerun, so results of retrained sources would be mixed with stale ones. `out`/SOURCES_RECORD names the
     sources; a folder with results but no record is refused too. `write`: record the sources in a new folder."""
     record = out / SOURCES_RECORD
-    digests = source_digests(sources)
+    digests = source_digests(list(sources))
     if record.is_file():
         try:
             made_with = json.loads(record.read_text())
@@ -290,11 +290,11 @@ def report(out: Path, sources: Sequence[Path] = DEFAULT_SOURCES, targets: list[s
     from offroad_sim.adaptation.protocol import TARGETS
     from offroad_sim.sources.loading import load_sources
 
-    loaded = load_sources(sources)
+    loaded = load_sources(list(sources))
     reports, text = {}, ["# Off-road benchmark: CARoL on the held-out rock targets", ""]
     for name in TARGETS:
         if targets is None or name in targets:
-            lines, numbers = target_section(out, name, loaded, sources, seeds)
+            lines, numbers = target_section(out, name, loaded, list(sources), seeds)
             text += lines
             if numbers is not None:
                 reports[name] = numbers

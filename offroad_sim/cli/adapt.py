@@ -25,7 +25,7 @@ import dataclasses
 import json
 import sys
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from offroad_sim.adaptation.config import EXPLORERS, REDUCTIONS, AdaptConfig
 from offroad_sim.adaptation.run import DEFAULT_SOURCES, default_out
@@ -52,9 +52,6 @@ from runkit.cli import (
 from runkit.errors import UsageError, fail
 from runkit.interrupts import Interrupted
 from terrains import PRESETS
-
-if TYPE_CHECKING:
-    from offroad_sim.adaptation.pipeline import SeedResult
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -219,7 +216,7 @@ def print_weights(folders: list[Path]) -> Any:
     """on_seed of `adapt`: print a finished seed's similarity weights, one line."""
     names = [folder.name for folder in folders]
 
-    def show(run: SeedResult) -> None:
+    def show(run: Any) -> None:  # an offroad_sim.adaptation.pipeline.SeedResult
         weights = ", ".join(f"{n} {w:.3f}" for n, w in zip(names, run.context.weights, strict=True))
         print(f"seed {run.seed}: weights {weights}", flush=True)
 

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import Any
 
 from offroad_sim.adaptation.benchmark import CONTEXT_FRICTIONS, check_sources_record
 from offroad_sim.adaptation.run import DEFAULT_SOURCES
@@ -75,7 +76,7 @@ def run_command(args: argparse.Namespace) -> None:
     """The work of `args.command`, with the output files of `report` checked before any work."""
     from offroad_sim.adaptation import benchmark
 
-    sweep = {"workers": getattr(args, "workers", 1), "backend": getattr(args, "backend", "local"),
+    sweep: dict[str, Any] = {"workers": getattr(args, "workers", 1), "backend": getattr(args, "backend", "local"),
              "address": getattr(args, "address", None)}  # fmt: skip
     if args.command == "premise":
         print(benchmark.premise(args.out, args.sources, args.episodes, **sweep))

@@ -168,16 +168,18 @@ def main(argv: list[str] | None = None) -> None:
     args = build_parser().parse_args(argv)
     sweep = math.prod(len(getattr(args, name) or [None]) for name in SWEEP_FIELDS) > 1
     try:
-        todo, skipped = plan_sweep(args) if sweep else ([], 0)
-        cfg, out, resume = (None, None, None) if sweep else plan(args)
+        if sweep:
+            todo, skipped = plan_sweep(args)
+        else:
+            cfg, out, resume = plan(args)
     except UsageError as err:
         fail(str(err))
     if sweep:
         train_sweep(args, todo, skipped)
         return
     if resume is None:
-        steps = runs.finished_steps(out)
-        print(f"run {out} is complete at {steps} steps; give a larger --timesteps to train it longer")
+        print(f"run {out} is complete at {runs.finished_steps(out)} steps; give a larger --timesteps to train it "
+              "longer")  # fmt: skip
         model_path = out / FINAL_MODEL
     else:
         if not resume:
