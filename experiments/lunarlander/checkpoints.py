@@ -1,11 +1,12 @@
 """Checkpoints of a source's training run, so that a stopped run continues where it stopped.
 
 A source folder's ``checkpoint/`` holds ``model-<steps>.zip`` (the SB3 model with its optimiser state),
-``buffer-<steps>.pkl`` (its replay buffer) and ``state.json`` (the settings, the steps and the training
-seconds so far), written in that order, each to a partial file renamed into place: ``state.json`` names the
-last complete pair, so a run killed while writing resumes from the pair before. A resumed run continues the
-model, the optimiser, the replay buffer and the step count (hence the learning and exploration schedules),
-but starts a new episode and new random streams: it is not bitwise the run that never stopped.
+``buffer-<steps>.pkl`` (its replay buffer; off-policy models only) and ``state.json`` (the settings, the
+steps and the training seconds so far), written in that order, each to a partial file renamed into place:
+``state.json`` names the last complete pair, so a run killed while writing resumes from the pair before. A
+resumed run continues the model, the optimiser, the replay buffer and the step count (hence the learning and
+exploration schedules), but starts a new episode and new random streams: it is not bitwise the run that never
+stopped.
 """
 
 from __future__ import annotations
@@ -53,30 +54,36 @@ def same_settings(state: dict[str, Any], settings: Any) -> bool:
     return json.loads(json.dumps(now)) == made
 
 
-def save(folder: Path, model: OffPolicyAlgorithm, settings: Any, train_seconds: float) -> None:
-    """Write the model, its replay buffer, then the state that names them; remove the pair before."""
+def save(folder: Path, model: BaseAlgorithm, settings: Any, train_seconds: float) -> None:
+    """Write the model, its replay buffer (off-policy models; on-policy ones have none), then the state that
+    names them; remove the pair before."""
     steps = int(model.num_timesteps)
     before = read_state(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    for name, write in ((f"model-{steps}.zip", model.save), (f"buffer-{steps}.pkl", model.save_replay_buffer)):
+    files = {"model": (f"model-{steps}.zip", model.save)}
+    if isinstance(model, OffPolicyAlgorithm):
+        files["buffer"] = (f"buffer-{steps}.pkl", model.save_replay_buffer)
+    for name, write in files.values():
         partial = folder / f".partial-{name}"  # SB3 closes the files it writes, so no atomic_write here
         write(partial)
         os.replace(partial, folder / name)
     state = {"settings": asdict(settings), "steps": steps, "train_seconds": round(train_seconds, 1),
-             "model": f"model-{steps}.zip", "buffer": f"buffer-{steps}.pkl"}  # fmt: skip
+             "buffer": None, **{key: name for key, (name, _) in files.items()}}  # fmt: skip
     atomic_write(folder / STATE_FILE, lambda f: f.write((json.dumps(state, indent=1) + "\n").encode()))
     if before is not None and before["steps"] != steps:
         for name in (before["model"], before["buffer"]):
-            (folder / name).unlink(missing_ok=True)
+            if name is not None:
+                (folder / name).unlink(missing_ok=True)
 
 
 def restore(folder: Path, model_class: type[BaseAlgorithm], env: Any, **overrides: Any) -> tuple[Any, dict]:
-    """The model of the checkpoint in ``folder`` on ``env``, its replay buffer loaded, and the state."""
+    """The model of the checkpoint in ``folder`` on ``env``, its replay buffer (if any) loaded, and the state."""
     state = read_state(folder)
     if state is None:
         raise FileNotFoundError(f"no checkpoint in {folder}")
     model = model_class.load(folder / state["model"], env=env, device="cpu", **overrides)
-    model.load_replay_buffer(folder / state["buffer"])
+    if state["buffer"] is not None:
+        model.load_replay_buffer(folder / state["buffer"])
     model._last_obs = None  # the saved observation belongs to the old env: the next learn() resets the new one
     return model, state
 
