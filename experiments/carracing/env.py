@@ -149,7 +149,10 @@ class FrictionCarRacing(CarRacing):
 
 
 def make_car_racing(
-    friction: float, *, observation: Observation = "features", max_episode_steps: int = EPISODE_STEPS,
+    friction: float,
+    *,
+    observation: Observation = "features",
+    max_episode_steps: int = EPISODE_STEPS,
     render_mode: str | None = None,
 ) -> TimeLimit:
     """A :class:`FrictionCarRacing` task of road friction ``friction`` with CarRacing-v3's time limit."""

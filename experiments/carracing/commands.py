@@ -1,0 +1,239 @@
+"""Argument parsing and the subcommands of ``python -m experiments.carracing``.
+
+Every argument is checked before any work starts (numbers and targets at parse time, folders and files
+before any training): bad input prints one line ``error: ...`` and exits with code 2, and nothing is
+overwritten. The parser needs only the light settings and tasks; each subcommand imports torch, SB3 and
+carol when it runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+from experiments.carracing.settings import CONTEXT_SEEDS, CONTEXT_STEPS, REDUCTION, TEMPERATURE, SourceSettings
+from experiments.carracing.tasks import SOURCE_TASKS, TARGET_TASKS, target_name
+from experiments.lunarlander import cli_common
+from runkit.cli import (
+    ArgumentParser,
+    check_input_dir,
+    check_output_dir,
+    check_output_file,
+    nonnegative_int,
+    positive_float,
+    positive_int,
+)
+from runkit.errors import UsageError
+from runkit.runs import write_json
+
+DEFAULT_SOURCES = Path("policies/carracing")
+DEFAULT_RESULTS = Path("benchmarks/results/carracing")
+#: PPO env steps per source by default (sized from the measured feature throughput, docs/results/carracing.md).
+DEFAULT_STEPS = 1_500_000
+#: --quick: the whole pipeline with tiny budgets (a smoke test of a few minutes; numbers meaningless).
+QUICK = {"timesteps": 4_096, "n_steps": 128, "checkpoint_every": 2_048, "eval_episodes": 2,
+         "transition_steps": 2_000, "transition_epochs": 5, "context_steps": 500, "context_seeds": 2}  # fmt: skip
+
+
+def command_line() -> str:
+    """The command that is running, as a user would type it."""
+    return "python -m experiments.carracing " + " ".join(shlex.quote(a) for a in sys.argv[1:])
+
+
+def target_argument(text: str) -> str:
+    """argparse type of --targets: a..h or a friction > 0, as its canonical name (tasks.target_name)."""
+    try:
+        return target_name(text)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
+
+
+def _train_one(job: tuple[str, SourceSettings, Path, str]) -> dict[str, Any]:
+    from experiments.carracing.sources import train_source
+
+    name, settings, folder, command = job
+    folder.mkdir(parents=True, exist_ok=True)
+    body = {**train_source(name, SOURCE_TASKS[name], settings, folder), "command": command}
+    cli_common.write_card(folder, body)
+    summary = body["own_task_return"]
+    print(f"[{name}] done: own-friction return {summary['mean']:.1f} +- {summary['std']:.1f} -> {folder}", flush=True)
+    return body
+
+
+def check_source_folders(folders: dict[str, Path], settings: SourceSettings, force: bool) -> None:
+    """UsageError before any work: a folder that cannot be written, a finished source without ``force``, a
+    checkpoint made with other settings without ``force``."""
+    from experiments.lunarlander import checkpoints
+
+    for folder in folders.values():
+        check_output_dir(folder, "--out", force=True)  # a file in the way or an unwritable place
+        state = checkpoints.read_state(checkpoints.checkpoint_folder(folder))
+        if state is not None and not force and not checkpoints.same_settings(state, settings):
+            raise UsageError(f"{folder} holds a checkpoint made with other settings; pass --force to start over")
+        cli_common.check_writable(folder, force)
+
+
+def train_sources(names: list[str], settings: SourceSettings, root: Path, *, force: bool, jobs: int) -> None:
+    """Train the sources ``names`` into ROOT/NAME (resuming checkpoints; --force starts over)."""
+    from experiments.lunarlander import checkpoints
+
+    folders = {name: root / name for name in names}
+    check_source_folders(folders, settings, force)
+    if force:
+        for folder in folders.values():
+            checkpoints.remove(checkpoints.checkpoint_folder(folder))
+    cli_common.run_jobs(_train_one, [(n, settings, f, command_line()) for n, f in folders.items()], jobs)
+
+
+def run_sources(args: argparse.Namespace) -> int:
+    """Train the PPO source of each named task (one process per --jobs); a folder holding a checkpoint of
+    the same settings continues from it."""
+    settings = SourceSettings(timesteps=args.timesteps, seed=args.seed)
+    if args.transition_steps:
+        settings = replace(settings, transition_steps=args.transition_steps)
+    train_sources(args.target, settings, args.out, force=args.force, jobs=args.jobs)
+    return 0
+
+
+def run_weights(args: argparse.Namespace) -> int:
+    """The context weights of every target over --context-seeds seeds, next to the paper's Table IV; one
+    result file per target in OUT/units (a rerun keeps finished ones), then OUT/weights.json."""
+    check_input_dir(args.sources, "--sources")
+    check_output_dir(args.out, "--out", force=True)  # an existing folder is resumed
+    from experiments.carracing import context
+
+    models = context.load_transition_models(args.sources)
+    study = context.WeightsStudy(args.context_steps, list(range(args.context_seeds)), args.temperature, REDUCTION)
+    record = context.weights_record(models, args.targets or list(TARGET_TASKS), study, args.out, force=args.force)
+    print(context.format_weights(record), flush=True)
+    write_json(args.out / "weights.json", {**record, **cli_common.provenance(), "command": command_line()})
+    return 0
+
+
+def run_transitions(args: argparse.Namespace) -> int:
+    """Fit the transition model of each named source task into SOURCES/NAME (transition.pt, transition.json),
+    with the sources' data recipe; the policies are not needed."""
+    from experiments.carracing import context
+
+    check_output_dir(args.sources, "--sources", force=True)
+    for name in args.target:
+        context.fit_and_save_transition(name, args.sources / name, args.transition_steps, args.seed, args.force)
+    return 0
+
+
+def run_throughput(args: argparse.Namespace) -> int:
+    """Env steps per second of one process, pixel and feature observation, random actions."""
+    if args.json:
+        check_output_file(args.json, "--json", args.force, suffixes=(".json",))
+    from experiments.carracing.throughput import measure
+
+    record = measure(args.steps)
+    for observation, rate in record["steps_per_second"].items():
+        print(f"{observation:>8}: {rate:8.0f} env steps/s", flush=True)
+    if args.json:
+        write_json(args.json, {**record, **cli_common.provenance(), "command": command_line()})
+    return 0
+
+
+def run_all(args: argparse.Namespace) -> int:
+    """Sources (trained where missing; with --quick tiny ones in OUT/sources), then the weights table in OUT."""
+    sources = args.out / "sources" if args.quick else args.sources
+    check_output_dir(args.out, "--out", force=True)
+    settings = SourceSettings(timesteps=DEFAULT_STEPS)
+    context_steps, seeds = CONTEXT_STEPS, CONTEXT_SEEDS
+    if args.quick:
+        keys = ("timesteps", "n_steps", "checkpoint_every", "eval_episodes", "transition_steps", "transition_epochs")
+        settings = replace(settings, **{k: QUICK[k] for k in keys})
+        context_steps, seeds = QUICK["context_steps"], QUICK["context_seeds"]
+    missing = [n for n in SOURCE_TASKS if not (sources / n / cli_common.CARD_FILE).is_file()]
+    train_sources(missing, settings, sources, force=False, jobs=args.jobs)
+    argv = ["weights", "--sources", str(sources), "--out", str(args.out), "--context-steps", str(context_steps),
+            "--context-seeds", str(seeds)] + (["--force"] if args.force else [])  # fmt: skip
+    return run_weights(build_parser().parse_args(argv))
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = ArgumentParser(
+        prog="python -m experiments.carracing",
+        description="The paper's CarRacing experiment (road friction): train PPO sources and their transition "
+        "models, and compute the context weights (Table IV). See docs/results/carracing.md.",
+    )
+    sub = parser.add_subparsers(required=True, metavar="command")
+
+    src = sub.add_parser("sources", help="train PPO source policies + transition models (T1..T3)")
+    src.add_argument(
+        "--target",
+        nargs="+",
+        choices=list(SOURCE_TASKS),
+        default=list(SOURCE_TASKS),
+        help="source tasks to train (T1..T3 = road friction 0.5, 1.0, 2.0)",
+    )
+    src.add_argument("--timesteps", type=positive_int, default=DEFAULT_STEPS, help="PPO env steps per source")
+    src.add_argument("--transition-steps", type=positive_int, default=None,
+                     help=f"explorer env steps of data for each transition model (default "
+                          f"{SourceSettings.transition_steps})")  # fmt: skip
+    src.add_argument("--seed", type=nonnegative_int, default=0, help="seed of PPO, its envs and the data")
+    src.add_argument("--jobs", type=positive_int, default=1, help="sources trained in parallel (one process each)")
+    src.add_argument("--out", type=Path, default=DEFAULT_SOURCES, help="root folder; each source goes to OUT/TASK")
+    src.add_argument("--force", action="store_true", help="overwrite sources (and checkpoints) that exist")
+    src.set_defaults(run=run_sources)
+
+    trn = sub.add_parser("transitions", help="fit the transition models of the source tasks (no policy needed)")
+    trn.add_argument("--target", nargs="+", choices=list(SOURCE_TASKS), default=list(SOURCE_TASKS), help="source tasks")
+    trn.add_argument(
+        "--transition-steps",
+        type=positive_int,
+        default=SourceSettings.transition_steps,
+        help="explorer env steps of data per model",
+    )
+    trn.add_argument("--seed", type=nonnegative_int, default=0, help="seed of the data and the fit")
+    trn.add_argument("--sources", type=Path, default=DEFAULT_SOURCES, help="root folder; models go to SOURCES/TASK")
+    trn.add_argument("--force", action="store_true", help="overwrite transition models that exist")
+    trn.set_defaults(run=run_transitions)
+
+    wts = sub.add_parser("weights", help="the context weights of every target next to the paper's Table IV")
+    wts.add_argument("--sources", type=Path, default=DEFAULT_SOURCES, help="root of the sources (SOURCES/T1..T3)")
+    wts.add_argument(
+        "--targets",
+        nargs="+",
+        type=target_argument,
+        default=None,
+        help="targets a..h or frictions > 0 (e.g. 0.35); default a..h",
+    )
+    wts.add_argument(
+        "--context-steps",
+        type=positive_int,
+        default=CONTEXT_STEPS,
+        help="explorer env steps of context per target and seed",
+    )
+    wts.add_argument("--context-seeds", type=positive_int, default=CONTEXT_SEEDS, help="context seeds 0..N-1")
+    wts.add_argument("--temperature", type=positive_float, default=TEMPERATURE, help="softmax temperature (eq. 4)")
+    wts.add_argument(
+        "--out",
+        type=Path,
+        default=DEFAULT_RESULTS,
+        help="results folder: OUT/units/TARGET.json per target, OUT/weights.json",
+    )
+    wts.add_argument("--force", action="store_true", help="recompute finished targets (else kept; others refused)")
+    wts.set_defaults(run=run_weights)
+
+    thr = sub.add_parser("throughput", help="env steps per second of one process, pixels vs features")
+    thr.add_argument("--steps", type=positive_int, default=2000, help="env steps per observation kind")
+    thr.add_argument("--json", type=Path, default=None, help="also write the rates as JSON here")
+    thr.add_argument("--force", action="store_true", help="overwrite an existing --json file")
+    thr.set_defaults(run=run_throughput)
+
+    all_ = sub.add_parser("all", help="sources where missing, then the weights table")
+    all_.add_argument(
+        "--quick", action="store_true", help="smoke test: tiny sources in OUT/sources, 2 context seeds (a few minutes)"
+    )
+    all_.add_argument("--sources", type=Path, default=DEFAULT_SOURCES, help="root of the sources (not with --quick)")
+    all_.add_argument("--jobs", type=positive_int, default=1, help="sources trained in parallel")
+    all_.add_argument("--out", type=Path, default=DEFAULT_RESULTS, help="results folder")
+    all_.add_argument("--force", action="store_true", help="recompute finished weights units")
+    all_.set_defaults(run=run_all)
+    return parser
