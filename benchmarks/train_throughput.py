@@ -13,12 +13,11 @@ For each `--n-envs` N:
   started together: the sum of their steps over the wall time (the limit training could reach). Measured
   right before and right after the training (env_before_steps_per_s, env_after_steps_per_s) and averaged,
   so that a linear drift of the machine's speed during the row (on a shared virtual machine up to 25 %
-  between runs a minute apart, and 35 % inside one row in session 20) cancels to first order instead of
+  between runs a minute apart, and 35 % inside one row) cancels to first order instead of
   landing in the ratio.
 - efficiency = train / env rate.
 - batch_size: each row's PPO minibatch; at the top, the --batch-size given (null: each row's recipe default,
-  offroad_sim.training.config.default_minibatch, 512 at one env and 1024 at two; files made before session
-  27 give the minibatch used there, then 512 at every count).
+  offroad_sim.training.config.default_minibatch, 512 at one env and 1024 at two).
 Then speedup = train rate at the largest N / train rate at N = 1 (when 1 is among them), per repeat, and
 the median of each rate and efficiency per N over the repeats.
 """

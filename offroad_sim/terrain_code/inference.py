@@ -84,7 +84,7 @@ class SWAEEncoder:
     (features, d) matrix whose last row is the bias, and the input scale into the first convolution. The
     kernel (`_encode`) then runs per patch: the PCA part, the two stride == kernel convolutions with ReLU,
     the texture features, one tanh; float32 throughout (7.8-11 us for one patch, 9 us per patch in a batch of
-    6,000, on session 28's development machine, whose speed varies by that much).
+    6,000, on the 2-core development machine, whose speed varies by that much).
 
     Args:
         config: the architecture the weights belong to.

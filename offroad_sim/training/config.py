@@ -32,8 +32,7 @@ class PPOConfig:
     gae_lambda: float = 0.95
     clip_range: float = 0.2
     ent_coef: float = 0.01
-    """Entropy bonus. Without one the concrete source never learned its task on session 7's ridges (two runs,
-    600k and 400k steps); with it, it learned on this design's ridges on both seeds tried
+    """Entropy bonus. At 0.01 the concrete source learned to climb the ridge on both seeds tried
     (docs/results/offroad.md)."""
     net_arch: tuple[int, ...] = (64, 64)
     log_std_init: float = -0.5
@@ -45,10 +44,10 @@ MINIBATCH_CAP = 1024
 
 def default_minibatch(n_steps: int, n_envs: int) -> int:
     """The default PPO minibatch, samples: half of an iteration's n_steps x n_envs (two minibatches per epoch), at
-    most MINIBATCH_CAP; 512 at one env process and 1024 at two or more with n_steps 1024. Session 27 chose it by
-    rules fixed before the runs (own-terrain success within 3 points of 512's, seed 0, 50 episodes): 1024 met it
-    at --n-envs 2 and missed it at --n-envs 1, where it is the whole rollout (docs/scale.md, Training on every
-    core). Before session 27 the default was 512 at every n_envs, before session 19 256."""
+    most MINIBATCH_CAP; 512 at one env process and 1024 at two or more with n_steps 1024. The cap follows a rule
+    fixed before the runs (own-terrain success within 3 points of 512's, seed 0, 50 episodes): 1024 met it at
+    --n-envs 2 and missed it at --n-envs 1, where it is the whole rollout (docs/scale.md, Training on every
+    core)."""
     return max(minibatch_bounds(n_steps, n_envs)[0], min(MINIBATCH_CAP, n_steps * n_envs // 2))
 
 

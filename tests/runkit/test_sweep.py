@@ -19,8 +19,8 @@ def test_workers_give_the_serial_results_in_order_and_report_each_task():
 
 
 def test_the_pool_shuts_down_cleanly_every_time():
-    """A finished sweep leaves no worker behind and returns at once (workers that ignored SIGTERM used to hang
-    the pool's shutdown, at random: a LunarLander sweep stopped for good after its last task)."""
+    """A finished sweep leaves no worker behind and returns at once (workers that ignore SIGTERM
+    would hang the pool's shutdown at random)."""
     import multiprocessing as mp
 
     for _ in range(5):
