@@ -2,6 +2,7 @@
 
     python -m offroad_sim.context fit --source grass [--policy policies/grass] [--force]
     python -m offroad_sim.context weights [--terrains grass rock] [--frictions 0.2 0.4 ... 1.2] [--json F [--force]]
+    python -m offroad_sim.context record --terrain rock [--friction 0.6] [--trials 40] --dataset offroad/rock-v0
 
 `fit` (re)fits a source's transition model on data from its own terrain (driven by the context explorer,
 offroad_sim.driver.ManoeuvreDriver) and writes transition.pt into the source folder (refusing to replace an
@@ -12,8 +13,11 @@ same explorer, once per context seed in `--seeds`. Each (terrain, friction, seed
 arguments alone, so the table does not depend on where or in which order they ran. Every argument (numbers,
 paths, the sources' policies and transition models against the env's observation and action sizes) is checked
 before any work starts: bad input prints one line `error: ...` and exits with code 2; an existing --json file
-is kept unless --force. From Python: offroad_sim.adaptation.weights_table.weights_table and
-offroad_sim.sources.export.fit_context.
+is kept unless --force. `record` drives the context trials of `weights` (the same explorer and reset seeds for
+the same --seed) on one target and writes them as a Minari dataset, for `python -m carol weights --dataset`
+(docs/real-robot.md); a malformed or existing dataset id is refused before any trial. From Python:
+offroad_sim.adaptation.weights_table.weights_table, offroad_sim.sources.export.fit_context and
+offroad_sim.sources.recording.record_context_dataset.
 """
 
 from __future__ import annotations
@@ -74,7 +78,24 @@ def build_parser() -> argparse.ArgumentParser:
     weights.add_argument("--json", type=Path, default=None, help="also write the table as JSON here")
     weights.add_argument("--force", action="store_true", help="overwrite an existing --json file")
     add_sweep_arguments(weights, "worker processes, one (terrain, friction, seed) each; progress bars only with 1")
+    add_record_parser(sub)
     return parser
+
+
+def add_record_parser(sub: Any) -> None:
+    """The `record` subcommand: context trials on one target written as a Minari dataset."""
+    record = sub.add_parser("record", help="record context trials on one target as a Minari dataset")
+    record.add_argument("--terrain", required=True, help=f"target terrain preset ({', '.join(PRESETS)})")
+    record.add_argument("--friction", type=FRICTION, default=None,
+                        help=f"the target's friction, in {FRICTION.interval} (default: the preset's range)")  # fmt: skip
+    record.add_argument("--trials", type=positive_int, default=AdaptConfig().context_trials,
+                        help="context episodes")  # fmt: skip
+    record.add_argument("--seed", type=nonnegative_int, default=0,
+                        help="context seed: reset seeds and explorer noise, as `weights --seeds`")  # fmt: skip
+    record.add_argument("--dataset", required=True,
+                        help="Minari dataset id namespace/name-v0, written under $MINARI_DATASETS_PATH "
+                        "(default ~/.minari/datasets)")  # fmt: skip
+    record.add_argument("--no-progress", action="store_true", help="disable the progress bar")
 
 
 def check_fit_args(args: argparse.Namespace) -> Path:
@@ -100,6 +121,35 @@ def check_weights_args(args: argparse.Namespace) -> None:
     check_context_budget(args)
     if args.json is not None:
         check_output_file(args.json, "--json", args.force)
+
+
+def check_record_args(args: argparse.Namespace) -> None:
+    """Every check of `record` before a trial is driven: the terrain, a well-formed dataset id that does not
+    exist yet (UsageError; creates nothing)."""
+    if args.terrain not in PRESETS:
+        raise UsageError(f"unknown terrain {args.terrain!r}; choose one of: {', '.join(PRESETS)}")
+    import minari
+    from minari.dataset.minari_dataset import parse_dataset_id
+
+    try:
+        parse_dataset_id(args.dataset)
+    except ValueError as err:
+        raise UsageError(f"--dataset {args.dataset!r}: {err}") from None
+    if args.dataset in minari.list_local_datasets():
+        raise UsageError(f"--dataset {args.dataset!r}: a Minari dataset of that id exists already")
+
+
+def run_record(args: argparse.Namespace) -> None:
+    check_record_args(args)
+    from offroad_sim.sources.recording import record_context_dataset
+
+    try:
+        dataset = record_context_dataset(args.dataset, args.terrain, args.friction, args.trials, args.seed,
+                                         progress=not args.no_progress)  # fmt: skip
+    except ValueError as err:
+        raise UsageError(f"--dataset {args.dataset!r}: {err}") from None
+    print(json.dumps({"dataset": args.dataset, "episodes": dataset.total_episodes, "steps": dataset.total_steps,
+                      "path": str(dataset.spec.data_path)}))  # fmt: skip
 
 
 def run_fit(args: argparse.Namespace) -> None:
@@ -152,7 +202,7 @@ def in_order(show: Any) -> Any:
 def main(argv: list[str] | None = None) -> None:
     args = build_parser().parse_args(argv)
     try:
-        run_fit(args) if args.command == "fit" else run_weights(args)
+        {"fit": run_fit, "weights": run_weights, "record": run_record}[args.command](args)
     except UsageError as err:
         fail(str(err))
 
