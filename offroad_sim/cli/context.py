@@ -87,7 +87,7 @@ def add_record_parser(sub: Any) -> None:
     record = sub.add_parser("record", help="record context trials on one target as a Minari dataset")
     record.add_argument("--terrain", required=True, help=f"target terrain preset ({', '.join(PRESETS)})")
     record.add_argument("--friction", type=FRICTION, default=None,
-                        help=f"the target's friction, in {FRICTION.interval} (default: the preset's range)")  # fmt: skip
+                        help=f"target friction, in {FRICTION.interval} (default: the preset's range)")  # fmt: skip
     record.add_argument("--trials", type=positive_int, default=AdaptConfig().context_trials,
                         help="context episodes")  # fmt: skip
     record.add_argument("--seed", type=nonnegative_int, default=0,
