@@ -17,7 +17,7 @@ from offroad_sim.display import has_display
 from offroad_sim.footprint import HeightmapSampler, sample_offsets
 from offroad_sim.readout import observe_kinematics, read_step, state_valid
 from offroad_sim.render import CAMERAS, FrameRenderer, add_goal_disc
-from offroad_sim.scene import Scene, build_model, set_friction, set_heights
+from offroad_sim.scene import Scene, WheelFriction, build_model, paint_friction, set_friction, set_heights
 from offroad_sim.terrain_code import TerrainEncoder, load_shipped_encoder
 from offroad_sim.terrain_code.base import encode_into
 from offroad_sim.vehicle import Kinematics, Vehicle
@@ -88,7 +88,8 @@ class OffroadNavEnv(gym.Env):
     step they happen). No term pays for time (as in the paper); the discount alone prefers shorter paths.
 
     ## Starting State
-    Per episode: friction drawn from the preset's range (fixed presets: constant); the start and goal of
+    Per episode: friction drawn from the preset's range (fixed presets: constant), or a friction map drawn
+    from its layout (the `ridge-*` and `rock-patches` presets, see Friction Map); the start and goal of
     the terrain kind's route where it has one and the map holds it `map_margin` from the edge (`ridge` and
     `rock`: (-6, 0) to (6, 0), across the ridge, on maps of at least 14 m), otherwise a start on
     level-enough ground at least `map_margin` from the edge and a goal 6-10 m away;
@@ -115,6 +116,15 @@ class OffroadNavEnv(gym.Env):
     valid inputs (benchmarks/soak.py, docs/soak.md); the other MuJoCo warnings (INERTIA, CONTACTFULL,
     CNSTRFULL, BADCTRL) are counted there too and never fire either.
 
+    ## Friction Map
+    A terrain with a friction map (`TerrainSpec.friction_map`) gives each wheel the friction of the map cell
+    under it: after the reset's drop, after the settle and after every step's physics, each wheel geom's
+    friction becomes the map's value at the wheel's centre, and holds through the next step's physics (the
+    map changes cells every 0.1 m or more; the car covers at most 0.2 m per step; docs/friction_map.md).
+    `info["friction_under_wheels"]` is the mean of the four (without a map: `info["friction"]`); the
+    observation never holds it. With a map, `info["friction"]` is the map's mean, what every other part of
+    the car feels on the ground. Frames tint low friction blue.
+
     ## Rendering
     `render_mode="rgb_array"`: `render()` returns a uint8 (height, width, 3) RGB frame, 480 x 640 by default,
     from `camera` ("chase": behind and above the car, turning with it; "top": 3.5 m above it, looking down,
@@ -126,9 +136,10 @@ class OffroadNavEnv(gym.Env):
     rate, so Gymnasium's RecordVideo plays in real time.
 
     ## Arguments
-    terrain: preset name ("concrete", "grass", "rock") or a full TerrainSpec (fixed geometry).
-    friction: overrides the friction of every episode (dimensionless, in [MIN_FRICTION, MAX_FRICTION] =
-    [0.05, 2], `terrains.spec`).
+    terrain: preset name (terrains.PRESETS: "concrete", "grass", "rock", "ridge-concrete-grass", ...) or a
+    full TerrainSpec (fixed geometry).
+    friction: overrides the friction of every episode, everywhere (a preset's friction map is dropped;
+    dimensionless, in [MIN_FRICTION, MAX_FRICTION] = [0.05, 2], `terrains.spec`).
     config: OffroadNavConfig. encoder: TerrainEncoder (default: the shipped SWAE, policies/swae/).
     terrain_cache_dir: optional folder for an on-disk heightmap cache.
     render_mode: None, "rgb_array" or (with a display) "human". camera: "chase", "top" or "overview".
@@ -139,7 +150,7 @@ class OffroadNavEnv(gym.Env):
 
     metadata = {"render_modes": ["rgb_array", "human"] if has_display() else ["rgb_array"], "render_fps": 10}
     observation_structure = observation.STRUCTURE
-    _DATA_VIEWS = ("_qpos", "_qvel", "_sensordata", "_warning_counts")
+    _DATA_VIEWS = ("_qpos", "_qvel", "_sensordata", "_warning_counts", "_geom_xpos", "_geom_friction")
     """The attributes `_bind_data_views` sets."""
 
     def __init__(
@@ -204,6 +215,12 @@ class OffroadNavEnv(gym.Env):
         """The per-episode state before the first reset, and the buffers every step rewrites."""
         self.terrain_spec: TerrainSpec | None = None
         self._sampler: HeightmapSampler | None = None
+        self._wheel_friction: WheelFriction | None = None
+        """The episode's friction map applied to the wheels; None without a map."""
+        self._under_wheels = 0.0
+        """Mean friction of the four wheels, as last written (dimensionless)."""
+        self._painted: TerrainSpec | None = None
+        """The terrain whose friction the ground texture shows."""
         self._episodes_on_terrain = 0
         self.goal = np.zeros(2)
         self._goal_x = self._goal_y = 0.0
@@ -234,8 +251,9 @@ class OffroadNavEnv(gym.Env):
         """Choose this episode's terrain: the geometry (regenerated only when it changes) and the friction.
 
         A preset draws both (`TerrainPreset.sample_spec`: the geometry seed, then the friction) or, keeping the
-        last geometry, the friction alone (`TerrainPreset.draw_friction`); a TerrainSpec keeps its own. The
-        `friction` argument then replaces the drawn value, so it changes nothing else of the episode."""
+        last geometry, the friction alone (`TerrainPreset.draw_friction`: a friction, or a friction map); a
+        TerrainSpec keeps its own. The `friction` argument then replaces the drawn friction (and map), so it
+        changes nothing else of the episode."""
         source, previous = self._terrain, self.terrain_spec
         if isinstance(source, TerrainSpec):
             spec, same_map = source, previous is not None
@@ -243,15 +261,22 @@ class OffroadNavEnv(gym.Env):
             spec = source.sample_spec(self.np_random)
             same_map = previous is not None and spec.geometry_key() == previous.geometry_key()
         else:  # the last episode's map, not hashed again
-            spec, same_map = previous.replace(friction=source.draw_friction(self.np_random)), True
+            spec, same_map = source.draw_friction(self.np_random, previous), True
         if self.friction_override is not None:
-            spec = spec.replace(friction=float(self.friction_override))
+            spec = spec.replace(friction=float(self.friction_override), friction_map=())
         if not same_map:
             heights = self._heights(spec)
             set_heights(self.model, spec, heights)
             self._sampler = HeightmapSampler(heights, spec.cell_size)
         set_friction(self.model, spec.friction)
+        self._wheel_friction = WheelFriction(self.model, spec) if spec.friction_map else None
+        self._under_wheels = spec.friction
         self.terrain_spec = spec
+
+    def _apply_friction_map(self) -> None:
+        """Give each wheel the friction of the map cell under it (`WheelFriction`), if the terrain has a map."""
+        if self._wheel_friction is not None:
+            self._under_wheels = self._wheel_friction.apply(self._geom_xpos, self._geom_friction)
 
     def _draw_start_goal(self) -> tuple[np.ndarray, np.ndarray]:
         rng, cfg = self.np_random, self.config
@@ -296,6 +321,9 @@ class OffroadNavEnv(gym.Env):
         drop_z = ground + C.WHEEL_RADIUS + 0.07
         self.vehicle.place(start[0], start[1], drop_z, heading)
         self.vehicle.apply(0.0, 0.0)
+        if self._wheel_friction is not None:
+            mujoco.mj_kinematics(self.model, self.data)  # the wheels' positions at the drop pose
+            self._apply_friction_map()
         mujoco.mj_step(self.model, self.data, nstep=round(self.config.settle_time / self.model.opt.timestep))
         self.data.time = 0.0
 
@@ -309,6 +337,7 @@ class OffroadNavEnv(gym.Env):
             pose = self._observe(level_at_rest, obs)
         else:
             pose = self._read_observation(obs)
+            self._apply_friction_map()
         self._distance = pose.distance
         self._last_obs, self._last_pose = obs, pose
         if self.render_mode == "human":
@@ -353,6 +382,8 @@ class OffroadNavEnv(gym.Env):
         if not (self._diverged or self._divergence_warnings() > self._warnings_before):
             pose = self._read_observation(obs)  # None when the state is broken
         diverged = self._diverged = pose is None
+        if not diverged:
+            self._apply_friction_map()
         self._steps += 1
 
         terms = dict.fromkeys(REWARD_TERMS, 0.0)
@@ -400,16 +431,19 @@ class OffroadNavEnv(gym.Env):
             gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' to the env")
             return None
         goal = np.array([*self.goal, float(self._sampler.height(*self.goal))]) if self._sampler else None
+        spec, texture = self.terrain_spec, None
+        if spec is not None and self._painted is not spec:  # a new terrain: its friction tint
+            texture, self._painted = paint_friction(self.model, spec), spec
         if self.render_mode == "human":
-            self._show(goal)
+            self._show(goal, texture)
             return None
         if self._renderer is None:
             self._renderer = FrameRenderer(self.model, self.width, self.height)
         return self._renderer.render(self.data, self.camera, goal, self.config.goal_radius)
 
-    def _show(self, goal: np.ndarray | None) -> None:
+    def _show(self, goal: np.ndarray | None, texture: int | None = None) -> None:
         """Refresh MuJoCo's passive viewer (opened on the first call) on the current state, from `camera`,
-        with the goal disc."""
+        with the goal disc; `texture`: the id of a texture repainted since the last refresh."""
         if self._viewer is None:
             import mujoco.viewer
 
@@ -418,6 +452,8 @@ class OffroadNavEnv(gym.Env):
                 if self.camera in C.CAMERAS:  # overview: the viewer's own free camera
                     self._viewer.cam.type = mujoco.mjtCamera.mjCAMERA_FIXED
                     self._viewer.cam.fixedcamid = self.model.camera(C.CAMERAS[self.camera]).id
+        elif texture is not None:
+            self._viewer.update_texture(texture)
         with self._viewer.lock():
             self._viewer.user_scn.ngeom = 0
             if goal is not None:
@@ -445,11 +481,12 @@ class OffroadNavEnv(gym.Env):
         self._bind_data_views()
 
     def _bind_data_views(self) -> None:
-        """Keep views of the `data` arrays that every step reads (`_DATA_VIEWS`): MuJoCo's bindings build a new
-        numpy view on each attribute access, 0.1-0.7 us apiece."""
+        """Keep views of the `data` (and `model`) arrays that every step reads or writes (`_DATA_VIEWS`):
+        MuJoCo's bindings build a new numpy view on each attribute access, 0.1-0.7 us apiece."""
         data = self.data
         self._qpos, self._qvel, self._sensordata = data.qpos, data.qvel, data.sensordata
         self._warning_counts = data.warning.number
+        self._geom_xpos, self._geom_friction = data.geom_xpos, self.model.geom_friction
 
     # ----------------------------------------------------------------------------------------- helpers
     def _divergence_warnings(self) -> int:
@@ -518,6 +555,7 @@ class OffroadNavEnv(gym.Env):
             "pitch": math.degrees(pose.car.pitch),
             "distance_to_goal": self._distance,
             "friction": spec.friction,
+            "friction_under_wheels": self._under_wheels,
             "terrain_kind": spec.kind,
             "terrain_seed": spec.seed,
             "physics_diverged": bool(diverged),

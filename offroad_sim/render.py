@@ -138,8 +138,9 @@ class FrameRenderer:
 
     The model's offscreen buffer is enlarged to the frame size when it is smaller (a visual setting only).
     Shadows and reflections are off: with a software renderer (Mesa's llvmpipe behind EGL) they make a frame
-    of the 400 x 400 heightfield 2-4 times slower. The heightfield is uploaded again when its data changed
-    since the last frame (a new terrain). One OpenGL context per renderer; `close()` frees it.
+    of the 400 x 400 heightfield 2-4 times slower. The heightfield and the 2-D textures (the ground's friction
+    tint, offroad_sim.scene.paint_friction) are uploaded again when their data changed since the last frame
+    (a new terrain). One OpenGL context per renderer; `close()` frees it.
     """
 
     def __init__(self, model: mujoco.MjModel, width: int = 640, height: int = 480, max_geom: int = 1000) -> None:
@@ -159,8 +160,30 @@ class FrameRenderer:
         self._camera.type = mujoco.mjtCamera.mjCAMERA_FIXED
         self._car = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, C.CHASSIS_BODY)
         self._heights = model.hfield_data.copy()  # as uploaded by MjrContext
+        flat = np.flatnonzero(model.tex_type == mujoco.mjtTexture.mjTEXTURE_2D)
+        self._textures = {int(t): self._texture_data(int(t)).copy() for t in flat}
+        """Each 2-D texture's data as last uploaded."""
         self._viewport = mujoco.MjrRect(0, 0, width, height)
         self._pixels = np.empty((height, width, 3), dtype=np.uint8)
+
+    def _texture_data(self, texture: int) -> np.ndarray:
+        """The model's bytes of `texture` (a view)."""
+        model = self.model
+        start = model.tex_adr[texture]
+        size = model.tex_width[texture] * model.tex_height[texture] * model.tex_nchannel[texture]
+        return model.tex_data[start : start + size]
+
+    def _upload_changes(self) -> None:
+        """Upload the heightfield and the 2-D textures whose data changed since the last frame."""
+        if not np.array_equal(self.model.hfield_data, self._heights):
+            self._heights[:] = self.model.hfield_data
+            for hfield in range(self.model.nhfield):
+                mujoco.mjr_uploadHField(self.model, self._context, hfield)
+        for texture, uploaded in self._textures.items():
+            data = self._texture_data(texture)
+            if not np.array_equal(data, uploaded):
+                uploaded[:] = data
+                mujoco.mjr_uploadTexture(self.model, self._context, texture)
 
     def camera_id(self, camera: str) -> int:
         """The model's id of `camera`: a render camera name ("chase", "top") or any camera's full name."""
@@ -185,10 +208,7 @@ class FrameRenderer:
         """A new uint8 (height, width, 3) RGB frame of `data` from `camera` (one of CAMERAS, or a model camera's
         full name), with a goal disc of `goal_radius` metres and a pole at `goal` (x, y, z, metres) when given."""
         self._gl.make_current()
-        if not np.array_equal(self.model.hfield_data, self._heights):
-            self._heights[:] = self.model.hfield_data
-            for hfield in range(self.model.nhfield):
-                mujoco.mjr_uploadHField(self.model, self._context, hfield)
+        self._upload_changes()
         scene, view = self._scene, self.view(data, camera, goal)
         mujoco.mjv_updateScene(self.model, data, self._option, None, view, mujoco.mjtCatBit.mjCAT_ALL, scene)
         light_scene(scene)

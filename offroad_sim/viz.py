@@ -7,6 +7,8 @@ Entities (all in metres, degrees, m/s; timelines `step` (control steps since res
 and `sim_time` (seconds since reset), both restarting at every episode):
 
     /terrain/<kind>-<seed>-<key>        Mesh3D, static, logged once per terrain geometry
+    /terrain/<...>/friction/<key>       Points3D, static, once per friction map: its cells on the ground,
+                                        tinted blue by low friction (terrains.friction.friction_tint)
     /episodes/<label>/start, goal       Points3D (and the goal circle), static
     /episodes/<label>/vehicle           Transform3D per step; body and wheels below it, static
     /episodes/<label>/trajectory        LineStrips3D, static, logged once at the end, coloured by outcome
@@ -21,12 +23,13 @@ and sent column-wise when the episode ends, which keeps recording cheap; frames 
 
 from __future__ import annotations
 
+import hashlib
 import math
 import os
 import re
 import sys
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import TracebackType
@@ -37,7 +40,9 @@ import numpy as np
 from offroad_sim import constants as C
 from offroad_sim.display import has_display
 from offroad_sim.episodes import EpisodeResult, Policy, run_episode
+from terrains.friction import friction_at, friction_tint
 from terrains.mesh import terrain_mesh
+from terrains.spec import TerrainSpec
 
 if TYPE_CHECKING:
     from offroad_sim.env import OffroadNavEnv
@@ -48,6 +53,10 @@ DEFAULT_RECORDING_DIR = Path("runs") / "rerun"
 MESH_CELL = 0.2
 """Grid spacing of the logged terrain mesh, metres: the 0.05 m heightfield decimated 4 x 4 (10k vertices,
 about 0.5 MB per terrain; boulders stay, pebbles go)."""
+FRICTION_POINT_SPACING = 0.25
+"""Spacing of the friction map's points on the ground, metres (6400 points on a 20 m map)."""
+FRICTION_POINT_RGB = (235, 225, 200)
+"""Colour of a friction-map point of high friction, before the tint (RGB)."""
 JPEG_QUALITY = 80
 """Quality of the logged camera frames (about 11 kB per 640 x 480 frame)."""
 
@@ -96,6 +105,8 @@ class EpisodeView:
     eye: tuple[float, float, float]
     target: tuple[float, float, float]
     frames: bool = False
+    friction: str | None = None
+    """The entity of the episode's friction map (None without a map)."""
 
 
 CHASE_CAMERA = (3.0, 2.5)
@@ -200,6 +211,7 @@ class EpisodeRecorder:
             self._terrains.add(terrain)
 
         ground = env._sampler.height
+        friction = self._log_friction_map(spec, ground, terrain)
         start = env.vehicle.position
         goal = np.array([env.goal[0], env.goal[1], float(ground(env.goal[0], env.goal[1]))])
         start_ground = np.array([start[0], start[1], float(ground(start[0], start[1]))])
@@ -230,7 +242,7 @@ class EpisodeRecorder:
         direction = (goal - start_ground) / max(float(np.linalg.norm(goal - start_ground)), 1e-9)
         eye = start_ground - back * direction + [0.0, 0.0, up]
         middle = tuple(((start_ground + goal) / 2).tolist())
-        self._views.append(EpisodeView(root, terrain, tuple(eye.tolist()), middle, self.frames))
+        self._views.append(EpisodeView(root, terrain, tuple(eye.tolist()), middle, self.frames, friction))
         self._layout_changed()
         self._episode = _Episode(label)
         self._append(env, 0, 0.0)
@@ -238,7 +250,8 @@ class EpisodeRecorder:
             0,
             0.0,
             "INFO",
-            f"{label}: start on {spec.kind} seed {spec.seed}, friction {spec.friction:.2f}, "
+            f"{label}: start on {spec.kind} seed {spec.seed}, friction {spec.friction:.2f}"
+            f"{' (the mean of its friction map)' if spec.friction_map else ''}, "
             f"goal {math.dist(start[:2], goal[:2]):.1f} m away",
         )
 
@@ -400,6 +413,27 @@ class EpisodeRecorder:
         self.rec.log("/events", self._rr.TextLog(text, level=level))
         self.rec.reset_time()
 
+    def _log_friction_map(
+        self, spec: TerrainSpec, ground: Callable[[np.ndarray, np.ndarray], np.ndarray], terrain: str
+    ) -> str | None:
+        """Log the friction map of `spec` under `terrain` (once per map) as points every FRICTION_POINT_SPACING
+        metres on the ground (`ground`: elevation at x, y, metres), tinted by friction; returns its entity
+        path, or None when `spec` has no map."""
+        grid = spec.friction_grid()
+        if grid is None:
+            return None
+        path = f"{terrain}/friction/{hashlib.sha256(grid.tobytes()).hexdigest()[:8]}"
+        if path not in self._terrains:
+            x = np.arange(-spec.size_x / 2, spec.size_x / 2 + 1e-9, FRICTION_POINT_SPACING)
+            y = np.arange(-spec.size_y / 2, spec.size_y / 2 + 1e-9, FRICTION_POINT_SPACING)
+            xx, yy = (a.ravel() for a in np.meshgrid(x, y))
+            mu = friction_at(grid, spec.size_x, spec.size_y, xx, yy)
+            points = np.stack([xx, yy, ground(xx, yy) + 0.03], axis=1).astype(np.float32)
+            colors = friction_tint(np.array(FRICTION_POINT_RGB), mu).round().astype(np.uint8)
+            self.rec.log(path, self._rr.Points3D(points, radii=0.05, colors=colors), static=True)
+            self._terrains.add(path)
+        return path
+
     def _log_vehicle_body(self, env: OffroadNavEnv, path: str) -> None:
         """Chassis and roof boxes and the four wheels, in the chassis frame, from the compiled model."""
         rr, model = self._rr, env.model
@@ -438,8 +472,8 @@ class EpisodeRecorder:
 
 
 def default_blueprint(views: Sequence[EpisodeView], metrics: Sequence[str] = (), adaptation: bool = False):
-    """The layout a recording opens with: a 3D tab per episode (its terrain, markers, car and trajectory,
-    the camera behind the start looking along the path and following the car; beside it the rendered frames
+    """The layout a recording opens with: a 3D tab per episode (its terrain and friction map, markers, car and
+    trajectory, the camera behind the start looking along the path and following the car; beside it the frames
     when they were logged; an adaptation tab when adaptation data exists) beside the time series and the
     event log; time paused at step 0.
 
@@ -453,10 +487,11 @@ def default_blueprint(views: Sequence[EpisodeView], metrics: Sequence[str] = (),
     tabs = []
     for v in views:
         name = v.root.rsplit("/", 1)[1]
+        ground = [f"{v.terrain}/**"] if v.friction is None else [v.terrain, v.friction]
         scene = rrb.Spatial3DView(
             name=name,
             origin="/",
-            contents=[f"{v.terrain}/**", f"{v.root}/**"] + ([f"- {v.root}/camera"] if v.frames else []),
+            contents=[*ground, f"{v.root}/**"] + ([f"- {v.root}/camera"] if v.frames else []),
             eye_controls=rrb.EyeControls3D(position=v.eye, look_target=v.target, tracking_entity=f"{v.root}/vehicle"),
         )
         camera = rrb.Spatial2DView(name=f"{name} camera", origin=f"{v.root}/camera")

@@ -11,6 +11,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 from terrains.generators import GENERATORS
 
 MIN_CELLS_PER_SIDE = 16
@@ -34,6 +36,9 @@ smallest friction measured clean (1e-3) and 500x over the largest that diverged 
 
 MAX_FRICTION = 2.0
 """Largest accepted sliding-friction coefficient (dimensionless)."""
+
+FrictionMap = tuple[tuple[float, ...], ...]
+"""A friction map as a spec holds it: rows (along y) of per-cell frictions (along x); () for none."""
 
 
 class TerrainSpecError(ValueError):
@@ -62,12 +67,21 @@ class TerrainSpec:
         params: kind-specific shape parameters overriding the generator's defaults (see each generator's
             docstring); given as a mapping, stored as a sorted tuple of (name, value) pairs so the spec is
             hashable.
+        friction_map: per-cell tire-ground friction under the wheels (dimensionless, each in [MIN_FRICTION,
+            MAX_FRICTION]), a 2-D grid of (rows, cols) cells spanning the map's extent: cell (i, j) covers
+            x in [-size_x/2 + j size_x/cols, -size_x/2 + (j+1) size_x/cols) and y likewise with i and rows
+            (row 0 at -size_y/2); at most the heightmap's samples per side. Given as any nested sequence
+            or array, stored as a tuple of row tuples. Empty (the default, or None): the wheels feel `friction`
+            everywhere. With a map, `friction` is what every other part of the car feels on the ground
+            (see terrains.friction).
 
     Raises TerrainSpecError naming the field for: an unknown kind; a size, cell size, height scale or
     friction that is not a finite real number (bools included); non-positive sizes; friction outside
     [MIN_FRICTION, MAX_FRICTION]; fewer than MIN_CELLS_PER_SIDE cells per side; a seed that is not a
     non-negative int (bools and numpy integers included); an unknown parameter, a parameter value that is
-    not a finite real number, or one outside the generator's declared range (`Generator.check`).
+    not a finite real number, or one outside the generator's declared range (`Generator.check`); a friction
+    map that is not a 2-D grid of finite numbers in [MIN_FRICTION, MAX_FRICTION] or has more cells per side
+    than the heightmap has samples.
     """
 
     kind: str
@@ -78,6 +92,7 @@ class TerrainSpec:
     friction: float = 0.8
     seed: int = 0
     params: tuple[tuple[str, float], ...] | Mapping[str, float] = ()
+    friction_map: FrictionMap | Any = ()
 
     def __post_init__(self) -> None:
         pairs = self.params.items() if isinstance(self.params, Mapping) else self.params
@@ -88,6 +103,7 @@ class TerrainSpec:
             converted.append((str(k), float(v)))
         object.__setattr__(self, "params", tuple(sorted(converted)))
         self._validate()
+        object.__setattr__(self, "friction_map", _friction_map(self.friction_map, self.shape))
 
     def _validate(self) -> None:
         if not isinstance(self.kind, str) or self.kind not in GENERATORS:
@@ -129,6 +145,10 @@ class TerrainSpec:
         """Heightmap shape (rows along y, columns along x)."""
         return (round(self.size_y / self.cell_size) + 1, round(self.size_x / self.cell_size) + 1)
 
+    def friction_grid(self) -> np.ndarray | None:
+        """`friction_map` as a float64 (rows, cols) array, or None when the spec has none."""
+        return np.array(self.friction_map, dtype=np.float64) if self.friction_map else None
+
     def resolved_params(self) -> dict[str, float]:
         """The generator's defaults overridden by `params`."""
         return {**GENERATORS[self.kind].defaults, **dict(self.params)}
@@ -138,7 +158,8 @@ class TerrainSpec:
         return dataclasses.replace(self, **changes)
 
     def geometry_key(self) -> str:
-        """Hex digest of every field that shapes the heightmap (friction excluded): the cache key."""
+        """Hex digest of every field that shapes the heightmap (friction and friction map excluded): the cache
+        key."""
         fields = {
             "kind": self.kind,
             "size_x": self.size_x,
@@ -154,9 +175,38 @@ class TerrainSpec:
         """A JSON-ready dict (inverse of `from_dict`)."""
         data = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
         data["params"] = dict(self.params)
+        data["friction_map"] = [list(row) for row in self.friction_map]
         return data
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> TerrainSpec:
         """Build a spec from `to_dict` output."""
         return cls(**data)
+
+
+def _friction_map(values: Any, heightmap_shape: tuple[int, int]) -> FrictionMap:
+    """`values` checked as a friction map (see TerrainSpec.friction_map) and stored as a tuple of row tuples."""
+    if values is None or len(values) == 0:
+        return ()
+    try:
+        raw = np.asarray(values)
+    except ValueError:  # ragged rows
+        raw = np.empty(0, dtype=object)
+    if raw.dtype.kind not in "iuf":
+        raise TerrainSpecError("friction_map must be a 2-D grid of numbers (rows of equal length)")
+    grid = raw.astype(np.float64)
+    if grid.ndim != 2 or grid.size == 0:
+        raise TerrainSpecError(f"friction_map must be a non-empty 2-D grid, got shape {grid.shape}")
+    if grid.shape[0] > heightmap_shape[0] or grid.shape[1] > heightmap_shape[1]:
+        raise TerrainSpecError(
+            f"friction_map of {grid.shape[0]} x {grid.shape[1]} cells is finer than the heightmap's "
+            f"{heightmap_shape[0]} x {heightmap_shape[1]} samples"
+        )
+    if not np.isfinite(grid).all():
+        raise TerrainSpecError("friction_map must hold finite numbers only")
+    if not ((grid >= MIN_FRICTION) & (grid <= MAX_FRICTION)).all():
+        raise TerrainSpecError(
+            f"friction_map values must lie in [{MIN_FRICTION:g}, {MAX_FRICTION:g}], got "
+            f"{grid.min():g} to {grid.max():g}"
+        )
+    return tuple(tuple(row) for row in grid.tolist())
