@@ -19,8 +19,9 @@ A PCA-initialised residual SWAE (docs/swae.md gives the reasoning behind every c
   |z| <= 1 - code_clip), so training starts from PCA's error and every improvement is measured from it.
 * Prior: uniform on [-1, 1]^16.
 
-Importing this module does not import torch: the torch class is defined on first use (`build_net`), so the
-compiled inference path (`offroad_sim.terrain_code.inference`) can use `SWAEConfig` and the texture features.
+Importing this module does not import torch: the torch class (`torch_model.SWAENet`) is imported on first use
+(`build_net`), so the compiled inference path (`offroad_sim.terrain_code.inference`) can use `SWAEConfig` and
+the texture features.
 """
 
 from __future__ import annotations
@@ -37,7 +38,7 @@ from offroad_sim.terrain_code.base import CODE_DIM
 from offroad_sim.terrain_code.baselines import pca_fit
 
 if TYPE_CHECKING:  # torch is imported lazily: the env's inference path never needs it
-    import torch
+    from offroad_sim.terrain_code.torch_model import SWAENet
 
 GAIN_INIT = 0.851
 """Initial per-dimension gain a: tanh(0.851 u) approximates 2 Phi(u) - 1 (max error ~0.01 on u ~ N(0, 1)),
@@ -156,95 +157,6 @@ def _texture_from_blocks(blocks: np.ndarray, n: int, rows: int, cols: int, inv_s
     return out
 
 
-# ------------------------------------------------------------------------------------------ torch model
-@functools.cache
-def _net_class() -> type:
-    """The torch module class (defined on first use so that importing this module never imports torch)."""
-    import torch
-    from torch import nn
-
-    class SWAENet(nn.Module):
-        """Encoder + decoder; `encode` gives codes in (-1, 1), `decode` patches in input_scale units."""
-
-        def __init__(self, config: SWAEConfig) -> None:
-            super().__init__()
-            self.config = config
-            c1, c2 = config.res_channels
-            d, p = config.latent_dim, config.pixels
-            # PCA part (frozen buffers; `set_pca` fills them from training data). Placeholder until then:
-            # zero mean, the first d pixel axes as components, unit std.
-            self.register_buffer("pca_mean", torch.zeros(p))
-            self.register_buffer("pca_components", torch.eye(d, p))
-            self.register_buffer("pca_std", torch.ones(d))
-            self.gain = nn.Parameter(torch.full((d,), GAIN_INIT))
-            # Residual branch r(x): stride == kernel convolutions (cheap in numpy), zero-initialised output.
-            self.res_conv = nn.Sequential(
-                nn.Conv2d(1, c1, 4, stride=4), nn.ReLU(),
-                nn.Conv2d(c1, c2, 2, stride=2), nn.ReLU(),
-                nn.Flatten(),
-            )
-            self.res_fc = nn.Linear(config.residual_features, d)
-            nn.init.zeros_(self.res_fc.weight)
-            nn.init.zeros_(self.res_fc.bias)
-            if config.texture_features:
-                self.res_texture = nn.Linear(4, d, bias=False)
-                nn.init.zeros_(self.res_texture.weight)
-                self.register_buffer("deplane", torch.from_numpy(_deplane_projector().astype(np.float32)),
-                                     persistent=False)
-            # Decoder residual h(z), zero-initialised output.
-            hdn = config.decoder_hidden
-            self.decoder_mlp = nn.Sequential(
-                nn.Linear(d, hdn), nn.ReLU(), nn.Linear(hdn, hdn), nn.ReLU(), nn.Linear(hdn, p),
-            )
-            nn.init.zeros_(self.decoder_mlp[4].weight)
-            nn.init.zeros_(self.decoder_mlp[4].bias)
-            # Auxiliary head (training only): the patch's block roughness map (`roughness_target`) from the code.
-            self.roughness_head = nn.Sequential(
-                nn.Linear(d, 64), nn.ReLU(), nn.Linear(64, config.roughness_blocks ** 2),
-            )
-
-        def set_pca(self, mean: np.ndarray, components: np.ndarray, std: np.ndarray) -> None:
-            """Install a PCA fit (scaled units): mean (pixels,), components (d, pixels), coefficient std (d,)."""
-            with torch.no_grad():
-                self.pca_mean.copy_(torch.as_tensor(np.asarray(mean, dtype=np.float32)))
-                self.pca_components.copy_(torch.as_tensor(np.asarray(components, dtype=np.float32)))
-                self.pca_std.copy_(torch.as_tensor(np.asarray(std, dtype=np.float32)))
-
-        def pre_activation(self, x: torch.Tensor) -> torch.Tensor:
-            """a * V (x - mu) / s + r(x) for (N, rows, cols) scaled patches."""
-            u = (x.flatten(1) - self.pca_mean) @ self.pca_components.T
-            out = self.gain * u / self.pca_std + self.res_fc(self.res_conv(x[:, None]))
-            if self.config.texture_features:
-                out = out + self.res_texture(self.texture(x))
-            return out
-
-        def texture(self, x: torch.Tensor) -> torch.Tensor:
-            """`texture_features` of (N, rows, cols) scaled patches (torch)."""
-            n, rows, cols = x.shape
-            blocks = x.reshape(n, rows // 4, 4, cols // 4, 4).permute(0, 1, 3, 2, 4).reshape(n, -1, 16)
-            r = (blocks @ self.deplane).square().reshape(n, 2, rows // 8, 2, (cols // 8) * 16)
-            ms = r.sum(dim=(2, 4)).reshape(n, 4) / (rows * cols / 4)
-            return 0.25 * torch.log(ms + TEXTURE_EPS) + 2.0
-
-        def encode(self, x: torch.Tensor) -> torch.Tensor:
-            """(N, rows, cols) scaled patches -> (N, latent_dim) codes."""
-            return torch.tanh(self.pre_activation(x))
-
-        def decode(self, z: torch.Tensor) -> torch.Tensor:
-            """(N, latent_dim) codes -> (N, rows, cols) scaled patches."""
-            c = self.config
-            eps = c.code_clip
-            coeff = self.pca_std * torch.atanh(z.clamp(-1 + eps, 1 - eps)) / self.gain
-            flat = self.pca_mean + coeff @ self.pca_components + self.decoder_mlp(z)
-            return flat.view(len(z), c.rows, c.cols)
-
-        def forward(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-            z = self.encode(x)
-            return z, self.decode(z)
-
-    return SWAENet
-
-
 def pca_coefficient_fit(scaled_patches: np.ndarray, n_components: int) -> tuple[np.ndarray, ...]:
     """(mean, components, coefficient std) of PCA on (N, rows, cols) scaled patches (float64 fit)."""
     mean, comp = pca_fit(scaled_patches, n_components)
@@ -252,7 +164,7 @@ def pca_coefficient_fit(scaled_patches: np.ndarray, n_components: int) -> tuple[
     return mean, comp, np.maximum(coeff.std(axis=0), 1e-6)
 
 
-def build_net(config: SWAEConfig | None = None, seed: int = 0, patches: np.ndarray | None = None) -> Any:
+def build_net(config: SWAEConfig | None = None, seed: int = 0, patches: np.ndarray | None = None) -> SWAENet:
     """A freshly initialised torch SWAE (initialisation seeded by `seed`).
 
     With `patches` (N, rows, cols) in metres, the PCA part is fit on them (as `train_swae` does); without,
@@ -260,17 +172,19 @@ def build_net(config: SWAEConfig | None = None, seed: int = 0, patches: np.ndarr
     """
     import torch
 
+    from offroad_sim.terrain_code.torch_model import SWAENet
+
     config = config or SWAEConfig()
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(seed)
-        net = _net_class()(config)
+        net = SWAENet(config)
     if patches is not None:
         net.set_pca(*pca_coefficient_fit(np.asarray(patches, dtype=np.float32) / config.input_scale,
                                          config.latent_dim))
     return net
 
 
-def reconstruct(net: Any, patches: np.ndarray, batch: int = 2048) -> tuple[np.ndarray, np.ndarray]:
+def reconstruct(net: SWAENet, patches: np.ndarray, batch: int = 2048) -> tuple[np.ndarray, np.ndarray]:
     """(codes, reconstructions in metres) of (N, rows, cols) patches in metres, with the torch model."""
     import torch
 
@@ -286,10 +200,12 @@ def reconstruct(net: Any, patches: np.ndarray, batch: int = 2048) -> tuple[np.nd
     return np.concatenate(codes), np.concatenate(recons)
 
 
-def net_from_state(config: SWAEConfig, state: dict[str, np.ndarray]) -> Any:
+def net_from_state(config: SWAEConfig, state: dict[str, np.ndarray]) -> SWAENet:
     """The torch SWAE with `config`, holding the float32 `state` dict (e.g. from a weights file), eval mode."""
     import torch
 
-    net = _net_class()(config)
+    from offroad_sim.terrain_code.torch_model import SWAENet
+
+    net = SWAENet(config)
     net.load_state_dict({k: torch.from_numpy(v) for k, v in state.items()})
     return net.eval()

@@ -5,12 +5,24 @@ reconstruction weights (`kind_balance_weights`). Torch is imported when training
 
 from __future__ import annotations
 
-from typing import Any
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from offroad_sim.terrain_code.losses import reconstruction_loss, roughness_target, swae_loss
 from offroad_sim.terrain_code.network import SWAEConfig, build_net
+
+if TYPE_CHECKING:
+    import torch
+
+    from offroad_sim.terrain_code.torch_model import SWAENet
+
+EpochCallback = Callable[[int, dict[str, Any], "SWAENet"], object]
+"""`callback(epoch, history entry, net in eval mode)` of `train_swae`; a dict it returns joins the entry."""
+StepLoss = Callable[["torch.Tensor", "torch.Tensor | None"], "tuple[torch.Tensor, dict[str, float]]"]
+"""(batch indices, batch weights or None) -> (loss, its terms) of one optimiser step."""
 
 
 def kind_balance_weights(
@@ -37,12 +49,12 @@ def train_swae(
     roughness_weight: float = 0.0,
     seed: int = 0,
     progress: bool = False,
-    callback: Any = None,
+    callback: EpochCallback | None = None,
     labels: np.ndarray | None = None,
     balance_power: float = 0.0,
     decoder_epochs: int = 0,
     decoder_lr: float = 3e-4,
-) -> tuple[Any, list[dict[str, float]]]:
+) -> tuple[SWAENet, list[dict[str, Any]]]:
     """Train a SWAE on (N, rows, cols) patches in metres; returns (net in eval mode, per-epoch mean terms).
 
     The PCA part is fit on `patches` first (frozen afterwards); the gain, the residual branches and the
@@ -56,91 +68,151 @@ def train_swae(
     loss: each patch's MSE is weighted by 1 / (PCA-16 training MSE of its kind), normalised to mean 1, i.e.
     the loss is the sum over kinds of each kind's error *relative to PCA-16*. Without it the rock kind
     (about 9x the PCA error of concrete) dominates the gradient and the smooth kinds are traded away.
-    Labels are used by the loss only; the encoder never sees them.
+    Labels are used by the loss only; the encoder never sees them. `balance_power` p > 0 makes the balance
+    adaptive (`_KindBalance`): the kinds furthest behind PCA-16 get the most gradient (p = 0: fixed balance).
 
-    `balance_power` p > 0 makes the balance adaptive: before every epoch each kind's weight becomes
-    (1 / PCA-16 MSE of the kind) x (its current training MSE / its PCA-16 MSE)^p, measured on a fixed probe
-    of up to 2000 training patches per kind, so the kinds furthest behind PCA-16 get the most gradient (a
-    soft minimax over kinds; p = 0 is the fixed balance).
-
-    `decoder_epochs` > 0 adds a second phase after the `epochs` joint ones: the encoder is frozen (so the
-    codes, and everything the env sees, stay exactly as the joint phase left them) and only the decoder's
-    MLP h is refit to those codes with the (balanced) reconstruction loss alone, with a fresh Adam at
-    `decoder_lr` (below `lr`: a fresh Adam's first steps at the joint phase's initial rate undo part of the
-    fit) and cosine decay to 5%. History entries carry "phase": "joint" or "decoder"; epochs are numbered across both.
+    `decoder_epochs` > 0 adds a second phase after the `epochs` joint ones (`_refit_decoder`): the encoder
+    is frozen (the codes, and everything the env sees, stay as the joint phase left them) and only the
+    decoder's MLP h is refit, with a fresh Adam at `decoder_lr`. History entries carry "phase": "joint" or
+    "decoder"; epochs are numbered across both.
     """
-    import torch
-
     config = config or SWAEConfig()
     net = build_net(config, seed, patches)
-    data = torch.from_numpy(np.ascontiguousarray(patches, dtype=np.float32)) / config.input_scale
-    rough_all = None
-    if roughness_weight > 0:
-        rough_all = torch.from_numpy(roughness_target(patches, config.roughness_blocks, config.roughness_range))
-    balance = None if labels is None else _KindBalance(net, data, np.asarray(labels), balance_power, seed)
-    gen = torch.Generator().manual_seed(seed + 1)
-    steps_per_epoch = max(1, len(data) // batch_size)
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=(epochs + decoder_epochs) * steps_per_epoch, desc="train SWAE", unit="batch")
-    history: list[dict[str, float]] = []
-
-    def run_phase(phase: str, n_epochs: int, params: list, rate: float, step_loss: Any) -> None:
-        opt = torch.optim.Adam(params, lr=rate)
-        sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=max(1, n_epochs * steps_per_epoch),
-                                                           eta_min=0.05 * rate)
-        for epoch in range(n_epochs):
-            weights = None if balance is None else balance.weights(refresh=epoch > 0)
-            net.train()
-            order = torch.randperm(len(data), generator=gen)
-            sums: dict[str, float] = {}
-            for step in range(steps_per_epoch):
-                idx = order[step * batch_size:(step + 1) * batch_size]
-                loss, terms = step_loss(idx, None if weights is None else weights[idx])
-                opt.zero_grad(set_to_none=True)
-                loss.backward()
-                opt.step()
-                sched.step()
-                for k, v in terms.items():
-                    sums[k] = sums.get(k, 0.0) + v
-                if bar is not None:
-                    bar.update()
-                    if step % 20 == 0:
-                        bar.set_postfix(phase=phase, epoch=len(history) + 1, mse=f"{terms['mse']:.5f}")
-            history.append({"epoch": len(history) + 1, "phase": phase,
-                            **{k: v / steps_per_epoch for k, v in sums.items()}})
-            if callback is not None:
-                extra = callback(len(history), history[-1], net.eval())
-                if isinstance(extra, dict):
-                    history[-1].update(extra)
+    run = _Run.start(net, patches, batch_size, seed, callback)
+    if labels is not None:
+        run.balance = _KindBalance(net, run.data, np.asarray(labels), balance_power, seed)
+    rough = _roughness_targets(patches, config, roughness_weight)
 
     def joint_loss(idx: torch.Tensor, weights: torch.Tensor | None) -> tuple[torch.Tensor, dict[str, float]]:
-        rough = rough_all[idx] if rough_all is not None else None
-        return swae_loss(net, data[idx], lam, n_projections, l1_weight, gen, rough, roughness_weight, weights)
+        r = None if rough is None else rough[idx]
+        return swae_loss(net, run.data[idx], lam, n_projections, l1_weight, run.gen, r, roughness_weight, weights)
 
-    run_phase("joint", epochs, [p for p in net.parameters() if p.requires_grad], lr, joint_loss)
+    run.open_bar(progress, epochs + decoder_epochs)
+    run.phase("joint", epochs, [p for p in net.parameters() if p.requires_grad], lr, joint_loss)
     if decoder_epochs > 0:
-        net.eval()
-        with torch.no_grad():
-            codes = torch.cat([net.encode(data[i:i + 4096]) for i in range(0, len(data), 4096)])
-        if balance is not None:
-            balance.codes = codes
+        _refit_decoder(run, decoder_epochs, decoder_lr, l1_weight)
+    return run.finish()
 
-        def decoder_loss(idx: torch.Tensor, weights: torch.Tensor | None) -> tuple[torch.Tensor, dict[str, float]]:
-            return reconstruction_loss(net.decode(codes[idx]), data[idx], l1_weight, weights)
 
-        decoder_params = {id(p) for p in net.decoder_mlp.parameters()}
-        frozen = [p for p in net.parameters() if p.requires_grad and id(p) not in decoder_params]
-        for p in frozen:
-            p.requires_grad_(False)
-        run_phase("decoder", decoder_epochs, list(net.decoder_mlp.parameters()), decoder_lr, decoder_loss)
-        for p in frozen:
-            p.requires_grad_(True)
-    if bar is not None:
-        bar.close()
-    return net.eval(), history
+def _roughness_targets(patches: np.ndarray, config: SWAEConfig, weight: float) -> torch.Tensor | None:
+    """The roughness head's targets (N, blocks^2) of `patches` in metres; None when the head is off (weight 0)."""
+    import torch
+
+    if weight <= 0:
+        return None
+    return torch.from_numpy(roughness_target(patches, config.roughness_blocks, config.roughness_range))
+
+
+@dataclass
+class _Run:
+    """What the phases of one `train_swae` run share: the net, the scaled patches, the shuffling generator
+    (seed + 1), the kind balance, the progress bar and the history."""
+
+    net: SWAENet
+    data: torch.Tensor
+    gen: torch.Generator
+    batch_size: int
+    callback: EpochCallback | None
+    balance: _KindBalance | None = None
+    bar: Any = None
+    history: list[dict[str, Any]] = field(default_factory=list)
+
+    @property
+    def steps_per_epoch(self) -> int:
+        return max(1, len(self.data) // self.batch_size)
+
+    @classmethod
+    def start(cls, net: SWAENet, patches: np.ndarray, batch_size: int, seed: int,
+              callback: EpochCallback | None) -> _Run:
+        """A run on (N, rows, cols) `patches` in metres (divided by the net's input_scale)."""
+        import torch
+
+        data = torch.from_numpy(np.ascontiguousarray(patches, dtype=np.float32)) / net.config.input_scale
+        return cls(net, data, torch.Generator().manual_seed(seed + 1), batch_size, callback)
+
+    def open_bar(self, progress: bool, epochs: int) -> None:
+        """A tqdm bar over `epochs` epochs' batches when `progress` is set."""
+        if progress:
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=epochs * self.steps_per_epoch, desc="train SWAE", unit="batch")
+
+    def phase(self, phase: str, n_epochs: int, params: list[torch.nn.Parameter], rate: float,
+              step_loss: StepLoss) -> None:
+        """`n_epochs` epochs of Adam on `params` at `rate`, cosine decay to 5%; `step_loss(batch indices,
+        batch weights or None)` gives (loss, terms)."""
+        import torch
+
+        opt = torch.optim.Adam(params, lr=rate)
+        sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=max(1, n_epochs * self.steps_per_epoch),
+                                                           eta_min=0.05 * rate)
+        for epoch in range(n_epochs):
+            weights = None if self.balance is None else self.balance.weights(refresh=epoch > 0)
+            self.net.train()
+            order = torch.randperm(len(self.data), generator=self.gen)
+            sums = self._epoch(phase, order, weights, step_loss, opt, sched)
+            self._record(phase, sums)
+
+    def _epoch(
+        self, phase: str, order: torch.Tensor, weights: torch.Tensor | None, step_loss: StepLoss,
+        opt: torch.optim.Optimizer, sched: torch.optim.lr_scheduler.LRScheduler,
+    ) -> dict[str, float]:
+        """One epoch's optimiser steps over the shuffled `order`; the sums of each loss term."""
+        sums: dict[str, float] = {}
+        for step in range(self.steps_per_epoch):
+            idx = order[step * self.batch_size:(step + 1) * self.batch_size]
+            loss, terms = step_loss(idx, None if weights is None else weights[idx])
+            opt.zero_grad(set_to_none=True)
+            loss.backward()
+            opt.step()
+            sched.step()
+            for k, v in terms.items():
+                sums[k] = sums.get(k, 0.0) + v
+            if self.bar is not None:
+                self.bar.update()
+                if step % 20 == 0:
+                    self.bar.set_postfix(phase=phase, epoch=len(self.history) + 1, mse=f"{terms['mse']:.5f}")
+        return sums
+
+    def _record(self, phase: str, sums: dict[str, float]) -> None:
+        """Append the epoch's mean terms to the history; run the callback and merge what it returns."""
+        self.history.append({"epoch": len(self.history) + 1, "phase": phase,
+                             **{k: v / self.steps_per_epoch for k, v in sums.items()}})
+        if self.callback is not None:
+            extra = self.callback(len(self.history), self.history[-1], self.net.eval())
+            if isinstance(extra, dict):
+                self.history[-1].update(extra)
+
+    def finish(self) -> tuple[SWAENet, list[dict[str, Any]]]:
+        """Close the bar; (net in eval mode, history)."""
+        if self.bar is not None:
+            self.bar.close()
+        return self.net.eval(), self.history
+
+
+def _refit_decoder(run: _Run, epochs: int, rate: float, l1_weight: float) -> None:
+    """The decoder phase of `train_swae`: the encoder frozen, only the decoder's MLP h refit to the codes the
+    joint phase left, with the (balanced) reconstruction loss alone, a fresh Adam at `rate` (below the joint
+    phase's: a fresh Adam's first steps at its initial rate undo part of the fit) and cosine decay to 5%."""
+    import torch
+
+    net, data = run.net, run.data
+    net.eval()
+    with torch.no_grad():
+        codes = torch.cat([net.encode(data[i:i + 4096]) for i in range(0, len(data), 4096)])
+    if run.balance is not None:
+        run.balance.codes = codes
+
+    def decoder_loss(idx: torch.Tensor, weights: torch.Tensor | None) -> tuple[torch.Tensor, dict[str, float]]:
+        return reconstruction_loss(net.decode(codes[idx]), data[idx], l1_weight, weights)
+
+    decoder_params = {id(p) for p in net.decoder_mlp.parameters()}
+    frozen = [p for p in net.parameters() if p.requires_grad and id(p) not in decoder_params]
+    for p in frozen:
+        p.requires_grad_(False)
+    run.phase("decoder", epochs, list(net.decoder_mlp.parameters()), rate, decoder_loss)
+    for p in frozen:
+        p.requires_grad_(True)
 
 
 class _KindBalance:
@@ -150,7 +222,7 @@ class _KindBalance:
         import torch
 
         self.net, self.data, self.labels, self.power = net, data, labels, power
-        self.codes = None  # set in the decoder phase: the frozen codes, so probes skip the encoder
+        self.codes: torch.Tensor | None = None  # set in the decoder phase: the frozen codes, so probes skip the encoder
         with torch.no_grad():
             err0 = ((net(data)[1] - data) ** 2).flatten(1).mean(dim=1).numpy()  # at initialisation: PCA-16
         self.baseline = {int(k): float(err0[labels == k].mean()) for k in np.unique(labels)}
