@@ -1,12 +1,12 @@
 """Context models of the sources and the similarity weights they give.
 
-    python -m offroad_sim.context fit --source grass [--policy policies/grass] [--force]
+    python -m offroad_sim.context fit --source grass [--policy policies/grass] [--out FILE] [--force]
     python -m offroad_sim.context weights [--terrains grass rock] [--frictions 0.2 0.4 ... 1.2] [--json F [--force]]
     python -m offroad_sim.context record --terrain rock [--friction 0.6] [--trials 40] --dataset offroad/rock-v0
 
-`fit` (re)fits a source's transition model on data from its own terrain (driven by the context explorer,
-offroad_sim.driver.ManoeuvreDriver) and writes transition.pt into the source folder (refusing to replace an
-existing one without --force). `weights` prints the weights table over a sweep of target terrains and
+`fit` (re)fits a source's transition model on data from its own terrain only (driven by the context explorer,
+offroad_sim.driver.ManoeuvreDriver) and writes it to --out (default transition.pt in the source folder),
+refusing to replace an existing file without --force. `weights` prints the weights table over a sweep of target terrains and
 frictions, like the paper's Tables II and III; each target's context comes from `--trials` episodes of the
 same explorer, once per context seed in `--seeds`. Each (terrain, friction, seed) is one task of runkit.sweep
 (docs/scale.md), in --workers processes or as Ray tasks with --backend ray; every task is seeded by its own
@@ -61,7 +61,8 @@ def build_parser() -> argparse.ArgumentParser:
     fit.add_argument("--episodes", type=positive_int, default=60, help="context episodes on the source terrain")
     fit.add_argument("--epochs", type=positive_int, default=60, help="training epochs of the transition model")
     fit.add_argument("--seed", type=nonnegative_int, default=0, help="seed of data collection and fitting")
-    fit.add_argument("--force", action="store_true", help="replace an existing transition.pt")
+    fit.add_argument("--out", type=Path, default=None, help="transition model file (default: <policy>/transition.pt)")
+    fit.add_argument("--force", action="store_true", help="replace an existing --out file")
     weights = sub.add_parser("weights", help="print the weights table over target terrains x frictions")
     weights.add_argument("--sources", nargs="+", type=Path, default=list(DEFAULT_SOURCES),
                          help="source folders (model.zip + transition.pt)")  # fmt: skip
@@ -99,17 +100,18 @@ def add_record_parser(sub: Any) -> None:
 
 
 def check_fit_args(args: argparse.Namespace) -> Path:
-    """The source folder of `fit`, after every check that needs no model (UsageError; creates nothing)."""
+    """The transition model file `fit` writes, after every check that needs no model (UsageError; creates nothing)."""
     if args.source not in PRESETS:
         raise UsageError(f"unknown source {args.source!r}; choose one of: {', '.join(PRESETS)}")
     folder = check_input_dir(args.policy or POLICIES_DIR / args.source, "--policy")
     if not (folder / "model.zip").exists():
         raise UsageError(f"no model.zip in {folder}")
     check_input_file(folder / "model.zip", "--policy")
-    if (folder / "transition.pt").exists() and not args.force:
-        raise UsageError(f"{folder / 'transition.pt'} exists; pass --force to replace it")
-    check_output_file(folder / "transition.pt", "--policy", force=True)
-    return folder
+    out = args.out or folder / "transition.pt"
+    if out.exists() and not args.force:
+        raise UsageError(f"{out} exists; pass --force to replace it")
+    check_output_file(out, "--out", force=True)
+    return out
 
 
 def check_weights_args(args: argparse.Namespace) -> None:
@@ -153,12 +155,12 @@ def run_record(args: argparse.Namespace) -> None:
 
 
 def run_fit(args: argparse.Namespace) -> None:
-    folder = check_fit_args(args)
+    out = check_fit_args(args)
     from offroad_sim.sources.export import fit_context
 
     transition, report, n = fit_context(args.source, None, args.seed, args.episodes, args.epochs)
-    transition.save(folder / "transition.pt")
-    print(json.dumps({"source": str(folder), "samples": n, "val_mse": report.val_mse,
+    transition.save(out)
+    print(json.dumps({"transition_model": str(out), "samples": n, "val_mse": report.val_mse,
                       "val_nochange_mse": report.val_nochange_mse}))  # fmt: skip
 
 

@@ -17,7 +17,6 @@ from carol import Transitions
 from offroad_sim.driver import ManoeuvreDriver
 from offroad_sim.env import OffroadNavEnv
 from offroad_sim.observation import LATERAL_SPEED, PROPRIOCEPTION, SPEED, WHEEL_SLIP, YAW_RATE
-from terrains import TRAINING_SEEDS, TerrainSpec, get_preset
 
 CONTEXT_INPUT_DIMS = PROPRIOCEPTION
 """What the context models read besides the action: the car's proprioception (speed, sideways speed, yaw rate,
@@ -35,12 +34,6 @@ CONTEXT_HIDDEN = (16, 32, 16)
 
 CONTEXT_NOISE_STD = 0.1
 """Action-noise std of the context explorer (action units)."""
-
-DIVERSE_KIND = "rock"
-"""The generator kind of the sources' geometry-diverse context data (training-pool seeds only)."""
-DIVERSE_GEOMETRIES = 6
-"""Distinct DIVERSE_KIND geometries in a source's context data."""
-
 
 def context_explorer(seed: int, noise_std: float = CONTEXT_NOISE_STD) -> Callable[[np.ndarray], np.ndarray]:
     """The explorer of the context step (sources' data and target trials): a ManoeuvreDriver seeded by `seed`."""
@@ -80,23 +73,10 @@ def noisy(act: Callable[[np.ndarray], np.ndarray], std: float, seed: int) -> Cal
 def source_context_data(
     terrain: str, friction: float | None, episodes: int, seed: int, progress: bool = True
 ) -> Transitions:
-    """Context data for a source: `episodes` episodes of the context explorer (seeded by `seed`) at the source's
-    friction, half on its own terrain preset (reset seeds seed, seed + 1, ...) and half on rock fields of the
-    training pool (DIVERSE_GEOMETRIES geometries, DIVERSE_KIND, geometry seeds seed, seed + 1, ...: disjoint
-    from the held-out rock). Geometry-diverse data teach a model what rocks and boulders do to the car, so that
-    on a target the models differ by the friction they were fitted at, not by the geometry they saw."""
-    preset = get_preset(terrain)
-    mu = friction if friction is not None else preset.friction_range[0]
-    act = context_explorer(seed)
-    own = episodes - episodes // 2
-    parts = [collect_episodes(OffroadNavEnv(terrain=terrain, friction=friction), act,
-                              list(range(seed, seed + own)), "context data", progress)[0]]  # fmt: skip
-    diverse = episodes // 2
-    for k in range(DIVERSE_GEOMETRIES):
-        count = diverse // DIVERSE_GEOMETRIES + (1 if k < diverse % DIVERSE_GEOMETRIES else 0)
-        if count == 0:
-            continue
-        geometry = TerrainSpec(kind=DIVERSE_KIND, seed=TRAINING_SEEDS[seed + k], friction=mu)
-        reset_seeds = list(range(seed + own + k * episodes, seed + own + k * episodes + count))
-        parts.append(collect_episodes(OffroadNavEnv(terrain=geometry), act, reset_seeds, "context data", progress)[0])
-    return Transitions.concatenate(parts)
+    """Context data for a source: `episodes` episodes of the context explorer (seeded by `seed`) on the source's
+    own terrain preset at its friction (reset seeds seed, seed + 1, ...). Nothing else: as in the paper, a
+    source's transition model knows only the task it was trained on, so no target geometry (the rock field)
+    reaches it."""
+    env = OffroadNavEnv(terrain=terrain, friction=friction)
+    return collect_episodes(env, context_explorer(seed), list(range(seed, seed + episodes)), "context data",
+                            progress)[0]  # fmt: skip
