@@ -24,8 +24,8 @@ import mujoco
 import numpy as np
 from tqdm import tqdm
 
-from offroad_sim import constants as C
 from offroad_sim.env import OffroadNavEnv
+from offroad_sim.scene import set_friction
 from terrains import PRESETS
 
 WARNING_NAMES = [mujoco.mjtWarning(i).name.removeprefix("mjWARN_").lower() for i in range(mujoco.mjtWarning.mjNWARNING)]
@@ -61,13 +61,12 @@ def stress(terrain: str, steps: int, seed: int) -> dict[str, object]:
 def _force_friction(env: OffroadNavEnv, mu: float) -> list[np.ndarray]:
     """Make every later reset of `env` settle and drive at friction `mu`, even below MIN_FRICTION (written
     into the model after the env's terrain draw). Returns a list that receives each reset's drop point."""
-    terrain_geom = env.model.geom(C.TERRAIN_GEOM).id
     draw, place = env._draw_terrain, env.vehicle.place
     drops: list[np.ndarray] = []
 
     def forced_draw(new_geometry: bool) -> None:
         draw(new_geometry)
-        env.model.geom_friction[terrain_geom, 0] = mu
+        set_friction(env.model, mu)
 
     def recorded_place(x: float, y: float, z: float, heading: float) -> None:
         drops.append(np.array([x, y, z]))

@@ -9,7 +9,7 @@ import pytest
 
 from offroad_sim import constants as C
 from offroad_sim.footprint import FOOTPRINT, HeightmapSampler
-from offroad_sim.scene import build_model, set_terrain
+from offroad_sim.scene import build_model, set_friction, set_terrain
 from offroad_sim.vehicle import Vehicle
 from terrains import TerrainSpec
 
@@ -43,14 +43,14 @@ def _drive_up(spec, heights, friction, seconds=4.0):
     return car.position - start, car.speed, wheel_surface_speed
 
 
-def test_terrain_geom_owns_tire_friction(slope_spec):
+def test_wheel_contacts_carry_the_terrain_friction(slope_spec):
     heights = np.zeros(slope_spec.shape, dtype=np.float32)
     for mu in (0.4, 0.9):
         model, data, _ = _settled(slope_spec.replace(friction=mu), heights)
         wheel_geoms = {model.geom(g).id for g in C.WHEEL_GEOMS}
         wheel_contacts = [c for c in data.contact[: data.ncon] if {c.geom1, c.geom2} & wheel_geoms]
         assert wheel_contacts, "the settled car must rest on its wheels"
-        # The wheels' own friction (MJCF default 1.0) loses to the terrain's by priority.
+        # The wheels own tire friction by priority; set_terrain gives them the terrain's.
         assert all(math.isclose(c.friction[0], mu) for c in wheel_contacts)
 
 
@@ -152,10 +152,9 @@ def test_pyramidal_contact_stiffness_grows_as_one_over_mu_squared(slope_spec):
     friction (and the edges J_n +- mu J_t become collinear)."""
     model, data, _ = _settled(slope_spec.replace(friction=0.4), np.zeros(slope_spec.shape, dtype=np.float32))
     assert model.opt.cone == mujoco.mjtCone.mjCONE_PYRAMIDAL  # revisit MIN_FRICTION if this changes
-    terrain = model.geom(C.TERRAIN_GEOM).id
     stiffness = {}
     for mu in (0.4, 0.05, 1e-4):  # the same state, only the friction differs
-        model.geom_friction[terrain, 0] = mu
+        set_friction(model, mu)
         mujoco.mj_forward(model, data)
         rows = data.efc_type[: data.nefc] == mujoco.mjtConstraint.mjCNSTR_CONTACT_PYRAMIDAL
         assert rows.sum() >= 16  # four wheels, four pyramid edges each

@@ -1,9 +1,12 @@
+import json
 import math
 
 import numpy as np
 import pytest
 
-from terrains import HELDOUT_SEEDS, PRESETS, TRAINING_SEEDS, TerrainSpec, TerrainSpecError, get_preset
+from terrains import HELDOUT_SEEDS, PRESETS, TRAINING_SEEDS, TerrainPreset, TerrainSpec, TerrainSpecError, get_preset
+from terrains.friction import Split, Stripes, cell_centres, friction_at
+from terrains.presets import SPLIT_BOUNDARY
 from terrains.spec import MAX_FRICTION, MIN_FRICTION
 
 
@@ -142,13 +145,16 @@ def test_heldout_friction_is_drawn_uniformly_in_range_and_seeded():
 
 def test_a_fixed_friction_is_drawn_without_randomness_and_a_range_with_one_uniform():
     fixed, ranged = get_preset("grass"), get_preset("rock")
+    base = fixed.spec(seed=0)
     rng, untouched = np.random.default_rng(3), np.random.default_rng(3)
-    assert fixed.draw_friction(rng) == 0.4
+    assert fixed.draw_friction(rng, base).friction == 0.4
     assert rng.random() == untouched.random()  # the stream did not move
     rng, reference = np.random.default_rng(4), np.random.default_rng(4)
-    assert ranged.draw_friction(rng) == reference.uniform(0.57, 0.73)
+    assert ranged.draw_friction(rng, base).friction == reference.uniform(0.57, 0.73)
     spec = ranged.sample_spec(np.random.default_rng(6))
-    assert spec.friction == ranged.draw_friction(_after_one_integer(np.random.default_rng(6), len(ranged.seeds)))
+    after_seed = _after_one_integer(np.random.default_rng(6), len(ranged.seeds))
+    assert spec == ranged.draw_friction(after_seed, ranged.spec(seed=spec.seed))
+    assert spec.friction_map == ()
 
 
 def _after_one_integer(rng: np.random.Generator, bound: int) -> np.random.Generator:
@@ -160,3 +166,95 @@ def _after_one_integer(rng: np.random.Generator, bound: int) -> np.random.Genera
 def test_unknown_preset_lists_the_choices():
     with pytest.raises(ValueError, match="concrete, grass, rock"):
         get_preset("snow")
+
+
+@pytest.mark.parametrize(
+    ("grid", "message"),
+    [
+        ([[0.5, math.nan]], "finite numbers only"),
+        ([[0.5, math.inf]], "finite numbers only"),
+        ([[0.0, 0.5]], "must lie in"),
+        ([[-0.4]], "must lie in"),
+        ([[2.5]], "must lie in"),
+        ([0.5, 0.6], "non-empty 2-D grid, got shape \\(2,\\)"),
+        (np.full((2, 2, 2), 0.5), "non-empty 2-D grid"),
+        ([[0.5, 0.6], [0.5]], "rows of equal length"),
+        ([["0.5"]], "grid of numbers"),
+        ([[True]], "grid of numbers"),
+        (np.full((402, 1), 0.5), "finer than the heightmap's 401 x 401 samples"),
+    ],
+)
+def test_a_bad_friction_map_is_rejected(grid, message):
+    with pytest.raises(ValueError, match=message):
+        TerrainSpec(kind="ridge", friction_map=grid)
+
+
+def test_a_friction_map_round_trips_and_leaves_the_geometry_key():
+    grid = np.array([[0.4, 0.9, 0.6], [0.5, 0.5, 2.0]])
+    spec = TerrainSpec(kind="ridge", seed=4, friction_map=grid)
+    np.testing.assert_array_equal(spec.friction_grid(), grid)
+    assert TerrainSpec.from_dict(json.loads(json.dumps(spec.to_dict()))) == spec
+    assert hash(spec) == hash(spec.replace(friction_map=grid.tolist()))
+    assert spec.geometry_key() == spec.replace(friction_map=()).geometry_key()
+    assert spec.replace(friction_map=[]).friction_map == () and spec.replace(friction_map=[]).friction_grid() is None
+
+
+MAP_PRESETS = [name for name, preset in PRESETS.items() if preset.friction_layout is not None]
+
+
+def test_the_friction_map_presets_exist_and_are_held_out():
+    assert set(MAP_PRESETS) == {"ridge-concrete-grass", "ridge-grass-concrete", "ridge-patches", "rock-patches"}
+    assert all(get_preset(name).heldout for name in MAP_PRESETS)
+
+
+@pytest.mark.parametrize("name", MAP_PRESETS)
+def test_map_presets_draw_seeded_maps_of_their_two_frictions(name):
+    preset = get_preset(name)
+    specs = [preset.sample_spec(np.random.default_rng(i)) for i in range(30)]
+    assert preset.sample_spec(np.random.default_rng(7)) == specs[7]
+    for spec in specs:
+        grid = spec.friction_grid()
+        assert grid.shape == (1, 200) and set(np.unique(grid)) == {0.4, 0.9}
+        assert spec.friction == pytest.approx(grid.mean())
+    assert len({spec.friction_map for spec in specs}) > 1
+
+
+@pytest.mark.parametrize(("name", "first", "second"), [("ridge-concrete-grass", 0.9, 0.4),
+                                                        ("ridge-grass-concrete", 0.4, 0.9)])  # fmt: skip
+def test_a_split_changes_friction_once_on_a_line_in_its_range(name, first, second):
+    low, high = SPLIT_BOUNDARY
+    for i in range(30):
+        spec = get_preset(name).sample_spec(np.random.default_rng(i))
+        x = cell_centres(spec)
+        mu = spec.friction_grid()[0]
+        assert (mu[x < low] == first).all() and (mu[x > high] == second).all()
+        assert np.count_nonzero(np.diff(mu)) == 1
+
+
+def test_stripes_alternate_with_widths_in_range():
+    layout = Stripes((0.9, 0.4), (1.0, 2.0))
+    spec = TerrainSpec(kind="ridge")
+    for i in range(30):
+        mu = layout.draw(np.random.default_rng(i), spec)[0]
+        changes = np.flatnonzero(np.diff(mu))
+        widths = np.diff(changes) * (spec.size_x / mu.size)  # the inner bands, whole
+        assert ((widths >= 1.0 - 0.1 - 1e-9) & (widths <= 2.0 + 0.1 + 1e-9)).all()  # to a cell
+        assert len(changes) >= 9  # 20 m of bands at most 2 m wide
+
+
+def test_layouts_and_presets_reject_nonsense():
+    with pytest.raises(ValueError, match="layout friction"):
+        Split(0.9, 0.0, (-1.0, 1.0))
+    with pytest.raises(ValueError, match="boundary"):
+        Split(0.9, 0.4, (1.0, -1.0))
+    with pytest.raises(ValueError, match="positive"):
+        Stripes((0.9, 0.4), (0.0, 1.0))
+    with pytest.raises(ValueError, match="span the layout"):
+        TerrainPreset("x", "ridge", (0.4, 0.8), HELDOUT_SEEDS, "", friction_layout=Split(0.9, 0.4, (-1.0, 1.0)))
+
+
+def test_friction_at_takes_the_cell_under_a_point_and_the_edge_cell_off_the_map():
+    grid = np.array([[1.0, 2.0], [3.0, 4.0]])  # 10 m x 10 m cells on a 20 m map; row 0 at y < 0
+    x = np.array([-9.0, 9.0, -9.0, 9.0, -50.0, 50.0, 0.0])
+    y = np.array([-9.0, -9.0, 9.0, 9.0, 0.0, -50.0, 0.0])
+    np.testing.assert_array_equal(friction_at(grid, 20.0, 20.0, x, y), [1, 2, 3, 4, 3, 2, 4])
