@@ -14,7 +14,7 @@ from carol.actor_critic_adaptation import CarolTD3, adapt_actor_critic
 from carol.algorithm import CarolAlgorithm, adapt_target
 from carol.baselines import evaluate_source, learn_from_scratch, policy_distillation, uniform_weights
 from carol.data import Transitions, collect_transitions
-from carol.data_report import DataReport, WeightsReport, data_report, read_weights
+from carol.data_report import DataReport, WeightsReport, data_report, read_weights, read_weights_report
 from carol.datasets import ContextData, DatasetError, check_context_data, load_context_data
 from carol.knowledge import (
     Source,
@@ -73,6 +73,7 @@ __all__ = [
     "data_report",
     "load_context_data",
     "read_weights",
+    "read_weights_report",
     "Source",
     "SourceLoadError",
     "SpaceMismatchError",

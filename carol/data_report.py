@@ -1,5 +1,6 @@
 """Is the context data good enough? Its size and how much of it lies outside each source model's training data;
-the weights JSON that ``python -m carol weights`` writes, and reading its weights back.
+the weights JSON that ``python -m carol weights`` writes, and reading it back (:func:`read_weights_report`,
+:func:`read_weights`).
 
 Outside the training distribution: a transition whose state inputs (the model's ``input_dims`` of s) put any
 dimension more than :data:`OUTSIDE_Z` training standard deviations from the training mean (the mean and std
@@ -32,6 +33,7 @@ __all__ = [
     "data_report",
     "outside_share",
     "read_weights",
+    "read_weights_report",
 ]
 
 OUTSIDE_Z = 4.0
@@ -110,20 +112,42 @@ class WeightsReport:
                 "dataset": self.dataset, "data": self.data.to_dict()}  # fmt: skip
 
 
-def read_weights(path: str | os.PathLike[str], sources: Sequence[str]) -> np.ndarray:
-    """The weights of a :class:`WeightsReport` JSON file, in the order of ``sources`` (names), float64.
+def read_weights_report(path: str | os.PathLike[str], sources: Sequence[str]) -> WeightsReport:
+    """The :class:`WeightsReport` of a ``python -m carol weights --json`` file, its per-source fields in the
+    order of ``sources`` (names).
 
     ValueError naming the file when it is unreadable, names other sources, or its weights are not finite,
     non-negative and summing to 1."""
     path = Path(path)
     try:
-        report = json.loads(path.read_text())
-        names, weights = list(report["sources"]), [float(w) for w in report["weights"]]
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError, KeyError, TypeError, ValueError) as err:
+        raw = json.loads(path.read_text())
+        names = [str(name) for name in raw["sources"]]
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError, KeyError, TypeError) as err:
         raise ValueError(f"{path}: not a weights file of `python -m carol weights` ({err})") from err
-    if sorted(names) != sorted(sources) or len(names) != len(weights):
+    if sorted(names) != sorted(sources) or len(set(names)) != len(names):
         raise ValueError(f"{path}: weights for sources {names}, but the sources are {list(sources)}")
-    w = np.asarray([weights[names.index(name)] for name in sources], dtype=np.float64)
+    try:
+        report = _report_in_order(raw, [names.index(name) for name in sources])
+    except (KeyError, IndexError, TypeError, ValueError) as err:
+        raise ValueError(f"{path}: not a weights file of `python -m carol weights` ({err!r})") from err
+    w = np.asarray(report.weights)
     if not np.all(np.isfinite(w)) or np.any(w < 0) or not np.isclose(w.sum(), 1.0, atol=1e-6):
         raise ValueError(f"{path}: weights must be finite, non-negative and sum to 1, got {w.tolist()}")
-    return w
+    return report
+
+
+def _report_in_order(raw: dict[str, Any], order: list[int]) -> WeightsReport:
+    """The WeightsReport of a parsed weights JSON, its per-source lists taken in `order` (index per source)."""
+    names = [str(raw["sources"][k]) for k in order]
+    errors, weights = ([float(raw[key][k]) for k in order] for key in ("errors", "weights"))
+    interval = [[float(raw["interval"][k][0]), float(raw["interval"][k][1])] for k in order]
+    data = raw["data"]
+    report = DataReport(int(data["transitions"]), int(data["episodes"]),
+                        {name: float(data["outside"][name]) for name in names})  # fmt: skip
+    return WeightsReport(names, errors, weights, interval, float(raw["level"]), float(raw["temperature"]),
+                         str(raw["reduction"]), str(raw["dataset"]), report)  # fmt: skip
+
+
+def read_weights(path: str | os.PathLike[str], sources: Sequence[str]) -> np.ndarray:
+    """The weights of :func:`read_weights_report` (same file, same errors), in the order of ``sources``, float64."""
+    return np.asarray(read_weights_report(path, sources).weights, dtype=np.float64)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 EXPLORERS = ("manoeuvres", "scripted", "random", "policy")
 """Who drives the context trials (see `AdaptConfig.explorer`)."""
@@ -35,6 +36,9 @@ class AdaptConfig:
     sources' models predict about equally well (friction 0.6 on rock), 40 trials leave the weight undecided."""
     context_width: float = 0.2
     """Stop collecting context trials once every weight's bootstrap 90% interval is at most this wide."""
+    weights_file: Path | None = None
+    """Weights computed elsewhere (the JSON of `python -m carol weights`, e.g. on a recorded robot dataset): the
+    context step reads them instead of driving context trials (None: measure them)."""
     reduction: str = "huber"
     """Eq. 3 over samples: 'huber' (default: robust to the rare huge error of a collision), 'median', 'mean'
     or 'sum' (as written in the paper); see carol.prediction_errors."""

@@ -6,6 +6,7 @@
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -13,7 +14,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from carol import Source, Transitions, prediction_errors, similarity_weights, weight_interval
+from carol import Source, Transitions, prediction_errors, read_weights_report, similarity_weights, weight_interval
 from offroad_sim import seeds
 from offroad_sim.adaptation.config import AdaptConfig
 from offroad_sim.driver import ScriptedDriver
@@ -54,6 +55,14 @@ class ContextWeights:
         """The inverse of `to_dict` (extra keys, such as a part's time_s, are ignored)."""
         return cls(np.asarray(data["errors"]), np.asarray(data["weights"]), data["transitions"], data["trials"],
                    np.asarray(data["interval"]))  # fmt: skip
+
+
+def given_context(path: str | os.PathLike[str], sources: list[Source]) -> ContextWeights:
+    """The ContextWeights of a `python -m carol weights --json` file, in the order of `sources` (its errors,
+    weights, interval, transitions and episodes); ValueError naming the file when it does not fit them."""
+    report = read_weights_report(path, [s.name for s in sources])
+    return ContextWeights(np.asarray(report.errors), np.asarray(report.weights), report.data.transitions,
+                          report.data.episodes, np.asarray(report.interval))  # fmt: skip
 
 
 def explorer_policy(cfg: AdaptConfig, sources: list[Source], seed: int) -> Policy:

@@ -1,14 +1,16 @@
 """Adapt the shipped sources to a held-out terrain with CARoL and compare against the baselines.
 
     python -m offroad_sim.adapt --target rock [--sources policies/concrete policies/grass] [--seeds 0 1 2]
+    python -m offroad_sim.adapt --target rock --weights weights.json   # weights from `python -m carol weights`
     python -m offroad_sim.adapt --resume runs/adapt-rock
 
 Pipeline per seed (see offroad_sim.adaptation): context trials with the explorer -> similarity weights
 -> CARoL (Algorithm 1), CARoL+ (PPO loss added), PD (equal weights), LfS (no knowledge) and friction-linear
 weights (CARoL with weights linear in the true friction), all on the same budget (10 iterations x 8 episodes by
-default) -> evaluation of every method and each source (SK) on the same held-out episodes. The run folder
-receives config.json, weights.json, results.json,
-episodes.csv, summary.md, curves.png and models/<method>-seed<k>.zip.
+default) -> evaluation of every method and each source (SK) on the same held-out episodes. With --weights
+FILE.json (the --json of `python -m carol weights`, e.g. on a recorded robot dataset: docs/real-robot.md) the
+context trials are skipped and those weights are used. The run folder receives config.json, weights.json,
+results.json, episodes.csv, summary.md, curves.png and models/<method>-seed<k>.zip.
 
 The seeds run as tasks of runkit.sweep (docs/scale.md): in --workers processes (default one per core; each
 seed is seeded by itself alone, so the numbers do not depend on the worker count), or as Ray tasks with
@@ -43,6 +45,7 @@ from offroad_sim.training.config import default_n_envs
 from runkit.cli import (
     ArgumentParser,
     check_input_dir,
+    check_input_file,
     check_output_dir,
     nonnegative_float,
     nonnegative_int,
@@ -69,6 +72,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--explorer-noise", type=nonnegative_float, default=d.explorer_noise,
                    help="explorer action noise std")
     add_context_budget_arguments(p, "context-")
+    p.add_argument("--weights", type=Path, default=d.weights_file, metavar="FILE.json",
+                   help="use these weights (the --json of `python -m carol weights`) instead of context trials")
     add_method_arguments(p, d)
     add_run_folder_arguments(p, "runs/adapt-<target>", "run folder",
                              "with its recorded settings, keeping its finished parts")
@@ -132,8 +137,26 @@ def config_from_args(args: argparse.Namespace) -> AdaptConfig:
             raise UsageError(f"source {source} has no model.zip (train and export one: see README)")
         if not (source / "transition.pt").is_file():
             raise UsageError(f"source {source} has no transition.pt (python -m offroad_sim.context fit)")
+    if args.weights is not None:
+        check_weights_file(args.weights, args.sources)
     values = {f.name: getattr(args, f.name) for f in dataclasses.fields(AdaptConfig) if hasattr(args, f.name)}
-    return AdaptConfig(**values, plus=not args.no_plus, friction_linear=not args.no_friction_linear)
+    return AdaptConfig(**values, weights_file=args.weights, plus=not args.no_plus,
+                       friction_linear=not args.no_friction_linear)  # fmt: skip
+
+
+def check_weights_file(path: Path, folders: list[Path]) -> None:
+    """UsageError unless `path` is a readable weights file of `python -m carol weights` for the sources in
+    `folders` (loads them: after the cheaper checks)."""
+    check_input_file(path, "--weights")
+    from carol import read_weights
+    from offroad_sim.sources.loading import load_sources
+
+    names = [s.name for s in load_sources(folders)]  # a SourceError is the sources' own UsageError
+    try:
+        read_weights(path, names)
+    except ValueError as err:
+        raise UsageError(f"--weights {err}") from None
+
 
 
 def recorded_run(out: Path) -> dict[str, Any]:
@@ -163,6 +186,7 @@ def resumed_args(args: argparse.Namespace, given: set[str]) -> argparse.Namespac
             raise UsageError(f"--{name.replace('_', '-')} {_jsonable(new)} differs from the run's {old} "
                              f"({args.resume / 'config.json'}); a resumed run keeps its settings")  # fmt: skip
     recorded.sources = [Path(p) for p in recorded.sources]
+    recorded.weights = None if getattr(recorded, "weights", None) is None else Path(recorded.weights)
     for name in RESUME_FREE:
         setattr(recorded, name, getattr(args, name))
     recorded.out = args.resume
