@@ -19,7 +19,7 @@ from terrains import HELDOUT_SEEDS, TRAINING_SEEDS, TerrainSpec
 PRESETS = ("concrete", "grass", "rock")
 
 
-@pytest.mark.parametrize("terrain", PRESETS)
+@pytest.mark.parametrize("terrain", [*PRESETS, "ridge-patches"])
 def test_gymnasium_and_sb3_env_checkers_pass(terrain):
     from gymnasium.utils.env_checker import check_env
     from stable_baselines3.common.env_checker import check_env as sb3_check_env
@@ -74,9 +74,11 @@ def test_reward_terms_sum_to_reward_and_info_is_complete():
         terms = [info[f"reward_{t}"] for t in REWARD_TERMS]
         assert reward == pytest.approx(sum(terms))
         seen |= {t for t in REWARD_TERMS if info[f"reward_{t}"] != 0}
-        for key in ("is_success", "roll", "pitch", "distance_to_goal", "friction", "terrain_kind", "physics_diverged"):
+        for key in ("is_success", "roll", "pitch", "distance_to_goal", "friction", "friction_under_wheels",
+                    "terrain_kind", "physics_diverged"):  # fmt: skip
             assert key in info
         assert 0.57 <= info["friction"] <= 0.73 and info["terrain_kind"] == "rock"
+        assert info["friction_under_wheels"] == info["friction"]  # no friction map: one friction everywhere
         if terminated or truncated:
             env.reset()
     assert "progress" in seen
@@ -254,15 +256,17 @@ def test_time_limit_truncates_with_timeout_term():
     assert truncated and not terminated and info["reward_timeout"] == env.config.rewards.timeout
 
 
-def test_env_pickles_and_continues_identically():
-    env = OffroadNavEnv(terrain="grass")
+@pytest.mark.parametrize("terrain", ["grass", "ridge-patches"])
+def test_env_pickles_and_continues_identically(terrain):
+    """A copy writes its own model's wheel friction too: on stripes the two would part if it did not."""
+    env = OffroadNavEnv(terrain=terrain)
     env.reset(seed=5)
     clone = pickle.loads(pickle.dumps(env))
-    for _ in range(10):
-        a = env.step(np.array([0.3, 0.5]))
-        b = clone.step(np.array([0.3, 0.5]))
+    for _ in range(40):
+        a = env.step(np.array([0.1, 0.8]))
+        b = clone.step(np.array([0.1, 0.8]))
         np.testing.assert_array_equal(a[0], b[0])
-        assert a[1] == b[1]
+        assert a[1] == b[1] and a[4]["friction_under_wheels"] == b[4]["friction_under_wheels"]
     np.testing.assert_array_equal(clone.reset()[0], env.reset()[0])  # the same geometry kept, the same draws
 
 
