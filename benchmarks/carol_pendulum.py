@@ -47,6 +47,11 @@ def get_source(g: float, steps: int, cache: Path, seed: int) -> carol.Source:
     return source
 
 
+def eval_seeds(args: argparse.Namespace, first: int) -> list[int]:
+    """The reset seeds of one evaluation: ``--eval-episodes`` consecutive seeds from ``first``."""
+    return list(range(first, first + args.eval_episodes))
+
+
 def run_method(
     name: str, sources: list[carol.Source], weights: np.ndarray, args: argparse.Namespace, seed: int
 ) -> dict[str, object]:
@@ -77,7 +82,7 @@ def run_method(
     while steps < args.budget:
         model.learn(args.eval_every, reset_num_timesteps=steps == 0)
         steps = model.num_timesteps
-        mean, _ = carol.evaluate_source(model, eval_env, n_episodes=args.eval_episodes, seed=1000 + seed)
+        mean = carol.evaluate_source(model, eval_env, eval_seeds(args, 1000 + seed)).mean
         curve.append((steps, round(mean, 1)))
     reached = [s for s, r in curve if r >= args.threshold]
     return {
@@ -123,12 +128,7 @@ def main() -> None:
         "prediction_errors": [round(float(e), 4) for e in errors],
         "weights": [round(float(w), 4) for w in weights],
         "sk_return_on_target": {
-            s.name: round(
-                carol.evaluate_source(s, make_env(args.target_g), n_episodes=args.eval_episodes, seed=1000)[
-                    0
-                ],
-                1,
-            )
+            s.name: round(carol.evaluate_source(s, make_env(args.target_g), eval_seeds(args, 1000)).mean, 1)
             for s in sources
         },
         "methods": {},

@@ -4,15 +4,16 @@ Context: :func:`fit_transition_model` per source; similarity: :func:`prediction_
 :func:`similarity_weights` (or :func:`context_weights`); adaptation: :func:`adapt_policy` (Algorithm 1, PPO),
 :func:`adapt_value` (Algorithm 2, DQN), :func:`adapt_actor_critic` (Algorithm 3, TD3), each a thin front of
 :func:`adapt_target` (build the target on the weighted sources, then adapt); ``rl_coef > 0`` gives CARoL+.
-Baselines: :func:`evaluate_source` (SK), :func:`policy_distillation` (PD), :func:`learn_from_scratch` (LfS),
-:func:`reptile` + :func:`fine_tune` (MAML, first order). All three targets share :class:`CarolAlgorithm`
-(the source contract). Online context: :class:`OnlineWeights` (weights that follow the stream of target
-transitions), :class:`MixturePolicy`, :class:`OnlineWeightsWrapper` (docs/carol_online.md). See docs/carol.md.
+Baselines: :func:`evaluate_source` (SK, per-episode returns by reset seed), :func:`policy_distillation` (PD),
+:func:`learn_from_scratch` (LfS), :func:`reptile` + :func:`fine_tune` (MAML, first order). All three targets
+share :class:`CarolAlgorithm` (the source contract). Online context: :class:`OnlineWeights` (weights that follow
+the stream of target transitions), :class:`MixturePolicy`, :class:`OnlineWeightsWrapper` (docs/carol_online.md).
+Recorded context: :func:`load_context_data` (Minari or .npz), :func:`read_weights`. See docs/carol.md.
 """
 
 from carol.actor_critic_adaptation import CarolTD3, adapt_actor_critic
 from carol.algorithm import CarolAlgorithm, adapt_target
-from carol.baselines import evaluate_source, learn_from_scratch, policy_distillation, uniform_weights
+from carol.baselines import Evaluation, evaluate_source, learn_from_scratch, policy_distillation, uniform_weights
 from carol.data import Transitions, collect_transitions
 from carol.data_report import DataReport, WeightsReport, data_report, read_weights, read_weights_report
 from carol.datasets import ContextData, DatasetError, check_context_data, load_context_data
@@ -66,6 +67,7 @@ __all__ = [
     "CarolPPO",
     "CarolTD3",
     "ContextData",
+    "Evaluation",
     "DataReport",
     "DatasetError",
     "WeightsReport",

@@ -13,10 +13,29 @@ from carol import uniform_weights as uw
 def test_evaluate_source_is_seeded_and_sensitive_to_the_policy(ppo_source):
     good, bad = ppo_source(0.0), ppo_source(2.0)  # constant full torque spins the pendulum: worse return
     env = gym.make("Pendulum-v1")
-    first = evaluate_source(good, env, n_episodes=3, seed=1)
-    assert evaluate_source(good, env, n_episodes=3, seed=1) == first
-    assert evaluate_source(good.model, env, n_episodes=3, seed=2) != first
-    assert evaluate_source(bad, env, n_episodes=3, seed=1)[0] < first[0]
+    first = evaluate_source(good, env, [1, 2, 3])
+    assert evaluate_source(good, env, [1, 2, 3]) == first
+    assert evaluate_source(good.model, env, [4, 5, 6]) != first
+    assert evaluate_source(bad, env, [1, 2, 3]).mean < first.mean
+    assert first.seeds == (1, 2, 3) and first.lengths == (200, 200, 200)
+    assert first.mean == pytest.approx(np.mean(first.returns)) and first.std == pytest.approx(np.std(first.returns))
+
+
+def test_each_episode_depends_on_its_own_seed_alone(ppo_source):
+    """Episode k of a seeded evaluation is the episode of a loop that resets with seed k, whatever ran before:
+    two methods' returns pair by seed (paired_difference)."""
+    source, env = ppo_source(0.5), gym.make("Pendulum-v1")
+    both = evaluate_source(source, env, [7, 8], deterministic=False)
+    alone = [evaluate_source(source, env, [s], deterministic=False).returns[0] for s in (8, 7)]
+    assert both.returns == (alone[1], alone[0])
+    obs, _ = env.reset(seed=7)
+    total, done = 0.0, False
+    while not done:
+        obs, reward, terminated, truncated, _ = env.step(source.model.predict(obs, deterministic=True)[0])
+        total, done = total + float(reward), terminated or truncated
+    assert evaluate_source(source, env, [7]).returns == (total,)
+    with pytest.raises(ValueError, match="at least one reset seed"):
+        evaluate_source(source, env, [])
 
 
 def test_uniform_weights():
