@@ -7,24 +7,28 @@
     results = evaluate(env, load_policy("policies/grass", env), episodes=20)
     print(report(results, policy="policies/grass", terrain="rock")["success_rate"])
 
-This is `python -m offroad_sim.evaluate` without its table; `python -m offroad_sim.view` drives its episodes
-through `evaluate` too.
+This is `python -m offroad_sim.evaluate` without its table; `view_episodes` is `python -m offroad_sim.view`
+(the episodes through `evaluate`, with a video or a first frame).
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import sys
 import zipfile
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 from offroad_sim.episodes import EpisodeResult, Policy, deterministic_policy, run_episode, summarise
+from offroad_sim.viz import MESH_CELL
 from runkit.cli import check_input_dir, check_input_file
 from runkit.errors import UsageError
 
 if TYPE_CHECKING:
+    import gymnasium as gym
+
     from offroad_sim.env import OffroadNavEnv
     from offroad_sim.viz import EpisodeRecorder
 
@@ -108,7 +112,7 @@ def load_policy(policy: str, env: OffroadNavEnv) -> Policy:
 
 
 def evaluate(
-    env: OffroadNavEnv,
+    env: gym.Env,
     act: Policy,
     episodes: int,
     seed_offset: int = 0,
@@ -126,6 +130,68 @@ def evaluate(
     if recorder is None:
         return [run_episode(env, act, seed) for seed in bar]
     return [record_episode(env, act, seed, recorder) for seed in bar]
+
+
+class Viewed(NamedTuple):
+    """What `view_episodes` drove: the episodes, the video's frame count (0 without one), the recording file."""
+
+    results: list[EpisodeResult]
+    video_frames: int
+    recording: Path | None
+
+
+def view_episodes(
+    env: OffroadNavEnv,
+    act: Policy,
+    episodes: int,
+    seed_offset: int = 0,
+    *,
+    video: Path | None = None,
+    frame: Path | None = None,
+    rerun: str | None = None,
+    name: str = "view",
+    rerun_frames: bool = False,
+    mesh_cell: float = MESH_CELL,
+    progress: bool = False,
+) -> Viewed:
+    """`evaluate` with pictures, `python -m offroad_sim.view` from Python.
+
+    With `frame`, the frame after env.reset(seed=seed_offset) is first written as a PNG (`write_frame`); with
+    `video`, every episode's frames go into one MP4 (offroad_sim.render.VideoWriter; deleted again when the
+    episodes fail); with `rerun` (a PATH.rrd or 'spawn') the episodes are recorded for Rerun as `name`, `rerun_frames`
+    adding the camera frames, the terrain meshed every `mesh_cell` metres. Pictures need render_mode
+    "rgb_array"; RenderError when the env cannot render."""
+    from offroad_sim.render import VideoWriter
+    from offroad_sim.viz import EpisodeRecorder
+
+    if frame is not None:
+        write_frame(env, seed_offset, frame)
+    writer = VideoWriter(env, video) if video is not None else None
+    recorder = EpisodeRecorder(rerun, name, mesh_cell, rerun_frames) if rerun else None
+    try:
+        with recorder or contextlib.nullcontext():
+            results = evaluate(writer or env, act, episodes, seed_offset, recorder, progress)
+    except BaseException:
+        if writer is not None:
+            writer.discard()
+        raise
+    if writer is not None:
+        writer.close()
+    return Viewed(results, 0 if writer is None else writer.frames, None if recorder is None else recorder.path)
+
+
+def write_frame(env: gym.Env, seed: int, path: Path) -> None:
+    """The env's frame right after env.reset(seed=seed), as a PNG at `path` (written atomically)."""
+    import imageio.v3 as iio
+    import numpy as np
+
+    from runkit.atomic import atomic_write
+
+    env.reset(seed=seed)
+    frame = env.render()
+    if not isinstance(frame, np.ndarray):
+        raise ValueError(f"write_frame needs an env with render_mode='rgb_array', got {env.render_mode!r}")
+    atomic_write(path, lambda f: f.write(iio.imwrite("<bytes>", frame, extension=".png")))
 
 
 def report(

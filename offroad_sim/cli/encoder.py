@@ -21,6 +21,7 @@ import json
 import shlex
 import sys
 from pathlib import Path
+from typing import Any
 
 from offroad_sim.terrain_code.data import VALIDATION_SEED_START
 from offroad_sim.terrain_code.recipe import EncoderRecipe
@@ -38,59 +39,64 @@ from runkit.cli import (
 )
 from runkit.errors import UsageError, fail
 
+_DATA_FLAGS = (  # (flag, type, help) of both commands; the default is the EncoderRecipe field of the same name
+    ("--train-seeds", positive_int, "training terrains per kind (seeds 0..N-1)"),
+    ("--val-seeds", positive_int, f"held-out terrains per kind (seeds {VALIDATION_SEED_START}..)"),
+    ("--poses", positive_int, "footprints per terrain"),
+)
+_TRAIN_FLAGS = (  # (flag, type, help) of train, defaults as in _DATA_FLAGS
+    ("--epochs", positive_int, "joint passes over the training patches (full SWAE loss, encoder and decoder)"),
+    ("--batch-size", positive_int, "patches per step (and prior samples)"),
+    ("--decoder-epochs", nonnegative_int, "then this many passes that refit only the decoder to the frozen "
+     "encoder's codes (the codes the env sees do not change)"),
+    ("--decoder-lr", positive_float, "Adam learning rate of the decoder-only passes (cosine decay to 5%%)"),
+    ("--lr", positive_float, "Adam learning rate (cosine decay to 5%%)"),
+    ("--lam", nonnegative_float, "weight lambda of the SW term"),
+    ("--projections", positive_int, "K random 1-D projections per step"),
+    ("--l1-weight", nonnegative_float, "weight of the L1 reconstruction term"),
+    ("--roughness-weight", nonnegative_float, "weight of the auxiliary block-roughness reconstruction term "
+     "(0: plain SWAE)"),
+    ("--seed", nonnegative_int, "seed of initialisation, shuffling, prior, projections"),
+    ("--threads", positive_int, "torch CPU threads"),
+    ("--roughness-blocks", positive_int, "the roughness head predicts blocks x blocks block-roughness values"),
+    ("--balance-power", nonnegative_float, "adaptive kind balance: weight kinds by (current MSE / PCA-16 MSE)^p "
+     "each epoch (0: fixed)"),
+)
 
-def _add_data_args(p: argparse.ArgumentParser) -> None:
+
+def _add_flags(parser: argparse.ArgumentParser, flags: tuple[tuple[str, Any, str], ...]) -> None:
+    """Add each (flag, type, help) with the EncoderRecipe default of the field the flag names."""
     d = EncoderRecipe()
-    p.add_argument("--train-seeds", type=positive_int, default=d.train_seeds,
-                   help="training terrains per kind (seeds 0..N-1)")
-    p.add_argument("--val-seeds", type=positive_int, default=d.val_seeds,
-                   help=f"held-out terrains per kind (seeds {VALIDATION_SEED_START}..)")
-    p.add_argument("--poses", type=positive_int, default=d.poses, help="footprints per terrain")
-    p.add_argument("--data-cache", default=Path(d.data_cache),
-                   help="folder caching built datasets ('' disables the cache)")
+    for flag, kind, text in flags:
+        parser.add_argument(flag, type=kind, default=getattr(d, flag[2:].replace("-", "_")), help=text)
+
+
+def _add_data_flags(parser: argparse.ArgumentParser) -> None:
+    """The dataset flags of both commands (_DATA_FLAGS and --data-cache)."""
+    _add_flags(parser, _DATA_FLAGS)
+    parser.add_argument("--data-cache", default=Path(EncoderRecipe().data_cache),
+                        help="folder caching built datasets ('' disables the cache)")  # fmt: skip
 
 
 def build_parser() -> argparse.ArgumentParser:
-    d = EncoderRecipe()
     parser = ArgumentParser(prog="python -m offroad_sim.encoder", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
 
     t = sub.add_parser("train", help="train the SWAE and write weights + model card")
     t.add_argument("--out", type=Path, default=SHIPPED_DIR, help="output folder (swae.npz, model_card.json)")
     t.add_argument("--force", action="store_true", help="overwrite existing outputs")
-    _add_data_args(t)
-    t.add_argument("--epochs", type=positive_int, default=d.epochs,
-                   help="joint passes over the training patches (full SWAE loss, encoder and decoder)")
-    t.add_argument("--batch-size", type=positive_int, default=d.batch_size, help="patches per step (and prior samples)")
-    t.add_argument("--decoder-epochs", type=nonnegative_int, default=d.decoder_epochs,
-                   help="then this many passes that refit only the decoder to the frozen encoder's codes "
-                        "(the codes the env sees do not change)")
-    t.add_argument("--decoder-lr", type=positive_float, default=d.decoder_lr,
-                   help="Adam learning rate of the decoder-only passes (cosine decay to 5%%)")
-    t.add_argument("--lr", type=positive_float, default=d.lr, help="Adam learning rate (cosine decay to 5%%)")
-    t.add_argument("--lam", type=nonnegative_float, default=d.lam, help="weight lambda of the SW term")
-    t.add_argument("--projections", type=positive_int, default=d.projections, help="K random 1-D projections per step")
-    t.add_argument("--l1-weight", type=nonnegative_float, default=d.l1_weight,
-                   help="weight of the L1 reconstruction term")
-    t.add_argument("--roughness-weight", type=nonnegative_float, default=d.roughness_weight,
-                   help="weight of the auxiliary block-roughness reconstruction term (0: plain SWAE)")
-    t.add_argument("--seed", type=nonnegative_int, default=d.seed,
-                   help="seed of initialisation, shuffling, prior, projections")
-    t.add_argument("--threads", type=positive_int, default=d.threads, help="torch CPU threads")
-    t.add_argument("--roughness-blocks", type=positive_int, default=d.roughness_blocks,
-                   help="the roughness head predicts blocks x blocks block-roughness values")
+    _add_data_flags(t)
+    _add_flags(t, _TRAIN_FLAGS)
     t.add_argument("--roughness-range", type=finite_float, nargs=2, default=None, metavar=("LOW", "HIGH"),
                    help="clip the roughness head's target to [LOW, HIGH] (smooth ground ~ -0.5, grass ~ 0.45, "
-                        "rock ~ 1.3); default: no clipping")
-    t.add_argument("--balance-power", type=nonnegative_float, default=d.balance_power,
-                   help="adaptive kind balance: weight kinds by (current MSE / PCA-16 MSE)^p each epoch (0: fixed)")
+                        "rock ~ 1.3); default: no clipping")  # fmt: skip
     t.add_argument("--no-balance-kinds", action="store_true",
-                   help="plain MSE instead of the kind-balanced (relative to PCA-16) reconstruction loss")
+                   help="plain MSE instead of the kind-balanced (relative to PCA-16) reconstruction loss")  # fmt: skip
     t.add_argument("--no-progress", action="store_true", help="no progress bar (per-epoch lines only)")
 
     e = sub.add_parser("evaluate", help="held-out reconstruction, PCA-16 baseline, latent statistics, accuracy")
     e.add_argument("--weights", type=Path, default=SHIPPED_WEIGHTS, help="weights file (.npz)")
-    _add_data_args(e)
+    _add_data_flags(e)
     e.add_argument("--json", action="store_true", help="print one JSON object instead of tables")
     e.add_argument("--png", default=None, help="also write a patch / reconstruction figure to this PNG")
     e.add_argument("--force", action="store_true", help="overwrite an existing --png file")

@@ -17,15 +17,13 @@ env.reset(seed=seed_offset + i), as in offroad_sim.evaluate. Every argument is c
 from __future__ import annotations
 
 import argparse
-import contextlib
 import sys
 from pathlib import Path
 
 from offroad_sim.cli.common import RERUN_SPAWN, add_rerun_argument
 from offroad_sim.cli.evaluate import add_run_arguments, checked_env_and_policy
-from offroad_sim.evaluation import evaluate
+from offroad_sim.evaluation import view_episodes
 from offroad_sim.render import CAMERAS
-from offroad_sim.viz import EpisodeRecorder
 from runkit.cli import ArgumentParser, check_output_file, positive_int
 from runkit.errors import UsageError, fail
 
@@ -60,50 +58,24 @@ def main(argv: list[str] | None = None) -> None:
     rendering = bool(args.video or args.frame or args.rerun_frames)
     env, act = checked_env_and_policy(args, name, render_mode="rgb_array" if rendering else None,
                                       camera=args.camera, width=args.width, height=args.height)  # fmt: skip
-    from offroad_sim.render import RenderError, VideoWriter
+    from offroad_sim.render import RenderError
 
     try:
-        if args.frame is not None:
-            write_frame(env, args.seed_offset, args.frame)
-        video = VideoWriter(env, args.video) if args.video is not None else None
+        viewed = view_episodes(env, act, args.episodes, args.seed_offset, video=args.video, frame=args.frame,
+                               rerun=args.rerun, name=name, rerun_frames=args.rerun_frames,
+                               mesh_cell=args.mesh_cell, progress=not args.no_progress)  # fmt: skip
     except RenderError as err:
         fail(str(err))
-    recorder = EpisodeRecorder(args.rerun, name, args.mesh_cell, frames=args.rerun_frames) if args.rerun else None
-    try:
-        with recorder or contextlib.nullcontext():
-            results = evaluate(video or env, act, args.episodes, args.seed_offset, recorder,
-                               progress=not args.no_progress)  # fmt: skip
-    except BaseException:
-        if video is not None:
-            video.discard()
-        raise
-    if video is not None:
-        video.close()
-    for r in results:
-        print(
-            f"seed {r.seed}: {r.outcome} after {r.steps} steps ({r.time:.1f} s), "
-            f"max |roll| {r.max_abs_roll:.1f} deg, max |pitch| {r.max_abs_pitch:.1f} deg"
-        )
-    outputs = []
-    if recorder is not None and recorder.path is not None:
-        outputs.append(f"recording: {recorder.path} (open with `rerun {recorder.path}`; see docs/viz.md)")
-    if video is not None:
-        outputs.append(f"video: {args.video} ({video.frames} frames at {env.metadata['render_fps']:g} fps)")
+    for r in viewed.results:
+        print(f"seed {r.seed}: {r.outcome} after {r.steps} steps ({r.time:.1f} s), "
+              f"max |roll| {r.max_abs_roll:.1f} deg, max |pitch| {r.max_abs_pitch:.1f} deg")  # fmt: skip
+    if viewed.recording is not None:
+        print(f"recording: {viewed.recording} (open with `rerun {viewed.recording}`; see docs/viz.md)", file=sys.stderr)
+    if args.video is not None:
+        print(f"video: {args.video} ({viewed.video_frames} frames at {env.metadata['render_fps']:g} fps)",
+              file=sys.stderr)  # fmt: skip
     if args.frame is not None:
-        outputs.append(f"frame: {args.frame}")
-    for line in outputs:
-        print(line, file=sys.stderr)
-
-
-def write_frame(env, seed: int, path: Path) -> None:
-    """The env's frame right after env.reset(seed=seed), as a PNG at `path` (written atomically)."""
-    import imageio.v3 as iio
-
-    from runkit.atomic import atomic_write
-
-    env.reset(seed=seed)
-    frame = env.render()
-    atomic_write(path, lambda f: f.write(iio.imwrite("<bytes>", frame, extension=".png")))
+        print(f"frame: {args.frame}", file=sys.stderr)
 
 
 if __name__ == "__main__":
