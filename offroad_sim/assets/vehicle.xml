@@ -16,7 +16,8 @@
     turn at 2 m/s asks for 0.6-0.7 g: at friction 0.9 the tires hold it and the car tips over (40 of 40
     turns), at 0.4 they slide and it does not (0 of 40; docs/results/offroad.md).
   - Collision: car geoms (contype 2, conaffinity 1) never touch each other, only the terrain
-    (contype 1, conaffinity 2). The terrain geom owns the tire friction (priority 1, set in scene.py).
+    (contype 1, conaffinity 2). The wheels own the tire friction (priority 2, set with their friction by
+    scene.compose), the terrain geom that of the chassis (priority 1).
   - Cameras: "chase" (fixed to the chassis, behind and above it) and "top" (3.5 m above the chassis,
     following it without turning, looking straight down).
   The arena (scene.py) holds the physics options, the heightfield, the light and the goal marker.
