@@ -43,9 +43,9 @@ test: $(STAMP)
 test-all: $(STAMP)
 	$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile -m ""
 
-## demo: the main job: held-out adaptation of the shipped sources to rock (reduced: 20 evaluation episodes)
+## demo: the main job: held-out adaptation of the shipped sources to rock (reduced: 40 context trials, 20 evaluation episodes)
 demo: $(STAMP)
-	$(PY) -m offroad_sim.adapt --target rock --eval-episodes 20 --out runs/demo --force
+	$(PY) -m offroad_sim.adapt --target rock --context-trials 40 --context-max-trials 40 --eval-episodes 20 --out runs/demo --force
 
 ## lunarlander: the paper's LunarLander experiment with the shipped sources (docs/results/lunarlander.md)
 lunarlander: $(STAMP)

@@ -1,21 +1,18 @@
-"""The off-road benchmark where context decides (`python -m offroad_sim.benchmark`): premise, context study,
-held-out adaptation on the rock targets, report.
+"""The off-road benchmark's premise and context studies (`python -m offroad_sim.benchmark premise`, `context`,
+`context-bias`); its held-out adaptation units are in offroad_sim.adaptation.heldout.
 
-    from offroad_sim.adaptation.benchmark import premise, report, run_protocol
+    from offroad_sim.adaptation.benchmark import context_bias, premise
 
     print(premise(Path("runs/benchmark"), episodes=20))
-    run_protocol(Path("runs/benchmark"), targets=["rock-field"], seeds=[0])
-    markdown, numbers = report(Path("runs/benchmark"), targets=["rock-field"], seeds=[0])
+    print(context_bias(Path("runs/benchmark"), seeds=[0]))
 
-Every unit of work (one source on one preset, one context seed on one target, one pipeline seed's unit on one
-target) writes its own JSON file under the benchmark folder when it ends, atomically; running a command again
-skips the finished units, so a stopped sweep continues where it stopped.
+Every unit of work (one source on one preset, one context seed on one target and budget) writes its own JSON
+file under the benchmark folder when it ends, atomically; running a command again skips the finished units, so a
+stopped sweep continues where it stopped.
 """
 
 from __future__ import annotations
 
-import dataclasses
-import itertools
 import json
 import sys
 import time
@@ -103,9 +100,9 @@ def premise_unit(task: tuple[str, str, int, str]) -> str:
     return path
 
 
-def context_unit(task: tuple[list[str], str, float | None, int, ContextBudget, str]) -> str:
+def context_unit(task: tuple[list[Any], str, float | None, int, ContextBudget, str]) -> str:
     """One context seed on one target: the weights (offroad_sim.adaptation.context.measure_context) with the
-    budget (first batch, cap, width)."""
+    budget (first batch, cap, width); each source a folder or a [model.zip, transition model] pair."""
     folders, terrain, friction, seed, (trials, max_trials, width), path = task
     _worker_setup()
     from offroad_sim.adaptation.config import AdaptConfig
@@ -114,8 +111,8 @@ def context_unit(task: tuple[list[str], str, float | None, int, ContextBudget, s
     from offroad_sim.sources.loading import load_sources, source_friction
 
     cfg = AdaptConfig()
-    sources = load_sources([Path(f) for f in folders])
-    frictions = [source_friction(Path(f)) for f in folders]
+    sources = load_sources([Path(f) if isinstance(f, str) else (Path(f[0]), Path(f[1])) for f in folders])
+    frictions = [source_friction(Path(f) if isinstance(f, str) else Path(f[0]).parent) for f in folders]
     started = time.perf_counter()
     found = measure_context(sources, terrain, friction, context_explorer(seed, cfg.explorer_noise), trials, seed,
                             max_trials=max_trials, width=width, reduction=cfg.reduction, space=cfg.space,
@@ -126,26 +123,6 @@ def context_unit(task: tuple[list[str], str, float | None, int, ContextBudget, s
                             "budget": {"trials": trials, "max_trials": max_trials, "width": width},
                             **found.to_dict(), "time_s": time.perf_counter() - started})  # fmt: skip
     return path
-
-
-def pipeline_unit(task: tuple[list[str], str, int, str, bool]) -> str:
-    """Every unit of one pipeline seed on one target (those already in its parts/ are skipped); without
-    `long_baseline`, all but LfS with the long budget."""
-    folders, target_name, seed, out, long_baseline = task
-    _worker_setup()
-    from offroad_sim.adaptation.methods import friction_linear_for
-    from offroad_sim.adaptation.pipeline import PartStore, run_pipeline
-    from offroad_sim.adaptation.protocol import TARGETS, target_config, target_folder
-    from offroad_sim.sources.loading import load_sources
-
-    target = TARGETS[target_name]
-    cfg = target_config(target, long_baseline)
-    paths = [Path(f) for f in folders]
-    sources = load_sources(paths)
-    folder = target_folder(Path(out), target)
-    run_pipeline(cfg, sources, seed, PartStore(folder / "parts"), folder / "models", False, None,
-                 friction_linear_for(cfg, paths))  # fmt: skip
-    return f"{target_name} seed {seed}"
 
 
 # ------------------------------------------------------------------------------------------------- commands
@@ -172,16 +149,20 @@ def premise(out: Path, sources: Sequence[Path] = DEFAULT_SOURCES, episodes: int 
     from carol import bootstrap_mean
     from offroad_sim.episodes import wilson_interval
 
-    lines = ["| source | preset | success [95% CI] | abs roll + abs pitch deg [95% CI] | outcomes |",
-             "|---|---|---|---|---|"]
+    lines = [
+        "| source | preset | success [95% CI] | abs roll + abs pitch deg [95% CI] | outcomes |",
+        "|---|---|---|---|---|",
+    ]
     for _, terrain, _, path in tasks:
         data = json.loads(Path(path).read_text())
         eps = data["episodes"]
         wins = sum(e["success"] for e in eps)
         low, high = wilson_interval(wins, len(eps))
         tilt = bootstrap_mean([e["mean_abs_roll"] + e["mean_abs_pitch"] for e in eps])
-        lines.append(f"| {Path(data['source']).name} | {terrain} | {wins / len(eps):.3f} [{low:.3f}, {high:.3f}] | "
-                     f"{tilt.mean:.2f} [{tilt.low:.2f}, {tilt.high:.2f}] | {data['summary']['outcomes']} |")
+        lines.append(
+            f"| {Path(data['source']).name} | {terrain} | {wins / len(eps):.3f} [{low:.3f}, {high:.3f}] | "
+            f"{tilt.mean:.2f} [{tilt.low:.2f}, {tilt.high:.2f}] | {data['summary']['outcomes']} |"
+        )
     return "\n".join(lines)  # fmt: skip
 
 
@@ -212,107 +193,42 @@ def context_study(out: Path, sources: Sequence[Path] = DEFAULT_SOURCES,
     return context_summary([json.loads(Path(t[5]).read_text()) for t in tasks])
 
 
-def check_protocol(folder: Path, config: AdaptConfig) -> None:
-    """Refuse (UsageError) a target folder whose recorded settings (its config.json, written by the first `run`)
-    differ from `config`: its parts were made under another protocol, and mixing them would be silent."""
-    path = folder / "config.json"
-    if not path.is_file():
-        return
-    recorded = json.loads(path.read_text()).get("config", {})
-    wanted = json.loads(json.dumps(dataclasses.asdict(config)))
-    changed = [f"{key} {recorded.get(key)!r} (now {value!r})" for key, value in wanted.items()
-               if recorded.get(key) != value]  # fmt: skip
-    if changed:
-        raise UsageError(f"{folder} was made with other settings: {', '.join(changed)}; use another --out")
+BIAS_TARGETS = ((0.55, "rock-0.55"), (0.60, "rock-0.60"), (None, "rock-field"))
+"""The context-bias study's rock targets: where the weights cross over, and the preset's own draw."""
+BIAS_RULES: dict[str, ContextBudget] = {"fixed 40": (40, 40, 1.0), "fixed 80": (80, 80, 1.0),
+                                        "fixed 160": (160, 160, 1.0), "fixed 320": (320, 320, 1.0),
+                                        "sequential 40-320": (40, 320, 0.2)}  # fmt: skip
+"""The stopping rules compared: fixed budgets and the sequential one (first batch, cap, width)."""
+BIAS_REFERENCE: ContextBudget = (1000, 1000, 1.0)
+"""The reference budget: the most context trials one pipeline seed's phase holds (seeds.PIPELINE_STRIDE)."""
 
 
-def run_protocol(out: Path, sources: Sequence[Path] = DEFAULT_SOURCES, targets: list[str] | None = None,
-                 seeds: list[int] | None = None, workers: int = 1, backend: str = "local",
-                 address: str | None = None) -> None:  # fmt: skip
-    """The adaptation protocol on `targets` (default: every one of protocol.TARGETS) with each target's
-    pipeline seeds (or `seeds`); the units not yet in out/<target>/parts run."""
-    from offroad_sim.adaptation.protocol import TARGETS, target_config, target_folder
-
-    targets = list(TARGETS) if targets is None else targets
-    for name in targets:  # before any work
-        check_protocol(target_folder(out, TARGETS[name]), target_config(TARGETS[name]))
-    per_target = []
-    for name in targets:
-        target = TARGETS[name]
-        folder = target_folder(out, target)
-        config = folder / "config.json"
-        if not config.is_file():
-            write_json(config, {**provenance(sources), "target": dataclasses.asdict(target),
-                                "config": dataclasses.asdict(target_config(target))})  # fmt: skip
-        target_seeds = seeds if seeds is not None else target.seeds
-        per_target.append([([str(s) for s in sources], name, seed, str(out)) for seed in target_seeds])
-    # Seed k of every target before seed k + 1 of any: a sweep that stops early has seeds on every target.
-    tasks = [t for rank in itertools.zip_longest(*per_target) for t in rank if t is not None]
-    # Every seed of every target without the long LfS baseline first, then the long baselines: a sweep that
-    # stops early has the whole table but one column.
-    for long_baseline in (False, True):
-        what = "adaptation (long LfS)" if long_baseline else "adaptation"
-        run_units(pipeline_unit, [(*t, long_baseline) for t in tasks], workers, what, backend, address)
-
-
-def target_section(out: Path, name: str, sources: list, folders: list[Path], seeds: list[int] | None
-                   ) -> tuple[list[str], dict[str, Any] | None]:  # fmt: skip
-    """(the report's Markdown lines, its numbers or None without a finished seed) of target `name`."""
-    from offroad_sim.adaptation.claims import markdown, target_report
-    from offroad_sim.adaptation.methods import friction_linear_for
-    from offroad_sim.adaptation.protocol import TARGETS, target_config, target_folder
-
-    target = TARGETS[name]
-    folder, cfg = target_folder(out, target), target_config(target)
-    check_protocol(folder, cfg)
-    weights = friction_linear_for(cfg, folders)
-    wanted = seeds or target.seeds
-    text = [f"## {name}: {target.description}", ""]
-    runs, missing = read_runs(cfg, sources, wanted, folder, weights)
-    short = dataclasses.replace(cfg, lfs_multiplier=0)
-    if missing and len(shorter := read_runs(short, sources, wanted, folder, weights)[0]) > len(runs):
-        runs, missing = shorter, [s for s in wanted if s not in {r.seed for r in shorter}]
-        text += [f"LfS x{cfg.lfs_multiplier} is not finished on every seed: the table leaves it out.", ""]
-    if not runs:
-        again = f"--targets {name}" + (" --seeds " + " ".join(map(str, seeds)) if seeds else "")
-        return [*text, f"No finished seed yet (run: python -m offroad_sim.benchmark run {again}).", ""], None
-    numbers = {**target_report(runs), "unfinished_seeds": missing}
-    text += [markdown(numbers, [s.name for s in sources]), ""]
-    if missing:
-        text += [f"Unfinished seeds (not in the table): {missing}.", ""]
-    return text, numbers
-
-
-def report(out: Path, sources: Sequence[Path] = DEFAULT_SOURCES, targets: list[str] | None = None,
-           seeds: list[int] | None = None) -> tuple[str, dict[str, Any]]:
-    """(the Markdown report, its numbers as JSON-ready data) of the finished seeds of `targets` (default all)
-    in benchmark folder `out`: seed-level bootstrap CIs and the claims C3, C4."""
-    from offroad_sim.adaptation.protocol import TARGETS
-    from offroad_sim.sources.loading import load_sources
-
-    loaded = load_sources(list(sources))
-    reports, text = {}, ["# Off-road benchmark: CARoL on the held-out rock targets", ""]
-    for name in TARGETS:
-        if targets is None or name in targets:
-            lines, numbers = target_section(out, name, loaded, list(sources), seeds)
-            text += lines
-            if numbers is not None:
-                reports[name] = numbers
-    return "\n".join(text), {**provenance(sources), "targets": reports}
-
-
-def read_runs(cfg, sources, seeds, folder: Path, friction_linear) -> tuple[list, list[int]]:
-    """The SeedResults of the seeds whose every unit of `cfg` is in `folder`/parts, and the seeds that are not
-    (`friction_linear`: the weights of methods.FRICTION_LINEAR)."""
-    from offroad_sim.adaptation.pipeline import MissingPart, PartStore, run_pipeline
-
-    runs, missing = [], []
-    for seed in seeds:
-        try:
-            runs.append(run_pipeline(cfg, sources, seed, PartStore(folder / "parts", read_only=True),
-                                     folder / "models", False, None, friction_linear))  # fmt: skip
-        except MissingPart:
-            missing.append(seed)
-    return runs, missing
-
-
+def context_bias(out: Path, sources: Sequence[Sequence[Path]], seeds: Sequence[int] = tuple(range(10)),
+                 workers: int = 1, backend: str = "local", address: str | None = None) -> str:  # fmt: skip
+    """Each stopping rule's weights against the BIAS_REFERENCE budget on BIAS_TARGETS, per context seed (the units
+    not yet in out/context-bias run; `sources`: (model.zip, transition model) pairs); returns the table of the
+    first source's mean weight, mean signed and absolute difference to the reference, and trials per rule."""
+    folder = out / "context-bias"
+    specs = [[str(p) for p in pair] for pair in sources]
+    tasks, keys = [], []
+    for friction, label in BIAS_TARGETS:
+        for rule, budget in [*BIAS_RULES.items(), ("reference", BIAS_REFERENCE)]:
+            for seed in seeds:
+                path = folder / f"{context_file_stem(label, seed, *budget)}.json"
+                tasks.append((specs, "rock", friction, seed, budget, str(path)))
+                keys.append((label, rule, seed))
+    run_units(context_unit, [t for t in tasks if not Path(t[5]).is_file()], workers, "context bias", backend, address)
+    weight = {k: json.loads(Path(t[5]).read_text()) for k, t in zip(keys, tasks, strict=True)}
+    lines = [
+        "| target | rule | w(first source) | bias vs reference | abs difference | mean trials |",
+        "|---|---|---|---|---|---|",
+    ]
+    for _, label in BIAS_TARGETS:
+        for rule in [*BIAS_RULES, "reference"]:
+            w = [weight[(label, rule, s)]["weights"][0] for s in seeds]
+            ref = [weight[(label, "reference", s)]["weights"][0] for s in seeds]
+            d = [a - b for a, b in zip(w, ref, strict=True)]
+            trials = [weight[(label, rule, s)]["trials"] for s in seeds]
+            lines.append(f"| {label} | {rule} | {sum(w) / len(w):.3f} | {sum(d) / len(d):+.3f} | "
+                         f"{sum(map(abs, d)) / len(d):.3f} | {sum(trials) / len(trials):.0f} |")  # fmt: skip
+    return "\n".join(lines)

@@ -1,8 +1,9 @@
-"""The benchmark's numbers: per-seed metrics of every method, seed-level bootstrap CIs, paired differences and
-the paper's claims C3 and C4 read from them.
+"""The held-out benchmark's statistics, read from its summary rows (offroad_sim.adaptation.heldout).
 
-Every metric is first averaged over one pipeline seed's evaluation episodes (the same reset seeds for every
-method), then bootstrapped over seeds (carol.bootstrap_mean, carol.paired_difference).
+A unit of replication is a pair (pipeline seed, source seed): each method's metric is averaged over that pair's
+evaluation episodes (the same reset seeds for every method), then differences between methods are paired over
+the pairs both have, with a Student-t 95% interval. A verdict is "supported" when the interval lies on the
+claim's side of 0, "contradicted" when it lies on the other side, "undecided" when it contains 0.
 """
 
 from __future__ import annotations
@@ -11,130 +12,136 @@ import math
 from typing import Any
 
 import numpy as np
+from scipy import stats
 
-from carol import Interval, bootstrap_mean, paired_difference, verdict
-from offroad_sim.adaptation.methods import FRICTION_LINEAR
-from offroad_sim.adaptation.pipeline import SeedResult
-
-METRICS = ("success", "roll", "pitch", "time")
-"""Success rate; mean |roll| and mean |pitch| over an episode's steps (degrees); time to the goal over the
-successful episodes (seconds)."""
-
-
-def seed_metric(run: SeedResult, method: str, metric: str) -> float:
-    """`metric` of `method` over one seed's evaluation episodes (NaN: time without a success); `auc` is the mean
-    on-policy success over the adaptation iterations of the first `iterations` (the same budget for all)."""
-    episodes = run.results[method]
-    if metric == "success":
-        return float(np.mean([e.success for e in episodes]))
-    if metric == "roll":
-        return float(np.mean([e.mean_abs_roll for e in episodes]))
-    if metric == "pitch":
-        return float(np.mean([e.mean_abs_pitch for e in episodes]))
-    if metric == "time":
-        times = [e.time for e in episodes if e.success]
-        return float(np.mean(times)) if times else math.nan
-    if metric == "auc":
-        rows = run.curves[method][: len(run.curves["CARoL"])]
-        return float(np.nanmean([row["success"] for row in rows]))
-    raise ValueError(f"unknown metric {metric!r}")
+Row = dict[str, Any]
+Pair = tuple[int, int]
+"""(pipeline seed, source seed)."""
+METRICS = {"success": True, "roll": False, "pitch": False}
+"""Metric -> whether higher is better (success rate; mean |roll| and |pitch|, degrees)."""
+HALF_WIDTH = 0.03
+"""The half-width a headline success difference should reach (seeds_needed)."""
 
 
-def per_seed(runs: list[SeedResult], method: str, metric: str) -> np.ndarray:
-    """`seed_metric` for every run (one value per pipeline seed)."""
-    return np.array([seed_metric(run, method, metric) for run in runs])
+def metric(row: Row, name: str) -> float:
+    """`name` of one row: the success rate, or the mean |roll| or |pitch| in degrees."""
+    if name == "success":
+        return row["successes"] / row["episodes"]
+    return float(row[f"{name}_mean_deg"])
 
 
-def interval(values: np.ndarray) -> Interval | None:
-    """bootstrap_mean over the finite values (None when there are none)."""
-    finite = values[np.isfinite(values)]
-    return bootstrap_mean(finite) if len(finite) else None
+def pair_values(rows: list[Row], target: str, method: str, name: str = "success") -> dict[Pair, float]:
+    """(pipeline seed, source seed) -> `name` of `method` on `target`."""
+    return {(r["pipeline_seed"], r["source_seed"]): metric(r, name) for r in rows
+            if r["target"] == target and r["method"] == method}  # fmt: skip
 
 
-def paired(runs: list[SeedResult], a: str, b: str, metric: str) -> Interval | None:
-    """Paired difference a - b of `metric` over the seeds where both are finite (None when there are none)."""
-    x, y = per_seed(runs, a, metric), per_seed(runs, b, metric)
-    keep = np.isfinite(x) & np.isfinite(y)
-    return paired_difference(x[keep], y[keep]) if keep.any() else None
+def t_interval(values: np.ndarray) -> dict[str, float] | None:
+    """Mean and Student-t 95% interval of `values` (n; None with fewer than 2 values)."""
+    n = len(values)
+    if n < 2:
+        return None
+    mean, half = float(np.mean(values)), float(stats.t.ppf(0.975, n - 1) * np.std(values, ddof=1) / math.sqrt(n))
+    return {"mean": mean, "low": mean - half, "high": mean + half, "n": n}
 
 
-def target_report(runs: list[SeedResult]) -> dict[str, Any]:
-    """Everything the benchmark reports on one target: the weights, every method's metrics with CIs, the paired
-    differences behind C3 and C4, and their verdicts."""
-    names = list(runs[0].results)
-    sk = [n for n in names if n.startswith("SK ")]
-    best_sk = max(sk, key=lambda n: per_seed(runs, n, "success").mean())
-    table = {
-        name: {metric: _dict(interval(per_seed(runs, name, metric))) for metric in METRICS} for name in names
-    }
-    for name in runs[0].curves:
-        table[name]["auc"] = _dict(interval(per_seed(runs, name, "auc")))
-    weights = np.array([r.context.weights for r in runs])
-    diffs: dict[str, Any] = {}
-    long_lfs = [n for n in names if n.startswith("LfS x")]
-    for other in [*sk, "PD", "LfS", *long_lfs, FRICTION_LINEAR]:
-        if other in names:
-            diffs[f"CARoL - {other}"] = {m: _dict(paired(runs, "CARoL", other, m)) for m in METRICS}
-    diffs["CARoL - LfS"]["auc"] = _dict(paired(runs, "CARoL", "LfS", "auc"))
-    c3 = {
-        f"success vs {s}": verdict(paired(runs, "CARoL", s, "success"), True) for s in sk
-    } | {f"{m} vs {s}": verdict(paired(runs, "CARoL", s, m), False) for s in sk for m in ("roll", "pitch")}
-    c4 = {
-        "auc vs LfS": verdict(paired(runs, "CARoL", "LfS", "auc"), True),
-        "success vs PD": verdict(paired(runs, "CARoL", "PD", "success"), True),
-    }
-    return {
-        "seeds": [r.seed for r in runs],
-        "episodes_per_method_and_seed": len(runs[0].results[names[0]]),
-        "weights": {
-            "mean": weights.mean(axis=0).tolist(),
-            "interval90": np.quantile(weights, [0.05, 0.95], axis=0).tolist(),
-            "per_seed": weights.tolist(),
-            "context_trials_per_seed": [r.context.trials for r in runs],
-        },
-        "best_sk": best_sk,
-        "methods": table,
-        "paired_differences": diffs,
-        "claims": {"C3": c3, "C4": c4},
-        "compute_s": float(sum(r.timings["total_s"] for r in runs)),
-    }
+def verdict(interval: dict[str, float] | None, higher_is_better: bool) -> str:
+    """supported / contradicted / undecided for the claim "a beats b" read from the interval of a - b."""
+    if interval is None or interval["low"] <= 0 <= interval["high"]:
+        return "undecided"
+    return "supported" if (interval["low"] > 0) == higher_is_better else "contradicted"
 
 
-def _dict(value: Interval | None) -> dict[str, float] | None:
-    return None if value is None else value.to_dict()
+def paired(a: dict[Pair, float], b: dict[Pair, float]) -> dict[str, float] | None:
+    """t_interval of a - b over the pairs both have."""
+    common = sorted(set(a) & set(b))
+    return t_interval(np.array([a[p] - b[p] for p in common]))
 
 
-def markdown(report: dict[str, Any], source_names: list[str]) -> str:
-    """The report of one target as Markdown: weights, the method table, the paired differences, the claims."""
-    w = report["weights"]
-    lines = [
-        f"Seeds {report['seeds']}, {report['episodes_per_method_and_seed']} evaluation episodes per method and "
-        f"seed; compute {report['compute_s']:.0f} s.",
-        "",
-        "Weights (mean, 90% interval over seeds): "
-        + ", ".join(
-            f"{n} {m:.3f} [{lo:.3f}, {hi:.3f}]"
-            for n, m, lo, hi in zip(source_names, w["mean"], w["interval90"][0], w["interval90"][1], strict=True)
-        )
-        + f"; context trials per seed {w['context_trials_per_seed']}",
-        "",
-        "| method | success | abs roll deg | abs pitch deg | time s (successes) | adaptation AUC |",
-        "|---|---|---|---|---|---|",
-    ]
-    for name, row in report["methods"].items():
-        cells = [_cell(row[m], 1 if m in ("roll", "pitch", "time") else 2) for m in METRICS]
-        lines.append(f"| {name} | " + " | ".join(cells) + f" | {_cell(row.get('auc'), 2)} |")
-    lines += ["", "| paired difference | success | abs roll | abs pitch | time |", "|---|---|---|---|---|"]
-    for name, row in report["paired_differences"].items():
-        lines.append(f"| {name} | " + " | ".join(_cell(row[m], 2 if m == "success" else 1) for m in METRICS) + " |")
-    auc = report["paired_differences"]["CARoL - LfS"].get("auc")
-    lines += ["", f"CARoL - LfS adaptation AUC: {_cell(auc, 3)}.", ""]
-    for claim, verdicts in report["claims"].items():
-        lines.append(f"- {claim}: " + "; ".join(f"{k}: {v}" for k, v in verdicts.items()))
+def seeds_needed(interval: dict[str, float] | None, half_width: float = HALF_WIDTH) -> int | None:
+    """About how many pairs give a 95% interval of `half_width` at the interval's spread (normal quantile)."""
+    if interval is None:
+        return None
+    sd = (interval["high"] - interval["low"]) / 2 * math.sqrt(interval["n"]) / stats.t.ppf(0.975, interval["n"] - 1)
+    return max(interval["n"], math.ceil((1.96 * sd / half_width) ** 2))
+
+
+def fixed_methods(rows: list[Row], target: str) -> dict[float, str]:
+    """Sweep weight -> its method name, of the fixed-weight rows on `target`."""
+    return {r["weight_concrete"]: r["method"] for r in rows
+            if r["target"] == target and r["method"].startswith("fixed w=")}  # fmt: skip
+
+
+def oracle_mixture(rows: list[Row], target: str) -> tuple[dict[Pair, float], dict[int, float]]:
+    """(pair -> success of the best fixed weight, parity -> that weight): two-fold by pipeline-seed parity, the
+    weight reported on even seeds is the best on the odd ones and vice versa, so no pair's evaluation episodes
+    choose its own weight. Empty without sweep rows on both folds."""
+    sweep = {w: pair_values(rows, target, m) for w, m in fixed_methods(rows, target).items()}
+    chosen: dict[int, float] = {}
+    for parity in (0, 1):
+        scores = {w: [v for (s, _), v in values.items() if s % 2 != parity] for w, values in sweep.items()}
+        scores = {w: np.mean(v) for w, v in scores.items() if v}
+        if scores:
+            chosen[parity] = max(scores, key=lambda w: (scores[w], -abs(w - 0.5)))
+    values = {p: v for w in chosen.values() for p, v in sweep[w].items() if chosen.get(p[0] % 2) == w}
+    return values, chosen
+
+
+def comparisons(rows: list[Row], target: str) -> dict[str, dict[str, Any]]:
+    """The claims on `target`, each with its interval and verdict: C3 (CARoL vs the best SK on success, |roll|,
+    |pitch|), C4 (CARoL vs PD and vs LfS, LfS x10), the regret to the oracle mixture and the distance to the
+    ceiling (both: other minus CARoL, so the claim is that it is small; their verdicts read CARoL's side)."""
+    carol = {m: pair_values(rows, target, "CARoL", m) for m in METRICS}
+    sk = [m for m in ("SK concrete", "SK grass") if pair_values(rows, target, m)]
+    best_sk = max(sk, key=lambda m: np.mean(list(pair_values(rows, target, m).values()))) if sk else None
+    table: dict[str, dict[str, Any]] = {}
+    if best_sk is not None:
+        for name, higher in METRICS.items():
+            diff = paired(carol[name], pair_values(rows, target, best_sk, name))
+            table[f"C3 {name}: CARoL - {best_sk}"] = {"interval": diff, "verdict": verdict(diff, higher)}
+    for other in ("PD", "LfS", "LfS x10"):
+        diff = paired(carol["success"], pair_values(rows, target, other))
+        table[f"C4 success: CARoL - {other}"] = {"interval": diff, "verdict": verdict(diff, True)}
+    oracle, chosen = oracle_mixture(rows, target)
+    for label, other in (("regret: oracle mixture - CARoL", oracle),
+                         ("ceiling - CARoL", pair_values(rows, target, "ceiling"))):  # fmt: skip
+        diff = paired(other, carol["success"])
+        table[label] = {"interval": diff, "verdict": verdict(diff, False)}
+    table["regret: oracle mixture - CARoL"]["oracle_weights"] = chosen
+    for entry in table.values():
+        entry["pairs_for_half_width"] = seeds_needed(entry["interval"])
+    return table
+
+
+def method_table(rows: list[Row], target: str) -> dict[str, dict[str, Any]]:
+    """Method -> its success (t interval over pairs), mean |roll| and |pitch| and mean weight_concrete."""
+    names = sorted({r["method"] for r in rows if r["target"] == target})
+    table = {}
+    for name in names:
+        mine = [r for r in rows if r["target"] == target and r["method"] == name]
+        weights = [r["weight_concrete"] for r in mine if r["weight_concrete"] is not None]
+        table[name] = {"success": t_interval(np.array([metric(r, "success") for r in mine])), "pairs": len(mine),
+                       "roll": float(np.mean([metric(r, "roll") for r in mine])),
+                       "pitch": float(np.mean([metric(r, "pitch") for r in mine])),
+                       "weight_concrete": float(np.mean(weights)) if weights else None}  # fmt: skip
+    return table
+
+
+def markdown(rows: list[Row], target: str) -> str:
+    """The tables of one target: every method, then the claims with intervals and verdicts."""
+    lines = [f"## {target}", "", "| method | pairs | success [95% t] | abs roll deg | abs pitch deg | w(concrete) |",
+             "|---|---|---|---|---|---|"]  # fmt: skip
+    for name, row in method_table(rows, target).items():
+        weight = "" if row["weight_concrete"] is None else f"{row['weight_concrete']:.2f}"
+        lines.append(f"| {name} | {row['pairs']} | {_cell(row['success'])} | {row['roll']:.1f} | {row['pitch']:.1f} "
+                     f"| {weight} |")  # fmt: skip
+    lines += ["", "| claim | difference [95% t] | pairs | verdict | pairs for +-0.03 |", "|---|---|---|---|---|"]
+    for name, entry in comparisons(rows, target).items():
+        n = entry["interval"]["n"] if entry["interval"] else 0
+        lines.append(f"| {name} | {_cell(entry['interval'])} | {n} | {entry['verdict']} | "
+                     f"{entry['pairs_for_half_width'] or ''} |")  # fmt: skip
     return "\n".join(lines)
 
 
-def _cell(value: dict[str, float] | None, digits: int) -> str:
-    if value is None:
-        return "n/a"
-    return f"{value['mean']:.{digits}f} [{value['low']:.{digits}f}, {value['high']:.{digits}f}]"
+def _cell(value: dict[str, float] | None) -> str:
+    return "n/a" if value is None else f"{value['mean']:.3f} [{value['low']:.3f}, {value['high']:.3f}]"

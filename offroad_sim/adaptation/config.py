@@ -13,6 +13,25 @@ keeps the two equal)."""
 
 
 @dataclasses.dataclass(frozen=True)
+class PPORecipe:
+    """PPO's settings of a policy learnt from scratch: the shipped sources' recipe (their model cards' "ppo",
+    the network aside), so that LfS differs from a source's own training only in the architecture and budget."""
+
+    learning_rate: float = 3e-4
+    n_steps: int = 1024
+    """Env steps per rollout (one update per rollout)."""
+    batch_size: int = 256
+    """Minibatch, samples."""
+    n_epochs: int = 10
+    gamma: float = 0.99
+    gae_lambda: float = 0.95
+    clip_range: float = 0.2
+    ent_coef: float = 0.01
+    log_std_init: float = -0.5
+    """Initial log standard deviation of the Gaussian policy (action units)."""
+
+
+@dataclasses.dataclass(frozen=True)
 class AdaptConfig:
     """Everything one adaptation run depends on (the run folder's config.json)."""
 
@@ -26,14 +45,14 @@ class AdaptConfig:
     source + noise)."""
     explorer_noise: float = 0.1
     """Std of the explorer's action noise."""
-    context_trials: int = 40
-    """Episodes of target data for the similarity weights, first batch. The paper drives 20 manual trials; 40
-    here, the smallest doubling of 20 at which the off-road weights repeat across context seeds on the
-    benchmark's three rock targets (docs/results/offroad.md, section 3)."""
+    context_trials: int = 320
+    """Episodes of target data for the similarity weights, first batch. The paper drives 20 manual trials; a
+    fixed 320 here: stopping early when the weights look extreme biases them towards the extreme (measured by
+    `python -m offroad_sim.benchmark context-bias` against 1,000 trials)."""
     context_max_trials: int = 320
     """The sequential budget's cap: while some weight's bootstrap 90% interval over the episodes is wider than
-    `context_width`, the trials double, up to this many (equal to `context_trials`: a fixed budget). Where the
-    sources' models predict about equally well (friction 0.6 on rock), 40 trials leave the weight undecided."""
+    `context_width`, the trials double, up to this many (equal to `context_trials`, the default: a fixed
+    budget)."""
     context_width: float = 0.2
     """Stop collecting context trials once every weight's bootstrap 90% interval is at most this wide."""
     weights_file: Path | None = None
@@ -60,8 +79,10 @@ class AdaptConfig:
     """Also run CARoL+ (the PPO loss added)."""
     lfs_multiplier: int = 0
     """Also run LfS with this many times the budget (0: off)."""
-    friction_linear: bool = True
-    """Also run friction-linear weights: CARoL's distillation with weights linear in the true friction (see
-    offroad_sim.adaptation.methods.friction_linear_weights) instead of the context models'."""
+    lfs_recipe: PPORecipe = PPORecipe()
+    """PPO's settings of LfS and LfS xN (the sources' recipe; the architecture is `net_arch`)."""
+    fixed_weights: tuple[float, ...] = ()
+    """Also run Algorithm 1 with each of these fixed weights of the first source (the second gets the rest;
+    two sources only): the weight sweep, on CARoL's budget and seeds."""
     eval_episodes: int = 50
     """Evaluation episodes per method."""

@@ -12,6 +12,7 @@ offset by PIPELINE_STRIDE x the pipeline seed; each maps to a held-out geometry 
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import time
 from collections.abc import Callable
@@ -64,46 +65,57 @@ def adapt_one(
     on_iteration: Callable[[dict[str, float]], None] | None = None,
 ):
     """Adapt one target policy; returns (model, curve rows: iteration, episodes, env_steps, success, reward).
-    `on_iteration` receives each curve row as it is made."""
+    `on_iteration` receives each curve row as it is made. The budget is cfg.iterations x
+    cfg.episodes_per_iteration x method.budget episodes, driven in iterations of that many episodes, or, with a
+    method.recipe, in PPO rollouts of its n_steps until the episodes are driven."""
     logged = OutcomeLog(OffroadNavEnv(terrain=cfg.target, friction=cfg.friction))
     venv = DummyVecEnv([lambda: logged])
     venv.seed(seeds.phase_seeds(seeds.ADAPTATION, seed, 1)[0])
     curve: list[dict[str, float]] = []
+    budget_episodes = cfg.iterations * cfg.episodes_per_iteration * method.budget
     done_before = 0
 
-    def record(metrics: dict[str, float]) -> None:
+    def record(metrics: dict[str, float]) -> bool:
         nonlocal done_before
         new = logged.episodes[done_before:]
         done_before = len(logged.episodes)
-        curve.append(
-            {
-                "iteration": metrics["iteration"],
-                "episodes": len(logged.episodes),
-                "env_steps": metrics["env_steps"],
-                "success": float(np.mean([s for s, _ in new])) if new else np.nan,
-                "reward": float(np.mean([r for _, r in new])) if new else np.nan,
-            }
-        )
+        curve.append({"iteration": metrics["iteration"], "episodes": len(logged.episodes),
+                      "env_steps": metrics["env_steps"],
+                      "success": float(np.mean([s for s, _ in new])) if new else np.nan,
+                      "reward": float(np.mean([r for _, r in new])) if new else np.nan})  # fmt: skip
         if on_iteration is not None:
             on_iteration(curve[-1])
+        return len(logged.episodes) < budget_episodes
 
     model = adapt_policy(
         venv,
         sources if method.uses_sources else [],
         method.weights if method.uses_sources else [],
-        iterations=cfg.iterations * method.budget,
-        episodes_per_iteration=cfg.episodes_per_iteration,
         rl_coef=method.rl_coef,
         knowledge_coef=1.0 if method.uses_sources else 0.0,
         divergence=cfg.divergence,
         net_arch=cfg.net_arch,
-        learning_rate=cfg.learning_rate,
         seed=seed,
         callback=record,
         progress_bar=progress,
         desc=f"adapt {method.name}",
+        **schedule(cfg, method, budget_episodes, logged.unwrapped.config.max_episode_steps),
     )
     return model, curve
+
+
+def schedule(cfg: AdaptConfig, method: Method, episodes: int, max_episode_steps: int) -> dict[str, Any]:
+    """adapt_policy's iterations, episodes per iteration, learning rate and PPO settings for `method`: Algorithm 1's
+    iterations of cfg.episodes_per_iteration episodes at cfg.learning_rate, or, with a method.recipe, its
+    settings and enough rollouts of its n_steps for `episodes` episodes of at most `max_episode_steps` (the
+    adaptation stops once they are driven)."""
+    recipe = method.recipe
+    if recipe is None:
+        return {"iterations": cfg.iterations * method.budget, "episodes_per_iteration": cfg.episodes_per_iteration,
+                "learning_rate": cfg.learning_rate}  # fmt: skip
+    settings = dataclasses.asdict(recipe)
+    return {"iterations": -(-episodes * max_episode_steps // recipe.n_steps), "episodes_per_iteration": None,
+            "policy_kwargs": {"log_std_init": settings.pop("log_std_init")}, **settings}  # fmt: skip
 
 
 def evaluate(
@@ -188,30 +200,22 @@ def model_path(models: Path, name: str, seed: int) -> Path:
     return models / f"{file_stem(name)}-seed{seed}.zip"
 
 
-def run_pipeline(
-    cfg: AdaptConfig,
-    sources: list[Source],
-    seed: int,
-    parts: PartStore,
-    models: Path,
-    progress: bool = True,
-    recorder=None,
-    friction_linear: np.ndarray | None = None,
-) -> SeedResult:
-    """The whole pipeline for one seed: weights, adapted models (saved under `models`), curves, evaluation
-    results, timings. Finished units come from `parts` (see PartStore), the others are computed and stored.
-    `friction_linear`: the weights of methods.FRICTION_LINEAR, run when given and cfg.friction_linear.
-    An offroad_sim.viz.EpisodeRecorder, if given, receives the weights, the curves and one evaluation
-    episode per method, of the units computed in this call."""
+def timed(make: Callable[[], dict[str, Any]]) -> Callable[[], dict[str, Any]]:
+    """`make` with its wall time, seconds, added to the part it returns as time_s."""
 
-    def timed(make: Callable[[], dict[str, Any]]) -> Callable[[], dict[str, Any]]:
-        def run() -> dict[str, Any]:
-            started = time.perf_counter()
-            part = make()
-            part["time_s"] = time.perf_counter() - started
-            return part
+    def run() -> dict[str, Any]:
+        started = time.perf_counter()
+        part = make()
+        part["time_s"] = time.perf_counter() - started
+        return part
 
-        return run
+    return run
+
+
+def context_part(cfg: AdaptConfig, sources: list[Source], seed: int, parts: PartStore, progress: bool = True,
+                 recorder=None) -> tuple[ContextWeights, float]:  # fmt: skip
+    """(the weights of step 1-2, seconds they took when computed): cfg.weights_file's, or measured on the target
+    with cfg's explorer and budget; stored in `parts` as the unit 'context'."""
 
     def context() -> dict[str, Any]:
         if cfg.weights_file is not None:
@@ -225,40 +229,62 @@ def run_pipeline(
         return found.to_dict()
 
     ctx, stored = parts.get_or_make(seed, "context", timed(context))
-    context_weights = ContextWeights.from_dict(ctx)
+    weights = ContextWeights.from_dict(ctx)
     if recorder is not None and not stored:
-        recorder.log_weights([s.name for s in sources], context_weights.weights)
-    timings = {"context_s": ctx["time_s"]}
+        recorder.log_weights([s.name for s in sources], weights.weights)
+    return weights, ctx["time_s"]
 
+
+def policy_part(cfg: AdaptConfig, name: str, model, seed: int, parts: PartStore, progress: bool = True,
+                recorder=None) -> list[EpisodeResult]:  # fmt: skip
+    """The held-out evaluation of a fixed policy (a source's: SK; the trained-on-target ceiling), stored in
+    `parts` as the unit `name`."""
+
+    def make() -> dict[str, Any]:
+        episodes = evaluate(cfg, deterministic_policy(model), seed, name, progress, recorder)
+        return {"results": [r.to_dict() for r in episodes]}
+
+    part, _ = parts.get_or_make(seed, name, timed(make))
+    return [EpisodeResult(**r) for r in part["results"]]
+
+
+def method_part(cfg: AdaptConfig, sources: list[Source], method: Method, seed: int, parts: PartStore,
+                models: Path, progress: bool = True, recorder=None) -> dict[str, Any]:  # fmt: skip
+    """The part of one adapted method (its curve, held-out results and time_s; the model saved under `models`),
+    from `parts` or computed and stored there."""
+
+    def adapt() -> dict[str, Any]:
+        log = None
+        if recorder is not None:
+
+            def log(row):
+                metrics = {f"{method.name} {k}": v for k, v in row.items() if k in ("success", "reward")}
+                recorder.log_iteration(int(row["iteration"]), metrics)
+
+        model, curve = adapt_one(cfg, sources, method, seed, progress, log)
+        atomic_write(model_path(models, method.name, seed), model.save)
+        episodes = evaluate(cfg, deterministic_policy(model), seed, method.name, progress, recorder)
+        return {"curve": curve, "results": [r.to_dict() for r in episodes]}
+
+    return parts.get_or_make(seed, method.name, timed(adapt))[0]
+
+
+def run_pipeline(cfg: AdaptConfig, sources: list[Source], seed: int, parts: PartStore, models: Path,
+                 progress: bool = True, recorder=None) -> SeedResult:  # fmt: skip
+    """The whole pipeline for one seed: weights, adapted models (saved under `models`), curves, evaluation
+    results, timings. Finished units come from `parts` (see PartStore), the others are computed and stored.
+    An offroad_sim.viz.EpisodeRecorder, if given, receives the weights, the curves and one evaluation
+    episode per method, of the units computed in this call."""
+    context_weights, context_s = context_part(cfg, sources, seed, parts, progress, recorder)
+    timings = {"context_s": context_s}
     curves, results = {}, {}
     for source in sources:
         name = f"SK {source.name}"
-
-        def sk(source=source, name=name) -> dict[str, Any]:
-            episodes = evaluate(cfg, deterministic_policy(source.model), seed, name, progress, recorder)
-            return {"results": [r.to_dict() for r in episodes]}
-
-        part, _ = parts.get_or_make(seed, name, timed(sk))
-        results[name] = [EpisodeResult(**r) for r in part["results"]]
-    for method in methods(cfg, len(sources), context_weights.weights, friction_linear):
-        name = method.name
-
-        def adapt(name=name, method=method) -> dict[str, Any]:
-            log = None
-            if recorder is not None:
-
-                def log(row):
-                    metrics = {f"{name} {k}": v for k, v in row.items() if k in ("success", "reward")}
-                    recorder.log_iteration(int(row["iteration"]), metrics)
-
-            model, curve = adapt_one(cfg, sources, method, seed, progress, log)
-            atomic_write(model_path(models, name, seed), model.save)
-            episodes = evaluate(cfg, deterministic_policy(model), seed, name, progress, recorder)
-            return {"curve": curve, "results": [r.to_dict() for r in episodes]}
-
-        part, _ = parts.get_or_make(seed, name, timed(adapt))
-        curves[name] = part["curve"]
-        results[name] = [EpisodeResult(**r) for r in part["results"]]
-        timings[f"adapt_{name}_s"] = part["time_s"]
+        results[name] = policy_part(cfg, name, source.model, seed, parts, progress, recorder)
+    for method in methods(cfg, len(sources), context_weights.weights):
+        part = method_part(cfg, sources, method, seed, parts, models, progress, recorder)
+        curves[method.name] = part["curve"]
+        results[method.name] = [EpisodeResult(**r) for r in part["results"]]
+        timings[f"adapt_{method.name}_s"] = part["time_s"]
     timings["total_s"] = sum(timings.values())
     return SeedResult(seed, context_weights, curves, results, timings)

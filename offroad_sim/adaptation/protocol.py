@@ -1,11 +1,8 @@
-"""The off-road benchmark's protocol: its held-out targets, the settings of every run, one folder per target.
+"""The held-out benchmark's protocol: its targets, source pairs, methods, seeds and the order units run in.
 
-    python -m offroad_sim.benchmark run      # every (target, pipeline seed) unit, resumable
-    python -m offroad_sim.benchmark report   # the tables with seed-level bootstrap CIs
-
-A target's folder has the layout of an `adapt` run folder (parts/seed<k>/<unit>.json, models/), so each
-finished unit (a seed's context weights, one SK evaluation, one adapted method) is one file written
-atomically, and a rerun continues where the last one stopped.
+A unit is one (target, source seed, pipeline seed, method): one JSON file under
+<out>/<target>/sources<k>/parts/seed<s>/<method>.json (the layout of an `adapt` run folder's parts), written
+atomically when it ends, so a rerun continues where the last one stopped.
 """
 
 from __future__ import annotations
@@ -15,54 +12,98 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from offroad_sim.adaptation.config import AdaptConfig
+from offroad_sim.adaptation.methods import fixed_name
+from offroad_sim.constants import POLICIES_DIR
 
 
 @dataclass(frozen=True)
 class Target:
-    """A held-out target of the benchmark."""
+    """A held-out target of the benchmark: the rock field at one fixed friction or at its preset's draw."""
 
     name: str
     terrain: str
     """Terrain preset (geometry from its held-out seeds)."""
     friction: float | None
     """Fixed friction, or None for the preset's per-episode draw."""
-    seeds: tuple[int, ...]
-    """Pipeline seeds."""
-    description: str
-
-    @property
-    def friction_centre(self) -> float:
-        """The friction friction-linear weights are given: the fixed value, or the middle of the preset's range."""
-        from terrains import get_preset
-
-        return self.friction if self.friction is not None else sum(get_preset(self.terrain).friction_range) / 2
 
 
+FIXED_FRICTIONS = (0.45, 0.55, 0.60, 0.65, 0.70, 0.85)
+"""The rock field's fixed target frictions: near grass (0.4), across the context and behaviour crossovers
+(0.55-0.65) and near concrete (0.9)."""
 TARGETS: dict[str, Target] = {
     t.name: t
-    for t in (
-        Target("rock-field", "rock", None, tuple(range(10)),
-               "the paper's real-world field: rocks, boulders and a ridge, friction U[0.57, 0.73] per episode"),
-        Target("rock-0.45", "rock", 0.45, tuple(range(5)), "the same field at friction 0.45 (near grass, 0.4)"),
-        Target("rock-0.85", "rock", 0.85, tuple(range(5)), "the same field at friction 0.85 (near concrete, 0.9)"),
-    )
-}  # fmt: skip
-"""The three rock targets: the paper's (its friction range centres on the sources' midpoint, so the right
-weights are about 0.5 / 0.5) and one near each source (where the weights have a clear right answer)."""
+    for t in [Target("rock-field", "rock", None)] + [Target(f"rock-{mu:.2f}", "rock", mu) for mu in FIXED_FRICTIONS]
+}
+"""rock-field: the paper's real-world field, friction U[0.57, 0.73] per episode; rock-<mu>: the same field at
+friction mu."""
 
-PROTOCOL = AdaptConfig(eval_episodes=100, lfs_multiplier=10, plus=True, friction_linear=True)
-"""Every target's settings apart from terrain and friction: the paper's budget (10 iterations x 8 episodes),
-CARoL, CARoL+, PD, LfS, LfS x10 and friction-linear weights, 100 evaluation episodes per method and seed (the same reset
-seeds for every method)."""
+SourcePair = tuple[tuple[Path, Path], tuple[Path, Path]]
+"""(model.zip, transition model) of the concrete and the grass source."""
 
 
-def target_config(target: Target, long_baseline: bool = True) -> AdaptConfig:
-    """PROTOCOL on `target`; without `long_baseline`, without LfS at PROTOCOL.lfs_multiplier times the budget
-    (which costs as much as all the other methods together: the benchmark runs it after them)."""
-    config = dataclasses.replace(PROTOCOL, target=target.terrain, friction=target.friction)
-    return config if long_baseline else dataclasses.replace(config, lfs_multiplier=0)
+def source_pair(concrete: Path, grass: Path, transition: str) -> SourcePair:
+    """The two sources of folders `concrete` and `grass` with their transition model file `transition`."""
+    return (concrete / "model.zip", concrete / transition), (grass / "model.zip", grass / transition)
 
 
-def target_folder(out: Path, target: Target) -> Path:
-    """Where `target`'s parts and models live under the benchmark folder `out`."""
-    return out / target.name
+SOURCE_SEEDS: dict[int, SourcePair] = {
+    0: source_pair(POLICIES_DIR / "concrete", POLICIES_DIR / "grass", "transition_source_only.pt"),
+    1: source_pair(POLICIES_DIR / "concrete-seed1", POLICIES_DIR / "grass-seed1", "transition.pt"),
+}
+"""Training seed -> its concrete and grass source, each with a transition model fit on its own terrain only."""
+CEILING = POLICIES_DIR / "ceiling"
+"""The trained-on-target ceiling: PPO with the sources' recipe and budget on the rock field's training pool."""
+
+PIPELINE_SEEDS = tuple(range(15))
+"""Pipeline seeds of every method but the sweep."""
+SWEEP_SEEDS = tuple(range(10))
+"""Pipeline seeds of the fixed-weight sweep."""
+SWEEP_WEIGHTS = tuple(round(0.1 * k, 1) for k in range(11))
+"""The sweep's fixed weights of the concrete source, 0, 0.1, ..., 1."""
+COARSE_WEIGHTS = SWEEP_WEIGHTS[::2]
+"""The sweep's coarse grid 0, 0.2, ..., 1, run before the rest."""
+CONTEXT_METHODS = ("CARoL", "CARoL+")
+"""The methods that need the context weights."""
+
+PROTOCOL = AdaptConfig(eval_episodes=100, lfs_multiplier=10, plus=True, fixed_weights=SWEEP_WEIGHTS)
+"""Every target's settings apart from terrain and friction: the paper's budget (10 iterations x 8 episodes), a
+fixed context budget (AdaptConfig's default), 100 evaluation episodes per method and seed (the same reset seeds
+for every method)."""
+
+
+def target_config(target: Target) -> AdaptConfig:
+    """PROTOCOL on `target`."""
+    return dataclasses.replace(PROTOCOL, target=target.terrain, friction=target.friction)
+
+
+def unit_folder(out: Path, target: str, source_seed: int) -> Path:
+    """Where the parts and models of `target` with the sources of `source_seed` live under benchmark folder `out`."""
+    return out / target / f"sources{source_seed}"
+
+
+Unit = tuple[str, int, int, str]
+"""(target, source seed, pipeline seed, method)."""
+
+
+def stage(targets, source_seeds, seeds, methods) -> list[Unit]:
+    """Every unit of the product, target-major within each pipeline seed (seed k everywhere before seed k + 1)."""
+    return [(t, k, s, m) for s in seeds for k in source_seeds for t in targets for m in methods]
+
+
+def plan() -> list[Unit]:
+    """Every unit of the benchmark, the most decisive first: CARoL, SK and PD on the rock field and at 0.60 with
+    the seed-0 sources; then the other targets; the coarse sweep; the second source seed; the ceiling, CARoL+,
+    LfS and the fine sweep; LfS x10 last (it costs as much as all the others together). Without duplicates."""
+    core = ("CARoL", "SK concrete", "SK grass", "PD")
+    first, rest = ["rock-field", "rock-0.60"], [t for t in TARGETS if t not in ("rock-field", "rock-0.60")]
+    fine = [fixed_name(w) for w in SWEEP_WEIGHTS if w not in COARSE_WEIGHTS]
+    stages = [
+        stage(first, [0], PIPELINE_SEEDS, core),
+        stage(rest, [0], PIPELINE_SEEDS, core),
+        stage(list(TARGETS), [0], SWEEP_SEEDS, [fixed_name(w) for w in COARSE_WEIGHTS]),
+        stage(list(TARGETS), [1], PIPELINE_SEEDS, core),
+        stage(list(TARGETS), [0], PIPELINE_SEEDS, ("ceiling", "CARoL+", "LfS")),
+        stage(list(TARGETS), [0], SWEEP_SEEDS, fine),
+        stage(list(TARGETS), [0], PIPELINE_SEEDS, (f"LfS x{PROTOCOL.lfs_multiplier}",)),
+    ]
+    return list(dict.fromkeys(u for units in stages for u in units))

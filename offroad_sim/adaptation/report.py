@@ -8,7 +8,6 @@ from pathlib import Path
 import numpy as np
 
 from offroad_sim.adaptation.config import AdaptConfig
-from offroad_sim.adaptation.methods import FRICTION_LINEAR
 from offroad_sim.adaptation.pipeline import SeedResult
 from offroad_sim.episodes import EpisodeResult, summarise
 
@@ -16,9 +15,9 @@ METHOD_NOTES = {
     "CARoL": "the sources distilled with the context's similarity weights (Algorithm 1, no RL loss).",
     "CARoL+": "CARoL with the PPO loss added.",
     "PD": "policy distillation with equal weights on all sources (no context).",
-    "LfS": "learning from scratch: PPO on the target, no sources, the same budget.",
-    FRICTION_LINEAR: "CARoL's distillation with weights linear in the target's true friction between the "
-    "sources' frictions (it is told the friction the other methods must infer).",
+    "LfS": "learning from scratch: PPO with the sources' recipe on the target architecture, no sources, the same "
+    "budget of episodes.",
+    "ceiling": "a PPO policy trained on the target's training pool with the sources' recipe and budget.",
 }
 """One line per adaptation method (offroad_sim.adaptation.methods), for the summary's legend."""
 
@@ -29,6 +28,8 @@ def method_note(name: str) -> str:
         return f"the {name[3:]} source policy as it is, no adaptation (source knowledge)."
     if name.startswith("LfS x"):
         return f"LfS with {name[5:]} times the budget."
+    if name.startswith("fixed w="):
+        return f"Algorithm 1 with the first source's weight fixed at {name[8:]} (the second gets the rest)."
     return METHOD_NOTES[name]
 
 

@@ -48,14 +48,12 @@ def seed_pipeline(task: SeedTask) -> SeedResult:
     cfg, folders, seed, out, progress, recorder = task
     import torch
 
-    from offroad_sim.adaptation.methods import friction_linear_for
     from offroad_sim.adaptation.pipeline import PartStore, run_pipeline
     from offroad_sim.sources.loading import load_sources
 
     torch.set_num_threads(1)
     sources = load_sources(folders)
-    return run_pipeline(cfg, sources, seed, PartStore(out / "parts"), out / "models", progress, recorder,
-                        friction_linear_for(cfg, folders))  # fmt: skip
+    return run_pipeline(cfg, sources, seed, PartStore(out / "parts"), out / "models", progress, recorder)
 
 
 def write_config(out: Path, cfg: AdaptConfig, sources: Sequence[Path], seeds: Sequence[int], command: str,
@@ -109,7 +107,6 @@ def adapt(
     or 'spawn' recorded in this process), or as Ray tasks with backend 'ray'. `command` and `args` go to a new
     run's config.json; `on_seed(result)` runs as each seed ends. UsageError on bad sources, before any work;
     runkit.interrupts.Interrupted on a stop."""
-    from offroad_sim.adaptation.methods import friction_linear_for
     from offroad_sim.sources.loading import load_sources
     from offroad_sim.training.config import default_n_envs
     from runkit.interrupts import StopSignals
@@ -117,7 +114,6 @@ def adapt(
 
     folders, out = list(sources), default_out(cfg) if out is None else out
     names = [s.name for s in load_sources(folders)]
-    friction_linear_for(cfg, folders)  # a model card without a friction: UsageError before any work
     started = time.perf_counter()
     if not resume:
         prepare_output_dir(out, force)

@@ -5,9 +5,9 @@
     python -m offroad_sim.adapt --resume runs/adapt-rock
 
 Pipeline per seed (see offroad_sim.adaptation): context trials with the explorer -> similarity weights
--> CARoL (Algorithm 1), CARoL+ (PPO loss added), PD (equal weights), LfS (no knowledge) and friction-linear
-weights (CARoL with weights linear in the true friction), all on the same budget (10 iterations x 8 episodes by
-default) -> evaluation of every method and each source (SK) on the same held-out episodes. With --weights
+-> CARoL (Algorithm 1), CARoL+ (PPO loss added), PD (equal weights) and LfS (no knowledge, the sources' PPO
+recipe), all on the same budget (10 iterations x 8 episodes by default) -> evaluation of every method and each
+source (SK) on the same held-out episodes. With --weights
 FILE.json (the --json of `python -m carol weights`, e.g. on a recorded robot dataset: docs/real-robot.md) the
 context trials are skipped and those weights are used. The run folder receives config.json, weights.json,
 results.json, episodes.csv, summary.md, curves.png and models/<method>-seed<k>.zip.
@@ -99,9 +99,6 @@ def add_method_arguments(p: argparse.ArgumentParser, d: AdaptConfig) -> None:
     p.add_argument("--no-plus", action="store_true", help="skip CARoL+ (CARoL with the PPO loss added)")
     p.add_argument("--lfs-multiplier", type=nonnegative_int, default=d.lfs_multiplier,
                    help="also run LfS with N times the budget")
-    p.add_argument("--no-friction-linear", action="store_true", help="skip friction-linear weights (CARoL's "
-                   "distillation with weights linear in the true friction between the sources' frictions from "
-                   "their model cards)")
     p.add_argument("--eval-episodes", type=positive_int, default=d.eval_episodes, help="evaluation episodes per method")
     p.add_argument("--seeds", type=nonnegative_int, nargs="+", default=[0], help="run the whole pipeline for each seed")
 
@@ -140,8 +137,7 @@ def config_from_args(args: argparse.Namespace) -> AdaptConfig:
     if args.weights is not None:
         check_weights_file(args.weights, args.sources)
     values = {f.name: getattr(args, f.name) for f in dataclasses.fields(AdaptConfig) if hasattr(args, f.name)}
-    return AdaptConfig(**values, weights_file=args.weights, plus=not args.no_plus,
-                       friction_linear=not args.no_friction_linear)  # fmt: skip
+    return AdaptConfig(**values, weights_file=args.weights, plus=not args.no_plus)
 
 
 def check_weights_file(path: Path, folders: list[Path]) -> None:
@@ -156,7 +152,6 @@ def check_weights_file(path: Path, folders: list[Path]) -> None:
         read_weights(path, names)
     except ValueError as err:
         raise UsageError(f"--weights {err}") from None
-
 
 
 def recorded_run(out: Path) -> dict[str, Any]:

@@ -1,17 +1,22 @@
-"""The off-road benchmark where context decides: premise, context study, held-out adaptation, report.
+"""The off-road held-out benchmark: premise, context studies, the adaptation units, summary and report.
 
     python -m offroad_sim.benchmark premise [--episodes 200]           # each source on every preset
     python -m offroad_sim.benchmark context [--seeds 0 ... 9]          # weights vs friction on rock
-    python -m offroad_sim.benchmark run [--targets rock-field ...]     # CARoL and the baselines, resumable
-    python -m offroad_sim.benchmark report [--markdown F] [--json F]   # seed-level bootstrap CIs, claims
-                                           [--targets ...] [--seeds ...]   # other pipeline seeds than each target's
+    python -m offroad_sim.benchmark context-bias [--seeds 0 ... 9]     # each stopping rule vs 1000 trials
+    python -m offroad_sim.benchmark run [--targets ...] [--methods ...] [--pipeline-seeds ...] [--source-seeds ...]
+    python -m offroad_sim.benchmark summary                            # <out>/summary.json: one row per unit
+    python -m offroad_sim.benchmark report [--markdown F]              # tables, t intervals, verdicts
 
-Every unit of work (one source on one preset, one context seed on one target, one pipeline seed's unit on
-one target) writes its own JSON file under --out (default runs/benchmark) when it ends, atomically; running
-a command again skips the finished units, so a stopped sweep continues where it stopped. Units run in
---workers processes (default: one per core). Targets (offroad_sim.adaptation.protocol): rock-field (the
-paper's friction U[0.57, 0.73], 10 pipeline seeds), rock-0.45 and rock-0.85 (5 each). From Python:
-offroad_sim.adaptation.benchmark (premise, context_study, run_protocol, report).
+`run` computes the plan's units (offroad_sim.adaptation.protocol.plan: one (target, source seed, pipeline
+seed, method) each, the most decisive first) that have no file yet under --out (default
+benchmarks/results/offroad), each written atomically as <target>/sources<k>/parts/seed<s>/<method>.json when
+it ends, and then writes <out>/summary.json; the filters keep the plan's order. Targets: the rock field at
+its preset's draw (rock-field) and at fixed frictions 0.45-0.85; source seeds 0 (policies/concrete,
+policies/grass) and 1 (policies/concrete-seed1, policies/grass-seed1), transition models fit on each source's
+own terrain; methods SK concrete, SK grass, PD, CARoL, CARoL+, LfS, LfS x10 (the sources' PPO recipe),
+fixed w=0.0 ... fixed w=1.0 (the sweep) and ceiling (policies/ceiling). From Python:
+offroad_sim.adaptation.heldout (run_plan, write_summary), offroad_sim.adaptation.claims, and
+offroad_sim.adaptation.benchmark (premise, context_study, context_bias).
 """
 
 from __future__ import annotations
@@ -31,49 +36,102 @@ from offroad_sim.cli.common import (
 )
 from runkit.cli import ArgumentParser, check_output_file, nonnegative_int, positive_int
 from runkit.errors import UsageError, fail
-from runkit.runs import write_json
+
+RESULTS = Path("benchmarks/results/offroad")
+"""The benchmark folder of `run`, `summary`, `report` and `context-bias`."""
+COMMANDS = {
+    "premise": "each source on every preset: success, |roll| + |pitch| with 95%% CIs",
+    "context": "similarity weights on rock at fixed frictions and on the field, over context seeds",
+    "context-bias": "each context stopping rule's weights against a 1000-trial reference on three targets",
+    "run": "the held-out adaptation units not yet computed, the most decisive first (resumable)",
+    "summary": "<out>/summary.json: one row per finished unit",
+    "report": "per target: every method, the claims with Student-t intervals and verdicts",
+}
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from offroad_sim.adaptation.protocol import TARGETS
+    from offroad_sim.adaptation.protocol import PIPELINE_SEEDS, SOURCE_SEEDS, TARGETS
 
     parser = ArgumentParser(prog="python -m offroad_sim.benchmark", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
-    commands = {
-        "premise": "each source on every preset: success, |roll| + |pitch| with 95%% CIs",
-        "context": "similarity weights on rock at fixed frictions and on the field, over context seeds",
-        "run": "the adaptation protocol on the rock targets (resumable)",
-        "report": "tables with seed-level bootstrap CIs and the claims C3, C4",
-    }
-    subs = {name: sub.add_parser(name, help=text, description=text) for name, text in commands.items()}
-    for p in subs.values():
-        p.add_argument("--out", type=Path, default=Path("runs/benchmark"), help="benchmark folder")
-        p.add_argument(
-            "--sources", nargs="+", type=Path, default=list(DEFAULT_SOURCES), help="source folders"
-        )
-    for name in ("premise", "context", "run"):
+    subs = {name: sub.add_parser(name, help=text, description=text) for name, text in COMMANDS.items()}
+    for name in ("premise", "context"):
+        subs[name].add_argument("--out", type=Path, default=Path("runs/benchmark"), help="benchmark folder")
+        subs[name].add_argument("--sources", nargs="+", type=Path, default=list(DEFAULT_SOURCES), help="source folders")
+    for name in ("context-bias", "run", "summary", "report"):
+        subs[name].add_argument("--out", type=Path, default=RESULTS, help="benchmark folder")
+    for name in ("premise", "context", "context-bias", "run"):
         add_sweep_arguments(subs[name], "worker processes")
     subs["premise"].add_argument("--episodes", type=positive_int, default=200, help="episodes per source and preset")
     subs["context"].add_argument(
         "--frictions", nargs="+", type=FRICTION, default=list(CONTEXT_FRICTIONS), help="fixed rock frictions"
     )
-    subs["context"].add_argument(
-        "--seeds", nargs="+", type=nonnegative_int, default=list(range(10)), help="context seeds"
-    )
+    for name in ("context", "context-bias"):
+        subs[name].add_argument("--seeds", nargs="+", type=nonnegative_int, default=list(range(10)),
+                                help="context seeds")  # fmt: skip
+    subs["context-bias"].add_argument("--source-seed", type=int, choices=sorted(SOURCE_SEEDS), default=0,
+                                      help="the source pair's training seed")  # fmt: skip
     add_context_budget_arguments(subs["context"])
-    for name in ("run", "report"):
-        subs[name].add_argument("--targets", nargs="+", choices=TARGETS, default=list(TARGETS), help="targets")
-        subs[name].add_argument(
-            "--seeds", nargs="+", type=nonnegative_int, default=None, help="pipeline seeds (default: each target's)"
-        )
+    run = subs["run"]
+    run.add_argument("--targets", nargs="+", choices=list(TARGETS), default=None, help="targets (default: all)")
+    run.add_argument("--methods", nargs="+", default=None, help="methods (default: all)")
+    run.add_argument("--pipeline-seeds", nargs="+", type=nonnegative_int, default=None,
+                     help=f"pipeline seeds (default: the plan's, {PIPELINE_SEEDS[0]}-{PIPELINE_SEEDS[-1]})",
+                     )  # fmt: skip
+    run.add_argument("--source-seeds", nargs="+", type=int, choices=sorted(SOURCE_SEEDS), default=None,
+                     help="source seeds (default: all)")  # fmt: skip
+    for name in ("summary", "report"):
+        subs[name].add_argument("--force", action="store_true", help="overwrite an existing output file")
+    subs["summary"].add_argument("--json", type=Path, default=None, help="output (default: <out>/summary.json)")
     subs["report"].add_argument("--markdown", type=Path, default=None, help="also write the report here")
-    subs["report"].add_argument("--json", type=Path, default=None, help="also write the numbers here")
-    subs["report"].add_argument("--force", action="store_true", help="overwrite existing --markdown/--json files")
     return parser
 
 
+def selected_units(args: argparse.Namespace) -> list:
+    """The plan's units that pass `run`'s filters, in the plan's order; UsageError for an unknown method."""
+    from offroad_sim.adaptation.protocol import plan
+
+    units = plan()
+    known = {u[3] for u in units}
+    unknown = sorted(set(args.methods or []) - known)
+    if unknown:
+        raise UsageError(f"--methods: unknown {', '.join(unknown)}; choose from: {', '.join(sorted(known))}")
+    keep = (args.targets, args.source_seeds, args.pipeline_seeds, args.methods)
+    return [u for u in units if all(k is None or v in k for v, k in zip((u[0], u[1], u[2], u[3]), keep, strict=True))]
+
+
+def run_heldout(args: argparse.Namespace, sweep: dict[str, Any]) -> None:
+    """`run`: the selected units, a line per finished unit, then the summary."""
+    import time
+
+    from offroad_sim.adaptation.heldout import run_plan, write_summary
+
+    units = selected_units(args)
+    started = time.perf_counter()
+
+    def done(unit) -> None:
+        print(f"done {unit[0]} sources{unit[1]} seed{unit[2]} {unit[3]} ({time.perf_counter() - started:.0f} s)",
+              flush=True)  # fmt: skip
+
+    count = run_plan(args.out, units, on_done=done, **sweep)
+    print(f"{count} units computed; summary: {write_summary(args.out)}")
+
+
+def report_text(out: Path) -> str:
+    """The Markdown report of the summary rows of benchmark folder `out`."""
+    from offroad_sim.adaptation.claims import markdown
+    from offroad_sim.adaptation.heldout import summary_rows
+    from offroad_sim.adaptation.protocol import TARGETS
+
+    rows = summary_rows(out)
+    present = [t for t in TARGETS if any(r["target"] == t for r in rows)]
+    if not present:
+        raise UsageError(f"--out {out}: no finished units (python -m offroad_sim.benchmark run)")
+    return "\n\n".join(["# Off-road held-out benchmark", *(markdown(rows, t) for t in present)])
+
+
 def run_command(args: argparse.Namespace) -> None:
-    """The work of `args.command`, with the output files of `report` checked before any work."""
+    """The work of `args.command`, with its output files checked before any work."""
     from offroad_sim.adaptation import benchmark
 
     sweep: dict[str, Any] = {"workers": getattr(args, "workers", 1), "backend": getattr(args, "backend", "local"),
@@ -83,27 +141,34 @@ def run_command(args: argparse.Namespace) -> None:
     elif args.command == "context":
         budget = (args.trials, args.max_trials, args.width)
         print(benchmark.context_study(args.out, args.sources, args.frictions, args.seeds, budget, **sweep))
+    elif args.command == "context-bias":
+        from offroad_sim.adaptation.protocol import SOURCE_SEEDS
+
+        print(benchmark.context_bias(args.out, SOURCE_SEEDS[args.source_seed], args.seeds, **sweep))
     elif args.command == "run":
-        benchmark.run_protocol(args.out, args.sources, args.targets, args.seeds, **sweep)
+        run_heldout(args, sweep)
+    elif args.command == "summary":
+        from offroad_sim.adaptation.heldout import write_summary
+
+        check_output_file(args.json or args.out / "summary.json", "--json", True)
+        print(write_summary(args.out, args.json))
     else:
-        for flag, path in (("--markdown", args.markdown), ("--json", args.json)):
-            if path is not None:
-                check_output_file(path, flag, args.force)
-        text, numbers = benchmark.report(args.out, args.sources, args.targets, args.seeds)
+        if args.markdown is not None:
+            check_output_file(args.markdown, "--markdown", args.force)
+        text = report_text(args.out)
         print(text)
         if args.markdown is not None:
             args.markdown.write_text(text + "\n")
-        if args.json is not None:
-            write_json(args.json, numbers)
 
 
 def main(argv: list[str] | None = None) -> None:
     args = build_parser().parse_args(argv)
     try:
-        check_source_folders(args.sources)
-        if args.command == "context":
-            check_context_budget(args)
-        check_sources_record(args.out, args.sources, write=args.command != "report")
+        if args.command in ("premise", "context"):
+            check_source_folders(args.sources)
+            if args.command == "context":
+                check_context_budget(args)
+            check_sources_record(args.out, args.sources, write=True)
         run_command(args)
     except UsageError as err:
         fail(str(err))

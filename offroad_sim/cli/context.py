@@ -6,18 +6,18 @@
 
 `fit` (re)fits a source's transition model on data from its own terrain only (driven by the context explorer,
 offroad_sim.driver.ManoeuvreDriver) and writes it to --out (default transition.pt in the source folder),
-refusing to replace an existing file without --force. `weights` prints the weights table over a sweep of target terrains and
-frictions, like the paper's Tables II and III; each target's context comes from `--trials` episodes of the
-same explorer, once per context seed in `--seeds`. Each (terrain, friction, seed) is one task of runkit.sweep
-(docs/scale.md), in --workers processes or as Ray tasks with --backend ray; every task is seeded by its own
-arguments alone, so the table does not depend on where or in which order they ran. Every argument (numbers,
-paths, the sources' policies and transition models against the env's observation and action sizes) is checked
-before any work starts: bad input prints one line `error: ...` and exits with code 2; an existing --json file
-is kept unless --force. `record` drives the context trials of `weights` (the same explorer and reset seeds for
-the same --seed) on one target and writes them as a Minari dataset, for `python -m carol weights --dataset`
-(docs/real-robot.md); a malformed or existing dataset id is refused before any trial. From Python:
-offroad_sim.adaptation.weights_table.weights_table, offroad_sim.sources.export.fit_context and
-offroad_sim.sources.recording.record_context_dataset.
+refusing to replace an existing file without --force. `weights` prints the weights table over a sweep of
+target terrains and frictions, like the paper's Tables II and III; each target's context comes from `--trials`
+episodes of the same explorer, once per context seed in `--seeds`. Each (terrain, friction, seed) is one task
+of runkit.sweep (docs/scale.md), in --workers processes or as Ray tasks with --backend ray; every task is
+seeded by its own arguments alone, so the table does not depend on where or in which order they ran. Every
+argument (numbers, paths, the sources' policies and transition models against the env's observation and action
+sizes) is checked before any work starts: bad input prints one line `error: ...` and exits with code 2; an
+existing --json file is kept unless --force. `record` drives the context trials of `weights` (the same
+explorer and reset seeds for the same --seed) on one target and writes them as a Minari dataset, for
+`python -m carol weights --dataset` (docs/real-robot.md); a malformed or existing dataset id is refused before any
+trial. From Python: offroad_sim.adaptation.weights_table.weights_table, offroad_sim.sources.export.fit_context
+and offroad_sim.sources.recording.record_context_dataset.
 """
 
 from __future__ import annotations

@@ -1,0 +1,170 @@
+"""The held-out benchmark's units and its flat summary (`python -m offroad_sim.benchmark run` / `summary`).
+
+    from offroad_sim.adaptation.heldout import run_plan, summary_rows
+    run_plan(Path("benchmarks/results/offroad"), units=[("rock-0.60", 0, 0, "CARoL")])
+    rows = summary_rows(Path("benchmarks/results/offroad"))
+
+A unit (offroad_sim.adaptation.protocol.Unit) is computed by the adaptation pipeline's own unit functions
+(offroad_sim.adaptation.pipeline: context_part, policy_part, method_part), so a benchmark unit and the same
+unit of an `adapt` run are one computation.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from collections.abc import Callable, Sequence
+from functools import cache
+from pathlib import Path
+from typing import Any
+
+from offroad_sim.adaptation.protocol import (
+    CEILING,
+    CONTEXT_METHODS,
+    SOURCE_SEEDS,
+    TARGETS,
+    Unit,
+    target_config,
+    unit_folder,
+)
+from runkit.errors import UsageError
+from runkit.runs import write_json
+
+ROLES = ("concrete", "grass")
+"""The sources' roles, in the order of every source pair (`weight_concrete` is the first source's weight)."""
+SOURCES_RECORD = "heldout_sources.json"
+"""The file in the benchmark folder with the sha256 of every source file the held-out units were made with."""
+ROW_KEYS = ("target", "friction", "method", "weight_concrete", "pipeline_seed", "source_seed", "episodes",
+            "successes", "roll_mean_deg", "pitch_mean_deg")  # fmt: skip
+"""The keys of a summary row, in order."""
+
+
+def unit_path(out: Path, unit: Unit) -> Path:
+    """The file of `unit` under benchmark folder `out` (the PartStore layout)."""
+    from offroad_sim.adaptation.pipeline import file_stem
+
+    target, source_seed, seed, method = unit
+    return unit_folder(out, target, source_seed) / "parts" / f"seed{seed}" / f"{file_stem(method)}.json"
+
+
+def file_digests(source_seeds: Sequence[int], ceiling: bool) -> dict[str, str]:
+    """sha256 of every file of the source pairs of `source_seeds` (and the ceiling's model), by path."""
+    files = [f for k in source_seeds for pair in SOURCE_SEEDS[k] for f in pair]
+    files += [CEILING / "model.zip"] if ceiling else []
+    missing = [str(f) for f in files if not f.is_file()]
+    if missing:
+        raise UsageError(f"missing source files: {', '.join(missing)} (train and export them: see their model cards)")
+    return {str(f): hashlib.sha256(f.read_bytes()).hexdigest() for f in files}
+
+
+def check_record(out: Path, digests: dict[str, str]) -> None:
+    """Refuse (UsageError) a benchmark folder whose units were made with other source files; add `digests` to its
+    record otherwise."""
+    path = out / SOURCES_RECORD
+    recorded = json.loads(path.read_text()) if path.is_file() else {}
+    differ = sorted(f for f, d in digests.items() if recorded.get(f, d) != d)
+    if differ:
+        raise UsageError(f"{out} holds units made with other versions of {', '.join(differ)} (see {path}); "
+                         "pass another --out")  # fmt: skip
+    write_json(path, {**recorded, **digests})
+
+
+@cache
+def _sources(source_seed: int) -> list:
+    """The source pair of `source_seed`, loaded once per process."""
+    from offroad_sim.sources.loading import load_sources
+
+    return load_sources(list(SOURCE_SEEDS[source_seed]))
+
+
+@cache
+def _ceiling():
+    from stable_baselines3 import PPO
+
+    return PPO.load(CEILING / "model.zip", device="cpu")
+
+
+def run_unit(task: tuple[str, Unit]) -> str:
+    """Compute one unit (skipped when its file exists; CARoL and CARoL+ compute the context unit first)."""
+    out, unit = Path(task[0]), task[1]
+    import torch
+
+    from offroad_sim.adaptation.methods import methods
+    from offroad_sim.adaptation.pipeline import PartStore, context_part, method_part, policy_part
+
+    torch.set_num_threads(1)
+    target, source_seed, seed, method = unit
+    cfg, folder = target_config(TARGETS[target]), unit_folder(out, target, source_seed)
+    parts = PartStore(folder / "parts")
+    if method == "ceiling":
+        policy_part(cfg, method, _ceiling(), seed, parts, progress=False)
+        return str(unit_path(out, unit))
+    sources = _sources(source_seed)
+    if method.startswith("SK "):
+        policy_part(cfg, method, sources[ROLES.index(method[3:])].model, seed, parts, progress=False)
+        return str(unit_path(out, unit))
+    weights = context_part(cfg, sources, seed, parts, progress=False)[0].weights if method in CONTEXT_METHODS else None
+    table = {m.name: m for m in methods(cfg, len(sources), weights if weights is not None else [0.5, 0.5])}
+    method_part(cfg, sources, table[method], seed, parts, folder / "models", progress=False)
+    return str(unit_path(out, unit))
+
+
+def run_plan(out: Path, units: list[Unit], workers: int = 1, on_done: Callable[[Unit], None] | None = None,
+             backend: str = "local", address: str | None = None) -> int:  # fmt: skip
+    """Compute the `units` whose files do not exist yet under `out`, in order; returns how many ran. `on_done`
+    runs in this process as each finishes."""
+    from runkit.sweep import run_tasks
+
+    todo = [u for u in units if not unit_path(out, u).is_file()]
+    check_record(out, file_digests(sorted({u[1] for u in todo}), any(u[3] == "ceiling" for u in todo)))
+    tasks = [(str(out), u) for u in todo]
+    run_tasks(run_unit, tasks, workers, on_done=lambda i, _: on_done(todo[i]) if on_done else None,
+              backend=backend, address=address)  # fmt: skip
+    return len(todo)
+
+
+def unit_row(unit: Unit, part: dict[str, Any], context: dict[str, Any] | None) -> dict[str, Any]:
+    """One summary row of a unit's part (`context`: the context part of its seed, for CARoL's chosen weight)."""
+    target, source_seed, seed, method = unit
+    results = part["results"]
+    weight = {"SK concrete": 1.0, "SK grass": 0.0, "PD": 0.5}.get(method)
+    if method.startswith("fixed w="):
+        weight = float(method[8:])
+    if method in CONTEXT_METHODS and context is not None:
+        weight = float(context["weights"][0])
+    n = len(results)
+    return {"target": target, "friction": TARGETS[target].friction, "method": method, "weight_concrete": weight,
+            "pipeline_seed": seed, "source_seed": source_seed, "episodes": n,
+            "successes": int(sum(r["success"] for r in results)),
+            "roll_mean_deg": sum(r["mean_abs_roll"] for r in results) / n,
+            "pitch_mean_deg": sum(r["mean_abs_pitch"] for r in results) / n}  # fmt: skip
+
+
+def summary_rows(out: Path) -> list[dict[str, Any]]:
+    """One row per finished unit under benchmark folder `out` (the context units aside), sorted by target,
+    method, source seed and pipeline seed."""
+    rows = []
+    for target in TARGETS:
+        for folder in sorted((out / target).glob("sources*/parts/seed*")):
+            source_seed, seed = int(folder.parent.parent.name[7:]), int(folder.name[4:])
+            context_file = folder / "context.json"
+            context = json.loads(context_file.read_text()) if context_file.is_file() else None
+            for path in sorted(folder.glob("*.json")):
+                if path.name == "context.json":
+                    continue
+                part = json.loads(path.read_text())
+                rows.append(unit_row((target, source_seed, seed, method_of(path.stem)), part, context))
+    order = list(TARGETS)
+    return sorted(rows, key=lambda r: (order.index(r["target"]), r["method"], r["source_seed"], r["pipeline_seed"]))
+
+
+def method_of(stem: str) -> str:
+    """The method name of a part file's stem (the inverse of pipeline.file_stem)."""
+    return stem.replace("plus", "+").replace("_", " ")
+
+
+def write_summary(out: Path, path: Path | None = None) -> Path:
+    """Write `summary_rows(out)` as {"rows": [...]} to `path` (default out/summary.json); returns the path."""
+    path = out / "summary.json" if path is None else path
+    write_json(path, {"rows": summary_rows(out)})
+    return path
