@@ -194,22 +194,7 @@ class EpisodeRecorder:
         spec = env.terrain_spec
         label = self._unique(entity_name(label))
         root = f"/episodes/{label}"
-        terrain = f"/terrain/{spec.kind}-{spec.seed}-{spec.geometry_key()[:8]}"
-        if terrain not in self._terrains:
-            heights = env._sampler.heights
-            mesh = terrain_mesh(spec, heights, stride=max(1, round(self.mesh_cell / spec.cell_size)))
-            self.rec.log(
-                terrain,
-                rr.Mesh3D(
-                    vertex_positions=mesh.vertices.astype(np.float32),
-                    triangle_indices=mesh.faces.astype(np.uint32),
-                    vertex_normals=mesh.normals.astype(np.float32),
-                    vertex_colors=mesh.colors,
-                ),
-                static=True,
-            )
-            self._terrains.add(terrain)
-
+        terrain = self._log_terrain(spec, env._sampler.heights)
         ground = env._sampler.height
         friction = self._log_friction_map(spec, ground, terrain)
         start = env.vehicle.position
@@ -412,6 +397,26 @@ class EpisodeRecorder:
         self.rec.set_time("sim_time", duration=sim_time)
         self.rec.log("/events", self._rr.TextLog(text, level=level))
         self.rec.reset_time()
+
+    def _log_terrain(self, spec: TerrainSpec, heights: np.ndarray) -> str:
+        """Log the mesh of terrain `spec` (elevations `heights`, metres) once per geometry, decimated to about
+        `mesh_cell`; returns its entity path."""
+        rr = self._rr
+        terrain = f"/terrain/{spec.kind}-{spec.seed}-{spec.geometry_key()[:8]}"
+        if terrain not in self._terrains:
+            mesh = terrain_mesh(spec, heights, stride=max(1, round(self.mesh_cell / spec.cell_size)))
+            self.rec.log(
+                terrain,
+                rr.Mesh3D(
+                    vertex_positions=mesh.vertices.astype(np.float32),
+                    triangle_indices=mesh.faces.astype(np.uint32),
+                    vertex_normals=mesh.normals.astype(np.float32),
+                    vertex_colors=mesh.colors,
+                ),
+                static=True,
+            )
+            self._terrains.add(terrain)
+        return terrain
 
     def _log_friction_map(
         self, spec: TerrainSpec, ground: Callable[[np.ndarray, np.ndarray], np.ndarray], terrain: str
