@@ -37,7 +37,14 @@ from carol.losses import (
 from carol.meta_learning import MetaTraining, fine_tune, reptile
 from carol.online import MixturePolicy, OnlineWeights, OnlineWeightsWrapper, change_variance
 from carol.policy_adaptation import CarolPPO, adapt_policy
-from carol.similarity import REDUCTIONS, context_weights, prediction_errors, similarity_weights, weight_interval
+from carol.similarity import (
+    DEFAULT_TEMPERATURE,
+    REDUCTIONS,
+    context_weights,
+    prediction_errors,
+    similarity_weights,
+    weight_interval,
+)
 from carol.statistics import MIN_SEEDS_FOR_VERDICT, Interval, bootstrap_mean, paired_difference, verdict
 from carol.transition import (
     PAPER_TRANSITION_HIDDEN,
@@ -50,6 +57,7 @@ from carol.transition import (
 from carol.value_adaptation import CarolDQN, adapt_value
 
 __all__ = [
+    "DEFAULT_TEMPERATURE",
     "REDUCTIONS",
     "Interval",
     "MIN_SEEDS_FOR_VERDICT",

@@ -62,8 +62,15 @@ def _actor_critic_policy(model: BaseAlgorithm) -> TD3Policy | SACPolicy:
 class CarolTD3(CarolAlgorithm, TD3):
     """TD3 whose actor minimises ``rl_coef * L_TD3 + knowledge_coef * (L_P + beta * L_C)`` (eqs. 5, 9, 10).
 
-    L_P compares deterministic actions with ``action_divergence`` (``"mse"`` default, or eq. 6 ``"softmax"``);
-    L_C uses the frozen source critics at the target's action. ``rl_coef=0`` is CARoL (Algorithm 3: no
+    L_P compares deterministic actions with ``action_divergence`` (``"mse"`` default, or eq. 6 ``"softmax"``
+    with ``divergence_temperature`` on the source actions); L_C uses the frozen source critics at the target's
+    action. Scale: L_P is in squared action units (at most 4 per action dim in SB3's [-1, 1] actions); L_C is
+    ``-sum_i w_i Q_i`` in the sources' return units (on Pendulum about 130-160), but only its slope reaches the
+    actor: its gradient is ``-beta sum_i w_i dQ_i/da``, which grows linearly with the reward scale, so ``beta``
+    should shrink by the factor the rewards grow (beta = 1 on Pendulum's rewards in
+    benchmarks/carol_pendulum.py). Each ``train()`` logs both terms, ``train/action_loss`` and
+    ``train/source_critic_loss``, and hands their means to the callback as ``action_loss`` and
+    ``source_critic_loss``. ``rl_coef=0`` is CARoL (Algorithm 3: no
     parameterised critic is trained and the actor is updated every gradient step); ``rl_coef>0`` adds the
     TD3 critic and actor losses (CARoL+, with TD3's delayed actor updates); no sources with ``rl_coef=1``
     is plain TD3. States come from the replay buffer of states the target visited. ``sources``, ``weights``,
@@ -75,7 +82,8 @@ class CarolTD3(CarolAlgorithm, TD3):
     source_requirement = "actor-critic CARoL needs TD3/SAC"
     adapt_description = "CARoL actor-critic adaptation"
     default_net_arch, default_learning_rate = (48, 96, 48), 4e-4
-    carol_settings = ("beta", "action_divergence", "temperature", "critic_choice")
+    carol_settings = ("beta", "action_divergence", "divergence_temperature", "critic_choice")
+    loss_terms = ("action_loss", "source_critic_loss")
 
     def __init__(
         self,
@@ -84,7 +92,7 @@ class CarolTD3(CarolAlgorithm, TD3):
         *,
         beta: float = 1.0,
         action_divergence: ActionDivergence = "mse",
-        temperature: float = 1.0,
+        divergence_temperature: float = 1.0,
         critic: CriticChoice = "auto",
         **kwargs: Any,
     ) -> None:
@@ -102,11 +110,8 @@ class CarolTD3(CarolAlgorithm, TD3):
             raise ValueError("the eq. 6 softmax divergence is identically zero for a 1-D action; use 'mse'")
         if critic not in ("auto", "first", "min"):
             raise ValueError(f"critic must be 'auto', 'first' or 'min', got {critic!r}")
-        self.beta, self.action_divergence, self.temperature = (
-            float(beta),
-            action_divergence,
-            float(temperature),
-        )
+        self.beta, self.action_divergence = float(beta), action_divergence
+        self.divergence_temperature = float(divergence_temperature)
         self.critic_choice: CriticChoice = critic
 
     def knowledge_loss(self, obs: th.Tensor, actions: th.Tensor | None = None) -> tuple[th.Tensor, th.Tensor]:
@@ -117,7 +122,7 @@ class CarolTD3(CarolAlgorithm, TD3):
         with th.no_grad():
             source_actions = [source_actor(src.model)(obs) for src in sources]
         policy_loss = weighted_action_loss(
-            source_actions, actions, weights, kind=self.action_divergence, temperature=self.temperature
+            source_actions, actions, weights, kind=self.action_divergence, temperature=self.divergence_temperature
         )
         critics = [source_critic(src.model, self.critic_choice) for src in sources]
         critic_loss = weighted_critic_loss([q(obs, actions) for q in critics], weights)
@@ -178,6 +183,8 @@ class CarolTD3(CarolAlgorithm, TD3):
         # CARoL: add knowledge_coef * (L_P + beta * L_C), eq. 10.
         if self.carol.active:
             policy_loss, source_critic_loss = self.knowledge_loss(obs, actions_pi)
+            carol_log.terms["action_loss"].append(policy_loss.item())
+            carol_log.terms["source_critic_loss"].append(source_critic_loss.item())
             knowledge_loss = policy_loss + self.beta * source_critic_loss
             actor_loss = self._carol_add_knowledge(actor_loss, knowledge_loss, carol_log)
 
@@ -204,9 +211,13 @@ def adapt_actor_critic(
 ) -> CarolTD3:
     """:func:`~carol.algorithm.adapt_target` with :class:`CarolTD3`: Algorithm 3 for ``total_timesteps`` env steps.
 
-    Defaults follow the paper's LunarLander setup (target actor/critic {48, 96, 48}, lr 4e-4); exploration
-    is Gaussian with ``exploration_std`` (in [-1, 1] action units) unless ``action_noise`` is given.
-    ``options``: CarolTD3's settings (``beta``, ``action_divergence``, ``temperature``, ``critic``),
+    Defaults follow the paper's LunarLander setup (target actor/critic {48, 96, 48}, lr 4e-4, as
+    experiments/lunarlander runs it) and SB3's TD3 otherwise (``learning_starts=100``). The Pendulum benchmark
+    (benchmarks/carol_pendulum.py) passes ``learning_rate=1e-3`` and ``learning_starts=500``: the settings of
+    its 8000-step budget on a 1-D action, kept apart from the paper's LunarLander defaults (docs/carol.md's
+    Pendulum example uses them). Exploration is Gaussian with ``exploration_std`` (in [-1, 1] action units)
+    unless ``action_noise`` (an SB3 ``ActionNoise``) is given. ``weights=None`` only with no sources (LfS).
+    ``options``: CarolTD3's settings (``beta``, ``action_divergence``, ``divergence_temperature``, ``critic``),
     ``net_arch``, ``learning_rate``, ``rl_coef`` (> 0 gives CARoL+), ``knowledge_coef``, ``seed``, ``callback``,
     ``progress_bar``, ``desc`` as in ``adapt_target``, and TD3's own arguments.
     """

@@ -8,6 +8,7 @@ build-then-adapt path of the three; :class:`LossLog`, the loss values one ``trai
 from __future__ import annotations
 
 import math
+from collections import defaultdict
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, Self, TypeVar
@@ -83,6 +84,8 @@ class LossLog:
 
     knowledge: list[float] = field(default_factory=list)
     rl: list[float] = field(default_factory=list)
+    terms: defaultdict[str, list[float]] = field(default_factory=lambda: defaultdict(list))
+    """The parts of the knowledge loss a target reports on its own (its ``loss_terms``), by name."""
 
 
 class CarolAlgorithm(BaseAlgorithm):
@@ -108,6 +111,8 @@ class CarolAlgorithm(BaseAlgorithm):
     default_learning_rate: ClassVar[float]
     #: The subclass's own CARoL settings (attribute names), not saved either.
     carol_settings: ClassVar[tuple[str, ...]] = ()
+    #: The parts of its knowledge loss it logs (``train/<name>``) and hands to the callback (NaN when off).
+    loss_terms: ClassVar[tuple[str, ...]] = ()
 
     carol: CarolState
 
@@ -130,6 +135,7 @@ class CarolAlgorithm(BaseAlgorithm):
             self.carol = make_state(
                 sources, weights, knowledge_coef, rl_coef, self.observation_space, self.action_space
             )
+        self.carol.train_metrics = dict.fromkeys(("knowledge_loss", "rl_loss", *self.loss_terms), math.nan)
         for src in self.carol.sources:
             if not isinstance(src.model.policy, self.source_policy):
                 raise TypeError(f"source {src.name!r} is {type(src.model).__name__}; {self.source_requirement}")
@@ -179,13 +185,13 @@ class CarolAlgorithm(BaseAlgorithm):
         return loss + self.carol.knowledge_coef * knowledge_loss
 
     def _record_carol_losses(self, log: LossLog) -> None:
-        """Keep the mean knowledge and RL loss of this update for the metrics; log ``train/knowledge_loss``."""
-        self.carol.train_metrics = {
-            "knowledge_loss": float(np.mean(log.knowledge)) if log.knowledge else math.nan,
-            "rl_loss": float(np.mean(log.rl)) if log.rl else math.nan,
-        }
-        if log.knowledge:
-            self.logger.record("train/knowledge_loss", self.carol.train_metrics["knowledge_loss"])
+        """Keep the mean knowledge and RL loss and each of ``loss_terms`` of this update for the metrics; log
+        ``train/knowledge_loss`` and ``train/<term>`` where they were computed."""
+        values = {"knowledge_loss": log.knowledge, "rl_loss": log.rl, **{t: log.terms[t] for t in self.loss_terms}}
+        self.carol.train_metrics = {k: float(np.mean(v)) if v else math.nan for k, v in values.items()}
+        for name in ("knowledge_loss", *self.loss_terms):
+            if values[name]:
+                self.logger.record(f"train/{name}", self.carol.train_metrics[name])
 
 
 TargetT = TypeVar("TargetT", bound=CarolAlgorithm)

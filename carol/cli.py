@@ -21,7 +21,7 @@ import gymnasium as gym
 from carol.data_report import WeightsReport, data_report
 from carol.datasets import MIN_TRANSITIONS, ContextData, DatasetError, check_context_data, load_context_data
 from carol.knowledge import Source, SourceLoadError, SpaceMismatchError, check_sources, load_source
-from carol.similarity import REDUCTIONS, prediction_errors, similarity_weights, weight_interval
+from carol.similarity import DEFAULT_TEMPERATURE, REDUCTIONS, prediction_errors, similarity_weights, weight_interval
 from carol.transition import TransitionModel, TransitionModelLoadError
 from runkit.cli import ArgumentParser, check_output_file, nonnegative_int, positive_float, positive_int
 from runkit.errors import UsageError, fail
@@ -38,7 +38,7 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--sources", nargs="+", type=Path, required=True, help="source folders (model.zip + transition.pt)")
     w.add_argument("--dataset", required=True, help="a local Minari dataset id (namespace/name-v0) or a .npz file")
     w.add_argument("--reduction", choices=REDUCTIONS, default="huber", help="eq. 3 over samples")
-    w.add_argument("--temperature", type=positive_float, default=0.1, help="softmax temperature of eq. 4")
+    w.add_argument("--temperature", type=positive_float, default=DEFAULT_TEMPERATURE, help="eq. 4's temperature")
     w.add_argument("--level", type=positive_float, default=0.9, help="level of the bootstrap interval, in (0, 1)")
     w.add_argument("--resamples", type=positive_int, default=200, help="bootstrap resamples of the episodes")
     w.add_argument("--seed", type=nonnegative_int, default=0, help="seed of the bootstrap")
@@ -84,8 +84,7 @@ def compute_weights(args: argparse.Namespace) -> WeightsReport:
                              args.min_transitions)  # fmt: skip
     t = data.transitions
     errors = prediction_errors(models, t, reduction=args.reduction)
-    lengths = t.episode_lengths or (len(t),)
-    interval = weight_interval(models, t, lengths, reduction=args.reduction, temperature=args.temperature,
+    interval = weight_interval(models, t, reduction=args.reduction, temperature=args.temperature,
                                level=args.level, resamples=args.resamples, seed=args.seed)  # fmt: skip
     names = [s.name for s in sources]
     return WeightsReport(

@@ -26,7 +26,8 @@ __all__ = [
 ]
 
 #: Receives one metrics dict per iteration (keys: iteration, env_steps, episodes, mean_reward,
-#: knowledge_loss, rl_loss); returning False stops training.
+#: knowledge_loss, rl_loss, and the target's own loss terms, e.g. CarolTD3's action_loss and
+#: source_critic_loss); returning False stops training.
 MetricsCallback = Callable[[dict[str, float]], "bool | None"]
 
 
@@ -64,6 +65,7 @@ def iteration_metrics(
         "mean_reward": float(np.mean(returns)) if returns else math.nan,
         "knowledge_loss": state.train_metrics.get("knowledge_loss", math.nan),
         "rl_loss": state.train_metrics.get("rl_loss", math.nan),
+        **{k: v for k, v in state.train_metrics.items() if k not in ("knowledge_loss", "rl_loss")},
     }
 
 

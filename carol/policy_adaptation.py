@@ -61,7 +61,8 @@ class CarolPPO(CarolAlgorithm, PPO):
 
     ``rl_coef=0`` is CARoL (Algorithm 1: only the weighted divergence to the sources); ``rl_coef>0`` is
     CARoL+ (Remark 1); no sources with ``rl_coef=1`` is plain PPO. ``divergence`` picks D: ``"kl"`` (exact
-    KL(pi_i || pi_g), default) or ``"softmax"`` (eq. 6 with ``temperature``). ``sources``, ``weights``,
+    KL(pi_i || pi_g), default) or ``"softmax"`` (eq. 6, with ``divergence_temperature`` T on the source
+    outputs; not eq. 4's temperature of the weights). ``sources``, ``weights``,
     ``knowledge_coef`` and ``rl_coef`` as in :class:`~carol.algorithm.CarolAlgorithm`; the rest goes to PPO.
     Saved zips are plain PPO zips.
     """
@@ -70,7 +71,7 @@ class CarolPPO(CarolAlgorithm, PPO):
     source_requirement = "policy-based CARoL needs PPO/A2C"
     adapt_description = "CARoL policy adaptation"
     default_net_arch, default_learning_rate = (32, 32), 1e-3
-    carol_settings = ("divergence", "temperature")
+    carol_settings = ("divergence", "divergence_temperature")
 
     def __init__(
         self,
@@ -78,7 +79,7 @@ class CarolPPO(CarolAlgorithm, PPO):
         env: gym.Env | VecEnv | str,
         *,
         divergence: Divergence = "kl",
-        temperature: float = 1.0,
+        divergence_temperature: float = 1.0,
         **kwargs: Any,
     ) -> None:
         super().__init__(policy, env, **kwargs)
@@ -91,7 +92,7 @@ class CarolPPO(CarolAlgorithm, PPO):
             and self.action_space.shape[-1] < 2
         ):
             raise ValueError("the eq. 6 softmax divergence is identically zero for a 1-D action; use 'kl'")
-        self.divergence, self.temperature = divergence, float(temperature)
+        self.divergence, self.divergence_temperature = divergence, float(divergence_temperature)
 
     def knowledge_loss(self, obs: th.Tensor) -> th.Tensor:
         """L_P on a batch of observations; gradients reach only the target policy."""
@@ -103,7 +104,7 @@ class CarolPPO(CarolAlgorithm, PPO):
             self.policy.get_distribution(obs),
             weights.to(obs.device),
             kind=self.divergence,
-            temperature=self.temperature,
+            temperature=self.divergence_temperature,
         )
 
     def train(self) -> None:
@@ -327,7 +328,7 @@ def adapt_policy(
     """:func:`~carol.algorithm.adapt_target` with :class:`CarolPPO`: ``iterations`` of Algorithm 1.
 
     Defaults follow the paper's off-road setup (a {32, 32} actor and critic, lr 1e-3); ``episodes_per_iteration``
-    as in :meth:`CarolPPO.adapt`. ``options``: CarolPPO's settings (``divergence``, ``temperature``),
+    as in :meth:`CarolPPO.adapt`. ``options``: CarolPPO's settings (``divergence``, ``divergence_temperature``),
     ``net_arch``, ``learning_rate``, ``rl_coef`` (1 gives CARoL+), ``knowledge_coef``, ``seed``, ``callback``,
     ``progress_bar``, ``desc`` as in ``adapt_target``, and PPO's own arguments.
     """

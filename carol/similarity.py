@@ -11,7 +11,15 @@ import torch
 from carol.data import Transitions
 from carol.transition import TransitionModel
 
-__all__ = ["HUBER_DELTA", "REDUCTIONS", "context_weights", "prediction_errors", "similarity_weights", "weight_interval"]
+__all__ = [
+    "DEFAULT_TEMPERATURE",
+    "HUBER_DELTA",
+    "REDUCTIONS",
+    "context_weights",
+    "prediction_errors",
+    "similarity_weights",
+    "weight_interval",
+]
 
 Reduction = Literal["sum", "mean", "huber", "median"]
 REDUCTIONS = ("sum", "mean", "huber", "median")
@@ -19,6 +27,10 @@ HUBER_DELTA = 1.0
 """Root-mean-square error per predicted dim beyond which ``reduction="huber"`` grows linearly (in the
 normalised space: the spread of the observed change itself)."""
 Space = Literal["raw", "normalized"]
+DEFAULT_TEMPERATURE = 0.1
+"""Eq. 4's softmax temperature wherever carol takes one: with mean-reduced, normalised errors (the defaults) it
+gives > 0.99 to a source on its own data and about 0.5/0.5 between two sources (Pendulum g = 5 vs 15, tested);
+the value every project command uses. Eq. 4 as written is ``temperature=1`` on sum-reduced errors."""
 
 
 def prediction_errors(
@@ -49,21 +61,26 @@ def prediction_errors(
 def weight_interval(
     models: Sequence[TransitionModel],
     transitions: Transitions | tuple[np.ndarray, np.ndarray, np.ndarray],
-    episode_lengths: Sequence[int],
+    episode_lengths: Sequence[int] | None = None,
     *,
     reduction: Reduction = "mean",
     space: Space = "normalized",
-    temperature: float = 0.1,
+    temperature: float = DEFAULT_TEMPERATURE,
     level: float = 0.9,
     resamples: int = 200,
     seed: int = 0,
 ) -> np.ndarray:
     """Percentile-bootstrap interval at `level` of each model's eq. 4 weight, shape (n_models, 2): the target
-    episodes (consecutive runs of `episode_lengths` transitions, summing to len(transitions)) are resampled
-    with replacement and eqs. 3-4 recomputed on each resample, the normalising scale included. It estimates
-    how much the weights would move with other trials of the same number on the same target (how far the
-    context data have determined them). Deterministic for a fixed `seed`."""
+    episodes (consecutive runs of `episode_lengths` transitions, summing to len(transitions); None: the
+    transitions' own ``episode_lengths``) are resampled with replacement and eqs. 3-4 recomputed on each
+    resample, the normalising scale included. It estimates how much the weights would move with other trials of
+    the same number on the same target (how far the context data have determined them). Deterministic for a
+    fixed `seed`. ValueError when no episode boundaries are known."""
     data = _checked(models, transitions, reduction, space)
+    if episode_lengths is None:
+        episode_lengths = data.episode_lengths
+        if episode_lengths is None:
+            raise ValueError("weight_interval needs episode_lengths: the transitions carry no episode boundaries")
     lengths = np.asarray(episode_lengths, dtype=np.int64)
     if lengths.ndim != 1 or len(lengths) == 0 or np.any(lengths < 1) or lengths.sum() != len(data):
         raise ValueError(
@@ -154,11 +171,11 @@ def _reduce(per_sample: torch.Tensor, reduction: Reduction, n_dims: int) -> torc
     return n_dims * torch.where(rms <= HUBER_DELTA, per_dim, 2 * HUBER_DELTA * rms - HUBER_DELTA**2).mean()
 
 
-def similarity_weights(errors: Sequence[float] | np.ndarray, temperature: float = 1.0) -> np.ndarray:
+def similarity_weights(errors: Sequence[float] | np.ndarray, temperature: float = DEFAULT_TEMPERATURE) -> np.ndarray:
     """Eq. 4 with a temperature: ``softmax(-Y / temperature)``, computed stably (max-shifted, float64).
 
-    ``temperature=1`` is eq. 4 as written. Mean-reduced errors with temperature ``1/m`` equal
-    sum-reduced errors over ``m`` samples with temperature 1.
+    ``temperature=1`` is eq. 4 as written; the default is :data:`DEFAULT_TEMPERATURE`. Mean-reduced errors
+    with temperature ``1/m`` equal sum-reduced errors over ``m`` samples with temperature 1.
     """
     y = np.asarray(errors, dtype=np.float64)
     if y.ndim != 1 or y.size == 0:
@@ -178,7 +195,7 @@ def context_weights(
     *,
     reduction: Reduction = "mean",
     space: Space = "normalized",
-    temperature: float = 0.1,
+    temperature: float = DEFAULT_TEMPERATURE,
 ) -> np.ndarray:
     """:func:`prediction_errors` followed by :func:`similarity_weights`."""
     return similarity_weights(prediction_errors(models, transitions, reduction=reduction, space=space), temperature)

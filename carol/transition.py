@@ -152,9 +152,14 @@ def load_transition_model(path: str | os.PathLike[str]) -> TransitionModel:
 class TransitionFitReport:
     """Outcome of :func:`fit_transition_model`.
 
-    ``val_mse`` is the held-out error in raw units (mean over samples of the squared error summed over
-    predicted dims, the per-sample term of eq. 3); ``val_nochange_mse`` is the same for predicting s' = s.
-    Validation fields are None when ``val_fraction == 0``.
+    ``val_mse`` is the held-out error in raw units (the observation's units squared: mean over samples of the
+    squared error summed over predicted dims, the per-sample term of eq. 3 with ``space="raw"``);
+    ``val_nochange_mse`` is the same for predicting s' = s. ``val_error_normalized`` is the held-out error on
+    the scale of :func:`carol.prediction_errors` (``reduction="mean"``, ``space="normalized"``: each dim
+    divided by the variance of the observed change s' - s on the held-out rows; dimensionless, 1.0 per
+    predicted dim = as bad as predicting the average change), so it reads against a target's eq. 3 errors.
+    Validation fields are None when ``val_fraction == 0``. ``train_loss`` is in the network's standardised
+    regression units.
     """
 
     n_train: int
@@ -164,6 +169,7 @@ class TransitionFitReport:
     val_mse_per_dim: list[float] | None
     val_nochange_mse: float | None
     loss_history: list[float] = field(repr=False)
+    val_error_normalized: float | None = None
 
 
 def fit_transition_model(
@@ -211,21 +217,32 @@ def fit_transition_model(
     x_n, y_n = _normalise(model, model.encode_inputs(obs_t, act_t), model.raw_target(obs_t, next_t), train_idx)
     history = _train(model, x_n, y_n, train_idx, epochs, batch_size, learning_rate, seed)
 
-    val_mse = per_dim = nochange = None
+    val: dict[str, Any] = {}
     if n_val > 0:
-        with torch.no_grad():
-            sq = (model(obs_t[val_idx], act_t[val_idx]) - next_t[val_idx][:, list(model.target_dims)]) ** 2
-            base = (obs_t[val_idx] - next_t[val_idx])[:, list(model.target_dims)] ** 2
-        val_mse, per_dim, nochange = sq.sum(1).mean().item(), sq.mean(0).tolist(), base.sum(1).mean().item()
+        val = _validation(model, obs_t[val_idx], act_t[val_idx], next_t[val_idx])
     return model, TransitionFitReport(
         n_train=len(train_idx),
         n_val=n_val,
         train_loss=history[-1] if history else float("nan"),
-        val_mse=val_mse,
-        val_mse_per_dim=per_dim,
-        val_nochange_mse=nochange,
+        val_mse=val.get("val_mse"),
+        val_mse_per_dim=val.get("val_mse_per_dim"),
+        val_nochange_mse=val.get("val_nochange_mse"),
         loss_history=history,
+        val_error_normalized=val.get("val_error_normalized"),
     )
+
+
+@torch.no_grad()
+def _validation(model: TransitionModel, obs: torch.Tensor, act: torch.Tensor, nxt: torch.Tensor) -> dict[str, Any]:
+    """The validation fields of :class:`TransitionFitReport` on held-out rows (raw and normalised)."""
+    dims = list(model.target_dims)
+    sq = (model(obs, act) - nxt[:, dims]) ** 2
+    change = (nxt - obs)[:, dims]
+    var = change.var(0, unbiased=False)
+    scale = torch.where(var < 1e-12, torch.ones_like(var), var)
+    return {"val_mse": sq.sum(1).mean().item(), "val_mse_per_dim": sq.mean(0).tolist(),
+            "val_nochange_mse": (change**2).sum(1).mean().item(),
+            "val_error_normalized": (sq / scale).sum(1).mean().item()}  # fmt: skip
 
 
 def _fit_tensors(

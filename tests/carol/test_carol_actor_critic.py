@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import gymnasium as gym
 import pytest
 import torch
@@ -132,3 +134,23 @@ def test_actor_critic_gradients_reach_only_the_target_actor(td3_source, pendulum
     assert all(p.grad is None for p in src.model.policy.parameters())
     assert all(p.grad is None for p in model.critic.parameters())
     assert all(p.grad is not None and p.grad.abs().sum() > 0 for p in model.actor.parameters())
+
+
+def test_each_knowledge_term_is_reported(td3_source):
+    """The callback gets L_P and L_C apart (action_loss, source_critic_loss) and their sum with beta is the
+    knowledge loss; before the first update, and for plain TD3, they are NaN."""
+    rows: list[dict[str, float]] = []
+    beta = 0.25
+    first_update_after_episode_1 = {**FAST, "learning_starts": 300}  # Pendulum episodes are 200 steps
+    adapt_actor_critic(gym.make("Pendulum-v1"), [td3_source(0.3)], [1.0], total_timesteps=600, beta=beta,
+                       callback=rows.append, **first_update_after_episode_1)  # fmt: skip
+    assert all({"action_loss", "source_critic_loss"} <= set(r) for r in rows)
+    trained = [r for r in rows if not math.isnan(r["knowledge_loss"])]
+    assert trained and math.isnan(rows[0]["action_loss"])
+    for r in trained:
+        assert 0 <= r["action_loss"] <= 4  # squared distance of 1-D actions in [-1, 1]
+        assert r["knowledge_loss"] == pytest.approx(r["action_loss"] + beta * r["source_critic_loss"], rel=1e-5)
+    plain: list[dict[str, float]] = []
+    adapt_actor_critic(gym.make("Pendulum-v1"), [], None, total_timesteps=400, rl_coef=1.0, knowledge_coef=0.0,
+                       callback=plain.append, **FAST)  # fmt: skip
+    assert plain and all(math.isnan(r["source_critic_loss"]) for r in plain)

@@ -8,6 +8,7 @@ import pytest
 import torch
 
 from carol import (
+    DEFAULT_TEMPERATURE,
     Transitions,
     collect_transitions,
     context_weights,
@@ -32,7 +33,7 @@ def test_weights_are_finite_normalised_and_ordered(errors, temperature):
 
 def test_weights_ties_uniform_and_known_values():
     np.testing.assert_allclose(sw([1e6, 1e6, 1e6, 1e6]), 0.25)
-    np.testing.assert_allclose(sw([0.0, np.log(3.0)]), [0.75, 0.25])
+    np.testing.assert_allclose(sw([0.0, np.log(3.0)], temperature=1.0), [0.75, 0.25])  # eq. 4 as written
     np.testing.assert_allclose(
         sw([0.0, 1.0], temperature=0.5), [1 / (1 + np.exp(-2)), np.exp(-2) / (1 + np.exp(-2))]
     )
@@ -83,10 +84,11 @@ def test_sanity_check_data_from_version_k_gives_wk_above_09(gravity_models, k, g
 
 
 def test_context_weights_defaults(gravity_models):
+    """One default temperature: context_weights is similarity_weights of the errors, both at their defaults."""
     data = collect_transitions(gym.make("Pendulum-v1", g=5.0), 400, seed=7)
-    np.testing.assert_allclose(
-        context_weights(gravity_models, data), sw(prediction_errors(gravity_models, data), temperature=0.1)
-    )
+    errors = prediction_errors(gravity_models, data)
+    np.testing.assert_allclose(context_weights(gravity_models, data), sw(errors))
+    np.testing.assert_allclose(sw(errors), sw(errors, temperature=DEFAULT_TEMPERATURE))
 
 
 def test_sum_scales_with_samples_mean_does_not(gravity_models):
@@ -182,6 +184,8 @@ def test_weight_interval_brackets_the_weights_and_narrows_with_data(gravity_mode
     assert np.ptp(narrow, axis=1).max() < np.ptp(interval, axis=1).max()
     own, own_lengths = _episodes(5.0, 10, 40, seed=300)
     assert weight_interval(gravity_models, own, own_lengths)[0, 0] > 0.9
+    own_boundaries = weight_interval(gravity_models, own)  # the transitions' own episode_lengths
+    np.testing.assert_array_equal(own_boundaries, weight_interval(gravity_models, own, own_lengths))
 
 
 def test_weight_interval_is_deterministic_and_equals_the_point_estimate_for_identical_episodes(gravity_models):
@@ -199,6 +203,8 @@ def test_weight_interval_input_checks(gravity_models):
     for bad in ([10, 10], [10, 10, 11], [30, 0, 0], []):
         with pytest.raises(ValueError, match="episode_lengths"):
             weight_interval(gravity_models, data, bad)
+    with pytest.raises(ValueError, match="episode boundaries"):
+        weight_interval(gravity_models, (data.obs, data.actions, data.next_obs))
     with pytest.raises(ValueError, match="level"):
         weight_interval(gravity_models, data, lengths, level=1.0)
     with pytest.raises(ValueError, match="resamples"):

@@ -36,6 +36,18 @@ def test_fit_beats_no_change_baseline_and_reports_heldout_error(pendulum_data):
     assert report.loss_history[-1] < report.loss_history[0]
 
 
+def test_normalised_heldout_error_is_free_of_units(pendulum_data):
+    """val_error_normalized is on eq. 3's normalised scale: a change of units of one dim (x 100) multiplies the
+    raw val_mse's share of that dim but leaves the normalised figure as it was."""
+    d = pendulum_data
+    scale = np.array([1.0, 1.0, 100.0], np.float32)
+    _, report = fit_transition_model(d.obs, d.actions, d.next_obs, epochs=20, seed=0)
+    _, scaled = fit_transition_model(d.obs * scale, d.actions, d.next_obs * scale, epochs=20, seed=0)
+    assert scaled.val_error_normalized == pytest.approx(report.val_error_normalized, rel=1e-3)
+    assert scaled.val_mse > 10 * report.val_mse
+    assert 0 < report.val_error_normalized < 3  # better than predicting the average change on each of 3 dims
+
+
 def test_fit_is_deterministic_per_seed(pendulum_data):
     d = pendulum_data
     kwargs = {"epochs": 3, "val_fraction": 0.2}
