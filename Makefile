@@ -19,7 +19,7 @@ LOCK_VENV := build/lock-venv
 PIP_TOOLS := pip-tools==7.7.0
 LOCK_ARGS ?=
 
-.PHONY: install test test-all demo lunarlander lunarlander-quick lint lock clean
+.PHONY: install test test-all demo lunarlander lunarlander-quick carracing-quick lint lock clean
 
 $(STAMP): pyproject.toml $(LOCK)
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -54,6 +54,11 @@ lunarlander: $(STAMP)
 ## lunarlander-quick: the same pipeline end to end with tiny budgets (a smoke test, a few minutes)
 lunarlander-quick: $(STAMP)
 	$(PY) -m experiments.lunarlander all --quick --out runs/lunarlander-quick --force
+
+## carracing-quick: the CarRacing pipeline end to end with tiny budgets (a smoke test, a few minutes)
+CARRACING_QUICK_OUT ?= runs/carracing-quick
+carracing-quick: $(STAMP)
+	$(PY) -m experiments.carracing all --quick --out $(CARRACING_QUICK_OUT) --force
 
 ## lint: ruff's rules, ruff's formatter (check only) and mypy over the typed packages (settings: pyproject.toml)
 FORMAT_PATHS := carol offroad_sim runkit terrains experiments benchmarks tests

@@ -33,7 +33,7 @@ from runkit.runs import write_json
 DEFAULT_SOURCES = Path("policies/carracing")
 DEFAULT_RESULTS = Path("benchmarks/results/carracing")
 #: PPO env steps per source by default (sized from the measured feature throughput, docs/results/carracing.md).
-DEFAULT_STEPS = 1_500_000
+DEFAULT_STEPS = 600_000
 #: --quick: the whole pipeline with tiny budgets (a smoke test of a few minutes; numbers meaningless).
 QUICK = {"timesteps": 4_096, "n_steps": 128, "checkpoint_every": 2_048, "eval_episodes": 2,
          "transition_steps": 2_000, "transition_epochs": 5, "context_steps": 500, "context_seeds": 2}  # fmt: skip
@@ -108,20 +108,37 @@ def run_weights(args: argparse.Namespace) -> int:
 
     models = context.load_transition_models(args.sources)
     study = context.WeightsStudy(args.context_steps, list(range(args.context_seeds)), args.temperature, REDUCTION)
-    record = context.weights_record(models, args.targets or list(TARGET_TASKS), study, args.out, force=args.force)
+    record = context.weights_record(models, args.targets or list(TARGET_TASKS), study, args.out,
+                                    context.model_digests(args.sources), force=args.force)  # fmt: skip
     print(context.format_weights(record), flush=True)
     write_json(args.out / "weights.json", {**record, **cli_common.provenance(), "command": command_line()})
     return 0
 
 
 def run_transitions(args: argparse.Namespace) -> int:
-    """Fit the transition model of each named source task into SOURCES/NAME (transition.pt, transition.json),
-    with the sources' data recipe; the policies are not needed."""
+    """Fit the transition model of each named source task into SOURCES/NAME (transition.pt, transition.json;
+    a trained source's model card takes the new entry), with the sources' data recipe; no policy needed."""
+    import json
+
     from experiments.carracing import context
 
-    check_output_dir(args.sources, "--sources", force=True)
-    for name in args.target:
-        context.fit_and_save_transition(name, args.sources / name, args.transition_steps, args.seed, args.force)
+    folders = {name: args.sources / name for name in args.target}
+    for folder in folders.values():
+        check_output_dir(folder, "--sources", force=True)
+        if (folder / "transition.pt").exists() and not args.force:
+            raise UsageError(f"{folder / 'transition.pt'} already exists; pass --force to overwrite it")
+    for name, folder in folders.items():
+        entry = context.fit_and_save_transition(name, folder, args.transition_steps,
+                                                SourceSettings.transition_epochs, args.seed)  # fmt: skip
+        card = folder / cli_common.CARD_FILE
+        if card.is_file():
+            write_json(card, {**json.loads(card.read_text()), "transition_model": entry,
+                              "transition_command": command_line()})  # fmt: skip
+        print(
+            f"[{name}] transition model: val MSE {entry['val_mse_raw']:.3g} (no change "
+            f"{entry['val_nochange_mse_raw']:.3g}) on {entry['samples']} samples -> {folder}",
+            flush=True,
+        )
     return 0
 
 
