@@ -12,8 +12,9 @@ def test_eta_zero_is_plain_carol_exactly(temperature):
     rng = np.random.default_rng(0)
     for _ in range(20):
         errors, advantages = rng.exponential(size=3), rng.uniform(size=3)
-        np.testing.assert_array_equal(quality_weights(errors, advantages, temperature, 0.0),
-                                      similarity_weights(errors, temperature))
+        np.testing.assert_array_equal(
+            quality_weights(errors, advantages, temperature, 0.0), similarity_weights(errors, temperature)
+        )
 
 
 def test_weights_are_the_tilted_softmax():
@@ -44,8 +45,9 @@ def test_large_values_stay_finite_or_are_refused():
         quality_weights([0.1, 0.2], [0.0, 1e300], 0.1, 1e300)
 
 
-@pytest.mark.parametrize("advantages, eta", [([0.1], 1.0), ([0.1, np.nan], 1.0), ([0.1, 0.2], -1.0),
-                                             ([0.1, 0.2], np.inf)])
+@pytest.mark.parametrize(
+    "advantages, eta", [([0.1], 1.0), ([0.1, np.nan], 1.0), ([0.1, 0.2], -1.0), ([0.1, 0.2], np.inf)]
+)
 def test_bad_input_is_refused(advantages, eta):
     with pytest.raises(ValueError):
         quality_weights([0.1, 0.2], advantages, 0.1, eta)
@@ -63,8 +65,10 @@ def _crossover(errors, advantages, success):
 
 
 def test_choose_eta_follows_success_where_dynamics_mislead():
-    targets = {"t1": _crossover([0.10, 0.16], [0.40, 0.70], [0.45, 0.65]),
-               "t2": _crossover([0.20, 0.10], [0.80, 0.50], [0.75, 0.50])}
+    targets = {
+        "t1": _crossover([0.10, 0.16], [0.40, 0.70], [0.45, 0.65]),
+        "t2": _crossover([0.20, 0.10], [0.80, 0.50], [0.75, 0.50]),
+    }
     choice = choose_eta(targets, 0.1)
     assert choice.eta > 0
     assert choice.scores[choice.eta] > choice.scores[0.0]
