@@ -1,4 +1,5 @@
-"""The benchmark protocol end to end on a tiny budget: units, resume without recomputing, the report's numbers."""
+"""The held-out benchmark end to end on a tiny budget: units, resume without recomputing, the summary's rows;
+its plan, the LfS recipe and the statistics."""
 
 import dataclasses
 import json
@@ -13,7 +14,7 @@ from offroad_sim.cli import benchmark
 @pytest.fixture(scope="module")
 def carded_sources(tmp_path_factory):
     """Two untrained PPO policies with transition models fitted on a few context episodes (the real input and
-    target dims) and model cards giving their frictions (for friction-linear weights)."""
+    target dims) and model cards giving their frictions."""
     from stable_baselines3 import PPO
 
     from carol import Source, fit_transition_model, save_source
@@ -39,56 +40,117 @@ def carded_sources(tmp_path_factory):
     return folders
 
 
-def test_run_resumes_from_its_parts_and_the_report_has_every_method(carded_sources, tmp_path, monkeypatch, refusal):
+def tiny_protocol(monkeypatch, carded_sources):
+    """The protocol on a tiny budget with the carded sources as source seed 0 and the concrete one as the ceiling."""
+    from offroad_sim.adaptation import heldout
+
     tiny = dataclasses.replace(protocol.PROTOCOL, iterations=1, episodes_per_iteration=1, eval_episodes=2,
-                               lfs_multiplier=2, context_trials=1)  # fmt: skip
-    target = dataclasses.replace(protocol.TARGETS["rock-0.45"], seeds=(0,))
+                               lfs_multiplier=10, context_trials=2, context_max_trials=2,
+                               fixed_weights=protocol.SWEEP_WEIGHTS)  # fmt: skip
     monkeypatch.setattr(protocol, "PROTOCOL", tiny)
-    monkeypatch.setattr(protocol, "TARGETS", {target.name: target})
-    sources = ["--sources", *map(str, carded_sources)]
-    benchmark.main(["run", "--out", str(tmp_path), "--workers", "1", *sources])
-    parts = sorted((tmp_path / target.name / "parts").rglob("*.json"))
-    names = {p.stem for p in parts if p.parent.name == "seed0"}
-    assert names == {"context", "SK_concrete", "SK_grass", "CARoL", "CARoLplus", "PD", "LfS", "LfS_x2",
-                     "Friction-linear"}  # fmt: skip
+    pairs = tuple((f / "model.zip", f / "transition.pt") for f in carded_sources)
+    monkeypatch.setattr(heldout, "SOURCE_SEEDS", {0: pairs})
+    monkeypatch.setattr(heldout, "CEILING", carded_sources[0])
+    heldout._sources.cache_clear()
+    heldout._ceiling.cache_clear()
+
+
+def test_run_computes_each_unit_once_and_the_summary_has_one_row_per_unit(carded_sources, tmp_path, monkeypatch):
+    from offroad_sim.adaptation.heldout import ROW_KEYS
+
+    tiny_protocol(monkeypatch, carded_sources)
+    methods = ["CARoL", "SK concrete", "SK grass", "PD", "fixed w=0.3", "LfS", "ceiling"]
+    argv = ["run", "--out", str(tmp_path), "--workers", "1", "--targets", "rock-0.60", "rock-field",
+            "--source-seeds", "0", "--pipeline-seeds", "0", "1", "--methods", *methods]  # fmt: skip
+    benchmark.main(argv)
+    rows = json.loads((tmp_path / "summary.json").read_text())["rows"]
+    assert all(tuple(r) == ROW_KEYS for r in rows)
+    units = {(r["target"], r["method"], r["pipeline_seed"], r["source_seed"]) for r in rows}
+    assert units == {(t, m, s, 0) for t in ("rock-0.60", "rock-field") for m in methods for s in (0, 1)}
+    by_unit = {(r["target"], r["method"], r["pipeline_seed"]): r for r in rows}
+    assert by_unit[("rock-0.60", "fixed w=0.3", 0)]["weight_concrete"] == 0.3
+    assert by_unit[("rock-field", "ceiling", 0)]["weight_concrete"] is None
+    assert by_unit[("rock-field", "CARoL", 0)]["friction"] is None
+    assert by_unit[("rock-0.60", "CARoL", 0)]["friction"] == 0.6
+    context = json.loads((tmp_path / "rock-0.60" / "sources0" / "parts" / "seed0" / "context.json").read_text())
+    assert by_unit[("rock-0.60", "CARoL", 0)]["weight_concrete"] == context["weights"][0]
+    for row in rows:
+        assert row["episodes"] == 2 and 0 <= row["successes"] <= 2
+    # The ceiling is the same policy as SK concrete here: the same episodes, so the same numbers.
+    for t in ("rock-0.60", "rock-field"):
+        ceiling, sk = by_unit[(t, "ceiling", 1)], by_unit[(t, "SK concrete", 1)]
+        assert (ceiling["successes"], ceiling["roll_mean_deg"]) == (sk["successes"], sk["roll_mean_deg"])
+
+    parts = sorted(tmp_path.rglob("parts/**/*.json"))
     stamps = {p: p.stat().st_mtime_ns for p in parts}
-    benchmark.main(["run", "--out", str(tmp_path), "--workers", "1", *sources])  # finished: nothing recomputed
+    benchmark.main(argv)  # finished: nothing recomputed
     assert {p: p.stat().st_mtime_ns for p in parts} == stamps
-
-    out = tmp_path / "report.json"
-    benchmark.main(["report", "--out", str(tmp_path), "--json", str(out), *sources])
-    report = json.loads(out.read_text())["targets"][target.name]
-    assert report["seeds"] == [0] and report["episodes_per_method_and_seed"] == 2
-    assert set(report["methods"]) == {"SK concrete", "SK grass", "CARoL", "CARoL+", "PD", "LfS", "LfS x2",
-                                      "Friction-linear"}  # fmt: skip
-    for row in report["methods"].values():
-        success = row["success"]
-        assert 0.0 <= success["low"] <= success["mean"] <= success["high"] <= 1.0
-    assert set(report["paired_differences"]) == {f"CARoL - {m}" for m in ("SK concrete", "SK grass", "PD", "LfS",
-                                                                         "LfS x2", "Friction-linear")}  # fmt: skip
-    assert report["claims"]["C4"].keys() == {"auc vs LfS", "success vs PD"}
-    with pytest.raises(SystemExit) as stop:  # an existing report is kept without --force
-        benchmark.main(["report", "--out", str(tmp_path), "--json", str(out), *sources])
-    assert stop.value.code == 2
-
-    # Another protocol (here more context trials) never reuses these parts: run and report refuse the folder.
-    monkeypatch.setattr(protocol, "PROTOCOL", dataclasses.replace(tiny, context_trials=2))
-    for command in ("run", "report"):
-        err = refusal(benchmark.main, [command, "--out", str(tmp_path), *sources])
-        assert "was made with other settings: context_trials 1 (now 2); use another --out" in err
-    assert {p: p.stat().st_mtime_ns for p in parts} == stamps
+    benchmark.main(["report", "--out", str(tmp_path)])
 
 
-def test_friction_linear_weights_are_linear_between_the_sources_frictions():
-    from offroad_sim.adaptation.methods import friction_linear_weights
+def test_lfs_uses_the_sources_ppo_recipe_except_the_architecture():
+    from offroad_sim.constants import POLICIES_DIR
 
-    assert friction_linear_weights([0.9, 0.4], 0.65).tolist() == pytest.approx([0.5, 0.5])
-    assert friction_linear_weights([0.9, 0.4], 0.45).tolist() == pytest.approx([0.1, 0.9])
-    assert friction_linear_weights([0.9, 0.4], 0.9).tolist() == pytest.approx([1.0, 0.0])
-    assert friction_linear_weights([0.9, 0.4], 0.2).tolist() == pytest.approx([0.0, 1.0])  # outside: the nearest source
-    assert friction_linear_weights([0.25, 0.4, 0.9, 1.2], 1.0).tolist() == pytest.approx([0, 0, 2 / 3, 1 / 3])
-    with pytest.raises(ValueError):
-        friction_linear_weights([0.4, 0.4], 0.5)
+    config = json.loads(json.dumps(dataclasses.asdict(protocol.target_config(protocol.TARGETS["rock-field"]))))
+    for name in ("concrete", "grass"):
+        recipe = dict(json.loads((POLICIES_DIR / name / "model_card.json").read_text())["ppo"])
+        architecture = recipe.pop("net_arch")
+        assert config["lfs_recipe"] == recipe
+        assert config["net_arch"] == [32, 32] != architecture
+
+
+def test_the_plan_runs_the_decisive_units_first_and_holds_every_unit_once():
+    units = protocol.plan()
+    assert len(units) == len(set(units))
+    first = units[: 2 * len(protocol.PIPELINE_SEEDS) * 4]
+    assert {(u[0], u[1], u[3]) for u in first} == {(t, 0, m) for t in ("rock-field", "rock-0.60")
+                                                    for m in ("CARoL", "SK concrete", "SK grass", "PD")}  # fmt: skip
+    assert units[-1][3] == "LfS x10"
+    names = {u[3] for u in units}
+    assert {"fixed w=0.0", "fixed w=0.3", "fixed w=1.0", "ceiling", "CARoL+", "LfS"} <= names
+    assert {u[0] for u in units} == set(protocol.TARGETS) and {u[1] for u in units} == {0, 1}
+
+
+def test_fixed_weights_give_the_first_source_its_weight():
+    from offroad_sim.adaptation.methods import fixed_name, fixed_weights
+
+    assert fixed_weights(0.3, 2).tolist() == pytest.approx([0.3, 0.7]) and fixed_name(0.3) == "fixed w=0.3"
+    for weight, n in ((1.2, 2), (-0.1, 2), (0.5, 3)):
+        with pytest.raises(ValueError):
+            fixed_weights(weight, n)
+
+
+def row(method, seed, successes, weight=None, target="rock-0.60"):
+    return {"target": target, "friction": 0.6, "method": method, "weight_concrete": weight, "pipeline_seed": seed,
+            "source_seed": 0, "episodes": 10, "successes": successes, "roll_mean_deg": 5.0, "pitch_mean_deg": 9.0}
+
+
+def test_paired_t_intervals_and_verdicts_have_known_answers():
+    from scipy import stats
+
+    from offroad_sim.adaptation.claims import paired, t_interval, verdict
+
+    values = t_interval([0.1, 0.2, 0.3])
+    half = stats.t.ppf(0.975, 2) * 0.1 / 3**0.5
+    assert values["mean"] == pytest.approx(0.2) and values["high"] - values["mean"] == pytest.approx(half)
+    assert t_interval([0.4]) is None
+    assert paired({(0, 0): 0.5, (1, 0): 0.7, (2, 0): 0.9}, {(0, 0): 0.4, (1, 0): 0.5, (3, 0): 0.0})["n"] == 2
+    assert verdict({"low": 0.01, "high": 0.05}, True) == "supported"
+    assert verdict({"low": -0.05, "high": -0.01}, True) == "contradicted"
+    assert verdict({"low": -0.05, "high": -0.01}, False) == "supported"
+    assert verdict({"low": -0.01, "high": 0.05}, True) == "undecided" and verdict(None, True) == "undecided"
+
+
+def test_the_oracle_mixture_is_chosen_on_the_other_pipeline_seeds():
+    from offroad_sim.adaptation.claims import oracle_mixture
+
+    rows = []
+    for seed in range(4):  # odd seeds favour w = 1, even seeds w = 0
+        rows += [row("fixed w=0.0", seed, 9 if seed % 2 == 0 else 1, 0.0),
+                 row("fixed w=1.0", seed, 2 if seed % 2 == 0 else 8, 1.0)]  # fmt: skip
+    values, chosen = oracle_mixture(rows, "rock-0.60")
+    assert chosen == {0: 1.0, 1: 0.0}  # reported on even seeds: the best on the odd ones, and vice versa
+    assert values == {(0, 0): 0.2, (2, 0): 0.2, (1, 0): 0.1, (3, 0): 0.1}
 
 
 @pytest.mark.parametrize(
@@ -96,6 +158,7 @@ def test_friction_linear_weights_are_linear_between_the_sources_frictions():
     [
         (["run", "--workers", "0"], "--workers"),
         (["run", "--targets", "moon"], "--targets"),
+        (["run", "--methods", "Oracle"], "--methods: unknown Oracle"),
         (["context", "--frictions", "nan"], "--frictions"),
         (["context", "--trials", "40", "--max-trials", "20"], "--max-trials 20 is below --trials 40"),
         (["context", "--width", "-0.1"], "--width: expected a number in [0, 1]"),
@@ -122,7 +185,7 @@ def test_a_folder_made_with_other_sources_is_refused_before_any_work(carded_sour
     stamps = [p.stat().st_mtime_ns for p in results]
     record["grass"]["model.zip"] = "0" * 64  # as if the grass source had been retrained since
     (out / SOURCES_RECORD).write_text(json.dumps(record))
-    for argv in (["premise", *sources], ["report", *sources], ["run", "--workers", "1", *sources]):
+    for argv in (["premise", *sources], ["context", "--seeds", "0", *sources]):
         with pytest.raises(SystemExit) as stop:
             benchmark.main([argv[0], "--out", str(out), *argv[1:]])
         assert stop.value.code == 2
