@@ -11,7 +11,6 @@ repository are named relative to it.
 
 from __future__ import annotations
 
-import argparse
 import cProfile
 import io
 import json
@@ -21,9 +20,10 @@ from pathlib import Path
 
 import numpy as np
 
+from benchmarks.env_throughput import env_parser
 from offroad_sim.env import OffroadNavEnv
+from runkit.cli import positive_int
 from runkit.provenance import REPO_DIR
-from terrains import PRESETS
 
 
 def profile(terrain: str, steps: int, seed: int, top: int) -> tuple[str, dict[str, float | int | str]]:
@@ -55,18 +55,11 @@ def profile(terrain: str, steps: int, seed: int, top: int) -> tuple[str, dict[st
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter, allow_abbrev=False
-    )
-    parser.add_argument("--terrain", choices=sorted(PRESETS), default="grass", help="terrain preset (default grass)")
-    parser.add_argument("--steps", type=int, default=3000, help="env steps to profile (default 3000)")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the env and the random actions (default 0)")
-    parser.add_argument("--top", type=int, default=25, help="functions listed, by own time (default 25)")
+    parser = env_parser(__doc__, "env steps to profile")
+    parser.add_argument("--top", type=positive_int, default=25, help="functions listed, by own time")
     parser.add_argument("--out", type=Path, help="also write the table and the JSON line to this file")
     parser.add_argument("--force", action="store_true", help="overwrite --out if it exists")
     args = parser.parse_args(argv)
-    if args.steps <= 0 or args.top <= 0:
-        parser.error("--steps and --top must be positive")
     if args.out is not None and args.out.exists() and not args.force:
         parser.error(f"{args.out} exists; pass --force to overwrite it")
     np.random.seed(args.seed)

@@ -12,7 +12,6 @@ see the same machine conditions. ratio = env / physics limit (target >= 0.9).
 
 from __future__ import annotations
 
-import argparse
 import json
 import time
 
@@ -21,6 +20,7 @@ import numpy as np
 
 from offroad_sim.env import OffroadNavEnv
 from offroad_sim.terrain_code import TerrainEncoder
+from runkit.cli import ArgumentParser, positive_int
 from terrains import PRESETS, TerrainSpec
 
 CHUNK = 100
@@ -83,16 +83,17 @@ def measure(
     }
 
 
-def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter, allow_abbrev=False
-    )
+def env_parser(description: str | None, steps: str) -> ArgumentParser:
+    """The parser of an env benchmark: --terrain, --steps (`steps`: what they are), --seed."""
+    parser = ArgumentParser(description=description)
     parser.add_argument("--terrain", choices=sorted(PRESETS), default="grass", help="terrain preset")
-    parser.add_argument("--steps", type=int, default=3000, help="env steps to time (positive)")
+    parser.add_argument("--steps", type=positive_int, default=3000, help=steps)
     parser.add_argument("--seed", type=int, default=0, help="seed of the env and the random actions")
-    args = parser.parse_args(argv)
-    if args.steps <= 0:
-        parser.error("--steps must be positive")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> None:
+    args = env_parser(__doc__, "env steps to time").parse_args(argv)
     np.random.seed(args.seed)
     print(json.dumps(measure(args.terrain, args.steps, args.seed)))
 

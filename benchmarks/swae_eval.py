@@ -11,7 +11,6 @@ default), `repeats` times each, and reports the median ratio env steps/s over ph
 
 from __future__ import annotations
 
-import argparse
 import json
 import time
 
@@ -19,7 +18,7 @@ import numpy as np
 
 import benchmarks.env_throughput as throughput
 from offroad_sim.terrain_code import BlockStatsEncoder, load_shipped_encoder
-from terrains import PRESETS
+from runkit.cli import positive_int
 
 
 def encode_us(encoder, repeats: int = 5000) -> float:
@@ -35,16 +34,9 @@ def encode_us(encoder, repeats: int = 5000) -> float:
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter, allow_abbrev=False
-    )
-    parser.add_argument("--terrain", choices=sorted(PRESETS), default="grass", help="terrain preset")
-    parser.add_argument("--steps", type=int, default=3000, help="env steps per measurement (positive)")
-    parser.add_argument("--repeats", type=int, default=3, help="measurements per encoder (positive)")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the env and the random actions")
+    parser = throughput.env_parser(__doc__, "env steps per measurement")
+    parser.add_argument("--repeats", type=positive_int, default=3, help="measurements per encoder")
     args = parser.parse_args(argv)
-    if args.steps <= 0 or args.repeats <= 0:
-        parser.error("--steps and --repeats must be positive")
     encoders = {"block_stats": BlockStatsEncoder(), "swae": load_shipped_encoder()}
     results: dict[str, list[dict]] = {name: [] for name in encoders}
     for _ in range(args.repeats):

@@ -38,6 +38,7 @@ from __future__ import annotations
 import collections
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 from dm_control import mjcf
 from dm_control.mujoco.wrapper import core
@@ -116,12 +117,13 @@ class OffroadNavTask(control.Task):
 
     def action_spec(self, physics: Physics) -> specs.BoundedArray:
         """float32 (2,) in [-1, 1]: steering (+1 = full left), target speed (-1..1 -> -0.5..2 m/s)."""
-        space = self.env.action_space
+        space = _box(self.env.action_space)
         return specs.BoundedArray(space.shape, space.dtype, space.low, space.high, name="action")
 
     def observation_spec(self, physics: Physics) -> collections.OrderedDict[str, specs.Array]:
         """The named observations (module docstring): bounded task entries, unbounded proprioception."""
-        low, high = self.env.observation_space.low, self.env.observation_space.high
+        space = _box(self.env.observation_space)
+        low, high = space.low, space.high
         spec: collections.OrderedDict[str, specs.Array] = collections.OrderedDict(
             (name, specs.BoundedArray(low[index].shape, np.float32, low[index], high[index], name=name))
             for name, index in observation.STRUCTURE.items()
@@ -144,12 +146,25 @@ class OffroadNavTask(control.Task):
 
     def get_reward(self, physics: Physics) -> float:
         """The Gymnasium env's reward for the step (sum of the terms in `last_info["reward_<term>"]`)."""
-        return self._result[1]
+        return self._last_step()[1]
 
     def get_termination(self, physics: Physics) -> float | None:
         """0 on termination (goal, rollover, off map, divergence), 1 on truncation, None otherwise."""
-        _, _, terminated, truncated, _ = self._result
+        _, _, terminated, truncated, _ = self._last_step()
         return 0.0 if terminated else 1.0 if truncated else None
+
+    def _last_step(self) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        """The env's (obs, reward, terminated, truncated, info) of the last step; RuntimeError before one."""
+        if self._result is None:
+            raise RuntimeError("OffroadNavTask: no step since the episode began")
+        return self._result
+
+
+def _box(space: gym.Space[Any]) -> gym.spaces.Box:
+    """`space` as the Box it is (OffroadNavEnv's spaces are Boxes); TypeError otherwise."""
+    if not isinstance(space, gym.spaces.Box):
+        raise TypeError(f"expected a Box space, got {space}")
+    return space
 
 
 def load(

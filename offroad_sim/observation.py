@@ -32,7 +32,7 @@ BOUNDS = {HEADING_ERROR: 1.0, SPEED: 2.0, LATERAL_SPEED: 2.0, YAW_RATE: 2.0, ROL
 PROPRIOCEPTION = (SPEED, LATERAL_SPEED, YAW_RATE, ROLL, PITCH, WHEEL_SLIP)
 """The car's own motion and attitude: what it feels, not where it is or what lies ahead."""
 
-STRUCTURE = {
+STRUCTURE: dict[str, int | slice] = {
     "terrain_code": TERRAIN_CODE,
     "heading_error": HEADING_ERROR,
     "speed": SPEED,

@@ -40,6 +40,7 @@ from runkit.errors import UsageError, fail
 
 __all__ = [
     "ArgumentParser",
+    "FloatRange",
     "HelpFormatter",
     "check_input_dir",
     "check_input_file",
@@ -188,29 +189,32 @@ def nonnegative_float(text: str) -> float:
     return value
 
 
-def float_range(
-    low: float, high: float, *, include_low: bool = True, include_high: bool = True
-) -> Callable[[str], float]:
-    """A type accepting finite numbers in the range from `low` to `high` (the bounds included or not).
+class FloatRange:
+    """An argparse `type=` accepting finite numbers in the range from `low` to `high` (the bounds included or not).
 
-    The rejection message states the range in interval notation, e.g. `expected a number in (0, 2], got 'nan'`.
+    The rejection message states the range in interval notation, e.g. `expected a number in (0, 2], got 'nan'`;
+    `interval` holds that notation (for help texts).
     """
-    if not (math.isfinite(low) and math.isfinite(high) and low <= high):
-        raise ValueError(f"float_range needs finite low <= high, got {low}, {high}")
-    interval = f"{'[' if include_low else '('}{low:g}, {high:g}{']' if include_high else ')'}"
-    expected = f"a number in {interval}"
 
-    def check(text: str) -> float:
-        value = _finite(text, expected)
-        above = value >= low if include_low else value > low
-        below = value <= high if include_high else value < high
+    def __init__(self, low: float, high: float, include_low: bool, include_high: bool) -> None:
+        if not (math.isfinite(low) and math.isfinite(high) and low <= high):
+            raise ValueError(f"float_range needs finite low <= high, got {low}, {high}")
+        self.low, self.high, self.include_low, self.include_high = low, high, include_low, include_high
+        self.interval = f"{'[' if include_low else '('}{low:g}, {high:g}{']' if include_high else ')'}"
+        self.__name__ = f"float_range{self.interval}"
+
+    def __call__(self, text: str) -> float:
+        value = _finite(text, f"a number in {self.interval}")
+        above = value >= self.low if self.include_low else value > self.low
+        below = value <= self.high if self.include_high else value < self.high
         if not (above and below):
-            raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}")
+            raise argparse.ArgumentTypeError(f"expected a number in {self.interval}, got {text!r}")
         return value
 
-    check.__name__ = f"float_range{interval}"
-    check.interval = interval  # type: ignore[attr-defined]
-    return check
+
+def float_range(low: float, high: float, *, include_low: bool = True, include_high: bool = True) -> FloatRange:
+    """A `FloatRange` type from `low` to `high`, both bounds included unless told otherwise."""
+    return FloatRange(low, high, include_low, include_high)
 
 
 # ------------------------------------------------------------------------------------------ paths

@@ -14,7 +14,7 @@ import multiprocessing as mp
 import os
 from collections.abc import Callable, Iterable
 from functools import partial
-from typing import Protocol, TypeVar
+from typing import Generic, Protocol, TypeVar
 
 from runkit.cli import ArgumentParser
 from runkit.errors import UsageError
@@ -91,24 +91,25 @@ def run_tasks(
         from runkit.ray_backend import run_on_ray
 
         return run_on_ray(function, items, address, on_done)
-    results: list[R] = [None] * len(items)  # type: ignore[list-item]
     if workers <= 1 or len(items) <= 1:
+        results = []
         for i, x in enumerate(items):
-            results[i] = function(x)
+            results.append(function(x))
             if on_done is not None:
                 on_done(i, results[i])
         return results
+    done: dict[int, R] = {}
     pool = mp.get_context("spawn").Pool(min(workers, len(items)), initializer=_init_worker, initargs=(os.getpid(),))
     try:
         for i, result in pool.imap_unordered(_Indexed(function), enumerate(items), chunksize=1):
-            results[i] = result
+            done[i] = result
             if on_done is not None:
                 on_done(i, result)
         pool.close()  # the workers exit on the queue's end marker
         pool.join()
     finally:
         pool.terminate()  # on an error or a stop signal: SIGTERM (the workers do not ignore it), then join
-    return results
+    return [done[i] for i in range(len(items))]
 
 
 class SharedTask(Protocol[T_contra, R_co]):
@@ -140,15 +141,18 @@ def run_shared_tasks(
                            address=address)
         for i, result in zip(busy, waited, strict=True):
             results[i] = result
-    return results
+    missing = [i for i, result in enumerate(results) if result is None]
+    if missing:
+        raise RuntimeError(f"tasks {missing} returned no result when called with wait=True")
+    return [result for result in results if result is not None]
 
 
-class _Indexed:
+class _Indexed(Generic[T, R]):
     """function(x) -> (index, result), picklable."""
 
-    def __init__(self, function: Callable) -> None:
+    def __init__(self, function: Callable[[T], R]) -> None:
         self.function = function
 
-    def __call__(self, pair: tuple[int, object]) -> tuple[int, object]:
+    def __call__(self, pair: tuple[int, T]) -> tuple[int, R]:
         index, item = pair
         return index, self.function(item)

@@ -373,6 +373,18 @@ def run_all(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_jobs(parser: argparse.ArgumentParser, what: str, default: int = 1) -> None:
+    """--jobs (how many of `what` run in parallel, one process each) and runkit.sweep's --backend / --address."""
+    parser.add_argument("--jobs", type=positive_int, default=default, help=f"{what} in parallel (one process each)")
+    add_backend_arguments(parser)
+
+
+def _add_json(parser: argparse.ArgumentParser, what: str) -> None:
+    """--json PATH (also write `what` as JSON there) and --force (overwrite an existing one)."""
+    parser.add_argument("--json", type=Path, default=None, help=f"also write {what} as JSON here")
+    parser.add_argument("--force", action="store_true", help="overwrite an existing --json file")
+
+
 def _add_common(p: argparse.ArgumentParser, *, out: bool = True) -> None:
     p.add_argument("--sources", type=Path, default=DEFAULT_SOURCES,
                    help="root of the sources (SOURCES/ALGORITHM/T1..T4; default policies/lunarlander)")
@@ -415,8 +427,7 @@ def build_parser() -> argparse.ArgumentParser:
     src.add_argument("--transition-steps", type=positive_int, default=None,
                      help="env steps of data for each transition model (default 20000)")
     src.add_argument("--seed", type=nonnegative_int, default=0, help="seed of the SB3 model, exploration and data")
-    src.add_argument("--jobs", type=positive_int, default=1, help="sources trained in parallel (one process each)")
-    add_backend_arguments(src)
+    _add_jobs(src, "sources trained")
     src.add_argument("--out", type=Path, default=DEFAULT_SOURCES,
                      help="root folder; each source goes to OUT/ALGORITHM/TASK (default policies/lunarlander)")
     src.add_argument("--force", action="store_true", help="overwrite sources that already exist")
@@ -428,8 +439,7 @@ def build_parser() -> argparse.ArgumentParser:
     trn.add_argument("--algorithm", choices=["td3", "dqn"], default="td3", help="which sources")
     trn.add_argument("--tasks", nargs="+", choices=sorted(SOURCE_TASKS), default=sorted(SOURCE_TASKS),
                      help="sources to refit (default all four)")
-    trn.add_argument("--jobs", type=positive_int, default=1, help="sources refit in parallel (one process each)")
-    add_backend_arguments(trn)
+    _add_jobs(trn, "sources refit")
     trn.set_defaults(run=run_transitions)
 
     wts = sub.add_parser("weights", help="print the context weights of every target next to Table III")
@@ -446,8 +456,7 @@ def build_parser() -> argparse.ArgumentParser:
     wts.add_argument("--seed", type=nonnegative_int, default=0, help="first context seed")
     wts.add_argument("--context-seeds", type=positive_int, default=1,
                      help="context seeds SEED..SEED+N-1; with N > 1 also each weight's interval over them")
-    wts.add_argument("--json", type=Path, default=None, help="also write the table as JSON here")
-    wts.add_argument("--force", action="store_true", help="overwrite an existing --json file")
+    _add_json(wts, "the table")
     wts.set_defaults(run=run_weights)
 
     cal = sub.add_parser("calibrate", help="choose eq. 4's temperature on held-out calibration tasks")
@@ -457,8 +466,7 @@ def build_parser() -> argparse.ArgumentParser:
     cal.add_argument("--reduction", choices=list(REDUCTIONS), default=REDUCTION,
                      help="eq. 3's reduction over samples (carol.prediction_errors)")
     cal.add_argument("--context-seeds", type=positive_int, default=10, help="context seeds 0..N-1 per task")
-    cal.add_argument("--json", type=Path, default=None, help="also write the errors and the choice as JSON here")
-    cal.add_argument("--force", action="store_true", help="overwrite an existing --json file")
+    _add_json(cal, "the errors and the choice")
     cal.set_defaults(run=run_calibrate)
 
     skm = sub.add_parser("sk", help="the SK matrix: each source applied directly to each target")
@@ -468,10 +476,8 @@ def build_parser() -> argparse.ArgumentParser:
     skm.add_argument("--episodes", type=positive_int, default=100, help="deterministic 1000-step episodes per cell")
     skm.add_argument("--seed", type=nonnegative_int, default=SK_SEED,
                      help="reset seed of the first episode (seed, seed + 1, ... on every target, for every source)")
-    skm.add_argument("--jobs", type=positive_int, default=1, help="sources evaluated in parallel (one process each)")
-    add_backend_arguments(skm)
-    skm.add_argument("--json", type=Path, default=None, help="also write the matrix as JSON here")
-    skm.add_argument("--force", action="store_true", help="overwrite an existing --json file")
+    _add_jobs(skm, "sources evaluated")
+    _add_json(skm, "the matrix")
     skm.set_defaults(run=run_sk)
 
     cmp_ = sub.add_parser("compare", help="adaptation comparison CARoL / CARoL+ / PD / LfS / SK on targets")
@@ -500,8 +506,7 @@ def build_parser() -> argparse.ArgumentParser:
     cmp_.add_argument("--sk-episodes", type=positive_int, default=20, help="episodes per source in the SK table")
     cmp_.add_argument("--context-steps", type=positive_int, default=CONTEXT_STEPS,
                       help="random-action env steps of context per target")
-    cmp_.add_argument("--jobs", type=positive_int, default=1, help="runs in parallel (one process each)")
-    add_backend_arguments(cmp_)
+    _add_jobs(cmp_, "runs")
     cmp_.add_argument("--force", action="store_true", help="delete the results folder first (no resume)")
     cmp_.set_defaults(run=run_compare)
 
@@ -517,8 +522,7 @@ def build_parser() -> argparse.ArgumentParser:
                       help="root of the sources (default policies/lunarlander; with --quick OUT/sources)")
     all_.add_argument("--seeds", nargs="+", type=nonnegative_int, default=[0, 1, 2],
                       help="seeds per (target, method)")
-    all_.add_argument("--jobs", type=positive_int, default=2, help="processes in parallel")
-    add_backend_arguments(all_)
+    _add_jobs(all_, "runs", default=2)
     all_.add_argument("--out", type=Path, default=DEFAULT_OUT, help="results folder (default runs/lunarlander)")
     all_.add_argument("--force", action="store_true", help="delete the results folder first (no resume)")
     all_.set_defaults(run=run_all)

@@ -13,7 +13,7 @@ from pathlib import Path
 from offroad_sim.adaptation.config import AdaptConfig
 from offroad_sim.constants import RERUN_SPAWN
 from offroad_sim.training.config import default_n_envs
-from runkit.cli import check_input_dir, check_input_file, check_output_file, float_range, positive_int
+from runkit.cli import ArgumentParser, check_input_dir, check_input_file, check_output_file, float_range, positive_int
 from runkit.errors import UsageError
 from runkit.sweep import add_backend_arguments
 from terrains.spec import MAX_FRICTION, MIN_FRICTION
@@ -101,7 +101,7 @@ def check_context_budget(args: argparse.Namespace, prefix: str = "") -> None:
         raise UsageError(f"--{prefix}max-trials {cap} is below --{prefix}trials {trials}")
 
 
-def add_sweep_arguments(parser: argparse.ArgumentParser, what: str, default: int | None = default_n_envs()) -> None:
+def add_sweep_arguments(parser: ArgumentParser, what: str, default: int | None = default_n_envs()) -> None:
     """`--workers` (the local pool's processes, described by `what`; default one per core) and runkit.sweep's
     `--backend` / `--address`, for a command whose units run as tasks of runkit.sweep."""
     parser.add_argument("--workers", type=positive_int, default=default, help=what)

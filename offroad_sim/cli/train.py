@@ -43,16 +43,9 @@ from offroad_sim.cli.common import (
     check_run_kind,
 )
 from offroad_sim.training import runs
-from offroad_sim.training.config import (
-    CHECKPOINT,
-    FINAL_MODEL,
-    MINIBATCH_CAP,
-    PPOConfig,
-    TrainConfig,
-    default_minibatch,
-)
+from offroad_sim.training.config import FINAL_MODEL, MINIBATCH_CAP, PPOConfig, TrainConfig, default_minibatch
 from offroad_sim.training.sweep import SWEEP_FIELDS, SWEEP_OUT
-from runkit.cli import ArgumentParser, check_input_dir, check_output_dir, positive_int
+from runkit.cli import ArgumentParser, check_output_dir, positive_int
 from runkit.errors import UsageError, fail
 from runkit.interrupts import Interrupted
 from runkit.runs import prepare_output_dir
@@ -104,30 +97,14 @@ def config_values(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def plan(args: argparse.Namespace) -> tuple[TrainConfig, Path, bool | None]:
-    """(TrainConfig, run folder, resume? (None: finished, nothing to do)); UsageError on bad input, before any
-    work."""
+    """offroad_sim.training.runs.plan_run for the command line, with the --rerun and --export checks."""
     check_rerun_target(args.rerun, force=args.force)
-    values = config_values(args)
     if args.resume is not None:
-        out = check_input_dir(runs.run_folder_of(args.resume), "--resume")
-        check_run_kind(out, "offroad_sim.train")
-        if args.out is not None and args.out.resolve() != out.resolve():
-            raise UsageError(f"--out {args.out} differs from the resumed run's folder {out}; a run resumes in place")
-        cfg = runs.resumed_config(out, values, args.batch_size, args.timesteps)
-        resume = None if runs.finished(out, cfg) else True  # None: finished, nothing to train
-        if resume:
-            runs.check_checkpoint(out, cfg)
-    else:
-        if args.terrain is None:
-            raise UsageError("--terrain is required (or --resume RUN to continue a run)")
-        cfg = runs.new_config(values, args.batch_size)
-        out = args.out or runs.default_out(cfg)
-        hint = f"(or continue it with --resume {out})" if (out / CHECKPOINT).is_file() else ""
-        check_output_dir(out, "--out", args.force, hint=hint)
-        resume = False
+        check_run_kind(runs.run_folder_of(args.resume), "offroad_sim.train")
+    planned = runs.plan_run(config_values(args), args.resume, args.out, args.force, args.batch_size)
     if args.export is not None:
         check_output_dir(args.export, "--export", args.force)
-    return cfg, out, resume
+    return planned
 
 
 def plan_sweep(args: argparse.Namespace) -> tuple[list[tuple[TrainConfig, Path]], int]:

@@ -21,7 +21,7 @@ from offroad_sim.terrain_code.weights import SHIPPED_WEIGHTS, encoder_fingerprin
 @numba.njit(nogil=True, cache=True)
 def _encode(x: np.ndarray, rows: int, cols: int, w1: np.ndarray, b1: np.ndarray, w2: np.ndarray, b2: np.ndarray,
             projector: np.ndarray, quadrant: np.ndarray, texture_scale: np.float32, w_all: np.ndarray,
-            out: np.ndarray) -> None:
+            out: np.ndarray) -> None:  # fmt: skip
     """out[n] = tanh(features(x[n]) @ w_all), x (N, rows * cols) row-major patches; see `SWAEEncoder`."""
     c1, c2 = w1.shape[1], w2.shape[1]
     rows4, cols4, rows8, cols8 = rows // 4, cols // 4, rows // 8, cols // 8

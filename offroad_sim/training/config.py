@@ -83,8 +83,13 @@ class TrainConfig:
     def __post_init__(self) -> None:
         """Resolve a default (None) minibatch for this config's n_steps and n_envs."""
         if self.ppo.batch_size is None:
-            minibatch = default_minibatch(self.ppo.n_steps, self.n_envs)
-            object.__setattr__(self, "ppo", dataclasses.replace(self.ppo, batch_size=minibatch))
+            object.__setattr__(self, "ppo", dataclasses.replace(self.ppo, batch_size=self.minibatch))
+
+    @property
+    def minibatch(self) -> int:
+        """PPO's minibatch, samples: ppo.batch_size, or for None `default_minibatch(ppo.n_steps, n_envs)`."""
+        batch = self.ppo.batch_size
+        return default_minibatch(self.ppo.n_steps, self.n_envs) if batch is None else batch
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)

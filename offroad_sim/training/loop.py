@@ -29,7 +29,7 @@ from offroad_sim.episodes import deterministic_policy, run_episode, summarise
 from offroad_sim.training.config import FINAL_MODEL, TrainConfig
 from offroad_sim.training.logs import AppendingCSV, append_eval_row, restore_pending_log
 from offroad_sim.training.resume import ResumablePPO, resume_model, save_checkpoint
-from offroad_sim.training.vec_env import make_vec_env
+from offroad_sim.training.vec_env import make_vec_env, model_vec_env
 from runkit.atomic import atomic_write
 from runkit.interrupts import Interrupted, StopSignals
 from runkit.provenance import git_commit, versions
@@ -126,7 +126,7 @@ def new_model(cfg: TrainConfig, venv) -> ResumablePPO:
         venv,
         learning_rate=ppo.learning_rate,
         n_steps=ppo.n_steps,
-        batch_size=ppo.batch_size,
+        batch_size=cfg.minibatch,
         n_epochs=ppo.n_epochs,
         gamma=ppo.gamma,
         gae_lambda=ppo.gae_lambda,
@@ -233,7 +233,7 @@ def train(
             _stopped(out, "stopped at once; the last checkpoint is kept", recorder)
             raise SystemExit(stop.exit_code) from None
         finally:
-            model.get_env().close()  # bounded: SafeSubprocVecEnv terminates a worker that does not answer
+            model_vec_env(model).close()  # bounded: SafeSubprocVecEnv terminates a worker that does not answer
     final = out / FINAL_MODEL
     atomic_write(final, model.save)
     previous = json.loads((out / "summary.json").read_text()) if (out / "summary.json").is_file() else {}

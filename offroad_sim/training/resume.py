@@ -19,11 +19,12 @@ from typing import Any
 import numpy as np
 import torch
 from stable_baselines3 import PPO
+from stable_baselines3.common.base_class import BaseAlgorithm
 
 from offroad_sim.training.config import CHECKPOINT
 from offroad_sim.training.logs import LOGS, data_rows, pending_log, rewind_log
 from offroad_sim.training.rollouts import collect_rollouts
-from offroad_sim.training.vec_env import restore_vec_env, snapshot_vec_env
+from offroad_sim.training.vec_env import model_vec_env, restore_vec_env, snapshot_vec_env
 from runkit.atomic import atomic_write
 
 RESUME_STATE = "resume_state.pkl"
@@ -41,12 +42,12 @@ class ResumablePPO(PPO):
         super().dump_logs(self._n_updates // self.n_epochs + 1)
 
 
-def save_checkpoint(model: PPO, out: Path, schedule: dict[str, int]) -> None:
+def save_checkpoint(model: BaseAlgorithm, out: Path, schedule: dict[str, int]) -> None:
     """Write out/CHECKPOINT atomically: the SB3 model plus RESUME_STATE (`schedule`: the callback's next
     evaluation and checkpoint steps)."""
     state = {
         "num_timesteps": int(model.num_timesteps),
-        "env_snapshots": snapshot_vec_env(model.get_env()),
+        "env_snapshots": snapshot_vec_env(model_vec_env(model)),
         "rng": {"torch": torch.get_rng_state(), "numpy": np.random.get_state(), "python": random.getstate()},
         "log_rows": {name: data_rows(out / name) for name in LOGS},
         "pending_log": pending_log(model.logger),

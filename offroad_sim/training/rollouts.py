@@ -39,7 +39,9 @@ _LOG_SQRT_2PI = math.log(math.sqrt(2 * math.pi))
 def _layers(modules: list[nn.Module]) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...], type | None]:
     """(W^T per Linear layer, b per Linear layer, the hidden layers' activation) of Linear layers, each
     hidden one followed by the same activation (Tanh or ReLU), the last one by none; TypeError otherwise."""
-    weights, biases, after = [], [], []
+    weights: list[np.ndarray] = []
+    biases: list[np.ndarray] = []
+    after: list[type | None] = []
     for child in modules:
         if isinstance(child, nn.Linear):
             weights.append(np.ascontiguousarray(child.weight.detach().numpy().T, dtype=np.float32))
@@ -159,8 +161,10 @@ class RolloutActor(gym.Wrapper):
         observation after a done is the next episode's first)."""
         if self._obs is None:
             raise RuntimeError("RolloutActor.collect before the first reset")
-        space = self.action_space
-        obs_shape, action_dim = self.observation_space.shape, space.shape[0]
+        space, obs_space = self.action_space, self.observation_space
+        if not (isinstance(space, gym.spaces.Box) and isinstance(obs_space, gym.spaces.Box)):
+            raise TypeError(f"RolloutActor.collect needs Box spaces, got {obs_space} and {space}")
+        obs_shape, action_dim = obs_space.shape, space.shape[0]
         observations = np.empty((n_steps, *obs_shape), dtype=np.float32)
         actions = np.empty((n_steps, action_dim), dtype=np.float32)
         rewards, starts, values, log_probs = (np.empty(n_steps, dtype=np.float32) for _ in range(4))
@@ -171,7 +175,8 @@ class RolloutActor(gym.Wrapper):
             action, value, log_prob = weights.act(obs, noise[t])
             observations[t], actions[t], starts[t] = obs, action, self._episode_start
             values[t], log_probs[t] = value, log_prob
-            next_obs, reward, terminated, truncated, info = self.env.step(np.clip(action, space.low, space.high))
+            next_obs, step_reward, terminated, truncated, info = self.env.step(np.clip(action, space.low, space.high))
+            reward = float(step_reward)
             if truncated and not terminated:  # bootstrap the cut-off return (SB3 issue 633)
                 reward += gamma * weights.value(next_obs)
             rewards[t] = reward
@@ -203,9 +208,12 @@ def collect_rollouts(
         algorithm.num_timesteps += env.num_envs
         if not callback.on_step():
             return False
+    info_buffer, success_buffer = algorithm.ep_info_buffer, algorithm.ep_success_buffer
+    if info_buffer is None or success_buffer is None:
+        raise RuntimeError("collect_rollouts before the algorithm's learn() set up its episode buffers")
     for rollout in rollouts:
-        algorithm.ep_info_buffer.extend(rollout.episodes)
-        algorithm.ep_success_buffer.extend(e["is_success"] for e in rollout.episodes if "is_success" in e)
+        info_buffer.extend(rollout.episodes)
+        success_buffer.extend(e["is_success"] for e in rollout.episodes if "is_success" in e)
     last_obs = np.stack([r.last_observation for r in rollouts])
     dones = np.array([r.last_done for r in rollouts])
     algorithm._last_obs, algorithm._last_episode_starts = last_obs, dones

@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from offroad_sim.training.config import CHECKPOINT, FINAL_MODEL, TrainConfig, minibatch_bounds
+from runkit.cli import check_input_dir, check_output_dir
 from runkit.errors import UsageError
 
 CONFIG_FIELDS = ("terrain", "seed", "n_envs", "friction", "eval_every", "eval_episodes", "checkpoint_every")
@@ -43,8 +44,8 @@ def new_config(values: dict[str, Any], batch_size: int | None = None) -> TrainCo
     if batch_size is not None:
         cfg = dataclasses.replace(cfg, ppo=dataclasses.replace(cfg.ppo, batch_size=batch_size))
     low, high = minibatch_bounds(cfg.ppo.n_steps, cfg.n_envs)
-    if not low <= cfg.ppo.batch_size <= high:
-        raise UsageError(f"--batch-size {cfg.ppo.batch_size} must lie in [{low}, {high}] (n_steps "
+    if not low <= cfg.minibatch <= high:
+        raise UsageError(f"--batch-size {cfg.minibatch} must lie in [{low}, {high}] (n_steps "
                          f"{cfg.ppo.n_steps} x {cfg.n_envs} env processes per PPO iteration)")  # fmt: skip
     return cfg
 
@@ -112,3 +113,31 @@ def finished(out: Path, cfg: TrainConfig) -> bool:
     """Whether run `out` has a final model of at least cfg.timesteps steps."""
     done = finished_steps(out)
     return done is not None and done >= cfg.timesteps
+
+
+def plan_run(
+    values: dict[str, Any],
+    resume: Path | None = None,
+    out: Path | None = None,
+    force: bool = False,
+    batch_size: int | None = None,
+) -> tuple[TrainConfig, Path, bool | None]:
+    """(config, run folder, resume?) of one run: the run folder (or checkpoint) `resume` continues with its
+    recorded config and values["timesteps"], or a new run of `values` (`new_config`) in `out` (None:
+    `default_out`; an existing folder only with `force`). resume? is None when the resumed run is finished."""
+    if resume is None:
+        if values.get("terrain") is None:
+            raise UsageError("--terrain is required (or --resume RUN to continue a run)")
+        cfg = new_config(values, batch_size)
+        out = out or default_out(cfg)
+        hint = f"(or continue it with --resume {out})" if (out / CHECKPOINT).is_file() else ""
+        check_output_dir(out, "--out", force, hint=hint)
+        return cfg, out, False
+    folder = check_input_dir(run_folder_of(resume), "--resume")
+    if out is not None and out.resolve() != folder.resolve():
+        raise UsageError(f"--out {out} differs from the resumed run's folder {folder}; a run resumes in place")
+    cfg = resumed_config(folder, values, batch_size, values.get("timesteps"))
+    if finished(folder, cfg):
+        return cfg, folder, None
+    check_checkpoint(folder, cfg)
+    return cfg, folder, True

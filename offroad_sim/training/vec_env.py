@@ -7,8 +7,10 @@ from __future__ import annotations
 
 import functools
 import pickle
+from collections.abc import Callable
 
 import gymnasium as gym
+from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 
@@ -44,12 +46,12 @@ def _restore(snapshot: bytes) -> gym.Env:
     return pickle.loads(snapshot)
 
 
-def _in_subprocess(factory: functools.partial) -> gym.Env:
+def _in_subprocess(factory: Callable[[], gym.Env]) -> gym.Env:
     _in_worker()
     return factory()
 
 
-def _vec_env(factories: list[functools.partial]) -> VecEnv:
+def _vec_env(factories: list[Callable[[], gym.Env]]) -> VecEnv:
     """One env in this process (DummyVecEnv: it keeps this process's signal handling, wherever this process
     runs, e.g. in a sweep's worker), or a SubprocVecEnv of one worker process per factory."""
     if len(factories) == 1:
@@ -64,7 +66,9 @@ def make_vec_env(terrain: str, n_envs: int, seed: int, friction: float | None = 
     """`n_envs` OffroadNav copies (SubprocVecEnv when more than one, one process each), seeded
     seed, seed + 1, ...; env k's actor noise comes from the generator seeded [seed + k, ACTOR_NOISE_STREAM].
     The monitor records episode return, length and success."""
-    factories = [functools.partial(_make, terrain, friction, [seed + k, ACTOR_NOISE_STREAM]) for k in range(n_envs)]
+    factories: list[Callable[[], gym.Env]] = [
+        functools.partial(_make, terrain, friction, [seed + k, ACTOR_NOISE_STREAM]) for k in range(n_envs)
+    ]
     venv = _vec_env(factories)
     venv.seed(seed)
     return venv
@@ -78,6 +82,14 @@ def snapshot_vec_env(venv: VecEnv) -> list[bytes]:
 def restore_vec_env(snapshots: list[bytes]) -> VecEnv:
     """A VecEnv whose envs continue exactly where `snapshot_vec_env` captured them (no reset needed)."""
     return _vec_env([functools.partial(_restore, s) for s in snapshots])
+
+
+def model_vec_env(model: BaseAlgorithm) -> VecEnv:
+    """The VecEnv `model` trains on; RuntimeError when it holds none."""
+    venv = model.get_env()
+    if venv is None:
+        raise RuntimeError("the model holds no VecEnv")
+    return venv
 
 
 class SafeSubprocVecEnv(SubprocVecEnv):
