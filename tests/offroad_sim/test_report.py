@@ -5,7 +5,7 @@ import pytest
 
 from offroad_sim.adaptation.config import AdaptConfig
 from offroad_sim.adaptation.context import ContextWeights
-from offroad_sim.adaptation.methods import FRICTION_LINEAR, methods
+from offroad_sim.adaptation.methods import methods
 from offroad_sim.adaptation.pipeline import SeedResult
 from offroad_sim.adaptation.report import method_note, summary_markdown
 from offroad_sim.episodes import EpisodeResult
@@ -32,8 +32,8 @@ def synthetic_run(seed: int, names: list[str]) -> SeedResult:
 
 @pytest.fixture
 def summary() -> str:
-    cfg = AdaptConfig(eval_episodes=2, lfs_multiplier=3)
-    table = [m.name for m in methods(cfg, 2, np.array([0.6, 0.4]), np.array([0.5, 0.5]))]
+    cfg = AdaptConfig(eval_episodes=2, lfs_multiplier=3, fixed_weights=(0.3,))
+    table = [m.name for m in methods(cfg, 2, np.array([0.6, 0.4]))]
     names = [f"SK {s}" for s in SOURCES] + table
     runs = [synthetic_run(seed, names) for seed in (0, 1)]
     return summary_markdown(cfg, "python -m offroad_sim.adapt --target rock", SOURCES, runs)
@@ -44,7 +44,7 @@ def test_every_row_of_the_table_is_explained_in_one_line(summary):
     rows = [line.split("|")[1].strip() for line in evaluation.splitlines() if line.startswith("| ")][1:]
     legend = {line[4:].split("**")[0] for line in summary.splitlines() if line.startswith("- **")}
     assert set(rows) == legend
-    assert {"SK concrete", "SK grass", "CARoL", "CARoL+", "PD", "LfS", FRICTION_LINEAR, "LfS x3"} <= legend
+    assert {"SK concrete", "SK grass", "CARoL", "CARoL+", "PD", "LfS", "fixed w=0.3", "LfS x3"} <= legend
 
 
 def test_a_method_without_successes_reads_no_successes_not_nan(summary):
