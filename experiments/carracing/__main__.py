@@ -1,4 +1,4 @@
-"""python -m experiments.carracing {sources,transitions,weights,throughput,all}: the paper's CarRacing experiment."""
+"""python -m experiments.carracing {sources,transitions,weights,throughput,report,all}: CarRacing with friction."""
 
 from __future__ import annotations
 

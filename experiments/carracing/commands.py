@@ -156,6 +156,19 @@ def run_throughput(args: argparse.Namespace) -> int:
     return 0
 
 
+def run_report(args: argparse.Namespace) -> int:
+    """Print the sources table (model cards under --sources) and the weights table (--out/weights.json)."""
+    check_input_dir(args.sources, "--sources")
+    check_input_dir(args.out, "--out")
+    from experiments.carracing.report import report
+
+    text = report(args.sources, args.out)
+    if not text:
+        raise UsageError(f"no trained source under {args.sources} and no {args.out / 'weights.json'}")
+    print(text, flush=True)
+    return 0
+
+
 def run_all(args: argparse.Namespace) -> int:
     """Sources (trained where missing; with --quick tiny ones in OUT/sources), then the weights table in OUT."""
     sources = args.out / "sources" if args.quick else args.sources
@@ -170,7 +183,8 @@ def run_all(args: argparse.Namespace) -> int:
     train_sources(missing, settings, sources, force=False, jobs=args.jobs)
     argv = ["weights", "--sources", str(sources), "--out", str(args.out), "--context-steps", str(context_steps),
             "--context-seeds", str(seeds)] + (["--force"] if args.force else [])  # fmt: skip
-    return run_weights(build_parser().parse_args(argv))
+    run_weights(build_parser().parse_args(argv))
+    return run_report(build_parser().parse_args(["report", "--sources", str(sources), "--out", str(args.out)]))
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -243,6 +257,11 @@ def build_parser() -> argparse.ArgumentParser:
     thr.add_argument("--json", type=Path, default=None, help="also write the rates as JSON here")
     thr.add_argument("--force", action="store_true", help="overwrite an existing --json file")
     thr.set_defaults(run=run_throughput)
+
+    rep = sub.add_parser("report", help="print the sources table and the weights table as markdown")
+    rep.add_argument("--sources", type=Path, default=DEFAULT_SOURCES, help="root of the sources (SOURCES/T1..T3)")
+    rep.add_argument("--out", type=Path, default=DEFAULT_RESULTS, help="results folder holding weights.json")
+    rep.set_defaults(run=run_report)
 
     all_ = sub.add_parser("all", help="sources where missing, then the weights table")
     all_.add_argument(

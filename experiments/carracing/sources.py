@@ -88,6 +88,7 @@ def fit_transition(friction: float, steps: int, epochs: int, seed: int) -> tuple
     """The paper's transition model (speed, gyroscope, action) -> next (speed, gyroscope), MLP {16, 32, 16},
     fit on the on-road explorer transitions of ``steps`` env steps (transitions.collect_on_road); and its
     model-card entry."""
+    torch.set_num_threads(1)
     data = collect_on_road(make_car_racing(friction), steps, seed=seed + 7)
     model, report = carol.fit_transition_model(
         data.obs, data.actions, data.next_obs, epochs=epochs, seed=seed, input_dims=SPEED_GYRO_DIMS,
