@@ -12,7 +12,7 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 PACKAGES = ("runkit", "terrains", "carol", "offroad_sim", "experiments", "benchmarks")
 ENTRY_MODULES = {"offroad_sim.train", "offroad_sim.adapt", "offroad_sim.context", "offroad_sim.evaluate",
                  "offroad_sim.view", "offroad_sim.encoder", "offroad_sim.benchmark"}  # fmt: skip
-LAYERS = {"sources": 1, "training": 2, "adaptation": 2, "cli": 3}
+LAYERS = {"sources": 1, "training": 2, "adaptation": 2, "online": 2, "cli": 3}
 """offroad_sim's layers above the simulator (0); entry modules are layer 4."""
 
 

@@ -1,0 +1,73 @@
+"""The changing-ground benchmark (offroad_sim.online): latency, one tiny run of every method, resuming."""
+
+import json
+
+import pytest
+
+from offroad_sim import seeds
+from offroad_sim.online.__main__ import main
+from offroad_sim.online.latency import crossing_latencies, median_latency
+from offroad_sim.online.protocol import ETA_EVAL, METHODS, QUALITY_TRIALS, TARGETS, unit_path
+
+
+def test_latency_counts_steps_until_the_weight_is_on_the_new_side():
+    friction = [0.9, 0.9, 0.4, 0.4, 0.4, 0.4, 0.9, 0.9, 0.4]
+    weight = [0.5, 0.9, 0.9, 0.8, 0.3, 0.2, 0.2, 0.7, 0.9]
+    latencies, censored = crossing_latencies(friction, weight)
+    assert latencies == [2, 1] and censored == 1  # the last change ends the episode on the old side
+    assert median_latency(latencies) == 1.5 and median_latency([]) is None
+    assert crossing_latencies([0.4] * 5, [0.9] * 5) == ([], 0)
+    with pytest.raises(ValueError):
+        crossing_latencies([0.4, 0.9], [0.5])
+
+
+def test_the_benchmark_phases_use_their_own_reset_seeds():
+    span = seeds.PIPELINE_STRIDE * 100  # 100 run seeds of a full phase each
+    others = [v for k, v in vars(seeds).items() if k.isupper() and k != "PIPELINE_STRIDE"]
+    ours = [QUALITY_TRIALS, ETA_EVAL]
+    for mine in ours:
+        assert all(s + span <= mine or mine + span <= s for s in others + [o for o in ours if o != mine])
+
+
+TINY = ["--episodes", "2", "--context-trials", "2", "--iterations", "1", "--episodes-per-iteration", "1",
+        "--quality-episodes", "1", "--trace-episodes", "1"]  # fmt: skip
+
+
+@pytest.mark.slow
+def test_a_tiny_run_of_every_method_writes_units_and_a_summary(tmp_path, capsys):
+    targets = ["ridge-patches", "rock"]
+    main(["run", "--out", str(tmp_path), "--targets", *targets, "--seeds", "0", "--eta", "4", *TINY])
+    units = [(t, m, 0) for t in targets for m in METHODS]
+    assert all(unit_path(tmp_path, u).is_file() for u in units)
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    rows = summary["rows"]
+    assert {(r["target"], r["method"]) for r in rows} == {(t, m) for t, m, _ in units}
+    for r in rows:
+        assert r["episodes"] == 2 and 0 <= r["successes"] <= 2 and r["changing"] == TARGETS[r["target"]]
+        assert (r["latency_steps_median"] is not None) <= (r["method"] == "CARoL online")
+    online = json.loads(unit_path(tmp_path, ("ridge-patches", "CARoL online", 0)).read_text())
+    trace = online["traces"][0]
+    assert len(trace["weight"]) == len(trace["friction"]) == online["results"][0]["steps"] + 1
+    assert all(0.0 <= w <= 1.0 for w in trace["weight"])
+    for target in targets:  # paired: every method drives the same reset seeds
+        reset_seeds = {tuple(r["seed"] for r in json.loads(unit_path(tmp_path, (target, m, 0)).read_text())["results"])
+                       for m in METHODS}  # fmt: skip
+        assert len(reset_seeds) == 1
+    capsys.readouterr()
+    main(["run", "--out", str(tmp_path), "--targets", *targets, "--seeds", "0", "--eta", "4", *TINY])
+    assert "0 units computed" in capsys.readouterr().out
+    plot = tmp_path / "trace.png"
+    main(["summary", "--out", str(tmp_path), "--plot", str(plot)])
+    assert plot.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_a_folder_refuses_other_settings_and_quality_needs_eta(tmp_path, capsys):
+    main(["run", "--out", str(tmp_path), "--targets", "rock", "--methods", "SK grass", "--seeds", "0", *TINY])
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as err:
+        main(["run", "--out", str(tmp_path), "--targets", "rock", "--methods", "SK grass", "--seeds", "1",
+              *TINY[:-2], "--trace-episodes", "2"])  # fmt: skip
+    assert err.value.code == 2 and "other settings" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as err:
+        main(["run", "--out", str(tmp_path), "--targets", "rock", "--methods", "CARoL quality", "--seeds", "0", *TINY])
+    assert err.value.code == 2 and "eta" in capsys.readouterr().err
