@@ -41,6 +41,7 @@ from runkit.errors import UsageError, fail
 __all__ = [
     "ArgumentParser",
     "FloatRange",
+    "add_field_flags",
     "HelpFormatter",
     "check_input_dir",
     "check_input_file",
@@ -215,6 +216,13 @@ class FloatRange:
 def float_range(low: float, high: float, *, include_low: bool = True, include_high: bool = True) -> FloatRange:
     """A `FloatRange` type from `low` to `high`, both bounds included unless told otherwise."""
     return FloatRange(low, high, include_low, include_high)
+
+
+def add_field_flags(parser: argparse.ArgumentParser, defaults: object, flags: Sequence[tuple[str, Any, str]]) -> None:
+    """Add each (flag, type, help) of `flags` with the default of the field of `defaults` (a settings object) that
+    the flag names: `--batch-size` takes defaults.batch_size."""
+    for flag, kind, text in flags:
+        parser.add_argument(flag, type=kind, default=getattr(defaults, flag[2:].replace("-", "_")), help=text)
 
 
 # ------------------------------------------------------------------------------------------ paths

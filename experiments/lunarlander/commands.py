@@ -29,6 +29,7 @@ from experiments.lunarlander.settings import (
 from experiments.lunarlander.tasks import OWN_TARGET, SOURCE_TASKS, TARGET_TASKS, ordered_targets, target_name
 from runkit.cli import (
     ArgumentParser,
+    add_field_flags,
     check_input_dir,
     check_output_dir,
     check_output_file,
@@ -175,6 +176,22 @@ def _sources_for_study(args: argparse.Namespace) -> list:
     if args.json is not None:
         check_output_file(args.json, "--json", args.force)
     return load_checked_sources(args.sources, args.algorithm)
+
+
+def run_online(args: argparse.Namespace) -> int:
+    """Online weights against weights fixed from the first steps, with gravity or wind changed mid-episode."""
+    check_input_dir(args.sources, "--sources")
+    if args.json is not None:
+        check_output_file(args.json, "--json", args.force)
+    sources = load_checked_sources(args.sources, "td3")
+    from experiments.lunarlander.online import online_report
+
+    report = online_report(sources, args.scenarios, args.episodes, args.switch_step, args.temperature,
+                           args.half_life)  # fmt: skip
+    print(json.dumps(report, indent=2), flush=True)
+    if args.json:
+        write_json(args.json, {**report, **cli_common.provenance()})
+    return 0
 
 
 def run_weights(args: argparse.Namespace) -> int:
@@ -379,6 +396,12 @@ def _add_jobs(parser: argparse.ArgumentParser, what: str, default: int = 1) -> N
     add_backend_arguments(parser)
 
 
+def _add_targets(parser: argparse.ArgumentParser) -> None:
+    """--targets, the LunarLander tasks to run on (default a..j)."""
+    parser.add_argument("--targets", nargs="+", type=target_argument, default=None,
+                        help="targets a..j or g,F_w (e.g. -7.5,4); default a..j")  # fmt: skip
+
+
 def _add_json(parser: argparse.ArgumentParser, what: str) -> None:
     """--json PATH (also write `what` as JSON there) and --force (overwrite an existing one)."""
     parser.add_argument("--json", type=Path, default=None, help=f"also write {what} as JSON here")
@@ -444,8 +467,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     wts = sub.add_parser("weights", help="print the context weights of every target next to Table III")
     _add_common(wts, out=False)
-    wts.add_argument("--targets", nargs="+", type=target_argument, default=None,
-                     help="targets a..j or g,F_w (e.g. -7.5,4); default a..j")
+    _add_targets(wts)
     wts.add_argument("--context-steps", type=positive_int, default=CONTEXT_STEPS,
                      help="random-action env steps of context per target")
     wts.add_argument("--temperature", type=positive_float, default=None,
@@ -471,8 +493,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     skm = sub.add_parser("sk", help="the SK matrix: each source applied directly to each target")
     _add_common(skm, out=False)
-    skm.add_argument("--targets", nargs="+", type=target_argument, default=None,
-                     help="targets a..j or g,F_w (e.g. -7.5,4); default a..j")
+    _add_targets(skm)
     skm.add_argument("--episodes", type=positive_int, default=100, help="deterministic 1000-step episodes per cell")
     skm.add_argument("--seed", type=nonnegative_int, default=SK_SEED,
                      help="reset seed of the first episode (seed, seed + 1, ... on every target, for every source)")
@@ -488,27 +509,34 @@ def build_parser() -> argparse.ArgumentParser:
     cmp_.add_argument("--methods", nargs="+", choices=list(METHODS), default=list(METHODS))
     cmp_.add_argument("--seeds", nargs="+", type=nonnegative_int, default=[0, 1, 2],
                       help="seeds per (target, method)")
-    defaults = AdaptSettings()
     cmp_.add_argument("--timesteps", type=positive_int, default=None,
                       help="env steps per run (default td3 {td3}, dqn {dqn})".format(**DEFAULT_ADAPT_STEPS))
-    cmp_.add_argument("--eval-every", type=positive_int, default=defaults.eval_every,
-                      help="env steps between evaluations of the target policy")
-    cmp_.add_argument("--eval-episodes", type=positive_int, default=defaults.eval_episodes,
-                      help="deterministic episodes per evaluation")
-    cmp_.add_argument("--final-eval-episodes", type=positive_int, default=defaults.final_eval_episodes,
-                      help="deterministic episodes of the final evaluation")
-    cmp_.add_argument("--learning-starts", type=nonnegative_int, default=defaults.learning_starts,
-                      help="random-action steps before the first update")
-    cmp_.add_argument("--maml-iterations", type=positive_int, default=defaults.maml_iterations,
-                      help="MAML's Reptile iterations over the source tasks")
-    cmp_.add_argument("--maml-inner-timesteps", type=positive_int, default=defaults.maml_inner_timesteps,
-                      help="env steps per Reptile iteration, on one source task")
+    add_field_flags(cmp_, AdaptSettings(), (  # defaults: AdaptSettings
+        ("--eval-every", positive_int, "env steps between evaluations of the target policy"),
+        ("--eval-episodes", positive_int, "deterministic episodes per evaluation"),
+        ("--final-eval-episodes", positive_int, "deterministic episodes of the final evaluation"),
+        ("--learning-starts", nonnegative_int, "random-action steps before the first update"),
+        ("--maml-iterations", positive_int, "MAML's Reptile iterations over the source tasks"),
+        ("--maml-inner-timesteps", positive_int, "env steps per Reptile iteration, on one source task"),
+    ))  # fmt: skip
     cmp_.add_argument("--sk-episodes", type=positive_int, default=20, help="episodes per source in the SK table")
     cmp_.add_argument("--context-steps", type=positive_int, default=CONTEXT_STEPS,
                       help="random-action env steps of context per target")
     _add_jobs(cmp_, "runs")
     cmp_.add_argument("--force", action="store_true", help="delete the results folder first (no resume)")
     cmp_.set_defaults(run=run_compare)
+
+    onl = sub.add_parser("online", help="online weights vs weights fixed early, gravity or wind changed mid-episode")
+    onl.add_argument("--sources", type=Path, default=DEFAULT_SOURCES,
+                     help="root of the TD3 sources (SOURCES/td3/T1..T4; default policies/lunarlander)")
+    onl.add_argument("--scenarios", nargs="+", choices=["gravity", "wind"], default=["gravity", "wind"],
+                     help="gravity: T1 -> T2 (-5 -> -10 m/s^2); wind: T2 -> T4 (0 -> 10)")
+    onl.add_argument("--episodes", type=positive_int, default=100, help="paired episodes per method and scenario")
+    onl.add_argument("--switch-step", type=positive_int, default=60, help="step at which the task changes")
+    onl.add_argument("--temperature", type=positive_float, default=0.1, help="eq. 4 temperature (normalised errors)")
+    onl.add_argument("--half-life", type=positive_float, default=10.0, help="online weights' half-life, steps")
+    _add_json(onl, "the report")
+    onl.set_defaults(run=run_online)
 
     rep = sub.add_parser("report", help="rebuild summary tables and curves from finished runs")
     rep.add_argument("--algorithm", choices=["td3", "dqn"], default="td3", help="which comparison")

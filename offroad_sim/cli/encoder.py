@@ -21,13 +21,13 @@ import json
 import shlex
 import sys
 from pathlib import Path
-from typing import Any
 
 from offroad_sim.terrain_code.data import VALIDATION_SEED_START
 from offroad_sim.terrain_code.recipe import EncoderRecipe
 from offroad_sim.terrain_code.weights import SHIPPED_DIR, SHIPPED_WEIGHTS, SWAEWeightsError, load_weights
 from runkit.cli import (
     ArgumentParser,
+    add_field_flags,
     check_input_file,
     check_output_dir,
     check_output_file,
@@ -64,16 +64,9 @@ _TRAIN_FLAGS = (  # (flag, type, help) of train, defaults as in _DATA_FLAGS
 )
 
 
-def _add_flags(parser: argparse.ArgumentParser, flags: tuple[tuple[str, Any, str], ...]) -> None:
-    """Add each (flag, type, help) with the EncoderRecipe default of the field the flag names."""
-    d = EncoderRecipe()
-    for flag, kind, text in flags:
-        parser.add_argument(flag, type=kind, default=getattr(d, flag[2:].replace("-", "_")), help=text)
-
-
 def _add_data_flags(parser: argparse.ArgumentParser) -> None:
     """The dataset flags of both commands (_DATA_FLAGS and --data-cache)."""
-    _add_flags(parser, _DATA_FLAGS)
+    add_field_flags(parser, EncoderRecipe(), _DATA_FLAGS)
     parser.add_argument("--data-cache", default=Path(EncoderRecipe().data_cache),
                         help="folder caching built datasets ('' disables the cache)")  # fmt: skip
 
@@ -86,7 +79,7 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--out", type=Path, default=SHIPPED_DIR, help="output folder (swae.npz, model_card.json)")
     t.add_argument("--force", action="store_true", help="overwrite existing outputs")
     _add_data_flags(t)
-    _add_flags(t, _TRAIN_FLAGS)
+    add_field_flags(t, EncoderRecipe(), _TRAIN_FLAGS)
     t.add_argument("--roughness-range", type=finite_float, nargs=2, default=None, metavar=("LOW", "HIGH"),
                    help="clip the roughness head's target to [LOW, HIGH] (smooth ground ~ -0.5, grass ~ 0.45, "
                         "rock ~ 1.3); default: no clipping")  # fmt: skip
