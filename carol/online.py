@@ -25,7 +25,15 @@ from carol.data import Transitions
 from carol.knowledge import Source
 from carol.transition import TransitionModel
 
-__all__ = ["INFO_KEY", "MAX_ERROR", "MixturePolicy", "OnlineWeights", "OnlineWeightsWrapper", "change_variance"]
+__all__ = [
+    "INFO_KEY",
+    "MAX_ERROR",
+    "MixturePolicy",
+    "OnlineWeights",
+    "OnlineWeightsWrapper",
+    "change_variance",
+    "source_change_variance",
+]
 
 INFO_KEY = "carol_weights"
 """The ``info`` key under which :class:`OnlineWeightsWrapper` reports the weights after each step."""
@@ -144,6 +152,15 @@ def change_variance(transitions: Transitions | tuple[np.ndarray, np.ndarray, np.
     dims = list(target_dims)
     var = (nxt[:, dims] - obs[:, dims]).var(axis=0)
     return np.where(var < 1e-12, 1.0, var)
+
+
+def source_change_variance(models: Sequence[TransitionModel]) -> np.ndarray:
+    """Per target dim, the mean over `models` of their output variance ``out_std ** 2``: the variance of the
+    change s' - s on the sources' own data, an :class:`OnlineWeights` ``scale`` known before any target
+    transition (ValueError unless every model predicts the change)."""
+    if not models or not all(m.predict_delta for m in models):
+        raise ValueError("source_change_variance needs transition models that predict the change s' - s")
+    return np.mean([m.out_std.detach().double().numpy() ** 2 for m in models], axis=0)
 
 
 class OnlineWeights:

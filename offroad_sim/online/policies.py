@@ -1,8 +1,8 @@
 """The evaluation-only methods as (env, policy) pairs on one target, and the trace their episodes leave.
 
 CARoL online: carol.MixturePolicy under carol.OnlineWeights, fed by carol.OnlineWeightsWrapper (weights uniform
-at each reset). Its error scale is each predicted dim's variance of the change on the sources' own data (the
-mean of the models' output std squared): the online weights know nothing of the target before it streams in.
+at each reset). Its error scale is each predicted dim's variance of the change on the sources' own data
+(carol.online.source_change_variance): the online weights know nothing of the target before it streams in.
 CARoL whole: carol.EpisodeBlend under the weights measured once at the start. Oracle switcher: SK concrete
 where the friction under the wheels is at least ORACLE_THRESHOLD, SK grass elsewhere.
 """
@@ -10,15 +10,15 @@ where the friction under the wheels is at least ORACLE_THRESHOLD, SK grass elsew
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
-from carol import MixturePolicy, OnlineWeights, OnlineWeightsWrapper, Source, TransitionModel
+from carol import MixturePolicy, OnlineWeights, OnlineWeightsWrapper, Source
 from carol.blends import EpisodeBlend, EpisodeBlendWrapper
-from carol.online import INFO_KEY
+from carol.online import INFO_KEY, source_change_variance
 from offroad_sim.env import OffroadNavEnv
 from offroad_sim.episodes import deterministic_policy
 from offroad_sim.online.protocol import ORACLE_THRESHOLD, OnlineConfig
@@ -53,20 +53,12 @@ class Trace(gym.Wrapper):
         return obs, reward, terminated, truncated, info
 
 
-def source_scale(models: Sequence[TransitionModel]) -> np.ndarray:
-    """Per predicted dim, the mean over `models` of their output std squared: the change's variance on the
-    sources' own data (ValueError unless every model predicts the change)."""
-    if not all(m.predict_delta for m in models):
-        raise ValueError("source_scale needs transition models that predict the change s' - s")
-    return np.mean([m.out_std.detach().double().numpy() ** 2 for m in models], axis=0)
-
-
 def online_method(sources: list[Source], target: str, cfg: OnlineConfig) -> tuple[Trace, Policy]:
     """CARoL online on `target`."""
     models = [s.transition_model for s in sources if s.transition_model is not None]
     if len(models) != len(sources):
         raise ValueError("CARoL online needs every source's transition model")
-    online = OnlineWeights(models, cfg.temperature, half_life=cfg.half_life, scale=source_scale(models))
+    online = OnlineWeights(models, cfg.temperature, half_life=cfg.half_life, scale=source_change_variance(models))
     return Trace(OnlineWeightsWrapper(OffroadNavEnv(terrain=target), online)), MixturePolicy(sources, online)
 
 
