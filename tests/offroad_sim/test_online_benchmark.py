@@ -71,3 +71,17 @@ def test_a_folder_refuses_other_settings_and_quality_needs_eta(tmp_path, capsys)
     with pytest.raises(SystemExit) as err:
         main(["run", "--out", str(tmp_path), "--targets", "rock", "--methods", "CARoL quality", "--seeds", "0", *TINY])
     assert err.value.code == 2 and "eta" in capsys.readouterr().err
+
+
+def test_the_online_error_scale_is_the_sources_own_change_variance():
+    import numpy as np
+
+    from carol.online import source_change_variance
+    from offroad_sim.online.runner import benchmark_sources
+
+    models = [s.transition_model for s in benchmark_sources()]
+    expected = (models[0].out_std.double().numpy() ** 2 + models[1].out_std.double().numpy() ** 2) / 2
+    np.testing.assert_allclose(source_change_variance(models), expected)
+    assert source_change_variance(models).shape == (len(models[0].target_dims),)
+    with pytest.raises(ValueError):
+        source_change_variance([])
