@@ -64,25 +64,35 @@ def _train_one(job: tuple[str, SourceSettings, Path, str]) -> dict[str, Any]:
     return body
 
 
-def check_source_folders(folders: dict[str, Path], settings: SourceSettings, force: bool) -> None:
-    """UsageError before any work: a folder that cannot be written, a finished source without ``force``, a
-    checkpoint made with other settings without ``force``."""
+def pending_sources(folders: dict[str, Path], settings: SourceSettings, force: bool) -> dict[str, Path]:
+    """The folders still to train: those not finished with ``settings`` (a finished source's checkpoint
+    holds at least ``settings.timesteps`` steps). UsageError before any work for a folder that cannot be
+    written, a checkpoint made with other settings, or a source without a checkpoint to continue, unless
+    ``force``."""
     from experiments.lunarlander import checkpoints
 
-    for folder in folders.values():
+    pending = {}
+    for name, folder in folders.items():
         check_output_dir(folder, "--out", force=True)  # a file in the way or an unwritable place
-        state = checkpoints.read_state(checkpoints.checkpoint_folder(folder))
-        if state is not None and not force and not checkpoints.same_settings(state, settings):
+        state = None if force else checkpoints.read_state(checkpoints.checkpoint_folder(folder))
+        if state is not None and not checkpoints.same_settings(state, settings):
             raise UsageError(f"{folder} holds a checkpoint made with other settings; pass --force to start over")
-        cli_common.check_writable(folder, force)
+        if state is None:
+            cli_common.check_writable(folder, force)
+        finished = state is not None and state["steps"] >= settings.timesteps
+        if finished and (folder / cli_common.CARD_FILE).is_file():
+            print(f"[{name}] already trained ({state['steps']} steps) in {folder}", flush=True)
+        else:
+            pending[name] = folder
+    return pending
 
 
 def train_sources(names: list[str], settings: SourceSettings, root: Path, *, force: bool, jobs: int) -> None:
-    """Train the sources ``names`` into ROOT/NAME (resuming checkpoints; --force starts over)."""
+    """Train the sources ``names`` into ROOT/NAME: finished ones are kept, checkpoints of the same settings
+    continue (also a finished run given more timesteps); --force starts over."""
     from experiments.lunarlander import checkpoints
 
-    folders = {name: root / name for name in names}
-    check_source_folders(folders, settings, force)
+    folders = pending_sources({name: root / name for name in names}, settings, force)
     if force:
         for folder in folders.values():
             checkpoints.remove(checkpoints.checkpoint_folder(folder))
@@ -170,7 +180,8 @@ def run_report(args: argparse.Namespace) -> int:
 
 
 def run_all(args: argparse.Namespace) -> int:
-    """Sources (trained where missing; with --quick tiny ones in OUT/sources), then the weights table in OUT."""
+    """Sources (trained where not finished; with --quick tiny ones in OUT/sources), then the weights table in
+    OUT and the report."""
     sources = args.out / "sources" if args.quick else args.sources
     check_output_dir(args.out, "--out", force=True)
     settings = SourceSettings(timesteps=DEFAULT_STEPS)
@@ -179,8 +190,7 @@ def run_all(args: argparse.Namespace) -> int:
         keys = ("timesteps", "n_steps", "checkpoint_every", "eval_episodes", "transition_steps", "transition_epochs")
         settings = replace(settings, **{k: QUICK[k] for k in keys})
         context_steps, seeds = QUICK["context_steps"], QUICK["context_seeds"]
-    missing = [n for n in SOURCE_TASKS if not (sources / n / cli_common.CARD_FILE).is_file()]
-    train_sources(missing, settings, sources, force=False, jobs=args.jobs)
+    train_sources(list(SOURCE_TASKS), settings, sources, force=False, jobs=args.jobs)  # finished ones are kept
     argv = ["weights", "--sources", str(sources), "--out", str(args.out), "--context-steps", str(context_steps),
             "--context-seeds", str(seeds)] + (["--force"] if args.force else [])  # fmt: skip
     run_weights(build_parser().parse_args(argv))

@@ -116,7 +116,8 @@ def _start_or_resume(settings: SourceSettings, friction: float, folder: Path, la
 def train_source(name: str, friction: float, settings: SourceSettings, out: Path, *,
                  progress_every: int = 20_480) -> dict[str, Any]:  # fmt: skip
     """Train (resuming a checkpoint), fit the transition model, evaluate and save one source into ``out``;
-    returns the card body. The checkpoint is removed once the source is saved."""
+    returns the card body. The final state stays as the checkpoint (PPO keeps no replay buffer: it is about
+    the size of model.zip), so a rerun with more --timesteps continues the same run."""
     torch.set_num_threads(1)
     folder = checkpoints.checkpoint_folder(out)
     model, state = _start_or_resume(settings, friction, folder, name)
@@ -128,7 +129,7 @@ def train_source(name: str, friction: float, settings: SourceSettings, out: Path
     transition, transition_card = fit_transition(friction, settings.transition_steps, settings.transition_epochs,
                                                  settings.seed)  # fmt: skip
     carol.save_source(carol.Source(name, model, transition), out)
-    checkpoints.remove(folder)
+    checkpoints.save(folder, model, settings, train_seconds)
     returns = evaluate_returns(model, friction, settings.eval_episodes, EVAL_SEED)
     return {
         "name": name, "task": {"road_friction": friction}, "algorithm": "PPO", "observation": "features",

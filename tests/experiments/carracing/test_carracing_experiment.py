@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -113,7 +114,25 @@ def test_a_stopped_source_training_resumes_from_its_checkpoint(tmp_path):
     assert checkpoints.read_state(folder)["steps"] == 256 and checkpoints.read_state(folder)["buffer"] is None
     card = train_source("T2", 1.0, settings, tmp_path)
     assert card["resumed_from_steps"] == 256 and card["final_steps"] == 512
-    assert not folder.exists() and (tmp_path / "model.zip").is_file() and (tmp_path / "transition.pt").is_file()
+    assert checkpoints.read_state(folder)["steps"] == 512  # the final state stays, to continue from
+    assert (tmp_path / "model.zip").is_file() and (tmp_path / "transition.pt").is_file()
+
+
+def test_sources_keeps_finished_ones_and_continues_a_longer_run(tmp_path, run_main, carracing_main, monkeypatch):
+    from experiments.carracing import commands
+    from experiments.lunarlander import checkpoints
+
+    tiny = SourceSettings(timesteps=256, n_envs=2, n_steps=64, batch_size=64, n_epochs=1, checkpoint_every=128,
+                          eval_episodes=1, transition_steps=300, transition_epochs=1)  # fmt: skip
+    commands.train_sources(["T1"], tiny, tmp_path, force=False, jobs=1)
+    card = (tmp_path / "T1" / "model_card.json").read_bytes()
+    commands.train_sources(["T1"], tiny, tmp_path, force=False, jobs=1)  # finished: kept as it is
+    assert (tmp_path / "T1" / "model_card.json").read_bytes() == card
+    longer = dataclasses.replace(tiny, timesteps=384)
+    commands.train_sources(["T1"], longer, tmp_path, force=False, jobs=1)
+    body = json.loads((tmp_path / "T1" / "model_card.json").read_text())
+    assert body["resumed_from_steps"] == 256 and body["final_steps"] == 384
+    assert checkpoints.read_state(checkpoints.checkpoint_folder(tmp_path / "T1"))["steps"] == 384
 
 
 # ---------------------------------------------------------------------------------------------- refusals
