@@ -8,12 +8,15 @@ Baselines: :func:`evaluate_source` (SK, per-episode returns by reset seed), :fun
 :func:`learn_from_scratch` (LfS), :func:`reptile` + :func:`fine_tune` (MAML, first order). All three targets
 share :class:`CarolAlgorithm` (the source contract). Online context: :class:`OnlineWeights` (weights that follow
 the stream of target transitions), :class:`MixturePolicy`, :class:`OnlineWeightsWrapper` (docs/carol_online.md).
+Quality-aware weights: :func:`quality_weights` (eq. 4 tilted by each source's performance on the target),
+:func:`choose_eta`; a blend that keeps a strategy whole: :class:`EpisodeBlend` (docs/results/online.md).
 Recorded context: :func:`load_context_data` (Minari or .npz), :func:`read_weights`. See docs/carol.md.
 """
 
 from carol.actor_critic_adaptation import CarolTD3, adapt_actor_critic
 from carol.algorithm import CarolAlgorithm, adapt_target
 from carol.baselines import Evaluation, evaluate_source, learn_from_scratch, policy_distillation, uniform_weights
+from carol.blends import EpisodeBlend, EpisodeBlendWrapper, gaussian_blend
 from carol.data import Transitions, collect_transitions
 from carol.data_report import DataReport, WeightsReport, data_report, read_weights, read_weights_report
 from carol.datasets import ContextData, DatasetError, check_context_data, load_context_data
@@ -35,8 +38,9 @@ from carol.losses import (
     weighted_policy_loss,
 )
 from carol.meta_learning import MetaTraining, fine_tune, reptile
-from carol.online import MixturePolicy, OnlineWeights, OnlineWeightsWrapper, change_variance
+from carol.online import MixturePolicy, OnlineWeights, OnlineWeightsWrapper, change_variance, source_change_variance
 from carol.policy_adaptation import CarolPPO, adapt_policy
+from carol.quality import QualityEvidence, choose_eta, quality_weights, source_advantages
 from carol.similarity import (
     DEFAULT_TEMPERATURE,
     REDUCTIONS,
@@ -66,6 +70,14 @@ __all__ = [
     "OnlineWeights",
     "OnlineWeightsWrapper",
     "change_variance",
+    "source_change_variance",
+    "EpisodeBlend",
+    "EpisodeBlendWrapper",
+    "gaussian_blend",
+    "QualityEvidence",
+    "choose_eta",
+    "quality_weights",
+    "source_advantages",
     "bootstrap_mean",
     "paired_difference",
     "verdict",
