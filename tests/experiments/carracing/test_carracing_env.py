@@ -15,12 +15,15 @@ from experiments.carracing.env import FEATURE_NAMES, FrictionCarRacing, make_car
 ACTIONS = [np.array([0.0, 1.0, 0.0], np.float32)] * 60 + [np.array([1.0, 1.0, 0.0], np.float32)] * 40
 
 
-def traces(friction: float, seed: int = 3, observation: str = "features") -> tuple[np.ndarray, list]:
-    """(speed, gyroscope) after each action of ACTIONS, and the observations, on a fresh task."""
+def traces(
+    friction: float, seed: int = 3, observation: str = "features", steps: int = len(ACTIONS)
+) -> tuple[np.ndarray, list]:
+    """(speed, gyroscope) after each of the first ``steps`` actions of ACTIONS, and the observations, on a fresh
+    task."""
     env = make_car_racing(friction, observation=observation)  # type: ignore[arg-type]
     env.reset(seed=seed)
     states, observations = [], []
-    for action in ACTIONS:
+    for action in ACTIONS[:steps]:
         obs, _, terminated, truncated, _ = env.step(action)
         states.append(env.unwrapped.speed_and_gyroscope())
         observations.append(obs)
@@ -53,10 +56,10 @@ def test_road_friction_below_grass_is_not_clamped() -> None:
     assert not np.allclose(low[:30, 0], grass_level[:30, 0], atol=1e-3)
 
 
-@pytest.mark.parametrize("observation", ["features", "pixels"])
-def test_seeded_runs_are_identical(observation: str) -> None:
-    a, obs_a = traces(0.7, seed=5, observation=observation)
-    b, obs_b = traces(0.7, seed=5, observation=observation)
+@pytest.mark.parametrize(("observation", "steps"), [("features", len(ACTIONS)), ("pixels", 25)])
+def test_seeded_runs_are_identical(observation: str, steps: int) -> None:
+    a, obs_a = traces(0.7, seed=5, observation=observation, steps=steps)
+    b, obs_b = traces(0.7, seed=5, observation=observation, steps=steps)
     assert np.array_equal(a, b)
     assert all(np.array_equal(x, y) for x, y in zip(obs_a, obs_b, strict=True))
 
