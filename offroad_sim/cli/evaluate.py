@@ -17,9 +17,10 @@ import argparse
 import contextlib
 import json
 import sys
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from offroad_sim.cli.common import FRICTION, RERUN_SPAWN, add_rerun_argument, check_rerun_target
+from offroad_sim.cli.common import FRICTION, RERUN_SPAWN, add_rerun_argument, check_rerun_target, check_source_folders
 from offroad_sim.display import has_display
 from offroad_sim.episodes import Policy
 from offroad_sim.evaluation import SCRIPTED, evaluate, load_policy, policy_path, report, summary_rows
@@ -32,11 +33,25 @@ if TYPE_CHECKING:
     from offroad_sim.env import OffroadNavEnv
 
 
+ONLINE = "online:"
+"""The --policy prefix of CARoL online: 'online:policies/concrete,policies/grass'."""
+
+
+def online_folders(policy: str) -> list[Path | tuple[Path, Path | None]]:
+    """The source folders of an 'online:DIR,DIR' --policy (UsageError without any)."""
+    folders: list[Path | tuple[Path, Path | None]] = [Path(p) for p in policy[len(ONLINE) :].split(",") if p]
+    if not folders:
+        raise UsageError(f"--policy {policy}: name the source folders, e.g. {ONLINE}policies/concrete,policies/grass")
+    return folders
+
+
 def add_run_arguments(parser: argparse.ArgumentParser, episodes: int, outputs: str = "--rerun file") -> None:
     """The flags evaluate and view share (`episodes` is the default episode count; `outputs` names what
     --force overwrites)."""
     parser.add_argument("--policy", required=True, help="a source folder containing model.zip (e.g. policies/grass), "
-                        f"an SB3 PPO .zip, or '{SCRIPTED}' for the scripted pure-pursuit driver")  # fmt: skip
+                        f"an SB3 PPO .zip, '{SCRIPTED}' for the scripted pure-pursuit driver, or "
+                        f"'{ONLINE}DIR,DIR' for CARoL online: the mixture of those source folders under online "
+                        "weights (temperature 0.1, half-life 10 steps; docs/results/online.md)")  # fmt: skip
     parser.add_argument("--terrain", required=True, help=f"terrain preset: {', '.join(PRESETS)}")
     parser.add_argument("--episodes", type=positive_int, default=episodes, help="number of episodes")
     parser.add_argument("--seed-offset", type=nonnegative_int, default=0,
@@ -56,7 +71,10 @@ def check_run_args(args: argparse.Namespace, name: str) -> None:
     `name` is the recording name (`--rerun spawn` without a display saves to default_recording_path(name))."""
     if args.terrain not in PRESETS:
         raise UsageError(f"unknown terrain {args.terrain!r}; choose one of: {', '.join(PRESETS)}")
-    policy_path(args.policy)
+    if args.policy.startswith(ONLINE):
+        check_source_folders([Path(str(f)) for f in online_folders(args.policy)], "--policy")
+    else:
+        policy_path(args.policy)
     check_rerun_target(args.rerun, args.force)
     if args.rerun == RERUN_SPAWN and not has_display():
         check_output_file(default_recording_path(name), f"--rerun {RERUN_SPAWN} (no display, saving to)", True)
@@ -84,6 +102,11 @@ def checked_env_and_policy(args: argparse.Namespace, name: str, **env_kwargs: An
         from offroad_sim.env import OffroadNavEnv
 
         env = OffroadNavEnv(terrain=args.terrain, friction=args.friction, **env_kwargs)
+        if args.policy.startswith(ONLINE):
+            from offroad_sim.online.policies import online_method
+            from offroad_sim.sources.loading import load_sources
+
+            return online_method(load_sources(online_folders(args.policy)), env, 0.1, 10.0)  # type: ignore[return-value]
         return env, load_policy(args.policy, env)
     except UsageError as err:
         fail(str(err))

@@ -21,7 +21,7 @@ from carol.blends import EpisodeBlend, EpisodeBlendWrapper
 from carol.online import INFO_KEY, source_change_variance
 from offroad_sim.env import OffroadNavEnv
 from offroad_sim.episodes import deterministic_policy
-from offroad_sim.online.protocol import ORACLE_THRESHOLD, OnlineConfig
+from offroad_sim.online.protocol import ORACLE_THRESHOLD
 
 Policy = Callable[[np.ndarray], np.ndarray]
 
@@ -53,13 +53,13 @@ class Trace(gym.Wrapper):
         return obs, reward, terminated, truncated, info
 
 
-def online_method(sources: list[Source], target: str, cfg: OnlineConfig) -> tuple[Trace, Policy]:
-    """CARoL online on `target`."""
+def online_method(sources: list[Source], env: gym.Env, temperature: float, half_life: float) -> tuple[Trace, Policy]:
+    """CARoL online on `env` (an OffroadNavEnv): the weights fed by its transitions, uniform at each reset."""
     models = [s.transition_model for s in sources if s.transition_model is not None]
     if len(models) != len(sources):
         raise ValueError("CARoL online needs every source's transition model")
-    online = OnlineWeights(models, cfg.temperature, half_life=cfg.half_life, scale=source_change_variance(models))
-    return Trace(OnlineWeightsWrapper(OffroadNavEnv(terrain=target), online)), MixturePolicy(sources, online)
+    online = OnlineWeights(models, temperature, half_life=half_life, scale=source_change_variance(models))
+    return Trace(OnlineWeightsWrapper(env, online)), MixturePolicy(sources, online)
 
 
 def whole_method(sources: list[Source], weights: np.ndarray, target: str, seed: int) -> tuple[Trace, Policy]:

@@ -114,7 +114,9 @@ def evaluated_part(cfg: OnlineConfig, unit: Unit, weights: np.ndarray | None) ->
     target, method, seed = unit
     sources = benchmark_sources()
     if method == "CARoL online":
-        env, act = policies.online_method(sources, target, cfg)
+        from offroad_sim.env import OffroadNavEnv
+
+        env, act = policies.online_method(sources, OffroadNavEnv(terrain=target), cfg.temperature, cfg.half_life)
     elif method == "CARoL whole":
         assert weights is not None
         env, act = policies.whole_method(sources, weights, target, seed)

@@ -85,3 +85,16 @@ def test_the_online_error_scale_is_the_sources_own_change_variance():
     assert source_change_variance(models).shape == (len(models[0].target_dims),)
     with pytest.raises(ValueError):
         source_change_variance([])
+
+
+def test_evaluate_drives_carol_online_and_refuses_a_bad_source_list(capsys):
+    from offroad_sim.cli.evaluate import main as evaluate
+
+    evaluate(["--policy", "online:policies/concrete,policies/grass", "--terrain", "ridge-patches", "--episodes", "1",
+              "--json", "--no-progress"])  # fmt: skip
+    data = json.loads(capsys.readouterr().out)
+    assert data["episodes"] == 1 and data["policy"].startswith("online:")
+    for bad in ("online:", "online:policies/nope"):
+        with pytest.raises(SystemExit) as err:
+            evaluate(["--policy", bad, "--terrain", "rock"])
+        assert err.value.code == 2 and "--policy" in capsys.readouterr().err
