@@ -93,3 +93,18 @@ def test_leaving_the_road_ends_the_episode() -> None:
 def test_bad_friction_is_refused(friction: float) -> None:
     with pytest.raises(ValueError, match="friction"):
         FrictionCarRacing(friction)
+
+
+def test_friction_one_is_gymnasiums_own_car() -> None:
+    # At mu >= 0.6 gymnasium's clamp does nothing, so the car with it removed must drive exactly as CarRacing-v3's.
+    from gymnasium.envs.box2d.car_racing import CarRacing
+
+    ours, _ = traces(1.0, seed=4, steps=60)
+    plain = CarRacing(continuous=True)
+    plain.reset(seed=4)
+    theirs = []
+    for action in ACTIONS[:60]:
+        plain.step(action)
+        hull = plain.car.hull
+        theirs.append([np.hypot(*hull.linearVelocity), hull.angularVelocity])
+    assert np.allclose(ours, np.array(theirs, dtype=np.float32), atol=1e-6)
