@@ -203,32 +203,51 @@ BIAS_REFERENCE: ContextBudget = (1000, 1000, 1.0)
 """The reference budget: the most context trials one pipeline seed's phase holds (seeds.PIPELINE_STRIDE)."""
 
 
+def bias_unit(task: tuple[list[list[str]], str, float | None, int, str]) -> str:
+    """One context seed on one target: the weights of every BIAS_RULES rule and of BIAS_REFERENCE, all read from
+    one stream of context episodes (each rule's episodes are a prefix of the reference's)."""
+    pairs, terrain, friction, seed, path = task
+    _worker_setup()
+    from offroad_sim.adaptation.config import AdaptConfig
+    from offroad_sim.adaptation.context import ContextStream, sequential_weights
+    from offroad_sim.sources.context_data import context_explorer
+    from offroad_sim.sources.loading import load_sources
+
+    cfg = AdaptConfig()
+    sources = load_sources([(Path(model), Path(transition)) for model, transition in pairs])
+    started = time.perf_counter()
+    stream = ContextStream(sources, terrain, friction, context_explorer(seed, cfg.explorer_noise), seed,
+                           BIAS_REFERENCE[1])  # fmt: skip
+    rules = {**BIAS_RULES, "reference": BIAS_REFERENCE}
+    found = {name: sequential_weights(stream, *budget, cfg.reduction, cfg.space, cfg.temperature).to_dict()
+             for name, budget in rules.items()}  # fmt: skip
+    write_json(Path(path), {"terrain": terrain, "friction": friction, "seed": seed, "sources": pairs,
+                            "budgets": rules, "weights": found, "time_s": time.perf_counter() - started})  # fmt: skip
+    return path
+
+
 def context_bias(out: Path, sources: Sequence[Sequence[Path]], seeds: Sequence[int] = tuple(range(10)),
                  workers: int = 1, backend: str = "local", address: str | None = None) -> str:  # fmt: skip
     """Each stopping rule's weights against the BIAS_REFERENCE budget on BIAS_TARGETS, per context seed (the units
     not yet in out/context-bias run; `sources`: (model.zip, transition model) pairs); returns the table of the
     first source's mean weight, mean signed and absolute difference to the reference, and trials per rule."""
     folder = out / "context-bias"
-    specs = [[str(p) for p in pair] for pair in sources]
-    tasks, keys = [], []
-    for friction, label in BIAS_TARGETS:
-        for rule, budget in [*BIAS_RULES.items(), ("reference", BIAS_REFERENCE)]:
-            for seed in seeds:
-                path = folder / f"{context_file_stem(label, seed, *budget)}.json"
-                tasks.append((specs, "rock", friction, seed, budget, str(path)))
-                keys.append((label, rule, seed))
-    run_units(context_unit, [t for t in tasks if not Path(t[5]).is_file()], workers, "context bias", backend, address)
-    weight = {k: json.loads(Path(t[5]).read_text()) for k, t in zip(keys, tasks, strict=True)}
+    pairs = [[str(p) for p in pair] for pair in sources]
+    tasks = {(label, seed): (pairs, "rock", friction, seed, str(folder / f"{label}-seed{seed}.json"))
+             for friction, label in BIAS_TARGETS for seed in seeds}  # fmt: skip
+    todo = [t for t in tasks.values() if not Path(t[4]).is_file()]
+    run_units(bias_unit, todo, workers, "context bias", backend, address)
+    units = {key: json.loads(Path(t[4]).read_text())["weights"] for key, t in tasks.items()}
     lines = [
         "| target | rule | w(first source) | bias vs reference | abs difference | mean trials |",
         "|---|---|---|---|---|---|",
     ]
     for _, label in BIAS_TARGETS:
+        ref = [units[(label, s)]["reference"]["weights"][0] for s in seeds]
         for rule in [*BIAS_RULES, "reference"]:
-            w = [weight[(label, rule, s)]["weights"][0] for s in seeds]
-            ref = [weight[(label, "reference", s)]["weights"][0] for s in seeds]
+            w = [units[(label, s)][rule]["weights"][0] for s in seeds]
             d = [a - b for a, b in zip(w, ref, strict=True)]
-            trials = [weight[(label, rule, s)]["trials"] for s in seeds]
+            trials = [units[(label, s)][rule]["trials"] for s in seeds]
             lines.append(f"| {label} | {rule} | {sum(w) / len(w):.3f} | {sum(d) / len(d):+.3f} | "
                          f"{sum(map(abs, d)) / len(d):.3f} | {sum(trials) / len(trials):.0f} |")  # fmt: skip
     return "\n".join(lines)

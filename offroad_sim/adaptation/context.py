@@ -105,26 +105,48 @@ def measure_context(
     cap = trials if max_trials is None else max_trials
     if cap < trials:
         raise ValueError(f"max_trials ({cap}) must be at least trials ({trials})")
-    env = OffroadNavEnv(terrain=terrain, friction=friction)
-    reset_seeds = seeds.phase_seeds(seeds.TARGET_CONTEXT, seed, cap)
-    models = [s.transition_model for s in sources]
-    parts, lengths, driven = [], [], 0
+    stream = ContextStream(sources, terrain, friction, act, seed, cap)
     with tqdm(total=trials, desc=desc, leave=False, disable=not progress) as bar:
-        while True:
-            for reset_seed in reset_seeds[driven:trials]:
-                episode, _ = collect_episodes(env, act, [reset_seed], progress=False)
-                driven += 1
+        return sequential_weights(stream, trials, cap, width, reduction, space, temperature, bar)
+
+
+class ContextStream:
+    """The context episodes of one run seed on a target, driven on demand and kept: `prefix(n)` gives the first
+    n, so several budgets read one stream (the same episodes a fresh measure_context would drive)."""
+
+    def __init__(self, sources: list[Source], terrain: str, friction: float | None, act: Policy, seed: int,
+                 cap: int) -> None:  # fmt: skip
+        self.models = [s.transition_model for s in sources]
+        self.seed = seed
+        self._env = OffroadNavEnv(terrain=terrain, friction=friction)
+        self._act = act
+        self._reset_seeds = seeds.phase_seeds(seeds.TARGET_CONTEXT, seed, cap)
+        self._episodes: list[Transitions] = []
+
+    def prefix(self, trials: int, bar=None) -> tuple[list[Transitions], list[int]]:
+        """(the non-empty episodes among the first `trials`, their lengths), driving the ones not driven yet."""
+        for reset_seed in self._reset_seeds[len(self._episodes) : trials]:
+            self._episodes.append(collect_episodes(self._env, self._act, [reset_seed], progress=False)[0])
+            if bar is not None:
                 bar.update(1)
-                if len(episode):  # none when the physics diverged on the first step
-                    parts.append(episode)
-                    lengths.append(len(episode))
-            data = Transitions.concatenate(parts)
-            errors = prediction_errors(models, data, reduction=reduction, space=space)
-            interval = weight_interval(models, data, lengths, reduction=reduction, space=space,
-                                       temperature=temperature, seed=seed)  # fmt: skip
-            found = ContextWeights(errors, similarity_weights(errors, temperature), len(data), trials, interval)
-            if found.width <= width or trials >= cap:
-                return found
-            trials = min(2 * trials, cap)
+        parts = [e for e in self._episodes[:trials] if len(e)]  # none when the physics diverged on the first step
+        return parts, [len(e) for e in parts]
+
+
+def sequential_weights(stream: ContextStream, trials: int, cap: int, width: float, reduction: str, space: str,
+                       temperature: float, bar=None) -> ContextWeights:  # fmt: skip
+    """The weights of measure_context's sequential budget (first `trials`, doubling up to `cap` while a weight's
+    interval is wider than `width`) on the episodes of `stream`."""
+    while True:
+        parts, lengths = stream.prefix(trials, bar)
+        data = Transitions.concatenate(parts)
+        errors = prediction_errors(stream.models, data, reduction=reduction, space=space)
+        interval = weight_interval(stream.models, data, lengths, reduction=reduction, space=space,
+                                   temperature=temperature, seed=stream.seed)  # fmt: skip
+        found = ContextWeights(errors, similarity_weights(errors, temperature), len(data), trials, interval)
+        if found.width <= width or trials >= cap:
+            return found
+        trials = min(2 * trials, cap)
+        if bar is not None:
             bar.total = trials
             bar.refresh()

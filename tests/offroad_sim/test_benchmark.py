@@ -202,3 +202,25 @@ def test_a_folder_made_with_other_sources_is_refused_before_any_work(carded_sour
     with pytest.raises(SystemExit) as stop:
         benchmark.main(["premise", "--out", str(out), "--episodes", "1", *sources])
     assert stop.value.code == 2 and "without sources.json" in capsys.readouterr().err
+
+
+def test_context_bias_reads_every_rule_from_one_stream_of_the_measured_episodes(carded_sources, tmp_path, monkeypatch):
+    from offroad_sim.adaptation import benchmark as library
+    from offroad_sim.adaptation.config import AdaptConfig
+    from offroad_sim.adaptation.context import measure_context
+    from offroad_sim.sources.context_data import context_explorer
+    from offroad_sim.sources.loading import load_sources
+
+    monkeypatch.setattr(library, "BIAS_TARGETS", ((0.6, "rock-0.60"),))
+    monkeypatch.setattr(library, "BIAS_RULES", {"fixed 2": (2, 2, 1.0), "sequential 2-4": (2, 4, 0.0)})
+    monkeypatch.setattr(library, "BIAS_REFERENCE", (4, 4, 1.0))
+    pairs = [(f / "model.zip", f / "transition.pt") for f in carded_sources]
+    table = library.context_bias(tmp_path, pairs, seeds=[3])
+    unit = json.loads((tmp_path / "context-bias" / "rock-0.60-seed3.json").read_text())["weights"]
+    cfg, sources = AdaptConfig(), load_sources(pairs)
+    for rule, (trials, cap, width) in (("fixed 2", (2, 2, 1.0)), ("sequential 2-4", (2, 4, 0.0))):
+        alone = measure_context(sources, "rock", 0.6, context_explorer(3, cfg.explorer_noise), trials, 3,
+                                max_trials=cap, width=width, progress=False)  # fmt: skip
+        assert unit[rule]["weights"] == pytest.approx(alone.weights.tolist())
+    assert unit["sequential 2-4"]["trials"] == 4  # width 0 is never reached: the cap
+    assert "| rock-0.60 | reference |" in table and "+0.000 | 0.000 | 4 |" in table
