@@ -30,7 +30,7 @@ from offroad_sim.env import OffroadNavEnv
 from offroad_sim.episodes import run_episode, summarise
 from runkit.cli import ArgumentParser, finite_float, float_range, positive_int
 from runkit.errors import UsageError, fail
-from terrains import PRESETS, TerrainSpecError
+from terrains import CARD_PRESETS, PRESETS, TerrainSpecError
 
 BEHAVIOURS = ("still", "random", "pursuit", "bypass")
 BYPASS_SLOPE = 18.0
@@ -101,7 +101,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--behaviours", nargs="+", choices=BEHAVIOURS, default=list(BEHAVIOURS), help="behaviours")
     parser.add_argument("--speed", type=float_range(-1.0, 1.0), default=1.0, help="pursuit's speed action")
     parser.add_argument("--tilt-scale", type=finite_float, default=RewardScales().tilt, help="reward tilt weight")
-    parser.add_argument("--terrains", nargs="+", choices=sorted(PRESETS), default=list(PRESETS), help="presets")
+    parser.add_argument("--terrains", nargs="+", choices=sorted(PRESETS), default=list(CARD_PRESETS), help="presets")
     parser.add_argument("--friction", type=float_range(0.05, 2.0), default=None, help="override the friction")
     parser.add_argument("--terrain-params", default=None, help="JSON object overriding the kind's shape parameters")
     args = parser.parse_args(argv)

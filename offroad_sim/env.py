@@ -182,7 +182,8 @@ class OffroadNavEnv(gym.Env):
         self.encoder = encoder or load_shipped_encoder()
         self._cache = HeightmapCache(terrain_cache_dir) if terrain_cache_dir else None
 
-        self.model = build_model(layout, np.zeros(layout.shape, dtype=np.float32), scene)
+        flat = np.zeros(layout.shape, dtype=np.float32)
+        self.model = build_model(layout, flat, scene)
         self.data = mujoco.MjData(self.model)
         self.vehicle = Vehicle(self.model, self.data)
         self._bind_data_views()
@@ -195,7 +196,7 @@ class OffroadNavEnv(gym.Env):
             high[index] = bound
         self.observation_space = gym.spaces.Box(-high, high, dtype=np.float32)
 
-        self._init_episode_state()
+        self._init_episode_state(HeightmapSampler(flat, layout.cell_size))
 
     def _set_rendering(self, render_mode: str | None, camera: str, width: int, height: int) -> None:
         """Check and keep the rendering arguments (see the class docstring, Rendering); nothing is allocated."""
@@ -211,10 +212,12 @@ class OffroadNavEnv(gym.Env):
         self._renderer: FrameRenderer | None = None
         self._viewer: Any = None
 
-    def _init_episode_state(self) -> None:
-        """The per-episode state before the first reset, and the buffers every step rewrites."""
+    def _init_episode_state(self, ground: HeightmapSampler) -> None:
+        """The per-episode state before the first reset (on the `ground` the model was built with), and the
+        buffers every step rewrites."""
         self.terrain_spec: TerrainSpec | None = None
-        self._sampler: HeightmapSampler | None = None
+        self._sampler = ground
+        """Elevation lookup of the ground the model holds."""
         self._wheel_friction: WheelFriction | None = None
         """The episode's friction map applied to the wheels; None without a map."""
         self._under_wheels = 0.0
@@ -278,13 +281,13 @@ class OffroadNavEnv(gym.Env):
         if self._wheel_friction is not None:
             self._under_wheels = self._wheel_friction.apply(self._geom_xpos, self._geom_friction)
 
-    def _draw_start_goal(self) -> tuple[np.ndarray, np.ndarray]:
+    def _draw_start_goal(self, spec: TerrainSpec) -> tuple[np.ndarray, np.ndarray]:
         rng, cfg = self.np_random, self.config
         if cfg.start_goal_pairs:
             x0, y0, xg, yg = cfg.start_goal_pairs[int(rng.integers(len(cfg.start_goal_pairs)))]
             return np.array([x0, y0]), np.array([xg, yg])
         limit = np.array(self.half_extent) - cfg.map_margin
-        route = GENERATORS[self.terrain_spec.kind].route
+        route = GENERATORS[spec.kind].route
         if route is not None and np.all(np.abs(route) <= np.tile(limit, 2)):
             return np.array(route[:2]), np.array(route[2:])
         for _ in range(100):
@@ -310,9 +313,10 @@ class OffroadNavEnv(gym.Env):
         super().reset(seed=seed)
         new_geometry = seed is not None or self._episodes_on_terrain >= self.config.terrain_resample_every
         self._draw_terrain(new_geometry)
+        spec = self._episode_spec()
         self._episodes_on_terrain = 1 if new_geometry else self._episodes_on_terrain + 1
 
-        start, self.goal = self._draw_start_goal()
+        start, self.goal = self._draw_start_goal(spec)
         self._goal_x, self._goal_y = float(self.goal[0]), float(self.goal[1])
         to_goal = math.atan2(*(self.goal - start)[::-1])
         heading = to_goal + float(self.np_random.uniform(-1, 1)) * self.config.start_heading_spread
@@ -329,20 +333,21 @@ class OffroadNavEnv(gym.Env):
 
         self._steps = 0
         # mj_resetData zeroed the warning counters: any count now was raised while settling
-        self._diverged = self._divergence_warnings() > 0 or self._settle_failed(start)
         obs = np.empty(observation.OBS_DIM, dtype=np.float32)
-        if self._diverged:  # report the drop pose, never the state MuJoCo reset to or the car flung away
+        settled = not (self._divergence_warnings() > 0 or self._settle_failed(start))
+        pose = self._read_observation(obs) if settled else None
+        self._diverged = pose is None
+        if pose is None:  # report the drop pose, never the state MuJoCo reset to or the car flung away
             level_at_rest = Kinematics(float(start[0]), float(start[1]), drop_z, 0.0, 0.0, wrap_angle(heading),
                                        0.0, 0.0, 0.0, 0.0)  # fmt: skip
             pose = self._observe(level_at_rest, obs)
         else:
-            pose = self._read_observation(obs)
             self._apply_friction_map()
         self._distance = pose.distance
         self._last_obs, self._last_pose = obs, pose
         if self.render_mode == "human":
             self.render()
-        return obs, self._info(pose, diverged=self._diverged)
+        return obs, self._info(pose, spec, diverged=self._diverged)
 
     def step(self, action):
         if not self.begin_step(action):
@@ -388,8 +393,8 @@ class OffroadNavEnv(gym.Env):
 
         terms = dict.fromkeys(REWARD_TERMS, 0.0)
         truncated = self._steps >= cfg.max_episode_steps
-        if diverged:  # MuJoCo has reset the state: report the last valid one
-            obs, pose, terminated, success = self._last_obs, self._last_pose, True, False
+        if pose is None:  # MuJoCo has reset the state: report the last valid one
+            (obs, pose), terminated, success = self._last_state(), True, False
             terms["diverged"] = 1.0
         else:
             x, y, roll, pitch = pose.car.x, pose.car.y, pose.car.roll, pose.car.pitch
@@ -411,7 +416,7 @@ class OffroadNavEnv(gym.Env):
         truncated = bool(truncated and not terminated)
         terms["timeout"] = rewards.indicator(truncated)
 
-        info = self._info(pose, diverged=diverged, success=success)
+        info = self._info(pose, self._episode_spec(), diverged=diverged, success=success)
         reward = 0.0
         for name, key, scale in self._reward_scales:
             info[key] = weighted = scale * terms[name]
@@ -430,8 +435,8 @@ class OffroadNavEnv(gym.Env):
         if self.render_mode is None:
             gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' to the env")
             return None
-        goal = np.array([*self.goal, float(self._sampler.height(*self.goal))]) if self._sampler else None
         spec, texture = self.terrain_spec, None
+        goal = [*self.goal.tolist(), float(self._sampler.height(*self.goal))] if spec is not None else None
         if spec is not None and self._painted is not spec:  # a new terrain: its friction tint
             texture, self._painted = paint_friction(self.model, spec), spec
         if self.render_mode == "human":
@@ -441,7 +446,7 @@ class OffroadNavEnv(gym.Env):
             self._renderer = FrameRenderer(self.model, self.width, self.height)
         return self._renderer.render(self.data, self.camera, goal, self.config.goal_radius)
 
-    def _show(self, goal: np.ndarray | None, texture: int | None = None) -> None:
+    def _show(self, goal: list[float] | None, texture: int | None = None) -> None:
         """Refresh MuJoCo's passive viewer (opened on the first call) on the current state, from `camera`,
         with the goal disc; `texture`: the id of a texture repainted since the last refresh."""
         if self._viewer is None:
@@ -547,8 +552,19 @@ class OffroadNavEnv(gym.Env):
         obs[observation.HEADING_ERROR] = pose.heading_error / math.pi
         encode_into(self.encoder, self._patch, obs[None, observation.TERRAIN_CODE])
 
-    def _info(self, pose: _Pose, diverged: bool, success: bool = False) -> dict[str, Any]:
-        spec = self.terrain_spec
+    def _episode_spec(self) -> TerrainSpec:
+        """This episode's terrain (drawn by `reset`); gymnasium's ResetNeeded before the first reset."""
+        if self.terrain_spec is None:
+            raise gym.error.ResetNeeded("call reset() before step()")
+        return self.terrain_spec
+
+    def _last_state(self) -> tuple[np.ndarray, _Pose]:
+        """The last valid observation and pose; gymnasium's ResetNeeded before the first reset."""
+        if self._last_obs is None or self._last_pose is None:
+            raise gym.error.ResetNeeded("call reset() before step()")
+        return self._last_obs, self._last_pose
+
+    def _info(self, pose: _Pose, spec: TerrainSpec, diverged: bool, success: bool = False) -> dict[str, Any]:
         return {
             "is_success": bool(success),
             "roll": math.degrees(pose.car.roll),

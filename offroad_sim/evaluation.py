@@ -219,3 +219,31 @@ def summary_rows(data: dict[str, Any]) -> dict[str, str]:
         "time to goal s": time_to_goal,
         "outcomes": ", ".join(f"{k} {v}" for k, v in sorted(data["outcomes"].items())),
     }
+
+
+def print_report(data: dict[str, Any]) -> None:
+    """A `report` as a two-column rich table (`summary_rows`) on stdout."""
+    from rich.console import Console
+    from rich.table import Table
+
+    n, first = data["episodes"], data["seed_offset"]
+    table = Table(title=f"{data['policy']} on {data['terrain']}, {n} episodes (reset seeds {first}..{first + n - 1})")
+    table.add_column("metric")
+    table.add_column("value")
+    for metric, value in summary_rows(data).items():
+        table.add_row(metric, value)
+    Console().print(table)
+
+
+def print_viewed(viewed: Viewed, video: Path | None = None, frame: Path | None = None, fps: float = 0.0) -> None:
+    """What `view_episodes` drove: each episode's outcome on stdout; the recording, the `video` (at `fps`
+    frames per second) and the `frame` it wrote, on stderr."""
+    for r in viewed.results:
+        print(f"seed {r.seed}: {r.outcome} after {r.steps} steps ({r.time:.1f} s), "
+              f"max |roll| {r.max_abs_roll:.1f} deg, max |pitch| {r.max_abs_pitch:.1f} deg")  # fmt: skip
+    if viewed.recording is not None:
+        print(f"recording: {viewed.recording} (open with `rerun {viewed.recording}`; see docs/viz.md)", file=sys.stderr)
+    if video is not None:
+        print(f"video: {video} ({viewed.video_frames} frames at {fps:g} fps)", file=sys.stderr)
+    if frame is not None:
+        print(f"frame: {frame}", file=sys.stderr)

@@ -23,7 +23,7 @@ import importlib
 import os
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, Protocol, SupportsFloat
 
 import gymnasium as gym
 import mujoco
@@ -31,6 +31,9 @@ import numpy as np
 
 from offroad_sim import constants as C
 from offroad_sim.display import has_display
+
+if TYPE_CHECKING:
+    from imageio.core.format import Format
 
 BACKENDS = ("glfw", "egl", "osmesa")
 """MUJOCO_GL values this module can use (the MuJoCo module mujoco.<name> provides each GLContext)."""
@@ -59,6 +62,14 @@ def sun_direction(elevation: float = SUN_ELEVATION, azimuth: float = SUN_AZIMUTH
 
 class RenderError(RuntimeError):
     """No OpenGL backend could make an offscreen context (the message names each backend's failure)."""
+
+
+class GLContext(Protocol):
+    """An OpenGL context of one of MuJoCo's backends (mujoco.egl.GLContext and the others)."""
+
+    def make_current(self) -> None: ...
+
+    def free(self) -> None: ...
 
 
 def add_cylinder(
@@ -117,12 +128,12 @@ def backend_candidates() -> tuple[str, ...]:
     return ("glfw", "egl", "osmesa") if has_display() else ("egl", "osmesa")
 
 
-def gl_context(width: int, height: int) -> tuple[str, object]:
+def gl_context(width: int, height: int) -> tuple[str, GLContext]:
     """(backend name, a current OpenGL context for `width` x `height` pixel frames)."""
     failures = []
     for name in backend_candidates():
         try:
-            context = importlib.import_module(f"mujoco.{name}").GLContext(width, height)
+            context: GLContext = importlib.import_module(f"mujoco.{name}").GLContext(width, height)
             context.make_current()
             return name, context
         except Exception as err:  # a missing library raises ImportError, OSError or AttributeError; a driver more
@@ -147,7 +158,8 @@ class FrameRenderer:
         if width < 1 or height < 1:
             raise ValueError(f"frame size must be positive, got {width} x {height}")
         self.model, self.width, self.height = model, width, height
-        self.backend, self._gl = gl_context(width, height)
+        self.backend, gl = gl_context(width, height)
+        self._gl: GLContext | None = gl
         model.vis.global_.offwidth = max(model.vis.global_.offwidth, width)
         model.vis.global_.offheight = max(model.vis.global_.offheight, height)
         self._context = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_150)
@@ -207,6 +219,8 @@ class FrameRenderer:
     ) -> np.ndarray:
         """A new uint8 (height, width, 3) RGB frame of `data` from `camera` (one of CAMERAS, or a model camera's
         full name), with a goal disc of `goal_radius` metres and a pole at `goal` (x, y, z, metres) when given."""
+        if self._gl is None:
+            raise RenderError("this renderer is closed")
         self._gl.make_current()
         self._upload_changes()
         scene, view = self._scene, self.view(data, camera, goal)
@@ -245,8 +259,8 @@ class VideoWriter(gym.Wrapper):
         self.path = Path(path)
         self._part = self.path.with_name(f".{self.path.name}.part.mp4")
         fps = fps or env.metadata["render_fps"]
-        self._writer = imageio.get_writer(self._part, fps=fps, codec="libx264", macro_block_size=2,
-                                          ffmpeg_log_level="error")  # fmt: skip
+        writer = imageio.get_writer(self._part, fps=fps, codec="libx264", macro_block_size=2, ffmpeg_log_level="error")
+        self._writer: Format.Writer | None = writer
         self.frames = 0
 
     def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
@@ -254,13 +268,16 @@ class VideoWriter(gym.Wrapper):
         self._write()
         return result
 
-    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+    def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
         result = self.env.step(action)
         self._write()
         return result
 
     def _write(self) -> None:
-        self._writer.append_data(self.env.render())
+        frame = self.env.render()
+        if self._writer is None or not isinstance(frame, np.ndarray):
+            raise RuntimeError("VideoWriter writes frames of an open rgb_array env only")
+        self._writer.append_data(frame)
         self.frames += 1
 
     def close(self) -> None:

@@ -33,7 +33,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import TracebackType
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, SupportsFloat
 
 import numpy as np
 
@@ -45,6 +45,9 @@ from terrains.mesh import terrain_mesh
 from terrains.spec import TerrainSpec
 
 if TYPE_CHECKING:
+    import gymnasium as gym
+    import rerun.blueprint as rrb
+
     from offroad_sim.env import OffroadNavEnv
 
 APPLICATION_ID = "offroad_sim"
@@ -84,6 +87,19 @@ OUTCOME_LEVELS: dict[str, str] = {"success": "INFO", "timeout": "WARN", "interru
 def rerun_quaternion(wxyz: np.ndarray) -> np.ndarray:
     """MuJoCo's (w, x, y, z) quaternion(s), shape (..., 4), in Rerun's (x, y, z, w) order."""
     return np.asarray(wxyz)[..., [1, 2, 3, 0]]
+
+
+def offroad_episode(env: gym.Env) -> tuple[OffroadNavEnv, TerrainSpec]:
+    """The OffroadNavEnv inside `env` (wrappers removed) and its episode's terrain; TypeError for another env,
+    RuntimeError before its first reset."""
+    from offroad_sim.env import OffroadNavEnv
+
+    base = env.unwrapped
+    if not isinstance(base, OffroadNavEnv):
+        raise TypeError(f"recording needs an OffroadNavEnv, got {type(base).__name__}")
+    if base.terrain_spec is None:
+        raise RuntimeError("call env.reset() before recording the episode")
+    return base, base.terrain_spec
 
 
 def default_recording_path(name: str) -> Path:
@@ -182,16 +198,15 @@ class EpisodeRecorder:
         self._closed = False
 
     # ------------------------------------------------------------------------------------------ episodes
-    def start_episode(self, env: OffroadNavEnv, label: str) -> None:
+    def start_episode(self, env: gym.Env, label: str) -> None:
         """Log the terrain (first time only), start and goal markers and the vehicle body, right after
         `env.reset()`; the reset pose becomes step 0."""
         rr = self._rr
         if self._episode is not None:
             raise RuntimeError(f"episode {self._episode.label!r} is still open; call end_episode first")
-        env = env.unwrapped
+        env, spec = offroad_episode(env)
         if self.frames and env.render_mode != "rgb_array":
             raise ValueError(f"frames=True needs an env with render_mode='rgb_array', got {env.render_mode!r}")
-        spec = env.terrain_spec
         label = self._unique(entity_name(label))
         root = f"/episodes/{label}"
         terrain = self._log_terrain(spec, env._sampler.heights)
@@ -240,10 +255,10 @@ class EpisodeRecorder:
             f"goal {math.dist(start[:2], goal[:2]):.1f} m away",
         )
 
-    def log_step(self, env: OffroadNavEnv, reward: float, info: Mapping[str, Any]) -> None:
+    def log_step(self, env: gym.Env, reward: SupportsFloat, info: Mapping[str, Any]) -> None:
         """Buffer one control step: the vehicle pose and the plotted quantities from `info`."""
         episode = self._require_episode()
-        self._append(env.unwrapped, len(episode.steps), float(info["sim_time"]))
+        self._append(offroad_episode(env)[0], len(episode.steps), float(info["sim_time"]))
         for name, value in (
             ("roll", info["roll"]),
             ("pitch", info["pitch"]),
@@ -376,7 +391,7 @@ class EpisodeRecorder:
         return candidate
 
     def _append(self, env: OffroadNavEnv, step: int, sim_time: float) -> None:
-        episode = self._episode
+        episode = self._require_episode()
         episode.steps.append(step)
         episode.times.append(sim_time)
         episode.positions.append(env.vehicle.position)
@@ -489,7 +504,7 @@ def default_blueprint(views: Sequence[EpisodeView], metrics: Sequence[str] = (),
     """
     import rerun.blueprint as rrb
 
-    tabs = []
+    tabs: list[rrb.Container | rrb.View] = []
     for v in views:
         name = v.root.rsplit("/", 1)[1]
         ground = [f"{v.terrain}/**"] if v.friction is None else [v.terrain, v.friction]
@@ -524,7 +539,7 @@ def default_blueprint(views: Sequence[EpisodeView], metrics: Sequence[str] = (),
 class _RecordedEnv:
     """Passes `reset` and `step` to an env and records them (the interface `run_episode` uses)."""
 
-    def __init__(self, env: OffroadNavEnv, recorder: EpisodeRecorder, label: str) -> None:
+    def __init__(self, env: gym.Env, recorder: EpisodeRecorder, label: str) -> None:
         self.env, self.recorder, self.label = env, recorder, label
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -539,7 +554,7 @@ class _RecordedEnv:
 
 
 def record_episode(
-    env: OffroadNavEnv, act: Policy, seed: int, recorder: EpisodeRecorder, label: str | None = None
+    env: gym.Env, act: Policy, seed: int, recorder: EpisodeRecorder, label: str | None = None
 ) -> EpisodeResult:
     """`run_episode(env, act, seed)` recorded into `recorder` under `label` (default 'seed<seed>')."""
     result = run_episode(_RecordedEnv(env, recorder, label or f"seed{seed}"), act, seed)

@@ -3,6 +3,7 @@
 from terrains.cache import HeightmapCache
 from terrains.generators import GENERATORS, generate
 from terrains.presets import (
+    CARD_PRESETS,
     FRICTION_PRIORS,
     HELDOUT_SEEDS,
     PRESETS,
@@ -13,6 +14,7 @@ from terrains.presets import (
 from terrains.spec import TerrainSpec, TerrainSpecError
 
 __all__ = [
+    "CARD_PRESETS",
     "FRICTION_PRIORS",
     "GENERATORS",
     "HELDOUT_SEEDS",

@@ -10,7 +10,7 @@ from __future__ import annotations
 import zlib
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Protocol
+from typing import NamedTuple, Protocol
 
 import numba
 import numpy as np
@@ -39,6 +39,15 @@ class GridSpec(Protocol):
 
 Heightmap = np.ndarray
 """float32 array (ny, nx) of elevations in metres."""
+
+
+class ParamChecks(NamedTuple):
+    """Parameter ranges shared by several kinds (the fields of `Generator` of the same names)."""
+
+    positive: tuple[str, ...] = ()
+    non_negative: tuple[str, ...] = ()
+    ordered: tuple[tuple[str, str], ...] = ()
+    below: tuple[tuple[str, float], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -354,24 +363,10 @@ def rock(spec: GridSpec, p: dict[str, float], rng: np.random.Generator) -> np.nd
     area = spec.size_x * spec.size_y / 100.0
     x0, y0, xg, yg = RIDGE_ROUTE
     clear = ((x0, y0, ROUTE_CLEARANCE), (xg, yg, ROUTE_CLEARANCE))  # the car starts and stops on the base
-    stamp_rocks(
-        spec,
-        rng,
-        h,
-        round(p["boulders_per_100m2"] * area),
-        (p["boulder_radius_min"], p["boulder_radius_max"]),
-        (p["boulder_height_min"], p["boulder_height_max"]),
-        clear,
-    )
-    stamp_rocks(
-        spec,
-        rng,
-        h,
-        round(p["rocks_per_100m2"] * area),
-        (p["rock_radius_min"], p["rock_radius_max"]),
-        (p["rock_height_min"], p["rock_height_max"]),
-        clear,
-    )
+    for size in ("boulder", "rock"):  # boulders first
+        radius = (p[f"{size}_radius_min"], p[f"{size}_radius_max"])
+        height = (p[f"{size}_height_min"], p[f"{size}_height_max"])
+        stamp_rocks(spec, rng, h, round(p[f"{size}s_per_100m2"] * area), radius, height, clear)
     return _finish(spec, h)
 
 def grass(spec: GridSpec, p: dict[str, float], rng: np.random.Generator) -> np.ndarray:
@@ -483,16 +478,16 @@ holds (tan 21.8 deg = 0.4), below the car's 36-degree sideways tip slope, so tha
 when not square to the crest. Crests 0.9-1.2 m high, where the 0.2 m that 2 m/s of speed lifts the car cannot
 carry it over. Crests 6-10 m long, up to 20 degrees off square to the route: driving around an end is a real
 detour (docs/results/offroad.md)."""
-_RIDGE_CHECKS = {
-    "positive": ("ridge_height_min", "ridge_slope_min", "ridge_length_min"),
-    "non_negative": ("ridge_angle_max", "ridge_offset_max"),
-    "ordered": (
+_RIDGE_CHECKS = ParamChecks(
+    positive=("ridge_height_min", "ridge_slope_min", "ridge_length_min"),
+    non_negative=("ridge_angle_max", "ridge_offset_max"),
+    ordered=(
         ("ridge_height_min", "ridge_height_max"),
         ("ridge_slope_min", "ridge_slope_max"),
         ("ridge_length_min", "ridge_length_max"),
     ),
-    "below": (("ridge_slope_max", 80.0), ("ridge_angle_max", 90.0), ("ridge_offset_max", 0.5)),
-}
+    below=(("ridge_slope_max", 80.0), ("ridge_angle_max", 90.0), ("ridge_offset_max", 0.5)),
+)
 
 ROLLING_GROUND_DEFAULTS = {
     "base_std": 0.05,
@@ -516,16 +511,16 @@ HILL_DEFAULTS = {
 """The hills of the `hills` kind: flanks of 22-42 degrees, none of which friction 0.4
 holds (tan 21.8 deg = 0.4), about half of which 0.65 holds (up to 33 degrees) and nearly all of which 0.9 holds
 (42 degrees); ridges up to 4:1 make a bypass a real detour."""
-_HILL_CHECKS = {
-    "positive": ("hill_height_min", "hill_slope_min", "hill_elongation_min"),
-    "non_negative": ("hills_per_100m2",),
-    "ordered": (
+_HILL_CHECKS = ParamChecks(
+    positive=("hill_height_min", "hill_slope_min", "hill_elongation_min"),
+    non_negative=("hills_per_100m2",),
+    ordered=(
         ("hill_height_min", "hill_height_max"),
         ("hill_slope_min", "hill_slope_max"),
         ("hill_elongation_min", "hill_elongation_max"),
     ),
-    "below": (("hill_slope_max", 80.0),),
-}
+    below=(("hill_slope_max", 80.0),),
+)
 
 
 GENERATORS: dict[str, Generator] = {
@@ -552,8 +547,8 @@ GENERATORS: dict[str, Generator] = {
             "boulder_height_max": 0.22,
             **RIDGE_DEFAULTS,
         },
-        positive=("base_wavelength_min", "rock_radius_min", "boulder_radius_min", *_RIDGE_CHECKS["positive"]),
-        non_negative=(*_RIDGE_CHECKS["non_negative"],
+        positive=("base_wavelength_min", "rock_radius_min", "boulder_radius_min", *_RIDGE_CHECKS.positive),
+        non_negative=(*_RIDGE_CHECKS.non_negative,
             "base_std",
             "rough_std",
             "rough_correlation",
@@ -568,26 +563,26 @@ GENERATORS: dict[str, Generator] = {
             ("rock_height_min", "rock_height_max"),
             ("boulder_radius_min", "boulder_radius_max"),
             ("boulder_height_min", "boulder_height_max"),
-            *_RIDGE_CHECKS["ordered"],
+            *_RIDGE_CHECKS.ordered,
         ),
-        below=_RIDGE_CHECKS["below"],
+        below=_RIDGE_CHECKS.below,
         route=RIDGE_ROUTE,
     ),
     "hills": Generator(
         hills,
         {**ROLLING_GROUND_DEFAULTS, **HILL_DEFAULTS},
-        positive=("base_wavelength_min", *_HILL_CHECKS["positive"]),
-        non_negative=(*ROLLING_GROUND_NON_NEGATIVE, *_HILL_CHECKS["non_negative"]),
-        ordered=(("base_wavelength_min", "base_wavelength_max"), *_HILL_CHECKS["ordered"]),
-        below=_HILL_CHECKS["below"],
+        positive=("base_wavelength_min", *_HILL_CHECKS.positive),
+        non_negative=(*ROLLING_GROUND_NON_NEGATIVE, *_HILL_CHECKS.non_negative),
+        ordered=(("base_wavelength_min", "base_wavelength_max"), *_HILL_CHECKS.ordered),
+        below=_HILL_CHECKS.below,
     ),
     "ridge": Generator(
         ridge,
         {**ROLLING_GROUND_DEFAULTS, **RIDGE_DEFAULTS},
-        positive=("base_wavelength_min", *_RIDGE_CHECKS["positive"]),
-        non_negative=(*ROLLING_GROUND_NON_NEGATIVE, *_RIDGE_CHECKS["non_negative"]),
-        ordered=(("base_wavelength_min", "base_wavelength_max"), *_RIDGE_CHECKS["ordered"]),
-        below=_RIDGE_CHECKS["below"],
+        positive=("base_wavelength_min", *_RIDGE_CHECKS.positive),
+        non_negative=(*ROLLING_GROUND_NON_NEGATIVE, *_RIDGE_CHECKS.non_negative),
+        ordered=(("base_wavelength_min", "base_wavelength_max"), *_RIDGE_CHECKS.ordered),
+        below=_RIDGE_CHECKS.below,
         route=RIDGE_ROUTE,
     ),
     "grass": Generator(

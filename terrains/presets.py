@@ -173,6 +173,8 @@ PRESETS: dict[str, TerrainPreset] = {
 }
 """The named presets. `rock` and the friction-map presets are held out: their geometry seeds never appear in
 training."""
+CARD_PRESETS = ("concrete", "grass", "rock")
+"""The presets a source's model card evaluates it on: the two source tasks and the held-out rock field."""
 
 
 def get_preset(name: str) -> TerrainPreset:

@@ -130,7 +130,7 @@ class TerrainSpec:
             )
         if not isinstance(self.seed, int) or isinstance(self.seed, bool) or self.seed < 0:
             raise TerrainSpecError(f"seed must be a non-negative integer, got {self.seed!r}")
-        unknown = {name for name, _ in self.params} - set(GENERATORS[self.kind].defaults)
+        unknown = set(dict(self.params)) - set(GENERATORS[self.kind].defaults)
         if unknown:
             raise TerrainSpecError(
                 f"unknown parameter(s) {sorted(unknown)} for kind {self.kind!r}; "

@@ -10,6 +10,7 @@ model one-hot encodes them (n_discrete_actions).
 from __future__ import annotations
 
 import gymnasium as gym
+from _common import compare_with_sk  # docs/examples/_common.py
 from stable_baselines3 import DQN
 
 import carol
@@ -40,12 +41,7 @@ def main(source_steps: int = 50_000, adapt_steps: int = 20_000, eval_seeds: rang
     interval = carol.weight_interval([s.transition_model for s in sources], context)  # over its episodes
     print(f"weights {weights.round(3)}, 90% intervals {interval.round(3).tolist()}")
     adapted = carol.adapt_value(target, sources, weights, total_timesteps=adapt_steps)
-    seeds = list(eval_seeds)
-    ours = carol.evaluate_source(adapted, target, seeds)
-    sk = {s.name: carol.evaluate_source(s, target, seeds) for s in sources}
-    for name, ev in sk.items():
-        diff = carol.paired_difference(ours.returns, ev.returns)
-        print(f"CARoL {ours.mean:.0f} vs SK {name} {ev.mean:.0f}: {diff.mean:+.0f} [{diff.low:+.0f}, {diff.high:+.0f}]")
+    ours, sk = compare_with_sk(adapted, sources, target, list(eval_seeds))
     return {"weights": weights, "carol": ours, "sk": sk}
 
 

@@ -10,6 +10,7 @@ exact-KL divergence, 10 iterations x 8 episodes.
 from __future__ import annotations
 
 import gymnasium as gym
+from _common import compare_with_sk  # docs/examples/_common.py
 from stable_baselines3 import PPO
 
 import carol
@@ -33,12 +34,7 @@ def main(source_steps: int = 200_000, iterations: int = 10, eval_seeds: range = 
     adapted = carol.adapt_policy(target, sources, weights, iterations=iterations, episodes_per_iteration=8,
                                  callback=print)  # CARoL; rl_coef=1.0 gives CARoL+  # fmt: skip
     adapted.save("adapted.zip")  # a plain PPO zip: PPO.load("adapted.zip").predict(obs)
-    seeds = list(eval_seeds)
-    ours = carol.evaluate_source(adapted, target, seeds)
-    sk = {s.name: carol.evaluate_source(s, target, seeds) for s in sources}
-    for name, ev in sk.items():
-        diff = carol.paired_difference(ours.returns, ev.returns)
-        print(f"CARoL {ours.mean:.0f} vs SK {name} {ev.mean:.0f}: {diff.mean:+.0f} [{diff.low:+.0f}, {diff.high:+.0f}]")
+    ours, sk = compare_with_sk(adapted, sources, target, list(eval_seeds))
     return {"weights": weights, "carol": ours, "sk": sk}
 
 

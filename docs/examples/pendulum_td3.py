@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import gymnasium as gym
 import numpy as np
+from _common import compare_with_sk  # docs/examples/_common.py
 from stable_baselines3 import TD3
 from stable_baselines3.common.noise import NormalActionNoise
 
@@ -44,13 +45,8 @@ def main(source_steps: int = 10_000, adapt_steps: int = 8_000, eval_seeds: range
     target = gym.make("Pendulum-v1", g=12.0)
     adapted = carol.adapt_actor_critic(target, sources, weights[12.0], total_timesteps=adapt_steps, rl_coef=1.0,
                                        learning_rate=1e-3, learning_starts=500, beta=1.0, seed=0)  # fmt: skip
-    seeds = list(eval_seeds)  # every method plays the same reset seeds: the differences pair by seed
-    plus = carol.evaluate_source(adapted, target, seeds)
-    sk = {s.name: carol.evaluate_source(s, target, seeds) for s in sources}
-    for name, ev in sk.items():
-        diff = carol.paired_difference(plus.returns, ev.returns)  # over episodes here (one training seed)
-        print(f"CARoL+ {plus.mean:.0f} vs SK {name} {ev.mean:.0f}: {diff.mean:+.0f} [{diff.low:+.0f}, "
-              f"{diff.high:+.0f}]")  # fmt: skip
+    # every method plays the same reset seeds: the differences pair by seed
+    plus, sk = compare_with_sk(adapted, sources, target, list(eval_seeds), label="CARoL+")
     return {"weights": weights, "carol_plus": plus, "sk": sk}
 
 

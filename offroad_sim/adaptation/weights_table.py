@@ -80,3 +80,46 @@ def table_json(rows: list[dict[str, Any]], names: list[str], budget: ContextBudg
     trials, max_trials, width = budget
     return {"sources": names, "temperature": temperature, "reduction": reduction, "trials": trials,
             "max_trials": max_trials, "width": width, "explorer": "manoeuvres", "rows": rows}  # fmt: skip
+
+
+def print_weights_table(
+    sources: Sequence[Path] = DEFAULT_SOURCES,
+    terrains: Sequence[str] = DEFAULT_TERRAINS,
+    frictions: Sequence[float] = DEFAULT_FRICTIONS,
+    seeds: Sequence[int] = (0,),
+    budget: ContextBudget = DEFAULT_BUDGET,
+    reduction: str = AdaptConfig.reduction,
+    temperature: float = AdaptConfig.temperature,
+    workers: int = 1,
+    backend: str = "local",
+    address: str | None = None,
+) -> dict[str, Any]:
+    """`weights_table` printed on stdout as a Markdown table, each row once it and every row before it are done;
+    returns the table as `table_json` writes it."""
+    names = [s.name for s in loaded_sources(tuple(sources))]
+    print("| target | friction | seed | trials | " + " | ".join(f"w {n}" for n in names) + " | 90% width |")
+    print("|---|---|---|---|" + "---|" * len(names) + "---|")
+    rows = weights_table(sources, terrains, frictions, seeds, budget, reduction, temperature, workers, backend,
+                         address, in_order(print_row))  # fmt: skip
+    return table_json(rows, names, budget, reduction, temperature)
+
+
+def print_row(row: dict[str, Any]) -> None:
+    """One row of the weights table on stdout."""
+    print(f"| {row['terrain']} | {row['friction']:.2f} | {row['seed']} | {row['trials']} | "
+          + " | ".join(f"{w:.3f}" for w in row["weights"]) + f" | {row['width']:.3f} |", flush=True)  # fmt: skip
+
+
+def in_order(show: Callable[[dict[str, Any]], None]) -> Callable[[int, dict[str, Any]], None]:
+    """An on_row callback that shows each row once it and every row before it are done (the table keeps the
+    order of the tasks, whichever finishes first)."""
+    finished: dict[int, dict[str, Any]] = {}
+    shown = [0]
+
+    def on_row(index: int, row: dict[str, Any]) -> None:
+        finished[index] = row
+        while shown[0] in finished:
+            show(finished.pop(shown[0]))
+            shown[0] += 1
+
+    return on_row

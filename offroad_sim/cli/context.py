@@ -125,24 +125,11 @@ def check_weights_args(args: argparse.Namespace) -> None:
         check_output_file(args.json, "--json", args.force)
 
 
-def check_record_args(args: argparse.Namespace) -> None:
-    """Every check of `record` before a trial is driven: the terrain, a well-formed dataset id that does not
-    exist yet (UsageError; creates nothing)."""
+def run_record(args: argparse.Namespace) -> None:
+    """`record`: the terrain is checked here; the dataset id (well formed, not taken) by record_context_dataset
+    before any trial."""
     if args.terrain not in PRESETS:
         raise UsageError(f"unknown terrain {args.terrain!r}; choose one of: {', '.join(PRESETS)}")
-    import minari
-    from minari.dataset.minari_dataset import parse_dataset_id
-
-    try:
-        parse_dataset_id(args.dataset)
-    except ValueError as err:
-        raise UsageError(f"--dataset {args.dataset!r}: {err}") from None
-    if args.dataset in minari.list_local_datasets():
-        raise UsageError(f"--dataset {args.dataset!r}: a Minari dataset of that id exists already")
-
-
-def run_record(args: argparse.Namespace) -> None:
-    check_record_args(args)
     from offroad_sim.sources.recording import record_context_dataset
 
     try:
@@ -168,37 +155,13 @@ def run_weights(args: argparse.Namespace) -> None:
     check_weights_args(args)
     if len(set(args.seeds)) != len(args.seeds):
         raise UsageError(f"--seeds repeats a seed: {args.seeds}")
-    from offroad_sim.adaptation.weights_table import loaded_sources, table_json, weights_table
+    from offroad_sim.adaptation.weights_table import print_weights_table
 
-    names = [s.name for s in loaded_sources(tuple(args.sources))]
-    budget = (args.trials, args.max_trials, args.width)
-    print("| target | friction | seed | trials | " + " | ".join(f"w {n}" for n in names) + " | 90% width |")
-    print("|---|---|---|---|" + "---|" * len(names) + "---|")
-    rows = weights_table(args.sources, args.terrains, args.frictions, args.seeds, budget, args.reduction,
-                         args.temperature, args.workers, args.backend, args.address, in_order(print_row))  # fmt: skip
+    table = print_weights_table(args.sources, args.terrains, args.frictions, args.seeds,
+                                (args.trials, args.max_trials, args.width), args.reduction, args.temperature,
+                                args.workers, args.backend, args.address)  # fmt: skip
     if args.json:
-        write_json(args.json, table_json(rows, names, budget, args.reduction, args.temperature))
-
-
-def print_row(row: dict[str, Any]) -> None:
-    """One row of the weights table on stdout."""
-    print(f"| {row['terrain']} | {row['friction']:.2f} | {row['seed']} | {row['trials']} | "
-          + " | ".join(f"{w:.3f}" for w in row["weights"]) + f" | {row['width']:.3f} |", flush=True)  # fmt: skip
-
-
-def in_order(show: Any) -> Any:
-    """An on_row callback that shows each row once it and every row before it are done (the table keeps the
-    order of the tasks, whichever finishes first)."""
-    finished: dict[int, dict[str, Any]] = {}
-    shown = [0]
-
-    def on_row(index: int, row: dict[str, Any]) -> None:
-        finished[index] = row
-        while shown[0] in finished:
-            show(finished.pop(shown[0]))
-            shown[0] += 1
-
-    return on_row
+        write_json(args.json, table)
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -43,12 +43,11 @@ from offroad_sim.cli.common import (
     check_run_kind,
 )
 from offroad_sim.training import runs
-from offroad_sim.training.config import FINAL_MODEL, MINIBATCH_CAP, PPOConfig, TrainConfig, default_minibatch
+from offroad_sim.training.config import MINIBATCH_CAP, PPOConfig, TrainConfig, default_minibatch
 from offroad_sim.training.sweep import SWEEP_FIELDS, SWEEP_OUT
 from runkit.cli import ArgumentParser, check_output_dir, positive_int
 from runkit.errors import UsageError, fail
 from runkit.interrupts import Interrupted
-from runkit.runs import prepare_output_dir
 from terrains import PRESETS
 
 
@@ -154,23 +153,8 @@ def main(argv: list[str] | None = None) -> None:
     if sweep:
         train_sweep(args, todo, skipped)
         return
-    if resume is None:
-        print(f"run {out} is complete at {runs.finished_steps(out)} steps; give a larger --timesteps to train it "
-              "longer")  # fmt: skip
-        model_path = out / FINAL_MODEL
-    else:
-        if not resume:
-            prepare_output_dir(out, args.force)
-        from offroad_sim.training.loop import train  # heavy imports after the argument checks
-
-        command = "python -m offroad_sim.train " + shlex.join(sys.argv[1:] if argv is None else argv)
-        model_path = train(cfg, out, command, resume=resume, progress=not args.no_progress, rerun=args.rerun)
-    if args.export is not None:  # a finished run's final model is exported as it stands
-        from offroad_sim.sources.export import export_source
-
-        export_source(model_path, terrain=cfg.terrain, out_dir=args.export, seed=cfg.seed, force=True,
-                      train_config=out / "config.json", friction=cfg.friction,
-                      progress=not args.no_progress)  # fmt: skip
+    command = "python -m offroad_sim.train " + shlex.join(sys.argv[1:] if argv is None else argv)
+    runs.run_planned(cfg, out, resume, command, args.export, args.force, not args.no_progress, args.rerun)
 
 
 if __name__ == "__main__":

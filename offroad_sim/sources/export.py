@@ -29,7 +29,7 @@ from offroad_sim.terrain_code import load_shipped_encoder
 from offroad_sim.terrain_code.weights import SHIPPED_WEIGHTS
 from runkit.provenance import git_commit, versions
 from runkit.runs import prepare_output_dir, write_json
-from terrains import PRESETS
+from terrains import CARD_PRESETS, PRESETS
 
 CARD_EVAL_EPISODES = 50
 """Episodes per terrain in a model card's evaluation (reset seeds seeds.CARD_EVAL + 0..49)."""
@@ -38,11 +38,11 @@ CARD_EVAL_EPISODES = 50
 def evaluate_on_presets(
     act, episodes: int = CARD_EVAL_EPISODES, friction: dict[str, float] | None = None, progress: bool = True
 ) -> dict[str, dict[str, Any]]:
-    """Summary (success, roll, pitch, time) of `act` on every preset over reset seeds 0..episodes-1."""
+    """Summary (success, roll, pitch, time) of `act` on each of CARD_PRESETS over reset seeds 0..episodes-1."""
     from tqdm import tqdm
 
     table = {}
-    for name in PRESETS:
+    for name in CARD_PRESETS:
         env = OffroadNavEnv(terrain=name, friction=(friction or {}).get(name))
         reset_seeds = range(seeds.CARD_EVAL, seeds.CARD_EVAL + episodes)
         bar = tqdm(reset_seeds, desc=f"eval {name}", leave=False, disable=not progress)

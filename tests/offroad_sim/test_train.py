@@ -12,6 +12,7 @@ from stable_baselines3 import PPO
 from offroad_sim.cli.train import main
 from offroad_sim.observation import OBS_DIM
 from offroad_sim.sources.context_data import CONTEXT_TARGET_DIMS
+from terrains import CARD_PRESETS, PRESETS
 
 
 def _cli(*args, cwd=None):
@@ -21,7 +22,7 @@ def _cli(*args, cwd=None):
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (["--terrain", "lava"], "invalid choice: 'lava' (choose from 'concrete', 'grass', 'rock')"),
+        (["--terrain", "lava"], f"invalid choice: 'lava' (choose from {', '.join(map(repr, PRESETS))})"),
         (["--terrain", "grass", "--timesteps", "0"], "--timesteps: expected a positive integer, got '0'"),
         (["--terrain", "grass", "--resume", "does/not/exist.zip"], "--resume does/not/exist.zip: no such folder"),
         (["--terrain", "grass", "--friction", "5"], "--friction: expected a number in [0.05, 2], got '5'"),
@@ -112,7 +113,7 @@ def test_smoke_run_resume_and_export(tmp_path):
         train_config=run / "config.json",
     )
     card = json.loads((out / "model_card.json").read_text())
-    assert set(card["evaluation"]["results"]) == {"concrete", "grass", "rock"}
+    assert set(card["evaluation"]["results"]) == set(CARD_PRESETS)
     assert card["timesteps"] == 3072 and card["transition_model"]["val_mse"] is not None
     assert card["train_command"].startswith("python -m offroad_sim.train")
     from carol import load_source
