@@ -132,6 +132,7 @@ def export_source(
         "algorithm": "PPO (stable-baselines3)",
         "terrain": terrain,
         "friction": friction if friction is not None else PRESETS[terrain].friction_range[0],
+        "friction_range": [friction, friction] if friction is not None else list(PRESETS[terrain].friction_range),
         "train_command": train_info.get("command"),
         "seed": seed,
         "timesteps": int(model.num_timesteps),
