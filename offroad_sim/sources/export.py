@@ -99,6 +99,12 @@ def _transition_model_card(report: TransitionFitReport, samples: int, episodes: 
     }
 
 
+def _evaluation_card(evaluation: dict[str, dict[str, Any]], episodes: int) -> dict[str, Any]:
+    """The model card's account of its evaluation: `episodes` deterministic episodes per preset."""
+    return {"episodes_per_terrain": episodes, "reset_seeds": f"0..{episodes - 1}", "deterministic": True,
+            "results": evaluation}  # fmt: skip
+
+
 def export_source(
     model_path: Path,
     terrain: str,
@@ -141,12 +147,7 @@ def export_source(
         "train_resumes": len(train_info.get("resumes", [])),
         "observation": f"raw OffroadNav-v0 observation ({OBS_DIM}-d); no normalisation statistics",
         "terrain_encoder": _terrain_encoder_info(),
-        "evaluation": {
-            "episodes_per_terrain": eval_episodes,
-            "reset_seeds": f"0..{eval_episodes - 1}",
-            "deterministic": True,
-            "results": evaluation,
-        },
+        "evaluation": _evaluation_card(evaluation, eval_episodes),
         "transition_model": _transition_model_card(report, n_samples, context_episodes),
         "versions": versions(),
         "git_commit": train_info.get("git_commit", commit),
