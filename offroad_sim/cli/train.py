@@ -154,7 +154,9 @@ def main(argv: list[str] | None = None) -> None:
         train_sweep(args, todo, skipped)
         return
     command = "python -m offroad_sim.train " + shlex.join(sys.argv[1:] if argv is None else argv)
-    runs.run_planned(cfg, out, resume, command, args.export, args.force, not args.no_progress, args.rerun)
+    from offroad_sim.training.loop import run_planned  # heavy imports after the argument checks
+
+    run_planned(cfg, out, resume, command, args.export, args.force, not args.no_progress, args.rerun)
 
 
 if __name__ == "__main__":

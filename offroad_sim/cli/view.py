@@ -17,12 +17,11 @@ env.reset(seed=seed_offset + i), as in offroad_sim.evaluate. Every argument is c
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
 from offroad_sim.cli.common import RERUN_SPAWN, add_rerun_argument
 from offroad_sim.cli.evaluate import add_run_arguments, checked_env_and_policy
-from offroad_sim.evaluation import view_episodes
+from offroad_sim.evaluation import print_viewed, view_episodes
 from offroad_sim.render import CAMERAS
 from runkit.cli import ArgumentParser, check_output_file, positive_int
 from runkit.errors import UsageError, fail
@@ -66,16 +65,7 @@ def main(argv: list[str] | None = None) -> None:
                                mesh_cell=args.mesh_cell, progress=not args.no_progress)  # fmt: skip
     except RenderError as err:
         fail(str(err))
-    for r in viewed.results:
-        print(f"seed {r.seed}: {r.outcome} after {r.steps} steps ({r.time:.1f} s), "
-              f"max |roll| {r.max_abs_roll:.1f} deg, max |pitch| {r.max_abs_pitch:.1f} deg")  # fmt: skip
-    if viewed.recording is not None:
-        print(f"recording: {viewed.recording} (open with `rerun {viewed.recording}`; see docs/viz.md)", file=sys.stderr)
-    if args.video is not None:
-        print(f"video: {args.video} ({viewed.video_frames} frames at {env.metadata['render_fps']:g} fps)",
-              file=sys.stderr)  # fmt: skip
-    if args.frame is not None:
-        print(f"frame: {args.frame}", file=sys.stderr)
+    print_viewed(viewed, args.video, args.frame, env.metadata["render_fps"])
 
 
 if __name__ == "__main__":

@@ -251,3 +251,34 @@ def _stopped(out: Path, what: str, recorder) -> None:
     if recorder is not None:
         recorder.close()  # writes the .rrd footer
     print(f"\n{what}; resume with: python -m offroad_sim.train --resume {out}", flush=True)
+
+
+def run_planned(
+    cfg: TrainConfig,
+    out: Path,
+    resume: bool | None,
+    command: str | None = None,
+    export: Path | None = None,
+    force: bool = False,
+    progress: bool = True,
+    rerun: str | None = None,
+) -> Path:
+    """Carry out a run of offroad_sim.training.runs.plan_run: train it anew in `out` (emptied first with `force`),
+    continue it from its checkpoint, or keep it as it stands when finished (resume? None); then, with `export`,
+    publish its final model as a source in that folder (offroad_sim.sources.export.export_source). Returns the
+    final model's path; `command` and `rerun` as in `train`."""
+    from offroad_sim.training.runs import finished_steps
+
+    if resume is None:
+        print(f"run {out} is complete at {finished_steps(out)} steps; give a larger --timesteps to train it longer")
+        model_path = out / FINAL_MODEL
+    else:
+        if not resume:
+            prepare_output_dir(out, force)
+        model_path = train(cfg, out, command, resume=resume, progress=progress, rerun=rerun)
+    if export is not None:
+        from offroad_sim.sources.export import export_source
+
+        export_source(model_path, terrain=cfg.terrain, out_dir=export, seed=cfg.seed, force=True,
+                      train_config=out / "config.json", friction=cfg.friction, progress=progress)  # fmt: skip
+    return model_path

@@ -21,7 +21,6 @@ from typing import Any
 from offroad_sim.training.config import CHECKPOINT, FINAL_MODEL, TrainConfig, minibatch_bounds
 from runkit.cli import check_input_dir, check_output_dir
 from runkit.errors import UsageError
-from runkit.runs import prepare_output_dir
 
 CONFIG_FIELDS = ("terrain", "seed", "n_envs", "friction", "eval_every", "eval_episodes", "checkpoint_every")
 """The TrainConfig fields a run fixes once it exists (a resume refuses other values)."""
@@ -142,34 +141,3 @@ def plan_run(
         return cfg, folder, None
     check_checkpoint(folder, cfg)
     return cfg, folder, True
-
-
-def run_planned(
-    cfg: TrainConfig,
-    out: Path,
-    resume: bool | None,
-    command: str | None = None,
-    export: Path | None = None,
-    force: bool = False,
-    progress: bool = True,
-    rerun: str | None = None,
-) -> Path:
-    """Carry out a `plan_run`: train a new run in `out` (emptied first with `force`) or continue it from its
-    checkpoint, or keep a finished one (resume? None) as it stands; then, with `export`, publish its final
-    model as a source in that folder (offroad_sim.sources.export.export_source). Returns the final model's path;
-    `command` and `rerun` as in offroad_sim.training.loop.train."""
-    if resume is None:
-        print(f"run {out} is complete at {finished_steps(out)} steps; give a larger --timesteps to train it longer")
-        model_path = out / FINAL_MODEL
-    else:
-        if not resume:
-            prepare_output_dir(out, force)
-        from offroad_sim.training.loop import train  # heavy imports after the argument checks
-
-        model_path = train(cfg, out, command, resume=resume, progress=progress, rerun=rerun)
-    if export is not None:
-        from offroad_sim.sources.export import export_source
-
-        export_source(model_path, terrain=cfg.terrain, out_dir=export, seed=cfg.seed, force=True,
-                      train_config=out / "config.json", friction=cfg.friction, progress=progress)  # fmt: skip
-    return model_path
