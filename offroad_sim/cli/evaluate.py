@@ -14,7 +14,6 @@ file is kept unless --force.
 from __future__ import annotations
 
 import argparse
-import contextlib
 import json
 import sys
 from pathlib import Path
@@ -23,8 +22,8 @@ from typing import TYPE_CHECKING, Any
 from offroad_sim.cli.common import FRICTION, RERUN_SPAWN, add_rerun_argument, check_rerun_target, check_source_folders
 from offroad_sim.display import has_display
 from offroad_sim.episodes import Policy
-from offroad_sim.evaluation import SCRIPTED, evaluate, load_policy, policy_path, report, summary_rows
-from offroad_sim.viz import MESH_CELL, EpisodeRecorder, default_recording_path
+from offroad_sim.evaluation import SCRIPTED, load_policy, policy_path, print_report, report, view_episodes
+from offroad_sim.viz import MESH_CELL, default_recording_path
 from runkit.cli import ArgumentParser, check_output_file, nonnegative_int, positive_float, positive_int
 from runkit.errors import UsageError, fail
 from terrains import PRESETS
@@ -80,20 +79,6 @@ def check_run_args(args: argparse.Namespace, name: str) -> None:
         check_output_file(default_recording_path(name), f"--rerun {RERUN_SPAWN} (no display, saving to)", True)
 
 
-def print_table(data: dict[str, Any]) -> None:
-    """The summary as a two-column rich table on stdout."""
-    from rich.console import Console
-    from rich.table import Table
-
-    n, first = data["episodes"], data["seed_offset"]
-    table = Table(title=f"{data['policy']} on {data['terrain']}, {n} episodes (reset seeds {first}..{first + n - 1})")
-    table.add_column("metric")
-    table.add_column("value")
-    for metric, value in summary_rows(data).items():
-        table.add_row(metric, value)
-    Console().print(table)
-
-
 def checked_env_and_policy(args: argparse.Namespace, name: str, **env_kwargs: Any) -> tuple[OffroadNavEnv, Policy]:
     """The env and the policy the shared flags name (exit 2 with one line on bad input; `name` labels the
     default recording; `env_kwargs` go to OffroadNavEnv, e.g. render_mode)."""
@@ -115,28 +100,24 @@ def checked_env_and_policy(args: argparse.Namespace, name: str, **env_kwargs: An
 def build_parser() -> argparse.ArgumentParser:
     parser = ArgumentParser(prog="python -m offroad_sim.evaluate", description=__doc__)
     add_run_arguments(parser, episodes=20)
-    parser.add_argument(
-        "--json",
-        action="store_true",
-        help="print a JSON dict (summary and per-episode results) instead of the table",
-    )
+    parser.add_argument("--json", action="store_true", help="print JSON (summary, episodes), not the table")
     add_rerun_argument(parser, "every episode")
     return parser
 
 
 def main(argv: list[str] | None = None) -> None:
     args = build_parser().parse_args(argv)
-    env, act = checked_env_and_policy(args, f"evaluate-{args.terrain}")
-    recorder = EpisodeRecorder(args.rerun, f"evaluate-{args.terrain}", args.mesh_cell) if args.rerun else None
-    with recorder or contextlib.nullcontext():
-        results = evaluate(env, act, args.episodes, args.seed_offset, recorder, progress=not args.no_progress)
-    data = report(results, args.policy, args.terrain, args.friction, args.seed_offset)
+    name = f"evaluate-{args.terrain}"
+    env, act = checked_env_and_policy(args, name)
+    viewed = view_episodes(env, act, args.episodes, args.seed_offset, rerun=args.rerun, name=name,
+                           mesh_cell=args.mesh_cell, progress=not args.no_progress)  # fmt: skip
+    data = report(viewed.results, args.policy, args.terrain, args.friction, args.seed_offset)
     if args.json:
         print(json.dumps(data, indent=2))
     else:
-        print_table(data)
-    if recorder is not None and recorder.path is not None:
-        print(f"recording: {recorder.path} (open with `rerun {recorder.path}`)", file=sys.stderr)
+        print_report(data)
+    if viewed.recording is not None:
+        print(f"recording: {viewed.recording} (open with `rerun {viewed.recording}`)", file=sys.stderr)
 
 
 if __name__ == "__main__":
