@@ -63,7 +63,7 @@ def seeds_needed(interval: dict[str, float] | None, half_width: float = HALF_WID
     if interval is None:
         return None
     sd = (interval["high"] - interval["low"]) / 2 * math.sqrt(interval["n"]) / stats.t.ppf(0.975, interval["n"] - 1)
-    return max(interval["n"], math.ceil((1.96 * sd / half_width) ** 2))
+    return max(int(interval["n"]), math.ceil((1.96 * sd / half_width) ** 2))
 
 
 def fixed_methods(rows: list[Row], target: str) -> dict[float, str]:
@@ -75,12 +75,12 @@ def fixed_methods(rows: list[Row], target: str) -> dict[float, str]:
 def oracle_mixture(rows: list[Row], target: str) -> tuple[dict[Pair, float], dict[int, float]]:
     """(pair -> success of the best fixed weight, parity -> that weight): two-fold by pipeline-seed parity, the
     weight reported on even seeds is the best on the odd ones and vice versa, so no pair's evaluation episodes
-    choose its own weight. Empty without sweep rows on both folds."""
+    choose its own weight (ties: the weight nearest 0.5). Empty without sweep rows."""
     sweep = {w: pair_values(rows, target, m) for w, m in fixed_methods(rows, target).items()}
     chosen: dict[int, float] = {}
     for parity in (0, 1):
-        scores = {w: [v for (s, _), v in values.items() if s % 2 != parity] for w, values in sweep.items()}
-        scores = {w: np.mean(v) for w, v in scores.items() if v}
+        folds = {w: [v for (s, _), v in values.items() if s % 2 != parity] for w, values in sweep.items()}
+        scores = {w: float(np.mean(v)) for w, v in folds.items() if v}
         if scores:
             chosen[parity] = max(scores, key=lambda w: (scores[w], -abs(w - 0.5)))
     values = {p: v for w in chosen.values() for p, v in sweep[w].items() if chosen.get(p[0] % 2) == w}
@@ -103,9 +103,9 @@ def comparisons(rows: list[Row], target: str) -> dict[str, dict[str, Any]]:
         diff = paired(carol["success"], pair_values(rows, target, other))
         table[f"C4 success: CARoL - {other}"] = {"interval": diff, "verdict": verdict(diff, True)}
     oracle, chosen = oracle_mixture(rows, target)
-    for label, other in (("regret: oracle mixture - CARoL", oracle),
-                         ("ceiling - CARoL", pair_values(rows, target, "ceiling"))):  # fmt: skip
-        diff = paired(other, carol["success"])
+    for label, reference in (("regret: oracle mixture - CARoL", oracle),
+                             ("ceiling - CARoL", pair_values(rows, target, "ceiling"))):  # fmt: skip
+        diff = paired(reference, carol["success"])
         table[label] = {"interval": diff, "verdict": verdict(diff, False)}
     table["regret: oracle mixture - CARoL"]["oracle_weights"] = chosen
     for entry in table.values():

@@ -18,6 +18,8 @@ from functools import cache
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from offroad_sim.adaptation.protocol import (
     CEILING,
     CONTEXT_METHODS,
@@ -104,7 +106,8 @@ def run_unit(task: tuple[str, Unit]) -> str:
         policy_part(cfg, method, sources[ROLES.index(method[3:])].model, seed, parts, progress=False)
         return str(unit_path(out, unit))
     weights = context_part(cfg, sources, seed, parts, progress=False)[0].weights if method in CONTEXT_METHODS else None
-    table = {m.name: m for m in methods(cfg, len(sources), weights if weights is not None else [0.5, 0.5])}
+    placeholder = np.full(len(sources), 1 / len(sources))  # CARoL's weights where the method needs none
+    table = {m.name: m for m in methods(cfg, len(sources), weights if weights is not None else placeholder)}
     method_part(cfg, sources, table[method], seed, parts, folder / "models", progress=False)
     return str(unit_path(out, unit))
 

@@ -68,7 +68,8 @@ def adapt_one(
     `on_iteration` receives each curve row as it is made. The budget is cfg.iterations x
     cfg.episodes_per_iteration x method.budget episodes, driven in iterations of that many episodes, or, with a
     method.recipe, in PPO rollouts of its n_steps until the episodes are driven."""
-    logged = OutcomeLog(OffroadNavEnv(terrain=cfg.target, friction=cfg.friction))
+    env = OffroadNavEnv(terrain=cfg.target, friction=cfg.friction)
+    logged = OutcomeLog(env)
     venv = DummyVecEnv([lambda: logged])
     venv.seed(seeds.phase_seeds(seeds.ADAPTATION, seed, 1)[0])
     curve: list[dict[str, float]] = []
@@ -99,7 +100,7 @@ def adapt_one(
         callback=record,
         progress_bar=progress,
         desc=f"adapt {method.name}",
-        **schedule(cfg, method, budget_episodes, logged.unwrapped.config.max_episode_steps),
+        **schedule(cfg, method, budget_episodes, env.config.max_episode_steps),
     )
     return model, curve
 
