@@ -7,8 +7,9 @@ The modules, one job each:
 - `base`: the `TerrainEncoder` protocol, `CODE_DIM`, the fixed `BlockStatsEncoder` baseline.
 - `inference`: `SWAEEncoder`, the trained encoder in numpy; `load_shipped_encoder` (policies/swae/swae.npz).
 - `weights`: the .npz weight format (save / load / shape check), shipped paths, the code fingerprint.
-- `network`: `SWAEConfig`, the texture features, the torch SWAE's construction (`build_net`, `reconstruct`).
-- `torch_model`: `SWAENet`, the torch encoder + decoder (the one module here that imports torch on import).
+- `network`: `SWAEConfig`, the texture features.
+- `torch_model`: `SWAENet`, the torch encoder + decoder, and `build_net`, `reconstruct`, `net_from_state` (the one
+  module here that imports torch on import).
 - `losses`: prior samples, sliced Wasserstein distance, reconstruction loss, roughness target.
 - `training`: `train_swae` (joint phase + decoder refit) and the kind-balanced loss weights.
 - `data`: footprint datasets on seeded terrains, their splits and cache.

@@ -14,7 +14,6 @@ import numpy as np
 from offroad_sim.terrain_code.baselines import knn_predict, logistic_regression_predict, pca_fit, pca_reconstruct
 from offroad_sim.terrain_code.data import FootprintDataset
 from offroad_sim.terrain_code.inference import SWAEEncoder
-from offroad_sim.terrain_code.network import reconstruct
 from offroad_sim.terrain_code.weights import load_net
 
 
@@ -46,6 +45,8 @@ def encode_timing(encoder: SWAEEncoder, patches: np.ndarray, repeats: int = 2000
 
 def evaluate(weights: str, train: FootprintDataset, val: FootprintDataset, knn_k: int = 5) -> dict[str, Any]:
     """All evaluation figures of a weights file on the given splits (see module docstring)."""
+    from offroad_sim.terrain_code.torch_model import reconstruct  # torch only for evaluation
+
     encoder = SWAEEncoder.from_file(weights)
     net = load_net(weights)
     z_val, recon_val = reconstruct(net, val.patches)
@@ -102,6 +103,8 @@ def write_png(weights: str, val: FootprintDataset, path: str, per_kind: int = 4)
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
+    from offroad_sim.terrain_code.torch_model import reconstruct
 
     net = load_net(weights)
     rng = np.random.default_rng(0)

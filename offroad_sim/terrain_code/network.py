@@ -19,8 +19,8 @@ A PCA-initialised residual SWAE (docs/swae.md gives the reasoning behind every c
   |z| <= 1 - code_clip), so training starts from PCA's error and every improvement is measured from it.
 * Prior: uniform on [-1, 1]^16.
 
-Importing this module does not import torch: the torch class (`torch_model.SWAENet`) is imported on first use
-(`build_net`), so the compiled inference path (`offroad_sim.terrain_code.inference`) can use `SWAEConfig` and
+Importing this module does not import torch: the torch model and its construction (`build_net`, `reconstruct`,
+`net_from_state`) live in `torch_model`, so the compiled inference path (`offroad_sim.terrain_code.inference`) can use `SWAEConfig` and
 the texture features.
 """
 
@@ -29,7 +29,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
@@ -37,8 +37,6 @@ from offroad_sim.footprint import FOOTPRINT
 from offroad_sim.terrain_code.base import CODE_DIM
 from offroad_sim.terrain_code.baselines import pca_fit
 
-if TYPE_CHECKING:  # torch is imported lazily: the env's inference path never needs it
-    from offroad_sim.terrain_code.torch_model import SWAENet
 
 GAIN_INIT = 0.851
 """Initial per-dimension gain a: tanh(0.851 u) approximates 2 Phi(u) - 1 (max error ~0.01 on u ~ N(0, 1)),
@@ -162,50 +160,3 @@ def pca_coefficient_fit(scaled_patches: np.ndarray, n_components: int) -> tuple[
     mean, comp = pca_fit(scaled_patches, n_components)
     coeff = (scaled_patches.reshape(len(scaled_patches), -1).astype(np.float64) - mean) @ comp.T
     return mean, comp, np.maximum(coeff.std(axis=0), 1e-6)
-
-
-def build_net(config: SWAEConfig | None = None, seed: int = 0, patches: np.ndarray | None = None) -> SWAENet:
-    """A freshly initialised torch SWAE (initialisation seeded by `seed`).
-
-    With `patches` (N, rows, cols) in metres, the PCA part is fit on them (as `train_swae` does); without,
-    it holds a placeholder (zero mean, first pixel axes, unit std), e.g. for tests.
-    """
-    import torch
-
-    from offroad_sim.terrain_code.torch_model import SWAENet
-
-    config = config or SWAEConfig()
-    with torch.random.fork_rng(devices=[]):
-        torch.manual_seed(seed)
-        net = SWAENet(config)
-    if patches is not None:
-        net.set_pca(*pca_coefficient_fit(np.asarray(patches, dtype=np.float32) / config.input_scale,
-                                         config.latent_dim))
-    return net
-
-
-def reconstruct(net: SWAENet, patches: np.ndarray, batch: int = 2048) -> tuple[np.ndarray, np.ndarray]:
-    """(codes, reconstructions in metres) of (N, rows, cols) patches in metres, with the torch model."""
-    import torch
-
-    scale = net.config.input_scale
-    codes, recons = [], []
-    net.eval()
-    with torch.no_grad():
-        for i in range(0, len(patches), batch):
-            x = torch.from_numpy(np.ascontiguousarray(patches[i:i + batch], dtype=np.float32)) / scale
-            z, r = net(x)
-            codes.append(z.numpy())
-            recons.append(r.numpy() * scale)
-    return np.concatenate(codes), np.concatenate(recons)
-
-
-def net_from_state(config: SWAEConfig, state: dict[str, np.ndarray]) -> SWAENet:
-    """The torch SWAE with `config`, holding the float32 `state` dict (e.g. from a weights file), eval mode."""
-    import torch
-
-    from offroad_sim.terrain_code.torch_model import SWAENet
-
-    net = SWAENet(config)
-    net.load_state_dict({k: torch.from_numpy(v) for k, v in state.items()})
-    return net.eval()

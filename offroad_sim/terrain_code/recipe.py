@@ -68,7 +68,7 @@ def heldout_monitor(val: Any, pca_mse: dict[str, float]) -> Any:
     """The per-epoch callback of train_swae: prints and returns the held-out MSE per kind (monitoring only:
     nothing is selected on it)."""
     from offroad_sim.terrain_code.evaluation import per_kind_mse
-    from offroad_sim.terrain_code.network import reconstruct
+    from offroad_sim.terrain_code.torch_model import reconstruct
 
     def heldout(epoch: int, terms: dict[str, float], net: Any) -> dict[str, float]:
         _, recon = reconstruct(net, val.patches)

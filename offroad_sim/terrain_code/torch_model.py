@@ -1,5 +1,6 @@
 """The torch SWAE (`SWAENet`): encoder and decoder of `offroad_sim.terrain_code.network` (which documents the
-architecture). This module imports torch; `network.build_net` imports it on first use.
+architecture), and its construction (`build_net`, `net_from_state`) and use (`reconstruct`). This module imports
+torch; nothing on the env's inference path imports it.
 """
 
 from __future__ import annotations
@@ -8,7 +9,13 @@ import numpy as np
 import torch
 from torch import nn
 
-from offroad_sim.terrain_code.network import GAIN_INIT, TEXTURE_EPS, SWAEConfig, deplane_projector_f32
+from offroad_sim.terrain_code.network import (
+    GAIN_INIT,
+    TEXTURE_EPS,
+    SWAEConfig,
+    deplane_projector_f32,
+    pca_coefficient_fit,
+)
 
 
 def _zero_linear(n_in: int, n_out: int, bias: bool = True) -> nn.Linear:
@@ -101,3 +108,40 @@ class SWAENet(nn.Module):
         """(codes, reconstructions) of (N, rows, cols) scaled patches."""
         z = self.encode(x)
         return z, self.decode(z)
+
+
+def build_net(config: SWAEConfig | None = None, seed: int = 0, patches: np.ndarray | None = None) -> SWAENet:
+    """A freshly initialised torch SWAE (initialisation seeded by `seed`).
+
+    With `patches` (N, rows, cols) in metres, the PCA part is fit on them (as `train_swae` does); without,
+    it holds a placeholder (zero mean, first pixel axes, unit std), e.g. for tests.
+    """
+    config = config or SWAEConfig()
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(seed)
+        net = SWAENet(config)
+    if patches is not None:
+        net.set_pca(*pca_coefficient_fit(np.asarray(patches, dtype=np.float32) / config.input_scale,
+                                         config.latent_dim))
+    return net
+
+
+def reconstruct(net: SWAENet, patches: np.ndarray, batch: int = 2048) -> tuple[np.ndarray, np.ndarray]:
+    """(codes, reconstructions in metres) of (N, rows, cols) patches in metres, with the torch model."""
+    scale = net.config.input_scale
+    codes, recons = [], []
+    net.eval()
+    with torch.no_grad():
+        for i in range(0, len(patches), batch):
+            x = torch.from_numpy(np.ascontiguousarray(patches[i:i + batch], dtype=np.float32)) / scale
+            z, r = net(x)
+            codes.append(z.numpy())
+            recons.append(r.numpy() * scale)
+    return np.concatenate(codes), np.concatenate(recons)
+
+
+def net_from_state(config: SWAEConfig, state: dict[str, np.ndarray]) -> SWAENet:
+    """The torch SWAE with `config`, holding the float32 `state` dict (e.g. from a weights file), eval mode."""
+    net = SWAENet(config)
+    net.load_state_dict({k: torch.from_numpy(v) for k, v in state.items()})
+    return net.eval()

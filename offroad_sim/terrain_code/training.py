@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from offroad_sim.terrain_code.losses import reconstruction_loss, roughness_target, swae_loss
-from offroad_sim.terrain_code.network import SWAEConfig, build_net
+from offroad_sim.terrain_code.network import SWAEConfig
 
 if TYPE_CHECKING:
     import torch
@@ -77,6 +77,8 @@ def train_swae(
     "decoder"; epochs are numbered across both.
     """
     config = config or SWAEConfig()
+    from offroad_sim.terrain_code.torch_model import build_net
+
     net = build_net(config, seed, patches)
     run = _Run.start(net, patches, batch_size, seed, callback)
     if labels is not None:

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from offroad_sim.constants import POLICIES_DIR
-from offroad_sim.terrain_code.network import SWAEConfig, net_from_state
+from offroad_sim.terrain_code.network import SWAEConfig
 
 SHIPPED_DIR = POLICIES_DIR / "swae"
 """Folder of the shipped encoder: weights `swae.npz` and `model_card.json`."""
@@ -93,6 +93,8 @@ def expected_shapes(config: SWAEConfig) -> dict[str, tuple[int, ...]]:
 
 def load_net(path: str | Path) -> Any:
     """The torch SWAE (encoder and decoder) stored in a weights file, in eval mode."""
+    from offroad_sim.terrain_code.torch_model import net_from_state  # torch only when the net is asked for
+
     config, state, _ = load_weights(path)
     return net_from_state(config, state)
 

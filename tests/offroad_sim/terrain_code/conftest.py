@@ -9,7 +9,7 @@ import pytest
 import torch
 
 from offroad_sim.footprint import FOOTPRINT
-from offroad_sim.terrain_code.network import build_net
+from offroad_sim.terrain_code.torch_model import build_net
 from offroad_sim.terrain_code.weights import save_weights
 
 

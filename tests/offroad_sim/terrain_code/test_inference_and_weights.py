@@ -14,7 +14,8 @@ import pytest
 from offroad_sim.footprint import FOOTPRINT
 from offroad_sim.terrain_code.base import CODE_DIM, TerrainEncoder
 from offroad_sim.terrain_code.inference import SWAEEncoder, load_shipped_encoder
-from offroad_sim.terrain_code.network import SWAEConfig, build_net, reconstruct
+from offroad_sim.terrain_code.network import SWAEConfig
+from offroad_sim.terrain_code.torch_model import build_net, reconstruct
 from offroad_sim.terrain_code.weights import (
     SHIPPED_DIR,
     SHIPPED_WEIGHTS,

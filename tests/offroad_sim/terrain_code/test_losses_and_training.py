@@ -16,7 +16,8 @@ from offroad_sim.terrain_code.losses import (
     sliced_wasserstein,
     swae_loss,
 )
-from offroad_sim.terrain_code.network import GAIN_INIT, SWAEConfig, build_net, reconstruct, texture_features
+from offroad_sim.terrain_code.network import GAIN_INIT, SWAEConfig, texture_features
+from offroad_sim.terrain_code.torch_model import build_net, reconstruct
 from offroad_sim.terrain_code.training import kind_balance_weights, train_swae
 
 
