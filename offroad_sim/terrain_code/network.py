@@ -20,8 +20,8 @@ A PCA-initialised residual SWAE (docs/swae.md gives the reasoning behind every c
 * Prior: uniform on [-1, 1]^16.
 
 Importing this module does not import torch: the torch model and its construction (`build_net`, `reconstruct`,
-`net_from_state`) live in `torch_model`, so the compiled inference path (`offroad_sim.terrain_code.inference`) can use `SWAEConfig` and
-the texture features.
+`net_from_state`) live in `torch_model`, so the compiled inference path (`offroad_sim.terrain_code.inference`)
+can use `SWAEConfig` and the texture features.
 """
 
 from __future__ import annotations
@@ -36,7 +36,6 @@ import numpy as np
 from offroad_sim.footprint import FOOTPRINT
 from offroad_sim.terrain_code.base import CODE_DIM
 from offroad_sim.terrain_code.baselines import pca_fit
-
 
 GAIN_INIT = 0.851
 """Initial per-dimension gain a: tanh(0.851 u) approximates 2 Phi(u) - 1 (max error ~0.01 on u ~ N(0, 1)),
