@@ -23,6 +23,7 @@ from runkit.cli import (
     check_input_dir,
     check_output_dir,
     check_output_file,
+    float_range,
     nonnegative_int,
     positive_float,
     positive_int,
@@ -102,7 +103,7 @@ def train_sources(names: list[str], settings: SourceSettings, root: Path, *, for
 def run_sources(args: argparse.Namespace) -> int:
     """Train the PPO source of each named task (one process per --jobs); a folder holding a checkpoint of
     the same settings continues from it."""
-    settings = SourceSettings(timesteps=args.timesteps, seed=args.seed)
+    settings = SourceSettings(timesteps=args.timesteps, seed=args.seed, gamma=args.gamma)
     if args.transition_steps:
         settings = replace(settings, transition_steps=args.transition_steps)
     train_sources(args.target, settings, args.out, force=args.force, jobs=args.jobs)
@@ -217,6 +218,12 @@ def build_parser() -> argparse.ArgumentParser:
     src.add_argument("--transition-steps", type=positive_int, default=None,
                      help=f"explorer env steps of data for each transition model (default "
                           f"{SourceSettings.transition_steps})")  # fmt: skip
+    src.add_argument(
+        "--gamma",
+        type=float_range(0.0, 1.0, include_high=False),
+        default=SourceSettings.gamma,
+        help="PPO's discount factor in [0, 1)",
+    )
     src.add_argument("--seed", type=nonnegative_int, default=0, help="seed of PPO, its envs and the data")
     src.add_argument("--jobs", type=positive_int, default=1, help="sources trained in parallel (one process each)")
     src.add_argument("--out", type=Path, default=DEFAULT_SOURCES, help="root folder; each source goes to OUT/TASK")
