@@ -113,6 +113,25 @@ def comparisons(rows: list[Row], target: str) -> dict[str, dict[str, Any]]:
     return table
 
 
+def episodes_to_success(curve: list[dict[str, float]], success: float) -> int | None:
+    """The episodes driven when an adaptation curve's on-policy success (one value per iteration, over that
+    iteration's episodes) first reaches `success`; None when it never does."""
+    for point in curve:
+        if point["success"] >= success:
+            return int(point["episodes"])
+    return None
+
+
+def lfs_episodes(rows: list[Row], target: str, curves: dict[Pair, list[dict[str, float]]]) -> dict[str, Any]:
+    """Episodes LfS x10 needs to reach CARoL's held-out success, per pair with both: the median over the pairs
+    that reach it, and how many pairs never do within its budget."""
+    carol = pair_values(rows, target, "CARoL")
+    reached = [episodes_to_success(curves[p], carol[p]) for p in sorted(set(carol) & set(curves))]
+    hits = [n for n in reached if n is not None]
+    return {"pairs": len(reached), "never": len(reached) - len(hits),
+            "median_episodes": float(np.median(hits)) if hits else None}  # fmt: skip
+
+
 def method_table(rows: list[Row], target: str) -> dict[str, dict[str, Any]]:
     """Method -> its success (t interval over pairs), mean |roll| and |pitch| and mean weight_concrete."""
     names = sorted({r["method"] for r in rows if r["target"] == target})
@@ -127,8 +146,9 @@ def method_table(rows: list[Row], target: str) -> dict[str, dict[str, Any]]:
     return table
 
 
-def markdown(rows: list[Row], target: str) -> str:
-    """The tables of one target: every method, then the claims with intervals and verdicts."""
+def markdown(rows: list[Row], target: str, curves: dict[Pair, list[dict[str, float]]] | None = None) -> str:
+    """The tables of one target: every method, then the claims with intervals and verdicts, the oracle
+    mixture's weights and (with LfS x10's `curves`) the episodes LfS needs to reach CARoL's success."""
     lines = [f"## {target}", "", "| method | pairs | success [95% t] | abs roll deg | abs pitch deg | w(concrete) |",
              "|---|---|---|---|---|---|"]  # fmt: skip
     for name, row in method_table(rows, target).items():
@@ -136,10 +156,18 @@ def markdown(rows: list[Row], target: str) -> str:
         lines.append(f"| {name} | {row['pairs']} | {_cell(row['success'])} | {row['roll']:.1f} | {row['pitch']:.1f} "
                      f"| {weight} |")  # fmt: skip
     lines += ["", "| claim | difference [95% t] | pairs | verdict | pairs for +-0.03 |", "|---|---|---|---|---|"]
-    for name, entry in comparisons(rows, target).items():
+    table = comparisons(rows, target)
+    for name, entry in table.items():
         n = entry["interval"]["n"] if entry["interval"] else 0
         lines.append(f"| {name} | {_cell(entry['interval'])} | {n} | {entry['verdict']} | "
                      f"{entry['pairs_for_half_width'] or ''} |")  # fmt: skip
+    chosen = table["regret: oracle mixture - CARoL"]["oracle_weights"]
+    lines += ["", "Oracle mixture's weight (reported on even / odd pipeline seeds, chosen on the others): "
+              + " / ".join(f"{chosen[p]:.1f}" if p in chosen else "n/a" for p in (0, 1)) + "."]  # fmt: skip
+    if curves:
+        lfs = lfs_episodes(rows, target, curves)
+        lines.append(f"LfS x10 reaches CARoL's success (on-policy) after a median {lfs['median_episodes']} "
+                     f"episodes; {lfs['never']} of {lfs['pairs']} pairs never within its budget.")  # fmt: skip
     return "\n".join(lines)
 
 

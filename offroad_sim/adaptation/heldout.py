@@ -171,3 +171,14 @@ def write_summary(out: Path, path: Path | None = None) -> Path:
     path = out / "summary.json" if path is None else path
     write_json(path, {"rows": summary_rows(out)})
     return path
+
+
+def lfs_curves(out: Path, target: str, method: str = "LfS x10") -> dict[tuple[int, int], list[dict[str, float]]]:
+    """(pipeline seed, source seed) -> the adaptation curve of `method`'s finished units on `target`."""
+    from offroad_sim.adaptation.pipeline import file_stem
+
+    curves = {}
+    for path in sorted((out / target).glob(f"sources*/parts/seed*/{file_stem(method)}.json")):
+        key = (int(path.parent.name[4:]), int(path.parent.parent.parent.name[7:]))
+        curves[key] = json.loads(path.read_text())["curve"]
+    return curves

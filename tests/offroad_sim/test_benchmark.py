@@ -224,3 +224,13 @@ def test_context_bias_reads_every_rule_from_one_stream_of_the_measured_episodes(
         assert unit[rule]["weights"] == pytest.approx(alone.weights.tolist())
     assert unit["sequential 2-4"]["trials"] == 4  # width 0 is never reached: the cap
     assert "| rock-0.60 | reference |" in table and "+0.000 | 0.000 | 4 |" in table
+
+
+def test_episodes_to_success_is_the_first_iteration_at_the_target_success():
+    from offroad_sim.adaptation.claims import episodes_to_success, lfs_episodes
+
+    curve = [{"episodes": 12, "success": 0.1}, {"episodes": 25, "success": 0.7}, {"episodes": 37, "success": 0.9}]
+    assert episodes_to_success(curve, 0.7) == 25 and episodes_to_success(curve, 0.95) is None
+    rows = [row("CARoL", 0, 7), row("CARoL", 1, 10)]
+    assert lfs_episodes(rows, "rock-0.60", {(0, 0): curve, (1, 0): curve}) == {"pairs": 2, "never": 1,
+                                                                               "median_episodes": 25.0}  # fmt: skip
