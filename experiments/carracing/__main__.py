@@ -1,4 +1,4 @@
-"""python -m experiments.carracing {sources,transitions,weights,throughput,report,all}: CarRacing with friction."""
+"""python -m experiments.carracing COMMAND: the paper's CarRacing experiment (road friction; see --help)."""
 
 from __future__ import annotations
 

@@ -15,7 +15,14 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from experiments.carracing.settings import CONTEXT_SEEDS, CONTEXT_STEPS, REDUCTION, TEMPERATURE, SourceSettings
+from experiments.carracing.settings import (
+    CONTEXT_SEEDS,
+    CONTEXT_STEPS,
+    EVAL_SEED,
+    REDUCTION,
+    TEMPERATURE,
+    SourceSettings,
+)
 from experiments.carracing.tasks import SOURCE_TASKS, TARGET_TASKS, target_name
 from experiments.lunarlander import cli_common
 from runkit.cli import (
@@ -167,6 +174,26 @@ def run_throughput(args: argparse.Namespace) -> int:
     return 0
 
 
+def run_sk(args: argparse.Namespace) -> int:
+    """Each source on each target, deterministic and sampled actions (one process per source with --jobs)."""
+    check_input_dir(args.sources, "--sources")
+    if args.json:
+        check_output_file(args.json, "--json", args.force, suffixes=(".json",))
+    for name in SOURCE_TASKS:
+        if not (args.sources / name / "model.zip").is_file():
+            raise UsageError(f"no trained source {name} in {args.sources / name}; train it with the sources command")
+    from experiments.carracing import sk
+
+    targets = args.targets or ["b", "d", "g"]
+    jobs = [(args.sources / name, targets, args.episodes, args.seed) for name in SOURCE_TASKS]
+    matrix = dict(zip(SOURCE_TASKS, cli_common.run_jobs(sk.source_row, jobs, args.jobs), strict=True))
+    print(sk.format_sk(matrix), flush=True)
+    if args.json:
+        write_json(args.json, {"episodes": args.episodes, "seed": args.seed, "matrix": matrix,
+                               **cli_common.provenance(), "command": command_line()})  # fmt: skip
+    return 0
+
+
 def run_report(args: argparse.Namespace) -> int:
     """Print the sources table (model cards under --sources) and the weights table (--out/weights.json)."""
     check_input_dir(args.sources, "--sources")
@@ -274,6 +301,22 @@ def build_parser() -> argparse.ArgumentParser:
     thr.add_argument("--json", type=Path, default=None, help="also write the rates as JSON here")
     thr.add_argument("--force", action="store_true", help="overwrite an existing --json file")
     thr.set_defaults(run=run_throughput)
+
+    skm = sub.add_parser("sk", help="each source applied directly to targets (mean action / sampled actions)")
+    skm.add_argument("--sources", type=Path, default=DEFAULT_SOURCES, help="root of the sources (SOURCES/T1..T3)")
+    skm.add_argument(
+        "--targets",
+        nargs="+",
+        type=target_argument,
+        default=None,
+        help="targets a..h or frictions > 0; default b d g (the sources' own frictions)",
+    )
+    skm.add_argument("--episodes", type=positive_int, default=20, help="episodes per source and target")
+    skm.add_argument("--seed", type=nonnegative_int, default=EVAL_SEED, help="reset seed of the first episode")
+    skm.add_argument("--jobs", type=positive_int, default=1, help="sources evaluated in parallel")
+    skm.add_argument("--json", type=Path, default=None, help="also write the matrix as JSON here")
+    skm.add_argument("--force", action="store_true", help="overwrite an existing --json file")
+    skm.set_defaults(run=run_sk)
 
     rep = sub.add_parser("report", help="print the sources table and the weights table as markdown")
     rep.add_argument("--sources", type=Path, default=DEFAULT_SOURCES, help="root of the sources (SOURCES/T1..T3)")

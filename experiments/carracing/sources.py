@@ -62,15 +62,17 @@ class _ProgressLog(BaseCallback):
         return True
 
 
-def evaluate_returns(model: Any, friction: float, episodes: int, seed: int) -> list[float]:
-    """Deterministic episode returns of ``model`` on road friction ``friction``, reset seeds seed.."""
+def evaluate_returns(model: Any, friction: float, episodes: int, seed: int, deterministic: bool = True) -> list[float]:
+    """Episode returns of ``model`` on road friction ``friction``, reset seeds seed..; its mean action with
+    ``deterministic``, else actions sampled from the policy (torch seeded with the reset seed per episode)."""
     env = make_car_racing(friction)
     returns = []
     for k in range(episodes):
         obs, _ = env.reset(seed=seed + k)
+        torch.manual_seed(seed + k)
         total, done = 0.0, False
         while not done:
-            action, _ = model.predict(obs, deterministic=True)
+            action, _ = model.predict(obs, deterministic=deterministic)
             obs, reward, terminated, truncated, _ = env.step(action)
             total, done = total + float(reward), terminated or truncated
         returns.append(total)

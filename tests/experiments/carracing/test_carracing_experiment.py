@@ -196,7 +196,7 @@ def test_numbers_are_checked(refused, bad):
 def test_help_lists_the_subcommands(run_main, carracing_main):
     code, out, _ = run_main(carracing_main, ["--help"])
     assert code == 0
-    for command in ("sources", "transitions", "weights", "throughput", "all"):
+    for command in ("sources", "transitions", "weights", "throughput", "sk", "report", "all"):
         assert command in out
 
 
@@ -213,3 +213,9 @@ def test_make_carracing_quick_runs_the_pipeline(tmp_path):
     assert all(math.isclose(sum(r["mean"]), 1.0, abs_tol=1e-6) for r in record["targets"].values())
     for name in SOURCE_TASKS:
         assert (out / "sources" / name / "model_card.json").is_file()
+
+
+def test_sk_refuses_missing_sources_and_bad_targets(refused, tiny_sources, tmp_path):
+    assert "no trained source T1" in refused("sk", "--sources", tiny_sources)  # transition models, no policies
+    assert "no such folder" in refused("sk", "--sources", tmp_path / "none")
+    assert "--targets" in refused("sk", "--sources", tiny_sources, "--targets", "0")
