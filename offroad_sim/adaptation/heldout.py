@@ -71,6 +71,27 @@ def check_record(out: Path, digests: dict[str, str]) -> None:
     write_json(path, {**recorded, **digests})
 
 
+def check_config(out: Path, target: str) -> None:
+    """Write `out`/<target>/config.json (the target's settings: target_config, with provenance) for a new
+    target; refuse (UsageError) one whose recorded settings differ from today's, whose units would be stale."""
+    import dataclasses
+    import sys
+
+    from runkit.provenance import git_commit, versions
+
+    wanted = json.loads(json.dumps(dataclasses.asdict(target_config(TARGETS[target]))))
+    path = out / target / "config.json"
+    if path.is_file():
+        recorded = json.loads(path.read_text()).get("config", {})
+        changed = [f"{k} {recorded.get(k)!r} (now {v!r})" for k, v in wanted.items() if recorded.get(k) != v]
+        if changed:
+            raise UsageError(f"{path.parent} was made with other settings: {', '.join(changed)}; use another --out")
+        return
+    write_json(path, {"command": "python -m offroad_sim.benchmark " + " ".join(sys.argv[1:]),
+                      "target": dataclasses.asdict(TARGETS[target]), "config": wanted, "versions": versions(),
+                      "git_commit": git_commit()})  # fmt: skip
+
+
 @cache
 def _sources(source_seed: int) -> list:
     """The source pair of `source_seed`, loaded once per process."""
@@ -119,6 +140,8 @@ def run_plan(out: Path, units: list[Unit], workers: int = 1, on_done: Callable[[
     from runkit.sweep import run_tasks
 
     todo = [u for u in units if not unit_path(out, u).is_file()]
+    for target in dict.fromkeys(u[0] for u in todo):
+        check_config(out, target)
     check_record(out, file_digests(sorted({u[1] for u in todo}), any(u[3] == "ceiling" for u in todo)))
     tasks = [(str(out), u) for u in todo]
     run_tasks(run_unit, tasks, workers, on_done=lambda i, _: on_done(todo[i]) if on_done else None,

@@ -87,6 +87,20 @@ def test_run_computes_each_unit_once_and_the_summary_has_one_row_per_unit(carded
     assert {p: p.stat().st_mtime_ns for p in parts} == stamps
     benchmark.main(["report", "--out", str(tmp_path)])
 
+    # The run's config: LfS has the shipped sources' PPO recipe, the target's architecture.
+    from offroad_sim.constants import POLICIES_DIR
+
+    config = json.loads((tmp_path / "rock-0.60" / "config.json").read_text())["config"]
+    for name in ("concrete", "grass"):
+        recipe = dict(json.loads((POLICIES_DIR / name / "model_card.json").read_text())["ppo"])
+        assert config["lfs_recipe"] == {k: v for k, v in recipe.items() if k != "net_arch"}
+        assert config["net_arch"] == [32, 32] != recipe["net_arch"]
+    # Other settings never reuse these units: the folder is refused before any work.
+    monkeypatch.setattr(protocol, "PROTOCOL", dataclasses.replace(protocol.PROTOCOL, eval_episodes=3))
+    with pytest.raises(SystemExit) as stop:
+        benchmark.main([*argv[:-len(methods) - 1], "--methods", "PD", "--pipeline-seeds", "2"])
+    assert stop.value.code == 2 and not (tmp_path / "rock-0.60" / "sources0" / "parts" / "seed2").exists()
+
 
 def test_lfs_uses_the_sources_ppo_recipe_except_the_architecture():
     from offroad_sim.constants import POLICIES_DIR
