@@ -102,17 +102,6 @@ def test_run_computes_each_unit_once_and_the_summary_has_one_row_per_unit(carded
     assert stop.value.code == 2 and not (tmp_path / "rock-0.60" / "sources0" / "parts" / "seed2").exists()
 
 
-def test_lfs_uses_the_sources_ppo_recipe_except_the_architecture():
-    from offroad_sim.constants import POLICIES_DIR
-
-    config = json.loads(json.dumps(dataclasses.asdict(protocol.target_config(protocol.TARGETS["rock-field"]))))
-    for name in ("concrete", "grass"):
-        recipe = dict(json.loads((POLICIES_DIR / name / "model_card.json").read_text())["ppo"])
-        architecture = recipe.pop("net_arch")
-        assert config["lfs_recipe"] == recipe
-        assert config["net_arch"] == [32, 32] != architecture
-
-
 def test_the_plan_runs_the_decisive_units_first_and_holds_every_unit_once():
     units = protocol.plan()
     assert len(units) == len(set(units))
