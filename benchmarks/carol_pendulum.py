@@ -95,8 +95,7 @@ def run_method(
 
 def main() -> None:
     parser = argparse.ArgumentParser(
-        allow_abbrev=False,
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+        allow_abbrev=False, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument("--source-g", type=float, nargs="+", default=[10.0, 4.0])
     parser.add_argument("--source-steps", type=int, default=10_000)
@@ -106,9 +105,7 @@ def main() -> None:
     parser.add_argument("--eval-episodes", type=int, default=5)
     parser.add_argument("--learning-starts", type=int, default=500)
     parser.add_argument("--threshold", type=float, default=-200.0, help="mean return to reach")
-    parser.add_argument(
-        "--temperature", type=float, default=0.1, help="similarity temperature (mean, normalized)"
-    )
+    parser.add_argument("--temperature", type=float, default=0.1, help="similarity temperature (mean, normalized)")
     parser.add_argument("--seeds", type=int, nargs="+", default=[0])
     parser.add_argument("--cache", type=Path, default=Path("runs/carol_pendulum"))
     args = parser.parse_args()

@@ -1,6 +1,6 @@
 """Heightmap generation time per terrain kind (20 m x 20 m at the default 0.05 m cells), printed as JSON.
 
-    python -m benchmarks.terrain_generation [--repeats 10]
+python -m benchmarks.terrain_generation [--repeats 10]
 """
 
 from __future__ import annotations
@@ -30,8 +30,11 @@ def main(argv: list[str] | None = None) -> None:
             start = time.perf_counter()
             generate(spec)
             times.append(time.perf_counter() - start)
-        report[kind] = {"shape": list(spec.shape), "median_ms": round(1000 * float(np.median(times)), 1),
-                        "max_ms": round(1000 * max(times), 1)}
+        report[kind] = {
+            "shape": list(spec.shape),
+            "median_ms": round(1000 * float(np.median(times)), 1),
+            "max_ms": round(1000 * max(times), 1),
+        }
     print(json.dumps(report))
 
 

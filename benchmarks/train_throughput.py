@@ -112,8 +112,11 @@ def train_rate(terrain: str, n_envs: int, timesteps: int, seed: int, batch_size:
     (t0, n0), total_steps = starts[1], model.num_timesteps  # from the second iteration on
     rollout = sum(e - s for (s, _), (e, _) in zip(starts[1:], ends[1:], strict=True))
     elapsed = end - t0
-    return {"train_steps_per_s": (total_steps - n0) / elapsed, "update_share": 1.0 - rollout / elapsed,
-            "batch_size": cfg.ppo.batch_size}
+    return {
+        "train_steps_per_s": (total_steps - n0) / elapsed,
+        "update_share": 1.0 - rollout / elapsed,
+        "batch_size": cfg.ppo.batch_size,
+    }
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -35,9 +35,7 @@ def source_actor(model: BaseAlgorithm) -> Callable[[th.Tensor], th.Tensor]:
     return policy.actor
 
 
-def source_critic(
-    model: BaseAlgorithm, critic: CriticChoice = "auto"
-) -> Callable[[th.Tensor, th.Tensor], th.Tensor]:
+def source_critic(model: BaseAlgorithm, critic: CriticChoice = "auto") -> Callable[[th.Tensor, th.Tensor], th.Tensor]:
     """Q(s, a) of a source's twin critics: the first one, or the min of the twins.
 
     ``"auto"`` follows the source algorithm's own actor loss: the first critic for TD3, the min for SAC.

@@ -99,8 +99,6 @@ def policy_distillation(
     return _ADAPT[algorithm](env, sources, uniform_weights(len(sources)), **kwargs)
 
 
-def learn_from_scratch(
-    env: gym.Env | VecEnv, *, algorithm: Algorithm = "policy", **kwargs: Any
-) -> BaseAlgorithm:
+def learn_from_scratch(env: gym.Env | VecEnv, *, algorithm: Algorithm = "policy", **kwargs: Any) -> BaseAlgorithm:
     """LfS baseline: the target architecture trained by the plain RL algorithm (no sources)."""
     return _ADAPT[algorithm](env, [], [], knowledge_coef=0.0, rl_coef=1.0, **kwargs)

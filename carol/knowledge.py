@@ -110,9 +110,7 @@ def load_source(
         raise FileNotFoundError(f"source model file not found: {model_path}")
     algo_name = algorithm or meta.get("algorithm") or _detect_algorithm(model_path)
     if algo_name not in ALGORITHMS:
-        raise SourceLoadError(
-            f"unknown algorithm {algo_name!r} for {model_path}; expected one of {list(ALGORITHMS)}"
-        )
+        raise SourceLoadError(f"unknown algorithm {algo_name!r} for {model_path}; expected one of {list(ALGORITHMS)}")
     try:
         model = ALGORITHMS[algo_name].load(model_path, device=device)
     except Exception as err:
@@ -212,9 +210,7 @@ def _algorithm_name(model: BaseAlgorithm) -> str:
     for algo_name, cls in ALGORITHMS.items():
         if isinstance(model, cls):
             return algo_name
-    raise TypeError(
-        f"unsupported source model type {type(model).__name__}; expected one of {list(ALGORITHMS)}"
-    )
+    raise TypeError(f"unsupported source model type {type(model).__name__}; expected one of {list(ALGORITHMS)}")
 
 
 def _detect_algorithm(model_path: Path) -> str:
@@ -230,6 +226,4 @@ def _detect_algorithm(model_path: Path) -> str:
             return algo_name
     if module == "stable_baselines3.common.policies":  # ActorCriticPolicy: PPO's policy class
         return "PPO"
-    raise SourceLoadError(
-        f"cannot tell the algorithm of {model_path} from policy module {module!r}; pass algorithm="
-    )
+    raise SourceLoadError(f"cannot tell the algorithm of {model_path} from policy module {module!r}; pass algorithm=")

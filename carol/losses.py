@@ -118,18 +118,12 @@ def _action_outputs(dist: Distribution) -> torch.Tensor:
         return dist.distribution.logits
     if isinstance(dist, DiagGaussianDistribution):
         return dist.distribution.mean
-    raise TypeError(
-        f"softmax divergence supports categorical and diagonal Gaussian policies, not {type(dist)}"
-    )
+    raise TypeError(f"softmax divergence supports categorical and diagonal Gaussian policies, not {type(dist)}")
 
 
-def _softmax_divergence(
-    source_out: torch.Tensor, target_out: torch.Tensor, temperature: float
-) -> torch.Tensor:
+def _softmax_divergence(source_out: torch.Tensor, target_out: torch.Tensor, temperature: float) -> torch.Tensor:
     if source_out.shape[-1] < 2:
-        raise ValueError(
-            "the eq. 6 softmax divergence over one action output is identically zero; use kind='kl'/'mse'"
-        )
+        raise ValueError("the eq. 6 softmax divergence over one action output is identically zero; use kind='kl'/'mse'")
     if temperature <= 0:
         raise ValueError(f"temperature must be positive, got {temperature}")
     p_log = F.log_softmax(source_out / temperature, dim=-1)

@@ -86,11 +86,7 @@ class CarolPPO(CarolAlgorithm, PPO):
         # CARoL: the divergence D of eq. 5.
         if divergence not in ("kl", "softmax"):
             raise ValueError(f"divergence must be 'kl' or 'softmax', got {divergence!r}")
-        if (
-            divergence == "softmax"
-            and isinstance(self.action_space, spaces.Box)
-            and self.action_space.shape[-1] < 2
-        ):
+        if divergence == "softmax" and isinstance(self.action_space, spaces.Box) and self.action_space.shape[-1] < 2:
             raise ValueError("the eq. 6 softmax divergence is identically zero for a 1-D action; use 'kl'")
         self.divergence, self.divergence_temperature = divergence, float(divergence_temperature)
 
@@ -192,13 +188,9 @@ class CarolPPO(CarolAlgorithm, PPO):
         log.approx_kl.append(approx_kl_div)
         return loss, approx_kl_div
 
-    def _record_ppo_log(
-        self, log: _PPOLog, loss: th.Tensor, clip_range: float, clip_range_vf: float | None
-    ) -> None:
+    def _record_ppo_log(self, log: _PPOLog, loss: th.Tensor, clip_range: float, clip_range_vf: float | None) -> None:
         """PPO's ``train/*`` records of one ``train()`` call."""
-        explained_var = explained_variance(
-            self.rollout_buffer.values.flatten(), self.rollout_buffer.returns.flatten()
-        )
+        explained_var = explained_variance(self.rollout_buffer.values.flatten(), self.rollout_buffer.returns.flatten())
         self.logger.record("train/entropy_loss", np.mean(log.entropy))
         self.logger.record("train/policy_gradient_loss", np.mean(log.policy_gradient))
         self.logger.record("train/value_loss", np.mean(log.value))
@@ -248,9 +240,7 @@ class CarolPPO(CarolAlgorithm, PPO):
                 self._current_progress_remaining = 1.0 - iteration / iterations
                 self.train()
                 self.logger.dump(step=self.num_timesteps)
-                metrics = iteration_metrics(
-                    iteration, self.num_timesteps, tracker, tracker.pop_returns(), self.carol
-                )
+                metrics = iteration_metrics(iteration, self.num_timesteps, tracker, tracker.pop_returns(), self.carol)
                 bar.update(1)
                 bar.set_postfix(reward=f"{metrics['mean_reward']:.1f}")
                 if callback is not None and callback(metrics) is False:

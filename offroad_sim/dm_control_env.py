@@ -71,7 +71,7 @@ class Physics(mjcf.Physics):
 
     def joint_velocities(self) -> np.ndarray:
         """Velocities of every joint but the free one: suspension (m/s), steering and wheels (rad/s)."""
-        return self.data.qvel[self.model.jnt_dofadr[1]:].copy()  # the free joint's 6 dofs come first
+        return self.data.qvel[self.model.jnt_dofadr[1] :].copy()  # the free joint's 6 dofs come first
 
     def step(self, nstep: int = 1) -> None:
         """Advance `nstep` physics steps; MuJoCo warnings are logged, not raised (the task handles divergence)."""

@@ -252,9 +252,7 @@ def check_input_dir(path: str | os.PathLike[str], flag: str) -> Path:
     return path
 
 
-def check_output_file(
-    path: str | os.PathLike[str], flag: str, force: bool, suffixes: Sequence[str] = ()
-) -> Path:
+def check_output_file(path: str | os.PathLike[str], flag: str, force: bool, suffixes: Sequence[str] = ()) -> Path:
     """`path` as a Path if a file can be written there; UsageError naming `flag` otherwise.
 
     Refused: an existing folder; a name not ending in one of `suffixes` (when given, case-insensitive); an

@@ -22,8 +22,7 @@ def lock_file_for(path: str | os.PathLike[str]) -> Path:
 
 
 @contextmanager
-def claim(path: str | os.PathLike[str], wait: bool = True,
-          on_wait: Callable[[], None] | None = None) -> Iterator[bool]:
+def claim(path: str | os.PathLike[str], wait: bool = True, on_wait: Callable[[], None] | None = None) -> Iterator[bool]:
     """Take an exclusive ``flock`` on ``path`` (created empty if missing, never removed) for the ``with`` block;
     yields True once it is held. Other processes, and other takes in this process, that ask for the same
     ``path`` wait until it is released (calling ``on_wait()`` first, if given, when they have to wait); with
@@ -59,8 +58,9 @@ def _take(fd: int, wait: bool, on_wait: Callable[[], None] | None) -> bool:
 
 
 @contextmanager
-def exclusive_lock(path: str | os.PathLike[str], blocking: bool = True,
-                   on_wait: Callable[[], None] | None = None) -> Iterator[Path]:
+def exclusive_lock(
+    path: str | os.PathLike[str], blocking: bool = True, on_wait: Callable[[], None] | None = None
+) -> Iterator[Path]:
     """`claim` that must be held: yields ``path``, or raises ``BlockingIOError`` at once when ``blocking`` is
     False and another holds it."""
     with claim(path, wait=blocking, on_wait=on_wait) as held:
@@ -69,8 +69,9 @@ def exclusive_lock(path: str | os.PathLike[str], blocking: bool = True,
         yield Path(path)
 
 
-def compute_once(path: str | os.PathLike[str], wait: bool, find: Callable[[], R | None],
-                 make: Callable[[], R]) -> R | None:
+def compute_once(
+    path: str | os.PathLike[str], wait: bool, find: Callable[[], R | None], make: Callable[[], R]
+) -> R | None:
     """The result that lives at ``path``, computed by one process only among those sharing the folder:
     ``find()`` (the result when its files exist, else None), checked again once ``path``'s claim
     (`lock_file_for`) is held, else ``make()``, which computes and writes it holding the claim. None when

@@ -20,8 +20,15 @@ from runkit.cli import ArgumentParser
 from runkit.errors import UsageError
 from runkit.processes import die_with_parent, ignore_interrupt
 
-__all__ = ["BACKENDS", "RAY_MISSING", "SharedTask", "add_backend_arguments", "check_backend", "run_shared_tasks",
-           "run_tasks"]
+__all__ = [
+    "BACKENDS",
+    "RAY_MISSING",
+    "SharedTask",
+    "add_backend_arguments",
+    "check_backend",
+    "run_shared_tasks",
+    "run_tasks",
+]
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -137,8 +144,9 @@ def run_shared_tasks(
     busy = [i for i, result in enumerate(results) if result is None]
     if busy:
         print(f"{len(busy)} of {len(items)} tasks are being run by another call: waiting for them", flush=True)
-        waited = run_tasks(partial(function, wait=True), [items[i] for i in busy], workers, backend=backend,
-                           address=address)
+        waited = run_tasks(
+            partial(function, wait=True), [items[i] for i in busy], workers, backend=backend, address=address
+        )
         for i, result in zip(busy, waited, strict=True):
             results[i] = result
     missing = [i for i, result in enumerate(results) if result is None]

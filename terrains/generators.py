@@ -37,6 +37,7 @@ class GridSpec(Protocol):
 
     def resolved_params(self) -> dict[str, float]: ...
 
+
 Heightmap = np.ndarray
 """float32 array (ny, nx) of elevations in metres."""
 
@@ -131,8 +132,16 @@ def undulation(
 
 
 @numba.njit(nogil=True, cache=True)
-def _add_waves(h: np.ndarray, xs: np.ndarray, ys: np.ndarray, cos: np.ndarray, sin: np.ndarray,
-               wavelength: np.ndarray, phase: np.ndarray, weight: np.ndarray) -> None:
+def _add_waves(
+    h: np.ndarray,
+    xs: np.ndarray,
+    ys: np.ndarray,
+    cos: np.ndarray,
+    sin: np.ndarray,
+    wavelength: np.ndarray,
+    phase: np.ndarray,
+    weight: np.ndarray,
+) -> None:
     """h[i, j] += sum_k weight_k sin(2 pi (x_j cos_k + y_i sin_k) / wavelength_k + phase_k), each wave split
     as sin(a + b) = sin a cos b + cos a sin b so that only 1-D sines are taken (equal to the direct sum to
     float64 rounding)."""
@@ -369,6 +378,7 @@ def rock(spec: GridSpec, p: dict[str, float], rng: np.random.Generator) -> np.nd
         stamp_rocks(spec, rng, h, round(p[f"{size}s_per_100m2"] * area), radius, height, clear)
     return _finish(spec, h)
 
+
 def grass(spec: GridSpec, p: dict[str, float], rng: np.random.Generator) -> np.ndarray:
     """Undulating topography with gentle small-scale bumps.
 
@@ -442,6 +452,7 @@ def rolling_ground(spec: GridSpec, rng: np.random.Generator, p: dict[str, float]
     h += smooth_noise(spec, rng, p["bump_std"], p["bump_correlation"])
     return h
 
+
 def ridge(spec: GridSpec, p: dict[str, float], rng: np.random.Generator) -> np.ndarray:
     """One long ridge (`stamp_ridge`) across the route from (-6, 0) to (6, 0) (`RIDGE_ROUTE`) on the `hills`
     kind's rolling ground: the source tasks' layout, where friction decides between climbing over the crest
@@ -453,6 +464,7 @@ def ridge(spec: GridSpec, p: dict[str, float], rng: np.random.Generator) -> np.n
     h = rolling_ground(spec, rng, p)
     stamp_ridge(spec, rng, h, p)
     return _finish(spec, h)
+
 
 RIDGE_ROUTE = (-6.0, 0.0, 6.0, 0.0)
 """The `ridge` kind's start and goal (x, y, x, y), metres: 12 m apart, both clear of the ridge's feet (the
@@ -548,7 +560,8 @@ GENERATORS: dict[str, Generator] = {
             **RIDGE_DEFAULTS,
         },
         positive=("base_wavelength_min", "rock_radius_min", "boulder_radius_min", *_RIDGE_CHECKS.positive),
-        non_negative=(*_RIDGE_CHECKS.non_negative,
+        non_negative=(
+            *_RIDGE_CHECKS.non_negative,
             "base_std",
             "rough_std",
             "rough_correlation",

@@ -90,8 +90,11 @@ def test_importing_carol_loads_neither_package():
 
 def test_importing_the_experiments_loads_neither_offroad_sim_nor_terrains():
     pytest.importorskip("Box2D", reason="the LunarLander env needs the box2d extra")
-    modules = sorted(f"experiments.{'.'.join(p.relative_to(ROOT / 'experiments').with_suffix('').parts)}"
-                     for p in (ROOT / "experiments").rglob("*.py") if p.name != "__init__.py")
+    modules = sorted(
+        f"experiments.{'.'.join(p.relative_to(ROOT / 'experiments').with_suffix('').parts)}"
+        for p in (ROOT / "experiments").rglob("*.py")
+        if p.name != "__init__.py"
+    )
     code = (
         f"import sys, importlib; [importlib.import_module(m) for m in {modules!r}]; "
         "bad = [m for m in sys.modules if m.split('.')[0] in ('offroad_sim', 'terrains')]; assert not bad, bad"

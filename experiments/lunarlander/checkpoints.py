@@ -42,8 +42,15 @@ def read_state(folder: Path) -> dict[str, Any] | None:
 
 #: Settings a run may change when it resumes: its length (a run may go longer) and what happens outside the
 #: training itself (the learning curve's and the card's evaluations, the transition model fitted at the end).
-RESUME_FREE = ("timesteps", "eval_episodes", "curve_every", "curve_episodes", "keep_best", "transition_steps",
-               "transition_epochs")
+RESUME_FREE = (
+    "timesteps",
+    "eval_episodes",
+    "curve_every",
+    "curve_episodes",
+    "keep_best",
+    "transition_steps",
+    "transition_epochs",
+)
 
 
 def same_settings(state: dict[str, Any], settings: Any) -> bool:

@@ -40,8 +40,9 @@ def write_card(folder: Path, body: dict[str, Any]) -> None:
     write_json(folder / CARD_FILE, {**provenance(), **body})
 
 
-def run_jobs(function: Callable[[T], R], items: Iterable[T], jobs: int, backend: str = "local",
-             address: str | None = None) -> list[R]:
+def run_jobs(
+    function: Callable[[T], R], items: Iterable[T], jobs: int, backend: str = "local", address: str | None = None
+) -> list[R]:
     """``[function(x) for x in items]`` (order kept) with runkit.sweep's runner: in ``jobs`` worker processes
     when jobs > 1, which die with this process, even when it is killed with SIGKILL; with ``backend="ray"``
     as Ray tasks on the cluster at ``address`` (None: a new local Ray instance)."""

@@ -52,9 +52,21 @@ DEFAULT_ADAPT_STEPS = {"td3": 8_000, "dqn": 10_000}
 #: Targets of the value-based (Algorithm 2) comparison by default: in the hull (f, g) and outside it (i).
 DQN_TARGETS = ["f", "g", "i"]
 #: --quick: a smoke test of the whole pipeline in a few minutes (numbers meaningless).
-QUICK = {"source_steps": 1_000, "transition_steps": 1_000, "timesteps": 600, "eval_every": 300,
-         "eval_episodes": 2, "final_eval_episodes": 3, "learning_starts": 300, "maml_iterations": 2,
-         "maml_inner_timesteps": 600, "targets": ["a", "i"], "dqn_targets": ["i"], "seeds": [0], "sk_episodes": 2}
+QUICK = {
+    "source_steps": 1_000,
+    "transition_steps": 1_000,
+    "timesteps": 600,
+    "eval_every": 300,
+    "eval_episodes": 2,
+    "final_eval_episodes": 3,
+    "learning_starts": 300,
+    "maml_iterations": 2,
+    "maml_inner_timesteps": 600,
+    "targets": ["a", "i"],
+    "dqn_targets": ["i"],
+    "seeds": [0],
+    "sk_episodes": 2,
+}
 
 
 class _Parser(ArgumentParser):
@@ -90,8 +102,7 @@ def load_checked_sources(root: Path, algorithm: str) -> list:
         sources = load_sources(root, algorithm)
         env = make_lunar_lander(*SOURCE_TASKS["T1"], continuous=continuous(algorithm))
         carol.check_sources(sources, env.observation_space, env.action_space)
-    except (FileNotFoundError, carol.SourceLoadError, carol.SpaceMismatchError,
-            carol.TransitionModelLoadError) as err:
+    except (FileNotFoundError, carol.SourceLoadError, carol.SpaceMismatchError, carol.TransitionModelLoadError) as err:
         raise UsageError(str(err)) from None
     return sources
 
@@ -105,8 +116,11 @@ def _train_one(job: tuple[str, SourceSettings, Path, str]) -> dict[str, Any]:
     body["command"] = command
     cli_common.write_card(folder, body)
     summary = body["own_task_return"]
-    print(f"[{settings.algorithm} {name}] done: own-task return {summary['mean']:.1f} +- {summary['std']:.1f}, "
-          f"solved {summary['solved_fraction']:.0%} -> {folder}", flush=True)
+    print(
+        f"[{settings.algorithm} {name}] done: own-task return {summary['mean']:.1f} +- {summary['std']:.1f}, "
+        f"solved {summary['solved_fraction']:.0%} -> {folder}",
+        flush=True,
+    )
     return body
 
 
@@ -137,8 +151,9 @@ def run_sources(args: argparse.Namespace) -> int:
         for folder in folders.values():
             checkpoints.remove(checkpoints.checkpoint_folder(folder))
     command = cli_common.command_line()
-    cli_common.run_jobs(_train_one, [(n, settings, f, command) for n, f in folders.items()], args.jobs,
-                        args.backend, args.address)
+    cli_common.run_jobs(
+        _train_one, [(n, settings, f, command) for n, f in folders.items()], args.jobs, args.backend, args.address
+    )
     return 0
 
 
@@ -152,8 +167,11 @@ def _refit_one(job: tuple[str, Path, str]) -> None:
     card["transition_command"] = command
     cli_common.write_card(folder, card)
     fit = card["transition_model"]
-    print(f"[{settings.algorithm} {name}] transition model: val MSE {fit['val_mse_raw']:.3g} "
-          f"(no-change {fit['val_nochange_mse_raw']:.3g}) on {fit['samples']} samples", flush=True)
+    print(
+        f"[{settings.algorithm} {name}] transition model: val MSE {fit['val_mse_raw']:.3g} "
+        f"(no-change {fit['val_nochange_mse_raw']:.3g}) on {fit['samples']} samples",
+        flush=True,
+    )
 
 
 def run_transitions(args: argparse.Namespace) -> int:
@@ -164,8 +182,9 @@ def run_transitions(args: argparse.Namespace) -> int:
         if not (folder / cli_common.CARD_FILE).is_file():
             raise UsageError(f"no trained source in {folder}; train it with the `sources` command")
     command = cli_common.command_line()
-    cli_common.run_jobs(_refit_one, [(n, f, command) for n, f in folders.items()], args.jobs, args.backend,
-                        args.address)
+    cli_common.run_jobs(
+        _refit_one, [(n, f, command) for n, f in folders.items()], args.jobs, args.backend, args.address
+    )
     return 0
 
 
@@ -199,16 +218,30 @@ def run_weights(args: argparse.Namespace) -> int:
     also each weight's interval over them and, on the source tasks a..d, the temperature sensitivity."""
     sources = _sources_for_study(args)
     from experiments.lunarlander import context, weights_study  # after the checks of the arguments
+
     temperature = context.family_temperature(args.algorithm, args.temperature)
-    table = context.weights_table(sources, args.algorithm, steps=args.context_steps, seed=args.seed,
-                                  temperature=temperature, reduction=args.reduction, targets=args.targets)
+    table = context.weights_table(
+        sources,
+        args.algorithm,
+        steps=args.context_steps,
+        seed=args.seed,
+        temperature=temperature,
+        reduction=args.reduction,
+        targets=args.targets,
+    )
     print(context.format_weights_table(table), flush=True)
-    record: dict[str, Any] = {"algorithm": args.algorithm, "temperature": temperature,
-                              "reduction": args.reduction, "context_steps": args.context_steps, "table": table}
+    record: dict[str, Any] = {
+        "algorithm": args.algorithm,
+        "temperature": temperature,
+        "reduction": args.reduction,
+        "context_steps": args.context_steps,
+        "table": table,
+    }
     if args.context_seeds > 1:
         seeds = list(range(args.seed, args.seed + args.context_seeds))
-        rows = weights_study.collect_errors(sources, args.algorithm, list(table), seeds, steps=args.context_steps,
-                                            reduction=args.reduction)
+        rows = weights_study.collect_errors(
+            sources, args.algorithm, list(table), seeds, steps=args.context_steps, reduction=args.reduction
+        )
         summary = weights_study.weights_summary(rows, temperature)
         print(f"\nWeights over context seeds {seeds[0]}..{seeds[-1]}: mean [95% seed-bootstrap interval]\n")
         print(weights_study.format_weights_summary(summary), flush=True)
@@ -225,9 +258,16 @@ def run_calibrate(args: argparse.Namespace) -> int:
     """Choose eq. 4's temperature on the held-out calibration tasks (weights_study.choose_temperature)."""
     sources = _sources_for_study(args)
     from experiments.lunarlander import weights_study  # after the checks of the arguments
+
     seeds = list(range(args.context_seeds))
-    rows = weights_study.collect_errors(sources, args.algorithm, list(weights_study.CALIBRATION_TASKS), seeds,
-                                        steps=args.context_steps, reduction=args.reduction)
+    rows = weights_study.collect_errors(
+        sources,
+        args.algorithm,
+        list(weights_study.CALIBRATION_TASKS),
+        seeds,
+        steps=args.context_steps,
+        reduction=args.reduction,
+    )
     chosen = weights_study.choose_temperature(rows)
     print(weights_study.calibration_table(rows))
     rule = f"every calibration task gives its nearest source a mean weight >= {weights_study.OWN_WEIGHT}"
@@ -236,10 +276,19 @@ def run_calibrate(args: argparse.Namespace) -> int:
     else:
         print(f"\nchosen temperature: {chosen:g} (the largest of the grid at which {rule})", flush=True)
     if args.json:
-        write_json(args.json, {"algorithm": args.algorithm, "reduction": args.reduction, "context_seeds": seeds,
-                               "context_steps": args.context_steps,
-                               "calibration_tasks": weights_study.CALIBRATION_TASKS, "chosen_temperature": chosen,
-                               "errors": rows, **cli_common.provenance()})
+        write_json(
+            args.json,
+            {
+                "algorithm": args.algorithm,
+                "reduction": args.reduction,
+                "context_seeds": seeds,
+                "context_steps": args.context_steps,
+                "calibration_tasks": weights_study.CALIBRATION_TASKS,
+                "chosen_temperature": chosen,
+                "errors": rows,
+                **cli_common.provenance(),
+            },
+        )
     return 0
 
 
@@ -247,6 +296,7 @@ def run_sk(args: argparse.Namespace) -> int:
     """The SK matrix: each source on each target, 1000-step episodes (one process per source)."""
     _sources_for_study(args)
     from experiments.lunarlander import sk_matrix  # after the checks of the arguments
+
     targets = args.targets or list(TARGET_TASKS)
     jobs = [(args.sources / args.algorithm / name, args.algorithm, targets, args.episodes, args.seed)
             for name in SOURCE_TASKS]  # fmt: skip
@@ -262,9 +312,20 @@ def run_sk(args: argparse.Namespace) -> int:
     return 0
 
 
-def compare(algorithm: str, targets: list[str], methods: list[str], seeds: list[int],
-            settings: AdaptSettings, sources_root: Path, out: Path, jobs: int,
-            sk_episodes: int, context_steps: int, backend: str, address: str | None) -> dict:
+def compare(
+    algorithm: str,
+    targets: list[str],
+    methods: list[str],
+    seeds: list[int],
+    settings: AdaptSettings,
+    sources_root: Path,
+    out: Path,
+    jobs: int,
+    sk_episodes: int,
+    context_steps: int,
+    backend: str,
+    address: str | None,
+) -> dict:
     """Weights, SK table and every (target, method, seed) run of one algorithm (in ``jobs`` processes, or on
     Ray: runkit.sweep.run_shared_tasks, beside any other call on ``out``); writes summary + figure."""
     from experiments.lunarlander import comparison, context
@@ -284,8 +345,12 @@ def compare(algorithm: str, targets: list[str], methods: list[str], seeds: list[
     with exclusive_lock(lock, on_wait=waiting):
         described = ordered_targets(set(targets) | set(comparison.described_targets(out, algorithm)))
         table = context.weights_table(sources, algorithm, steps=context_steps, targets=described)
-        jobs_list = [(comparison.RunSpec(algorithm, t, m, s), settings, sources_root, out, table[t]["weights"],
-                      digests) for s in seeds for t in targets for m in methods]
+        jobs_list = [
+            (comparison.RunSpec(algorithm, t, m, s), settings, sources_root, out, table[t]["weights"], digests)
+            for s in seeds
+            for t in targets
+            for m in methods
+        ]
         for spec, _, _, _, weights, _ in jobs_list:
             comparison.found_run(spec, settings, out, weights, digests)  # UsageError before any work
         if "MAML" in methods:
@@ -327,9 +392,15 @@ def write_report(out: Path, algorithm: str) -> dict:
 
 def settings_from(args: argparse.Namespace) -> AdaptSettings:
     timesteps = args.timesteps or DEFAULT_ADAPT_STEPS[args.algorithm]
-    return AdaptSettings(timesteps=timesteps, eval_every=args.eval_every, eval_episodes=args.eval_episodes,
-                         final_eval_episodes=args.final_eval_episodes, learning_starts=args.learning_starts,
-                         maml_iterations=args.maml_iterations, maml_inner_timesteps=args.maml_inner_timesteps)
+    return AdaptSettings(
+        timesteps=timesteps,
+        eval_every=args.eval_every,
+        eval_episodes=args.eval_episodes,
+        final_eval_episodes=args.final_eval_episodes,
+        learning_starts=args.learning_starts,
+        maml_iterations=args.maml_iterations,
+        maml_inner_timesteps=args.maml_inner_timesteps,
+    )
 
 
 def check_budget(settings: AdaptSettings) -> None:
@@ -348,8 +419,20 @@ def run_compare(args: argparse.Namespace) -> int:
         prepare_output_dir(args.out, force=True)
     args.out.mkdir(parents=True, exist_ok=True)
     targets = args.targets or (list(TARGET_TASKS) if args.algorithm == "td3" else DQN_TARGETS)
-    compare(args.algorithm, targets, args.methods, args.seeds, settings, args.sources, args.out, args.jobs,
-            args.sk_episodes, args.context_steps, args.backend, args.address)
+    compare(
+        args.algorithm,
+        targets,
+        args.methods,
+        args.seeds,
+        settings,
+        args.sources,
+        args.out,
+        args.jobs,
+        args.sk_episodes,
+        args.context_steps,
+        args.backend,
+        args.address,
+    )
     return 0
 
 
@@ -372,21 +455,56 @@ def run_all(args: argparse.Namespace) -> int:
     for algorithm in ("td3", "dqn"):
         missing = [n for n in SOURCE_TASKS if not (sources_root / algorithm / n / cli_common.CARD_FILE).is_file()]
         steps = quick["source_steps"] if quick else DEFAULT_STEPS[algorithm]
-        settings = SourceSettings(algorithm=algorithm, timesteps=steps, seed=0,  # type: ignore[arg-type]
-                                  **({"transition_steps": quick["transition_steps"], "eval_episodes": 2,
-                                      "learning_starts": 500} if quick else {}))
+        settings = SourceSettings(
+            algorithm=algorithm,
+            timesteps=steps,
+            seed=0,  # type: ignore[arg-type]
+            **(
+                {"transition_steps": quick["transition_steps"], "eval_episodes": 2, "learning_starts": 500}
+                if quick
+                else {}
+            ),
+        )
         jobs = [(n, settings, sources_root / algorithm / n, command) for n in missing]
         cli_common.run_jobs(_train_one, jobs, args.jobs, args.backend, args.address)
     seeds = quick["seeds"] if quick else args.seeds
     sk_episodes = quick["sk_episodes"] if quick else 20
-    for algorithm, targets in (("td3", quick["targets"] if quick else list(TARGET_TASKS)),
-                               ("dqn", quick["dqn_targets"] if quick else DQN_TARGETS)):
+    for algorithm, targets in (
+        ("td3", quick["targets"] if quick else list(TARGET_TASKS)),
+        ("dqn", quick["dqn_targets"] if quick else DQN_TARGETS),
+    ):
         adapt = AdaptSettings(
-            **({k: quick[k] for k in ("timesteps", "eval_every", "eval_episodes", "final_eval_episodes",
-                                      "learning_starts", "maml_iterations", "maml_inner_timesteps")}
-               if quick else {"timesteps": DEFAULT_ADAPT_STEPS[algorithm]}))
-        compare(algorithm, targets, list(METHODS), seeds, adapt, sources_root, args.out, args.jobs,
-                sk_episodes, CONTEXT_STEPS, args.backend, args.address)
+            **(
+                {
+                    k: quick[k]
+                    for k in (
+                        "timesteps",
+                        "eval_every",
+                        "eval_episodes",
+                        "final_eval_episodes",
+                        "learning_starts",
+                        "maml_iterations",
+                        "maml_inner_timesteps",
+                    )
+                }
+                if quick
+                else {"timesteps": DEFAULT_ADAPT_STEPS[algorithm]}
+            )
+        )
+        compare(
+            algorithm,
+            targets,
+            list(METHODS),
+            seeds,
+            adapt,
+            sources_root,
+            args.out,
+            args.jobs,
+            sk_episodes,
+            CONTEXT_STEPS,
+            args.backend,
+            args.address,
+        )
     return 0
 
 
@@ -409,10 +527,18 @@ def _add_json(parser: argparse.ArgumentParser, what: str) -> None:
 
 
 def _add_common(p: argparse.ArgumentParser, *, out: bool = True) -> None:
-    p.add_argument("--sources", type=Path, default=DEFAULT_SOURCES,
-                   help="root of the sources (SOURCES/ALGORITHM/T1..T4; default policies/lunarlander)")
-    p.add_argument("--algorithm", choices=["td3", "dqn"], default="td3",
-                   help="td3: Algorithm 3 on the continuous lander; dqn: Algorithm 2 on the discrete one")
+    p.add_argument(
+        "--sources",
+        type=Path,
+        default=DEFAULT_SOURCES,
+        help="root of the sources (SOURCES/ALGORITHM/T1..T4; default policies/lunarlander)",
+    )
+    p.add_argument(
+        "--algorithm",
+        choices=["td3", "dqn"],
+        default="td3",
+        help="td3: Algorithm 3 on the continuous lander; dqn: Algorithm 2 on the discrete one",
+    )
     if out:
         p.add_argument("--out", type=Path, default=DEFAULT_OUT, help="results folder (default runs/lunarlander)")
 
@@ -426,67 +552,136 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(required=True, metavar="command")
 
     src = sub.add_parser("sources", help="train source policies + transition models (T1..T4)")
-    src.add_argument("--algorithm", choices=["td3", "dqn"], default="td3",
-                     help="td3: continuous lander (Algorithm 3 sources); dqn: discrete lander (Algorithm 2)")
-    src.add_argument("--tasks", nargs="+", choices=sorted(SOURCE_TASKS), default=sorted(SOURCE_TASKS),
-                     help="source tasks to train (default all four)")
-    src.add_argument("--recipe", choices=["paper", "zoo", "zoo-early"], default="paper",
-                     help="hyperparameters: paper (AdamW, lr 4e-4, the paper's network), zoo (RL Baselines3 "
-                          "Zoo's tuned ones, experiments.lunarlander.sources.ZOO_RECIPES) or zoo-early (DQN "
-                          "only: an earlier zoo entry, ZOO_EARLY_RECIPES)")
+    src.add_argument(
+        "--algorithm",
+        choices=["td3", "dqn"],
+        default="td3",
+        help="td3: continuous lander (Algorithm 3 sources); dqn: discrete lander (Algorithm 2)",
+    )
+    src.add_argument(
+        "--tasks",
+        nargs="+",
+        choices=sorted(SOURCE_TASKS),
+        default=sorted(SOURCE_TASKS),
+        help="source tasks to train (default all four)",
+    )
+    src.add_argument(
+        "--recipe",
+        choices=["paper", "zoo", "zoo-early"],
+        default="paper",
+        help="hyperparameters: paper (AdamW, lr 4e-4, the paper's network), zoo (RL Baselines3 "
+        "Zoo's tuned ones, experiments.lunarlander.sources.ZOO_RECIPES) or zoo-early (DQN "
+        "only: an earlier zoo entry, ZOO_EARLY_RECIPES)",
+    )
     src.add_argument("--paper-net", action="store_true", help="the paper's {96, 192, 96} network with any recipe")
-    src.add_argument("--gamma", type=float_range(0.0, 1.0, include_high=False), default=None,
-                     help="discount factor in [0, 1), replacing the recipe's (default: the recipe's; paper and "
-                          "zoo TD3 0.98, zoo DQN 0.99)")
-    src.add_argument("--keep-best", action="store_true",
-                     help="ship the learning curve's best point (solved fraction, then mean return over its "
-                          "--curve-episodes, reset seeds 50000..) instead of the last model; the card still "
-                          "evaluates on other seeds (10000..)")
-    src.add_argument("--curve-episodes", type=positive_int, default=SourceSettings.curve_episodes,
-                     help="deterministic episodes per learning-curve point, every 25000 env steps")
-    src.add_argument("--timesteps", type=positive_int, default=None,
-                     help=f"env steps per source (default: paper td3 {DEFAULT_STEPS['td3']}, dqn "
-                          f"{DEFAULT_STEPS['dqn']}; zoo td3 300000, dqn 150000)")
-    src.add_argument("--transition-steps", type=positive_int, default=None,
-                     help="env steps of data for each transition model (default 20000)")
+    src.add_argument(
+        "--gamma",
+        type=float_range(0.0, 1.0, include_high=False),
+        default=None,
+        help="discount factor in [0, 1), replacing the recipe's (default: the recipe's; paper and "
+        "zoo TD3 0.98, zoo DQN 0.99)",
+    )
+    src.add_argument(
+        "--keep-best",
+        action="store_true",
+        help="ship the learning curve's best point (solved fraction, then mean return over its "
+        "--curve-episodes, reset seeds 50000..) instead of the last model; the card still "
+        "evaluates on other seeds (10000..)",
+    )
+    src.add_argument(
+        "--curve-episodes",
+        type=positive_int,
+        default=SourceSettings.curve_episodes,
+        help="deterministic episodes per learning-curve point, every 25000 env steps",
+    )
+    src.add_argument(
+        "--timesteps",
+        type=positive_int,
+        default=None,
+        help=f"env steps per source (default: paper td3 {DEFAULT_STEPS['td3']}, dqn "
+        f"{DEFAULT_STEPS['dqn']}; zoo td3 300000, dqn 150000)",
+    )
+    src.add_argument(
+        "--transition-steps",
+        type=positive_int,
+        default=None,
+        help="env steps of data for each transition model (default 20000)",
+    )
     src.add_argument("--seed", type=nonnegative_int, default=0, help="seed of the SB3 model, exploration and data")
     _add_jobs(src, "sources trained")
-    src.add_argument("--out", type=Path, default=DEFAULT_SOURCES,
-                     help="root folder; each source goes to OUT/ALGORITHM/TASK (default policies/lunarlander)")
+    src.add_argument(
+        "--out",
+        type=Path,
+        default=DEFAULT_SOURCES,
+        help="root folder; each source goes to OUT/ALGORITHM/TASK (default policies/lunarlander)",
+    )
     src.add_argument("--force", action="store_true", help="overwrite sources that already exist")
     src.set_defaults(run=run_sources)
 
     trn = sub.add_parser("transitions", help="refit the transition models of trained sources")
-    trn.add_argument("--sources", type=Path, default=DEFAULT_SOURCES,
-                     help="root of the sources (SOURCES/ALGORITHM/T1..T4; default policies/lunarlander)")
+    trn.add_argument(
+        "--sources",
+        type=Path,
+        default=DEFAULT_SOURCES,
+        help="root of the sources (SOURCES/ALGORITHM/T1..T4; default policies/lunarlander)",
+    )
     trn.add_argument("--algorithm", choices=["td3", "dqn"], default="td3", help="which sources")
-    trn.add_argument("--tasks", nargs="+", choices=sorted(SOURCE_TASKS), default=sorted(SOURCE_TASKS),
-                     help="sources to refit (default all four)")
+    trn.add_argument(
+        "--tasks",
+        nargs="+",
+        choices=sorted(SOURCE_TASKS),
+        default=sorted(SOURCE_TASKS),
+        help="sources to refit (default all four)",
+    )
     _add_jobs(trn, "sources refit")
     trn.set_defaults(run=run_transitions)
 
     wts = sub.add_parser("weights", help="print the context weights of every target next to Table III")
     _add_common(wts, out=False)
     _add_targets(wts)
-    wts.add_argument("--context-steps", type=positive_int, default=CONTEXT_STEPS,
-                     help="random-action env steps of context per target")
-    wts.add_argument("--temperature", type=positive_float, default=None,
-                     help="softmax temperature (eq. 4); default the family's calibrated value "
-                          f"({', '.join(f'{a} {t:g}' for a, t in TEMPERATURES.items())})")
-    wts.add_argument("--reduction", choices=list(REDUCTIONS), default=REDUCTION,
-                     help="eq. 3's reduction over samples (carol.prediction_errors)")
+    wts.add_argument(
+        "--context-steps",
+        type=positive_int,
+        default=CONTEXT_STEPS,
+        help="random-action env steps of context per target",
+    )
+    wts.add_argument(
+        "--temperature",
+        type=positive_float,
+        default=None,
+        help="softmax temperature (eq. 4); default the family's calibrated value "
+        f"({', '.join(f'{a} {t:g}' for a, t in TEMPERATURES.items())})",
+    )
+    wts.add_argument(
+        "--reduction",
+        choices=list(REDUCTIONS),
+        default=REDUCTION,
+        help="eq. 3's reduction over samples (carol.prediction_errors)",
+    )
     wts.add_argument("--seed", type=nonnegative_int, default=0, help="first context seed")
-    wts.add_argument("--context-seeds", type=positive_int, default=1,
-                     help="context seeds SEED..SEED+N-1; with N > 1 also each weight's interval over them")
+    wts.add_argument(
+        "--context-seeds",
+        type=positive_int,
+        default=1,
+        help="context seeds SEED..SEED+N-1; with N > 1 also each weight's interval over them",
+    )
     _add_json(wts, "the table")
     wts.set_defaults(run=run_weights)
 
     cal = sub.add_parser("calibrate", help="choose eq. 4's temperature on held-out calibration tasks")
     _add_common(cal, out=False)
-    cal.add_argument("--context-steps", type=positive_int, default=CONTEXT_STEPS,
-                     help="random-action env steps of context per task and seed")
-    cal.add_argument("--reduction", choices=list(REDUCTIONS), default=REDUCTION,
-                     help="eq. 3's reduction over samples (carol.prediction_errors)")
+    cal.add_argument(
+        "--context-steps",
+        type=positive_int,
+        default=CONTEXT_STEPS,
+        help="random-action env steps of context per task and seed",
+    )
+    cal.add_argument(
+        "--reduction",
+        choices=list(REDUCTIONS),
+        default=REDUCTION,
+        help="eq. 3's reduction over samples (carol.prediction_errors)",
+    )
     cal.add_argument("--context-seeds", type=positive_int, default=10, help="context seeds 0..N-1 per task")
     _add_json(cal, "the errors and the choice")
     cal.set_defaults(run=run_calibrate)
@@ -495,22 +690,33 @@ def build_parser() -> argparse.ArgumentParser:
     _add_common(skm, out=False)
     _add_targets(skm)
     skm.add_argument("--episodes", type=positive_int, default=100, help="deterministic 1000-step episodes per cell")
-    skm.add_argument("--seed", type=nonnegative_int, default=SK_SEED,
-                     help="reset seed of the first episode (seed, seed + 1, ... on every target, for every source)")
+    skm.add_argument(
+        "--seed",
+        type=nonnegative_int,
+        default=SK_SEED,
+        help="reset seed of the first episode (seed, seed + 1, ... on every target, for every source)",
+    )
     _add_jobs(skm, "sources evaluated")
     _add_json(skm, "the matrix")
     skm.set_defaults(run=run_sk)
 
     cmp_ = sub.add_parser("compare", help="adaptation comparison CARoL / CARoL+ / PD / LfS / SK on targets")
     _add_common(cmp_)
-    cmp_.add_argument("--targets", nargs="+", type=target_argument, default=None,
-                      help=f"targets a..j or g,F_w (e.g. -7.5,4); default: all ten for td3, {' '.join(DQN_TARGETS)} "
-                           "for dqn")
+    cmp_.add_argument(
+        "--targets",
+        nargs="+",
+        type=target_argument,
+        default=None,
+        help=f"targets a..j or g,F_w (e.g. -7.5,4); default: all ten for td3, {' '.join(DQN_TARGETS)} for dqn",
+    )
     cmp_.add_argument("--methods", nargs="+", choices=list(METHODS), default=list(METHODS))
-    cmp_.add_argument("--seeds", nargs="+", type=nonnegative_int, default=[0, 1, 2],
-                      help="seeds per (target, method)")
-    cmp_.add_argument("--timesteps", type=positive_int, default=None,
-                      help="env steps per run (default td3 {td3}, dqn {dqn})".format(**DEFAULT_ADAPT_STEPS))
+    cmp_.add_argument("--seeds", nargs="+", type=nonnegative_int, default=[0, 1, 2], help="seeds per (target, method)")
+    cmp_.add_argument(
+        "--timesteps",
+        type=positive_int,
+        default=None,
+        help="env steps per run (default td3 {td3}, dqn {dqn})".format(**DEFAULT_ADAPT_STEPS),
+    )
     add_field_flags(cmp_, AdaptSettings(), (  # defaults: AdaptSettings
         ("--eval-every", positive_int, "env steps between evaluations of the target policy"),
         ("--eval-episodes", positive_int, "deterministic episodes per evaluation"),
@@ -520,17 +726,30 @@ def build_parser() -> argparse.ArgumentParser:
         ("--maml-inner-timesteps", positive_int, "env steps per Reptile iteration, on one source task"),
     ))  # fmt: skip
     cmp_.add_argument("--sk-episodes", type=positive_int, default=20, help="episodes per source in the SK table")
-    cmp_.add_argument("--context-steps", type=positive_int, default=CONTEXT_STEPS,
-                      help="random-action env steps of context per target")
+    cmp_.add_argument(
+        "--context-steps",
+        type=positive_int,
+        default=CONTEXT_STEPS,
+        help="random-action env steps of context per target",
+    )
     _add_jobs(cmp_, "runs")
     cmp_.add_argument("--force", action="store_true", help="delete the results folder first (no resume)")
     cmp_.set_defaults(run=run_compare)
 
     onl = sub.add_parser("online", help="online weights vs weights fixed early, gravity or wind changed mid-episode")
-    onl.add_argument("--sources", type=Path, default=DEFAULT_SOURCES,
-                     help="root of the TD3 sources (SOURCES/td3/T1..T4; default policies/lunarlander)")
-    onl.add_argument("--scenarios", nargs="+", choices=["gravity", "wind"], default=["gravity", "wind"],
-                     help="gravity: T1 -> T2 (-5 -> -10 m/s^2); wind: T2 -> T4 (0 -> 10)")
+    onl.add_argument(
+        "--sources",
+        type=Path,
+        default=DEFAULT_SOURCES,
+        help="root of the TD3 sources (SOURCES/td3/T1..T4; default policies/lunarlander)",
+    )
+    onl.add_argument(
+        "--scenarios",
+        nargs="+",
+        choices=["gravity", "wind"],
+        default=["gravity", "wind"],
+        help="gravity: T1 -> T2 (-5 -> -10 m/s^2); wind: T2 -> T4 (0 -> 10)",
+    )
     onl.add_argument("--episodes", type=positive_int, default=100, help="paired episodes per method and scenario")
     onl.add_argument("--switch-step", type=positive_int, default=60, help="step at which the task changes")
     onl.add_argument("--temperature", type=positive_float, default=0.1, help="eq. 4 temperature (normalised errors)")
@@ -544,15 +763,20 @@ def build_parser() -> argparse.ArgumentParser:
     rep.set_defaults(run=run_report)
 
     all_ = sub.add_parser("all", help="the whole reproduction: sources if missing, both comparisons, reports")
-    all_.add_argument("--quick", action="store_true",
-                      help="smoke test: tiny sources in OUT/sources, 2 targets, 1 seed (a few minutes)")
-    all_.add_argument("--sources", type=Path, default=None,
-                      help="root of the sources (default policies/lunarlander; with --quick OUT/sources)")
-    all_.add_argument("--seeds", nargs="+", type=nonnegative_int, default=[0, 1, 2],
-                      help="seeds per (target, method)")
+    all_.add_argument(
+        "--quick",
+        action="store_true",
+        help="smoke test: tiny sources in OUT/sources, 2 targets, 1 seed (a few minutes)",
+    )
+    all_.add_argument(
+        "--sources",
+        type=Path,
+        default=None,
+        help="root of the sources (default policies/lunarlander; with --quick OUT/sources)",
+    )
+    all_.add_argument("--seeds", nargs="+", type=nonnegative_int, default=[0, 1, 2], help="seeds per (target, method)")
     _add_jobs(all_, "runs", default=2)
     all_.add_argument("--out", type=Path, default=DEFAULT_OUT, help="results folder (default runs/lunarlander)")
     all_.add_argument("--force", action="store_true", help="delete the results folder first (no resume)")
     all_.set_defaults(run=run_all)
     return parser
-

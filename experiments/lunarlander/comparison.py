@@ -111,15 +111,23 @@ class _Recorder(BaseCallback):
         return True
 
 
-def build_learner(spec: RunSpec, sources: list[carol.Source], weights: np.ndarray | None,
-                  settings: AdaptSettings) -> Any:
+def build_learner(
+    spec: RunSpec, sources: list[carol.Source], weights: np.ndarray | None, settings: AdaptSettings
+) -> Any:
     """The CarolTD3 / CarolDQN target learner of one method (LfS, MAML: no sources, plain TD3 / DQN)."""
     env = target_env(target_task(spec.target), spec.algorithm)
     return learner_on(env, spec.algorithm, spec.method, sources, weights, settings, spec.seed)
 
 
-def learner_on(env: Any, algorithm: str, method: str, sources: list[carol.Source], weights: np.ndarray | None,
-               settings: AdaptSettings, seed: int) -> Any:
+def learner_on(
+    env: Any,
+    algorithm: str,
+    method: str,
+    sources: list[carol.Source],
+    weights: np.ndarray | None,
+    settings: AdaptSettings,
+    seed: int,
+) -> Any:
     """`build_learner` on any lander env (MAML's meta-training builds it on the source tasks)."""
     rl_coef, knowledge_coef, _ = METHODS[method]
     use = sources if knowledge_coef > 0 else []
@@ -191,8 +199,10 @@ def meta_train(job: tuple[str, int, AdaptSettings, Path], wait: bool = True) -> 
                 "tasks_drawn": [list(SOURCE_TASKS)[t] for t in result.tasks], "env_steps": result.env_steps,
                 "wall_seconds": round(result.wall_seconds, 1), "settings": asdict(settings)}  # fmt: skip
         write_json(path.with_suffix(".json"), body)  # the card last: found_meta_training needs both files
-        print(f"[{algorithm} MAML meta-training seed {seed}] {result.env_steps} env steps, "
-              f"{result.wall_seconds:.0f} s", flush=True)
+        print(
+            f"[{algorithm} MAML meta-training seed {seed}] {result.env_steps} env steps, {result.wall_seconds:.0f} s",
+            flush=True,
+        )
         return body
 
     # Calls on one `out` with other targets share this seed's initialisation: it is trained once, by one process.
@@ -219,8 +229,9 @@ def source_record(method: str, digests: dict[str, dict[str, str]]) -> dict[str, 
     return digests if uses_sources(method) else None
 
 
-def found_run(spec: RunSpec, settings: AdaptSettings, out: Path, context: list[float],
-              digests: dict[str, dict[str, str]]) -> dict[str, Any] | None:
+def found_run(
+    spec: RunSpec, settings: AdaptSettings, out: Path, context: list[float], digests: dict[str, dict[str, str]]
+) -> dict[str, Any] | None:
     """The record of ``spec``'s finished run in ``out``, or None when it has no file yet. UsageError when it was
     made with other settings, with other weights than the target's ``context`` weights give this method now
     (another temperature or error form), or with other source files (``digests``:
@@ -235,8 +246,9 @@ def found_run(spec: RunSpec, settings: AdaptSettings, out: Path, context: list[f
     if record.get("weights") != (None if weights is None else rounded(weights)):
         raise UsageError(f"{path} was made with other context weights; pass --force or choose another --out")
     if record.get("sources") != source_record(spec.method, digests):
-        raise UsageError(f"{path} was made with other sources (or before runs recorded them); pass --force or "
-                         "choose another --out")
+        raise UsageError(
+            f"{path} was made with other sources (or before runs recorded them); pass --force or choose another --out"
+        )
     return record
 
 
@@ -245,8 +257,9 @@ def rounded(weights: np.ndarray) -> list[float]:
     return [round(float(w), 4) for w in weights]
 
 
-def run_one(job: tuple[RunSpec, AdaptSettings, Path, Path, list[float], dict[str, dict[str, str]]],
-            wait: bool = True) -> dict[str, Any] | None:
+def run_one(
+    job: tuple[RunSpec, AdaptSettings, Path, Path, list[float], dict[str, dict[str, str]]], wait: bool = True
+) -> dict[str, Any] | None:
     """Run (or find, if its file exists) one adaptation and write its JSON; returns the record, or None when
     ``wait`` is False and another call is running it (runkit.sweep.run_shared_tasks). ``job``: spec, settings,
     sources root, output folder, the target's context weights, the sources' file digests."""
@@ -255,16 +268,25 @@ def run_one(job: tuple[RunSpec, AdaptSettings, Path, Path, list[float], dict[str
     def run() -> dict[str, Any]:
         record = adapt(spec, settings, sources_root, out, context, digests)
         write_json(spec.path(out), record)
-        print(f"[{spec.algorithm} {spec.target} {spec.method} seed {spec.seed}] final "
-              f"{record['final']['mean']:.1f} ({record['seconds']:.0f} s)", flush=True)
+        print(
+            f"[{spec.algorithm} {spec.target} {spec.method} seed {spec.seed}] final "
+            f"{record['final']['mean']:.1f} ({record['seconds']:.0f} s)",
+            flush=True,
+        )
         return record
 
     # Concurrent calls on one `out` may be given the same run: it is computed once, by one process.
     return compute_once(spec.path(out), wait, lambda: found_run(spec, settings, out, context, digests), run)
 
 
-def adapt(spec: RunSpec, settings: AdaptSettings, sources_root: Path, out: Path, context: list[float],
-          digests: dict[str, dict[str, str]]) -> dict[str, Any]:
+def adapt(
+    spec: RunSpec,
+    settings: AdaptSettings,
+    sources_root: Path,
+    out: Path,
+    context: list[float],
+    digests: dict[str, dict[str, str]],
+) -> dict[str, Any]:
     """Train one method's target learner for ``settings.timesteps`` env steps, with its evaluation curve and
     final evaluation; returns the run's record (`run_one` writes it)."""
     torch.set_num_threads(1)
@@ -280,8 +302,7 @@ def adapt(spec: RunSpec, settings: AdaptSettings, sources_root: Path, out: Path,
         carol.fine_tune(model, state, settings.timesteps, callback=recorder)
     else:
         model.learn(settings.timesteps, callback=recorder)
-    final = mean_return(model, target_task(spec.target), spec.algorithm, settings.final_eval_episodes,
-                        FINAL_EVAL_SEED)
+    final = mean_return(model, target_task(spec.target), spec.algorithm, settings.final_eval_episodes, FINAL_EVAL_SEED)
     record = {
         **asdict(spec),
         "task": list(target_task(spec.target)),

@@ -42,8 +42,14 @@ def family_temperature(algorithm: str, temperature: float | None = None) -> floa
 
 
 def weights_table(
-    sources: list[carol.Source], algorithm: str, *, steps: int = CONTEXT_STEPS, seed: int = 0,
-    temperature: float | None = None, reduction: Reduction = REDUCTION, targets: list[str] | None = None,
+    sources: list[carol.Source],
+    algorithm: str,
+    *,
+    steps: int = CONTEXT_STEPS,
+    seed: int = 0,
+    temperature: float | None = None,
+    reduction: Reduction = REDUCTION,
+    targets: list[str] | None = None,
 ) -> dict[str, dict[str, object]]:
     """Per target: task, prediction errors Y_i, weights w_i, the paper's weights and the top source; the
     temperature defaults to the family's TEMPERATURES entry."""

@@ -96,7 +96,8 @@ def summarise(runs: dict[str, dict[str, list[dict[str, Any]]]], sk: dict[str, An
             }
         differences = {
             f"{a} - {b}": {metric: paired(runs[target], a, b, metric) for metric in METRICS}
-            for a, b in PAIRS if a in runs[target] and b in runs[target]
+            for a, b in PAIRS
+            if a in runs[target] and b in runs[target]
         }
         summary[target] = {
             "task": target_task(target),
@@ -126,8 +127,12 @@ def _rounded(interval: carol.Interval | None) -> dict[str, float] | None:
     """An interval as the summary stores it: mean and bounds to 0.1."""
     if interval is None:
         return None
-    return {**interval.to_dict(), "mean": round(interval.mean, 1), "low": round(interval.low, 1),
-            "high": round(interval.high, 1)}
+    return {
+        **interval.to_dict(),
+        "mean": round(interval.mean, 1),
+        "low": round(interval.low, 1),
+        "high": round(interval.high, 1),
+    }
 
 
 def _interval_text(cell: dict[str, float] | None, signed: bool = False) -> str:
@@ -142,30 +147,49 @@ def format_summary(summary: dict[str, Any], sk: dict[str, Any]) -> str:
     interval]); the paired differences; the env steps until each method reaches the best SK's level."""
     methods = [m for m in METHODS if any(m in s["methods"] for s in summary.values())]
     seeds = sorted({seed for s in summary.values() for row in s["methods"].values() for seed in row["seeds"]})
-    lines = [f"Seeds {', '.join(map(str, seeds))}; mean [95% seed-bootstrap interval].", "",
-             "| target (g, F_w) | hull | best SK | " + " | ".join(f"{m} final" for m in methods) + " | "
-             + " | ".join(f"{m} AUC" for m in methods) + " |", "|" + "---|" * (3 + 2 * len(methods))]
+    lines = [
+        f"Seeds {', '.join(map(str, seeds))}; mean [95% seed-bootstrap interval].",
+        "",
+        "| target (g, F_w) | hull | best SK | "
+        + " | ".join(f"{m} final" for m in methods)
+        + " | "
+        + " | ".join(f"{m} AUC" for m in methods)
+        + " |",
+        "|" + "---|" * (3 + 2 * len(methods)),
+    ]
     for target, s in summary.items():
         g, w = s["task"]
         best = sk.get(target, {})
-        best_txt = (max(best.items(), key=lambda kv: kv[1]["mean"]) if best else None)
+        best_txt = max(best.items(), key=lambda kv: kv[1]["mean"]) if best else None
         sk_txt = f"{best_txt[1]['mean']:.0f} ({best_txt[0]})" if best_txt else "-"
         cells = [_interval_text(s["methods"][m]["final"]) if m in s["methods"] else "-" for m in methods]
         cells += [_interval_text(s["methods"][m]["auc"]) if m in s["methods"] else "-" for m in methods]
-        lines.append(f"| {target}: ({g:g}, {w:g}) | {'in' if s['in_source_hull'] else 'out'} | {sk_txt} | "
-                     + " | ".join(cells) + " |")
+        lines.append(
+            f"| {target}: ({g:g}, {w:g}) | {'in' if s['in_source_hull'] else 'out'} | {sk_txt} | "
+            + " | ".join(cells)
+            + " |"
+        )
     pairs = [f"{a} - {b}" for a, b in PAIRS if any(f"{a} - {b}" in s["paired"] for s in summary.values())]
     if pairs:
-        lines += ["", "Paired differences over the shared seeds (the same evaluation episodes for every method), "
-                  "mean [95% seed-bootstrap interval]:", "",
-                  "| target | " + " | ".join(f"{p} {m}" for p in pairs for m in METRICS) + " | claims |",
-                  "|" + "---|" * (2 + len(METRICS) * len(pairs))]
+        lines += [
+            "",
+            "Paired differences over the shared seeds (the same evaluation episodes for every method), "
+            "mean [95% seed-bootstrap interval]:",
+            "",
+            "| target | " + " | ".join(f"{p} {m}" for p in pairs for m in METRICS) + " | claims |",
+            "|" + "---|" * (2 + len(METRICS) * len(pairs)),
+        ]
         for target, s in summary.items():
             cells = [_interval_text(s["paired"].get(p, {}).get(m), signed=True) for p in pairs for m in METRICS]
             verdicts = "; ".join(f"{claim}: {v}" for claim, v in s["claims"].items()) or "-"
             lines.append(f"| {target} | " + " | ".join(cells) + f" | {verdicts} |")
-    lines += ["", "Env steps until the seed-mean evaluation return reaches the best SK's level (best SK - 20 %):", "",
-              "| target | level | " + " | ".join(methods) + " |", "|" + "---|" * (2 + len(methods))]
+    lines += [
+        "",
+        "Env steps until the seed-mean evaluation return reaches the best SK's level (best SK - 20 %):",
+        "",
+        "| target | level | " + " | ".join(methods) + " |",
+        "|" + "---|" * (2 + len(methods)),
+    ]
     for target, s in summary.items():
         level = "-" if s["level"] is None else f"{s['level']:.0f}"
         steps = " | ".join(_steps_text(s["methods"].get(m)) for m in methods)
@@ -179,8 +203,7 @@ def _steps_text(row: dict[str, Any] | None) -> str:
     return "never" if row["steps_to_level"] is None else str(row["steps_to_level"])
 
 
-def plot_curves(runs: dict[str, dict[str, list[dict[str, Any]]]], sk: dict[str, Any], path: Path,
-                title: str) -> Path:
+def plot_curves(runs: dict[str, dict[str, list[dict[str, Any]]]], sk: dict[str, Any], path: Path, title: str) -> Path:
     """A grid like the paper's reward figure: seed-mean evaluation return (band: min..max over seeds) per
     method against env steps, one panel per target; dashed lines: each source applied directly (SK)."""
     import matplotlib
@@ -200,12 +223,13 @@ def plot_curves(runs: dict[str, dict[str, list[dict[str, Any]]]], sk: dict[str, 
         for k, (name, v) in enumerate(sk.get(target, {}).items()):
             ax.axhline(v["mean"], ls="--", lw=0.8, color=f"C{k + 5}", label=f"SK {name}")
         g, w = target_task(target)
-        ax.set_title(f"({target}) g={g:g}, F_w={w:g}" + ("" if in_source_hull((g, w)) else "  [out of hull]"),
-                     fontsize=9)
+        ax.set_title(
+            f"({target}) g={g:g}, F_w={w:g}" + ("" if in_source_hull((g, w)) else "  [out of hull]"), fontsize=9
+        )
         ax.set_xlabel("env steps", fontsize=8)
         ax.set_ylabel("return", fontsize=8)
         ax.tick_params(labelsize=7)
-    for ax in list(axes.flat)[len(targets):]:
+    for ax in list(axes.flat)[len(targets) :]:
         ax.axis("off")
     handles, labels = axes.flat[0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="lower center", ncol=len(labels), fontsize=8, frameon=False)

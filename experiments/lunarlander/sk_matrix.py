@@ -14,8 +14,14 @@ from experiments.lunarlander.sources import SOURCE_EPISODE_STEPS, evaluate_retur
 from experiments.lunarlander.tasks import OWN_TARGET, SOURCE_TASKS, target_task
 
 
-def returns_on_targets(model: BaseAlgorithm, algorithm: str, targets: list[str], episodes: int, seed: int,
-                       episode_steps: int = SOURCE_EPISODE_STEPS) -> dict[str, dict[str, float]]:
+def returns_on_targets(
+    model: BaseAlgorithm,
+    algorithm: str,
+    targets: list[str],
+    episodes: int,
+    seed: int,
+    episode_steps: int = SOURCE_EPISODE_STEPS,
+) -> dict[str, dict[str, float]]:
     """One source policy applied directly to each target: mean, std and solved fraction of ``episodes``
     deterministic episodes of ``episode_steps`` steps, reset seeds seed.. (the SK baseline)."""
     return {t: return_summary(evaluate_returns(model, target_task(t), algorithm, episodes, seed, episode_steps))
@@ -32,8 +38,10 @@ def source_row(job: tuple[Path, str, list[str], int, int]) -> dict[str, list[flo
     for target in targets:
         start = time.perf_counter()
         returns[target] = evaluate_returns(model, target_task(target), algorithm, episodes, seed)
-        print(f"[sk {algorithm} {folder.name}] {target}: {episodes} episodes in {time.perf_counter() - start:.0f} s",
-              flush=True)
+        print(
+            f"[sk {algorithm} {folder.name}] {target}: {episodes} episodes in {time.perf_counter() - start:.0f} s",
+            flush=True,
+        )
     return returns
 
 
@@ -60,19 +68,23 @@ def diagonal_margins(returns: dict[str, dict[str, list[float]]]) -> dict[str, di
         diffs = {other: carol.paired_difference(returns[own][target], row[target])
                  for other, row in returns.items() if other != own}  # fmt: skip
         verdicts = {carol.verdict(d) for d in diffs.values()}
-        verdict = ("supported" if verdicts == {"supported"}
-                   else "contradicted" if "contradicted" in verdicts else "undecided")
+        verdict = (
+            "supported" if verdicts == {"supported"} else "contradicted" if "contradicted" in verdicts else "undecided"
+        )
         out[target] = {"own": own, "verdict": verdict, "minus": {o: d.to_dict() for o, d in diffs.items()}}
     return out
 
 
 def format_margins(margins: dict[str, dict[str, Any]]) -> str:
     """One line per row a..d: own - other, mean [95 % interval], for each other source, and the verdict."""
+
     def interval(d: dict[str, float]) -> str:
         return f"{d['mean']:+.1f} [{d['low']:+.1f}, {d['high']:+.1f}]"
 
-    return "\n".join(f"{t}: " + ", ".join(f"{m['own']} - {o} {interval(d)}" for o, d in m["minus"].items())
-                     + f": {m['verdict']}" for t, m in margins.items())
+    return "\n".join(
+        f"{t}: " + ", ".join(f"{m['own']} - {o} {interval(d)}" for o, d in m["minus"].items()) + f": {m['verdict']}"
+        for t, m in margins.items()
+    )
 
 
 def format_matrix(matrix: dict[str, dict[str, dict[str, float]]]) -> str:
@@ -95,6 +107,11 @@ def summary(returns: dict[str, dict[str, list[float]]], episodes: int, seed: int
     """The JSON record of the per-episode ``returns`` (returns[source][target]): the matrix of summaries, the
     diagonal check, its paired margins and how it was measured."""
     matrix = {s: {t: return_summary(r) for t, r in row.items()} for s, row in returns.items()}
-    return {"matrix": matrix, "own_source_best": diagonal(matrix), "diagonal_margins": diagonal_margins(returns),
-            "episodes": episodes, "episode_steps": SOURCE_EPISODE_STEPS,
-            "reset_seeds": f"{seed}..{seed + episodes - 1}"}
+    return {
+        "matrix": matrix,
+        "own_source_best": diagonal(matrix),
+        "diagonal_margins": diagonal_margins(returns),
+        "episodes": episodes,
+        "episode_steps": SOURCE_EPISODE_STEPS,
+        "reset_seeds": f"{seed}..{seed + episodes - 1}",
+    }

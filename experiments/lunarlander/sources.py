@@ -56,8 +56,15 @@ tuned LunarLander DQN; the zoo's current entry is ZOO_RECIPES["dqn"]). DQN only.
 RECIPES: dict[str, dict[str, dict[str, Any]]] = {"zoo": ZOO_RECIPES, "zoo-early": ZOO_EARLY_RECIPES}
 
 
-def recipe_settings(recipe: Recipe, algorithm: Algorithm, *, timesteps: int | None = None, seed: int = 0,
-                    paper_net: bool = False, gamma: float | None = None) -> SourceSettings:
+def recipe_settings(
+    recipe: Recipe,
+    algorithm: Algorithm,
+    *,
+    timesteps: int | None = None,
+    seed: int = 0,
+    paper_net: bool = False,
+    gamma: float | None = None,
+) -> SourceSettings:
     """The settings of `recipe` ("paper": SourceSettings' defaults; "zoo", "zoo-early": RECIPES) for
     `algorithm`; `timesteps` replaces the recipe's env steps (required for "paper"), `paper_net` its network
     by the paper's {96, 192, 96}, `gamma` its discount. ValueError for a recipe that has no settings for
@@ -136,8 +143,10 @@ class _ProgressLog(BaseCallback):
             recent = self.returns[-20:]
             mean = f"{np.mean(recent):8.1f}" if recent else "     n/a"
             rate = (self.num_timesteps - self.start_steps) / (time.perf_counter() - self.start)
-            print(f"[{self.label}] {self.num_timesteps:>8d} steps  train return (last 20) {mean}  {rate:5.0f} steps/s",
-                  flush=True)
+            print(
+                f"[{self.label}] {self.num_timesteps:>8d} steps  train return (last 20) {mean}  {rate:5.0f} steps/s",
+                flush=True,
+            )
         return True
 
 
@@ -223,7 +232,11 @@ def fit_source_transition(
 
 
 def evaluate_returns(
-    model: BaseAlgorithm, task: Task, algorithm: str, episodes: int, seed: int,
+    model: BaseAlgorithm,
+    task: Task,
+    algorithm: str,
+    episodes: int,
+    seed: int,
     episode_steps: int = SOURCE_EPISODE_STEPS,
 ) -> list[float]:
     """Deterministic episode returns of ``model`` on task (g, F_w), reset seeds seed..seed+episodes-1."""
@@ -252,8 +265,9 @@ def return_summary(returns: list[float]) -> dict[str, float]:
     }
 
 
-def transition_card(transition: carol.TransitionModel, report: carol.TransitionFitReport,
-                    settings: SourceSettings) -> dict[str, Any]:
+def transition_card(
+    transition: carol.TransitionModel, report: carol.TransitionFitReport, settings: SourceSettings
+) -> dict[str, Any]:
     """The model card's description of a fitted transition model."""
     return {
         "target_dims": list(TRANSITION_TARGET_DIMS),
@@ -304,8 +318,9 @@ def train_source(
     train_seconds, final_steps = saver.train_seconds(), int(model.num_timesteps)
     selected = best_models(folder) if settings.keep_best else {}
     if selected:
-        model = (TD3 if continuous(settings.algorithm) else DQN).load(selected[max(selected)],
-                                                                      env=source_env(settings, task))
+        model = (TD3 if continuous(settings.algorithm) else DQN).load(
+            selected[max(selected)], env=source_env(settings, task)
+        )
     transition, report = fit_source_transition(model, settings, task)
     carol.save_source(carol.Source(name, model, transition), out)
     curve = read_curve(curve_path)

@@ -31,7 +31,12 @@ SENSITIVITY_TEMPERATURES = (0.02, 0.05, 0.1, 0.2, 1.0)
 
 
 def collect_errors(
-    sources: list[carol.Source], algorithm: str, targets: list[str], seeds: list[int], *, steps: int,
+    sources: list[carol.Source],
+    algorithm: str,
+    targets: list[str],
+    seeds: list[int],
+    *,
+    steps: int,
     reduction: Reduction,
 ) -> dict[str, dict[str, list[list[float]]]]:
     """Per target, per context seed: each source's error Y_i in two forms from the same context, ``"errors"``
@@ -124,6 +129,9 @@ def format_weights_summary(summary: dict[str, Any]) -> str:
     for target, row in summary.items():
         g, w = row["task"]
         cells = [row["weights"][n] for n in names]
-        lines.append(f"| {target}: ({g:g}, {w:g}) | {row['seeds']} | "
-                     + " | ".join(f"{c['mean']:.2f} [{c['low']:.2f}, {c['high']:.2f}]" for c in cells) + " |")
+        lines.append(
+            f"| {target}: ({g:g}, {w:g}) | {row['seeds']} | "
+            + " | ".join(f"{c['mean']:.2f} [{c['low']:.2f}, {c['high']:.2f}]" for c in cells)
+            + " |"
+        )
     return "\n".join(lines)

@@ -47,20 +47,30 @@ _DATA_FLAGS = (  # (flag, type, help) of both commands; the default is the Encod
 _TRAIN_FLAGS = (  # (flag, type, help) of train, defaults as in _DATA_FLAGS
     ("--epochs", positive_int, "joint passes over the training patches (full SWAE loss, encoder and decoder)"),
     ("--batch-size", positive_int, "patches per step (and prior samples)"),
-    ("--decoder-epochs", nonnegative_int, "then this many passes that refit only the decoder to the frozen "
-     "encoder's codes (the codes the env sees do not change)"),
+    (
+        "--decoder-epochs",
+        nonnegative_int,
+        "then this many passes that refit only the decoder to the frozen "
+        "encoder's codes (the codes the env sees do not change)",
+    ),
     ("--decoder-lr", positive_float, "Adam learning rate of the decoder-only passes (cosine decay to 5%%)"),
     ("--lr", positive_float, "Adam learning rate (cosine decay to 5%%)"),
     ("--lam", nonnegative_float, "weight lambda of the SW term"),
     ("--projections", positive_int, "K random 1-D projections per step"),
     ("--l1-weight", nonnegative_float, "weight of the L1 reconstruction term"),
-    ("--roughness-weight", nonnegative_float, "weight of the auxiliary block-roughness reconstruction term "
-     "(0: plain SWAE)"),
+    (
+        "--roughness-weight",
+        nonnegative_float,
+        "weight of the auxiliary block-roughness reconstruction term (0: plain SWAE)",
+    ),
     ("--seed", nonnegative_int, "seed of initialisation, shuffling, prior, projections"),
     ("--threads", positive_int, "torch CPU threads"),
     ("--roughness-blocks", positive_int, "the roughness head predicts blocks x blocks block-roughness values"),
-    ("--balance-power", nonnegative_float, "adaptive kind balance: weight kinds by (current MSE / PCA-16 MSE)^p "
-     "each epoch (0: fixed)"),
+    (
+        "--balance-power",
+        nonnegative_float,
+        "adaptive kind balance: weight kinds by (current MSE / PCA-16 MSE)^p each epoch (0: fixed)",
+    ),
 )
 
 
@@ -125,9 +135,17 @@ def cmd_train(args: argparse.Namespace, argv: list[str]) -> int:
 
     command = "python -m offroad_sim.encoder " + shlex.join(argv)
     card = train_encoder(recipe, out, command, progress=not args.no_progress)
-    print(json.dumps({"weights": str(out / "swae.npz"), "model_card": str(out / "model_card.json"),
-                      "reconstruction_mse_m2": card["heldout_reconstruction_mse_m2"],
-                      "classification_accuracy_heldout": card["heldout_classification_accuracy"]}, indent=2))
+    print(
+        json.dumps(
+            {
+                "weights": str(out / "swae.npz"),
+                "model_card": str(out / "model_card.json"),
+                "reconstruction_mse_m2": card["heldout_reconstruction_mse_m2"],
+                "classification_accuracy_heldout": card["heldout_classification_accuracy"],
+            },
+            indent=2,
+        )
+    )
     return 0
 
 

@@ -24,5 +24,4 @@ from offroad_sim.terrain_code.base import CODE_DIM, BlockStatsEncoder, TerrainEn
 from offroad_sim.terrain_code.inference import SWAEEncoder, load_shipped_encoder
 from offroad_sim.terrain_code.weights import SWAEWeightsError
 
-__all__ = ["CODE_DIM", "BlockStatsEncoder", "SWAEEncoder", "SWAEWeightsError", "TerrainEncoder",
-           "load_shipped_encoder"]
+__all__ = ["CODE_DIM", "BlockStatsEncoder", "SWAEEncoder", "SWAEWeightsError", "TerrainEncoder", "load_shipped_encoder"]

@@ -23,15 +23,16 @@ def pca_reconstruct(patches: np.ndarray, mean: np.ndarray, components: np.ndarra
     return ((flat @ components.T) @ components + mean).reshape(patches.shape)
 
 
-def knn_predict(train_x: np.ndarray, train_y: np.ndarray, test_x: np.ndarray, k: int = 5,
-                chunk: int = 512) -> np.ndarray:
+def knn_predict(
+    train_x: np.ndarray, train_y: np.ndarray, test_x: np.ndarray, k: int = 5, chunk: int = 512
+) -> np.ndarray:
     """Majority vote of the k nearest (Euclidean) training points; ties go to the nearest neighbour's class."""
     train_x = train_x.astype(np.float64)
     sq = (train_x**2).sum(axis=1)
     n_classes = int(train_y.max()) + 1
     out = np.empty(len(test_x), dtype=np.int64)
     for i in range(0, len(test_x), chunk):
-        q = test_x[i:i + chunk].astype(np.float64)
+        q = test_x[i : i + chunk].astype(np.float64)
         d = sq[None] - 2 * q @ train_x.T
         idx = np.argpartition(d, k - 1, axis=1)[:, :k]
         order = np.take_along_axis(d, idx, axis=1).argsort(axis=1)
@@ -40,12 +41,13 @@ def knn_predict(train_x: np.ndarray, train_y: np.ndarray, test_x: np.ndarray, k:
         counts = np.stack([(votes == c).sum(axis=1) for c in range(n_classes)], axis=1)
         # Add a small bonus to the nearest neighbour's class to break ties deterministically.
         counts = counts + 0.5 * (np.arange(n_classes)[None] == votes[:, :1])
-        out[i:i + chunk] = counts.argmax(axis=1)
+        out[i : i + chunk] = counts.argmax(axis=1)
     return out
 
 
-def logistic_regression_predict(train_x: np.ndarray, train_y: np.ndarray, test_x: np.ndarray,
-                                steps: int = 500, lr: float = 0.5, l2: float = 1e-4) -> np.ndarray:
+def logistic_regression_predict(
+    train_x: np.ndarray, train_y: np.ndarray, test_x: np.ndarray, steps: int = 500, lr: float = 0.5, l2: float = 1e-4
+) -> np.ndarray:
     """Multinomial logistic regression (standardised inputs, full-batch gradient descent with momentum)."""
     mean, std = train_x.mean(axis=0), train_x.std(axis=0) + 1e-8
     x = np.hstack([(train_x - mean) / std, np.ones((len(train_x), 1))])

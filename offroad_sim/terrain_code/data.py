@@ -69,8 +69,9 @@ class FootprintDataset:
 
     def save(self, path: str) -> None:
         """Write the dataset as a compressed .npz."""
-        np.savez_compressed(path, patches=self.patches, labels=self.labels, seeds=self.seeds,
-                            kinds=np.array(self.kinds))
+        np.savez_compressed(
+            path, patches=self.patches, labels=self.labels, seeds=self.seeds, kinds=np.array(self.kinds)
+        )
 
     @classmethod
     def load(cls, path: str) -> FootprintDataset:

@@ -19,8 +19,10 @@ from offroad_sim.terrain_code.weights import load_net
 
 def per_kind_mse(data: FootprintDataset, recon: np.ndarray) -> dict[str, float]:
     """Mean squared error (m^2) of reconstructions, per terrain kind."""
-    return {k: float(((recon[data.labels == i] - data.patches[data.labels == i]) ** 2).mean())
-            for i, k in enumerate(data.kinds)}
+    return {
+        k: float(((recon[data.labels == i] - data.patches[data.labels == i]) ** 2).mean())
+        for i, k in enumerate(data.kinds)
+    }
 
 
 def encode_timing(encoder: SWAEEncoder, patches: np.ndarray, repeats: int = 2000) -> dict[str, float]:
@@ -38,9 +40,11 @@ def encode_timing(encoder: SWAEEncoder, patches: np.ndarray, repeats: int = 2000
     for _ in range(20):
         encoder.encode(batch)
     batched = (time.perf_counter() - t) / (20 * len(batch))
-    return {"single_patch_median_us": round(float(np.median(samples)) * 1e6, 2),
-            "single_patch_p90_us": round(float(np.percentile(samples, 90)) * 1e6, 2),
-            "batched_256_per_patch_us": round(batched * 1e6, 2)}
+    return {
+        "single_patch_median_us": round(float(np.median(samples)) * 1e6, 2),
+        "single_patch_p90_us": round(float(np.percentile(samples, 90)) * 1e6, 2),
+        "batched_256_per_patch_us": round(batched * 1e6, 2),
+    }
 
 
 def evaluate(weights: str, train: FootprintDataset, val: FootprintDataset, knn_k: int = 5) -> dict[str, Any]:
@@ -65,11 +69,16 @@ def evaluate(weights: str, train: FootprintDataset, val: FootprintDataset, knn_k
 
     return {
         "weights": str(weights),
-        "data": {"train_patches": len(train), "heldout_patches": len(val), "kinds": list(val.kinds),
-                 "train_seeds": [int(train.seeds.min()), int(train.seeds.max())],
-                 "heldout_seeds": [int(val.seeds.min()), int(val.seeds.max())]},
+        "data": {
+            "train_patches": len(train),
+            "heldout_patches": len(val),
+            "kinds": list(val.kinds),
+            "train_seeds": [int(train.seeds.min()), int(train.seeds.max())],
+            "heldout_seeds": [int(val.seeds.min()), int(val.seeds.max())],
+        },
         "reconstruction_mse_m2": {
-            "swae": swae_mse, "pca16": pca_mse,
+            "swae": swae_mse,
+            "pca16": pca_mse,
             "swae_beats_pca16_on_every_kind": all(swae_mse[k] < pca_mse[k] for k in val.kinds),
         },
         "classification_accuracy_heldout": {
@@ -78,8 +87,10 @@ def evaluate(weights: str, train: FootprintDataset, val: FootprintDataset, knn_k
             f"knn{knn_k}_pca16": accuracy(knn_predict(pca_train_codes, train.labels, pca_val_codes, knn_k)),
         },
         "latent_heldout": {
-            "mean": np.round(z_val_np.mean(0), 3).tolist(), "std": np.round(z_val_np.std(0), 3).tolist(),
-            "min": float(z_val_np.min()), "max": float(z_val_np.max()),
+            "mean": np.round(z_val_np.mean(0), 3).tolist(),
+            "std": np.round(z_val_np.std(0), 3).tolist(),
+            "min": float(z_val_np.min()),
+            "max": float(z_val_np.max()),
             "prior_std_uniform": round(1 / np.sqrt(3), 3),
             "sliced_w2_to_prior": _sw_to_prior(z_val_np),
         },
@@ -119,14 +130,17 @@ def write_png(weights: str, val: FootprintDataset, path: str, per_kind: int = 4)
                 ax = axes[3 * i + r, j]
                 ax.imshow(img, cmap="terrain", vmin=-lim, vmax=lim)
                 ax.set_xticks([]), ax.set_yticks([])
-                ax.set_title(f"{kind} {name}" + (f" mse {((img - patches[j]) ** 2).mean():.1e}" if r else ""),
-                             fontsize=7)
+                ax.set_title(
+                    f"{kind} {name}" + (f" mse {((img - patches[j]) ** 2).mean():.1e}" if r else ""), fontsize=7
+                )
             ax = axes[3 * i + 2, j]
             ax.imshow(recon[j] - patches[j], cmap="coolwarm", vmin=-0.05, vmax=0.05)
             ax.set_xticks([]), ax.set_yticks([])
             ax.set_title(f"{kind} error (+-5 cm)", fontsize=7)
-    fig.suptitle("Held-out footprints (32 x 32, 0.1 m; top = ahead) vs SWAE reconstructions; colour range per "
-                 "patch +-max|h|", fontsize=8)
+    fig.suptitle(
+        "Held-out footprints (32 x 32, 0.1 m; top = ahead) vs SWAE reconstructions; colour range per patch +-max|h|",
+        fontsize=8,
+    )
     fig.tight_layout()
     fig.savefig(path, dpi=80)
     plt.close(fig)

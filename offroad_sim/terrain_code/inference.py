@@ -93,11 +93,17 @@ class SWAEEncoder:
         source: where the weights came from (for messages and repr).
     """
 
-    def __init__(self, config: SWAEConfig, state: dict[str, np.ndarray], layout: FootprintLayout = FOOTPRINT,
-                 source: str = "<memory>") -> None:
+    def __init__(
+        self,
+        config: SWAEConfig,
+        state: dict[str, np.ndarray],
+        layout: FootprintLayout = FOOTPRINT,
+        source: str = "<memory>",
+    ) -> None:
         if (layout.rows, layout.cols) != (config.rows, config.cols):
-            raise ValueError(f"weights are for {config.rows} x {config.cols} patches, layout is "
-                             f"{layout.rows} x {layout.cols}")
+            raise ValueError(
+                f"weights are for {config.rows} x {config.cols} patches, layout is {layout.rows} x {layout.cols}"
+            )
         self.config, self.layout, self.source = config, layout, source
         self.fingerprint = encoder_fingerprint(state)
         f32 = functools.partial(np.ascontiguousarray, dtype=np.float32)
@@ -130,8 +136,9 @@ class SWAEEncoder:
             w_tex = f64(state["res_texture.weight"]).T
             blocks_w.append(f32(0.25 * w_tex))
             bias = bias + (2.0 + 0.25 * np.log(TEXTURE_EPS)) * w_tex.sum(axis=0)
-            br, bc = np.meshgrid(np.arange(rows_b := config.rows // 4), np.arange(cols_b := config.cols // 4),
-                                 indexing="ij")
+            br, bc = np.meshgrid(
+                np.arange(rows_b := config.rows // 4), np.arange(cols_b := config.cols // 4), indexing="ij"
+            )
             self._quadrant = ((br // (rows_b // 2)) * 2 + bc // (cols_b // 2)).ravel().astype(np.int64)
             self._texture_scale = np.float32(inv_scale**2 / (config.pixels / 4) / TEXTURE_EPS)
             self._projector = deplane_projector_f32()

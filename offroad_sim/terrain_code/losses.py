@@ -60,7 +60,7 @@ def roughness_target(
     lap = 4 * p[:, 1:-1, 1:-1] - p[:, :-2, 1:-1] - p[:, 2:, 1:-1] - p[:, 1:-1, :-2] - p[:, 1:-1, 2:]
     n, h, w = lap.shape
     th, tw = h // blocks, w // blocks
-    tiles = lap[:, :th * blocks, :tw * blocks].reshape(n, blocks, th, blocks, tw)
+    tiles = lap[:, : th * blocks, : tw * blocks].reshape(n, blocks, th, blocks, tw)
     rms = np.sqrt((tiles**2).mean(axis=(2, 4))).reshape(n, -1)
     target = np.log(rms + 1e-4) + 5.0
     if value_range is not None:
@@ -88,9 +88,15 @@ def reconstruction_loss(
 
 
 def swae_loss(
-    net: Any, x: torch.Tensor, lam: float, n_projections: int, l1_weight: float = 0.0,
-    generator: torch.Generator | None = None, roughness: torch.Tensor | None = None,
-    roughness_weight: float = 0.0, sample_weights: torch.Tensor | None = None,
+    net: Any,
+    x: torch.Tensor,
+    lam: float,
+    n_projections: int,
+    l1_weight: float = 0.0,
+    generator: torch.Generator | None = None,
+    roughness: torch.Tensor | None = None,
+    roughness_weight: float = 0.0,
+    sample_weights: torch.Tensor | None = None,
 ) -> tuple[torch.Tensor, dict[str, float]]:
     """Total SWAE loss on a batch of scaled patches and its terms (floats, for logging).
 

@@ -132,7 +132,7 @@ def texture_features(patches: np.ndarray, input_scale: float = 0.25) -> np.ndarr
     x = np.asarray(patches, dtype=np.float32)
     n, rows, cols = x.shape
     blocks = x.reshape(n, rows // 4, 4, cols // 4, 4).transpose(0, 1, 3, 2, 4).reshape(-1, 16)
-    return _texture_from_blocks(blocks, n, rows, cols, np.float32(1.0 / input_scale ** 2), deplane_projector_f32())
+    return _texture_from_blocks(blocks, n, rows, cols, np.float32(1.0 / input_scale**2), deplane_projector_f32())
 
 
 @functools.cache
@@ -141,8 +141,9 @@ def deplane_projector_f32() -> np.ndarray:
     return np.ascontiguousarray(_deplane_projector(), dtype=np.float32)
 
 
-def _texture_from_blocks(blocks: np.ndarray, n: int, rows: int, cols: int, inv_scale2: np.float32,
-                         projector: np.ndarray) -> np.ndarray:
+def _texture_from_blocks(
+    blocks: np.ndarray, n: int, rows: int, cols: int, inv_scale2: np.float32, projector: np.ndarray
+) -> np.ndarray:
     r = blocks @ projector
     r *= r
     ms = r.reshape(n, 2, rows // 8, 2, (cols // 8) * 16).sum(axis=(2, 4)).reshape(n, 4)

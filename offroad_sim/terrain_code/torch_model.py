@@ -121,8 +121,7 @@ def build_net(config: SWAEConfig | None = None, seed: int = 0, patches: np.ndarr
         torch.manual_seed(seed)
         net = SWAENet(config)
     if patches is not None:
-        net.set_pca(*pca_coefficient_fit(np.asarray(patches, dtype=np.float32) / config.input_scale,
-                                         config.latent_dim))
+        net.set_pca(*pca_coefficient_fit(np.asarray(patches, dtype=np.float32) / config.input_scale, config.latent_dim))
     return net
 
 
@@ -133,7 +132,7 @@ def reconstruct(net: SWAENet, patches: np.ndarray, batch: int = 2048) -> tuple[n
     net.eval()
     with torch.no_grad():
         for i in range(0, len(patches), batch):
-            x = torch.from_numpy(np.ascontiguousarray(patches[i:i + batch], dtype=np.float32)) / scale
+            x = torch.from_numpy(np.ascontiguousarray(patches[i : i + batch], dtype=np.float32)) / scale
             z, r = net(x)
             codes.append(z.numpy())
             recons.append(r.numpy() * scale)

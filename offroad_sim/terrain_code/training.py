@@ -124,8 +124,9 @@ class _Run:
         return max(1, len(self.data) // self.batch_size)
 
     @classmethod
-    def start(cls, net: SWAENet, patches: np.ndarray, batch_size: int, seed: int,
-              callback: EpochCallback | None) -> _Run:
+    def start(
+        cls, net: SWAENet, patches: np.ndarray, batch_size: int, seed: int, callback: EpochCallback | None
+    ) -> _Run:
         """A run on (N, rows, cols) `patches` in metres (divided by the net's input_scale)."""
         import torch
 
@@ -139,15 +140,17 @@ class _Run:
 
             self.bar = tqdm(total=epochs * self.steps_per_epoch, desc="train SWAE", unit="batch")
 
-    def phase(self, phase: str, n_epochs: int, params: list[torch.nn.Parameter], rate: float,
-              step_loss: StepLoss) -> None:
+    def phase(
+        self, phase: str, n_epochs: int, params: list[torch.nn.Parameter], rate: float, step_loss: StepLoss
+    ) -> None:
         """`n_epochs` epochs of Adam on `params` at `rate`, cosine decay to 5%; `step_loss(batch indices,
         batch weights or None)` gives (loss, terms)."""
         import torch
 
         opt = torch.optim.Adam(params, lr=rate)
-        sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=max(1, n_epochs * self.steps_per_epoch),
-                                                           eta_min=0.05 * rate)
+        sched = torch.optim.lr_scheduler.CosineAnnealingLR(
+            opt, T_max=max(1, n_epochs * self.steps_per_epoch), eta_min=0.05 * rate
+        )
         for epoch in range(n_epochs):
             weights = None if self.balance is None else self.balance.weights(refresh=epoch > 0)
             self.net.train()
@@ -156,13 +159,18 @@ class _Run:
             self._record(phase, sums)
 
     def _epoch(
-        self, phase: str, order: torch.Tensor, weights: torch.Tensor | None, step_loss: StepLoss,
-        opt: torch.optim.Optimizer, sched: torch.optim.lr_scheduler.LRScheduler,
+        self,
+        phase: str,
+        order: torch.Tensor,
+        weights: torch.Tensor | None,
+        step_loss: StepLoss,
+        opt: torch.optim.Optimizer,
+        sched: torch.optim.lr_scheduler.LRScheduler,
     ) -> dict[str, float]:
         """One epoch's optimiser steps over the shuffled `order`; the sums of each loss term."""
         sums: dict[str, float] = {}
         for step in range(self.steps_per_epoch):
-            idx = order[step * self.batch_size:(step + 1) * self.batch_size]
+            idx = order[step * self.batch_size : (step + 1) * self.batch_size]
             loss, terms = step_loss(idx, None if weights is None else weights[idx])
             opt.zero_grad(set_to_none=True)
             loss.backward()
@@ -178,8 +186,9 @@ class _Run:
 
     def _record(self, phase: str, sums: dict[str, float]) -> None:
         """Append the epoch's mean terms to the history; run the callback and merge what it returns."""
-        self.history.append({"epoch": len(self.history) + 1, "phase": phase,
-                             **{k: v / self.steps_per_epoch for k, v in sums.items()}})
+        self.history.append(
+            {"epoch": len(self.history) + 1, "phase": phase, **{k: v / self.steps_per_epoch for k, v in sums.items()}}
+        )
         if self.callback is not None:
             extra = self.callback(len(self.history), self.history[-1], self.net.eval())
             if isinstance(extra, dict):
@@ -201,7 +210,7 @@ def _refit_decoder(run: _Run, epochs: int, rate: float, l1_weight: float) -> Non
     net, data = run.net, run.data
     net.eval()
     with torch.no_grad():
-        codes = torch.cat([net.encode(data[i:i + 4096]) for i in range(0, len(data), 4096)])
+        codes = torch.cat([net.encode(data[i : i + 4096]) for i in range(0, len(data), 4096)])
     if run.balance is not None:
         run.balance.codes = codes
 
@@ -229,8 +238,9 @@ class _KindBalance:
             err0 = ((net(data)[1] - data) ** 2).flatten(1).mean(dim=1).numpy()  # at initialisation: PCA-16
         self.baseline = {int(k): float(err0[labels == k].mean()) for k in np.unique(labels)}
         rng = np.random.default_rng(seed + 2)
-        self.probe = {k: torch.from_numpy(np.sort(rng.permutation(np.flatnonzero(labels == k))[:2000]))
-                      for k in self.baseline}
+        self.probe = {
+            k: torch.from_numpy(np.sort(rng.permutation(np.flatnonzero(labels == k))[:2000])) for k in self.baseline
+        }
         self._weights = self._compute({k: 1.0 for k in self.baseline})
 
     def _compute(self, relative: dict[int, float]) -> Any:

@@ -56,7 +56,7 @@ def load_weights(path: str | Path) -> tuple[SWAEConfig, dict[str, np.ndarray], d
     try:
         with np.load(path, allow_pickle=False) as f:
             header = json.loads(str(f["header"][()]))
-            state = {k[len("state/"):]: np.asarray(f[k], dtype=np.float32) for k in f.files if k.startswith("state/")}
+            state = {k[len("state/") :]: np.asarray(f[k], dtype=np.float32) for k in f.files if k.startswith("state/")}
         if header.get("format_version") != FORMAT_VERSION:
             raise ValueError(f"format_version {header.get('format_version')!r}, expected {FORMAT_VERSION}")
         config = SWAEConfig(**header["config"])
@@ -77,17 +77,27 @@ def expected_shapes(config: SWAEConfig) -> dict[str, tuple[int, ...]]:
     c1, c2 = config.res_channels
     d, hdn, p = config.latent_dim, config.decoder_hidden, config.pixels
     return {
-        "pca_mean": (p,), "pca_components": (d, p), "pca_std": (d,), "gain": (d,),
-        "res_conv.0.weight": (c1, 1, 4, 4), "res_conv.0.bias": (c1,),
-        "res_conv.2.weight": (c2, c1, 2, 2), "res_conv.2.bias": (c2,),
-        "res_fc.weight": (d, config.residual_features), "res_fc.bias": (d,),
+        "pca_mean": (p,),
+        "pca_components": (d, p),
+        "pca_std": (d,),
+        "gain": (d,),
+        "res_conv.0.weight": (c1, 1, 4, 4),
+        "res_conv.0.bias": (c1,),
+        "res_conv.2.weight": (c2, c1, 2, 2),
+        "res_conv.2.bias": (c2,),
+        "res_fc.weight": (d, config.residual_features),
+        "res_fc.bias": (d,),
         **({"res_texture.weight": (d, 4)} if config.texture_features else {}),
-        "decoder_mlp.0.weight": (hdn, d), "decoder_mlp.0.bias": (hdn,),
-        "decoder_mlp.2.weight": (hdn, hdn), "decoder_mlp.2.bias": (hdn,),
-        "decoder_mlp.4.weight": (p, hdn), "decoder_mlp.4.bias": (p,),
-        "roughness_head.0.weight": (64, d), "roughness_head.0.bias": (64,),
-        "roughness_head.2.weight": (config.roughness_blocks ** 2, 64),
-        "roughness_head.2.bias": (config.roughness_blocks ** 2,),
+        "decoder_mlp.0.weight": (hdn, d),
+        "decoder_mlp.0.bias": (hdn,),
+        "decoder_mlp.2.weight": (hdn, hdn),
+        "decoder_mlp.2.bias": (hdn,),
+        "decoder_mlp.4.weight": (p, hdn),
+        "decoder_mlp.4.bias": (p,),
+        "roughness_head.0.weight": (64, d),
+        "roughness_head.0.bias": (64,),
+        "roughness_head.2.weight": (config.roughness_blocks**2, 64),
+        "roughness_head.2.bias": (config.roughness_blocks**2,),
     }
 
 

@@ -134,9 +134,12 @@ def new_model(cfg: TrainConfig, venv) -> ResumablePPO:
         ent_coef=ppo.ent_coef,
         seed=cfg.seed,
         device="cpu",
-        policy_kwargs={"net_arch": list(ppo.net_arch), "log_std_init": ppo.log_std_init,
-                       # SB3's Adam settings (eps 1e-5), with torch's fused CPU kernel: the same update, faster.
-                       "optimizer_kwargs": {"eps": 1e-5, "fused": True}},  # fmt: skip
+        policy_kwargs={
+            "net_arch": list(ppo.net_arch),
+            "log_std_init": ppo.log_std_init,
+            # SB3's Adam settings (eps 1e-5), with torch's fused CPU kernel: the same update, faster.
+            "optimizer_kwargs": {"eps": 1e-5, "fused": True},
+        },  # fmt: skip
     )
 
 

@@ -54,7 +54,9 @@ def plan_run(values: dict[str, Any], batch_size: int | None, out: Path) -> Train
 
 
 def plan_sweep(
-    grid: dict[str, list[Any]], values: dict[str, Any] | None = None, batch_size: int | None = None,
+    grid: dict[str, list[Any]],
+    values: dict[str, Any] | None = None,
+    batch_size: int | None = None,
     out: Path = SWEEP_OUT,
 ) -> tuple[list[tuple[TrainConfig, Path]], int]:
     """(the runs still to train as (TrainConfig, run folder out/<run_name>), the number of finished runs skipped)
@@ -108,7 +110,10 @@ def sweep_run(task: SweepTask) -> Path:
 
 
 def train_sweep(
-    todo: list[tuple[TrainConfig, Path]], workers: int, backend: str = "local", address: str | None = None,
+    todo: list[tuple[TrainConfig, Path]],
+    workers: int,
+    backend: str = "local",
+    address: str | None = None,
     progress: bool = True,
 ) -> list[Path]:
     """Train the runs `todo` (of `plan_sweep`) with runkit.sweep.run_tasks; returns their final models. A

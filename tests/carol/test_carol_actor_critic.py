@@ -22,9 +22,7 @@ FAST = {
 
 def _weighted_source_value(sources, weights, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
     with torch.no_grad():
-        return sum(
-            w * s.model.critic.q1_forward(obs, actions) for w, s in zip(weights, sources, strict=True)
-        ).ravel()
+        return sum(w * s.model.critic.q1_forward(obs, actions) for w, s in zip(weights, sources, strict=True)).ravel()
 
 
 def test_critic_term_raises_weighted_source_value(td3_source, pendulum_obs):
@@ -88,9 +86,7 @@ def test_carol_keeps_own_critic_frozen_carol_plus_trains_it(td3_source):
         )
         before = [p.clone() for p in model.critic.parameters()]
         model.adapt(300, callback=history.append)
-        unchanged[rl_coef] = all(
-            torch.equal(x, y) for x, y in zip(before, model.critic.parameters(), strict=True)
-        )
+        unchanged[rl_coef] = all(torch.equal(x, y) for x, y in zip(before, model.critic.parameters(), strict=True))
         assert [h["episodes"] for h in history] == [1] and history[0]["env_steps"] == 200
     assert unchanged == {0.0: True, 1.0: False}
 
@@ -102,9 +98,7 @@ def test_source_critic_choice(pendulum_obs):
     torch.testing.assert_close(source_critic(sac)(pendulum_obs, act), torch.min(q1, q2))
     torch.testing.assert_close(source_critic(sac, "first")(pendulum_obs, act), q1)
     td3 = TD3("MlpPolicy", gym.make("Pendulum-v1"), seed=0)
-    torch.testing.assert_close(
-        source_critic(td3)(pendulum_obs, act), td3.critic.q1_forward(pendulum_obs, act)
-    )
+    torch.testing.assert_close(source_critic(td3)(pendulum_obs, act), td3.critic.q1_forward(pendulum_obs, act))
     with pytest.raises(ValueError, match="critic"):
         source_critic(td3, "mean")  # type: ignore[arg-type]
 

@@ -142,14 +142,21 @@ def test_discrete_transition_model_must_match_the_number_of_actions(dqn_source):
     from carol import check_sources
 
     env = gym.make("CartPole-v1")
-    check_sources([Source("d", dqn_source((0.0, 0.0)).model, _transition(4, 1, n_discrete=2))],
-                  env.observation_space, env.action_space)
+    check_sources(
+        [Source("d", dqn_source((0.0, 0.0)).model, _transition(4, 1, n_discrete=2))],
+        env.observation_space,
+        env.action_space,
+    )
     with pytest.raises(SpaceMismatchError, match="takes obs dim 4, 3 discrete actions; the env has obs 4, 2 discrete"):
-        check_sources([Source("d", dqn_source((0.0, 0.0)).model, _transition(4, 1, n_discrete=3))],
-                      env.observation_space, env.action_space)
+        check_sources(
+            [Source("d", dqn_source((0.0, 0.0)).model, _transition(4, 1, n_discrete=3))],
+            env.observation_space,
+            env.action_space,
+        )
     with pytest.raises(SpaceMismatchError, match="action dim 1; the env has obs 4, 2 discrete actions"):
-        check_sources([Source("d", dqn_source((0.0, 0.0)).model, _transition(4, 1))],
-                      env.observation_space, env.action_space)
+        check_sources(
+            [Source("d", dqn_source((0.0, 0.0)).model, _transition(4, 1))], env.observation_space, env.action_space
+        )
 
 
 def test_policy_mismatch_names_the_model_file(tmp_path: Path, ppo_source):

@@ -123,9 +123,7 @@ def test_weighted_bootstrap_target_eq7_eq8():
 
 def test_weighted_critic_loss_sign():
     q = [torch.tensor([[1.0], [3.0]]), torch.tensor([[10.0], [10.0]])]
-    torch.testing.assert_close(
-        weighted_critic_loss(q, torch.tensor([0.5, 0.5])), torch.tensor(-(2.0 + 10.0) / 2)
-    )
+    torch.testing.assert_close(weighted_critic_loss(q, torch.tensor([0.5, 0.5])), torch.tensor(-(2.0 + 10.0) / 2))
     with pytest.raises(ValueError, match="expected 2 weights"):
         weighted_critic_loss(q, torch.tensor([1.0]))
 

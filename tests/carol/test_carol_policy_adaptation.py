@@ -46,15 +46,11 @@ def test_one_hot_weights_drive_target_to_that_source(ppo_source, pendulum_obs):
 
 def test_equal_weights_land_between_two_sources(ppo_source, pendulum_obs):
     a, b = ppo_source(1.0, seed=1), ppo_source(-1.0, seed=2)
-    model = adapt_policy(
-        gym.make("Pendulum-v1"), [a, b], [0.5, 0.5], iterations=3, episodes_per_iteration=2, **FAST
-    )
+    model = adapt_policy(gym.make("Pendulum-v1"), [a, b], [0.5, 0.5], iterations=3, episodes_per_iteration=2, **FAST)
     mean = _mean_action(model, pendulum_obs)
     assert mean.abs().max() < 0.15  # the midpoint of the two sources (+1 and -1) is 0
     assert abs(_distance(model, a, pendulum_obs) - _distance(model, b, pendulum_obs)) < 0.1
-    skewed = adapt_policy(
-        gym.make("Pendulum-v1"), [a, b], [0.8, 0.2], iterations=3, episodes_per_iteration=2, **FAST
-    )
+    skewed = adapt_policy(gym.make("Pendulum-v1"), [a, b], [0.8, 0.2], iterations=3, episodes_per_iteration=2, **FAST)
     assert _mean_action(skewed, pendulum_obs).mean() == pytest.approx(0.6, abs=0.15)
 
 
@@ -167,9 +163,7 @@ def test_metrics_callback_per_iteration_and_early_stop(ppo_source):
 def test_vec_env_with_several_envs(ppo_source):
     env = DummyVecEnv([lambda: gym.make("Pendulum-v1")] * 2)
     history: list[dict] = []
-    adapt_policy(
-        env, [ppo_source(0.5)], [1.0], iterations=2, episodes_per_iteration=3, callback=history.append, **FAST
-    )
+    adapt_policy(env, [ppo_source(0.5)], [1.0], iterations=2, episodes_per_iteration=3, callback=history.append, **FAST)
     assert history[0]["episodes"] >= 3 and history[-1]["episodes"] >= 6
 
 
@@ -181,12 +175,8 @@ def test_saved_target_is_a_plain_ppo_zip(tmp_path: Path, ppo_source, pendulum_ob
     loaded = PPO.load(tmp_path / "target.zip")
     assert not hasattr(loaded, "carol")
     obs = pendulum_obs.numpy()
-    np.testing.assert_array_equal(
-        loaded.predict(obs, deterministic=True)[0], model.predict(obs, deterministic=True)[0]
-    )
+    np.testing.assert_array_equal(loaded.predict(obs, deterministic=True)[0], model.predict(obs, deterministic=True)[0])
     assert loaded.policy.mlp_extractor.policy_net[0].out_features == 32
     again = CarolPPO.load(tmp_path / "target.zip", env=gym.make("Pendulum-v1"))  # continues as plain PPO
     assert again.carol.rl_coef == 1.0 and not again.carol.sources
-    np.testing.assert_array_equal(
-        again.predict(obs, deterministic=True)[0], loaded.predict(obs, deterministic=True)[0]
-    )
+    np.testing.assert_array_equal(again.predict(obs, deterministic=True)[0], loaded.predict(obs, deterministic=True)[0])

@@ -27,9 +27,7 @@ def test_target_zip_loads_with_the_plain_class(tmp_path: Path, kind, dqn_source,
     space = env.observation_space
     space.seed(0)
     obs = np.stack([space.sample() for _ in range(16)])
-    np.testing.assert_array_equal(
-        loaded.predict(obs, deterministic=True)[0], model.predict(obs, deterministic=True)[0]
-    )
+    np.testing.assert_array_equal(loaded.predict(obs, deterministic=True)[0], model.predict(obs, deterministic=True)[0])
     again = type(model).load(tmp_path / "m.zip")
     assert again.carol.rl_coef == 1.0 and not again.carol.sources
     obs_t = torch.as_tensor(obs)
@@ -42,6 +40,4 @@ def test_target_zip_loads_with_the_plain_class(tmp_path: Path, kind, dqn_source,
 
 def test_invalid_critic_choice(td3_source):
     with pytest.raises(ValueError, match="critic"):
-        CarolTD3(
-            "MlpPolicy", gym.make("Pendulum-v1"), sources=[td3_source(0.2)], weights=[1.0], critic="mean"
-        )
+        CarolTD3("MlpPolicy", gym.make("Pendulum-v1"), sources=[td3_source(0.2)], weights=[1.0], critic="mean")

@@ -34,9 +34,7 @@ def test_weights_are_finite_normalised_and_ordered(errors, temperature):
 def test_weights_ties_uniform_and_known_values():
     np.testing.assert_allclose(sw([1e6, 1e6, 1e6, 1e6]), 0.25)
     np.testing.assert_allclose(sw([0.0, np.log(3.0)], temperature=1.0), [0.75, 0.25])  # eq. 4 as written
-    np.testing.assert_allclose(
-        sw([0.0, 1.0], temperature=0.5), [1 / (1 + np.exp(-2)), np.exp(-2) / (1 + np.exp(-2))]
-    )
+    np.testing.assert_allclose(sw([0.0, 1.0], temperature=0.5), [1 / (1 + np.exp(-2)), np.exp(-2) / (1 + np.exp(-2))])
     assert sw([0.0, 1e6])[0] == 1.0
 
 
@@ -97,9 +95,7 @@ def test_sum_scales_with_samples_mean_does_not(gravity_models):
     mean1 = prediction_errors(gravity_models, d, reduction="mean")
     np.testing.assert_allclose(prediction_errors(gravity_models, doubled, reduction="mean"), mean1, rtol=1e-6)
     np.testing.assert_allclose(prediction_errors(gravity_models, d, reduction="sum"), 300 * mean1, rtol=1e-6)
-    np.testing.assert_allclose(
-        prediction_errors(gravity_models, doubled, reduction="sum"), 600 * mean1, rtol=1e-6
-    )
+    np.testing.assert_allclose(prediction_errors(gravity_models, doubled, reduction="sum"), 600 * mean1, rtol=1e-6)
 
 
 def test_raw_vs_normalized_space(gravity_models):
@@ -109,9 +105,7 @@ def test_raw_vs_normalized_space(gravity_models):
     np.testing.assert_allclose(raw, manual, rtol=1e-5)
     var = (d.next_obs - d.obs).var(0)
     normalized = prediction_errors(gravity_models, d, space="normalized")
-    manual_n = [
-        (((m.predict(d.obs, d.actions) - d.next_obs) ** 2) / var).sum(1).mean() for m in gravity_models
-    ]
+    manual_n = [(((m.predict(d.obs, d.actions) - d.next_obs) ** 2) / var).sum(1).mean() for m in gravity_models]
     np.testing.assert_allclose(normalized, manual_n, rtol=1e-4)
 
 

@@ -42,9 +42,7 @@ def test_q_fits_the_weighted_bootstrapped_target(dqn_source):
     with torch.no_grad():
         best = [src.model.q_net(batch.next_observations).max(1).values.reshape(-1, 1) for src in (a, b)]
     not_done = 1 - batch.dones
-    torch.testing.assert_close(
-        target, batch.rewards + not_done * model.gamma * (0.7 * best[0] + 0.3 * best[1])
-    )
+    torch.testing.assert_close(target, batch.rewards + not_done * model.gamma * (0.7 * best[0] + 0.3 * best[1]))
     assert _fit_error(model.q_net, batch, target) < 0.02 * _fit_error(start.q_net, batch, target)
 
     # on non-terminal samples Q_g matches the 0.7/0.3 mixture, not another weighting
@@ -53,14 +51,8 @@ def test_q_fits_the_weighted_bootstrapped_target(dqn_source):
     for wrong in ((1.0, 0.0), (0.5, 0.5)):
         wrong_target = sub.rewards + model.gamma * (wrong[0] * best[0][keep] + wrong[1] * best[1][keep])
         assert _fit_error(model.q_net, sub, target[keep]) < 0.1 * _fit_error(model.q_net, sub, wrong_target)
-    assert (
-        [h["iteration"] for h in history]
-        == [h["episodes"] for h in history]
-        == list(range(1, len(history) + 1))
-    )
-    losses = [
-        h["knowledge_loss"] for h in history if math.isfinite(h["knowledge_loss"])
-    ]  # nan before learning
+    assert [h["iteration"] for h in history] == [h["episodes"] for h in history] == list(range(1, len(history) + 1))
+    losses = [h["knowledge_loss"] for h in history if math.isfinite(h["knowledge_loss"])]  # nan before learning
     assert losses[-1] < 0.1 * losses[0]
 
 

@@ -111,9 +111,7 @@ def test_policy_from_source_folder_or_zip(tmp_path):
 
     env = OffroadNavEnv(terrain="grass")
     (tmp_path / "grass").mkdir()
-    PPO("MlpPolicy", env, n_steps=64, batch_size=64, seed=0, device="cpu").save(
-        tmp_path / "grass" / "model.zip"
-    )
+    PPO("MlpPolicy", env, n_steps=64, batch_size=64, seed=0, device="cpu").save(tmp_path / "grass" / "model.zip")
     obs, _ = env.reset(seed=0)
     for spec in (tmp_path / "grass", tmp_path / "grass" / "model.zip"):
         act = load_policy(str(spec), env)
@@ -125,9 +123,7 @@ def test_policy_for_another_env_is_refused(tmp_path):
     import gymnasium
     from stable_baselines3 import PPO
 
-    PPO("MlpPolicy", gymnasium.make("Pendulum-v1"), n_steps=64, batch_size=64, device="cpu").save(
-        tmp_path / "p.zip"
-    )
+    PPO("MlpPolicy", gymnasium.make("Pendulum-v1"), n_steps=64, batch_size=64, device="cpu").save(tmp_path / "p.zip")
     with pytest.raises(UsageError, match="expects a PPO policy for OffroadNav with observations"):
         load_policy(str(tmp_path / "p.zip"), OffroadNavEnv(terrain="grass"))
 
@@ -136,9 +132,7 @@ def test_rerun_flag_records_the_episodes(tmp_path, capsys):
     import rerun as rr
 
     path = tmp_path / "eval.rrd"
-    data = run_json(
-        capsys, "--policy", "scripted", "--terrain", "grass", "--episodes", "1", "--rerun", str(path)
-    )
+    data = run_json(capsys, "--policy", "scripted", "--terrain", "grass", "--episodes", "1", "--rerun", str(path))
     summary = rr.chunk.RrdReader(path).store().summary()
     assert "/episodes/seed0/vehicle" in summary and "/plots/pitch/seed0" in summary
     assert data["episodes"] == 1

@@ -53,7 +53,7 @@ def test_footprints_are_heading_aligned_samples_relative_to_the_ground_under_the
     for k in range(40):
         c, s = np.cos(heading[k]), np.sin(heading[k])
         wx, wy = x[k] + c * forward - s * lateral, y[k] + s * forward + c * lateral
-        expected = bilinear(heights, cell, wx, wy) - bilinear(heights, cell, x[k:k + 1], y[k:k + 1])
+        expected = bilinear(heights, cell, wx, wy) - bilinear(heights, cell, x[k : k + 1], y[k : k + 1])
         np.testing.assert_allclose(patches[k], expected, rtol=0, atol=1e-6)  # float32 output
     np.testing.assert_array_equal(sampler.footprint(x[3], y[3], heading[3]), patches[3])
 

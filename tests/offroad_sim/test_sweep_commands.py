@@ -155,9 +155,7 @@ def test_train_sweep_folders_and_bad_flag_combinations(tmp_path, refusal, monkey
     assert "not a run folder (no config.json)" in refusal(train.main, sweep_args)
     recorded = TrainConfig(terrain="grass", seed=1, n_envs=1, eval_every=5)
     (tmp_path / "grass-seed1" / "config.json").write_text(json.dumps({"config": recorded.to_dict()}))
-    assert "--eval-every 25000 differs from the run's 5" in refusal(
-        train.main, [*sweep_args, "--eval-every", "25000"]
-    )
+    assert "--eval-every 25000 differs from the run's 5" in refusal(train.main, [*sweep_args, "--eval-every", "25000"])
     assert "--batch-size 256 differs from the run's 512" in refusal(train.main, [*sweep_args, "--batch-size", "256"])
     assert "--batch-size 2000 must lie in [2, 1024]" in refusal(train.main, [*sweep_args, "--batch-size", "2000"])
     assert (tmp_path / "grass-seed1" / "notes.txt").read_text() == "keep"

@@ -27,8 +27,10 @@ def _cli(*args, cwd=None):
         (["--terrain", "grass", "--resume", "does/not/exist.zip"], "--resume does/not/exist.zip: no such folder"),
         (["--terrain", "grass", "--friction", "5"], "--friction: expected a number in [0.05, 2], got '5'"),
         (["--timesteps", "10"], "--terrain is required (or --resume RUN to continue a run)"),
-        (["--terrain", "grass", "--n-envs", "1", "--batch-size", "2000"],
-         "--batch-size 2000 must lie in [2, 1024] (n_steps 1024 x 1 env processes per PPO iteration)"),
+        (
+            ["--terrain", "grass", "--n-envs", "1", "--batch-size", "2000"],
+            "--batch-size 2000 must lie in [2, 1024] (n_steps 1024 x 1 env processes per PPO iteration)",
+        ),
         (["--terrain", "grass", "--n-envs", "2", "--batch-size", "1"], "--batch-size 1 must lie in [2, 2048]"),
     ],
 )

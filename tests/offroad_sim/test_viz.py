@@ -70,31 +70,21 @@ def test_recording_holds_terrain_vehicle_plots_and_events(tmp_path):
 
     transforms = found["/episodes/seed4/vehicle"]
     assert not any(c.is_static for c in transforms)
-    assert column(transforms, "step") == list(
-        range(result.steps + 1)
-    )  # the reset pose, then one row per step
-    assert {"Transform3D:translation", "Transform3D:quaternion"} <= set(
-        transforms[0].to_record_batch().schema.names
-    )
+    assert column(transforms, "step") == list(range(result.steps + 1))  # the reset pose, then one row per step
+    assert {"Transform3D:translation", "Transform3D:quaternion"} <= set(transforms[0].to_record_batch().schema.names)
     assert {"sim_time", "step"} <= set(transforms[0].timeline_names)
     last_quaternion = np.array(column(transforms, "Transform3D:quaternion")[-1]).ravel()
-    assert np.allclose(
-        last_quaternion, rerun_quaternion(env.vehicle.quaternion), atol=1e-6
-    )  # xyzw, final pose
+    assert np.allclose(last_quaternion, rerun_quaternion(env.vehicle.quaternion), atol=1e-6)  # xyzw, final pose
     last_translation = np.array(column(transforms, "Transform3D:translation")[-1]).ravel()
     assert np.allclose(last_translation, env.vehicle.position, atol=1e-5)
     for name in ("roll", "pitch", "speed", "heading_error", "reward"):
         assert len(column(found[f"/plots/{name}/seed4"], "Scalars:scalars")) == result.steps
-    assert np.allclose(
-        np.abs(column(found["/plots/roll/seed4"], "Scalars:scalars")).mean(), result.mean_abs_roll
-    )
+    assert np.allclose(np.abs(column(found["/plots/roll/seed4"], "Scalars:scalars")).mean(), result.mean_abs_roll)
 
     texts = column(found["/events"], "TextLog:text")
     assert any(t[0].startswith("seed4: start on ridge") for t in texts)
     assert any(t[0].startswith("seed4: timeout after 15 steps") for t in texts)
-    assert all(
-        found[f"/episodes/seed4/{e}"][0].is_static for e in ("start", "goal", "trajectory", "vehicle/body")
-    )
+    assert all(found[f"/episodes/seed4/{e}"][0].is_static for e in ("start", "goal", "trajectory", "vehicle/body"))
     for entity in (
         "/adaptation/weights",
         "/adaptation/weight/grass",
@@ -142,9 +132,7 @@ def test_mesh_matches_mj_ray_on_the_heightfield(stride):
 
     def ray(x: float, y: float) -> float:
         geom = np.zeros(1, dtype=np.int32)
-        distance = mujoco.mj_ray(
-            model, data, np.array([x, y, 10.0]), np.array([0.0, 0.0, -1.0]), None, 1, -1, geom
-        )
+        distance = mujoco.mj_ray(model, data, np.array([x, y, 10.0]), np.array([0.0, 0.0, -1.0]), None, 1, -1, geom)
         assert geom[0] == terrain_id
         return 10.0 - distance
 

@@ -25,8 +25,10 @@ def main() -> int:
             case = CASES[n - 1]
             if not case.python:
                 result, changed = run_cli(case)
-                print(f"{n} [{result.returncode}{' CHANGED ' + str(changed) if changed else ''}] {case.command}\n"
-                      f"    {result.stderr.rstrip()}")
+                print(
+                    f"{n} [{result.returncode}{' CHANGED ' + str(changed) if changed else ''}] {case.command}\n"
+                    f"    {result.stderr.rstrip()}"
+                )
         return 0
     text = render()
     if args.check:

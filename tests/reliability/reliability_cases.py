@@ -66,110 +66,192 @@ MAKE = 'gymnasium.make("offroad_sim/OffroadNav-v0"'
 
 CASES: list[Case] = [
     # ---- offroad_sim.train (the lead's checks: argparse types + run-folder checks)
-    cli("python -m offroad_sim.train --terrain lava",
-        "error: argument --terrain: invalid choice: 'lava' (choose from 'concrete', 'grass', 'rock')"),
-    cli("python -m offroad_sim.train --terrain grass --timesteps nan",
-        "error: argument --timesteps: expected a positive integer, got 'nan'"),
-    cli("python -m offroad_sim.train --terrain grass --friction nan",
-        "error: argument --friction: expected a number in [0.05, 2], got 'nan'"),
-    cli("python -m offroad_sim.train --terrain grass --out notes.txt",
-        "error: --out notes.txt: is a file, expected a folder"),
-    cli("python -m offroad_sim.train --terrain grass --out ro/run",
-        "error: --out ro/run: cannot create it, folder ro is not writable"),
-    cli("python -m offroad_sim.train --terrain grass --rerun existing.rrd",
-        "error: --rerun existing.rrd already exists; pass --force to overwrite it"),
-    cli("python -m offroad_sim.train --terrain grass --export full",
-        "error: --export full already exists and is not empty; pass --force to overwrite it"),
-    cli("python -m offroad_sim.train --timesteps 1000",
-        "error: --terrain is required (or --resume RUN to continue a run)"),
-    cli("python -m offroad_sim.train --terrain grass --n-envs 1 --batch-size 4096",
-        "error: --batch-size 4096 must lie in [2, 1024] (n_steps 1024 x 1 env processes per PPO iteration)"),
-    cli("python -m offroad_sim.train --terrain grass --out trainrun",
+    cli(
+        "python -m offroad_sim.train --terrain lava",
+        "error: argument --terrain: invalid choice: 'lava' (choose from 'concrete', 'grass', 'rock')",
+    ),
+    cli(
+        "python -m offroad_sim.train --terrain grass --timesteps nan",
+        "error: argument --timesteps: expected a positive integer, got 'nan'",
+    ),
+    cli(
+        "python -m offroad_sim.train --terrain grass --friction nan",
+        "error: argument --friction: expected a number in [0.05, 2], got 'nan'",
+    ),
+    cli(
+        "python -m offroad_sim.train --terrain grass --out notes.txt",
+        "error: --out notes.txt: is a file, expected a folder",
+    ),
+    cli(
+        "python -m offroad_sim.train --terrain grass --out ro/run",
+        "error: --out ro/run: cannot create it, folder ro is not writable",
+    ),
+    cli(
+        "python -m offroad_sim.train --terrain grass --rerun existing.rrd",
+        "error: --rerun existing.rrd already exists; pass --force to overwrite it",
+    ),
+    cli(
+        "python -m offroad_sim.train --terrain grass --export full",
+        "error: --export full already exists and is not empty; pass --force to overwrite it",
+    ),
+    cli(
+        "python -m offroad_sim.train --timesteps 1000",
+        "error: --terrain is required (or --resume RUN to continue a run)",
+    ),
+    cli(
+        "python -m offroad_sim.train --terrain grass --n-envs 1 --batch-size 4096",
+        "error: --batch-size 4096 must lie in [2, 1024] (n_steps 1024 x 1 env processes per PPO iteration)",
+    ),
+    cli(
+        "python -m offroad_sim.train --terrain grass --out trainrun",
         "error: --out trainrun already exists and is not empty; pass --force to overwrite it "
-        "(or continue it with --resume trainrun)"),
+        "(or continue it with --resume trainrun)",
+    ),
     cli("python -m offroad_sim.train --resume nowhere", "error: --resume nowhere: no such folder"),
     cli("python -m offroad_sim.train --resume notes.txt", "error: --resume notes.txt: is a file, expected a folder"),
-    cli("python -m offroad_sim.train --resume full",
+    cli(
+        "python -m offroad_sim.train --resume full",
         "error: cannot resume full: unreadable config.json (FileNotFoundError: [Errno 2] No such file or directory: "
-        "'full/config.json')"),
-    cli("python -m offroad_sim.train --resume trainrun --terrain concrete",
-        "error: --terrain concrete differs from the run's grass (trainrun/config.json); a resumed run keeps it"),
-    cli("python -m offroad_sim.train --resume trainrun --n-envs 3",
-        "error: --n-envs 3 differs from the run's 2 (trainrun/config.json); a resumed run keeps it"),
-    cli("python -m offroad_sim.train --resume trainrun --out full",
-        "error: --out full differs from the resumed run's folder trainrun; a run resumes in place"),
-    cli("python -m offroad_sim.train --resume trainrun",
+        "'full/config.json')",
+    ),
+    cli(
+        "python -m offroad_sim.train --resume trainrun --terrain concrete",
+        "error: --terrain concrete differs from the run's grass (trainrun/config.json); a resumed run keeps it",
+    ),
+    cli(
+        "python -m offroad_sim.train --resume trainrun --n-envs 3",
+        "error: --n-envs 3 differs from the run's 2 (trainrun/config.json); a resumed run keeps it",
+    ),
+    cli(
+        "python -m offroad_sim.train --resume trainrun --out full",
+        "error: --out full differs from the resumed run's folder trainrun; a run resumes in place",
+    ),
+    cli(
+        "python -m offroad_sim.train --resume trainrun",
         "error: cannot resume from trainrun/checkpoints/latest.zip: not a resumable checkpoint (KeyError); "
-        "it still loads as a model with PPO.load"),
+        "it still loads as a model with PPO.load",
+    ),
     # ---- offroad_sim.adapt
-    cli("python -m offroad_sim.adapt --target moon",
-        "error: argument --target: invalid choice: 'moon' (choose from 'concrete', 'grass', 'rock')"),
+    cli(
+        "python -m offroad_sim.adapt --target moon",
+        "error: argument --target: invalid choice: 'moon' (choose from 'concrete', 'grass', 'rock')",
+    ),
     cli("python -m offroad_sim.adapt --seeds x", "error: argument --seeds: expected a non-negative integer, got 'x'"),
     cli("python -m offroad_sim.adapt --seeds 1 1", "error: --seeds repeats a seed: [1, 1]"),
-    cli("python -m offroad_sim.adapt --context-trials 40 --context-max-trials 20",
-        "error: --context-max-trials 20 is below --context-trials 40"),
+    cli(
+        "python -m offroad_sim.adapt --context-trials 40 --context-max-trials 20",
+        "error: --context-max-trials 20 is below --context-trials 40",
+    ),
     cli(f"{CW} --width 2", "error: argument --width: expected a number in [0, 1], got '2'"),
-    cli("python -m offroad_sim.adapt --temperature nan",
-        "error: argument --temperature: expected a finite number > 0, got 'nan'"),
-    cli("python -m offroad_sim.adapt --rerun existing.rrd",
-        "error: --rerun existing.rrd already exists; pass --force to overwrite it"),
-    cli("python -m offroad_sim.adapt --out adaptrun",
+    cli(
+        "python -m offroad_sim.adapt --temperature nan",
+        "error: argument --temperature: expected a finite number > 0, got 'nan'",
+    ),
+    cli(
+        "python -m offroad_sim.adapt --rerun existing.rrd",
+        "error: --rerun existing.rrd already exists; pass --force to overwrite it",
+    ),
+    cli(
+        "python -m offroad_sim.adapt --out adaptrun",
         "error: --out adaptrun already exists and is not empty; pass --force to overwrite it "
-        "(or continue it with --resume adaptrun)"),
+        "(or continue it with --resume adaptrun)",
+    ),
     cli("python -m offroad_sim.adapt --resume notes.txt", "error: --resume notes.txt: is a file, expected a folder"),
-    cli("python -m offroad_sim.adapt --resume adaptrun --target grass",
-        "error: --target grass differs from the run's rock (adaptrun/config.json); a resumed run keeps its settings"),
-    cli("python -m offroad_sim.adapt --resume adaptrun --out full",
-        "error: --out full differs from the resumed run adaptrun; a run resumes in place"),
-    cli("python -m offroad_sim.adapt --resume adaptold",
-        "error: cannot resume adaptold: its config.json has no recorded arguments (an older version's run)"),
-    cli("python -m offroad_sim.adapt --sources mixed",
-        "error: mixed/transition.pt: transition model takes obs dim 8, action dim 2; the env has obs 23, action 2"),
+    cli(
+        "python -m offroad_sim.adapt --resume adaptrun --target grass",
+        "error: --target grass differs from the run's rock (adaptrun/config.json); a resumed run keeps its settings",
+    ),
+    cli(
+        "python -m offroad_sim.adapt --resume adaptrun --out full",
+        "error: --out full differs from the resumed run adaptrun; a run resumes in place",
+    ),
+    cli(
+        "python -m offroad_sim.adapt --resume adaptold",
+        "error: cannot resume adaptold: its config.json has no recorded arguments (an older version's run)",
+    ),
+    cli(
+        "python -m offroad_sim.adapt --sources mixed",
+        "error: mixed/transition.pt: transition model takes obs dim 8, action dim 2; the env has obs 23, action 2",
+    ),
     # ---- offroad_sim.benchmark
-    cli("python -m offroad_sim.benchmark run --workers 0",
-        "error: argument --workers: expected a positive integer, got '0'"),
-    cli("python -m offroad_sim.benchmark run --targets moon",
+    cli(
+        "python -m offroad_sim.benchmark run --workers 0",
+        "error: argument --workers: expected a positive integer, got '0'",
+    ),
+    cli(
+        "python -m offroad_sim.benchmark run --targets moon",
         "error: argument --targets: invalid choice: 'moon' (choose from 'rock-field', 'rock-0.45', 'rock-0.55', "
-        "'rock-0.60', 'rock-0.65', 'rock-0.70', 'rock-0.85')"),
-    cli("python -m offroad_sim.benchmark context --frictions nan",
-        "error: argument --frictions: expected a number in [0.05, 2], got 'nan'"),
-    cli("python -m offroad_sim.benchmark context --seeds x",
-        "error: argument --seeds: expected a non-negative integer, got 'x'"),
-    cli("python -m offroad_sim.benchmark premise --sources notes.txt",
-        "error: --sources notes.txt: is a file, expected a folder"),
-    cli("python -m offroad_sim.benchmark report --markdown existing.json",
-        "error: --markdown existing.json already exists; pass --force to overwrite it"),
+        "'rock-0.60', 'rock-0.65', 'rock-0.70', 'rock-0.85')",
+    ),
+    cli(
+        "python -m offroad_sim.benchmark context --frictions nan",
+        "error: argument --frictions: expected a number in [0.05, 2], got 'nan'",
+    ),
+    cli(
+        "python -m offroad_sim.benchmark context --seeds x",
+        "error: argument --seeds: expected a non-negative integer, got 'x'",
+    ),
+    cli(
+        "python -m offroad_sim.benchmark premise --sources notes.txt",
+        "error: --sources notes.txt: is a file, expected a folder",
+    ),
+    cli(
+        "python -m offroad_sim.benchmark report --markdown existing.json",
+        "error: --markdown existing.json already exists; pass --force to overwrite it",
+    ),
     # ---- offroad_sim.context fit
-    cli("python -m offroad_sim.context fit --source lava",
-        "error: unknown source 'lava'; choose one of: concrete, grass, rock"),
-    cli("python -m offroad_sim.context fit --source grass --episodes 0",
-        "error: argument --episodes: expected a positive integer, got '0'"),
+    cli(
+        "python -m offroad_sim.context fit --source lava",
+        "error: unknown source 'lava'; choose one of: concrete, grass, rock",
+    ),
+    cli(
+        "python -m offroad_sim.context fit --source grass --episodes 0",
+        "error: argument --episodes: expected a positive integer, got '0'",
+    ),
     cli("python -m offroad_sim.context fit --source grass --policy nowhere", "error: --policy nowhere: no such folder"),
-    cli("python -m offroad_sim.context fit --source grass --policy notes.txt",
-        "error: --policy notes.txt: is a file, expected a folder"),
-    cli("python -m offroad_sim.context fit --source grass --policy grass",
-        "error: grass/transition.pt exists; pass --force to replace it"),
+    cli(
+        "python -m offroad_sim.context fit --source grass --policy notes.txt",
+        "error: --policy notes.txt: is a file, expected a folder",
+    ),
+    cli(
+        "python -m offroad_sim.context fit --source grass --policy grass",
+        "error: grass/transition.pt exists; pass --force to replace it",
+    ),
     # ---- offroad_sim.context weights
     cli(f"{CW} --temperature inf", "error: argument --temperature: expected a finite number > 0, got 'inf'"),
     cli(f"{CW} --frictions 0.4 nan", "error: argument --frictions: expected a number in [0.05, 2], got 'nan'"),
     cli(f"{CW} --trials -1", "error: argument --trials: expected a positive integer, got '-1'"),
     cli(f"{CW} --terrains lava", "error: unknown terrain 'lava'; choose one of: concrete, grass, rock"),
     cli(f"{CW} --sources nowhere", "error: --sources nowhere: no such folder"),
-    cli(f"{CW} --sources full",
-        "error: --sources full: no model.zip (a source folder holds model.zip and transition.pt)"),
-    cli(f"{CW} --sources grass --json existing.json",
-        "error: --json existing.json already exists; pass --force to overwrite it"),
-    cli(f"{CW} --sources grass --json ro/w.json",
-        "error: --json ro/w.json: cannot create it, folder ro is not writable"),
-    cli(f"{CW} --sources grass --json notes.txt/w.json",
-        "error: --json notes.txt/w.json: notes.txt is a file, not a folder"),
-    cli(f"{CW} --sources grass mixed",
-        "error: mixed/transition.pt: transition model takes obs dim 8, action dim 2; the env has obs 23, action 2"),
-    cli(f"{CW} --sources corrupt_zip",
-        "error: cannot load PPO model from corrupt_zip/model.zip: No data found in the saved file"),
-    cli(f"{CW} --sources corrupt_pt",
+    cli(
+        f"{CW} --sources full",
+        "error: --sources full: no model.zip (a source folder holds model.zip and transition.pt)",
+    ),
+    cli(
+        f"{CW} --sources grass --json existing.json",
+        "error: --json existing.json already exists; pass --force to overwrite it",
+    ),
+    cli(
+        f"{CW} --sources grass --json ro/w.json", "error: --json ro/w.json: cannot create it, folder ro is not writable"
+    ),
+    cli(
+        f"{CW} --sources grass --json notes.txt/w.json",
+        "error: --json notes.txt/w.json: notes.txt is a file, not a folder",
+    ),
+    cli(
+        f"{CW} --sources grass mixed",
+        "error: mixed/transition.pt: transition model takes obs dim 8, action dim 2; the env has obs 23, action 2",
+    ),
+    cli(
+        f"{CW} --sources corrupt_zip",
+        "error: cannot load PPO model from corrupt_zip/model.zip: No data found in the saved file",
+    ),
+    cli(
+        f"{CW} --sources corrupt_pt",
         "error: cannot load transition model from corrupt_pt/transition.pt: PytorchStreamReader failed reading zip "
-        "archive: failed finding central directory.", prefix=True),
+        "archive: failed finding central directory.",
+        prefix=True,
+    ),
     # ---- offroad_sim.evaluate
     cli(f"{E} --episodes nan", "error: argument --episodes: expected a positive integer, got 'nan'"),
     cli(f"{E} --episodes 0", "error: argument --episodes: expected a positive integer, got '0'"),
@@ -177,15 +259,23 @@ CASES: list[Case] = [
     cli(f"{E} --friction nan", "error: argument --friction: expected a number in [0.05, 2], got 'nan'"),
     cli(f"{E} --friction 5", "error: argument --friction: expected a number in [0.05, 2], got '5'"),
     cli(f"{E} --mesh-cell -1", "error: argument --mesh-cell: expected a finite number > 0, got '-1'"),
-    cli("python -m offroad_sim.evaluate --policy scripted --terrain mud",
-        "error: unknown terrain 'mud'; choose one of: concrete, grass, rock"),
-    cli("python -m offroad_sim.evaluate --policy nowhere --terrain rock",
+    cli(
+        "python -m offroad_sim.evaluate --policy scripted --terrain mud",
+        "error: unknown terrain 'mud'; choose one of: concrete, grass, rock",
+    ),
+    cli(
+        "python -m offroad_sim.evaluate --policy nowhere --terrain rock",
         "error: cannot read policy nowhere: no such file nowhere (give a source folder with model.zip, a .zip, "
-        "or 'scripted')"),
-    cli("python -m offroad_sim.evaluate --policy notes.txt --terrain rock",
-        "error: cannot read policy notes.txt: notes.txt is not an SB3 zip"),
-    cli("python -m offroad_sim.evaluate --policy corrupt_zip --terrain rock",
-        "error: cannot load policy corrupt_zip/model.zip: AssertionError: No data found in the saved file"),
+        "or 'scripted')",
+    ),
+    cli(
+        "python -m offroad_sim.evaluate --policy notes.txt --terrain rock",
+        "error: cannot read policy notes.txt: notes.txt is not an SB3 zip",
+    ),
+    cli(
+        "python -m offroad_sim.evaluate --policy corrupt_zip --terrain rock",
+        "error: cannot load policy corrupt_zip/model.zip: AssertionError: No data found in the saved file",
+    ),
     cli(f"{E} --rerun existing.rrd", "error: --rerun existing.rrd already exists; pass --force to overwrite it"),
     cli(f"{E} --rerun ro/e.rrd", "error: --rerun ro/e.rrd: cannot create it, folder ro is not writable"),
     cli(f"{E} --rerun out.txt", "error: --rerun takes a path ending in .rrd or 'spawn', got 'out.txt'"),
@@ -207,14 +297,19 @@ CASES: list[Case] = [
     cli(f"{ENC} train --out notes.txt", "error: --out notes.txt: is a file, expected a folder"),
     cli(f"{ENC} train --out ro/swae", "error: --out ro/swae: cannot create it, folder ro is not writable"),
     cli(f"{ENC} evaluate --weights nowhere.npz", "error: --weights nowhere.npz: no such file"),
-    cli(f"{ENC} evaluate --weights notes.txt", "error: cannot read SWAE weights file notes.txt: ValueError:",
-        prefix=True),
+    cli(
+        f"{ENC} evaluate --weights notes.txt",
+        "error: cannot read SWAE weights file notes.txt: ValueError:",
+        prefix=True,
+    ),
     cli(f"{ENC} evaluate --png existing.png", "error: --png existing.png already exists; pass --force to overwrite it"),
     cli(f"{ENC} evaluate --data-cache notes.txt", "error: --data-cache notes.txt: is a file, expected a folder"),
     cli(f"{ENC} frobnicate", "error: argument command: invalid choice: 'frobnicate' (choose from 'train', 'evaluate')"),
     # ---- terrains.export
-    cli("python -m terrains.export --terrain lava x.glb",
-        "error: unknown terrain 'lava'; choose one of: concrete, grass, rock"),
+    cli(
+        "python -m terrains.export --terrain lava x.glb",
+        "error: unknown terrain 'lava'; choose one of: concrete, grass, rock",
+    ),
     cli(f"{X} --seed -1 x.glb", "error: argument --seed: expected a non-negative integer, got '-1'"),
     cli(f"{X} --stride 0 x.glb", "error: argument --stride: expected a positive integer, got '0'"),
     cli(f"{X} x.txt", "error: OUT x.txt: expected a file name ending in one of .glb, .obj, .ply"),
@@ -224,27 +319,48 @@ CASES: list[Case] = [
     # ---- experiments.lunarlander
     cli(f"{LL} weights --temperature inf", "error: argument --temperature: expected a finite number > 0, got 'inf'"),
     cli(f"{LL} compare --seeds x", "error: argument --seeds: expected a non-negative integer, got 'x'"),
-    cli(f"{LL} weights --targets -13,4",
-        "error: argument --targets: target '-13,4': gravity must lie in the open interval (-12.0, 0.0)"),
-    cli(f"{LL} compare --targets moon",
-        "error: argument --targets: expected a target a..j or g,F_w (e.g. -7.5,4), got 'moon'"),
-    cli(f"{LL} weights --sources lander --json existing.json",
-        "error: --json existing.json already exists; pass --force to overwrite it"),
-    cli(f"{LL} weights --sources lander",
+    cli(
+        f"{LL} weights --targets -13,4",
+        "error: argument --targets: target '-13,4': gravity must lie in the open interval (-12.0, 0.0)",
+    ),
+    cli(
+        f"{LL} compare --targets moon",
+        "error: argument --targets: expected a target a..j or g,F_w (e.g. -7.5,4), got 'moon'",
+    ),
+    cli(
+        f"{LL} weights --sources lander --json existing.json",
+        "error: --json existing.json already exists; pass --force to overwrite it",
+    ),
+    cli(
+        f"{LL} weights --sources lander",
         "error: lander/td3/T2/transition.pt: transition model takes obs dim 23, action dim 2; the env has obs 8, "
-        "action 2"),
+        "action 2",
+    ),
     cli(f"{LL} all --out notes.txt", "error: --out notes.txt: is a file, expected a folder"),
     # ---- the env API (Python calls)
     py(f'{MAKE}, terrain="lava")', "ValueError", "unknown terrain 'lava'; choose one of: concrete, grass, rock"),
-    py(f'{MAKE}, terrain="grass", friction=float("nan"))', "TerrainSpecError",
-       "friction must be a finite number, got nan"),
+    py(
+        f'{MAKE}, terrain="grass", friction=float("nan"))',
+        "TerrainSpecError",
+        "friction must be a finite number, got nan",
+    ),
     py(f'{MAKE}, terrain="grass", friction=-1)', "TerrainSpecError", "friction must lie in [0.05, 2], got -1.0"),
-    py(f'{MAKE}, terrain="grass", frction=0.5)', "TypeError",
-       "OffroadNavEnv.__init__() got an unexpected keyword argument 'frction'", prefix=True),
-    py('OffroadNavEnv(terrain=TerrainSpec(kind="rock", size_x=float("inf")))', "TerrainSpecError",
-       "size_x must be a finite number, got inf"),
-    py('TerrainSpec(kind="rock", cell_size=5)', "TerrainSpecError",
-       "resolution too small: 5 x 5 cells (size 20.0 x 20.0 m at 5 m/cell); need at least 16 per side"),
+    py(
+        f'{MAKE}, terrain="grass", frction=0.5)',
+        "TypeError",
+        "OffroadNavEnv.__init__() got an unexpected keyword argument 'frction'",
+        prefix=True,
+    ),
+    py(
+        'OffroadNavEnv(terrain=TerrainSpec(kind="rock", size_x=float("inf")))',
+        "TerrainSpecError",
+        "size_x must be a finite number, got inf",
+    ),
+    py(
+        'TerrainSpec(kind="rock", cell_size=5)',
+        "TerrainSpecError",
+        "resolution too small: 5 x 5 cells (size 20.0 x 20.0 m at 5 m/cell); need at least 16 per side",
+    ),
     py('TerrainSpec(kind="rock", seed=-1)', "TerrainSpecError", "seed must be a non-negative integer, got -1"),
     py("env.step(np.array([np.nan, 0.0]))", "ValueError", "action must be finite, got [nan, 0.0]"),
     py("env.step(np.zeros(3))", "ValueError", "action must have shape (2,), got (3,)"),
@@ -370,7 +486,7 @@ def render() -> str:
         "source folders a case names: " + "; ".join(f"`{k}/`: {v}" for k, v in FIXTURES.items()) + ".",
         "",
         "A Python case runs in-process with `gymnasium`, `np` (numpy), `OffroadNavEnv`, `TerrainSpec` and "
-        "`env = gymnasium.make(\"offroad_sim/OffroadNav-v0\", terrain=\"grass\")` after `env.reset(seed=0)`; it "
+        '`env = gymnasium.make("offroad_sim/OffroadNav-v0", terrain="grass")` after `env.reset(seed=0)`; it '
         "passes when the call raises this exception with this message.",
         "",
         "| # | command or Python call | exit code / exception | message | unchanged |",

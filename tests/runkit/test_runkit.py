@@ -226,9 +226,11 @@ def test_atomic_write_replaces_whole_or_not_at_all(tmp_path):
 
 def _lock_holder(lock: Path, held: Path) -> subprocess.Popen[bytes]:
     """A child process that takes `lock`, then touches `held` and sleeps until killed."""
-    code = ("import sys, time, pathlib; from runkit.locking import exclusive_lock\n"
-            "with exclusive_lock(sys.argv[1]):\n"
-            "    pathlib.Path(sys.argv[2]).touch(); time.sleep(600)\n")
+    code = (
+        "import sys, time, pathlib; from runkit.locking import exclusive_lock\n"
+        "with exclusive_lock(sys.argv[1]):\n"
+        "    pathlib.Path(sys.argv[2]).touch(); time.sleep(600)\n"
+    )
     child = subprocess.Popen([sys.executable, "-c", code, str(lock), str(held)], cwd=Path(__file__).parents[2])
     for _ in range(1200):
         if held.exists() or child.poll() is not None:

@@ -72,8 +72,9 @@ def _observations(sources, algorithm: str, seed: int) -> np.ndarray:
     rng = np.random.default_rng(seed)
     collected = []
     for k, source in enumerate(sources):
-        env = make_lunar_lander(*SOURCE_TASKS[source.name], continuous=continuous(algorithm),
-                                max_episode_steps=SOURCE_EPISODE_STEPS)
+        env = make_lunar_lander(
+            *SOURCE_TASKS[source.name], continuous=continuous(algorithm), max_episode_steps=SOURCE_EPISODE_STEPS
+        )
         env.action_space.seed(seed + k)
         for use_policy, count in ((True, POLICY_OBS), (False, RANDOM_OBS)):
             # Every 4th step of as many episodes as it takes: states from take-off to touch-down.

@@ -52,8 +52,7 @@ def test_discrete_version_and_time_limit():
     assert truncated == [False] * 4 + [True]
 
 
-@pytest.mark.parametrize("kwargs", [{"gravity": 0.0}, {"gravity": -12.0}, {"wind_power": -1.0},
-                                    {"wind_power": 25.0}])
+@pytest.mark.parametrize("kwargs", [{"gravity": 0.0}, {"gravity": -12.0}, {"wind_power": -1.0}, {"wind_power": 25.0}])
 def test_out_of_range_task_is_refused(kwargs):
     with pytest.raises(ValueError, match="gravity|wind_power"):
         ConstantWindLunarLander(**kwargs)

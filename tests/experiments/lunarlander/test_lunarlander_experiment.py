@@ -18,8 +18,9 @@ REPO_DIR = Path(__file__).resolve().parents[3]
 
 
 def cli(*args: str, cwd=REPO_DIR) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "experiments.lunarlander", *args], cwd=cwd,
-                          capture_output=True, text=True, timeout=600)
+    return subprocess.run(
+        [sys.executable, "-m", "experiments.lunarlander", *args], cwd=cwd, capture_output=True, text=True, timeout=600
+    )
 
 
 @pytest.fixture
@@ -60,8 +61,15 @@ def test_targets_are_named_or_written_out_as_g_and_wind():
     assert target_task("-7.5,4") == (-7.5, 4.0)
     assert target_name(" -7.50, 4.0 ") == "-7.5,4" == target_name("-7.5,4")  # one name, one run folder
     assert target_name("c") == "c"
-    for bad, message in [("moon", "expected a target a..j"), ("-7.5", "expected a target"), ("1,2,3", "expected"),
-                         ("-12,4", "gravity"), ("0,4", "gravity"), ("-5,nan", "wind"), ("-5,21", "wind")]:
+    for bad, message in [
+        ("moon", "expected a target a..j"),
+        ("-7.5", "expected a target"),
+        ("1,2,3", "expected"),
+        ("-12,4", "gravity"),
+        ("0,4", "gravity"),
+        ("-5,nan", "wind"),
+        ("-5,21", "wind"),
+    ]:
         with pytest.raises(ValueError, match=message):
             target_name(bad)
     assert ordered_targets({"-7.5,4", "j", "-11,0", "a"}) == ["a", "j", "-11,0", "-7.5,4"]
@@ -84,13 +92,22 @@ def test_weights_on_a_written_out_target_match_the_same_named_target():
 
 
 def record(method: str, seed: int, curve: list[float], final: float) -> dict:
-    return {"target": "f", "method": method, "seed": seed, "curve": [[1000 * k, v] for k, v in enumerate(curve)],
-            "final": {"mean": final}}
+    return {
+        "target": "f",
+        "method": method,
+        "seed": seed,
+        "curve": [[1000 * k, v] for k, v in enumerate(curve)],
+        "final": {"mean": final},
+    }
 
 
 def test_summary_arithmetic_on_known_curves():
-    runs = {"f": {"CARoL": [record("CARoL", 0, [0, 80, 100], 100), record("CARoL", 1, [0, 60, 120], 120)],
-                  "LfS": [record("LfS", 0, [-200, -100, 0], 10), record("LfS", 1, [-200, -50, 50], 30)]}}
+    runs = {
+        "f": {
+            "CARoL": [record("CARoL", 0, [0, 80, 100], 100), record("CARoL", 1, [0, 60, 120], 120)],
+            "LfS": [record("LfS", 0, [-200, -100, 0], 10), record("LfS", 1, [-200, -50, 50], 30)],
+        }
+    }
     sk = {"f": {"T1": {"mean": 100.0}, "T3": {"mean": 50.0}}}
     s = report.summarise(runs, sk)["f"]
     assert s["level"] == 80.0  # best SK minus 20 %
@@ -217,8 +234,9 @@ def test_quick_reproduction_runs_end_to_end_and_refuses_to_retrain_over_sources(
     assert "--force" in refused("sources", "--tasks", "T1", "--timesteps", "100", "--out", str(out / "sources"))
 
 
-def test_a_compare_of_fewer_targets_keeps_the_weights_and_sk_of_every_target_of_the_study(quick_run, tmp_path,
-                                                                                        monkeypatch):
+def test_a_compare_of_fewer_targets_keeps_the_weights_and_sk_of_every_target_of_the_study(
+    quick_run, tmp_path, monkeypatch
+):
     """The report reads sk_ALG.json and weights_ALG.json for every target of the folder, so a call with fewer
     --targets recomputes them for all of them: those with runs (`--targets j` keeps f and i) and those an
     earlier call described before any of their runs finished (`--targets f` keeps j). It does so holding the folder's lock, so that concurrent calls (one per target) take turns
@@ -260,9 +278,11 @@ def test_a_compare_of_fewer_targets_keeps_the_weights_and_sk_of_every_target_of_
     monkeypatch.setattr(comparison, "found_run", lambda *args: None)
     monkeypatch.setattr(commands, "run_shared_tasks", lambda *args: [])
     monkeypatch.setattr(commands, "write_report", write_report)
+
     def compare() -> None:
-        commands.compare("td3", ["i"], ["LfS"], [0], AdaptSettings(), quick_run / "sources", out, 1, 2, 300, "local",
-                         None)
+        commands.compare(
+            "td3", ["i"], ["LfS"], [0], AdaptSettings(), quick_run / "sources", out, 1, 2, 300, "local", None
+        )
         with exclusive_lock(comparison.study_lock(out, "td3"), blocking=False):
             pass  # released on return
 
@@ -291,27 +311,43 @@ def test_sk_matrix_calibration_and_weights_over_context_seeds_run_on_trained_sou
     assert set(sk["own_source_best"]) == {"a"} and sk["episodes"] == 2 and sk["reset_seeds"] == "40000..40001"
     assert set(sk["diagonal_margins"]) == {"a"} and set(sk["diagonal_margins"]["a"]["minus"]) == {"T2", "T3", "T4"}
     # --seed moves every cell's episodes; the same seed repeats the same returns
-    code, _, err = lunarlander("sk", *common, "--targets", "a", "--episodes", "2", "--seed", "40000", "--json",
-                               str(out / "sk_again.json"))
+    code, _, err = lunarlander(
+        "sk", *common, "--targets", "a", "--episodes", "2", "--seed", "40000", "--json", str(out / "sk_again.json")
+    )
     assert code == 0, err[-2000:]
     again = json.loads((out / "sk_again.json").read_text())
     assert all(again["matrix"][s]["a"] == sk["matrix"][s]["a"] for s in SOURCE_TASKS)
-    code, _, err = lunarlander("sk", *common, "--targets", "a", "--episodes", "2", "--seed", "300000", "--json",
-                               str(out / "sk_moved.json"))
+    code, _, err = lunarlander(
+        "sk", *common, "--targets", "a", "--episodes", "2", "--seed", "300000", "--json", str(out / "sk_moved.json")
+    )
     assert code == 0, err[-2000:]
     moved = json.loads((out / "sk_moved.json").read_text())
     assert moved["reset_seeds"] == "300000..300001"
     assert any(moved["matrix"][s]["a"] != sk["matrix"][s]["a"] for s in SOURCE_TASKS)  # other episodes
-    code, _, err = lunarlander("calibrate", *common, "--context-seeds", "2", "--context-steps", "300", "--json",
-                               str(out / "t.json"))
+    code, _, err = lunarlander(
+        "calibrate", *common, "--context-seeds", "2", "--context-steps", "300", "--json", str(out / "t.json")
+    )
     assert code == 0, err[-2000:]
     calibration = json.loads((out / "t.json").read_text())
     from experiments.lunarlander import weights_study
 
     assert calibration["chosen_temperature"] in (*weights_study.TEMPERATURE_GRID, None)  # tiny sources
     assert weights_study.choose_temperature(calibration["errors"]) == calibration["chosen_temperature"]
-    code, stdout, err = lunarlander("weights", *common, "--targets", "a", "b", "c", "d", "--context-seeds", "3",
-                                    "--context-steps", "300", "--json", str(out / "w.json"))
+    code, stdout, err = lunarlander(
+        "weights",
+        *common,
+        "--targets",
+        "a",
+        "b",
+        "c",
+        "d",
+        "--context-seeds",
+        "3",
+        "--context-steps",
+        "300",
+        "--json",
+        str(out / "w.json"),
+    )
     assert code == 0, err[-2000:]
     assert "eq. 3 as written" in stdout
     weights = json.loads((out / "w.json").read_text())
@@ -409,8 +445,7 @@ def stop_at(steps: int):
 
 
 @pytest.mark.parametrize("algorithm", ["dqn", "td3"])
-def test_a_stopped_source_run_continues_from_its_checkpoint_and_removes_it_when_done(algorithm, tmp_path,
-                                                                                     monkeypatch):
+def test_a_stopped_source_run_continues_from_its_checkpoint_and_removes_it_when_done(algorithm, tmp_path, monkeypatch):
     from experiments.lunarlander import checkpoints, sources
 
     settings = sources.recipe_settings("zoo", algorithm, timesteps=600, paper_net=True)
@@ -426,7 +461,11 @@ def test_a_stopped_source_run_continues_from_its_checkpoint_and_removes_it_when_
             sources.train_source("T1", task, settings, out)
     state = checkpoints.read_state(checkpoints.checkpoint_folder(out))
     assert state["steps"] == 400 and sorted(p.name for p in checkpoints.checkpoint_folder(out).iterdir()) == [
-        "buffer-400.pkl", "learning_curve.jsonl", "model-400.zip", "state.json"]  # the pair of 200 steps was removed
+        "buffer-400.pkl",
+        "learning_curve.jsonl",
+        "model-400.zip",
+        "state.json",
+    ]  # the pair of 200 steps was removed
     longer = dataclasses.replace(settings, timesteps=10**6, eval_episodes=7, curve_every=0, transition_steps=5)
     assert checkpoints.same_settings(state, longer)  # length and evaluation-only settings may change on resume
     curve_file = checkpoints.checkpoint_folder(out) / sources.CURVE_FILE
@@ -557,7 +596,8 @@ def test_two_compare_processes_given_the_same_runs_compute_each_once(quick_run, 
     computed = [run for stdout, _ in outputs for run in re.findall(r"^\[td3 i (\S+) seed (\d)\] final", stdout, re.M)]
     assert sorted(computed) == [("CARoL", "0"), ("CARoL", "1"), ("LfS", "0"), ("LfS", "1")]
     assert sorted(str(p.relative_to(out)) for p in out.glob("results/td3/i/*/seed*.json")) == [
-        f"results/td3/i/{m}/seed{s}.json" for m in ("CARoL", "LfS") for s in (0, 1)]
+        f"results/td3/i/{m}/seed{s}.json" for m in ("CARoL", "LfS") for s in (0, 1)
+    ]
 
 
 def test_a_compare_refused_for_a_run_made_otherwise_rewrites_nothing(quick_run, tmp_path, lunarlander):
@@ -573,9 +613,32 @@ def test_a_compare_refused_for_a_run_made_otherwise_rewrites_nothing(quick_run, 
         return {p: hashlib.sha256(p.read_bytes()).hexdigest() for p in out.rglob("*") if p.is_file()}
 
     before = digests()
-    code, _, err = lunarlander("compare", "--algorithm", "td3", "--targets", "a", "--seeds", "0", "--methods", "LfS",
-                               "--timesteps", "900", "--eval-every", "300", "--eval-episodes", "2",
-                               "--final-eval-episodes", "3", "--learning-starts", "300", "--context-steps", "300",
-                               "--sources", str(quick_run / "sources"), "--out", str(out))
+    code, _, err = lunarlander(
+        "compare",
+        "--algorithm",
+        "td3",
+        "--targets",
+        "a",
+        "--seeds",
+        "0",
+        "--methods",
+        "LfS",
+        "--timesteps",
+        "900",
+        "--eval-every",
+        "300",
+        "--eval-episodes",
+        "2",
+        "--final-eval-episodes",
+        "3",
+        "--learning-starts",
+        "300",
+        "--context-steps",
+        "300",
+        "--sources",
+        str(quick_run / "sources"),
+        "--out",
+        str(out),
+    )
     assert code == 2 and "was made with other settings" in err and len(err.strip().splitlines()) == 1, err
     assert digests() == before  # the lock files were there already: the quick run made them

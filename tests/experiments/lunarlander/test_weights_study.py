@@ -76,16 +76,22 @@ def test_the_diagonal_margins_pair_the_episodes_and_decide_only_when_every_inter
     noise = [(-1.0) ** k * (k % 7) for k in range(200)]  # shared by every source: pairing cancels it
 
     def returns(own_lead: float, t2_on_a: float) -> dict:
-        rows = {s: {t: [x + (own_lead if OWN_TARGET[t] == s else 0.0) for x in noise] for t in "abcd"}
-                for s in SOURCE_TASKS}
+        rows = {
+            s: {t: [x + (own_lead if OWN_TARGET[t] == s else 0.0) for x in noise] for t in "abcd"} for s in SOURCE_TASKS
+        }
         rows["T2"]["a"] = [x + t2_on_a for x in noise]
         return rows
 
     margins = sk_matrix.diagonal_margins(returns(5.0, 0.0))
     assert {t: m["verdict"] for t, m in margins.items()} == dict.fromkeys("abcd", "supported")
     # the paired difference of two sources with the same episode noise is exact, with a zero-width interval
-    assert margins["a"]["own"] == "T1" and margins["a"]["minus"]["T2"] == {"mean": 5.0, "low": 5.0, "high": 5.0,
-                                                                           "n": 200, "level": 0.95}
+    assert margins["a"]["own"] == "T1" and margins["a"]["minus"]["T2"] == {
+        "mean": 5.0,
+        "low": 5.0,
+        "high": 5.0,
+        "n": 200,
+        "level": 0.95,
+    }
     assert sk_matrix.diagonal_margins(returns(5.0, 5.0))["a"]["verdict"] == "undecided"  # an exact tie
     tied = returns(5.0, 0.0)
     tied["T2"]["a"] = [x + 5.0 + (3.0 if k % 2 else -3.0) for k, x in enumerate(noise)]  # a noisy tie

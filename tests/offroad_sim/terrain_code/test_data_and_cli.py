@@ -31,8 +31,9 @@ def test_dataset_uses_training_seeds_only_and_is_deterministic():
 
 
 def _cli(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "offroad_sim.encoder", *args], capture_output=True, text=True,
-                          cwd=REPO, timeout=120)
+    return subprocess.run(
+        [sys.executable, "-m", "offroad_sim.encoder", *args], capture_output=True, text=True, cwd=REPO, timeout=120
+    )
 
 
 def test_cli_bad_arguments_exit_2_with_one_line():
@@ -65,20 +66,40 @@ def test_cli_train_defaults_are_the_shipped_recipe():
     assert args.roughness_range == card["architecture"]["roughness_range"]
     opt = card["optimiser"]
     assert (args.epochs, args.decoder_epochs, args.lr, args.decoder_lr, args.batch_size) == (
-        opt["epochs"], opt["decoder_epochs"], opt["lr"], opt["decoder_lr"], opt["batch_size"])
+        opt["epochs"],
+        opt["decoder_epochs"],
+        opt["lr"],
+        opt["decoder_lr"],
+        opt["batch_size"],
+    )
     assert card["data"]["train_patches"] == 3 * args.train_seeds * args.poses
     assert args.l1_weight == card["l1_weight"] and not args.no_balance_kinds
-
-
 
 
 def test_cli_train_end_to_end_on_a_tiny_dataset(tmp_path):
     import json
 
     out = tmp_path / "w"
-    result = _cli("train", "--out", str(out), "--data-cache", str(tmp_path / "cache"), "--train-seeds", "2",
-                  "--val-seeds", "1", "--poses", "4", "--epochs", "1", "--decoder-epochs", "1", "--batch-size", "8",
-                  "--no-progress")
+    result = _cli(
+        "train",
+        "--out",
+        str(out),
+        "--data-cache",
+        str(tmp_path / "cache"),
+        "--train-seeds",
+        "2",
+        "--val-seeds",
+        "1",
+        "--poses",
+        "4",
+        "--epochs",
+        "1",
+        "--decoder-epochs",
+        "1",
+        "--batch-size",
+        "8",
+        "--no-progress",
+    )
     assert result.returncode == 0, result.stderr[-2000:]
     card = json.loads((out / "model_card.json").read_text())
     assert [h["phase"] for h in card["history"]] == ["joint", "decoder"]

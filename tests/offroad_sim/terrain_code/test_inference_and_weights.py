@@ -50,8 +50,9 @@ def test_numpy_inference_equals_torch(random_weights, patches):
     np.testing.assert_allclose(np_codes, torch_codes, atol=2e-5, rtol=0)
     # Single patches (the env's path) agree with the batch.
     for i in (0, 13):
-        np.testing.assert_allclose(SWAEEncoder.from_file(random_weights).encode(patches[i:i + 1])[0],
-                                   np_codes[i], atol=1e-5)
+        np.testing.assert_allclose(
+            SWAEEncoder.from_file(random_weights).encode(patches[i : i + 1])[0], np_codes[i], atol=1e-5
+        )
 
 
 def test_save_load_round_trip(tmp_path, patches):
@@ -69,8 +70,9 @@ def test_save_load_round_trip(tmp_path, patches):
     np.testing.assert_array_equal(ra, rb)
 
 
-@pytest.mark.parametrize("config", [SWAEConfig(), SWAEConfig(res_channels=(4, 8), roughness_blocks=1,
-                                                             texture_features=False)])
+@pytest.mark.parametrize(
+    "config", [SWAEConfig(), SWAEConfig(res_channels=(4, 8), roughness_blocks=1, texture_features=False)]
+)
 def test_expected_shapes_are_those_of_the_torch_model(config):
     """The torch-free shape check of `load_weights` describes exactly the torch model's state dict."""
     state = build_net(config).state_dict()
@@ -78,8 +80,10 @@ def test_expected_shapes_are_those_of_the_torch_model(config):
 
 
 def test_inference_modules_never_import_torch():
-    code = ("import sys; import offroad_sim.terrain_code.inference, offroad_sim.terrain_code; "
-            "assert 'torch' not in sys.modules, 'torch imported'")
+    code = (
+        "import sys; import offroad_sim.terrain_code.inference, offroad_sim.terrain_code; "
+        "assert 'torch' not in sys.modules, 'torch imported'"
+    )
     subprocess.run([sys.executable, "-c", code], check=True, cwd=REPO)
 
 
@@ -131,8 +135,9 @@ def test_shipped_weights_load_encode_deterministically_and_are_small(patches, tm
     )
     tmp = tmp_path / "patches.npy"
     np.save(tmp, patches)
-    out = subprocess.run([sys.executable, "-c", script, str(tmp)], capture_output=True, text=True, check=True,
-                         cwd=REPO).stdout.split()
+    out = subprocess.run(
+        [sys.executable, "-c", script, str(tmp)], capture_output=True, text=True, check=True, cwd=REPO
+    ).stdout.split()
     assert out == [hashlib.sha256(a.tobytes()).hexdigest(), "False"]
 
 
@@ -140,13 +145,20 @@ def test_shipped_model_card_describes_the_weights():
     import json
 
     card = json.loads((SHIPPED_DIR / "model_card.json").read_text())
-    for key in ("command", "seed", "data", "heldout_reconstruction_mse_m2", "prior", "lambda", "K_projections",
-                "versions", "git_commit"):
+    for key in (
+        "command",
+        "seed",
+        "data",
+        "heldout_reconstruction_mse_m2",
+        "prior",
+        "lambda",
+        "K_projections",
+        "versions",
+        "git_commit",
+    ):
         assert key in card, key
     assert card["weights_sha256"] == hashlib.sha256(SHIPPED_WEIGHTS.read_bytes()).hexdigest()
     assert set(card["versions"]) >= {"torch", "numpy", "mujoco"}
-
-
 
 
 def test_fingerprint_follows_the_codes_not_the_training_only_parts(random_weights):

@@ -129,9 +129,18 @@ def test_short_training_improves_on_its_pca_start(patches, balance_power):
     pca_mse = float(((pca_reconstruct(patches, mean, comp) - patches) ** 2).mean())
     seen = []
     labels = np.arange(len(patches)) % 2
-    net, history = train_swae(patches, epochs=6, batch_size=32, lr=1e-3, lam=0.0, n_projections=16,
-                                   seed=0, labels=labels, balance_power=balance_power,
-                                   callback=lambda e, t, n: seen.append(e) or {"extra": 1.0})
+    net, history = train_swae(
+        patches,
+        epochs=6,
+        batch_size=32,
+        lr=1e-3,
+        lam=0.0,
+        n_projections=16,
+        seed=0,
+        labels=labels,
+        balance_power=balance_power,
+        callback=lambda e, t, n: seen.append(e) or {"extra": 1.0},
+    )
     assert len(history) == 6 and seen == list(range(1, 7)) and history[0]["extra"] == 1.0
     assert "wmse" in history[0]
     _, recon = reconstruct(net, patches)
@@ -140,8 +149,9 @@ def test_short_training_improves_on_its_pca_start(patches, balance_power):
 
 
 def test_decoder_phase_keeps_the_codes_and_lowers_the_reconstruction_error(patches):
-    settings = dict(epochs=2, batch_size=32, lr=1e-3, lam=0.01, n_projections=16, seed=0,
-                    labels=np.arange(len(patches)) % 2)
+    settings = dict(
+        epochs=2, batch_size=32, lr=1e-3, lam=0.01, n_projections=16, seed=0, labels=np.arange(len(patches)) % 2
+    )
     joint, joint_history = train_swae(patches, **settings)
     refit, history = train_swae(patches, decoder_epochs=4, **settings)
     assert [h["phase"] for h in history] == ["joint"] * 2 + ["decoder"] * 4
