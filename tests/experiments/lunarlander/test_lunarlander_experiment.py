@@ -239,8 +239,9 @@ def test_a_compare_of_fewer_targets_keeps_the_weights_and_sk_of_every_target_of_
 ):
     """The report reads sk_ALG.json and weights_ALG.json for every target of the folder, so a call with fewer
     --targets recomputes them for all of them: those with runs (`--targets j` keeps f and i) and those an
-    earlier call described before any of their runs finished (`--targets f` keeps j). It does so holding the folder's lock, so that concurrent calls (one per target) take turns
-    instead of writing files read before the other added its targets. An unreadable weights file is refused
+    earlier call described before any of their runs finished (`--targets f` keeps j). It does so holding the
+    folder's lock, so that concurrent calls (one per target) take turns instead of writing files read before the
+    other added its targets. An unreadable weights file is refused
     with a one-line error."""
     import shutil
 
