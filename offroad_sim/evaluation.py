@@ -34,6 +34,8 @@ if TYPE_CHECKING:
 
 SCRIPTED = "scripted"
 """The policy name of the scripted pure-pursuit driver (offroad_sim.driver.ScriptedDriver, no noise)."""
+ONLINE = "online:"
+"""The policy prefix of CARoL online: 'online:policies/concrete,policies/grass'."""
 
 
 def policy_path(policy: str) -> Path | None:
@@ -111,6 +113,31 @@ def load_policy(policy: str, env: OffroadNavEnv) -> Policy:
     return deterministic_policy(model)
 
 
+def online_folders(policy: str) -> list[Path]:
+    """The source folders of an ONLINE policy 'online:DIR,DIR' (UsageError without any)."""
+    folders = [Path(p) for p in policy[len(ONLINE) :].split(",") if p]
+    if not folders:
+        raise UsageError(f"--policy {policy}: name the source folders, e.g. {ONLINE}policies/concrete,policies/grass")
+    return folders
+
+
+def env_and_policy(policy: str, terrain: str, friction: float | None = None, **env_kwargs: Any) -> tuple[Any, Policy]:
+    """(the OffroadNavEnv of `terrain` and `friction`, the policy `policy` names on it): a `load_policy` name, or
+    ONLINE + source folders: CARoL online, their mixture under online weights (temperature 0.1, half-life 10
+    steps), whose env is wrapped to feed the weights. `env_kwargs` go to OffroadNavEnv (e.g. render_mode);
+    UsageError when the policy cannot drive the env."""
+    from offroad_sim.env import OffroadNavEnv
+
+    env = OffroadNavEnv(terrain=terrain, friction=friction, **env_kwargs)
+    if not policy.startswith(ONLINE):
+        return env, load_policy(policy, env)
+    from offroad_sim.online.policies import online_method
+    from offroad_sim.sources.loading import load_sources
+
+    folders: list[Path | tuple[Path, Path | None]] = list(online_folders(policy))
+    return online_method(load_sources(folders), env, 0.1, 10.0)
+
+
 def evaluate(
     env: gym.Env,
     act: Policy,
@@ -156,11 +183,12 @@ def view_episodes(
 ) -> Viewed:
     """`evaluate` with pictures, `python -m offroad_sim.view` from Python.
 
-    With `frame`, the frame after env.reset(seed=seed_offset) is first written as a PNG (`write_frame`); with
-    `video`, every episode's frames go into one MP4 (offroad_sim.render.VideoWriter; deleted again when the
-    episodes fail); with `rerun` (a PATH.rrd or 'spawn') the episodes are recorded for Rerun as `name`, `rerun_frames`
-    adding the camera frames, the terrain meshed every `mesh_cell` metres. Pictures need render_mode
-    "rgb_array"; RenderError when the env cannot render."""
+    With `frame`, the frame after env.reset(seed=seed_offset) (the car settled at its start) is first written
+    as a PNG (`write_frame`); with `video`, every episode's frames go into one MP4 at the env's render_fps, real
+    time (offroad_sim.render.VideoWriter; deleted again when the episodes fail); with `rerun` (a PATH.rrd or
+    'spawn') the episodes are recorded for Rerun as `name`, `rerun_frames` adding the camera frames, the terrain
+    meshed every `mesh_cell` metres. Pictures need render_mode "rgb_array" (EGL or OSMesa without a display);
+    RenderError when the env cannot render."""
     from offroad_sim.render import VideoWriter
     from offroad_sim.viz import EpisodeRecorder
 

@@ -13,7 +13,8 @@
 
 - `ArgumentParser`: argparse's own errors are ONE line, `error: argument --x: ...`, on stderr, exit code 2
   (no usage block); abbreviated flags are refused; `--help` shows each option's default as a user types it
-  (paths relative to the working folder, lists space-separated). Subparsers are of the same class.
+  (paths relative to the working folder, lists space-separated) and ends with INPUT_ERRORS, the promise every
+  command keeps about bad input. Subparsers are of the same class.
   `parser.add_check(check)`: a check of several arguments together, run after parsing (its UsageError is a
   parse error).
 - Number types (argparse `type=`): they reject with `argparse.ArgumentTypeError`, so the message is one
@@ -39,6 +40,7 @@ from typing import Any, NoReturn
 from runkit.errors import UsageError, fail
 
 __all__ = [
+    "INPUT_ERRORS",
     "ArgumentParser",
     "FloatRange",
     "add_field_flags",
@@ -57,6 +59,13 @@ __all__ = [
 
 
 # ------------------------------------------------------------------------------------------ the parser
+INPUT_ERRORS = (
+    "Every argument is checked before any work starts: bad input prints one line `error: ...` on stderr and "
+    "exits with code 2; existing outputs are kept unless --force."
+)
+"""The epilog of every ArgumentParser's --help."""
+
+
 def shown_default(value: Any) -> str:
     """`value` as a user types it on the command line: a path relative to the working folder when it lies
     inside it, a list or tuple space-separated."""
@@ -106,13 +115,14 @@ class HelpFormatter(argparse.RawDescriptionHelpFormatter):
 class ArgumentParser(argparse.ArgumentParser):
     """argparse.ArgumentParser whose errors are one line `error: ...` on stderr with exit code 2.
 
-    The default formatter is `HelpFormatter` (raw description, defaults shown); abbreviated flags (`--episode`
-    for `--episodes`) are refused; `add_subparsers` makes
+    The default formatter is `HelpFormatter` (raw description, defaults shown) and the default epilog
+    INPUT_ERRORS; abbreviated flags (`--episode` for `--episodes`) are refused; `add_subparsers` makes
     subparsers of this class, so they behave the same. `add_check` adds a check of several arguments together.
     """
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         kwargs.setdefault("formatter_class", HelpFormatter)
+        kwargs.setdefault("epilog", INPUT_ERRORS)
         kwargs.setdefault("allow_abbrev", False)
         super().__init__(*args, **kwargs)
         self._checks: list[Callable[[argparse.Namespace], None]] = []

@@ -1,4 +1,4 @@
-"""Command-line pieces shared by the off-road CLIs: the --friction type and the --rerun target check.
+"""Command-line pieces shared by the off-road CLIs: flag types, groups of flags and their checks.
 
 Everything not specific to the simulator (errors, number and path checks, run folders, provenance) lives in
 runkit, the bottom layer.
@@ -16,27 +16,27 @@ from offroad_sim.training.config import default_n_envs
 from runkit.cli import ArgumentParser, check_input_dir, check_input_file, check_output_file, float_range, positive_int
 from runkit.errors import UsageError
 from runkit.sweep import add_backend_arguments
+from terrains import PRESETS
 from terrains.spec import MAX_FRICTION, MIN_FRICTION
-
-__all__ = ["FRICTION", "RERUN_SPAWN", "add_context_budget_arguments", "add_rerun_argument",
-           "add_run_folder_arguments", "check_context_budget", "check_rerun_target",
-           "check_run_kind", "check_source_folders"]  # fmt: skip
 
 FRICTION = float_range(MIN_FRICTION, MAX_FRICTION)
 """argparse `type=` of every --friction flag: the range TerrainSpec accepts (terrains.spec is the one source)."""
 
 
-def check_rerun_target(target: str | None, force: bool | None = None) -> None:
-    """UsageError unless `target` is None, 'spawn' or a writable path ending in .rrd (the --rerun flag).
+def check_preset(name: str, what: str = "terrain") -> None:
+    """UsageError unless `name` is a terrain preset (`what`: the word naming it in the message)."""
+    if name not in PRESETS:
+        raise UsageError(f"unknown {what} {name!r}; choose one of: {', '.join(PRESETS)}")
 
-    With `force` False an existing file is refused (pass the command's --force); None (callers without a
-    --force flag) accepts one. Creates nothing.
-    """
+
+def check_rerun_target(target: str | None, force: bool) -> None:
+    """UsageError unless `target` (the --rerun flag) is None, 'spawn' or a writable path ending in .rrd, an
+    existing file only with `force` (the command's --force). Creates nothing."""
     if target is None or target == RERUN_SPAWN:
         return
     if not str(target).endswith(".rrd"):
         raise UsageError(f"--rerun takes a path ending in .rrd or '{RERUN_SPAWN}', got {target!r}")
-    check_output_file(Path(target), "--rerun", force is None or force, suffixes=(".rrd",))
+    check_output_file(Path(target), "--rerun", force, suffixes=(".rrd",))
 
 
 def check_run_kind(out: Path, module: str) -> None:

@@ -4,20 +4,11 @@
     python -m offroad_sim.context weights [--terrains grass rock] [--frictions 0.2 0.4 ... 1.2] [--json F [--force]]
     python -m offroad_sim.context record --terrain rock [--friction 0.6] [--trials 40] --dataset offroad/rock-v0
 
-`fit` (re)fits a source's transition model on data from its own terrain only (driven by the context explorer,
-offroad_sim.driver.ManoeuvreDriver) and writes it to --out (default transition.pt in the source folder),
-refusing to replace an existing file without --force. `weights` prints the weights table over a sweep of
-target terrains and frictions, like the paper's Tables II and III; each target's context comes from `--trials`
-episodes of the same explorer, once per context seed in `--seeds`. Each (terrain, friction, seed) is one task
-of runkit.sweep (docs/scale.md), in --workers processes or as Ray tasks with --backend ray; every task is
-seeded by its own arguments alone, so the table does not depend on where or in which order they ran. Every
-argument (numbers, paths, the sources' policies and transition models against the env's observation and action
-sizes) is checked before any work starts: bad input prints one line `error: ...` and exits with code 2; an
-existing --json file is kept unless --force. `record` drives the context trials of `weights` (the same
-explorer and reset seeds for the same --seed) on one target and writes them as a Minari dataset, for
-`python -m carol weights --dataset` (docs/real-robot.md); a malformed or existing dataset id is refused before any
-trial. From Python: offroad_sim.adaptation.weights_table.weights_table, offroad_sim.sources.export.fit_context
-and offroad_sim.sources.recording.record_context_dataset.
+`fit` (re)fits a source's transition model on context data from its own terrain
+(offroad_sim.sources.export.fit_context). `weights` prints the weights table over target terrains x frictions x
+context seeds, like the paper's Tables II and III (offroad_sim.adaptation.weights_table; docs/scale.md).
+`record` writes the context trials of `weights` on one target as a Minari dataset for `python -m carol weights
+--dataset` (offroad_sim.sources.recording.record_context_dataset; docs/real-robot.md).
 """
 
 from __future__ import annotations
@@ -25,7 +16,6 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
-from typing import Any
 
 from offroad_sim.adaptation.config import REDUCTIONS, AdaptConfig
 from offroad_sim.adaptation.run import DEFAULT_SOURCES
@@ -35,6 +25,7 @@ from offroad_sim.cli.common import (
     add_context_budget_arguments,
     add_sweep_arguments,
     check_context_budget,
+    check_preset,
     check_source_folders,
 )
 from offroad_sim.constants import POLICIES_DIR
@@ -63,86 +54,42 @@ def build_parser() -> argparse.ArgumentParser:
     fit.add_argument("--seed", type=nonnegative_int, default=0, help="seed of data collection and fitting")
     fit.add_argument("--out", type=Path, default=None, help="transition model file (default: <policy>/transition.pt)")
     fit.add_argument("--force", action="store_true", help="replace an existing --out file")
-    weights = sub.add_parser("weights", help="print the weights table over target terrains x frictions")
-    weights.add_argument("--sources", nargs="+", type=Path, default=list(DEFAULT_SOURCES),
-                         help="source folders (model.zip + transition.pt)")  # fmt: skip
-    weights.add_argument("--terrains", nargs="+", default=list(DEFAULT_TERRAINS), help="target terrain presets")
-    weights.add_argument("--frictions", nargs="+", type=FRICTION, default=list(DEFAULT_FRICTIONS),
-                         help=f"target frictions, each in {FRICTION.interval}")  # fmt: skip
+    w = sub.add_parser("weights", help="print the weights table over target terrains x frictions")
+    w.add_argument("--sources", nargs="+", type=Path, default=list(DEFAULT_SOURCES),
+                   help="source folders (model.zip + transition.pt)")  # fmt: skip
+    w.add_argument("--terrains", nargs="+", default=list(DEFAULT_TERRAINS), help="target terrain presets")
+    w.add_argument("--frictions", nargs="+", type=FRICTION, default=list(DEFAULT_FRICTIONS),
+                   help=f"target frictions, each in {FRICTION.interval}")  # fmt: skip
     d = AdaptConfig()
-    add_context_budget_arguments(weights)
-    weights.add_argument("--temperature", type=positive_float, default=d.temperature,
-                         help="softmax temperature of eq. 4")  # fmt: skip
-    weights.add_argument("--reduction", choices=REDUCTIONS, default=d.reduction, help="eq. 3 over samples")
-    weights.add_argument("--seeds", type=nonnegative_int, nargs="+", default=[0],
-                         help="context seeds (each: its own trials)")  # fmt: skip
-    weights.add_argument("--json", type=Path, default=None, help="also write the table as JSON here")
-    weights.add_argument("--force", action="store_true", help="overwrite an existing --json file")
-    add_sweep_arguments(weights, "worker processes, one (terrain, friction, seed) each; progress bars only with 1")
-    add_record_parser(sub)
-    return parser
-
-
-def add_record_parser(sub: Any) -> None:
-    """The `record` subcommand: context trials on one target written as a Minari dataset."""
+    add_context_budget_arguments(w)
+    w.add_argument("--temperature", type=positive_float, default=d.temperature, help="softmax temperature of eq. 4")
+    w.add_argument("--reduction", choices=REDUCTIONS, default=d.reduction, help="eq. 3 over samples")
+    w.add_argument("--seeds", type=nonnegative_int, nargs="+", default=[0], help="context seeds (each: its own trials)")
+    w.add_argument("--json", type=Path, default=None, help="also write the table as JSON here")
+    w.add_argument("--force", action="store_true", help="overwrite an existing --json file")
+    add_sweep_arguments(w, "worker processes, one (terrain, friction, seed) each; progress bars only with 1")
     record = sub.add_parser("record", help="record context trials on one target as a Minari dataset")
     record.add_argument("--terrain", required=True, help=f"target terrain preset ({', '.join(PRESETS)})")
     record.add_argument("--friction", type=FRICTION, default=None,
                         help=f"target friction, in {FRICTION.interval} (default: the preset's range)")  # fmt: skip
-    record.add_argument("--trials", type=positive_int, default=AdaptConfig().context_trials,
-                        help="context episodes")  # fmt: skip
+    record.add_argument("--trials", type=positive_int, default=d.context_trials, help="context episodes")
     record.add_argument("--seed", type=nonnegative_int, default=0,
                         help="context seed: reset seeds and explorer noise, as `weights --seeds`")  # fmt: skip
     record.add_argument("--dataset", required=True,
                         help="Minari dataset id namespace/name-v0, written under $MINARI_DATASETS_PATH "
                         "(default ~/.minari/datasets)")  # fmt: skip
     record.add_argument("--no-progress", action="store_true", help="disable the progress bar")
+    return parser
 
 
-def check_fit_args(args: argparse.Namespace) -> Path:
-    """The transition model file `fit` writes, after every check that needs no model (UsageError; creates nothing)."""
-    if args.source not in PRESETS:
-        raise UsageError(f"unknown source {args.source!r}; choose one of: {', '.join(PRESETS)}")
+def run_fit(args: argparse.Namespace) -> None:
+    """`fit`, once every check that needs no model has passed (UsageError; creates nothing before)."""
+    check_preset(args.source, "source")
     folder = check_input_dir(args.policy or POLICIES_DIR / args.source, "--policy")
     if not (folder / "model.zip").exists():
         raise UsageError(f"no model.zip in {folder}")
     check_input_file(folder / "model.zip", "--policy")
-    out = args.out or folder / "transition.pt"
-    if out.exists() and not args.force:
-        raise UsageError(f"{out} exists; pass --force to replace it")
-    check_output_file(out, "--out", force=True)
-    return out
-
-
-def check_weights_args(args: argparse.Namespace) -> None:
-    """Every check of `weights` that needs no model (UsageError; creates nothing)."""
-    for terrain in args.terrains:
-        if terrain not in PRESETS:
-            raise UsageError(f"unknown terrain {terrain!r}; choose one of: {', '.join(PRESETS)}")
-    check_source_folders(args.sources)
-    check_context_budget(args)
-    if args.json is not None:
-        check_output_file(args.json, "--json", args.force)
-
-
-def run_record(args: argparse.Namespace) -> None:
-    """`record`: the terrain is checked here; the dataset id (well formed, not taken) by record_context_dataset
-    before any trial."""
-    if args.terrain not in PRESETS:
-        raise UsageError(f"unknown terrain {args.terrain!r}; choose one of: {', '.join(PRESETS)}")
-    from offroad_sim.sources.recording import record_context_dataset
-
-    try:
-        dataset = record_context_dataset(args.dataset, args.terrain, args.friction, args.trials, args.seed,
-                                         progress=not args.no_progress)  # fmt: skip
-    except ValueError as err:
-        raise UsageError(f"--dataset {args.dataset!r}: {err}") from None
-    print(json.dumps({"dataset": args.dataset, "episodes": dataset.total_episodes, "steps": dataset.total_steps,
-                      "path": str(dataset.spec.data_path)}))  # fmt: skip
-
-
-def run_fit(args: argparse.Namespace) -> None:
-    out = check_fit_args(args)
+    out = check_output_file(args.out or folder / "transition.pt", "--out", args.force)
     from offroad_sim.sources.export import fit_context
 
     transition, report, n = fit_context(args.source, None, args.seed, args.episodes, args.epochs)
@@ -152,9 +99,15 @@ def run_fit(args: argparse.Namespace) -> None:
 
 
 def run_weights(args: argparse.Namespace) -> None:
-    check_weights_args(args)
+    """`weights`, once every check that needs no model has passed (the models' by print_weights_table)."""
+    for terrain in args.terrains:
+        check_preset(terrain)
+    check_source_folders(args.sources)
+    check_context_budget(args)
     if len(set(args.seeds)) != len(args.seeds):
         raise UsageError(f"--seeds repeats a seed: {args.seeds}")
+    if args.json is not None:
+        check_output_file(args.json, "--json", args.force)
     from offroad_sim.adaptation.weights_table import print_weights_table
 
     table = print_weights_table(args.sources, args.terrains, args.frictions, args.seeds,
@@ -162,6 +115,21 @@ def run_weights(args: argparse.Namespace) -> None:
                                 args.workers, args.backend, args.address)  # fmt: skip
     if args.json:
         write_json(args.json, table)
+
+
+def run_record(args: argparse.Namespace) -> None:
+    """`record`: the terrain is checked here; the dataset id (well formed, not taken) by record_context_dataset
+    before any trial."""
+    check_preset(args.terrain)
+    from offroad_sim.sources.recording import record_context_dataset
+
+    try:
+        dataset = record_context_dataset(args.dataset, args.terrain, args.friction, args.trials, args.seed,
+                                         progress=not args.no_progress)  # fmt: skip
+    except ValueError as err:
+        raise UsageError(f"--dataset {args.dataset!r}: {err}") from None
+    print(json.dumps({"dataset": args.dataset, "episodes": dataset.total_episodes, "steps": dataset.total_steps,
+                      "path": str(dataset.spec.data_path)}))  # fmt: skip
 
 
 def main(argv: list[str] | None = None) -> None:

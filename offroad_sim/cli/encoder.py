@@ -3,14 +3,10 @@
     python -m offroad_sim.encoder train [--out policies/swae] [--force] [--seed 0] ...   (defaults: the shipped recipe)
     python -m offroad_sim.encoder evaluate [--weights policies/swae/swae.npz] [--json] [--png FILE [--force]]
 
-`train` builds the footprint datasets (training seeds and the encoder's held-out seeds, both inside
-terrains.TRAINING_SEEDS; see offroad_sim.terrain_code.data), trains the SWAE, and writes `<out>/swae.npz` and
-`<out>/model_card.json`; it refuses to overwrite either unless --force. `evaluate` prints per-kind
-held-out reconstruction MSE of the SWAE and of a PCA-16 baseline fit on the same training patches, latent
-statistics, encode time per patch, and k-NN / logistic-regression terrain-kind accuracy from the 16-d code.
-Every argument (numbers, paths) is checked before any work starts: bad input prints one line `error: ...`
-on stderr and exits with status 2; existing outputs are kept unless --force. From Python:
-offroad_sim.terrain_code.recipe.train_encoder(EncoderRecipe(...), out).
+`train` builds the footprint datasets, trains the SWAE and writes <out>/swae.npz and <out>/model_card.json
+(offroad_sim.terrain_code.recipe.train_encoder). `evaluate` prints the held-out reconstruction MSE per kind of
+the SWAE and of a PCA-16 baseline, latent statistics, encode time and the terrain-kind accuracy of the 16-d
+code (offroad_sim.terrain_code.recipe.evaluate_encoder).
 """
 
 from __future__ import annotations
@@ -23,7 +19,7 @@ import sys
 from pathlib import Path
 
 from offroad_sim.terrain_code.data import VALIDATION_SEED_START
-from offroad_sim.terrain_code.recipe import EncoderRecipe
+from offroad_sim.terrain_code.recipe import EncoderRecipe, evaluate_encoder, report_text, train_encoder, train_summary
 from offroad_sim.terrain_code.weights import SHIPPED_DIR, SHIPPED_WEIGHTS, SWAEWeightsError, load_weights
 from runkit.cli import (
     ArgumentParser,
@@ -47,38 +43,32 @@ _DATA_FLAGS = (  # (flag, type, help) of both commands; the default is the Encod
 _TRAIN_FLAGS = (  # (flag, type, help) of train, defaults as in _DATA_FLAGS
     ("--epochs", positive_int, "joint passes over the training patches (full SWAE loss, encoder and decoder)"),
     ("--batch-size", positive_int, "patches per step (and prior samples)"),
-    (
-        "--decoder-epochs",
-        nonnegative_int,
-        "then this many passes that refit only the decoder to the frozen "
-        "encoder's codes (the codes the env sees do not change)",
-    ),
+    ("--decoder-epochs", nonnegative_int, "then passes refitting only the decoder (the env's codes do not change)"),
     ("--decoder-lr", positive_float, "Adam learning rate of the decoder-only passes (cosine decay to 5%%)"),
     ("--lr", positive_float, "Adam learning rate (cosine decay to 5%%)"),
     ("--lam", nonnegative_float, "weight lambda of the SW term"),
     ("--projections", positive_int, "K random 1-D projections per step"),
     ("--l1-weight", nonnegative_float, "weight of the L1 reconstruction term"),
-    (
-        "--roughness-weight",
-        nonnegative_float,
-        "weight of the auxiliary block-roughness reconstruction term (0: plain SWAE)",
-    ),
+    ("--roughness-weight", nonnegative_float, "weight of the auxiliary block-roughness term (0: plain SWAE)"),
     ("--seed", nonnegative_int, "seed of initialisation, shuffling, prior, projections"),
     ("--threads", positive_int, "torch CPU threads"),
     ("--roughness-blocks", positive_int, "the roughness head predicts blocks x blocks block-roughness values"),
-    (
-        "--balance-power",
-        nonnegative_float,
-        "adaptive kind balance: weight kinds by (current MSE / PCA-16 MSE)^p each epoch (0: fixed)",
-    ),
+    ("--balance-power", nonnegative_float, "weight kinds by (current MSE / PCA-16 MSE)^p each epoch (0: fixed)"),
 )
 
 
-def _add_data_flags(parser: argparse.ArgumentParser) -> None:
+def _add_data_flags(parser: ArgumentParser) -> None:
     """The dataset flags of both commands (_DATA_FLAGS and --data-cache)."""
     add_field_flags(parser, EncoderRecipe(), _DATA_FLAGS)
     parser.add_argument("--data-cache", default=Path(EncoderRecipe().data_cache),
                         help="folder caching built datasets ('' disables the cache)")  # fmt: skip
+    parser.add_check(_check_cache)
+
+
+def _check_cache(args: argparse.Namespace) -> None:
+    """--data-cache ('' = no cache) must be a folder that exists or can be made; creates nothing."""
+    if args.data_cache:
+        check_output_dir(args.data_cache, "--data-cache", force=True)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -119,57 +109,33 @@ def recipe_from_args(args: argparse.Namespace) -> EncoderRecipe:
     return recipe
 
 
-def _check_cache(cache: str) -> None:
-    """--data-cache ('' = no cache) must be a folder that exists or can be made; creates nothing."""
-    if cache:
-        check_output_dir(cache, "--data-cache", force=True)
-
-
-def cmd_train(args: argparse.Namespace, argv: list[str]) -> int:
+def cmd_train(args: argparse.Namespace, argv: list[str]) -> None:
     recipe = recipe_from_args(args)
     out = check_output_dir(args.out, "--out", force=True)  # a file there or an unwritable place: refused
     for path in (out / "swae.npz", out / "model_card.json"):
         check_output_file(path, "--out", args.force)
-    _check_cache(args.data_cache)
-    from offroad_sim.terrain_code.recipe import train_encoder  # imports torch: after the checks
-
     command = "python -m offroad_sim.encoder " + shlex.join(argv)
     card = train_encoder(recipe, out, command, progress=not args.no_progress)
-    print(
-        json.dumps(
-            {
-                "weights": str(out / "swae.npz"),
-                "model_card": str(out / "model_card.json"),
-                "reconstruction_mse_m2": card["heldout_reconstruction_mse_m2"],
-                "classification_accuracy_heldout": card["heldout_classification_accuracy"],
-            },
-            indent=2,
-        )
-    )
-    return 0
+    print(json.dumps(train_summary(card, out), indent=2))
 
 
-def cmd_evaluate(args: argparse.Namespace) -> int:
+def cmd_evaluate(args: argparse.Namespace) -> None:
     check_input_file(args.weights, "--weights")
     if args.png:
         check_output_file(args.png, "--png", args.force, suffixes=(".png",))
-    _check_cache(args.data_cache)
     try:
         load_weights(args.weights)
     except SWAEWeightsError as exc:
         raise UsageError(str(exc)) from None
-    from offroad_sim.terrain_code.recipe import evaluate_encoder, report_text
-
     report = evaluate_encoder(args.weights, (args.train_seeds, args.val_seeds, args.poses), args.data_cache,
                               args.knn_k, args.png, progress=not args.json)  # fmt: skip
     print(json.dumps(report) if args.json else report_text(report))
-    return 0
 
 
-def main(argv: list[str] | None = None) -> int:
+def main(argv: list[str] | None = None) -> None:
     argv = list(sys.argv[1:] if argv is None else argv)
     args = build_parser().parse_args(argv)
     try:
-        return cmd_train(args, argv) if args.command == "train" else cmd_evaluate(args)
+        cmd_train(args, argv) if args.command == "train" else cmd_evaluate(args)
     except UsageError as err:
         fail(str(err))

@@ -4,11 +4,8 @@
         [--friction F] [--json] [--rerun runs/eval.rrd | --rerun spawn] [--force]
 
 Episode i starts from env.reset(seed=seed_offset + i), and policies act deterministically, so a fixed
-command prints the same numbers every time. --policy is a source folder holding model.zip (as written by
-`train --export`), an SB3 PPO zip, or `scripted` (the pure-pursuit driver without noise). From Python:
-offroad_sim.evaluation (load_policy, evaluate, report). Every argument
-is checked before any work starts (bad input: one line `error: ...`, exit code 2); an existing --rerun
-file is kept unless --force.
+command prints the same numbers every time. From Python: offroad_sim.evaluation (env_and_policy, evaluate,
+report).
 """
 
 from __future__ import annotations
@@ -16,32 +13,24 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
-from offroad_sim.cli.common import FRICTION, RERUN_SPAWN, add_rerun_argument, check_rerun_target, check_source_folders
+from offroad_sim import evaluation
+from offroad_sim.cli.common import (
+    FRICTION,
+    RERUN_SPAWN,
+    add_rerun_argument,
+    check_preset,
+    check_rerun_target,
+    check_source_folders,
+)
 from offroad_sim.display import has_display
 from offroad_sim.episodes import Policy
-from offroad_sim.evaluation import SCRIPTED, load_policy, policy_path, print_report, report, view_episodes
+from offroad_sim.evaluation import ONLINE, SCRIPTED, env_and_policy, online_folders, policy_path, view_episodes
 from offroad_sim.viz import MESH_CELL, default_recording_path
 from runkit.cli import ArgumentParser, check_output_file, nonnegative_int, positive_float, positive_int
 from runkit.errors import UsageError, fail
 from terrains import PRESETS
-
-if TYPE_CHECKING:
-    from offroad_sim.env import OffroadNavEnv
-
-
-ONLINE = "online:"
-"""The --policy prefix of CARoL online: 'online:policies/concrete,policies/grass'."""
-
-
-def online_folders(policy: str) -> list[Path | tuple[Path, Path | None]]:
-    """The source folders of an 'online:DIR,DIR' --policy (UsageError without any)."""
-    folders: list[Path | tuple[Path, Path | None]] = [Path(p) for p in policy[len(ONLINE) :].split(",") if p]
-    if not folders:
-        raise UsageError(f"--policy {policy}: name the source folders, e.g. {ONLINE}policies/concrete,policies/grass")
-    return folders
 
 
 def add_run_arguments(parser: argparse.ArgumentParser, episodes: int, outputs: str = "--rerun file") -> None:
@@ -65,13 +54,11 @@ def add_run_arguments(parser: argparse.ArgumentParser, episodes: int, outputs: s
 
 
 def check_run_args(args: argparse.Namespace, name: str) -> None:
-    """Raise UsageError (one line, exit 2) on bad shared flags, before any work starts; creates nothing.
-
-    `name` is the recording name (`--rerun spawn` without a display saves to default_recording_path(name))."""
-    if args.terrain not in PRESETS:
-        raise UsageError(f"unknown terrain {args.terrain!r}; choose one of: {', '.join(PRESETS)}")
+    """UsageError on bad shared flags, before any work starts; creates nothing. `name` is the recording's name
+    (`--rerun spawn` without a display saves to default_recording_path(name))."""
+    check_preset(args.terrain)
     if args.policy.startswith(ONLINE):
-        check_source_folders([Path(str(f)) for f in online_folders(args.policy)], "--policy")
+        check_source_folders(online_folders(args.policy), "--policy")
     else:
         policy_path(args.policy)
     check_rerun_target(args.rerun, args.force)
@@ -79,20 +66,12 @@ def check_run_args(args: argparse.Namespace, name: str) -> None:
         check_output_file(default_recording_path(name), f"--rerun {RERUN_SPAWN} (no display, saving to)", True)
 
 
-def checked_env_and_policy(args: argparse.Namespace, name: str, **env_kwargs: Any) -> tuple[OffroadNavEnv, Policy]:
-    """The env and the policy the shared flags name (exit 2 with one line on bad input; `name` labels the
-    default recording; `env_kwargs` go to OffroadNavEnv, e.g. render_mode)."""
+def checked_env_and_policy(args: argparse.Namespace, name: str, **env_kwargs: Any) -> tuple[Any, Policy]:
+    """offroad_sim.evaluation.env_and_policy of the shared flags, after check_run_args (exit 2 with one line on
+    bad input)."""
     try:
         check_run_args(args, name)
-        from offroad_sim.env import OffroadNavEnv
-
-        env = OffroadNavEnv(terrain=args.terrain, friction=args.friction, **env_kwargs)
-        if args.policy.startswith(ONLINE):
-            from offroad_sim.online.policies import online_method
-            from offroad_sim.sources.loading import load_sources
-
-            return online_method(load_sources(online_folders(args.policy)), env, 0.1, 10.0)  # type: ignore[return-value]
-        return env, load_policy(args.policy, env)
+        return env_and_policy(args.policy, args.terrain, args.friction, **env_kwargs)
     except UsageError as err:
         fail(str(err))
 
@@ -111,11 +90,11 @@ def main(argv: list[str] | None = None) -> None:
     env, act = checked_env_and_policy(args, name)
     viewed = view_episodes(env, act, args.episodes, args.seed_offset, rerun=args.rerun, name=name,
                            mesh_cell=args.mesh_cell, progress=not args.no_progress)  # fmt: skip
-    data = report(viewed.results, args.policy, args.terrain, args.friction, args.seed_offset)
+    data = evaluation.report(viewed.results, args.policy, args.terrain, args.friction, args.seed_offset)
     if args.json:
         print(json.dumps(data, indent=2))
     else:
-        print_report(data)
+        evaluation.print_report(data)
     if viewed.recording is not None:
         print(f"recording: {viewed.recording} (open with `rerun {viewed.recording}`)", file=sys.stderr)
 

@@ -4,24 +4,12 @@
     python -m offroad_sim.train --resume runs/train-grass-seed0 [--timesteps 300000]
     python -m offroad_sim.train --terrain concrete grass --seed 0 1 2 [--friction 0.4 0.8] [--workers 4]
 
-The run folder (default runs/train-<terrain>-seed<seed>) receives config.json (the run's settings, PPO
-hyperparameters, env config, versions, git commit, one entry per resume), progress.csv (SB3's training
-log), eval.csv (periodic evaluation: success rate, mean |roll| and |pitch| in degrees, episode time),
-checkpoints/latest.zip and final_model.zip. Observations are bounded by construction, so no normalisation
-statistics exist: the zip works on raw env observations.
-
-Ctrl-C or SIGTERM stops at the end of the current PPO iteration with a checkpoint (a second signal stops at
-once and keeps the previous checkpoint); --resume continues from the checkpoint to the same final model and
-the same log rows as an uninterrupted run. A resumed run keeps its recorded settings: only --timesteps (to
-train a finished run longer), --export, --rerun and --no-progress may be given with it.
-
-Several values of --terrain, --seed or --friction make a sweep: one run per combination in
-<out>/<terrain>[-f<friction>]-seed<seed> (default --out runs/train), each trained by the single-run command
-(--n-envs 1 unless given) in a child process, as tasks of runkit.sweep (docs/scale.md): --workers at once, or
-Ray tasks with --backend ray; a run's result depends on its settings alone. Ctrl-C or SIGTERM stops a sweep at
-once; the same command again skips the finished runs and continues the others from their checkpoints (a larger
---timesteps trains finished runs longer). --resume, --export, --rerun and --force take one run. From Python:
-offroad_sim.training.loop.train(offroad_sim.training.runs.new_config({...})).
+A run folder receives config.json, progress.csv, eval.csv, checkpoints/latest.zip and final_model.zip
+(offroad_sim.training.loop). Ctrl-C or SIGTERM stops at the end of the current PPO iteration with a checkpoint;
+--resume continues from it to the same final model as an uninterrupted run (offroad_sim.training.resume), with
+the recorded settings: only --timesteps (longer), --export, --rerun and --no-progress may be given with it.
+Several values of --terrain, --seed or --friction make a sweep of runs (offroad_sim.training.sweep); the same
+command again continues it. --resume, --export, --rerun and --force take one run.
 """
 
 from __future__ import annotations
@@ -29,7 +17,6 @@ from __future__ import annotations
 import argparse
 import math
 import shlex
-import subprocess
 import sys
 from pathlib import Path
 from typing import Any
@@ -47,7 +34,6 @@ from offroad_sim.training.config import MINIBATCH_CAP, PPOConfig, TrainConfig, d
 from offroad_sim.training.sweep import SWEEP_FIELDS, SWEEP_OUT
 from runkit.cli import ArgumentParser, check_output_dir, positive_int
 from runkit.errors import UsageError, fail
-from runkit.interrupts import Interrupted
 from terrains import PRESETS
 
 
@@ -110,8 +96,6 @@ def plan_sweep(args: argparse.Namespace) -> tuple[list[tuple[TrainConfig, Path]]
     """offroad_sim.training.sweep.plan_sweep for the command line; UsageError on flags that take one run."""
     from offroad_sim.training.sweep import plan_sweep as plan_runs
 
-    if args.terrain is None:
-        raise UsageError("--terrain is required (or --resume RUN to continue a run)")
     for flag in ("resume", "export", "rerun"):
         if getattr(args, flag) is not None:
             raise UsageError(f"--{flag} takes one run, not a sweep of several --terrain, --seed or --friction values")
@@ -120,24 +104,6 @@ def plan_sweep(args: argparse.Namespace) -> tuple[list[tuple[TrainConfig, Path]]
                          "(delete a run folder to train it anew)")  # fmt: skip
     grid = {name: getattr(args, name) for name in SWEEP_FIELDS}
     return plan_runs(grid, config_values(args), args.batch_size, args.out or SWEEP_OUT)
-
-
-def train_sweep(args: argparse.Namespace, todo: list[tuple[TrainConfig, Path]], skipped: int) -> None:
-    """Train a sweep's runs; exit code 1 when a run fails, 128 + signal when a stop signal ends the sweep."""
-    from offroad_sim.training.sweep import train_sweep as train_runs
-
-    print(f"sweep: {len(todo)} runs to train, {skipped} finished runs skipped", flush=True)
-    again = "the same command continues the sweep from the runs' checkpoints"
-    try:
-        train_runs(todo, args.workers, args.backend, args.address, progress=not args.no_progress)
-    except Interrupted as stop:
-        print(f"\n{stop}: sweep stopped; {again}", file=sys.stderr)
-        raise SystemExit(stop.exit_code) from None
-    except subprocess.CalledProcessError as err:
-        command = "python -m offroad_sim.train " + shlex.join(err.cmd[4:])  # err.cmd: python -c CHILD PID ARGS
-        print(f"sweep stopped: a run failed (exit code {err.returncode}: {command}); {again}", file=sys.stderr)
-        raise SystemExit(1) from None
-    print(f"sweep: {skipped + len(todo)} runs finished in {args.out or SWEEP_OUT}")
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -151,7 +117,11 @@ def main(argv: list[str] | None = None) -> None:
     except UsageError as err:
         fail(str(err))
     if sweep:
-        train_sweep(args, todo, skipped)
+        from offroad_sim.training.sweep import run_sweep
+
+        if code := run_sweep(todo, skipped, args.out or SWEEP_OUT, args.workers, args.backend, args.address,
+                             not args.no_progress):  # fmt: skip
+            raise SystemExit(code)
         return
     command = "python -m offroad_sim.train " + shlex.join(sys.argv[1:] if argv is None else argv)
     from offroad_sim.training.loop import run_planned  # heavy imports after the argument checks

@@ -4,14 +4,10 @@
     python -m offroad_sim.view --terrain rock --policy scripted --episodes 1 --video rock.mp4 [--camera top]
     python -m offroad_sim.view --terrain rock --policy scripted --episodes 1 --frame docs/img/rock_field.png
 
---rerun spawn (the default, unless --video or --frame is given) opens a viewer when a display exists;
-otherwise, or with --rerun PATH.rrd, the recording is saved to a file: open it with `rerun PATH.rrd`
-(docs/viz.md); --rerun-frames adds the camera frames to it. --video writes every episode, one after the
-other, into one MP4 at 10 frames per second (real time); --frame writes the first episode's first frame
-(the car settled at its start) as a PNG, from the overview camera unless --camera says otherwise. Frames
-come from the env's render_mode "rgb_array" (EGL or OSMesa without a display). Episode i starts from
-env.reset(seed=seed_offset + i), as in offroad_sim.evaluate. Every argument is checked before any work starts
-(bad input: one line `error: ...`, exit code 2); an existing output file is kept unless --force.
+--rerun spawn (the default, unless --video or --frame is given) opens a viewer when a display exists, else
+saves the recording to a file (docs/viz.md). --video writes every episode into one MP4 at real time; --frame
+writes the first episode's first frame as a PNG (offroad_sim.evaluation.view_episodes). Episode i starts from
+env.reset(seed=seed_offset + i), as in offroad_sim.evaluate.
 """
 
 from __future__ import annotations

@@ -121,8 +121,9 @@ def model_card(recipe: EncoderRecipe, net: Any, data: tuple[Any, Any], report: d
 
 
 def train_encoder(recipe: EncoderRecipe, out: Path, command: str = "", progress: bool = True) -> dict[str, Any]:
-    """Build the datasets, train the SWAE and write out/swae.npz and out/model_card.json (replacing them);
-    returns the card. `command` is recorded in both."""
+    """Build the footprint datasets (training and held-out seeds, both inside terrains.TRAINING_SEEDS;
+    offroad_sim.terrain_code.data), train the SWAE and write out/swae.npz and out/model_card.json (replacing
+    them); returns the card. `command` is recorded in both."""
     import torch
 
     from offroad_sim.terrain_code.baselines import pca_fit, pca_reconstruct
@@ -159,10 +160,19 @@ def train_encoder(recipe: EncoderRecipe, out: Path, command: str = "", progress:
     return card
 
 
+def train_summary(card: dict[str, Any], out: Path) -> dict[str, Any]:
+    """What `python -m offroad_sim.encoder train` prints of a run written to `out` with model card `card`."""
+    return {"weights": str(out / "swae.npz"), "model_card": str(out / "model_card.json"),
+            "reconstruction_mse_m2": card["heldout_reconstruction_mse_m2"],
+            "classification_accuracy_heldout": card["heldout_classification_accuracy"]}  # fmt: skip
+
+
 def evaluate_encoder(weights: Path, sizes: tuple[int, int, int] = (800, 50, 100), cache: str = str(DEFAULT_CACHE),
                      knn_k: int = 5, png: str | None = None, progress: bool = True) -> dict[str, Any]:  # fmt: skip
     """`python -m offroad_sim.encoder evaluate`: the held-out report of the SWAE weights file `weights` on
-    datasets of `sizes` (training seeds, held-out seeds, poses per terrain); with `png`, also the figure."""
+    datasets of `sizes` (training seeds, held-out seeds, poses per terrain): reconstruction MSE per kind of the
+    SWAE and of PCA-16 fit on the same training patches, latent statistics, encode time per patch, and k-NN
+    (`knn_k` neighbours) / logistic-regression terrain-kind accuracy of the code; with `png`, also the figure."""
     from offroad_sim.terrain_code.data import get_dataset
     from offroad_sim.terrain_code.evaluation import evaluate, write_png
 

@@ -2,8 +2,9 @@
 
 A run folder holds config.json (the run's TrainConfig, versions, git commit, and one entry per resume),
 progress.csv (SB3's training log), eval.csv (one row per periodic evaluation), checkpoints/latest.zip and,
-when done, final_model.zip and summary.json (strict JSON, with the final model's evaluation). Resume:
-offroad_sim.training.resume.
+when done, final_model.zip and summary.json (strict JSON, with the final model's evaluation). Observations
+are bounded by construction, so no normalisation statistics exist: the zips work on raw env observations.
+Resume: offroad_sim.training.resume.
 """
 
 from __future__ import annotations

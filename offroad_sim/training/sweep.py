@@ -5,12 +5,18 @@ in a child process as a task of runkit.sweep, continued from its checkpoint when
 
     todo, skipped = plan_sweep({"terrain": ["grass", "rock"], "seed": [0, 1]})
     train_sweep(todo, workers=2)          # runs/train/grass-seed0, ...; finished runs are skipped
+
+Each run lives in <out>/<terrain>[-f<friction>]-seed<seed> (default out: runs/train) and trains with --n-envs 1
+unless given, --workers at once or as Ray tasks (docs/scale.md); its result depends on its settings alone.
+A stop signal ends a sweep at once; planning the same sweep again skips the finished runs and continues the
+others from their checkpoints (a larger timesteps trains finished runs longer).
 """
 
 from __future__ import annotations
 
 import itertools
 import os
+import shlex
 import subprocess
 import sys
 from pathlib import Path
@@ -62,6 +68,8 @@ def plan_sweep(
     """(the runs still to train as (TrainConfig, run folder out/<run_name>), the number of finished runs skipped)
     for every combination of `grid` (SWEEP_FIELDS -> values; terrain required) with the other `values`
     (n_envs 1 unless given); UsageError on bad input, before any work."""
+    if not grid.get("terrain"):
+        raise UsageError("--terrain is required (or --resume RUN to continue a run)")
     for name in SWEEP_FIELDS:
         given = grid.get(name) or []
         if len(set(given)) != len(given):
@@ -126,3 +134,31 @@ def train_sweep(
     tasks = [(config_flags(cfg), out, cfg.timesteps, in_process and progress) for cfg, out in todo]
     with StopSignals(deferred=False):
         return run_tasks(sweep_run, tasks, workers, backend=backend, address=address)
+
+
+def run_sweep(
+    todo: list[tuple[TrainConfig, Path]],
+    skipped: int,
+    out: Path,
+    workers: int,
+    backend: str = "local",
+    address: str | None = None,
+    progress: bool = True,
+) -> int:
+    """train_sweep with the sweep's progress printed: returns the exit code, 0 when every run finished, 1 when a
+    run failed, 128 + signal when a stop signal ended it (both reported on stderr)."""
+    print(f"sweep: {len(todo)} runs to train, {skipped} finished runs skipped", flush=True)
+    again = "the same command continues the sweep from the runs' checkpoints"
+    from runkit.interrupts import Interrupted
+
+    try:
+        train_sweep(todo, workers, backend, address, progress)
+    except Interrupted as stop:
+        print(f"\n{stop}: sweep stopped; {again}", file=sys.stderr)
+        return stop.exit_code
+    except subprocess.CalledProcessError as err:
+        command = "python -m offroad_sim.train " + shlex.join(err.cmd[4:])  # err.cmd: python -c CHILD PID ARGS
+        print(f"sweep stopped: a run failed (exit code {err.returncode}: {command}); {again}", file=sys.stderr)
+        return 1
+    print(f"sweep: {skipped + len(todo)} runs finished in {out}")
+    return 0

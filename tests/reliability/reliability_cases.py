@@ -215,7 +215,7 @@ CASES: list[Case] = [
     ),
     cli(
         "python -m offroad_sim.context fit --source grass --policy grass",
-        "error: grass/transition.pt exists; pass --force to replace it",
+        "error: --out grass/transition.pt already exists; pass --force to overwrite it",
     ),
     # ---- offroad_sim.context weights
     cli(f"{CW} --temperature inf", "error: argument --temperature: expected a finite number > 0, got 'inf'"),

@@ -15,6 +15,7 @@ import pytest
 
 from runkit.atomic import atomic_write
 from runkit.cli import (
+    INPUT_ERRORS,
     ArgumentParser,
     check_input_dir,
     check_input_file,
@@ -88,6 +89,14 @@ def test_help_shows_informative_defaults_only():
     assert "episodes (default: 20)" in text and "  kept as written" in text
     assert "output (default" not in text and "overwrite (default" not in text
     assert "(default: 3)" not in text
+
+
+def test_help_of_every_parser_and_subparser_ends_with_the_input_errors_epilog():
+    parser = ArgumentParser(prog="tool")
+    sub = parser.add_subparsers(dest="command").add_parser("run")
+    for text in (parser.format_help(), sub.format_help()):
+        assert " ".join(text.split()).endswith(" ".join(INPUT_ERRORS.split()))
+    assert ArgumentParser(prog="tool", epilog="own").format_help().rstrip().endswith("own")
 
 
 def test_help_shows_defaults_as_typed_and_abbreviated_flags_are_refused(capsys, monkeypatch, tmp_path):
