@@ -60,10 +60,11 @@ __all__ = [
 
 # ------------------------------------------------------------------------------------------ the parser
 INPUT_ERRORS = (
-    "Every argument is checked before any work starts: bad input prints one line `error: ...` on stderr and "
-    "exits with code 2; existing outputs are kept unless --force."
+    "Every argument is checked before any work starts: bad input prints one line `error: ...` on stderr\n"
+    "and exits with code 2; existing outputs are kept unless --force."
 )
-"""The epilog of every ArgumentParser's --help."""
+"""The epilog of every ArgumentParser's --help (printed as written: the description's formatter keeps its
+line break)."""
 
 
 def shown_default(value: Any) -> str:
