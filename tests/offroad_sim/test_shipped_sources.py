@@ -11,14 +11,15 @@ from offroad_sim.constants import POLICIES_DIR
 from offroad_sim.env import OffroadNavEnv
 from offroad_sim.sources.context_data import CONTEXT_TARGET_DIMS
 
-SHIPPED = ("concrete", "grass")
+SHIPPED = ("concrete", "grass", "concrete-seed1", "grass-seed1")
+"""The sources of both training seeds (the benchmark's source pairs, offroad_sim.adaptation.protocol)."""
 
 
 @pytest.mark.parametrize("name", SHIPPED)
 def test_shipped_source_loads_and_acts_on_raw_observations(name):
     folder = POLICIES_DIR / name
     model = PPO.load(folder / "model.zip", device="cpu")
-    env = OffroadNavEnv(terrain=name)
+    env = OffroadNavEnv(terrain=json.loads((folder / "model_card.json").read_text())["terrain"])
     obs, _ = env.reset(seed=0)
     action, _ = model.predict(obs, deterministic=True)
     assert action.shape == (2,)
@@ -59,3 +60,12 @@ def test_source_was_trained_on_the_shipped_terrain_code(name):
 
     card = json.loads((POLICIES_DIR / name / "model_card.json").read_text())
     assert card["terrain_encoder"]["fingerprint"] == load_shipped_encoder().fingerprint
+
+
+def test_the_benchmarks_source_pairs_load_with_their_own_terrain_transition_models():
+    from offroad_sim.adaptation.protocol import SOURCE_SEEDS
+    from offroad_sim.sources.loading import load_sources
+
+    for pair in SOURCE_SEEDS.values():
+        sources = load_sources(list(pair))
+        assert [tuple(s.transition_model.target_dims) for s in sources] == [CONTEXT_TARGET_DIMS] * 2
