@@ -20,10 +20,17 @@ import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
+from terrains import PRESETS
+
 REPO = Path(__file__).resolve().parents[2]
 DOC = REPO / "docs" / "reliability.md"
 SOURCE = REPO / "policies" / "grass"  # an off-road source (PPO model.zip + 23-d transition.pt)
 LANDER = REPO / "policies" / "lunarlander" / "td3"  # the LunarLander TD3 sources T1..T4 (8-d transition.pt)
+
+PRESET_NAMES = ", ".join(PRESETS)
+"""The terrain presets as the CLIs list them in an unknown-terrain error."""
+PRESET_CHOICES = ", ".join(repr(name) for name in PRESETS)
+"""The same as argparse lists `choices`."""
 
 
 @dataclass(frozen=True)
@@ -68,7 +75,7 @@ CASES: list[Case] = [
     # ---- offroad_sim.train (the lead's checks: argparse types + run-folder checks)
     cli(
         "python -m offroad_sim.train --terrain lava",
-        "error: argument --terrain: invalid choice: 'lava' (choose from 'concrete', 'grass', 'rock')",
+        f"error: argument --terrain: invalid choice: 'lava' (choose from {PRESET_CHOICES})",
     ),
     cli(
         "python -m offroad_sim.train --terrain grass --timesteps nan",
@@ -134,7 +141,7 @@ CASES: list[Case] = [
     # ---- offroad_sim.adapt
     cli(
         "python -m offroad_sim.adapt --target moon",
-        "error: argument --target: invalid choice: 'moon' (choose from 'concrete', 'grass', 'rock')",
+        f"error: argument --target: invalid choice: 'moon' (choose from {PRESET_CHOICES})",
     ),
     cli("python -m offroad_sim.adapt --seeds x", "error: argument --seeds: expected a non-negative integer, got 'x'"),
     cli("python -m offroad_sim.adapt --seeds 1 1", "error: --seeds repeats a seed: [1, 1]"),
@@ -167,7 +174,8 @@ CASES: list[Case] = [
     ),
     cli(
         "python -m offroad_sim.adapt --resume adaptold",
-        "error: cannot resume adaptold: its config.json has no recorded arguments (an older version's run)",
+        "error: cannot resume adaptold: its config.json records no command-line arguments (a run started from Python: "
+        "offroad_sim.adaptation.run.adapt(..., resume=True) continues it)",
     ),
     cli(
         "python -m offroad_sim.adapt --sources mixed",
@@ -202,7 +210,7 @@ CASES: list[Case] = [
     # ---- offroad_sim.context fit
     cli(
         "python -m offroad_sim.context fit --source lava",
-        "error: unknown source 'lava'; choose one of: concrete, grass, rock",
+        f"error: unknown source 'lava'; choose one of: {PRESET_NAMES}",
     ),
     cli(
         "python -m offroad_sim.context fit --source grass --episodes 0",
@@ -221,7 +229,7 @@ CASES: list[Case] = [
     cli(f"{CW} --temperature inf", "error: argument --temperature: expected a finite number > 0, got 'inf'"),
     cli(f"{CW} --frictions 0.4 nan", "error: argument --frictions: expected a number in [0.05, 2], got 'nan'"),
     cli(f"{CW} --trials -1", "error: argument --trials: expected a positive integer, got '-1'"),
-    cli(f"{CW} --terrains lava", "error: unknown terrain 'lava'; choose one of: concrete, grass, rock"),
+    cli(f"{CW} --terrains lava", f"error: unknown terrain 'lava'; choose one of: {PRESET_NAMES}"),
     cli(f"{CW} --sources nowhere", "error: --sources nowhere: no such folder"),
     cli(
         f"{CW} --sources full",
@@ -261,7 +269,7 @@ CASES: list[Case] = [
     cli(f"{E} --mesh-cell -1", "error: argument --mesh-cell: expected a finite number > 0, got '-1'"),
     cli(
         "python -m offroad_sim.evaluate --policy scripted --terrain mud",
-        "error: unknown terrain 'mud'; choose one of: concrete, grass, rock",
+        f"error: unknown terrain 'mud'; choose one of: {PRESET_NAMES}",
     ),
     cli(
         "python -m offroad_sim.evaluate --policy nowhere --terrain rock",
@@ -308,7 +316,7 @@ CASES: list[Case] = [
     # ---- terrains.export
     cli(
         "python -m terrains.export --terrain lava x.glb",
-        "error: unknown terrain 'lava'; choose one of: concrete, grass, rock",
+        f"error: unknown terrain 'lava'; choose one of: {PRESET_NAMES}",
     ),
     cli(f"{X} --seed -1 x.glb", "error: argument --seed: expected a non-negative integer, got '-1'"),
     cli(f"{X} --stride 0 x.glb", "error: argument --stride: expected a positive integer, got '0'"),
@@ -338,7 +346,7 @@ CASES: list[Case] = [
     ),
     cli(f"{LL} all --out notes.txt", "error: --out notes.txt: is a file, expected a folder"),
     # ---- the env API (Python calls)
-    py(f'{MAKE}, terrain="lava")', "ValueError", "unknown terrain 'lava'; choose one of: concrete, grass, rock"),
+    py(f'{MAKE}, terrain="lava")', "ValueError", f"unknown terrain 'lava'; choose one of: {PRESET_NAMES}"),
     py(
         f'{MAKE}, terrain="grass", friction=float("nan"))',
         "TerrainSpecError",
@@ -388,7 +396,7 @@ FIXTURES = {
     "policies/grass/transition.pt (23-d off-road)",
     "trainrun": "a train run folder: config.json (grass, 2 envs) and a checkpoint zip without resume state",
     "adaptrun": "an adapt run folder: config.json recording --target rock",
-    "adaptold": "an adapt run folder whose config.json (an older version's) records no arguments",
+    "adaptold": "an adapt run folder whose config.json records no command-line arguments (a run started from Python)",
 }
 """Source folders built on demand: when a case's command names one."""
 
