@@ -208,8 +208,8 @@ def run_report(args: argparse.Namespace) -> int:
 
 
 def run_all(args: argparse.Namespace) -> int:
-    """Sources (trained where not finished; with --quick tiny ones in OUT/sources), then the weights table in
-    OUT and the report."""
+    """Sources (trained where a folder has no model card; with --quick tiny ones in OUT/sources), then the
+    weights table in OUT and the report."""
     sources = args.out / "sources" if args.quick else args.sources
     check_output_dir(args.out, "--out", force=True)
     settings = SourceSettings(timesteps=DEFAULT_STEPS)
@@ -218,7 +218,8 @@ def run_all(args: argparse.Namespace) -> int:
         keys = ("timesteps", "n_steps", "checkpoint_every", "eval_episodes", "transition_steps", "transition_epochs")
         settings = replace(settings, **{k: QUICK[k] for k in keys})
         context_steps, seeds = QUICK["context_steps"], QUICK["context_seeds"]
-    train_sources(list(SOURCE_TASKS), settings, sources, force=False, jobs=args.jobs)  # finished ones are kept
+    missing = [n for n in SOURCE_TASKS if not (sources / n / cli_common.CARD_FILE).is_file()]  # a card: trained
+    train_sources(missing, settings, sources, force=False, jobs=args.jobs)
     argv = ["weights", "--sources", str(sources), "--out", str(args.out), "--context-steps", str(context_steps),
             "--context-seeds", str(seeds)] + (["--force"] if args.force else [])  # fmt: skip
     run_weights(build_parser().parse_args(argv))
