@@ -1,7 +1,8 @@
 """The import graph runs one way (docs/architecture.md): no circles between project modules, and inside
 offroad_sim each layer imports only the layers below it:
 
-    simulator (env, scene, vehicle, footprint, terrain_code, ...)  <  sources  <  training, adaptation
+    simulator (env, scene, vehicle, footprint, terrain_code, ...)  <  sources  <  training, adaptation,
+    online, evaluation
     <  cli  <  the `python -m offroad_sim.<verb>` entry modules
 """
 
@@ -12,7 +13,7 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 PACKAGES = ("runkit", "terrains", "carol", "offroad_sim", "experiments", "benchmarks")
 ENTRY_MODULES = {"offroad_sim.train", "offroad_sim.adapt", "offroad_sim.context", "offroad_sim.evaluate",
                  "offroad_sim.view", "offroad_sim.encoder", "offroad_sim.benchmark"}  # fmt: skip
-LAYERS = {"sources": 1, "training": 2, "adaptation": 2, "online": 2, "cli": 3}
+LAYERS = {"sources": 1, "training": 2, "adaptation": 2, "online": 2, "evaluation": 2, "cli": 3}
 """offroad_sim's layers above the simulator (0); entry modules are layer 4."""
 
 

@@ -2,26 +2,15 @@
 
 from __future__ import annotations
 
-import signal
 import sys
 from collections.abc import Sequence
 
 from experiments.carracing import commands
-from runkit.errors import UsageError, fail
+from experiments.cli import run_command
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = commands.build_parser()
-    args = parser.parse_args(argv)
-    # SIGTERM unwinds like Ctrl-C, so worker pools are terminated instead of left running.
-    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
-    try:
-        return args.run(args)
-    except UsageError as exc:
-        fail(str(exc))
-    except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
-        return 130
+    return run_command(commands.build_parser(), argv)
 
 
 if __name__ == "__main__":
