@@ -108,8 +108,9 @@ def comparisons(rows: list[Row], target: str) -> dict[str, dict[str, Any]]:
         diff = paired(reference, carol["success"])
         table[label] = {"interval": diff, "verdict": verdict(diff, False)}
     table["regret: oracle mixture - CARoL"]["oracle_weights"] = chosen
-    for entry in table.values():
-        entry["pairs_for_half_width"] = seeds_needed(entry["interval"])
+    for name, entry in table.items():  # HALF_WIDTH is a success rate's: not for the angles
+        angle = name.startswith(("C3 roll", "C3 pitch"))
+        entry["pairs_for_half_width"] = None if angle else seeds_needed(entry["interval"])
     return table
 
 
