@@ -4,4 +4,4 @@
 from offroad_sim.cli.encoder import main
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    main()

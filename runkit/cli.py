@@ -144,6 +144,19 @@ class ArgumentParser(argparse.ArgumentParser):
                 self.error(str(err))
         return namespace, extras
 
+    def given_dests(self, argv: Sequence[str] | None) -> set[str]:
+        """The dests of the options `argv` sets explicitly (defaults excluded); the checks are not run again."""
+        defaults = {action: action.default for action in self._actions}
+        checks, self._checks = self._checks, []
+        try:
+            for action in defaults:
+                action.default = argparse.SUPPRESS
+            return set(vars(self.parse_args(argv)))
+        finally:
+            for action, default in defaults.items():
+                action.default = default
+            self._checks = checks
+
     def error(self, message: str) -> NoReturn:
         fail(message)
 

@@ -113,13 +113,16 @@ def context_unit(task: tuple[list[Any], str, float | None, int, ContextBudget, s
     cfg = AdaptConfig()
     sources = load_sources([Path(f) if isinstance(f, str) else (Path(f[0]), Path(f[1])) for f in folders])
     frictions = [source_friction(Path(f) if isinstance(f, str) else Path(f[0]).parent) for f in folders]
+    model = sources[0].transition_model
+    if model is None:  # load_sources loads every transition model
+        raise ValueError(f"source {sources[0].name} has no transition model")
     started = time.perf_counter()
     found = measure_context(sources, terrain, friction, context_explorer(seed, cfg.explorer_noise), trials, seed,
                             max_trials=max_trials, width=width, reduction=cfg.reduction, space=cfg.space,
                             temperature=cfg.temperature, progress=False)  # fmt: skip
     write_json(Path(path), {"terrain": terrain, "friction": friction, "seed": seed,
                             "sources": [s.name for s in sources],
-                            "source_frictions": frictions, "target_dims": len(sources[0].transition_model.target_dims),
+                            "source_frictions": frictions, "target_dims": len(model.target_dims),
                             "budget": {"trials": trials, "max_trials": max_trials, "width": width},
                             **found.to_dict(), "time_s": time.perf_counter() - started})  # fmt: skip
     return path

@@ -5,6 +5,8 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 
+from carol.similarity import Reduction, Space
+
 EXPLORERS = ("manoeuvres", "scripted", "random", "policy")
 """Who drives the context trials (see `AdaptConfig.explorer`)."""
 REDUCTIONS = ("sum", "mean", "huber", "median")
@@ -58,10 +60,10 @@ class AdaptConfig:
     weights_file: Path | None = None
     """Weights computed elsewhere (the JSON of `python -m carol weights`, e.g. on a recorded robot dataset): the
     context step reads them instead of driving context trials (None: measure them)."""
-    reduction: str = "huber"
+    reduction: Reduction = "huber"
     """Eq. 3 over samples: 'huber' (default: robust to the rare huge error of a collision), 'median', 'mean'
     or 'sum' (as written in the paper); see carol.prediction_errors."""
-    space: str = "normalized"
+    space: Space = "normalized"
     """Error space of eq. 3: 'normalized' (per-dim variance of the observed change) or 'raw'."""
     temperature: float = 0.1
     """Softmax temperature of eq. 4 on the errors."""

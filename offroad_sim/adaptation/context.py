@@ -15,6 +15,7 @@ import numpy as np
 from tqdm import tqdm
 
 from carol import Source, Transitions, prediction_errors, read_weights_report, similarity_weights, weight_interval
+from carol.similarity import Reduction, Space
 from offroad_sim import seeds
 from offroad_sim.adaptation.config import AdaptConfig
 from offroad_sim.driver import ScriptedDriver
@@ -88,8 +89,8 @@ def measure_context(
     *,
     max_trials: int | None = None,
     width: float = 1.0,
-    reduction: str = "huber",
-    space: str = "normalized",
+    reduction: Reduction = "huber",
+    space: Space = "normalized",
     temperature: float = 0.1,
     desc: str = "context trials",
     progress: bool = True,
@@ -116,7 +117,9 @@ class ContextStream:
 
     def __init__(self, sources: list[Source], terrain: str, friction: float | None, act: Policy, seed: int,
                  cap: int) -> None:  # fmt: skip
-        self.models = [s.transition_model for s in sources]
+        self.models = [model for s in sources if (model := s.transition_model) is not None]
+        if len(self.models) != len(sources):
+            raise ValueError("every source needs a transition model for the context weights")
         self.seed = seed
         self._env = OffroadNavEnv(terrain=terrain, friction=friction)
         self._act = act
@@ -133,7 +136,7 @@ class ContextStream:
         return parts, [len(e) for e in parts]
 
 
-def sequential_weights(stream: ContextStream, trials: int, cap: int, width: float, reduction: str, space: str,
+def sequential_weights(stream: ContextStream, trials: int, cap: int, width: float, reduction: Reduction, space: Space,
                        temperature: float, bar=None) -> ContextWeights:  # fmt: skip
     """The weights of measure_context's sequential budget (first `trials`, doubling up to `cap` while a weight's
     interval is wider than `width`) on the episodes of `stream`."""

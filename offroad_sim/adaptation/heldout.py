@@ -50,13 +50,16 @@ def unit_path(out: Path, unit: Unit) -> Path:
 
 
 def file_digests(source_seeds: Sequence[int], ceiling: bool) -> dict[str, str]:
-    """sha256 of every file of the source pairs of `source_seeds` (and the ceiling's model), by path."""
+    """sha256 of every file of the source pairs of `source_seeds` (and the ceiling's model), by repository-relative
+    path."""
     files = [f for k in source_seeds for pair in SOURCE_SEEDS[k] for f in pair]
     files += [CEILING / "model.zip"] if ceiling else []
     missing = [str(f) for f in files if not f.is_file()]
     if missing:
         raise UsageError(f"missing source files: {', '.join(missing)} (train and export them: see their model cards)")
-    return {str(f): hashlib.sha256(f.read_bytes()).hexdigest() for f in files}
+    from runkit.provenance import repo_relative
+
+    return {repo_relative(f): hashlib.sha256(f.read_bytes()).hexdigest() for f in files}
 
 
 def check_record(out: Path, digests: dict[str, str]) -> None:

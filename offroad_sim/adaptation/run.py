@@ -70,8 +70,16 @@ def write_outputs(out: Path, cfg: AdaptConfig, names: list[str], runs: list[Seed
     """weights.json, episodes.csv, results.json, curves.png and summary.md of a finished run; returns the summary."""
     from offroad_sim.adaptation.report import plot_curves, run_title, summary_markdown, write_episodes_csv
 
-    weights = [{"seed": r.seed, "sources": names, "errors": r.context.errors.tolist(),
-                "weights": r.context.weights.tolist(), "context_transitions": r.context.transitions} for r in runs]
+    weights = [
+        {
+            "seed": r.seed,
+            "sources": names,
+            "errors": r.context.errors.tolist(),
+            "weights": r.context.weights.tolist(),
+            "context_transitions": r.context.transitions,
+        }
+        for r in runs
+    ]
     write_json(out / "weights.json", weights)  # fmt: skip
     write_episodes_csv(out / "episodes.csv", runs)
     compute = sum(r.timings["total_s"] for r in runs)

@@ -14,13 +14,14 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
+from carol.similarity import Reduction
 from offroad_sim.adaptation.benchmark import DEFAULT_BUDGET, ContextBudget
 from offroad_sim.adaptation.config import AdaptConfig
 from offroad_sim.adaptation.run import DEFAULT_SOURCES
 
 DEFAULT_TERRAINS = ("grass", "rock")
 DEFAULT_FRICTIONS = (0.2, 0.4, 0.6, 0.8, 1.0, 1.2)
-RowTask = tuple[tuple[Path, ...], str, float, int, ContextBudget, str, float, bool]
+RowTask = tuple[tuple[Path, ...], str, float, int, ContextBudget, Reduction, float, bool]
 """A row's task: source folders, terrain, friction, context seed, budget, reduction, temperature, progress bar?"""
 
 
@@ -56,7 +57,7 @@ def weights_table(
     frictions: Sequence[float] = DEFAULT_FRICTIONS,
     seeds: Sequence[int] = (0,),
     budget: ContextBudget = DEFAULT_BUDGET,
-    reduction: str = AdaptConfig.reduction,
+    reduction: Reduction = AdaptConfig.reduction,
     temperature: float = AdaptConfig.temperature,
     workers: int = 1,
     backend: str = "local",
@@ -74,7 +75,7 @@ def weights_table(
     return run_tasks(weights_row, tasks, workers, on_row, backend, address)
 
 
-def table_json(rows: list[dict[str, Any]], names: list[str], budget: ContextBudget, reduction: str,
+def table_json(rows: list[dict[str, Any]], names: list[str], budget: ContextBudget, reduction: Reduction,
                temperature: float) -> dict[str, Any]:  # fmt: skip
     """The table as `context weights --json` writes it."""
     trials, max_trials, width = budget
@@ -88,7 +89,7 @@ def print_weights_table(
     frictions: Sequence[float] = DEFAULT_FRICTIONS,
     seeds: Sequence[int] = (0,),
     budget: ContextBudget = DEFAULT_BUDGET,
-    reduction: str = AdaptConfig.reduction,
+    reduction: Reduction = AdaptConfig.reduction,
     temperature: float = AdaptConfig.temperature,
     workers: int = 1,
     backend: str = "local",

@@ -57,29 +57,53 @@ from runkit.interrupts import Interrupted
 from terrains import PRESETS
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser() -> ArgumentParser:
     d = AdaptConfig()
     p = ArgumentParser(prog="python -m offroad_sim.adapt", description=__doc__)
     p.add_argument("--target", choices=PRESETS, default=d.target, help="target terrain preset")
-    p.add_argument("--sources", nargs="+", type=Path, default=list(DEFAULT_SOURCES),
-                   help="source folders (model.zip + transition.pt)")
-    p.add_argument("--friction", type=FRICTION, default=None,
-                   help=f"override the target's friction, in {FRICTION.interval} (default: the preset's)")
-    p.add_argument("--explorer", choices=EXPLORERS, default=d.explorer,
-                   help="who drives the context trials: manoeuvres (the context explorer the sources' models were "
-                   "fitted on: pursuit, launches, steering steps), scripted pursuit + noise, uniform random actions, "
-                   "or the first source's policy + noise")
-    p.add_argument("--explorer-noise", type=nonnegative_float, default=d.explorer_noise,
-                   help="explorer action noise std")
+    p.add_argument(
+        "--sources",
+        nargs="+",
+        type=Path,
+        default=list(DEFAULT_SOURCES),
+        help="source folders (model.zip + transition.pt)",
+    )
+    p.add_argument(
+        "--friction",
+        type=FRICTION,
+        default=None,
+        help=f"override the target's friction, in {FRICTION.interval} (default: the preset's)",
+    )
+    p.add_argument(
+        "--explorer",
+        choices=EXPLORERS,
+        default=d.explorer,
+        help="who drives the context trials: manoeuvres (the context explorer the sources' models were "
+        "fitted on: pursuit, launches, steering steps), scripted pursuit + noise, uniform random actions, "
+        "or the first source's policy + noise",
+    )
+    p.add_argument(
+        "--explorer-noise", type=nonnegative_float, default=d.explorer_noise, help="explorer action noise std"
+    )
     add_context_budget_arguments(p, "context-")
-    p.add_argument("--weights", type=Path, default=d.weights_file, metavar="FILE.json",
-                   help="use these weights (the --json of `python -m carol weights`) instead of context trials")
+    p.add_argument(
+        "--weights",
+        type=Path,
+        default=d.weights_file,
+        metavar="FILE.json",
+        help="use these weights (the --json of `python -m carol weights`) instead of context trials",
+    )
     add_method_arguments(p, d)
-    add_run_folder_arguments(p, "runs/adapt-<target>", "run folder",
-                             "with its recorded settings, keeping its finished parts")
-    add_sweep_arguments(p, f"worker processes, one seed each (default: one per core, {default_n_envs()}; 1 with "
-                        "--rerun, which records in this process: with several --seeds it needs --workers 1, and "
-                        "always --backend local)", default=None)
+    add_run_folder_arguments(
+        p, "runs/adapt-<target>", "run folder", "with its recorded settings, keeping its finished parts"
+    )
+    add_sweep_arguments(
+        p,
+        f"worker processes, one seed each (default: one per core, {default_n_envs()}; 1 with "
+        "--rerun, which records in this process: with several --seeds it needs --workers 1, and "
+        "always --backend local)",
+        default=None,
+    )
     add_rerun_argument(p, "the weights, the adaptation curves and one evaluation episode per method")
     p.add_argument("--no-progress", action="store_true", help="disable progress bars (off with several workers)")
     return p
@@ -87,34 +111,33 @@ def build_parser() -> argparse.ArgumentParser:
 
 def add_method_arguments(p: argparse.ArgumentParser, d: AdaptConfig) -> None:
     """The flags of eq. 3-5, the adaptation budget, the compared methods and the seeds (defaults: `d`)."""
-    p.add_argument("--reduction", choices=REDUCTIONS, default=d.reduction,
-                   help="eq. 3 over samples: huber (robust), median, mean, or sum (as written in the paper)")
+    p.add_argument(
+        "--reduction",
+        choices=REDUCTIONS,
+        default=d.reduction,
+        help="eq. 3 over samples: huber (robust), median, mean, or sum (as written in the paper)",
+    )
     p.add_argument("--space", choices=("normalized", "raw"), default=d.space, help="error space of eq. 3")
     p.add_argument("--temperature", type=positive_float, default=d.temperature, help="softmax temperature of eq. 4")
     p.add_argument("--iterations", type=positive_int, default=d.iterations, help="adaptation iterations (paper: 10)")
-    p.add_argument("--episodes-per-iteration", type=positive_int, default=d.episodes_per_iteration,
-                   help="on-policy episodes per iteration (paper: 8)")
-    p.add_argument("--divergence", choices=("kl", "softmax"), default=d.divergence,
-                   help="D in eq. 5: exact Gaussian KL or the paper's eq. 6 softmax form")
+    p.add_argument(
+        "--episodes-per-iteration",
+        type=positive_int,
+        default=d.episodes_per_iteration,
+        help="on-policy episodes per iteration (paper: 8)",
+    )
+    p.add_argument(
+        "--divergence",
+        choices=("kl", "softmax"),
+        default=d.divergence,
+        help="D in eq. 5: exact Gaussian KL or the paper's eq. 6 softmax form",
+    )
     p.add_argument("--no-plus", action="store_true", help="skip CARoL+ (CARoL with the PPO loss added)")
-    p.add_argument("--lfs-multiplier", type=nonnegative_int, default=d.lfs_multiplier,
-                   help="also run LfS with N times the budget")
+    p.add_argument(
+        "--lfs-multiplier", type=nonnegative_int, default=d.lfs_multiplier, help="also run LfS with N times the budget"
+    )
     p.add_argument("--eval-episodes", type=positive_int, default=d.eval_episodes, help="evaluation episodes per method")
     p.add_argument("--seeds", type=nonnegative_int, nargs="+", default=[0], help="run the whole pipeline for each seed")
-
-
-def given_options(parser: argparse.ArgumentParser, argv: list[str] | None) -> set[str]:
-    """The dests of the options the command line sets explicitly (defaults excluded)."""
-    defaults = {action: action.default for action in parser._actions}
-    checks, parser._checks = parser._checks, []  # they read every argument; main has run them already
-    try:
-        for action in defaults:
-            action.default = argparse.SUPPRESS
-        return set(vars(parser.parse_args(argv)))
-    finally:
-        for action, default in defaults.items():
-            action.default = default
-        parser._checks = checks
 
 
 def config_from_args(args: argparse.Namespace) -> AdaptConfig:
@@ -207,7 +230,7 @@ def main(argv: list[str] | None = None) -> None:
     words = sys.argv[1:] if argv is None else argv
     try:
         if args.resume is not None:
-            args = resumed_args(args, given_options(parser, argv))
+            args = resumed_args(args, parser.given_dests(argv))
         else:
             args.out = args.out or default_out(AdaptConfig(target=args.target))
             hint = f"(or continue it with --resume {args.out})" if (args.out / "config.json").is_file() else ""

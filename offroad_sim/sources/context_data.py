@@ -35,6 +35,7 @@ CONTEXT_HIDDEN = (16, 32, 16)
 CONTEXT_NOISE_STD = 0.1
 """Action-noise std of the context explorer (action units)."""
 
+
 def context_explorer(seed: int, noise_std: float = CONTEXT_NOISE_STD) -> Callable[[np.ndarray], np.ndarray]:
     """The explorer of the context step (sources' data and target trials): a ManoeuvreDriver seeded by `seed`."""
     return ManoeuvreDriver(noise_std=noise_std, seed=seed).act

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Sequence
 from pathlib import Path
 
 from carol import Source, SourceLoadError, SpaceMismatchError, TransitionModelLoadError, check_sources, load_source
@@ -19,7 +20,7 @@ class MissingSourceError(SourceError, FileNotFoundError):
     """A source's model or transition file does not exist; names the file."""
 
 
-def load_sources(paths: list[Path | tuple[Path, Path | None]]) -> list[Source]:
+def load_sources(paths: Sequence[Path | tuple[Path, Path | None]]) -> list[Source]:
     """Load the sources (folders, or (model.zip, transition.pt or None) pairs: see carol.load_source) and check
     each policy and transition model against OffroadNav's observation and action spaces, and that the
     transition models predict the same dims; MissingSourceError or SourceError (naming the file and the

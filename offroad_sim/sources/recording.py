@@ -95,7 +95,7 @@ def observation_layout() -> dict[str, list[int]]:
         if isinstance(where, slice):
             layout[name] = [int(where.start), int(where.stop)]
         else:
-            layout[name] = [int(where), int(where) + 1]  # type: ignore[call-overload]
+            layout[name] = [int(where), int(where) + 1]
     return layout
 
 

@@ -24,8 +24,10 @@ def test_bad_input_exits_2_with_one_line(tiny_sources, tmp_path, refusal):
         (["--episodes-per-iteration", "0", *sources], "expected a positive integer"),
         (["--temperature", "nan", *sources], "--temperature: expected a finite number > 0, got 'nan'"),
         (["--seeds", "1", "1", *sources], "--seeds repeats a seed: [1, 1]"),
-        (["--context-trials", "40", "--context-max-trials", "20", *sources],
-         "--context-max-trials 20 is below --context-trials 40"),
+        (
+            ["--context-trials", "40", "--context-max-trials", "20", *sources],
+            "--context-max-trials 20 is below --context-trials 40",
+        ),
         (["--context-width", "1.5", *sources], "--context-width: expected a number in [0, 1], got '1.5'"),
         (["--resume", str(tmp_path / "nothing")], "no such folder"),
     ):

@@ -98,7 +98,7 @@ def test_run_computes_each_unit_once_and_the_summary_has_one_row_per_unit(carded
     # Other settings never reuse these units: the folder is refused before any work.
     monkeypatch.setattr(protocol, "PROTOCOL", dataclasses.replace(protocol.PROTOCOL, eval_episodes=3))
     with pytest.raises(SystemExit) as stop:
-        benchmark.main([*argv[:-len(methods) - 1], "--methods", "PD", "--pipeline-seeds", "2"])
+        benchmark.main([*argv[: -len(methods) - 1], "--methods", "PD", "--pipeline-seeds", "2"])
     assert stop.value.code == 2 and not (tmp_path / "rock-0.60" / "sources0" / "parts" / "seed2").exists()
 
 
@@ -124,8 +124,18 @@ def test_fixed_weights_give_the_first_source_its_weight():
 
 
 def row(method, seed, successes, weight=None, target="rock-0.60"):
-    return {"target": target, "friction": 0.6, "method": method, "weight_concrete": weight, "pipeline_seed": seed,
-            "source_seed": 0, "episodes": 10, "successes": successes, "roll_mean_deg": 5.0, "pitch_mean_deg": 9.0}
+    return {
+        "target": target,
+        "friction": 0.6,
+        "method": method,
+        "weight_concrete": weight,
+        "pipeline_seed": seed,
+        "source_seed": 0,
+        "episodes": 10,
+        "successes": successes,
+        "roll_mean_deg": 5.0,
+        "pitch_mean_deg": 9.0,
+    }
 
 
 def test_paired_t_intervals_and_verdicts_have_known_answers():
