@@ -27,7 +27,12 @@ from stable_baselines3 import PPO
 from offroad_sim.cli import adapt, train
 from offroad_sim.constants import REPO_DIR
 
-SIGNALS = (signal.SIGKILL, pytest.param(signal.SIGINT, marks=pytest.mark.slow), signal.SIGTERM)
+SIGNALS = (
+    pytest.param(signal.SIGKILL, marks=pytest.mark.slow),
+    pytest.param(signal.SIGINT, marks=pytest.mark.slow),
+    signal.SIGTERM,
+)
+"""SIGTERM in the default run; SIGKILL and SIGINT (the same resume from the last checkpoint) with the slow tests."""
 WALL_CLOCK_COLUMNS = {"time/fps", "time/time_elapsed"}
 
 
@@ -207,6 +212,7 @@ def _parts(out: Path) -> dict[str, str]:
     return found
 
 
+@pytest.mark.slow  # the train resume keeps SIGTERM in the default run
 @pytest.mark.parametrize("sig", SIGNALS, ids=lambda s: s.name)
 def test_adapt_resumes_to_the_uninterrupted_result(tiny_sources, uninterrupted_adapt, tmp_path, refusal, sig):
     out = tmp_path / "run"

@@ -9,6 +9,7 @@ import csv
 import json
 from pathlib import Path
 
+import pytest
 import torch
 from stable_baselines3 import PPO
 
@@ -32,6 +33,7 @@ def _json(path: Path):
 
 
 # ------------------------------------------------------------------------------------------------ adapt
+@pytest.mark.slow
 def test_adapt_seeds_on_two_workers_equal_one_worker_and_a_resume_keeps_finished_parts(tiny_sources, tmp_path):
     common = ["--sources", *map(str, tiny_sources), "--context-trials", "1", "--iterations", "1",
               "--episodes-per-iteration", "1", "--eval-episodes", "1", "--no-plus", "--seeds", "0", "1",
@@ -65,6 +67,7 @@ def test_adapt_rerun_needs_this_process(tiny_sources, tmp_path, refusal):
 
 
 # ------------------------------------------------------------------------------------------------ context
+@pytest.mark.slow
 def test_context_weights_on_two_workers_equal_one_worker_in_the_same_order(tiny_sources, tmp_path, capsys, refusal):
     common = ["weights", "--sources", *map(str, tiny_sources), "--terrains", "grass", "rock", "--frictions", "0.4",
               "0.8", "--seeds", "0", "1", "--trials", "1"]  # fmt: skip
@@ -96,6 +99,7 @@ def _rows(path: Path) -> list[dict[str, str]]:
         return [{k: v for k, v in row.items() if k not in WALL_CLOCK} for row in csv.DictReader(handle)]
 
 
+@pytest.mark.slow
 def test_train_sweep_on_two_workers_equals_one_worker_and_a_rerun_skips_or_resumes(tmp_path, capsys):
     train.main([*TRAIN, "--workers", "2", "--out", str(tmp_path / "pool")])
     train.main([*TRAIN, "--workers", "1", "--out", str(tmp_path / "sequential")])

@@ -16,6 +16,8 @@ from runkit.errors import UsageError
 from runkit.runs import write_json
 from runkit.sweep import RAY_MISSING, run_tasks
 
+pytestmark = pytest.mark.slow  # starts Ray nodes (tens of seconds); run by make test-all
+
 HERE = Path(__file__).resolve().parent
 ITEMS = range(6)
 

@@ -209,6 +209,7 @@ def quick_run(tmp_path_factory) -> Path:
     return out
 
 
+@pytest.mark.slow  # builds the quick reproduction (make lunarlander-quick runs it too)
 def test_quick_reproduction_runs_end_to_end_and_refuses_to_retrain_over_sources(quick_run, refused):
     out = quick_run
     for algorithm in ("td3", "dqn"):
@@ -234,6 +235,7 @@ def test_quick_reproduction_runs_end_to_end_and_refuses_to_retrain_over_sources(
     assert "--force" in refused("sources", "--tasks", "T1", "--timesteps", "100", "--out", str(out / "sources"))
 
 
+@pytest.mark.slow  # builds the quick reproduction (make lunarlander-quick runs it too)
 def test_a_compare_of_fewer_targets_keeps_the_weights_and_sk_of_every_target_of_the_study(
     quick_run, tmp_path, monkeypatch
 ):
@@ -302,6 +304,7 @@ def test_a_compare_of_fewer_targets_keeps_the_weights_and_sk_of_every_target_of_
         compare()
 
 
+@pytest.mark.slow  # builds the quick reproduction (make lunarlander-quick runs it too)
 def test_sk_matrix_calibration_and_weights_over_context_seeds_run_on_trained_sources(quick_run, lunarlander):
     out = quick_run
     common = ("--sources", str(out / "sources"), "--algorithm", "dqn")
@@ -580,6 +583,7 @@ def test_a_run_another_call_holds_is_passed_then_found_and_a_free_one_is_run_onc
     assert comparison.run_one(job) == record and adapted == [spec]  # found, not run again
 
 
+@pytest.mark.slow  # builds the quick reproduction (make lunarlander-quick runs it too)
 def test_two_compare_processes_given_the_same_runs_compute_each_once(quick_run, tmp_path):
     """Two real compare processes with one command on one folder: every run is computed by one of them only,
     and both end with every run's file in place."""
@@ -601,6 +605,7 @@ def test_two_compare_processes_given_the_same_runs_compute_each_once(quick_run, 
     ]
 
 
+@pytest.mark.slow  # builds the quick reproduction (make lunarlander-quick runs it too)
 def test_a_compare_refused_for_a_run_made_otherwise_rewrites_nothing(quick_run, tmp_path, lunarlander):
     """A finished run made with other settings is refused (exit 2, one line) before the study's weights and SK
     files are rewritten."""
