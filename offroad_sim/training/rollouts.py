@@ -177,7 +177,7 @@ class RolloutActor(gym.Wrapper):
             values[t], log_probs[t] = value, log_prob
             next_obs, step_reward, terminated, truncated, info = self.env.step(np.clip(action, space.low, space.high))
             reward = float(step_reward)
-            if truncated and not terminated:  # bootstrap the cut-off return (SB3 issue 633)
+            if truncated and not terminated:  # bootstrap the cut-off return, as SB3 does for a time-limit truncation
                 reward += gamma * weights.value(next_obs)
             rewards[t] = reward
             self._obs, self._episode_start = next_obs, False
