@@ -2,15 +2,16 @@
 Tables II and III: one row per (terrain, friction, context seed), each a task of runkit.sweep seeded by its own
 arguments alone, so the table does not depend on where or in which order the rows ran.
 
-    from offroad_sim.adaptation.weights_table import weights_table
+    from offroad_sim.adaptation.weights_table import WeightsQuery, weights_table
 
-    rows = weights_table(terrains=["rock"], frictions=[0.4, 0.8])
+    rows = weights_table(WeightsQuery(terrains=("rock",), frictions=(0.4, 0.8)))
 """
 
 from __future__ import annotations
 
 import functools
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -51,58 +52,55 @@ def weights_row(task: RowTask) -> dict[str, Any]:
     return {"terrain": terrain, "friction": friction, "seed": seed, **found.to_dict()}
 
 
+@dataclass(frozen=True)
+class WeightsQuery:
+    """What the table covers: the sources, every (terrain, friction, context seed), the context budget (first
+    batch, cap, width) and eq. 3-4's reduction and temperature."""
+
+    sources: tuple[Path, ...] = tuple(DEFAULT_SOURCES)
+    terrains: tuple[str, ...] = DEFAULT_TERRAINS
+    frictions: tuple[float, ...] = DEFAULT_FRICTIONS
+    seeds: tuple[int, ...] = (0,)
+    budget: ContextBudget = DEFAULT_BUDGET
+    reduction: Reduction = AdaptConfig.reduction
+    temperature: float = AdaptConfig.temperature
+
+
 def weights_table(
-    sources: Sequence[Path] = DEFAULT_SOURCES,
-    terrains: Sequence[str] = DEFAULT_TERRAINS,
-    frictions: Sequence[float] = DEFAULT_FRICTIONS,
-    seeds: Sequence[int] = (0,),
-    budget: ContextBudget = DEFAULT_BUDGET,
-    reduction: Reduction = AdaptConfig.reduction,
-    temperature: float = AdaptConfig.temperature,
+    query: WeightsQuery = WeightsQuery(),
     workers: int = 1,
     backend: str = "local",
     address: str | None = None,
     on_row: Callable[[int, dict[str, Any]], None] | None = None,
 ) -> list[dict[str, Any]]:
-    """The rows of every (terrain, friction, seed), in that order (`on_row(index, row)` as each ends); progress
-    bars only with one local worker."""
+    """The rows of every (terrain, friction, seed) of `query`, in that order (`on_row(index, row)` as each ends);
+    progress bars only with one local worker."""
     from runkit.sweep import run_tasks
 
-    folders = tuple(sources)
     progress = workers == 1 and backend == "local"
-    tasks = [(folders, terrain, friction, seed, budget, reduction, temperature, progress)
-             for terrain in terrains for friction in frictions for seed in seeds]  # fmt: skip
+    q = query
+    tasks = [(q.sources, terrain, friction, seed, q.budget, q.reduction, q.temperature, progress)
+             for terrain in q.terrains for friction in q.frictions for seed in q.seeds]  # fmt: skip
     return run_tasks(weights_row, tasks, workers, on_row, backend, address)
 
 
-def table_json(rows: list[dict[str, Any]], names: list[str], budget: ContextBudget, reduction: Reduction,
-               temperature: float) -> dict[str, Any]:  # fmt: skip
+def table_json(rows: list[dict[str, Any]], names: list[str], query: WeightsQuery) -> dict[str, Any]:
     """The table as `context weights --json` writes it."""
-    trials, max_trials, width = budget
-    return {"sources": names, "temperature": temperature, "reduction": reduction, "trials": trials,
+    trials, max_trials, width = query.budget
+    return {"sources": names, "temperature": query.temperature, "reduction": query.reduction, "trials": trials,
             "max_trials": max_trials, "width": width, "explorer": "manoeuvres", "rows": rows}  # fmt: skip
 
 
 def print_weights_table(
-    sources: Sequence[Path] = DEFAULT_SOURCES,
-    terrains: Sequence[str] = DEFAULT_TERRAINS,
-    frictions: Sequence[float] = DEFAULT_FRICTIONS,
-    seeds: Sequence[int] = (0,),
-    budget: ContextBudget = DEFAULT_BUDGET,
-    reduction: Reduction = AdaptConfig.reduction,
-    temperature: float = AdaptConfig.temperature,
-    workers: int = 1,
-    backend: str = "local",
-    address: str | None = None,
+    query: WeightsQuery = WeightsQuery(), workers: int = 1, backend: str = "local", address: str | None = None
 ) -> dict[str, Any]:
     """`weights_table` printed on stdout as a Markdown table, each row once it and every row before it are done;
     returns the table as `table_json` writes it."""
-    names = [s.name for s in loaded_sources(tuple(sources))]
+    names = [s.name for s in loaded_sources(query.sources)]
     print("| target | friction | seed | trials | " + " | ".join(f"w {n}" for n in names) + " | 90% width |")
     print("|---|---|---|---|" + "---|" * len(names) + "---|")
-    rows = weights_table(sources, terrains, frictions, seeds, budget, reduction, temperature, workers, backend,
-                         address, in_order(print_row))  # fmt: skip
-    return table_json(rows, names, budget, reduction, temperature)
+    rows = weights_table(query, workers, backend, address, in_order(print_row))
+    return table_json(rows, names, query)
 
 
 def print_row(row: dict[str, Any]) -> None:

@@ -108,11 +108,11 @@ def run_weights(args: argparse.Namespace) -> None:
         raise UsageError(f"--seeds repeats a seed: {args.seeds}")
     if args.json is not None:
         check_output_file(args.json, "--json", args.force)
-    from offroad_sim.adaptation.weights_table import print_weights_table
+    from offroad_sim.adaptation.weights_table import WeightsQuery, print_weights_table
 
-    table = print_weights_table(args.sources, args.terrains, args.frictions, args.seeds,
-                                (args.trials, args.max_trials, args.width), args.reduction, args.temperature,
-                                args.workers, args.backend, args.address)  # fmt: skip
+    query = WeightsQuery(tuple(args.sources), tuple(args.terrains), tuple(args.frictions), tuple(args.seeds),
+                         (args.trials, args.max_trials, args.width), args.reduction, args.temperature)  # fmt: skip
+    table = print_weights_table(query, args.workers, args.backend, args.address)
     if args.json:
         write_json(args.json, table)
 
