@@ -6,31 +6,13 @@ import dataclasses
 from pathlib import Path
 
 from carol.similarity import Reduction, Space
+from runkit.ppo import PPOHyperparameters
 
 EXPLORERS = ("manoeuvres", "scripted", "random", "policy")
 """Who drives the context trials (see `AdaptConfig.explorer`)."""
 REDUCTIONS = ("sum", "mean", "huber", "median")
 """Eq. 3's reductions over samples: carol.similarity.REDUCTIONS, listed here without importing torch (a test
 keeps the two equal)."""
-
-
-@dataclasses.dataclass(frozen=True)
-class PPORecipe:
-    """PPO's settings of a policy learnt from scratch: the shipped sources' recipe (their model cards' "ppo",
-    the network aside), so that LfS differs from a source's own training only in the architecture and budget."""
-
-    learning_rate: float = 3e-4
-    n_steps: int = 1024
-    """Env steps per rollout (one update per rollout)."""
-    batch_size: int = 256
-    """Minibatch, samples."""
-    n_epochs: int = 10
-    gamma: float = 0.99
-    gae_lambda: float = 0.95
-    clip_range: float = 0.2
-    ent_coef: float = 0.01
-    log_std_init: float = -0.5
-    """Initial log standard deviation of the Gaussian policy (action units)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -81,8 +63,9 @@ class AdaptConfig:
     """Also run CARoL+ (the PPO loss added)."""
     lfs_multiplier: int = 0
     """Also run LfS with this many times the budget (0: off)."""
-    lfs_recipe: PPORecipe = PPORecipe()
-    """PPO's settings of LfS and LfS xN (the sources' recipe; the architecture is `net_arch`)."""
+    lfs_recipe: PPOHyperparameters = PPOHyperparameters(batch_size=256)
+    """PPO's settings of LfS and LfS xN: the shipped sources' recipe (their model cards' "ppo", the network
+    aside), so that LfS differs from a source's own training only in the architecture (`net_arch`) and budget."""
     fixed_weights: tuple[float, ...] = ()
     """Also run Algorithm 1 with each of these fixed weights of the first source (the second gets the rest;
     two sources only): the weight sweep, on CARoL's budget and seeds."""

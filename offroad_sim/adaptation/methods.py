@@ -8,7 +8,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from carol import uniform_weights
-from offroad_sim.adaptation.config import AdaptConfig, PPORecipe
+from offroad_sim.adaptation.config import AdaptConfig
+from runkit.ppo import PPOHyperparameters
 
 
 @dataclass(frozen=True)
@@ -22,7 +23,7 @@ class Method:
     """Weight of the PPO loss (0: pure distillation, as CARoL's Algorithm 1)."""
     budget: int = 1
     """Multiple of the configured episodes (iterations x episodes per iteration)."""
-    recipe: PPORecipe | None = None
+    recipe: PPOHyperparameters | None = None
     """PPO's settings of a method learnt from scratch: rollouts of recipe.n_steps env steps, one update each,
     until the budget's episodes are driven (None: Algorithm 1's iterations of a fixed number of episodes)."""
 

@@ -12,7 +12,6 @@ offset by PIPELINE_STRIDE x the pipeline seed; each maps to a held-out geometry 
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import time
 from collections.abc import Callable
@@ -114,9 +113,8 @@ def schedule(cfg: AdaptConfig, method: Method, episodes: int, max_episode_steps:
     if recipe is None:
         return {"iterations": cfg.iterations * method.budget, "episodes_per_iteration": cfg.episodes_per_iteration,
                 "learning_rate": cfg.learning_rate}  # fmt: skip
-    settings = dataclasses.asdict(recipe)
     return {"iterations": -(-episodes * max_episode_steps // recipe.n_steps), "episodes_per_iteration": None,
-            "policy_kwargs": {"log_std_init": settings.pop("log_std_init")}, **settings}  # fmt: skip
+            "policy_kwargs": {"log_std_init": recipe.log_std_init}, **recipe.sb3_kwargs()}  # fmt: skip
 
 
 def evaluate(

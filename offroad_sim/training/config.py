@@ -7,6 +7,8 @@ import os
 from pathlib import Path
 from typing import Any
 
+from runkit.ppo import PPOHyperparameters
+
 CHECKPOINT = Path("checkpoints") / "latest.zip"
 """Where a run folder keeps its checkpoint (see offroad_sim.training.resume)."""
 FINAL_MODEL = "final_model.zip"
@@ -19,23 +21,14 @@ def default_n_envs() -> int:
 
 
 @dataclasses.dataclass(frozen=True)
-class PPOConfig:
-    """PPO hyperparameters (SB3 names); per-env rollout length n_steps."""
-
-    learning_rate: float = 3e-4
-    n_steps: int = 1024
-    batch_size: int | None = None
-    """Minibatch, samples; None: `default_minibatch` of the run's n_steps and n_envs, which the TrainConfig holding
-    this sets (the shipped off-road sources used 256, `--batch-size 256`)."""
-    n_epochs: int = 10
-    gamma: float = 0.99
-    gae_lambda: float = 0.95
-    clip_range: float = 0.2
-    ent_coef: float = 0.01
-    """Entropy bonus. At 0.01 the concrete source learned to climb the ridge on both seeds tried
+class PPOConfig(PPOHyperparameters):
+    """PPO's hyperparameters and the policy network. A minibatch (batch_size) of None is `default_minibatch` of
+    the run's n_steps and n_envs, which the TrainConfig holding this sets (the shipped off-road sources used 256,
+    `--batch-size 256`). At ent_coef 0.01 the concrete source learned to climb the ridge on both seeds tried
     (docs/results/offroad.md)."""
+
     net_arch: tuple[int, ...] = (64, 64)
-    log_std_init: float = -0.5
+    """Hidden layer widths of the policy and value networks."""
 
 
 MINIBATCH_CAP = 1024

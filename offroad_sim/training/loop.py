@@ -125,14 +125,7 @@ def new_model(cfg: TrainConfig, venv) -> ResumablePPO:
     return ResumablePPO(
         "MlpPolicy",
         venv,
-        learning_rate=ppo.learning_rate,
-        n_steps=ppo.n_steps,
-        batch_size=cfg.minibatch,
-        n_epochs=ppo.n_epochs,
-        gamma=ppo.gamma,
-        gae_lambda=ppo.gae_lambda,
-        clip_range=ppo.clip_range,
-        ent_coef=ppo.ent_coef,
+        **{**ppo.sb3_kwargs(), "batch_size": cfg.minibatch},
         seed=cfg.seed,
         device="cpu",
         policy_kwargs={
