@@ -6,6 +6,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Final
 
+from runkit.ppo import PPOHyperparameters
+
 #: The observation dims of (speed, gyroscope) in the feature observation (env.FEATURE_NAMES): the transition
 #: models' state, as in the paper (a test keeps them equal to the names' places).
 SPEED_GYRO_DIMS = (0, 3)
@@ -21,25 +23,22 @@ CONTEXT_SEEDS = 10
 EVAL_SEED = 10_000
 
 
+#: The sources' PPO recipe on the feature observation (SB3 PPO, Adam; gamma 0.99 as in the paper): 8 envs x
+#: 256 steps per update, no entropy bonus, a narrow initial spread (log std -1).
+SOURCE_PPO = PPOHyperparameters(n_steps=256, batch_size=256, ent_coef=0.0, log_std_init=-1.0)
+
+
 @dataclass(frozen=True)
 class SourceSettings:
-    """Hyperparameters of one PPO source on the feature observation (SB3 PPO, Adam; gamma 0.99 as in the
-    paper). n_steps is per env; one update uses n_envs * n_steps env steps."""
+    """Settings of one PPO source on the feature observation: the budget, the recipe, the network, the data of
+    its transition model."""
 
     timesteps: int
     seed: int = 0
     n_envs: int = 8
-    n_steps: int = 256
-    batch_size: int = 256
-    n_epochs: int = 10
-    learning_rate: float = 3e-4
-    gamma: float = 0.99
-    gae_lambda: float = 0.95
-    clip_range: float = 0.2
-    ent_coef: float = 0.0
-    log_std_init: float = -1.0  # initial log std of the Gaussian actions
+    ppo: PPOHyperparameters = SOURCE_PPO
     net: tuple[int, ...] = (128, 128)  # actor and critic hidden layers (tanh)
-    checkpoint_every: int = 40_960  # env steps between checkpoints (a multiple of n_envs * n_steps)
+    checkpoint_every: int = 40_960  # env steps between checkpoints (a multiple of n_envs * ppo.n_steps)
     eval_episodes: int = 20
     transition_steps: int = 20_000  # explorer env steps of data for the transition model
     transition_epochs: int = 60

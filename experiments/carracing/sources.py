@@ -27,13 +27,10 @@ from experiments.lunarlander import checkpoints
 
 def build_model(settings: SourceSettings, friction: float) -> PPO:
     """An untrained SB3 PPO (MLP actor and critic) on ``n_envs`` copies of the task, seeded."""
-    policy_kwargs = {"net_arch": list(settings.net), "log_std_init": settings.log_std_init}
-    return PPO(
-        "MlpPolicy", training_env(settings, friction), n_steps=settings.n_steps, batch_size=settings.batch_size,
-        n_epochs=settings.n_epochs, learning_rate=settings.learning_rate, gamma=settings.gamma,
-        gae_lambda=settings.gae_lambda, clip_range=settings.clip_range, ent_coef=settings.ent_coef,
-        policy_kwargs=policy_kwargs, seed=settings.seed, device="cpu", verbose=0,
-    )  # fmt: skip
+    policy_kwargs = {"net_arch": list(settings.net), "log_std_init": settings.ppo.log_std_init}
+    env = training_env(settings, friction)
+    return PPO("MlpPolicy", env, **settings.ppo.sb3_kwargs(), policy_kwargs=policy_kwargs, seed=settings.seed,
+               device="cpu", verbose=0)  # fmt: skip
 
 
 def training_env(settings: SourceSettings, friction: float) -> Any:

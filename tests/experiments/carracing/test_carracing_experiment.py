@@ -14,7 +14,7 @@ pytest.importorskip("Box2D", reason="needs the box2d extra")
 
 from experiments.carracing import context  # noqa: E402
 from experiments.carracing.env import FEATURE_NAMES  # noqa: E402
-from experiments.carracing.settings import SPEED_GYRO_DIMS, SourceSettings  # noqa: E402
+from experiments.carracing.settings import SOURCE_PPO, SPEED_GYRO_DIMS, SourceSettings  # noqa: E402
 from experiments.carracing.tasks import PAPER_WEIGHTS, SOURCE_TASKS, TARGET_TASKS, target_friction, target_name  # noqa: E402
 
 REPO_DIR = Path(__file__).resolve().parents[3]
@@ -41,6 +41,10 @@ def tiny_sources(tmp_path_factory) -> Path:
     for name in SOURCE_TASKS:
         context.fit_and_save_transition(name, root / name, steps=800, epochs=3, seed=0)
     return root
+
+
+#: PPO with tiny rollouts and one epoch: a source trains in seconds.
+TINY_PPO = dataclasses.replace(SOURCE_PPO, n_steps=64, batch_size=64, n_epochs=1)
 
 
 def test_task_grid_matches_the_paper():
@@ -106,7 +110,7 @@ def test_a_stopped_source_training_resumes_from_its_checkpoint(tmp_path):
     from experiments.carracing.sources import build_model, train_source
     from experiments.lunarlander import checkpoints
 
-    settings = SourceSettings(timesteps=512, n_envs=2, n_steps=64, batch_size=64, n_epochs=1, checkpoint_every=256,
+    settings = SourceSettings(timesteps=512, n_envs=2, ppo=TINY_PPO, checkpoint_every=256,
                               eval_episodes=1, transition_steps=400, transition_epochs=2)  # fmt: skip
     folder = checkpoints.checkpoint_folder(tmp_path)
     model = build_model(settings, 1.0)
@@ -122,7 +126,7 @@ def test_sources_keeps_finished_ones_and_continues_a_longer_run(tmp_path, run_ma
     from experiments.carracing import commands
     from experiments.lunarlander import checkpoints
 
-    tiny = SourceSettings(timesteps=256, n_envs=2, n_steps=64, batch_size=64, n_epochs=1, checkpoint_every=128,
+    tiny = SourceSettings(timesteps=256, n_envs=2, ppo=TINY_PPO, checkpoint_every=128,
                           eval_episodes=1, transition_steps=300, transition_epochs=1)  # fmt: skip
     commands.train_sources(["T1"], tiny, tmp_path, force=False, jobs=1)
     card = (tmp_path / "T1" / "model_card.json").read_bytes()
