@@ -44,6 +44,7 @@ __all__ = [
     "ArgumentParser",
     "FloatRange",
     "add_field_flags",
+    "field_flag_values",
     "HelpFormatter",
     "check_input_dir",
     "check_input_file",
@@ -247,6 +248,13 @@ def add_field_flags(parser: argparse.ArgumentParser, defaults: object, flags: Se
     the flag names: `--batch-size` takes defaults.batch_size."""
     for flag, kind, text in flags:
         parser.add_argument(flag, type=kind, default=getattr(defaults, flag[2:].replace("-", "_")), help=text)
+
+
+def field_flag_values(args: argparse.Namespace, flags: Sequence[tuple[str, Any, str]]) -> dict[str, Any]:
+    """What `args` holds for the (flag, type, help) `flags` that add_field_flags added, by field name
+    (`--batch-size`: batch_size), to build the settings object back: `Settings(**field_flag_values(...))`."""
+    names = [flag[2:].replace("-", "_") for flag, _, _ in flags]
+    return {name: getattr(args, name) for name in names}
 
 
 # ------------------------------------------------------------------------------------------ paths

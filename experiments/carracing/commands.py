@@ -15,31 +15,29 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+from experiments import cli
 from experiments.carracing.settings import (
     CONTEXT_SEEDS,
     CONTEXT_STEPS,
     EVAL_SEED,
     REDUCTION,
+    SOURCE_PPO,
     TEMPERATURE,
     SourceSettings,
 )
 from experiments.carracing.tasks import SOURCE_TASKS, TARGET_TASKS, target_name
 from experiments.lunarlander import cli_common
-from runkit.cli import (
-    ArgumentParser,
-    check_input_dir,
-    check_output_dir,
-    check_output_file,
-    float_range,
-    nonnegative_int,
-    positive_float,
-    positive_int,
-)
+from runkit.cli import check_input_dir, check_output_dir, check_output_file, positive_float
 from runkit.errors import UsageError
 from runkit.runs import write_json
 
 DEFAULT_SOURCES = Path("policies/carracing")
 DEFAULT_RESULTS = Path("benchmarks/results/carracing")
+DESCRIPTION = (
+    "The paper's CarRacing experiment (road friction): train PPO sources and their transition models, and "
+    "compute the context weights (Table IV). See docs/results/carracing.md."
+)
+SOURCES_HELP = "root of the sources (SOURCES/T1..T3)"
 #: PPO env steps per source by default (sized from the measured feature throughput, docs/results/carracing.md).
 DEFAULT_STEPS = 600_000
 #: --quick: the whole pipeline with tiny budgets (a smoke test of a few minutes; numbers meaningless).
@@ -110,7 +108,7 @@ def train_sources(names: list[str], settings: SourceSettings, root: Path, *, for
 def run_sources(args: argparse.Namespace) -> int:
     """Train the PPO source of each named task (one process per --jobs); a folder holding a checkpoint of
     the same settings continues from it."""
-    settings = SourceSettings(timesteps=args.timesteps, seed=args.seed, gamma=args.gamma)
+    settings = SourceSettings(timesteps=args.timesteps, seed=args.seed, ppo=replace(SOURCE_PPO, gamma=args.gamma))
     if args.transition_steps:
         settings = replace(settings, transition_steps=args.transition_steps)
     train_sources(args.target, settings, args.out, force=args.force, jobs=args.jobs)
@@ -227,110 +225,62 @@ def run_all(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = ArgumentParser(
-        prog="python -m experiments.carracing",
-        description="The paper's CarRacing experiment (road friction): train PPO sources and their transition "
-        "models, and compute the context weights (Table IV). See docs/results/carracing.md.",
-    )
-    sub = parser.add_subparsers(required=True, metavar="command")
+    parser, sub = cli.experiment_parser("carracing", DESCRIPTION)
 
     src = sub.add_parser("sources", help="train PPO source policies + transition models (T1..T3)")
-    src.add_argument(
-        "--target",
-        nargs="+",
-        choices=list(SOURCE_TASKS),
-        default=list(SOURCE_TASKS),
-        help="source tasks to train (T1..T3 = road friction 0.5, 1.0, 2.0)",
-    )
-    src.add_argument("--timesteps", type=positive_int, default=DEFAULT_STEPS, help="PPO env steps per source")
-    src.add_argument("--transition-steps", type=positive_int, default=None,
-                     help=f"explorer env steps of data for each transition model (default "
-                          f"{SourceSettings.transition_steps})")  # fmt: skip
-    src.add_argument(
-        "--gamma",
-        type=float_range(0.0, 1.0, include_high=False),
-        default=SourceSettings.gamma,
-        help="PPO's discount factor in [0, 1)",
-    )
-    src.add_argument("--seed", type=nonnegative_int, default=0, help="seed of PPO, its envs and the data")
-    src.add_argument("--jobs", type=positive_int, default=1, help="sources trained in parallel (one process each)")
-    src.add_argument("--out", type=Path, default=DEFAULT_SOURCES, help="root folder; each source goes to OUT/TASK")
-    src.add_argument("--force", action="store_true", help="overwrite sources (and checkpoints) that exist")
+    cli.add_tasks(src, "--target", SOURCE_TASKS, "source tasks to train (T1..T3 = road friction 0.5, 1.0, 2.0)")
+    cli.add_count(src, "--timesteps", DEFAULT_STEPS, "PPO env steps per source")
+    cli.add_count(src, "--transition-steps", None, "explorer env steps of data for each transition model "
+              f"(default {SourceSettings.transition_steps})")  # fmt: skip
+    cli.add_discount(src, SOURCE_PPO.gamma, "PPO's discount factor in [0, 1)")
+    cli.add_seed(src, 0, "seed of PPO, its envs and the data")
+    cli.add_jobs(src, "sources trained")
+    cli.add_folder(src, "--out", DEFAULT_SOURCES, "root folder; each source goes to OUT/TASK")
+    cli.add_switch(src, "--force", "overwrite sources (and checkpoints) that exist")
     src.set_defaults(run=run_sources)
 
     trn = sub.add_parser("transitions", help="fit the transition models of the source tasks (no policy needed)")
-    trn.add_argument("--target", nargs="+", choices=list(SOURCE_TASKS), default=list(SOURCE_TASKS), help="source tasks")
-    trn.add_argument(
-        "--transition-steps",
-        type=positive_int,
-        default=SourceSettings.transition_steps,
-        help="explorer env steps of data per model",
-    )
-    trn.add_argument("--seed", type=nonnegative_int, default=0, help="seed of the data and the fit")
-    trn.add_argument("--sources", type=Path, default=DEFAULT_SOURCES, help="root folder; models go to SOURCES/TASK")
-    trn.add_argument("--force", action="store_true", help="overwrite transition models that exist")
+    cli.add_tasks(trn, "--target", SOURCE_TASKS, "source tasks")
+    cli.add_count(trn, "--transition-steps", SourceSettings.transition_steps, "explorer env steps of data per model")
+    cli.add_seed(trn, 0, "seed of the data and the fit")
+    cli.add_folder(trn, "--sources", DEFAULT_SOURCES, "root folder; models go to SOURCES/TASK")
+    cli.add_switch(trn, "--force", "overwrite transition models that exist")
     trn.set_defaults(run=run_transitions)
 
     wts = sub.add_parser("weights", help="the context weights of every target next to the paper's Table IV")
-    wts.add_argument("--sources", type=Path, default=DEFAULT_SOURCES, help="root of the sources (SOURCES/T1..T3)")
-    wts.add_argument(
-        "--targets",
-        nargs="+",
-        type=target_argument,
-        default=None,
-        help="targets a..h or frictions > 0 (e.g. 0.35); default a..h",
-    )
-    wts.add_argument(
-        "--context-steps",
-        type=positive_int,
-        default=CONTEXT_STEPS,
-        help="explorer env steps of context per target and seed",
-    )
-    wts.add_argument("--context-seeds", type=positive_int, default=CONTEXT_SEEDS, help="context seeds 0..N-1")
+    cli.add_folder(wts, "--sources", DEFAULT_SOURCES, SOURCES_HELP)
+    cli.add_targets(wts, target_argument, "targets a..h or frictions > 0 (e.g. 0.35); default a..h")
+    cli.add_count(wts, "--context-steps", CONTEXT_STEPS, "explorer env steps of context per target and seed")
+    cli.add_count(wts, "--context-seeds", CONTEXT_SEEDS, "context seeds 0..N-1")
     wts.add_argument("--temperature", type=positive_float, default=TEMPERATURE, help="softmax temperature (eq. 4)")
-    wts.add_argument(
-        "--out",
-        type=Path,
-        default=DEFAULT_RESULTS,
-        help="results folder: OUT/units/TARGET.json per target, OUT/weights.json",
-    )
-    wts.add_argument("--force", action="store_true", help="recompute finished targets (else kept; others refused)")
+    cli.add_folder(wts, "--out", DEFAULT_RESULTS, "results folder: OUT/units/TARGET.json per target, OUT/weights.json")
+    cli.add_switch(wts, "--force", "recompute finished targets (else kept; others refused)")
     wts.set_defaults(run=run_weights)
 
     thr = sub.add_parser("throughput", help="env steps per second of one process, pixels vs features")
-    thr.add_argument("--steps", type=positive_int, default=2000, help="env steps per observation kind")
-    thr.add_argument("--json", type=Path, default=None, help="also write the rates as JSON here")
-    thr.add_argument("--force", action="store_true", help="overwrite an existing --json file")
+    cli.add_count(thr, "--steps", 2000, "env steps per observation kind")
+    cli.add_json(thr, "the rates")
     thr.set_defaults(run=run_throughput)
 
     skm = sub.add_parser("sk", help="each source applied directly to targets (mean action / sampled actions)")
-    skm.add_argument("--sources", type=Path, default=DEFAULT_SOURCES, help="root of the sources (SOURCES/T1..T3)")
-    skm.add_argument(
-        "--targets",
-        nargs="+",
-        type=target_argument,
-        default=None,
-        help="targets a..h or frictions > 0; default b d g (the sources' own frictions)",
-    )
-    skm.add_argument("--episodes", type=positive_int, default=20, help="episodes per source and target")
-    skm.add_argument("--seed", type=nonnegative_int, default=EVAL_SEED, help="reset seed of the first episode")
-    skm.add_argument("--jobs", type=positive_int, default=1, help="sources evaluated in parallel")
-    skm.add_argument("--json", type=Path, default=None, help="also write the matrix as JSON here")
-    skm.add_argument("--force", action="store_true", help="overwrite an existing --json file")
+    cli.add_folder(skm, "--sources", DEFAULT_SOURCES, SOURCES_HELP)
+    cli.add_targets(skm, target_argument, "targets a..h or frictions > 0; default b d g (the sources' own frictions)")
+    cli.add_count(skm, "--episodes", 20, "episodes per source and target")
+    cli.add_seed(skm, EVAL_SEED, "reset seed of the first episode")
+    cli.add_jobs(skm, "sources evaluated")
+    cli.add_json(skm, "the matrix")
     skm.set_defaults(run=run_sk)
 
     rep = sub.add_parser("report", help="print the sources table and the weights table as markdown")
-    rep.add_argument("--sources", type=Path, default=DEFAULT_SOURCES, help="root of the sources (SOURCES/T1..T3)")
-    rep.add_argument("--out", type=Path, default=DEFAULT_RESULTS, help="results folder holding weights.json")
+    cli.add_folder(rep, "--sources", DEFAULT_SOURCES, SOURCES_HELP)
+    cli.add_folder(rep, "--out", DEFAULT_RESULTS, "results folder holding weights.json")
     rep.set_defaults(run=run_report)
 
     all_ = sub.add_parser("all", help="sources where missing, then the weights table")
-    all_.add_argument(
-        "--quick", action="store_true", help="smoke test: tiny sources in OUT/sources, 2 context seeds (a few minutes)"
-    )
-    all_.add_argument("--sources", type=Path, default=DEFAULT_SOURCES, help="root of the sources (not with --quick)")
-    all_.add_argument("--jobs", type=positive_int, default=1, help="sources trained in parallel")
-    all_.add_argument("--out", type=Path, default=DEFAULT_RESULTS, help="results folder")
-    all_.add_argument("--force", action="store_true", help="recompute finished weights units")
+    cli.add_switch(all_, "--quick", "smoke test: tiny sources in OUT/sources, 2 context seeds (a few minutes)")
+    cli.add_folder(all_, "--sources", DEFAULT_SOURCES, "root of the sources (not with --quick)")
+    cli.add_jobs(all_, "sources trained")
+    cli.add_folder(all_, "--out", DEFAULT_RESULTS, "results folder")
+    cli.add_switch(all_, "--force", "recompute finished weights units")
     all_.set_defaults(run=run_all)
     return parser

@@ -15,6 +15,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+from experiments import cli
 from experiments.lunarlander import cli_common
 from experiments.lunarlander.settings import (
     CONTEXT_STEPS,
@@ -33,7 +34,7 @@ from runkit.cli import (
     check_input_dir,
     check_output_dir,
     check_output_file,
-    float_range,
+    field_flag_values,
     nonnegative_int,
     positive_float,
     positive_int,
@@ -46,27 +47,38 @@ from runkit.sweep import add_backend_arguments, run_shared_tasks
 
 DEFAULT_SOURCES = Path("policies/lunarlander")
 DEFAULT_OUT = Path("runs/lunarlander")
+DESCRIPTION = (
+    "The paper's LunarLander experiment (gravity x constant wind): train sources, compute the context weights "
+    "(Table III) and compare CARoL, CARoL+, PD, LfS and SK. See docs/results/lunarlander.md."
+)
+SOURCES_HELP = "root of the sources (SOURCES/ALGORITHM/T1..T4; default policies/lunarlander)"
+OUT_HELP = "results folder (default runs/lunarlander)"
+TARGETS_HELP = "targets a..j or g,F_w (e.g. -7.5,4)"
 DEFAULT_STEPS = {"td3": 200_000, "dqn": 150_000}
 #: Env steps per adaptation run (the budget of this 2-core reproduction; the paper ran 10,000 episodes).
 DEFAULT_ADAPT_STEPS = {"td3": 8_000, "dqn": 10_000}
 #: Targets of the value-based (Algorithm 2) comparison by default: in the hull (f, g) and outside it (i).
 DQN_TARGETS = ["f", "g", "i"]
-#: --quick: a smoke test of the whole pipeline in a few minutes (numbers meaningless).
+#: The flags of `compare` that set AdaptSettings fields of the same name (their defaults), beside --timesteps.
+ADAPT_FLAGS = (
+    ("--eval-every", positive_int, "env steps between evaluations of the target policy"),
+    ("--eval-episodes", positive_int, "deterministic episodes per evaluation"),
+    ("--final-eval-episodes", positive_int, "deterministic episodes of the final evaluation"),
+    ("--learning-starts", nonnegative_int, "random-action steps before the first update"),
+    ("--maml-iterations", positive_int, "MAML's Reptile iterations over the source tasks"),
+    ("--maml-inner-timesteps", positive_int, "env steps per Reptile iteration, on one source task"),
+)
+#: --quick: a smoke test of the whole pipeline in a few minutes (numbers meaningless); QUICK_ADAPT its runs.
 QUICK = {
     "source_steps": 1_000,
     "transition_steps": 1_000,
-    "timesteps": 600,
-    "eval_every": 300,
-    "eval_episodes": 2,
-    "final_eval_episodes": 3,
-    "learning_starts": 300,
-    "maml_iterations": 2,
-    "maml_inner_timesteps": 600,
     "targets": ["a", "i"],
     "dqn_targets": ["i"],
     "seeds": [0],
     "sk_episodes": 2,
 }
+QUICK_ADAPT = AdaptSettings(timesteps=600, eval_every=300, eval_episodes=2, final_eval_episodes=3, learning_starts=300,
+                            maml_iterations=2, maml_inner_timesteps=600)  # fmt: skip
 
 
 class _Parser(ArgumentParser):
@@ -163,10 +175,8 @@ def _refit_one(job: tuple[str, Path, str]) -> None:
     name, folder, command = job
     card = json.loads((folder / cli_common.CARD_FILE).read_text())
     settings = SourceSettings(**card["settings"])
-    card["transition_model"] = refit_transition(folder, SOURCE_TASKS[name], settings)
-    card["transition_command"] = command
-    cli_common.write_card(folder, card)
-    fit = card["transition_model"]
+    fit = refit_transition(folder, SOURCE_TASKS[name], settings)
+    cli_common.write_card(folder, {**card, "transition_model": fit, "transition_command": command})
     print(
         f"[{settings.algorithm} {name}] transition model: val MSE {fit['val_mse_raw']:.3g} "
         f"(no-change {fit['val_nochange_mse_raw']:.3g}) on {fit['samples']} samples",
@@ -391,16 +401,9 @@ def write_report(out: Path, algorithm: str) -> dict:
 
 
 def settings_from(args: argparse.Namespace) -> AdaptSettings:
+    """The AdaptSettings of `compare`'s flags (--timesteps by default the algorithm's DEFAULT_ADAPT_STEPS)."""
     timesteps = args.timesteps or DEFAULT_ADAPT_STEPS[args.algorithm]
-    return AdaptSettings(
-        timesteps=timesteps,
-        eval_every=args.eval_every,
-        eval_episodes=args.eval_episodes,
-        final_eval_episodes=args.final_eval_episodes,
-        learning_starts=args.learning_starts,
-        maml_iterations=args.maml_iterations,
-        maml_inner_timesteps=args.maml_inner_timesteps,
-    )
+    return AdaptSettings(timesteps=timesteps, **field_flag_values(args, ADAPT_FLAGS))
 
 
 def check_budget(settings: AdaptSettings) -> None:
@@ -473,24 +476,7 @@ def run_all(args: argparse.Namespace) -> int:
         ("td3", quick["targets"] if quick else list(TARGET_TASKS)),
         ("dqn", quick["dqn_targets"] if quick else DQN_TARGETS),
     ):
-        adapt = AdaptSettings(
-            **(
-                {
-                    k: quick[k]
-                    for k in (
-                        "timesteps",
-                        "eval_every",
-                        "eval_episodes",
-                        "final_eval_episodes",
-                        "learning_starts",
-                        "maml_iterations",
-                        "maml_inner_timesteps",
-                    )
-                }
-                if quick
-                else {"timesteps": DEFAULT_ADAPT_STEPS[algorithm]}
-            )
-        )
+        adapt = QUICK_ADAPT if quick else AdaptSettings(timesteps=DEFAULT_ADAPT_STEPS[algorithm])
         compare(
             algorithm,
             targets,
@@ -510,61 +496,35 @@ def run_all(args: argparse.Namespace) -> int:
 
 def _add_jobs(parser: argparse.ArgumentParser, what: str, default: int = 1) -> None:
     """--jobs (how many of `what` run in parallel, one process each) and runkit.sweep's --backend / --address."""
-    parser.add_argument("--jobs", type=positive_int, default=default, help=f"{what} in parallel (one process each)")
+    cli.add_jobs(parser, what, default)
     add_backend_arguments(parser)
 
 
-def _add_targets(parser: argparse.ArgumentParser) -> None:
-    """--targets, the LunarLander tasks to run on (default a..j)."""
-    parser.add_argument("--targets", nargs="+", type=target_argument, default=None,
-                        help="targets a..j or g,F_w (e.g. -7.5,4); default a..j")  # fmt: skip
+def _add_algorithm(parser: argparse.ArgumentParser, text: str) -> None:
+    """--algorithm: td3 (the continuous lander) or dqn (the discrete one)."""
+    parser.add_argument("--algorithm", choices=["td3", "dqn"], default="td3", help=text)
 
 
-def _add_json(parser: argparse.ArgumentParser, what: str) -> None:
-    """--json PATH (also write `what` as JSON there) and --force (overwrite an existing one)."""
-    parser.add_argument("--json", type=Path, default=None, help=f"also write {what} as JSON here")
-    parser.add_argument("--force", action="store_true", help="overwrite an existing --json file")
+def _add_reduction(parser: argparse.ArgumentParser) -> None:
+    """--reduction, eq. 3's reduction of the prediction errors over samples."""
+    parser.add_argument("--reduction", choices=list(REDUCTIONS), default=REDUCTION,
+                        help="eq. 3's reduction over samples (carol.prediction_errors)")  # fmt: skip
 
 
 def _add_common(p: argparse.ArgumentParser, *, out: bool = True) -> None:
-    p.add_argument(
-        "--sources",
-        type=Path,
-        default=DEFAULT_SOURCES,
-        help="root of the sources (SOURCES/ALGORITHM/T1..T4; default policies/lunarlander)",
-    )
-    p.add_argument(
-        "--algorithm",
-        choices=["td3", "dqn"],
-        default="td3",
-        help="td3: Algorithm 3 on the continuous lander; dqn: Algorithm 2 on the discrete one",
-    )
+    """--sources and --algorithm of a study of the sources, and its results folder --out."""
+    cli.add_folder(p, "--sources", DEFAULT_SOURCES, SOURCES_HELP)
+    _add_algorithm(p, "td3: Algorithm 3 on the continuous lander; dqn: Algorithm 2 on the discrete one")
     if out:
-        p.add_argument("--out", type=Path, default=DEFAULT_OUT, help="results folder (default runs/lunarlander)")
+        cli.add_folder(p, "--out", DEFAULT_OUT, OUT_HELP)
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(
-        prog="python -m experiments.lunarlander",
-        description="The paper's LunarLander experiment (gravity x constant wind): train sources, compute the "
-        "context weights (Table III) and compare CARoL, CARoL+, PD, LfS and SK. See docs/results/lunarlander.md.",
-    )
-    sub = parser.add_subparsers(required=True, metavar="command")
+    parser, sub = cli.experiment_parser("lunarlander", DESCRIPTION, _Parser)
 
     src = sub.add_parser("sources", help="train source policies + transition models (T1..T4)")
-    src.add_argument(
-        "--algorithm",
-        choices=["td3", "dqn"],
-        default="td3",
-        help="td3: continuous lander (Algorithm 3 sources); dqn: discrete lander (Algorithm 2)",
-    )
-    src.add_argument(
-        "--tasks",
-        nargs="+",
-        choices=sorted(SOURCE_TASKS),
-        default=sorted(SOURCE_TASKS),
-        help="source tasks to train (default all four)",
-    )
+    _add_algorithm(src, "td3: continuous lander (Algorithm 3 sources); dqn: discrete lander (Algorithm 2)")
+    cli.add_tasks(src, "--tasks", sorted(SOURCE_TASKS), "source tasks to train (default all four)")
     src.add_argument(
         "--recipe",
         choices=["paper", "zoo", "zoo-early"],
@@ -573,210 +533,101 @@ def build_parser() -> argparse.ArgumentParser:
         "Zoo's tuned ones, experiments.lunarlander.sources.ZOO_RECIPES) or zoo-early (DQN "
         "only: an earlier zoo entry, ZOO_EARLY_RECIPES)",
     )
-    src.add_argument("--paper-net", action="store_true", help="the paper's {96, 192, 96} network with any recipe")
-    src.add_argument(
-        "--gamma",
-        type=float_range(0.0, 1.0, include_high=False),
-        default=None,
-        help="discount factor in [0, 1), replacing the recipe's (default: the recipe's; paper and "
-        "zoo TD3 0.98, zoo DQN 0.99)",
-    )
-    src.add_argument(
-        "--keep-best",
-        action="store_true",
-        help="ship the learning curve's best point (solved fraction, then mean return over its "
-        "--curve-episodes, reset seeds 50000..) instead of the last model; the card still "
-        "evaluates on other seeds (10000..)",
-    )
-    src.add_argument(
-        "--curve-episodes",
-        type=positive_int,
-        default=SourceSettings.curve_episodes,
-        help="deterministic episodes per learning-curve point, every 25000 env steps",
-    )
-    src.add_argument(
-        "--timesteps",
-        type=positive_int,
-        default=None,
-        help=f"env steps per source (default: paper td3 {DEFAULT_STEPS['td3']}, dqn "
-        f"{DEFAULT_STEPS['dqn']}; zoo td3 300000, dqn 150000)",
-    )
-    src.add_argument(
-        "--transition-steps",
-        type=positive_int,
-        default=None,
-        help="env steps of data for each transition model (default 20000)",
-    )
-    src.add_argument("--seed", type=nonnegative_int, default=0, help="seed of the SB3 model, exploration and data")
+    cli.add_switch(src, "--paper-net", "the paper's {96, 192, 96} network with any recipe")
+    cli.add_discount(src, None, "discount factor in [0, 1), replacing the recipe's (default: the recipe's; paper and "
+                 "zoo TD3 0.98, zoo DQN 0.99)")  # fmt: skip
+    cli.add_switch(src, "--keep-best", "ship the learning curve's best point (solved fraction, then mean return over "
+               "its --curve-episodes, reset seeds 50000..) instead of the last model; the card still evaluates "
+               "on other seeds (10000..)")  # fmt: skip
+    cli.add_count(src, "--curve-episodes", SourceSettings.curve_episodes,
+              "deterministic episodes per learning-curve point, every 25000 env steps")  # fmt: skip
+    cli.add_count(src, "--timesteps", None, f"env steps per source (default: paper td3 {DEFAULT_STEPS['td3']}, dqn "
+              f"{DEFAULT_STEPS['dqn']}; zoo td3 300000, dqn 150000)")  # fmt: skip
+    cli.add_count(src, "--transition-steps", None, "env steps of data for each transition model (default 20000)")
+    cli.add_seed(src, 0, "seed of the SB3 model, exploration and data")
     _add_jobs(src, "sources trained")
-    src.add_argument(
-        "--out",
-        type=Path,
-        default=DEFAULT_SOURCES,
-        help="root folder; each source goes to OUT/ALGORITHM/TASK (default policies/lunarlander)",
-    )
-    src.add_argument("--force", action="store_true", help="overwrite sources that already exist")
+    cli.add_folder(src, "--out", DEFAULT_SOURCES, "root folder; each source goes to OUT/ALGORITHM/TASK "
+               "(default policies/lunarlander)")  # fmt: skip
+    cli.add_switch(src, "--force", "overwrite sources that already exist")
     src.set_defaults(run=run_sources)
 
     trn = sub.add_parser("transitions", help="refit the transition models of trained sources")
-    trn.add_argument(
-        "--sources",
-        type=Path,
-        default=DEFAULT_SOURCES,
-        help="root of the sources (SOURCES/ALGORITHM/T1..T4; default policies/lunarlander)",
-    )
-    trn.add_argument("--algorithm", choices=["td3", "dqn"], default="td3", help="which sources")
-    trn.add_argument(
-        "--tasks",
-        nargs="+",
-        choices=sorted(SOURCE_TASKS),
-        default=sorted(SOURCE_TASKS),
-        help="sources to refit (default all four)",
-    )
+    cli.add_folder(trn, "--sources", DEFAULT_SOURCES, SOURCES_HELP)
+    _add_algorithm(trn, "which sources")
+    cli.add_tasks(trn, "--tasks", sorted(SOURCE_TASKS), "sources to refit (default all four)")
     _add_jobs(trn, "sources refit")
     trn.set_defaults(run=run_transitions)
 
     wts = sub.add_parser("weights", help="print the context weights of every target next to Table III")
     _add_common(wts, out=False)
-    _add_targets(wts)
-    wts.add_argument(
-        "--context-steps",
-        type=positive_int,
-        default=CONTEXT_STEPS,
-        help="random-action env steps of context per target",
-    )
-    wts.add_argument(
-        "--temperature",
-        type=positive_float,
-        default=None,
-        help="softmax temperature (eq. 4); default the family's calibrated value "
-        f"({', '.join(f'{a} {t:g}' for a, t in TEMPERATURES.items())})",
-    )
-    wts.add_argument(
-        "--reduction",
-        choices=list(REDUCTIONS),
-        default=REDUCTION,
-        help="eq. 3's reduction over samples (carol.prediction_errors)",
-    )
-    wts.add_argument("--seed", type=nonnegative_int, default=0, help="first context seed")
-    wts.add_argument(
-        "--context-seeds",
-        type=positive_int,
-        default=1,
-        help="context seeds SEED..SEED+N-1; with N > 1 also each weight's interval over them",
-    )
-    _add_json(wts, "the table")
+    cli.add_targets(wts, target_argument, f"{TARGETS_HELP}; default a..j")
+    cli.add_count(wts, "--context-steps", CONTEXT_STEPS, "random-action env steps of context per target")
+    wts.add_argument("--temperature", type=positive_float, default=None,
+                     help="softmax temperature (eq. 4); default the family's calibrated value "
+                     f"({', '.join(f'{a} {t:g}' for a, t in TEMPERATURES.items())})")  # fmt: skip
+    _add_reduction(wts)
+    cli.add_seed(wts, 0, "first context seed")
+    cli.add_count(wts, "--context-seeds", 1,
+              "context seeds SEED..SEED+N-1; with N > 1 also each weight's interval over them")  # fmt: skip
+    cli.add_json(wts, "the table")
     wts.set_defaults(run=run_weights)
 
     cal = sub.add_parser("calibrate", help="choose eq. 4's temperature on held-out calibration tasks")
     _add_common(cal, out=False)
-    cal.add_argument(
-        "--context-steps",
-        type=positive_int,
-        default=CONTEXT_STEPS,
-        help="random-action env steps of context per task and seed",
-    )
-    cal.add_argument(
-        "--reduction",
-        choices=list(REDUCTIONS),
-        default=REDUCTION,
-        help="eq. 3's reduction over samples (carol.prediction_errors)",
-    )
-    cal.add_argument("--context-seeds", type=positive_int, default=10, help="context seeds 0..N-1 per task")
-    _add_json(cal, "the errors and the choice")
+    cli.add_count(cal, "--context-steps", CONTEXT_STEPS, "random-action env steps of context per task and seed")
+    _add_reduction(cal)
+    cli.add_count(cal, "--context-seeds", 10, "context seeds 0..N-1 per task")
+    cli.add_json(cal, "the errors and the choice")
     cal.set_defaults(run=run_calibrate)
 
     skm = sub.add_parser("sk", help="the SK matrix: each source applied directly to each target")
     _add_common(skm, out=False)
-    _add_targets(skm)
-    skm.add_argument("--episodes", type=positive_int, default=100, help="deterministic 1000-step episodes per cell")
-    skm.add_argument(
-        "--seed",
-        type=nonnegative_int,
-        default=SK_SEED,
-        help="reset seed of the first episode (seed, seed + 1, ... on every target, for every source)",
-    )
+    cli.add_targets(skm, target_argument, f"{TARGETS_HELP}; default a..j")
+    cli.add_count(skm, "--episodes", 100, "deterministic 1000-step episodes per cell")
+    cli.add_seed(skm, SK_SEED,
+                 "reset seed of the first episode (seed, seed + 1, ... on every target, for every source)")  # fmt: skip
     _add_jobs(skm, "sources evaluated")
-    _add_json(skm, "the matrix")
+    cli.add_json(skm, "the matrix")
     skm.set_defaults(run=run_sk)
 
     cmp_ = sub.add_parser("compare", help="adaptation comparison CARoL / CARoL+ / PD / LfS / SK on targets")
     _add_common(cmp_)
-    cmp_.add_argument(
-        "--targets",
-        nargs="+",
-        type=target_argument,
-        default=None,
-        help=f"targets a..j or g,F_w (e.g. -7.5,4); default: all ten for td3, {' '.join(DQN_TARGETS)} for dqn",
-    )
+    cli.add_targets(cmp_, target_argument, f"{TARGETS_HELP}; default: all ten for td3, {' '.join(DQN_TARGETS)} for dqn")
     cmp_.add_argument("--methods", nargs="+", choices=list(METHODS), default=list(METHODS))
     cmp_.add_argument("--seeds", nargs="+", type=nonnegative_int, default=[0, 1, 2], help="seeds per (target, method)")
-    cmp_.add_argument(
-        "--timesteps",
-        type=positive_int,
-        default=None,
-        help="env steps per run (default td3 {td3}, dqn {dqn})".format(**DEFAULT_ADAPT_STEPS),
-    )
-    add_field_flags(cmp_, AdaptSettings(), (  # defaults: AdaptSettings
-        ("--eval-every", positive_int, "env steps between evaluations of the target policy"),
-        ("--eval-episodes", positive_int, "deterministic episodes per evaluation"),
-        ("--final-eval-episodes", positive_int, "deterministic episodes of the final evaluation"),
-        ("--learning-starts", nonnegative_int, "random-action steps before the first update"),
-        ("--maml-iterations", positive_int, "MAML's Reptile iterations over the source tasks"),
-        ("--maml-inner-timesteps", positive_int, "env steps per Reptile iteration, on one source task"),
-    ))  # fmt: skip
-    cmp_.add_argument("--sk-episodes", type=positive_int, default=20, help="episodes per source in the SK table")
-    cmp_.add_argument(
-        "--context-steps",
-        type=positive_int,
-        default=CONTEXT_STEPS,
-        help="random-action env steps of context per target",
-    )
+    cli.add_count(cmp_, "--timesteps", None, f"env steps per run (default td3 {DEFAULT_ADAPT_STEPS['td3']}, dqn "
+              f"{DEFAULT_ADAPT_STEPS['dqn']})")  # fmt: skip
+    add_field_flags(cmp_, AdaptSettings(), ADAPT_FLAGS)
+    cli.add_count(cmp_, "--sk-episodes", 20, "episodes per source in the SK table")
+    cli.add_count(cmp_, "--context-steps", CONTEXT_STEPS, "random-action env steps of context per target")
     _add_jobs(cmp_, "runs")
-    cmp_.add_argument("--force", action="store_true", help="delete the results folder first (no resume)")
+    cli.add_switch(cmp_, "--force", "delete the results folder first (no resume)")
     cmp_.set_defaults(run=run_compare)
 
     onl = sub.add_parser("online", help="online weights vs weights fixed early, gravity or wind changed mid-episode")
-    onl.add_argument(
-        "--sources",
-        type=Path,
-        default=DEFAULT_SOURCES,
-        help="root of the TD3 sources (SOURCES/td3/T1..T4; default policies/lunarlander)",
-    )
-    onl.add_argument(
-        "--scenarios",
-        nargs="+",
-        choices=["gravity", "wind"],
-        default=["gravity", "wind"],
-        help="gravity: T1 -> T2 (-5 -> -10 m/s^2); wind: T2 -> T4 (0 -> 10)",
-    )
-    onl.add_argument("--episodes", type=positive_int, default=100, help="paired episodes per method and scenario")
-    onl.add_argument("--switch-step", type=positive_int, default=60, help="step at which the task changes")
+    cli.add_folder(onl, "--sources", DEFAULT_SOURCES,
+               "root of the TD3 sources (SOURCES/td3/T1..T4; default policies/lunarlander)")  # fmt: skip
+    onl.add_argument("--scenarios", nargs="+", choices=["gravity", "wind"], default=["gravity", "wind"],
+                     help="gravity: T1 -> T2 (-5 -> -10 m/s^2); wind: T2 -> T4 (0 -> 10)")  # fmt: skip
+    cli.add_count(onl, "--episodes", 100, "paired episodes per method and scenario")
+    cli.add_count(onl, "--switch-step", 60, "step at which the task changes")
     onl.add_argument("--temperature", type=positive_float, default=0.1, help="eq. 4 temperature (normalised errors)")
     onl.add_argument("--half-life", type=positive_float, default=10.0, help="online weights' half-life, steps")
-    _add_json(onl, "the report")
+    cli.add_json(onl, "the report")
     onl.set_defaults(run=run_online)
 
     rep = sub.add_parser("report", help="rebuild summary tables and curves from finished runs")
-    rep.add_argument("--algorithm", choices=["td3", "dqn"], default="td3", help="which comparison")
-    rep.add_argument("--out", type=Path, default=DEFAULT_OUT, help="results folder (default runs/lunarlander)")
+    _add_algorithm(rep, "which comparison")
+    cli.add_folder(rep, "--out", DEFAULT_OUT, OUT_HELP)
     rep.set_defaults(run=run_report)
 
     all_ = sub.add_parser("all", help="the whole reproduction: sources if missing, both comparisons, reports")
-    all_.add_argument(
-        "--quick",
-        action="store_true",
-        help="smoke test: tiny sources in OUT/sources, 2 targets, 1 seed (a few minutes)",
-    )
-    all_.add_argument(
-        "--sources",
-        type=Path,
-        default=None,
-        help="root of the sources (default policies/lunarlander; with --quick OUT/sources)",
-    )
+    cli.add_switch(all_, "--quick", "smoke test: tiny sources in OUT/sources, 2 targets, 1 seed (a few minutes)")
+    cli.add_folder(all_, "--sources", None,
+                   "root of the sources (default policies/lunarlander; with --quick OUT/sources)")  # fmt: skip
     all_.add_argument("--seeds", nargs="+", type=nonnegative_int, default=[0, 1, 2], help="seeds per (target, method)")
     _add_jobs(all_, "runs", default=2)
-    all_.add_argument("--out", type=Path, default=DEFAULT_OUT, help="results folder (default runs/lunarlander)")
-    all_.add_argument("--force", action="store_true", help="delete the results folder first (no resume)")
+    cli.add_folder(all_, "--out", DEFAULT_OUT, OUT_HELP)
+    cli.add_switch(all_, "--force", "delete the results folder first (no resume)")
     all_.set_defaults(run=run_all)
     return parser
