@@ -213,8 +213,9 @@ def run_all(args: argparse.Namespace) -> int:
     settings = SourceSettings(timesteps=DEFAULT_STEPS)
     context_steps, seeds = CONTEXT_STEPS, CONTEXT_SEEDS
     if args.quick:
-        keys = ("timesteps", "n_steps", "checkpoint_every", "eval_episodes", "transition_steps", "transition_epochs")
-        settings = replace(settings, **{k: QUICK[k] for k in keys})
+        keys = ("timesteps", "checkpoint_every", "eval_episodes", "transition_steps", "transition_epochs")
+        ppo = replace(settings.ppo, n_steps=QUICK["n_steps"])
+        settings = replace(settings, ppo=ppo, **{k: QUICK[k] for k in keys})
         context_steps, seeds = QUICK["context_steps"], QUICK["context_seeds"]
     missing = [n for n in SOURCE_TASKS if not (sources / n / cli_common.CARD_FILE).is_file()]  # a card: trained
     train_sources(missing, settings, sources, force=False, jobs=args.jobs)
