@@ -37,6 +37,7 @@ DESCRIPTION = (
     "The paper's CarRacing experiment (road friction): train PPO sources and their transition models, and "
     "compute the context weights (Table IV). See docs/results/carracing.md."
 )
+#: Help texts of flags that several subcommands share.
 SOURCES_HELP = "root of the sources (SOURCES/T1..T3)"
 #: PPO env steps per source by default (sized from the measured feature throughput, docs/results/carracing.md).
 DEFAULT_STEPS = 600_000

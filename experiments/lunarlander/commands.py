@@ -51,6 +51,7 @@ DESCRIPTION = (
     "The paper's LunarLander experiment (gravity x constant wind): train sources, compute the context weights "
     "(Table III) and compare CARoL, CARoL+, PD, LfS and SK. See docs/results/lunarlander.md."
 )
+#: Help texts of flags that several subcommands share.
 SOURCES_HELP = "root of the sources (SOURCES/ALGORITHM/T1..T4; default policies/lunarlander)"
 OUT_HELP = "results folder (default runs/lunarlander)"
 TARGETS_HELP = "targets a..j or g,F_w (e.g. -7.5,4)"
