@@ -1,0 +1,116 @@
+"""The adaptation study's subcommands of ``python -m experiments.carracing``: ``compare`` (run the pending
+(target, method, seed) runs, SK, the report) and ``curves`` (the report again from the finished runs).
+
+Every argument is checked before any work: numbers, targets and methods at parse time, the sources and the
+output folder's finished runs before the first run starts; bad input is one line ``error: ...``, exit code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+from runkit.cli import check_input_dir, check_output_dir, nonnegative_int, positive_int
+from runkit.errors import UsageError
+from runkit.runs import prepare_output_dir
+
+DEFAULT_SOURCES = Path("policies/carracing")
+DEFAULT_OUT = Path("benchmarks/results/carracing/adaptation")
+#: The targets of the study by default: mu = 0.2, 0.7, 1.3, 2.3 (none of them a source's friction).
+DEFAULT_TARGETS = ("a", "c", "e", "h")
+METHOD_NAMES = ("CARoL", "CARoL+", "PD", "LfS")  # adaptation.METHODS, without importing torch
+DEFAULT_SEEDS = (0, 1, 2, 3, 4)
+
+
+def target_argument(text: str) -> str:
+    """argparse type of --targets: a..h or a friction > 0, as its canonical name (tasks.target_name)."""
+    from experiments.carracing.tasks import target_name
+
+    try:
+        return target_name(text)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
+
+
+def settings_from(args: argparse.Namespace) -> Any:
+    """The AdaptationSettings of a compare command line (UsageError for a budget that is not whole rollouts)."""
+    from experiments.carracing.adaptation import AdaptationSettings
+
+    given = {k: getattr(args, k) for k in ("timesteps", "eval_every", "eval_episodes") if getattr(args, k) is not None}
+    try:
+        return replace(AdaptationSettings(), **given)
+    except ValueError as err:
+        raise UsageError(f"--{str(err).replace('_', '-')}") from None
+
+
+def _check_compare(args: argparse.Namespace) -> None:
+    """Parse-time checks of compare that concern several flags: the budget, duplicate entries."""
+    settings_from(args)
+    for flag, values in (("--targets", args.targets), ("--methods", args.methods), ("--seeds", args.seeds)):
+        if len(set(values)) < len(values):
+            raise UsageError(f"{flag} lists an entry twice: {' '.join(map(str, values))}")
+
+
+def run_compare(args: argparse.Namespace) -> int:
+    """The adaptation study: pending runs (finished ones skipped, --force starts over), SK, the report."""
+    from experiments.carracing import adaptation
+
+    settings = settings_from(args)
+    check_input_dir(args.sources, "--sources")
+    adaptation.source_folders(args.sources)
+    check_output_dir(args.out, "--out", force=True)  # an existing study is resumed
+    specs = [adaptation.RunSpec(t, m, s) for s in args.seeds for t in args.targets for m in args.methods]
+    if args.force:
+        prepare_output_dir(args.out, force=True)
+    else:
+        adaptation.check_study(specs, settings, args.sources, args.out)
+    args.out.mkdir(parents=True, exist_ok=True)
+    adaptation.study(args.targets, args.methods, args.seeds, settings, args.sources, args.out, args.jobs)
+    return 0
+
+
+def run_curves(args: argparse.Namespace) -> int:
+    """The report (summary.json, curves.png) from the finished runs in --out."""
+    check_input_dir(args.out, "--out")
+    from experiments.carracing.adaptation_report import write_report
+
+    write_report(args.out)
+    return 0
+
+
+def add_commands(sub: Any) -> None:
+    """Add ``compare`` and ``curves`` to the subcommands ``sub`` of ``python -m experiments.carracing``."""
+    from experiments.carracing.adaptation import AdaptationSettings
+
+    defaults = AdaptationSettings()
+    cmp = sub.add_parser("compare", help="the adaptation study: CARoL, CARoL+, PD, LfS runs and SK, with the report")
+    cmp.add_argument("--targets", nargs="+", type=target_argument, default=list(DEFAULT_TARGETS),
+                     help="targets a..h or frictions > 0 (default a c e h: mu 0.2 0.7 1.3 2.3)")  # fmt: skip
+    cmp.add_argument("--methods", nargs="+", choices=METHOD_NAMES, default=list(METHOD_NAMES), help="methods")
+    cmp.add_argument("--seeds", nargs="+", type=nonnegative_int, default=list(DEFAULT_SEEDS), help="run seeds")
+    cmp.add_argument(
+        "--timesteps",
+        type=positive_int,
+        default=None,
+        help=f"env steps per run, whole rollouts of {defaults.rollout} (default {defaults.timesteps})",
+    )
+    cmp.add_argument(
+        "--eval-every",
+        type=positive_int,
+        default=None,
+        help=f"env steps between curve evaluations, whole rollouts (default {defaults.eval_every})",
+    )
+    cmp.add_argument("--eval-episodes", type=positive_int, default=None,
+                     help=f"episodes per curve evaluation (default {defaults.eval_episodes})")  # fmt: skip
+    cmp.add_argument("--jobs", type=positive_int, default=1, help="runs in parallel (one process each)")
+    cmp.add_argument("--sources", type=Path, default=DEFAULT_SOURCES, help="root of the sources (SOURCES/T1..T3)")
+    cmp.add_argument("--out", type=Path, default=DEFAULT_OUT, help="study folder (an existing one is resumed)")
+    cmp.add_argument("--force", action="store_true", help="empty --out first and run every run again")
+    cmp.add_check(_check_compare)
+    cmp.set_defaults(run=run_compare)
+
+    crv = sub.add_parser("curves", help="the adaptation report (summary.json, curves.png) from finished runs")
+    crv.add_argument("--out", type=Path, default=DEFAULT_OUT, help="study folder")
+    crv.set_defaults(run=run_curves)
