@@ -19,6 +19,9 @@ ADAPTATION = 400_000
 """Adaptation step 3, the on-policy episodes of the target policy (first reset of its VecEnv)."""
 HELD_OUT_EVAL = 500_000
 """Adaptation step 4, the held-out evaluation of every method: HELD_OUT_EVAL + PIPELINE_STRIDE * seed + i."""
+QUALITY_TRIALS = 600_000
+"""The quality trials of quality-aware weights (each source driven on the target, AdaptConfig.quality_eta > 0):
+QUALITY_TRIALS + PIPELINE_STRIDE * seed + i."""
 PIPELINE_STRIDE = 1000
 """Seeds of one run seed within a range (the most episodes one phase of one run may use)."""
 

@@ -49,6 +49,13 @@ class AdaptConfig:
     """Error space of eq. 3: 'normalized' (per-dim variance of the observed change) or 'raw'."""
     temperature: float = 0.1
     """Softmax temperature of eq. 4 on the errors."""
+    quality_eta: float = 0.0
+    """Quality-aware weights for CARoL and CARoL+ (carol.quality_weights): w_i proportional to
+    exp(-L_i / temperature + quality_eta * A_i), A_i source i's success on the target in its quality trials minus
+    the sources' mean. 0: plain CARoL (no quality trials)."""
+    quality_episodes: int = 10
+    """Quality trials per source when quality_eta > 0: the source itself driven on the target, deterministic,
+    reset seeds seeds.QUALITY_TRIALS.. (target episodes beyond CARoL's budget: this x the number of sources)."""
     iterations: int = 10
     """Adaptation iterations (the paper: 10)."""
     episodes_per_iteration: int = 8

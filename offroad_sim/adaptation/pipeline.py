@@ -146,6 +146,8 @@ class SeedResult:
 
     seed: int
     context: ContextWeights
+    weights: np.ndarray
+    """CARoL's and CARoL+'s weights: the context's, or the quality-aware ones (AdaptConfig.quality_eta > 0)."""
     curves: dict[str, list[dict[str, float]]]
     """Method -> one row per iteration: iteration, episodes, env_steps, success, reward (on-policy)."""
     results: dict[str, list[EpisodeResult]]
@@ -234,6 +236,35 @@ def context_part(cfg: AdaptConfig, sources: list[Source], seed: int, parts: Part
     return weights, ctx["time_s"]
 
 
+def source_successes(sources: list[Source], env: OffroadNavEnv, start: int, seed: int, count: int) -> list[list[float]]:
+    """Per source, the 0/1 successes of the source itself driven on `env` (deterministic) at the reset seeds
+    `seeds.phase_seeds(start, seed, count)`."""
+    return [[float(run_episode(env, deterministic_policy(s.model), r).success)
+             for r in seeds.phase_seeds(start, seed, count)] for s in sources]  # fmt: skip
+
+
+def quality_part(cfg: AdaptConfig, sources: list[Source], seed: int, parts: PartStore) -> list[list[float]]:
+    """Per source, the successes of its cfg.quality_episodes quality trials on cfg's target (the unit 'quality')."""
+
+    def make() -> dict[str, Any]:
+        env = OffroadNavEnv(terrain=cfg.target, friction=cfg.friction)
+        return {"successes": source_successes(sources, env, seeds.QUALITY_TRIALS, seed, cfg.quality_episodes)}
+
+    return parts.get_or_make(seed, "quality", timed(make))[0]["successes"]
+
+
+def carol_weights(cfg: AdaptConfig, sources: list[Source], context: ContextWeights, seed: int,
+                  parts: PartStore) -> np.ndarray:  # fmt: skip
+    """CARoL's weights: the context's, or with cfg.quality_eta > 0 eq. 4 tilted by each source's success in its
+    quality trials (carol.quality_weights)."""
+    if cfg.quality_eta == 0:
+        return context.weights
+    from carol.quality import quality_weights, source_advantages
+
+    advantages = source_advantages(quality_part(cfg, sources, seed, parts))
+    return quality_weights(context.errors, advantages, cfg.temperature, cfg.quality_eta)
+
+
 def policy_part(cfg: AdaptConfig, name: str, model, seed: int, parts: PartStore, progress: bool = True,
                 recorder=None) -> list[EpisodeResult]:  # fmt: skip
     """The held-out evaluation of a fixed policy (a source's: SK; the trained-on-target ceiling), stored in
@@ -280,10 +311,11 @@ def run_pipeline(cfg: AdaptConfig, sources: list[Source], seed: int, parts: Part
     for source in sources:
         name = f"SK {source.name}"
         results[name] = policy_part(cfg, name, source.model, seed, parts, progress, recorder)
-    for method in methods(cfg, len(sources), context_weights.weights):
+    weights = carol_weights(cfg, sources, context_weights, seed, parts)
+    for method in methods(cfg, len(sources), weights):
         part = method_part(cfg, sources, method, seed, parts, models, progress, recorder)
         curves[method.name] = part["curve"]
         results[method.name] = [EpisodeResult(**r) for r in part["results"]]
         timings[f"adapt_{method.name}_s"] = part["time_s"]
     timings["total_s"] = sum(timings.values())
-    return SeedResult(seed, context_weights, curves, results, timings)
+    return SeedResult(seed, context_weights, weights, curves, results, timings)

@@ -76,6 +76,7 @@ def write_outputs(out: Path, cfg: AdaptConfig, names: list[str], runs: list[Seed
             "sources": names,
             "errors": r.context.errors.tolist(),
             "weights": r.context.weights.tolist(),
+            "carol_weights": r.weights.tolist(),
             "context_transitions": r.context.transitions,
         }
         for r in runs

@@ -119,6 +119,12 @@ def add_method_arguments(p: argparse.ArgumentParser, d: AdaptConfig) -> None:
     )
     p.add_argument("--space", choices=("normalized", "raw"), default=d.space, help="error space of eq. 3")
     p.add_argument("--temperature", type=positive_float, default=d.temperature, help="softmax temperature of eq. 4")
+    p.add_argument("--quality-eta", type=nonnegative_float, default=d.quality_eta,
+                   help="quality-aware weights for CARoL and CARoL+: w_i ~ exp(-L_i / T + eta * A_i), A_i source i's "
+                        "success in --quality-episodes trials on the target minus the sources' mean (0: plain "
+                        "CARoL; the benchmark's eta: python -m offroad_sim.online eta)")  # fmt: skip
+    p.add_argument("--quality-episodes", type=positive_int, default=d.quality_episodes,
+                   help="quality trials per source with --quality-eta > 0 (extra target episodes: this x sources)")
     p.add_argument("--iterations", type=positive_int, default=d.iterations, help="adaptation iterations (paper: 10)")
     p.add_argument(
         "--episodes-per-iteration",
@@ -158,6 +164,8 @@ def config_from_args(args: argparse.Namespace) -> AdaptConfig:
         if not (source / "transition.pt").is_file():
             raise UsageError(f"source {source} has no transition.pt (python -m offroad_sim.context fit)")
     if args.weights is not None:
+        if args.quality_eta > 0:
+            raise UsageError("--quality-eta tilts the measured context's errors: it cannot be used with --weights")
         check_weights_file(args.weights, args.sources)
     values = {f.name: getattr(args, f.name) for f in dataclasses.fields(AdaptConfig) if hasattr(args, f.name)}
     return AdaptConfig(**values, weights_file=args.weights, plus=not args.no_plus)

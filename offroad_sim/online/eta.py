@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from offroad_sim.online.protocol import ETA_EVAL, QUALITY_TRIALS, OnlineConfig
+from offroad_sim.online.protocol import ETA_EVAL, OnlineConfig
 from runkit.runs import write_json
 
 TRAINING_TERRAIN = "rock-train"
@@ -30,24 +30,22 @@ def evidence_part(cfg: OnlineConfig, target: str, seed: int, episodes: int) -> d
     """errors, advantages and success of the sources on training target `target` at pipeline `seed`."""
     from carol.quality import source_advantages
     from offroad_sim.adaptation.context import explorer_policy, measure_context
+    from offroad_sim.adaptation.pipeline import source_successes
     from offroad_sim.env import OffroadNavEnv
-    from offroad_sim.episodes import deterministic_policy, run_episode
     from offroad_sim.online.runner import benchmark_sources
-    from offroad_sim.seeds import phase_seeds
+    from offroad_sim.seeds import QUALITY_TRIALS
 
     sources, mu = benchmark_sources(), TRAINING_TARGETS[target]
     acfg = dataclasses.replace(cfg.adapt_config(TRAINING_TERRAIN), friction=mu)
     context = measure_context(sources, TRAINING_TERRAIN, mu, explorer_policy(acfg, sources, seed), cfg.context_trials,
                               seed, temperature=cfg.temperature, progress=False)  # fmt: skip
     env = OffroadNavEnv(terrain=TRAINING_TERRAIN, friction=mu)
-
-    def successes(start: int, count: int) -> list[list[float]]:
-        return [[float(run_episode(env, deterministic_policy(s.model), r).success)
-                 for r in phase_seeds(start, seed, count)] for s in sources]  # fmt: skip
-
-    return {"errors": context.errors.tolist(),
-            "advantages": source_advantages(successes(QUALITY_TRIALS, cfg.quality_episodes)).tolist(),
-            "success": [float(np.mean(s)) for s in successes(ETA_EVAL, episodes)]}  # fmt: skip
+    quality = source_successes(sources, env, QUALITY_TRIALS, seed, cfg.quality_episodes)
+    return {
+        "errors": context.errors.tolist(),
+        "advantages": source_advantages(quality).tolist(),
+        "success": [float(np.mean(s)) for s in source_successes(sources, env, ETA_EVAL, seed, episodes)],
+    }
 
 
 def choose(out: Path, cfg: OnlineConfig, seeds: list[int], episodes: int) -> dict[str, Any]:

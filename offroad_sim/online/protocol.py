@@ -40,9 +40,6 @@ SOURCES = (Path("policies/concrete"), Path("policies/grass"))
 ORACLE_THRESHOLD = 0.65
 """The oracle switcher drives SK concrete where info["friction_under_wheels"] >= this, SK grass elsewhere;
 also the side of the ground a weight is compared with (the midpoint of 0.4 and 0.9)."""
-QUALITY_TRIALS = 600_000
-"""Reset seeds of the quality trials (each source driven on the target): QUALITY_TRIALS + PIPELINE_STRIDE x
-seed + i, disjoint from offroad_sim.seeds' ranges."""
 ETA_EVAL = 700_000
 """Reset seeds of each source's evaluation on a training target of eta (offroad_sim.online.eta)."""
 PIPELINE_SEEDS = tuple(range(10))
@@ -77,7 +74,8 @@ class OnlineConfig:
         return AdaptConfig(target=target, friction=None, context_trials=self.context_trials,
                            context_max_trials=self.context_trials, temperature=self.temperature,
                            iterations=self.iterations, episodes_per_iteration=self.episodes_per_iteration,
-                           plus=False, eval_episodes=self.eval_episodes)  # fmt: skip
+                           plus=False, eval_episodes=self.eval_episodes,
+                           quality_episodes=self.quality_episodes)  # fmt: skip
 
 
 Unit = tuple[str, str, int]

@@ -10,6 +10,7 @@ evaluation-only methods drive the same evaluation reset seeds (paired episodes).
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from collections.abc import Callable
 from functools import cache
@@ -20,7 +21,6 @@ import numpy as np
 
 from offroad_sim.online.protocol import (
     ADAPTED,
-    QUALITY_TRIALS,
     TARGETS,
     OnlineConfig,
     Unit,
@@ -76,35 +76,19 @@ def traced_part(env, act, reset_seeds: list[int], keep: int, online: bool) -> di
     return part
 
 
-def quality_successes(cfg: OnlineConfig, target: str, seed: int, parts) -> list[list[float]]:
-    """Per source, the 0/1 successes of its cfg.quality_episodes quality trials on `target` (the unit 'quality')."""
-    from offroad_sim.env import OffroadNavEnv
-    from offroad_sim.episodes import deterministic_policy, run_episode
-    from offroad_sim.seeds import phase_seeds
-
-    def make() -> dict[str, Any]:
-        env = OffroadNavEnv(terrain=target)
-        reset_seeds = phase_seeds(QUALITY_TRIALS, seed, cfg.quality_episodes)
-        return {"successes": [[float(run_episode(env, deterministic_policy(s.model), r).success)
-                               for r in reset_seeds] for s in benchmark_sources()]}  # fmt: skip
-
-    return parts.get_or_make(seed, "quality", make)[0]["successes"]
-
-
 def method_weights(out: Path, cfg: OnlineConfig, unit: Unit, parts) -> np.ndarray:
     """The source weights of an adapted method or of CARoL whole (computing the context unit when needed)."""
     from carol import uniform_weights
-    from carol.quality import quality_weights, source_advantages
-    from offroad_sim.adaptation.pipeline import context_part
+    from offroad_sim.adaptation.pipeline import carol_weights, context_part
 
     target, method, seed = unit
     if method == "PD":
         return uniform_weights(2)
-    context = context_part(cfg.adapt_config(target), benchmark_sources(), seed, parts, progress=False)[0]
-    if method != "CARoL quality":
-        return context.weights
-    advantages = source_advantages(quality_successes(cfg, target, seed, parts))
-    return quality_weights(context.errors, advantages, cfg.temperature, resolved_eta(out, cfg))
+    acfg, sources = cfg.adapt_config(target), benchmark_sources()
+    context = context_part(acfg, sources, seed, parts, progress=False)[0]
+    if method == "CARoL quality":
+        acfg = dataclasses.replace(acfg, quality_eta=resolved_eta(out, cfg))
+    return carol_weights(acfg, sources, context, seed, parts)
 
 
 def evaluated_part(cfg: OnlineConfig, unit: Unit, weights: np.ndarray | None) -> dict[str, Any]:

@@ -7,7 +7,7 @@ import pytest
 from offroad_sim import seeds
 from offroad_sim.online.__main__ import main
 from offroad_sim.online.latency import crossing_latencies, median_latency
-from offroad_sim.online.protocol import ETA_EVAL, METHODS, QUALITY_TRIALS, TARGETS, unit_path
+from offroad_sim.online.protocol import ETA_EVAL, METHODS, TARGETS, unit_path
 
 
 def test_latency_counts_steps_until_the_weight_is_on_the_new_side():
@@ -23,10 +23,10 @@ def test_latency_counts_steps_until_the_weight_is_on_the_new_side():
 
 def test_the_benchmark_phases_use_their_own_reset_seeds():
     span = seeds.PIPELINE_STRIDE * 100  # 100 run seeds of a full phase each
-    others = [v for k, v in vars(seeds).items() if k.isupper() and k != "PIPELINE_STRIDE"]
-    ours = [QUALITY_TRIALS, ETA_EVAL]
-    for mine in ours:
-        assert all(s + span <= mine or mine + span <= s for s in others + [o for o in ours if o != mine])
+    ours = {"QUALITY_TRIALS": seeds.QUALITY_TRIALS, "ETA_EVAL": ETA_EVAL}
+    others = {k: v for k, v in vars(seeds).items() if k.isupper() and k != "PIPELINE_STRIDE"} | ours
+    for name, mine in ours.items():
+        assert all(s + span <= mine or mine + span <= s for k, s in others.items() if k != name)
 
 
 TINY = ["--episodes", "2", "--context-trials", "2", "--iterations", "1", "--episodes-per-iteration", "1",

@@ -27,7 +27,7 @@ def synthetic_run(seed: int, names: list[str]) -> SeedResult:
     results = {name: [episode(name != "LfS", 12.0), episode(False)] for name in names}
     curves = {name: [{"iteration": 1, "episodes": 8, "env_steps": 800, "success": 0.5, "reward": 1.0}]
               for name in names if not name.startswith("SK ")}  # fmt: skip
-    return SeedResult(seed, context, curves, results, {"total_s": 3.0})
+    return SeedResult(seed, context, context.weights, curves, results, {"total_s": 3.0})
 
 
 @pytest.fixture
