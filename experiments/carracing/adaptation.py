@@ -63,10 +63,11 @@ EPISODE_STEPS = 1000
 class AdaptationSettings:
     """One adaptation run's budget, evaluation and learner, the same for every method.
 
-    Budget: 49,152 env steps (24 PPO rollouts of 8 envs x 256 steps, about 50,000). The paper's 2M steps per
-    run are out of reach here: on 2 shared cores one process steps the feature task at about 500 env steps/s,
-    so the default study (4 targets x 4 methods x 5 seeds) takes hours, 2M steps would take weeks.
-    ``timesteps`` and ``eval_every`` are whole rollouts (multiples of ``n_envs x ppo.n_steps``).
+    Budget: 49,152 env steps (24 PPO rollouts of 8 envs x 256 steps, about 50,000), sized for 2 shared cores:
+    one such run takes about a minute in one process (46 s for CARoL with its evaluations, measured under a
+    load of 3.6), so the default study (4 targets x 4 methods x 5 seeds) takes about an hour with 2 jobs; the
+    paper's 2M steps per run would take 40 times as long (days). ``timesteps`` and ``eval_every`` are whole
+    rollouts (multiples of ``n_envs x ppo.n_steps``).
 
     Target network: the paper's lighter actor on the feature observation, an MLP of ``target_net`` = (64, 64)
     tanh hidden layers for actor and critic, narrower than the sources' (128, 128). ``ppo`` is the sources'
@@ -94,7 +95,8 @@ class AdaptationSettings:
         for name in ("timesteps", "eval_every"):
             value = getattr(self, name)
             if value < rollout or value % rollout:
-                raise ValueError(f"{name} must be a multiple of n_envs x n_steps = {rollout}, got {value}")
+                raise ValueError(f"{name} must be whole rollouts, a multiple of {rollout} env steps (n_envs x "
+                                 f"ppo.n_steps = {self.n_envs} x {self.ppo.n_steps}), got {value}")  # fmt: skip
         for name in ("eval_episodes", "final_eval_episodes", "context_steps", "episode_steps", "n_envs"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
@@ -139,6 +141,7 @@ def sources_digests(root: Path) -> dict[str, dict[str, str]]:
 
 
 def context_path(out: Path, target: str, seed: int) -> Path:
+    """``out/context/TARGET/seedN.json``: the context weights of (target, seed)."""
     return out / CONTEXT_FOLDER / target / f"seed{seed}.json"
 
 

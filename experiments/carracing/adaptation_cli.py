@@ -41,8 +41,9 @@ def settings_from(args: argparse.Namespace) -> Any:
     given = {k: getattr(args, k) for k in ("timesteps", "eval_every", "eval_episodes") if getattr(args, k) is not None}
     try:
         return replace(AdaptationSettings(), **given)
-    except ValueError as err:
-        raise UsageError(f"--{str(err).replace('_', '-')}") from None
+    except ValueError as err:  # "FIELD must ...": the message names the flag instead
+        field, rest = str(err).split(" ", 1)
+        raise UsageError(f"--{field.replace('_', '-')} {rest}") from None
 
 
 def _check_compare(args: argparse.Namespace) -> None:
@@ -78,6 +79,20 @@ def run_curves(args: argparse.Namespace) -> int:
 
     write_report(args.out)
     return 0
+
+
+def quick_compare(sources: Path, out: Path, jobs: int, force: bool) -> None:
+    """A smoke test of the study into ``out``: every method on target c, seed 0, two rollouts of 2 x 64 env
+    steps, 200-step episodes (numbers meaningless); --force empties ``out`` first."""
+    from experiments.carracing import adaptation
+    from experiments.carracing.settings import SOURCE_PPO
+
+    settings = adaptation.AdaptationSettings(timesteps=256, eval_every=128, eval_episodes=1, final_eval_episodes=2,
+                                             context_steps=500, n_envs=2, episode_steps=200,
+                                             ppo=replace(SOURCE_PPO, n_steps=64, batch_size=64))  # fmt: skip
+    if force:
+        prepare_output_dir(out, force=True)
+    adaptation.study(["c"], list(adaptation.METHODS), [0], settings, sources, out, jobs)
 
 
 def add_commands(sub: Any) -> None:

@@ -107,9 +107,9 @@ def test_changed_settings_are_refused(study_out):
 
 
 def test_settings_must_be_whole_rollouts():
-    with pytest.raises(ValueError, match="multiple"):
+    with pytest.raises(ValueError, match="whole rollouts"):
         replace(TINY, timesteps=100)
-    with pytest.raises(ValueError, match="multiple"):
+    with pytest.raises(ValueError, match="whole rollouts"):
         AdaptationSettings(eval_every=5_000)
 
 
