@@ -12,7 +12,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from runkit.cli import check_input_dir, check_output_dir, nonnegative_int, positive_int
+from runkit.cli import check_input_dir, check_output_dir, nonnegative_int
 from runkit.errors import UsageError
 from runkit.runs import prepare_output_dir
 
@@ -22,16 +22,6 @@ DEFAULT_OUT = Path("benchmarks/results/carracing/adaptation")
 DEFAULT_TARGETS = ("a", "c", "e", "h")
 METHOD_NAMES = ("CARoL", "CARoL+", "PD", "LfS")  # adaptation.METHODS, without importing torch
 DEFAULT_SEEDS = (0, 1, 2, 3, 4)
-
-
-def target_argument(text: str) -> str:
-    """argparse type of --targets: a..h or a friction > 0, as its canonical name (tasks.target_name)."""
-    from experiments.carracing.tasks import target_name
-
-    try:
-        return target_name(text)
-    except ValueError as err:
-        raise argparse.ArgumentTypeError(str(err)) from None
 
 
 def settings_from(args: argparse.Namespace) -> Any:
@@ -49,7 +39,7 @@ def settings_from(args: argparse.Namespace) -> Any:
 def _check_compare(args: argparse.Namespace) -> None:
     """Parse-time checks of compare that concern several flags: the budget, duplicate entries."""
     settings_from(args)
-    for flag, values in (("--targets", args.targets), ("--methods", args.methods), ("--seeds", args.seeds)):
+    for flag, values in (("--targets", args.targets or []), ("--methods", args.methods), ("--seeds", args.seeds)):
         if len(set(values)) < len(values):
             raise UsageError(f"{flag} lists an entry twice: {' '.join(map(str, values))}")
 
@@ -62,13 +52,14 @@ def run_compare(args: argparse.Namespace) -> int:
     check_input_dir(args.sources, "--sources")
     adaptation.source_folders(args.sources)
     check_output_dir(args.out, "--out", force=True)  # an existing study is resumed
-    specs = [adaptation.RunSpec(t, m, s) for s in args.seeds for t in args.targets for m in args.methods]
+    targets = args.targets or list(DEFAULT_TARGETS)
+    specs = [adaptation.RunSpec(t, m, s) for s in args.seeds for t in targets for m in args.methods]
     if args.force:
         prepare_output_dir(args.out, force=True)
     else:
         adaptation.check_study(specs, settings, args.sources, args.out)
     args.out.mkdir(parents=True, exist_ok=True)
-    adaptation.study(args.targets, args.methods, args.seeds, settings, args.sources, args.out, args.jobs)
+    adaptation.study(targets, args.methods, args.seeds, settings, args.sources, args.out, args.jobs)
     return 0
 
 
@@ -97,35 +88,27 @@ def quick_compare(sources: Path, out: Path, jobs: int, force: bool) -> None:
 
 def add_commands(sub: Any) -> None:
     """Add ``compare`` and ``curves`` to the subcommands ``sub`` of ``python -m experiments.carracing``."""
+    from experiments import cli
     from experiments.carracing.adaptation import AdaptationSettings
+    from experiments.carracing.commands import target_argument
 
     defaults = AdaptationSettings()
     cmp = sub.add_parser("compare", help="the adaptation study: CARoL, CARoL+, PD, LfS runs and SK, with the report")
-    cmp.add_argument("--targets", nargs="+", type=target_argument, default=list(DEFAULT_TARGETS),
-                     help="targets a..h or frictions > 0 (default a c e h: mu 0.2 0.7 1.3 2.3)")  # fmt: skip
+    cli.add_targets(cmp, target_argument, "targets a..h or frictions > 0; default a c e h (mu 0.2 0.7 1.3 2.3)")
     cmp.add_argument("--methods", nargs="+", choices=METHOD_NAMES, default=list(METHOD_NAMES), help="methods")
     cmp.add_argument("--seeds", nargs="+", type=nonnegative_int, default=list(DEFAULT_SEEDS), help="run seeds")
-    cmp.add_argument(
-        "--timesteps",
-        type=positive_int,
-        default=None,
-        help=f"env steps per run, whole rollouts of {defaults.rollout} (default {defaults.timesteps})",
-    )
-    cmp.add_argument(
-        "--eval-every",
-        type=positive_int,
-        default=None,
-        help=f"env steps between curve evaluations, whole rollouts (default {defaults.eval_every})",
-    )
-    cmp.add_argument("--eval-episodes", type=positive_int, default=None,
-                     help=f"episodes per curve evaluation (default {defaults.eval_episodes})")  # fmt: skip
-    cmp.add_argument("--jobs", type=positive_int, default=1, help="runs in parallel (one process each)")
-    cmp.add_argument("--sources", type=Path, default=DEFAULT_SOURCES, help="root of the sources (SOURCES/T1..T3)")
-    cmp.add_argument("--out", type=Path, default=DEFAULT_OUT, help="study folder (an existing one is resumed)")
-    cmp.add_argument("--force", action="store_true", help="empty --out first and run every run again")
+    cli.add_count(cmp, "--timesteps", None, f"env steps per run, whole rollouts of {defaults.rollout} "
+                  f"(default: {defaults.timesteps})")  # fmt: skip
+    cli.add_count(cmp, "--eval-every", None, "env steps between curve evaluations, whole rollouts "
+                  f"(default: {defaults.eval_every})")  # fmt: skip
+    cli.add_count(cmp, "--eval-episodes", None, f"episodes per curve evaluation (default: {defaults.eval_episodes})")
+    cli.add_jobs(cmp, "runs")
+    cli.add_folder(cmp, "--sources", DEFAULT_SOURCES, "root of the sources (SOURCES/T1..T3)")
+    cli.add_folder(cmp, "--out", DEFAULT_OUT, "study folder (an existing one is resumed)")
+    cli.add_switch(cmp, "--force", "empty --out first and run every run again")
     cmp.add_check(_check_compare)
     cmp.set_defaults(run=run_compare)
 
     crv = sub.add_parser("curves", help="the adaptation report (summary.json, curves.png) from finished runs")
-    crv.add_argument("--out", type=Path, default=DEFAULT_OUT, help="study folder")
+    cli.add_folder(crv, "--out", DEFAULT_OUT, "study folder")
     crv.set_defaults(run=run_curves)

@@ -162,12 +162,11 @@ def test_report_writes_the_summary_and_the_figure(study_out):
 @pytest.fixture
 def adapt_main(monkeypatch):
     """`main(argv)` of a parser holding the compare and curves subcommands, run from the repository."""
-    from experiments.cli import run_command
-    from runkit.cli import ArgumentParser
+    from experiments.cli import experiment_parser, run_command
 
     def main(argv):
-        parser = ArgumentParser(prog="python -m experiments.carracing")
-        add_commands(parser.add_subparsers(required=True, metavar="command"))
+        parser, sub = experiment_parser("carracing", "the adaptation study")
+        add_commands(sub)
         return run_command(parser, argv)
 
     monkeypatch.chdir(REPO_DIR)
