@@ -30,7 +30,7 @@ from typing import TYPE_CHECKING, Any, Final
 
 import numpy as np
 
-from experiments.carracing.settings import CONTEXT_STEPS, REDUCTION, SOURCE_PPO, TEMPERATURE
+from experiments.carracing.settings import CONTEXT_STEPS, REDUCTION, SOURCE_PPO, TEMPERATURE, SourceSettings
 from experiments.carracing.tasks import SOURCE_TASKS, target_friction
 from runkit.errors import UsageError
 from runkit.locking import compute_once, exclusive_lock
@@ -71,11 +71,11 @@ class AdaptationSettings:
 
     Target network: the paper's lighter actor on the feature observation, an MLP of ``target_net`` = (64, 64)
     tanh hidden layers for actor and critic, narrower than the sources' (128, 128). ``ppo`` is the sources'
-    recipe (settings.SOURCE_PPO: Adam, gamma 0.99, lr 3e-4), which LfS uses as is and the CARoL methods use for
-    their rollouts and updates; ``divergence`` is CarolPPO's D. Evaluations: ``eval_episodes`` (curve) and
-    ``final_eval_episodes`` (final, SK) episodes of the mean action from reset seed EVAL_SEED, episodes of at
-    most ``episode_steps`` env steps (training too). ``context_steps``: explorer env steps of context per
-    (target, seed), as in the weights table.
+    recipe (settings.SOURCE_PPO: Adam, gamma 0.99, lr 3e-4) on as many envs as theirs (``n_envs``): LfS uses it
+    as is, the CARoL methods for their rollouts and updates; ``divergence`` is CarolPPO's D. Evaluations:
+    ``eval_episodes`` (curve) and ``final_eval_episodes`` (final, SK) episodes of the mean action from reset
+    seed EVAL_SEED, episodes of at most ``episode_steps`` env steps (training too). ``context_steps``: explorer
+    env steps of context per (target, seed), as in the weights table.
     """
 
     timesteps: int = 49_152
@@ -84,7 +84,7 @@ class AdaptationSettings:
     final_eval_episodes: int = 20
     context_steps: int = CONTEXT_STEPS
     target_net: tuple[int, ...] = (64, 64)
-    n_envs: int = 8
+    n_envs: int = SourceSettings.n_envs
     ppo: PPOHyperparameters = SOURCE_PPO
     divergence: str = "kl"
     episode_steps: int = EPISODE_STEPS
@@ -274,9 +274,8 @@ def adapt(spec: RunSpec, settings: AdaptationSettings, sources_root: Path, out: 
     torch.set_num_threads(1)
     start = time.perf_counter()
     digests = sources_digests(sources_root)
-    uses_sources = METHODS[spec.method][1] > 0
-    context_w = context_weights(spec.target, spec.seed, settings, sources_root, out) if \
-        METHODS[spec.method][2] == "context" else None  # fmt: skip
+    uses_sources, uses_context = METHODS[spec.method][1] > 0, METHODS[spec.method][2] == "context"
+    context_w = context_weights(spec.target, spec.seed, settings, sources_root, out) if uses_context else None
     weights = method_weights(spec.method, context_w)
     sources = [carol.load_source(folder) for folder in source_folders(sources_root)] if uses_sources else []
     model = build_target(spec, sources, weights, settings)
