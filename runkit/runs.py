@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import shutil
 from pathlib import Path
 from typing import Any
@@ -14,6 +15,24 @@ from runkit.cli import check_output_dir
 def write_json(path: Path, data: Any) -> None:
     """Atomically write `data` as indented JSON (non-JSON values as their str)."""
     atomic_write(path, lambda f: f.write((json.dumps(data, indent=2, default=str) + "\n").encode()))
+
+
+def finite_or_null(data: Any) -> Any:
+    """`data` with every float that is NaN or infinite (a mean over no episodes, say) replaced by None, in nested
+    dicts, lists and tuples."""
+    if isinstance(data, float):
+        return data if math.isfinite(data) else None
+    if isinstance(data, dict):
+        return {k: finite_or_null(v) for k, v in data.items()}
+    if isinstance(data, list | tuple):
+        return [finite_or_null(v) for v in data]
+    return data
+
+
+def write_strict_json(path: Path, data: Any) -> None:
+    """Atomically write `data` as strict, indented JSON: NaN and infinities become null (`finite_or_null`)."""
+    text = json.dumps(finite_or_null(data), indent=2, allow_nan=False, default=str) + "\n"
+    atomic_write(path, lambda f: f.write(text.encode()))
 
 
 def prepare_output_dir(path: Path, force: bool, flag: str = "--out", hint: str = "") -> Path:

@@ -28,7 +28,7 @@ from offroad_sim.sources.context_data import (
 from offroad_sim.terrain_code import load_shipped_encoder
 from offroad_sim.terrain_code.weights import SHIPPED_WEIGHTS
 from runkit.provenance import git_commit, versions
-from runkit.runs import prepare_output_dir, write_json
+from runkit.runs import prepare_output_dir, write_strict_json
 from terrains import CARD_PRESETS, PRESETS
 
 CARD_EVAL_EPISODES = 50
@@ -154,10 +154,8 @@ def export_source(
         "export_git_commit": commit,
         "export_wall_time_s": round(time.perf_counter() - started, 1),
     }
-    write_json(out_dir / "model_card.json", card)
-    own = evaluation[terrain]
-    print(
-        f"exported {out_dir}: success {own['success_rate']:.2f} on {terrain}, transition val mse "
-        f"{report.val_mse:.4g} (no-change baseline {report.val_nochange_mse:.4g})"
-    )
+    write_strict_json(out_dir / "model_card.json", card)
+    success = ", ".join(f"{name} {result['success_rate']:.2f}" for name, result in evaluation.items())
+    print(f"exported {out_dir}: success {success}; transition val mse {report.val_mse:.4g} (no-change baseline "
+          f"{report.val_nochange_mse:.4g})")  # fmt: skip
     return out_dir

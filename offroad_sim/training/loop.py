@@ -34,7 +34,7 @@ from offroad_sim.training.vec_env import make_vec_env, model_vec_env
 from runkit.atomic import atomic_write
 from runkit.interrupts import Interrupted, StopSignals
 from runkit.provenance import git_commit, versions
-from runkit.runs import prepare_output_dir, write_json
+from runkit.runs import prepare_output_dir, write_json, write_strict_json
 
 
 class StopTraining(Exception):
@@ -113,10 +113,7 @@ def eval_line(row: dict[str, float], what: str = "eval") -> str:
 
 def write_summary(out: Path, summary: dict[str, Any]) -> None:
     """out/summary.json as strict JSON: a NaN (a mean over no episodes) is written as null."""
-    strict = {k: ({n: None if isinstance(v, float) and math.isnan(v) else v for n, v in value.items()}
-                  if isinstance(value, dict) else value) for k, value in summary.items()}  # fmt: skip
-    text = json.dumps(strict, indent=2, allow_nan=False) + "\n"
-    atomic_write(out / "summary.json", lambda f: f.write(text.encode()))
+    write_strict_json(out / "summary.json", summary)
 
 
 def new_model(cfg: TrainConfig, venv) -> ResumablePPO:

@@ -349,3 +349,23 @@ def test_a_recorded_path_is_relative_to_the_repository_inside_it_and_absolute_ou
 
     assert repo_relative(REPO_DIR / "policies" / "grass") == "policies/grass"
     assert repo_relative(tmp_path / "x") == str((tmp_path / "x").resolve())
+
+
+def test_strict_json_writes_null_for_nan_and_infinities(tmp_path):
+    import json
+    import math
+
+    from runkit.runs import write_strict_json
+
+    data = {"mean": math.nan, "rows": [1.5, math.inf, (-math.inf, 2)], "nested": {"x": {"y": math.nan}}, "n": 3}
+    write_strict_json(tmp_path / "a.json", data)
+    text = (tmp_path / "a.json").read_text()
+    assert "NaN" not in text and "Infinity" not in text
+    assert json.loads(text) == {"mean": None, "rows": [1.5, None, [None, 2]], "nested": {"x": {"y": None}}, "n": 3}
+
+
+def test_ppo_hyperparameters_give_sb3_keyword_arguments_without_the_policys_spread():
+    from runkit.ppo import PPOHyperparameters
+
+    kwargs = PPOHyperparameters(batch_size=64).sb3_kwargs()
+    assert kwargs["batch_size"] == 64 and "log_std_init" not in kwargs and len(kwargs) == 8
