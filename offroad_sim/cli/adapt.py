@@ -123,8 +123,12 @@ def add_method_arguments(p: argparse.ArgumentParser, d: AdaptConfig) -> None:
                    help="quality-aware weights for CARoL and CARoL+: w_i ~ exp(-L_i / T + eta * A_i), A_i source i's "
                         "success in --quality-episodes trials on the target minus the sources' mean (0: plain "
                         "CARoL; the benchmark's eta: python -m offroad_sim.online eta)")  # fmt: skip
-    p.add_argument("--quality-episodes", type=positive_int, default=d.quality_episodes,
-                   help="quality trials per source with --quality-eta > 0 (extra target episodes: this x sources)")
+    p.add_argument(
+        "--quality-episodes",
+        type=positive_int,
+        default=d.quality_episodes,
+        help="quality trials per source with --quality-eta > 0 (extra target episodes: this x sources)",
+    )
     p.add_argument("--iterations", type=positive_int, default=d.iterations, help="adaptation iterations (paper: 10)")
     p.add_argument(
         "--episodes-per-iteration",
