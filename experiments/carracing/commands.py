@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from experiments import cli
+from experiments.carracing.adaptation_cli import add_commands, quick_compare
 from experiments.carracing.settings import (
     CONTEXT_SEEDS,
     CONTEXT_STEPS,
@@ -208,7 +209,7 @@ def run_report(args: argparse.Namespace) -> int:
 
 def run_all(args: argparse.Namespace) -> int:
     """Sources (trained where a folder has no model card; with --quick tiny ones in OUT/sources), then the
-    weights table in OUT and the report."""
+    weights table in OUT, with --quick a tiny adaptation study in OUT/adaptation, and the report."""
     sources = args.out / "sources" if args.quick else args.sources
     check_output_dir(args.out, "--out", force=True)
     settings = SourceSettings(timesteps=DEFAULT_STEPS)
@@ -223,6 +224,8 @@ def run_all(args: argparse.Namespace) -> int:
     argv = ["weights", "--sources", str(sources), "--out", str(args.out), "--context-steps", str(context_steps),
             "--context-seeds", str(seeds)] + (["--force"] if args.force else [])  # fmt: skip
     run_weights(build_parser().parse_args(argv))
+    if args.quick:
+        quick_compare(sources, args.out / "adaptation", args.jobs, args.force)
     return run_report(build_parser().parse_args(["report", "--sources", str(sources), "--out", str(args.out)]))
 
 
@@ -279,10 +282,16 @@ def build_parser() -> argparse.ArgumentParser:
     rep.set_defaults(run=run_report)
 
     all_ = sub.add_parser("all", help="sources where missing, then the weights table")
-    cli.add_switch(all_, "--quick", "smoke test: tiny sources in OUT/sources, 2 context seeds (a few minutes)")
+    cli.add_switch(
+        all_,
+        "--quick",
+        "smoke test: tiny sources in OUT/sources, 2 context seeds, a tiny adaptation "
+        "study in OUT/adaptation (a few minutes)",
+    )
     cli.add_folder(all_, "--sources", DEFAULT_SOURCES, "root of the sources (not with --quick)")
     cli.add_jobs(all_, "sources trained")
     cli.add_folder(all_, "--out", DEFAULT_RESULTS, "results folder")
     cli.add_switch(all_, "--force", "recompute finished weights units")
     all_.set_defaults(run=run_all)
+    add_commands(sub)
     return parser
