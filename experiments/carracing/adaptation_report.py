@@ -20,6 +20,7 @@ from scipy import stats
 import carol
 from experiments.carracing.adaptation import METHODS, RESULTS_FOLDER, SK_FILE
 from experiments.carracing.tasks import target_friction
+from experiments.figures import label_panel, panel_grid, save_grid
 from experiments.lunarlander.report import curve_matrix
 from runkit.errors import UsageError
 from runkit.runs import write_json
@@ -134,14 +135,7 @@ def differences(runs: dict[str, dict[str, list[dict[str, Any]]]], sk: dict[str, 
 def plot_curves(runs: dict[str, dict[str, list[dict[str, Any]]]], sk: dict[str, Any], path: Path) -> Path:
     """The paper's reward figure: per target a panel of each method's seed-mean evaluation return against env
     steps with its Student-t 95% band over seeds; dashed lines: each source applied directly (SK, final)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    cols = min(4, len(runs))
-    rows = -(-len(runs) // cols)
-    fig, axes = plt.subplots(rows, cols, figsize=(3.6 * cols, 2.9 * rows), squeeze=False)
+    fig, axes = panel_grid(len(runs), 4, (3.6, 2.9))
     for ax, (target, by_method) in zip(axes.flat, runs.items(), strict=False):
         for method in [m for m in METHODS if m in by_method]:
             steps, curves = curve_matrix(by_method[method])
@@ -152,20 +146,9 @@ def plot_curves(runs: dict[str, dict[str, list[dict[str, Any]]]], sk: dict[str, 
                                 color=COLORS.get(method), alpha=0.15, lw=0)  # fmt: skip
         for k, (name, row) in enumerate(sk.get(target, {}).items()):
             ax.axhline(row["mean"], ls="--", lw=0.9, color=f"C{k + 5}", label=f"SK {name}")
-        ax.set_title(f"({target}) mu = {target_friction(target):g}", fontsize=9)
-        ax.set_xlabel("env steps", fontsize=8)
-        ax.set_ylabel("return", fontsize=8)
-        ax.tick_params(labelsize=7)
-    for ax in list(axes.flat)[len(runs) :]:
-        ax.axis("off")
-    handles, labels = axes.flat[0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="lower center", ncol=len(labels), fontsize=8, frameon=False)
-    fig.suptitle("CarRacing with friction: adaptation (mean over seeds, Student-t 95% band)", fontsize=10)
-    fig.tight_layout(rect=(0, 0.06, 1, 0.96))
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110, bbox_inches="tight")
-    plt.close(fig)
-    return path
+        label_panel(ax, f"({target}) mu = {target_friction(target):g}")
+    title = "CarRacing with friction: adaptation (mean over seeds, Student-t 95% band)"
+    return save_grid(fig, axes, len(runs), title, path, 0.06)
 
 
 def format_differences(rows: list[dict[str, Any]]) -> str:

@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 import carol
+from experiments.figures import label_panel, panel_grid, save_grid
 from experiments.lunarlander.comparison import METHODS, RESULTS_FOLDER
 from experiments.lunarlander.tasks import in_source_hull, ordered_targets, target_task
 
@@ -206,15 +207,8 @@ def _steps_text(row: dict[str, Any] | None) -> str:
 def plot_curves(runs: dict[str, dict[str, list[dict[str, Any]]]], sk: dict[str, Any], path: Path, title: str) -> Path:
     """A grid like the paper's reward figure: seed-mean evaluation return (band: min..max over seeds) per
     method against env steps, one panel per target; dashed lines: each source applied directly (SK)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     targets = ordered_targets(runs)
-    cols = min(5, len(targets))
-    rows = int(np.ceil(len(targets) / cols))
-    fig, axes = plt.subplots(rows, cols, figsize=(3.4 * cols, 2.8 * rows), squeeze=False)
+    fig, axes = panel_grid(len(targets), 5, (3.4, 2.8))
     for ax, target in zip(axes.flat, targets, strict=False):
         for method, records in runs[target].items():
             steps, curves = curve_matrix(records)
@@ -223,19 +217,5 @@ def plot_curves(runs: dict[str, dict[str, list[dict[str, Any]]]], sk: dict[str, 
         for k, (name, v) in enumerate(sk.get(target, {}).items()):
             ax.axhline(v["mean"], ls="--", lw=0.8, color=f"C{k + 5}", label=f"SK {name}")
         g, w = target_task(target)
-        ax.set_title(
-            f"({target}) g={g:g}, F_w={w:g}" + ("" if in_source_hull((g, w)) else "  [out of hull]"), fontsize=9
-        )
-        ax.set_xlabel("env steps", fontsize=8)
-        ax.set_ylabel("return", fontsize=8)
-        ax.tick_params(labelsize=7)
-    for ax in list(axes.flat)[len(targets) :]:
-        ax.axis("off")
-    handles, labels = axes.flat[0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="lower center", ncol=len(labels), fontsize=8, frameon=False)
-    fig.suptitle(title, fontsize=10)
-    fig.tight_layout(rect=(0, 0.05, 1, 0.97))
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110, bbox_inches="tight")  # the one-row legend can be wider than the panels
-    plt.close(fig)
-    return path
+        label_panel(ax, f"({target}) g={g:g}, F_w={w:g}" + ("" if in_source_hull((g, w)) else "  [out of hull]"))
+    return save_grid(fig, axes, len(targets), title, path, 0.05)
