@@ -23,7 +23,7 @@ from offroad_sim.adaptation.config import AdaptConfig
 from offroad_sim.constants import POLICIES_DIR
 from runkit.atomic import atomic_write
 from runkit.provenance import git_commit, versions
-from runkit.runs import prepare_output_dir, write_json
+from runkit.runs import prepare_output_dir, write_json, write_strict_json
 
 if TYPE_CHECKING:
     from offroad_sim.adaptation.pipeline import SeedResult
@@ -84,9 +84,9 @@ def write_outputs(out: Path, cfg: AdaptConfig, names: list[str], runs: list[Seed
     write_json(out / "weights.json", weights)  # fmt: skip
     write_episodes_csv(out / "episodes.csv", runs)
     compute = sum(r.timings["total_s"] for r in runs)
-    write_json(out / "results.json", [{"seed": r.seed, "summary": r.summary, "curves": r.curves,
-                                       "timings": r.timings} for r in runs]
-               + [{"wall_time_s": wall_s, "compute_time_s": compute}])  # fmt: skip
+    write_strict_json(out / "results.json", [{"seed": r.seed, "summary": r.summary, "curves": r.curves,
+                                              "timings": r.timings} for r in runs]
+                      + [{"wall_time_s": wall_s, "compute_time_s": compute}])  # fmt: skip
     plot_curves(out / "curves.png", runs, run_title(cfg))
     summary = summary_markdown(cfg, json.loads((out / "config.json").read_text())["command"], names, runs)
     atomic_write(out / "summary.md", lambda f: f.write(summary.encode()))
