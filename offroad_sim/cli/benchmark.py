@@ -6,6 +6,7 @@
     python -m offroad_sim.benchmark run [--targets ...] [--methods ...] [--pipeline-seeds ...] [--source-seeds ...]
     python -m offroad_sim.benchmark summary                            # <out>/summary.json: one row per unit
     python -m offroad_sim.benchmark report [--markdown F]              # tables, t intervals, verdicts
+    python -m offroad_sim.benchmark compare-runs --a RUN... --b RUN... [--method CARoL]  # B - A by seed
 
 `run` computes the plan's units (offroad_sim.adaptation.protocol.plan: one (target, source seed, pipeline
 seed, method) each, the most decisive first) that have no file yet under --out (default
@@ -46,6 +47,7 @@ COMMANDS = {
     "run": "the held-out adaptation units not yet computed, the most decisive first (resumable)",
     "summary": "<out>/summary.json: one row per finished unit",
     "report": "per target: every method, the claims with Student-t intervals and verdicts",
+    "compare-runs": "a method of one set of adapt runs against one of another, paired by pipeline seed",
 }
 
 
@@ -84,6 +86,14 @@ def build_parser() -> argparse.ArgumentParser:
         subs[name].add_argument("--force", action="store_true", help="overwrite an existing output file")
     subs["summary"].add_argument("--json", type=Path, default=None, help="output (default: <out>/summary.json)")
     subs["report"].add_argument("--markdown", type=Path, default=None, help="also write the report here")
+    cmp_ = subs["compare-runs"]
+    for flag in ("--a", "--b"):
+        cmp_.add_argument(flag, nargs="+", type=Path, required=True, help="finished adapt run folders (results.json)")
+    cmp_.add_argument("--method", default="CARoL", help="the method of --a (and of --b without --method-b)")
+    cmp_.add_argument("--method-b", default=None, help="the method of --b (default: --method)")
+    cmp_.add_argument("--labels", nargs=2, default=["A", "B"], metavar=("A", "B"), help="names of the two sets")
+    cmp_.add_argument("--json", type=Path, default=None, help="also write the rows and claims here")
+    cmp_.add_argument("--force", action="store_true", help="overwrite an existing --json file")
     return parser
 
 
@@ -147,6 +157,16 @@ def run_command(args: argparse.Namespace) -> None:
         print(benchmark.context_bias(args.out, SOURCE_SEEDS[args.source_seed], args.seeds, **sweep))
     elif args.command == "run":
         run_heldout(args, sweep)
+    elif args.command == "compare-runs":
+        from offroad_sim.adaptation.compare_runs import compare_runs, markdown
+        from runkit.runs import write_strict_json
+
+        if args.json is not None:
+            check_output_file(args.json, "--json", args.force)
+        result = compare_runs(args.a, args.b, args.method, args.method_b or args.method, tuple(args.labels))
+        print(markdown(result))
+        if args.json is not None:
+            write_strict_json(args.json, result)
     elif args.command == "summary":
         from offroad_sim.adaptation.heldout import write_summary
 
