@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import math
 from pathlib import Path
 
 import numpy as np
@@ -77,6 +78,19 @@ def run_title(cfg: AdaptConfig) -> str:
     return f"CARoL on held-out {cfg.target}: {cfg.iterations} iterations x {cfg.episodes_per_iteration} episodes"
 
 
+def headline_table(runs: list[SeedResult]) -> str:
+    """Per seed, the benchmark's headline (docs/results/offroad.md) on this run's episodes: CARoL's success
+    against the best SK of that seed and against PD, as differences of success rates (paired episodes)."""
+    lines = ["| seed | CARoL | best SK | CARoL - best SK | CARoL - PD |", "|---|---|---|---|---|"]
+    for r in runs:
+        rate = {name: s["success_rate"] for name, s in r.summary.items()}
+        best = max((n for n in rate if n.startswith("SK ")), key=lambda n: rate[n])
+        carol, pd = rate.get("CARoL", math.nan), rate.get("PD", math.nan)
+        lines.append(f"| {r.seed} | {carol:.2f} | {best} {rate[best]:.2f} | {carol - rate[best]:+.2f} | "
+                     f"{carol - pd:+.2f} |")  # fmt: skip
+    return "\n".join(lines) + "\n\nOne run's seeds; the benchmark's intervals over 10+ seeds: docs/results/offroad.md."
+
+
 def summary_markdown(cfg: AdaptConfig, command: str, source_names: list[str], runs: list[SeedResult]) -> str:
     """A run's summary.md: command, methods legend, weights, held-out evaluation and the curves' link."""
     return (
@@ -86,6 +100,7 @@ def summary_markdown(cfg: AdaptConfig, command: str, source_names: list[str], ru
         f"## Methods\n\n{methods_legend(list(runs[0].results))}\n\n"
         f"## Similarity weights\n\n{weights_table(source_names, runs)}\n\n"
         f"## Held-out evaluation\n\n{comparison_table(runs)}\n\n"
+        f"## Headline\n\n{headline_table(runs)}\n\n"
         "Success rate (training episodes) and episode reward per adaptation episode: [curves.png](curves.png).\n"
     )
 

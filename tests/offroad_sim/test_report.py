@@ -40,11 +40,18 @@ def summary() -> str:
 
 
 def test_every_row_of_the_table_is_explained_in_one_line(summary):
-    evaluation = summary.split("## Held-out evaluation")[1]
+    evaluation = summary.split("## Held-out evaluation")[1].split("## Headline")[0]
     rows = [line.split("|")[1].strip() for line in evaluation.splitlines() if line.startswith("| ")][1:]
     legend = {line[4:].split("**")[0] for line in summary.splitlines() if line.startswith("- **")}
     assert set(rows) == legend
     assert {"SK concrete", "SK grass", "CARoL", "CARoL+", "PD", "LfS", "fixed w=0.3", "LfS x3"} <= legend
+
+
+def test_the_headline_compares_carol_with_the_best_source_and_pd_per_seed(summary):
+    headline = summary.split("## Headline")[1]
+    rows = [line for line in headline.splitlines() if line.startswith("| ") and not line.startswith("| seed")]
+    assert len(rows) == 2  # one per seed
+    assert [cell.strip() for cell in rows[0].split("|")[1:-1]] == ["0", "0.50", "SK concrete 0.50", "+0.00", "+0.00"]
 
 
 def test_a_method_without_successes_reads_no_successes_not_nan(summary):
