@@ -100,6 +100,9 @@ class AdaptationSettings:
         for name in ("eval_episodes", "final_eval_episodes", "context_steps", "episode_steps", "n_envs"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if self.eval_episodes > self.final_eval_episodes:  # SK's curve value reuses the final evaluation's episodes
+            raise ValueError(f"eval_episodes must be at most final_eval_episodes ({self.final_eval_episodes}), got "
+                             f"{self.eval_episodes}")  # fmt: skip
 
     @property
     def rollout(self) -> int:
@@ -365,6 +368,9 @@ def check_study(specs: list[RunSpec], settings: AdaptationSettings, sources_root
     for spec in specs:
         found_run(spec, settings, out, digests)
         found_context(out, spec.target, spec.seed, key)
+    for path in sorted((out / RESULTS_FOLDER).glob("*/*/seed*.json")):  # the runs this call does not ask for too
+        if json.loads(path.read_text())["settings"] != settings.record():
+            raise UsageError(f"{path} was made with other settings; pass --force or choose another --out")
     if (out / SK_FILE).is_file() and json.loads((out / SK_FILE).read_text())["made_with"] != sk_key(settings, digests):
         raise UsageError(f"{out / SK_FILE} was made with other evaluation settings or sources; pass --force or "
                          "another --out")  # fmt: skip

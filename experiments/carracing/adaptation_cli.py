@@ -12,15 +12,16 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+from experiments.carracing.adaptation import METHODS
+from experiments.carracing.settings import DEFAULT_SOURCES
 from runkit.cli import check_input_dir, check_output_dir, nonnegative_int
 from runkit.errors import UsageError
 from runkit.runs import prepare_output_dir
 
-DEFAULT_SOURCES = Path("policies/carracing")
 DEFAULT_OUT = Path("benchmarks/results/carracing/adaptation")
 #: The targets of the study by default: mu = 0.2, 0.7, 1.3, 2.3 (none of them a source's friction).
 DEFAULT_TARGETS = ("a", "c", "e", "h")
-METHOD_NAMES = ("CARoL", "CARoL+", "PD", "LfS")  # adaptation.METHODS, without importing torch
+METHOD_NAMES = tuple(METHODS)
 DEFAULT_SEEDS = (0, 1, 2, 3, 4)
 
 

@@ -45,10 +45,16 @@ def t_interval(values: np.ndarray | list[float], level: float = 0.95) -> tuple[f
 
 
 def load_runs(out: Path) -> dict[str, dict[str, list[dict[str, Any]]]]:
-    """{target: {method: [run records sorted by seed]}} of every finished run under ``out``, targets by friction."""
+    """{target: {method: [run records sorted by seed]}} of every finished run under ``out``, targets by friction;
+    UsageError when the runs were made with different settings (their curves and budgets would not compare)."""
     runs: dict[str, dict[str, list[dict[str, Any]]]] = {}
+    settings = None
     for path in sorted((out / RESULTS_FOLDER).glob("*/*/seed*.json")):
         record = json.loads(path.read_text())
+        settings = record["settings"] if settings is None else settings
+        if record["settings"] != settings:
+            raise UsageError(f"{path} was made with other settings than the other runs of {out}: one study, one "
+                             "set of settings")  # fmt: skip
         runs.setdefault(record["target"], {}).setdefault(record["method"], []).append(record)
     for by_method in runs.values():
         for records in by_method.values():

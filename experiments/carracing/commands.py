@@ -20,6 +20,7 @@ from experiments.carracing.adaptation_cli import add_commands, quick_compare
 from experiments.carracing.settings import (
     CONTEXT_SEEDS,
     CONTEXT_STEPS,
+    DEFAULT_SOURCES,
     EVAL_SEED,
     REDUCTION,
     SOURCE_PPO,
@@ -32,7 +33,6 @@ from runkit.cli import check_input_dir, check_output_dir, check_output_file, pos
 from runkit.errors import UsageError
 from runkit.runs import write_json
 
-DEFAULT_SOURCES = Path("policies/carracing")
 DEFAULT_RESULTS = Path("benchmarks/results/carracing")
 DESCRIPTION = (
     "The paper's CarRacing experiment (road friction): train PPO sources and their transition models, and "

@@ -4,6 +4,7 @@ parses and checks its arguments against them before torch and SB3 load (`--help`
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Final
 
 from runkit.ppo import PPOHyperparameters
@@ -19,6 +20,8 @@ TEMPERATURE = 0.05
 CONTEXT_STEPS = 3000
 #: Context seeds of the weights table.
 CONTEXT_SEEDS = 10
+#: Where the shipped sources live (SOURCES/T1..T3).
+DEFAULT_SOURCES = Path("policies/carracing")
 #: First reset seed of the model cards' own-friction evaluation episodes.
 EVAL_SEED = 10_000
 

@@ -106,6 +106,26 @@ def test_changed_settings_are_refused(study_out):
     assert path.stat().st_mtime_ns == mtime
 
 
+def test_a_new_seed_or_method_with_other_settings_is_refused_and_a_mixed_study_not_reported(study_out, tmp_path):
+    other = replace(TINY, eval_episodes=2)
+    with pytest.raises(UsageError, match="other settings"):  # seed 1 is new, but seed 0's runs differ
+        adaptation.study(["c"], ["LfS"], [1], other, SOURCES, study_out, jobs=1)
+    assert not RunSpec("c", "LfS", 1).path(study_out).exists()
+    mixed = tmp_path / "mixed"
+    for seed, settings in ((0, TINY), (1, other)):
+        spec = RunSpec("c", "LfS", seed)
+        spec.path(mixed).parent.mkdir(parents=True, exist_ok=True)
+        record = json.loads(RunSpec("c", "LfS", 0).path(study_out).read_text())
+        spec.path(mixed).write_text(json.dumps({**record, "seed": seed, "settings": settings.record()}))
+    with pytest.raises(UsageError, match="other settings than the other runs"):
+        adaptation_report.load_runs(mixed)
+
+
+def test_the_curve_evaluation_is_no_larger_than_the_final_one():
+    with pytest.raises(ValueError, match="eval_episodes must be at most final_eval_episodes"):
+        replace(TINY, eval_episodes=3)
+
+
 def test_settings_must_be_whole_rollouts():
     with pytest.raises(ValueError, match="whole rollouts"):
         replace(TINY, timesteps=100)
