@@ -26,7 +26,10 @@ class PPOHyperparameters:
     """Initial log standard deviation of the Gaussian policy (action units)."""
 
     def sb3_kwargs(self) -> dict[str, Any]:
-        """The keyword arguments of `stable_baselines3.PPO` (log_std_init goes to its policy_kwargs instead)."""
+        """The keyword arguments of `stable_baselines3.PPO` (log_std_init goes to its policy_kwargs instead);
+        ValueError while batch_size is None (the caller's to choose)."""
+        if self.batch_size is None:
+            raise ValueError("PPO's batch_size is None: choose it (e.g. dataclasses.replace(ppo, batch_size=256))")
         kwargs = {field.name: getattr(self, field.name) for field in dataclasses.fields(PPOHyperparameters)}
         del kwargs["log_std_init"]
         return kwargs

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import numbers
 import shutil
 from pathlib import Path
 from typing import Any
@@ -19,9 +20,12 @@ def write_json(path: Path, data: Any) -> None:
 
 def finite_or_null(data: Any) -> Any:
     """`data` with every float that is NaN or infinite (a mean over no episodes, say) replaced by None, in nested
-    dicts, lists and tuples."""
-    if isinstance(data, float):
-        return data if math.isfinite(data) else None
+    dicts, lists and tuples; numpy numbers become Python ones."""
+    if isinstance(data, numbers.Integral) and not isinstance(data, bool):
+        return int(data)  # numpy integers too
+    if isinstance(data, numbers.Real):
+        value = float(data)  # numpy floats too
+        return value if math.isfinite(value) else None
     if isinstance(data, dict):
         return {k: finite_or_null(v) for k, v in data.items()}
     if isinstance(data, list | tuple):

@@ -29,10 +29,7 @@ def run_rows(folders: Sequence[Path], label: str) -> list[Row]:
     without a finished run, or a pipeline seed found in two folders."""
     rows: list[Row] = []
     for folder in folders:
-        path = Path(folder) / "results.json"
-        if not path.is_file():
-            raise UsageError(f"{folder}: no results.json (not a finished adapt run)")
-        for entry in json.loads(path.read_text()):
+        for entry in read_json(Path(folder) / "results.json"):
             if "seed" not in entry:
                 continue  # the run's timing entry
             if any(r["pipeline_seed"] == entry["seed"] for r in rows):
@@ -42,6 +39,32 @@ def run_rows(folders: Sequence[Path], label: str) -> list[Row]:
                              "episodes": s["episodes"], "successes": round(s["success_rate"] * s["episodes"]),
                              "roll_mean_deg": s["roll_mean"], "pitch_mean_deg": s["pitch_mean"]})  # fmt: skip
     return rows
+
+
+def read_json(path: Path) -> Any:
+    """The JSON of a finished run's file; UsageError when it is missing or unreadable."""
+    if not path.is_file():
+        raise UsageError(f"{path.parent}: no {path.name} (not a finished adapt run)")
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError) as err:
+        raise UsageError(f"{path}: not readable as JSON ({err})") from None
+
+
+EPISODES_KEYS = ("target", "friction", "eval_episodes")
+"""The settings that make a seed's evaluation episodes the same in two runs (with the pipeline seed)."""
+
+
+def check_same_episodes(folders: Sequence[Path]) -> None:
+    """UsageError unless every run folder's config.json has the same target, friction and evaluation episodes
+    (else a seed of one run and the same seed of another do not drive the same episodes)."""
+    first: dict[str, Any] | None = None
+    for folder in folders:
+        config = read_json(Path(folder) / "config.json")["config"]
+        found = {k: config.get(k) for k in EPISODES_KEYS}
+        first = found if first is None else first
+        if found != first:
+            raise UsageError(f"{folder} evaluates other episodes ({found}) than {folders[0]} ({first}): not paired")
 
 
 def seed_values(rows: list[Row], method: str, name: str) -> dict[int, float]:
@@ -71,7 +94,9 @@ def paired_claims(a: list[Row], b: list[Row], method_a: str, method_b: str) -> l
 
 def compare_runs(a: Sequence[Path], b: Sequence[Path], method_a: str, method_b: str,
                  labels: tuple[str, str] = ("A", "B")) -> dict[str, Any]:  # fmt: skip
-    """The flat `rows` of both sets of runs and the `claims` of B's `method_b` against A's `method_a`."""
+    """The flat `rows` of both sets of runs and the `claims` of B's `method_b` against A's `method_a`; UsageError
+    unless every run evaluates the same episodes (check_same_episodes)."""
+    check_same_episodes([*a, *b])
     rows_a, rows_b = run_rows(a, labels[0]), run_rows(b, labels[1])
     return {
         "labels": list(labels),

@@ -6,8 +6,12 @@ the sources' transition models (offroad_sim.adaptation.context); (3) adapt a {32
 CARoL (Algorithm 1) and the baselines on the same budget (offroad_sim.adaptation.methods); (4) evaluate
 every method and each source (SK) on the same held-out episodes.
 
-Reset seeds keep the phases apart (offroad_sim.seeds): TARGET_CONTEXT, ADAPTATION and HELD_OUT_EVAL, each
-offset by PIPELINE_STRIDE x the pipeline seed; each maps to a held-out geometry through the preset.
+With AdaptConfig.quality_eta > 0, step 2 also drives each source on the target (its quality trials) and tilts
+the weights by its success (carol.quality_weights).
+
+Reset seeds keep the phases apart (offroad_sim.seeds): TARGET_CONTEXT, QUALITY_TRIALS, ADAPTATION and
+HELD_OUT_EVAL, each offset by PIPELINE_STRIDE x the pipeline seed; each maps to a held-out geometry through the
+preset.
 """
 
 from __future__ import annotations
@@ -243,26 +247,30 @@ def source_successes(sources: list[Source], env: OffroadNavEnv, start: int, seed
              for r in seeds.phase_seeds(start, seed, count)] for s in sources]  # fmt: skip
 
 
-def quality_part(cfg: AdaptConfig, sources: list[Source], seed: int, parts: PartStore) -> list[list[float]]:
-    """Per source, the successes of its cfg.quality_episodes quality trials on cfg's target (the unit 'quality')."""
+def quality_part(
+    cfg: AdaptConfig, sources: list[Source], seed: int, parts: PartStore
+) -> tuple[list[list[float]], float]:
+    """(per source the successes of its cfg.quality_episodes quality trials on cfg's target, seconds they took
+    when computed), stored in `parts` as the unit 'quality'."""
 
     def make() -> dict[str, Any]:
         env = OffroadNavEnv(terrain=cfg.target, friction=cfg.friction)
         return {"successes": source_successes(sources, env, seeds.QUALITY_TRIALS, seed, cfg.quality_episodes)}
 
-    return parts.get_or_make(seed, "quality", timed(make))[0]["successes"]
+    part = parts.get_or_make(seed, "quality", timed(make))[0]
+    return part["successes"], part.get("time_s", 0.0)
 
 
 def carol_weights(cfg: AdaptConfig, sources: list[Source], context: ContextWeights, seed: int,
-                  parts: PartStore) -> np.ndarray:  # fmt: skip
-    """CARoL's weights: the context's, or with cfg.quality_eta > 0 eq. 4 tilted by each source's success in its
-    quality trials (carol.quality_weights)."""
+                  parts: PartStore) -> tuple[np.ndarray, float]:  # fmt: skip
+    """(CARoL's weights, seconds of the quality trials when computed): the context's weights and 0, or with
+    cfg.quality_eta > 0 eq. 4 tilted by each source's success in its quality trials (carol.quality_weights)."""
     if cfg.quality_eta == 0:
-        return context.weights
+        return context.weights, 0.0
     from carol.quality import quality_weights, source_advantages
 
-    advantages = source_advantages(quality_part(cfg, sources, seed, parts))
-    return quality_weights(context.errors, advantages, cfg.temperature, cfg.quality_eta)
+    successes, seconds = quality_part(cfg, sources, seed, parts)
+    return quality_weights(context.errors, source_advantages(successes), cfg.temperature, cfg.quality_eta), seconds
 
 
 def policy_part(cfg: AdaptConfig, name: str, model, seed: int, parts: PartStore, progress: bool = True,
@@ -311,7 +319,9 @@ def run_pipeline(cfg: AdaptConfig, sources: list[Source], seed: int, parts: Part
     for source in sources:
         name = f"SK {source.name}"
         results[name] = policy_part(cfg, name, source.model, seed, parts, progress, recorder)
-    weights = carol_weights(cfg, sources, context_weights, seed, parts)
+    weights, quality_s = carol_weights(cfg, sources, context_weights, seed, parts)
+    if cfg.quality_eta > 0:
+        timings["quality_s"] = quality_s
     for method in methods(cfg, len(sources), weights):
         part = method_part(cfg, sources, method, seed, parts, models, progress, recorder)
         curves[method.name] = part["curve"]

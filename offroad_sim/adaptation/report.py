@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import csv
-import math
 from pathlib import Path
 
 import numpy as np
@@ -13,7 +12,8 @@ from offroad_sim.adaptation.pipeline import SeedResult
 from offroad_sim.episodes import EpisodeResult, summarise
 
 METHOD_NOTES = {
-    "CARoL": "the sources distilled with the context's similarity weights (Algorithm 1, no RL loss).",
+    "CARoL": "the sources distilled with the context's similarity weights (Algorithm 1, no RL loss); with "
+    "--quality-eta, the weights tilted by each source's success in its quality trials (CARoL weight).",
     "CARoL+": "CARoL with the PPO loss added.",
     "PD": "policy distillation with equal weights on all sources (no context).",
     "LfS": "learning from scratch: PPO with the sources' recipe on the target architecture, no sources, the same "
@@ -40,16 +40,18 @@ def methods_legend(names: list[str]) -> str:
 
 
 def weights_table(source_names: list[str], runs: list[SeedResult]) -> str:
-    """Markdown: one row per pipeline seed, prediction error and weight per source."""
-    head = "| seed | " + " | ".join(f"error {n} | weight {n}" for n in source_names) + " |"
-    rule = "|---" * (1 + 2 * len(source_names)) + "|"
-    rows = [
-        f"| {r.seed} | "
-        + " | ".join(f"{e:.4f} | {w:.3f}" for e, w in zip(r.context.errors, r.context.weights, strict=True))
-        + " |"
-        for r in runs
-    ]
-    return "\n".join([head, rule, *rows])
+    """Markdown: one row per pipeline seed, prediction error and weight (eq. 4) per source, and CARoL's weights
+    where they differ (quality-aware: AdaptConfig.quality_eta > 0)."""
+    tilted = any(not np.array_equal(r.weights, r.context.weights) for r in runs)
+    head = "| seed | " + " | ".join(f"error {n} | weight {n}" for n in source_names)
+    head += "".join(f" | CARoL weight {n}" for n in source_names) if tilted else ""
+    rule = "|---" * (1 + (3 if tilted else 2) * len(source_names)) + "|"
+    rows = []
+    for r in runs:
+        cells = [f"{e:.4f} | {w:.3f}" for e, w in zip(r.context.errors, r.context.weights, strict=True)]
+        cells += [f"{w:.3f}" for w in r.weights] if tilted else []
+        rows.append(f"| {r.seed} | " + " | ".join(cells) + " |")
+    return "\n".join([head + " |", rule, *rows])
 
 
 def comparison_table(runs: list[SeedResult]) -> str:
@@ -85,9 +87,9 @@ def headline_table(runs: list[SeedResult]) -> str:
     for r in runs:
         rate = {name: s["success_rate"] for name, s in r.summary.items()}
         best = max((n for n in rate if n.startswith("SK ")), key=lambda n: rate[n])
-        carol, pd = rate.get("CARoL", math.nan), rate.get("PD", math.nan)
-        lines.append(f"| {r.seed} | {carol:.2f} | {best} {rate[best]:.2f} | {carol - rate[best]:+.2f} | "
-                     f"{carol - pd:+.2f} |")  # fmt: skip
+        carol = rate["CARoL"]
+        versus_pd = f"{carol - rate['PD']:+.2f}" if "PD" in rate else "-"
+        lines.append(f"| {r.seed} | {carol:.2f} | {best} {rate[best]:.2f} | {carol - rate[best]:+.2f} | {versus_pd} |")
     return "\n".join(lines) + "\n\nOne run's seeds; the benchmark's intervals over 10+ seeds: docs/results/offroad.md."
 
 

@@ -41,6 +41,7 @@ from offroad_sim.cli.common import (
     check_rerun_target,
     check_run_kind,
 )
+from offroad_sim.seeds import PIPELINE_STRIDE
 from offroad_sim.training.config import default_n_envs
 from runkit.cli import (
     ArgumentParser,
@@ -167,6 +168,8 @@ def config_from_args(args: argparse.Namespace) -> AdaptConfig:
             raise UsageError(f"source {source} has no model.zip (train and export one: see README)")
         if not (source / "transition.pt").is_file():
             raise UsageError(f"source {source} has no transition.pt (python -m offroad_sim.context fit)")
+    if args.quality_episodes > PIPELINE_STRIDE:
+        raise UsageError(f"--quality-episodes {args.quality_episodes}: at most {PIPELINE_STRIDE} (a phase's seeds)")
     if args.weights is not None:
         if args.quality_eta > 0:
             raise UsageError("--quality-eta tilts the measured context's errors: it cannot be used with --weights")
@@ -267,12 +270,12 @@ def main(argv: list[str] | None = None) -> None:
 
 
 def print_weights(folders: list[Path]) -> Any:
-    """on_seed of `adapt`: print a finished seed's similarity weights, one line."""
+    """on_seed of `adapt`: print a finished seed's CARoL weights (eq. 4's, or quality-aware), one line."""
     names = [folder.name for folder in folders]
 
     def show(run: Any) -> None:  # an offroad_sim.adaptation.pipeline.SeedResult
-        weights = ", ".join(f"{n} {w:.3f}" for n, w in zip(names, run.context.weights, strict=True))
-        print(f"seed {run.seed}: weights {weights}", flush=True)
+        weights = ", ".join(f"{n} {w:.3f}" for n, w in zip(names, run.weights, strict=True))
+        print(f"seed {run.seed}: CARoL's weights {weights}", flush=True)
 
     return show
 

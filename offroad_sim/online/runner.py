@@ -88,7 +88,7 @@ def method_weights(out: Path, cfg: OnlineConfig, unit: Unit, parts) -> np.ndarra
     context = context_part(acfg, sources, seed, parts, progress=False)[0]
     if method == "CARoL quality":
         acfg = dataclasses.replace(acfg, quality_eta=resolved_eta(out, cfg))
-    return carol_weights(acfg, sources, context, seed, parts)
+    return carol_weights(acfg, sources, context, seed, parts)[0]
 
 
 def evaluated_part(cfg: OnlineConfig, unit: Unit, weights: np.ndarray | None) -> dict[str, Any]:

@@ -122,7 +122,7 @@ def new_model(cfg: TrainConfig, venv) -> ResumablePPO:
     return ResumablePPO(
         "MlpPolicy",
         venv,
-        **{**ppo.sb3_kwargs(), "batch_size": cfg.minibatch},
+        **dataclasses.replace(ppo, batch_size=cfg.minibatch).sb3_kwargs(),
         seed=cfg.seed,
         device="cpu",
         policy_kwargs={

@@ -26,6 +26,7 @@ def test_quality_weights_follow_the_quality_trials(tiny_sources: list[Path], tmp
     expected = quality_weights(np.array(recorded["errors"]), source_advantages(successes), 0.1, 3.0)
     np.testing.assert_allclose(recorded["carol_weights"], expected)
     assert json.loads((out / "config.json").read_text())["config"]["quality_eta"] == 3.0
+    assert json.loads((out / "results.json").read_text())[0]["timings"]["quality_s"] > 0
 
 
 def test_plain_carol_runs_no_quality_trials(tiny_sources: list[Path], tmp_path: Path) -> None:
@@ -44,3 +45,6 @@ def test_quality_needs_measured_context(tiny_sources: list[Path], tmp_path: Path
     assert "cannot be used with --weights" in refusal(main, args)
     assert not (tmp_path / "run").exists()
     assert "--quality-eta: expected" in refusal(main, ["--sources", *map(str, tiny_sources), "--quality-eta", "-1"])
+    too_many = ["--sources", *map(str, tiny_sources), "--quality-episodes", "1001", "--out", str(tmp_path / "run")]
+    assert "at most 1000" in refusal(main, too_many)
+    assert not (tmp_path / "run").exists()

@@ -14,9 +14,11 @@ from offroad_sim.adaptation.compare_runs import compare_runs
 from offroad_sim.cli.benchmark import main
 
 
-def fake_run(folder: Path, seed: int, success: dict[str, float], episodes: int = 50) -> Path:
+def fake_run(folder: Path, seed: int, success: dict[str, float], episodes: int = 50, target: str = "rock") -> Path:
     """A run folder whose results.json gives each method of `success` that success rate at one seed."""
     folder.mkdir(parents=True)
+    config = {"target": target, "friction": None, "eval_episodes": episodes}
+    (folder / "config.json").write_text(json.dumps({"command": "python -m offroad_sim.adapt", "config": config}))
     summary = {m: {"episodes": episodes, "success_rate": s, "roll_mean": 5.0, "pitch_mean": 4.0 + s}
                for m, s in success.items()}  # fmt: skip
     entries = [{"seed": seed, "summary": summary, "curves": {}, "timings": {}}, {"wall_time_s": 1.0}]
@@ -48,11 +50,17 @@ def test_bad_input_is_one_line_and_writes_nothing(tmp_path: Path, refusal) -> No
     other = fake_run(tmp_path / "b1", 1, {"CARoL": 0.2})
     out = tmp_path / "cmp.json"
     base = ["compare-runs", "--json", str(out)]
-    assert "no results.json" in refusal(main, [*base, "--a", str(tmp_path), "--b", str(run)])
+    assert "no config.json (not a finished adapt run)" in refusal(main, [*base, "--a", str(tmp_path), "--b", str(run)])
     assert "share no pipeline seed" in refusal(main, [*base, "--a", str(run), "--b", str(other)])
     assert "'LfS' is not in the runs" in refusal(main, [*base, "--a", str(run), "--b", str(run), "--method", "LfS"])
     twice = fake_run(tmp_path / "a0-again", 0, {"CARoL": 0.3})
     assert "appears in two run folders" in refusal(main, [*base, "--a", str(run), str(twice), "--b", str(run)])
+    grass = fake_run(tmp_path / "grass0", 0, {"CARoL": 0.3}, target="grass")
+    assert "evaluates other episodes" in refusal(main, [*base, "--a", str(run), "--b", str(grass)])
+    (tmp_path / "broken").mkdir()
+    (tmp_path / "broken" / "config.json").write_text((run / "config.json").read_text())
+    (tmp_path / "broken" / "results.json").write_text("[{")
+    assert "not readable as JSON" in refusal(main, [*base, "--a", str(run), "--b", str(tmp_path / "broken")])
     assert not out.exists()
     main([*base, "--a", str(run), "--b", str(run)])
     assert json.loads(out.read_text())["claims"][0]["difference"] is None  # one seed: no interval

@@ -369,3 +369,21 @@ def test_ppo_hyperparameters_give_sb3_keyword_arguments_without_the_policys_spre
 
     kwargs = PPOHyperparameters(batch_size=64).sb3_kwargs()
     assert kwargs["batch_size"] == 64 and "log_std_init" not in kwargs and len(kwargs) == 8
+
+
+def test_ppo_hyperparameters_refuse_an_unchosen_batch_size():
+    from runkit.ppo import PPOHyperparameters
+
+    with pytest.raises(ValueError, match="batch_size is None"):
+        PPOHyperparameters().sb3_kwargs()
+
+
+def test_strict_json_turns_numpy_numbers_into_python_ones(tmp_path):
+    import json
+
+    import numpy as np
+
+    from runkit.runs import write_strict_json
+
+    write_strict_json(tmp_path / "n.json", {"f": np.float32("nan"), "g": np.float64(0.5), "i": np.int64(3)})
+    assert json.loads((tmp_path / "n.json").read_text()) == {"f": None, "g": 0.5, "i": 3}
