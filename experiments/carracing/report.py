@@ -21,15 +21,19 @@ def read_cards(root: Path) -> dict[str, dict[str, Any]]:
 
 
 def sources_table(cards: dict[str, dict[str, Any]]) -> str:
-    """Markdown: per source its friction, steps, wall time, own-friction return and the >= 600 verdict."""
-    lines = ["| source | mu | PPO env steps | train wall time | own-friction return, mean +- std [min, max] | "
-             f">= {WELL_TRAINED:g} | transition val MSE (no change) |", "|---|---|---|---|---|---|---|"]  # fmt: skip
+    """Markdown: per source its friction, steps, wall time, own-friction return with the mean action and with
+    sampled actions, each against the >= 600 bar, and its transition fit."""
+    lines = ["| source | mu | PPO env steps | train wall time | own-friction return, mean action: mean +- std "
+             f"[min, max] | sampled actions | >= {WELL_TRAINED:g} (mean / sampled) | transition val MSE (no change) |",
+             "|---|---|---|---|---|---|---|---|"]  # fmt: skip
     for name, card in cards.items():
         r, fit = card["own_task_return"], card["transition_model"]
-        ok = "yes" if r["mean"] >= WELL_TRAINED else "no"
+        q = card.get("own_task_return_sampled")
+        sampled = "-" if q is None else f"{q['mean']:.1f} +- {q['std']:.1f} [{q['min']:.0f}, {q['max']:.0f}]"
+        ok = " / ".join("-" if x is None else ("yes" if x["mean"] >= WELL_TRAINED else "no") for x in (r, q))
         lines.append(f"| {name} | {card['task']['road_friction']:g} | {card['final_steps']:,} | "
                      f"{card['train_seconds'] / 60:.0f} min | {r['mean']:.1f} +- {r['std']:.1f} [{r['min']:.0f}, "
-                     f"{r['max']:.0f}] ({r['episodes']} episodes) | {ok} | {fit['val_mse_raw']:.3g} "
+                     f"{r['max']:.0f}] ({r['episodes']} episodes) | {sampled} | {ok} | {fit['val_mse_raw']:.3g} "
                      f"({fit['val_nochange_mse_raw']:.3g}) |")  # fmt: skip
     return "\n".join(lines)
 

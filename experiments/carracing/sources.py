@@ -137,5 +137,13 @@ def train_source(name: str, friction: float, settings: SourceSettings, out: Path
         "settings": asdict(settings), "train_seconds": round(train_seconds, 1),
         "own_task_return": return_summary(returns), "own_task_episode_returns": [round(r, 2) for r in returns],
         "evaluation": f"{settings.eval_episodes} deterministic episodes, reset seeds {EVAL_SEED}..",
-        "transition_model": transition_card,
+        "transition_model": transition_card, **sampled_evaluation(model, friction, settings.eval_episodes),
     }  # fmt: skip
+
+
+def sampled_evaluation(model: Any, friction: float, episodes: int) -> dict[str, Any]:
+    """The card's second evaluation: the same episodes with actions sampled from the policy (torch seeded with
+    each reset seed), the policy as PPO trained it."""
+    returns = evaluate_returns(model, friction, episodes, EVAL_SEED, deterministic=False)
+    return {"own_task_return_sampled": return_summary(returns),
+            "own_task_episode_returns_sampled": [round(r, 2) for r in returns]}  # fmt: skip

@@ -118,6 +118,7 @@ def test_a_stopped_source_training_resumes_from_its_checkpoint(tmp_path):
     assert checkpoints.read_state(folder)["steps"] == 256 and checkpoints.read_state(folder)["buffer"] is None
     card = train_source("T2", 1.0, settings, tmp_path)
     assert card["resumed_from_steps"] == 256 and card["final_steps"] == 512
+    assert len(card["own_task_episode_returns_sampled"]) == card["own_task_return_sampled"]["episodes"] == 1
     assert checkpoints.read_state(folder)["steps"] == 512  # the final state stays, to continue from
     assert (tmp_path / "model.zip").is_file() and (tmp_path / "transition.pt").is_file()
 
