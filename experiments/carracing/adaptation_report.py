@@ -1,9 +1,9 @@
 """The CarRacing adaptation study's report: reward curves like the paper's figure, a flat summary, and the
 paired differences with their verdicts, from the finished runs of a study folder (adaptation.py).
 
-Intervals over seeds: the curves and the summary rows give the mean with its Student-t 95% interval over the
-seeds; the paired differences (the same seeds and evaluation episodes for both sides) use
-carol.paired_difference (seed bootstrap) and carol.verdict. A budget is a fraction of the runs' env steps: the
+Intervals over seeds: the curves, the summary rows and the paired differences (the same seeds and evaluation
+episodes for both sides) give the mean with its Student-t 95% interval over the seeds, and a difference's
+verdict is read from its interval (t_verdict). A budget is a fraction of the runs' env steps: the
 first curve point at or after it. "final" is the final evaluation (final_eval_episodes episodes, the SK's).
 """
 
@@ -17,7 +17,6 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
-import carol
 from experiments.carracing.adaptation import METHODS, RESULTS_FOLDER, SK_FILE
 from experiments.carracing.tasks import target_friction
 from experiments.figures import label_panel, panel_grid, save_grid
@@ -42,6 +41,14 @@ def t_interval(values: np.ndarray | list[float], level: float = 0.95) -> tuple[f
         return mean, None, None
     half = float(stats.t.ppf((1 + level) / 2, len(x) - 1) * x.std(ddof=1) / math.sqrt(len(x)))
     return mean, mean - half, mean + half
+
+
+def t_verdict(low: float | None, high: float | None) -> str:
+    """supported / contradicted / undecided for "a beats b" from the Student-t interval of a - b (undecided
+    without an interval, fewer than 2 seeds)."""
+    if low is None or high is None or low <= 0 <= high:
+        return "undecided"
+    return "supported" if low > 0 else "contradicted"
 
 
 def load_runs(out: Path) -> dict[str, dict[str, list[dict[str, Any]]]]:
@@ -131,10 +138,11 @@ def differences(runs: dict[str, dict[str, list[dict[str, Any]]]], sk: dict[str, 
                 seeds = sorted(set(x) & set(y))
                 if not seeds:
                     continue
-                diff = carol.paired_difference([x[s] for s in seeds], [y[s] for s in seeds])
+                mean, low, high = t_interval([x[s] - y[s] for s in seeds])
                 rows.append({"target": target, "difference": f"{a} - {b}", "budget": budget, "env_steps": steps,
-                             "mean": round(diff.mean, 2), "low": round(diff.low, 2), "high": round(diff.high, 2),
-                             "n_seeds": diff.n, "verdict": carol.verdict(diff)})  # fmt: skip
+                             "mean": round(mean, 2), "low": None if low is None else round(low, 2),
+                             "high": None if high is None else round(high, 2), "n_seeds": len(seeds),
+                             "verdict": t_verdict(low, high)})  # fmt: skip
     return rows
 
 
@@ -158,13 +166,14 @@ def plot_curves(runs: dict[str, dict[str, list[dict[str, Any]]]], sk: dict[str, 
 
 
 def format_differences(rows: list[dict[str, Any]]) -> str:
-    """Markdown: each paired difference, mean [95% seed-bootstrap interval] and verdict."""
-    lines = ["| target | difference | budget (env steps) | mean [95% interval] | seeds | verdict |",
+    """Markdown: each paired difference, mean [Student-t 95% interval over seeds] and verdict."""
+    lines = ["| target | difference | budget (env steps) | mean [95% t interval] | seeds | verdict |",
              "|---|---|---|---|---|---|"]  # fmt: skip
     for r in rows:
         budget = "final" if r["budget"] == "final" else f"{r['budget']:.0%}"
+        bounds = "one seed" if r["low"] is None else f"{r['low']:+.1f}, {r['high']:+.1f}"
         lines.append(f"| {r['target']} | {r['difference']} | {budget} ({r['env_steps']:,}) | {r['mean']:+.1f} "
-                     f"[{r['low']:+.1f}, {r['high']:+.1f}] | {r['n_seeds']} | {r['verdict']} |")  # fmt: skip
+                     f"[{bounds}] | {r['n_seeds']} | {r['verdict']} |")  # fmt: skip
     return "\n".join(lines)
 
 

@@ -162,7 +162,9 @@ def test_summary_rows_and_paired_differences_on_known_runs():
     assert rows[("CARoL", "final")]["mean"] == 11 and rows[("CARoL", "final")]["n_seeds"] == 3
     sk = {"c": {"T1": {"mean": 4.0, "returns": [1.0, 3.0, 8.0]}, "T2": {"mean": 2.0, "returns": [2.0, 2.0, 2.0]}}}
     diffs = {(d["difference"], d["budget"]): d for d in adaptation_report.differences(runs, sk)}
-    assert diffs[("CARoL - PD", "final")]["mean"] == 6 and diffs[("CARoL - PD", "final")]["verdict"] == "undecided"
+    final = diffs[("CARoL - PD", "final")]  # differences 5, 6, 7: mean 6, s 1, t_{0.975, 2} = 4.303
+    assert final["mean"] == 6 and final["low"] == round(6 - 4.302653 / math.sqrt(3), 2) and final["n_seeds"] == 3
+    assert final["verdict"] == "supported"
     assert diffs[("CARoL - best SK", "final")]["mean"] == 7  # T1's final SK: 11 - 4
     assert diffs[("CARoL - best SK", 1.0)]["mean"] == 4 - 2  # T1 on the curve's 2 episodes: 8 - 2 (seed mean 4)
     assert ("CARoL+ - CARoL", "final") not in diffs
