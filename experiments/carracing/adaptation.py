@@ -376,20 +376,20 @@ def check_study(specs: list[RunSpec], settings: AdaptationSettings, sources_root
                          "another --out")  # fmt: skip
 
 
-def study(targets: Sequence[str], methods: Sequence[str], seeds: Sequence[int], settings: AdaptationSettings,
-          sources_root: Path, out: Path, jobs: int) -> dict[str, Any]:  # fmt: skip
-    """Every pending (target, method, seed) run in ``jobs`` processes (finished ones skipped), SK of every
-    target, then the report (adaptation_report.write_report); returns the report's summary."""
-    from experiments.carracing import adaptation_report
+def study_lock(out: Path) -> Path:
+    """The lock file that the processes sharing a study folder take around its checks and its report."""
+    return out / ".study.lock"
 
+
+def study(targets: Sequence[str], methods: Sequence[str], seeds: Sequence[int], settings: AdaptationSettings,
+          sources_root: Path, out: Path, jobs: int) -> None:  # fmt: skip
+    """Every pending (target, method, seed) run in ``jobs`` processes (finished ones skipped) and SK of every
+    target (adaptation_report.run_study adds the report)."""
     specs = [RunSpec(t, m, s) for s in seeds for t in targets for m in methods]
     unknown = sorted({m for m in methods if m not in METHODS})
     if unknown:
         raise UsageError(f"unknown methods {', '.join(unknown)}: use {', '.join(METHODS)}")
-    lock = out / ".study.lock"
-    with exclusive_lock(lock):
+    with exclusive_lock(study_lock(out)):
         check_study(specs, settings, sources_root, out)
         source_knowledge(targets, settings, sources_root, out, jobs)
     run_shared_tasks(_run_job, [(spec, settings, sources_root, out) for spec in specs], jobs)
-    with exclusive_lock(lock):
-        return adaptation_report.write_report(out)

@@ -47,7 +47,7 @@ def _check_compare(args: argparse.Namespace) -> None:
 
 def run_compare(args: argparse.Namespace) -> int:
     """The adaptation study: pending runs (finished ones skipped, --force starts over), SK, the report."""
-    from experiments.carracing import adaptation
+    from experiments.carracing import adaptation, adaptation_report
 
     settings = settings_from(args)
     check_input_dir(args.sources, "--sources")
@@ -60,7 +60,7 @@ def run_compare(args: argparse.Namespace) -> int:
     else:
         adaptation.check_study(specs, settings, args.sources, args.out)
     args.out.mkdir(parents=True, exist_ok=True)
-    adaptation.study(targets, args.methods, args.seeds, settings, args.sources, args.out, args.jobs)
+    adaptation_report.run_study(targets, args.methods, args.seeds, settings, args.sources, args.out, args.jobs)
     return 0
 
 
@@ -76,7 +76,7 @@ def run_curves(args: argparse.Namespace) -> int:
 def quick_compare(sources: Path, out: Path, jobs: int, force: bool) -> None:
     """A smoke test of the study into ``out``: every method on target c, seed 0, two rollouts of 2 x 64 env
     steps, 200-step episodes (numbers meaningless); --force empties ``out`` first."""
-    from experiments.carracing import adaptation
+    from experiments.carracing import adaptation, adaptation_report
     from experiments.carracing.settings import SOURCE_PPO
 
     settings = adaptation.AdaptationSettings(timesteps=256, eval_every=128, eval_episodes=1, final_eval_episodes=2,
@@ -84,14 +84,14 @@ def quick_compare(sources: Path, out: Path, jobs: int, force: bool) -> None:
                                              ppo=replace(SOURCE_PPO, n_steps=64, batch_size=64))  # fmt: skip
     if force:
         prepare_output_dir(out, force=True)
-    adaptation.study(["c"], list(adaptation.METHODS), [0], settings, sources, out, jobs)
+    adaptation_report.run_study(["c"], list(adaptation.METHODS), [0], settings, sources, out, jobs)
 
 
 def add_commands(sub: Any) -> None:
     """Add ``compare`` and ``curves`` to the subcommands ``sub`` of ``python -m experiments.carracing``."""
     from experiments import cli
     from experiments.carracing.adaptation import AdaptationSettings
-    from experiments.carracing.commands import target_argument
+    from experiments.carracing.tasks import target_argument
 
     defaults = AdaptationSettings()
     cmp = sub.add_parser("compare", help="the adaptation study: CARoL, CARoL+, PD, LfS runs and SK, with the report")

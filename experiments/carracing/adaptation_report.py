@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
+from experiments.carracing import adaptation
 from experiments.carracing.adaptation import METHODS, RESULTS_FOLDER, SK_FILE
 from experiments.carracing.tasks import target_friction
 from experiments.figures import label_panel, panel_grid, save_grid
@@ -175,6 +176,16 @@ def format_differences(rows: list[dict[str, Any]]) -> str:
         lines.append(f"| {r['target']} | {r['difference']} | {budget} ({r['env_steps']:,}) | {r['mean']:+.1f} "
                      f"[{bounds}] | {r['n_seeds']} | {r['verdict']} |")  # fmt: skip
     return "\n".join(lines)
+
+
+def run_study(targets: list[str], methods: list[str], seeds: list[int], settings: Any, sources_root: Path,
+              out: Path, jobs: int) -> dict[str, Any]:  # fmt: skip
+    """adaptation.study (every pending run, SK), then the report of ``out``; returns the report's summary."""
+    from runkit.locking import exclusive_lock
+
+    adaptation.study(targets, methods, seeds, settings, sources_root, out, jobs)
+    with exclusive_lock(adaptation.study_lock(out)):
+        return write_report(out)
 
 
 def write_report(out: Path) -> dict[str, Any]:

@@ -27,7 +27,7 @@ from experiments.carracing.settings import (
     TEMPERATURE,
     SourceSettings,
 )
-from experiments.carracing.tasks import SOURCE_TASKS, TARGET_TASKS, target_name
+from experiments.carracing.tasks import SOURCE_TASKS, TARGET_TASKS, target_argument
 from experiments.lunarlander import cli_common
 from runkit.cli import check_input_dir, check_output_dir, check_output_file, positive_float
 from runkit.errors import UsageError
@@ -50,14 +50,6 @@ QUICK = {"timesteps": 4_096, "n_steps": 128, "checkpoint_every": 2_048, "eval_ep
 def command_line() -> str:
     """The command that is running, as a user would type it."""
     return "python -m experiments.carracing " + " ".join(shlex.quote(a) for a in sys.argv[1:])
-
-
-def target_argument(text: str) -> str:
-    """argparse type of --targets: a..h or a friction > 0, as its canonical name (tasks.target_name)."""
-    try:
-        return target_name(text)
-    except ValueError as err:
-        raise argparse.ArgumentTypeError(str(err)) from None
 
 
 def _train_one(job: tuple[str, SourceSettings, Path, str]) -> dict[str, Any]:

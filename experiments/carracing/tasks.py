@@ -45,3 +45,13 @@ def target_friction(name: str) -> float:
 def target_name(text: str) -> str:
     """The canonical name of a target: a..h as given, a written-out friction as float's shortest spelling."""
     return text if text in TARGET_TASKS else repr(target_friction(text))
+
+
+def target_argument(text: str) -> str:
+    """argparse type of --targets: a..h or a friction > 0, as its canonical name (target_name)."""
+    import argparse
+
+    try:
+        return target_name(text)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None

@@ -33,7 +33,7 @@ def without_seconds(record: dict) -> dict:
 def study_out(tmp_path_factory) -> Path:
     """A tiny study on target c: every method, seed 0, SK and the report."""
     out = tmp_path_factory.mktemp("study")
-    adaptation.study(["c"], list(adaptation.METHODS), [0], TINY, SOURCES, out, jobs=1)
+    adaptation_report.run_study(["c"], list(adaptation.METHODS), [0], TINY, SOURCES, out, jobs=1)
     return out
 
 
