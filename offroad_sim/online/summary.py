@@ -13,6 +13,7 @@ from typing import Any
 
 from offroad_sim.online.latency import median_latency
 from offroad_sim.online.protocol import METHODS, ONLINE_METHODS, TARGETS, file_stem
+from runkit.errors import UsageError
 from runkit.runs import write_json
 
 Row = dict[str, Any]
@@ -82,8 +83,12 @@ def _success_by_seed(rows: list[Row], target: str, method: str) -> dict[tuple[in
 
 
 def write_summary(out: Path, path: Path | None = None) -> Path:
-    """Write {"rows": summary_rows(out), "claims": claim_rows(...)} to `path` (default out/summary.json)."""
+    """Write {"rows": summary_rows(out), "claims": claim_rows(...)} to `path` (default out/summary.json);
+    UsageError when `out` holds no finished unit (a summary of nothing would replace the committed one)."""
     rows = summary_rows(out)
+    if not rows:
+        raise UsageError(f"{out}: no finished units (the committed ones are in {out / 'units.tar.gz'}: unpack them "
+                         "with tar xzf ... -C benchmarks/results, or run the benchmark first)")  # fmt: skip
     path = out / "summary.json" if path is None else path
     write_json(path, {"rows": rows, "claims": claim_rows(rows)})
     return path

@@ -98,3 +98,9 @@ def test_evaluate_drives_carol_online_and_refuses_a_bad_source_list(capsys):
         with pytest.raises(SystemExit) as err:
             evaluate(["--policy", bad, "--terrain", "rock"])
         assert err.value.code == 2 and "--policy" in capsys.readouterr().err
+
+
+def test_a_summary_of_a_folder_without_units_is_refused_and_keeps_the_old_one(tmp_path, refusal):
+    (tmp_path / "summary.json").write_text('{"rows": [1]}')
+    assert "no finished units" in refusal(main, ["summary", "--out", str(tmp_path)])
+    assert (tmp_path / "summary.json").read_text() == '{"rows": [1]}'
