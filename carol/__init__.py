@@ -49,7 +49,7 @@ from carol.similarity import (
     similarity_weights,
     weight_interval,
 )
-from carol.statistics import MIN_SEEDS_FOR_VERDICT, Interval, bootstrap_mean, paired_difference, verdict
+from carol.statistics import MIN_SEEDS_FOR_VERDICT, Interval, bootstrap_mean, paired_difference, t_interval, verdict
 from carol.transition import (
     PAPER_TRANSITION_HIDDEN,
     TransitionFitReport,
@@ -80,6 +80,7 @@ __all__ = [
     "source_advantages",
     "bootstrap_mean",
     "paired_difference",
+    "t_interval",
     "verdict",
     "PAPER_TRANSITION_HIDDEN",
     "CarolAlgorithm",

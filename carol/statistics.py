@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["MIN_SEEDS_FOR_VERDICT", "Interval", "bootstrap_mean", "paired_difference", "verdict"]
+__all__ = ["MIN_SEEDS_FOR_VERDICT", "Interval", "bootstrap_mean", "paired_difference", "t_interval", "verdict"]
 
 BOOTSTRAP_RESAMPLES = 10_000
 """Bootstrap resamples per interval."""
@@ -21,7 +21,7 @@ whenever all n paired differences share a sign, which without any effect happens
 
 @dataclass(frozen=True)
 class Interval:
-    """A mean over seeds with its percentile-bootstrap interval."""
+    """A mean over seeds with its interval (percentile bootstrap: `bootstrap_mean`; Student-t: `t_interval`)."""
 
     mean: float
     low: float
@@ -61,6 +61,19 @@ def bootstrap_mean(
     tail = (1 - level) / 2
     low, high = np.quantile(means, [tail, 1 - tail])
     return Interval(float(values.mean()), float(low), float(high), len(values), level)
+
+
+def t_interval(values: Sequence[float] | np.ndarray, level: float = 0.95) -> Interval | None:
+    """The mean of `values` (one per seed or episode) with its Student-t interval at `level`: mean -+
+    t_{(1+level)/2, n-1} s / sqrt(n), s the sample standard deviation. None with fewer than 2 values."""
+    from scipy import stats
+
+    x = np.asarray(values, dtype=np.float64)
+    if len(x) < 2:
+        return None
+    mean = float(x.mean())
+    half = float(stats.t.ppf((1 + level) / 2, len(x) - 1) * x.std(ddof=1) / np.sqrt(len(x)))
+    return Interval(mean, mean - half, mean + half, len(x), level)
 
 
 def paired_difference(

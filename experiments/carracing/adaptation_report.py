@@ -10,13 +10,12 @@ first curve point at or after it. "final" is the final evaluation (final_eval_ep
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy import stats
 
+from carol.statistics import t_interval as carol_t_interval
 from experiments.carracing import adaptation
 from experiments.carracing.adaptation import METHODS, RESULTS_FOLDER, SK_FILE
 from experiments.carracing.tasks import target_friction
@@ -35,13 +34,9 @@ SUMMARY_FILE, CURVES_FILE = "summary.json", "curves.png"
 
 def t_interval(values: np.ndarray | list[float], level: float = 0.95) -> tuple[float, float | None, float | None]:
     """(mean, low, high): the mean of ``values`` (one per seed) with its Student-t interval at ``level``
-    (mean -+ t_{(1+level)/2, n-1} s / sqrt(n), s the sample std); no bounds (None) with fewer than 2 values."""
-    x = np.asarray(values, dtype=np.float64)
-    mean = float(x.mean())
-    if len(x) < 2:
-        return mean, None, None
-    half = float(stats.t.ppf((1 + level) / 2, len(x) - 1) * x.std(ddof=1) / math.sqrt(len(x)))
-    return mean, mean - half, mean + half
+    (carol.t_interval); no bounds (None) with fewer than 2 values."""
+    found = carol_t_interval(values, level)
+    return (float(np.mean(values)), None, None) if found is None else (found.mean, found.low, found.high)
 
 
 def t_verdict(low: float | None, high: float | None) -> str:

@@ -14,7 +14,6 @@ source outweighs the old one's (censored when it never does). Episodes are paire
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -112,15 +111,9 @@ def run_scenario(sources: list[carol.Source], scenario: str, episodes: int, swit
 
 
 def t_interval(values: np.ndarray) -> dict[str, float] | None:
-    """Mean and Student-t 95% interval of `values` (None with fewer than 2)."""
-    from scipy import stats
-
-    n = len(values)
-    if n < 2:
-        return None
-    mean = float(np.mean(values))
-    half = float(stats.t.ppf(0.975, n - 1) * np.std(values, ddof=1) / math.sqrt(n))
-    return {"mean": mean, "low": mean - half, "high": mean + half, "n": n}
+    """Mean and Student-t 95% interval of `values` (None with fewer than 2): carol.t_interval as JSON."""
+    found = carol.t_interval(values)
+    return None if found is None else {"mean": found.mean, "low": found.low, "high": found.high, "n": found.n}
 
 
 def summary(results: dict[str, list[Episode]]) -> dict[str, Any]:

@@ -14,6 +14,8 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
+from carol.statistics import t_interval as carol_t_interval
+
 Row = dict[str, Any]
 Pair = tuple[int, int]
 """(pipeline seed, source seed)."""
@@ -37,12 +39,9 @@ def pair_values(rows: list[Row], target: str, method: str, name: str = "success"
 
 
 def t_interval(values: np.ndarray) -> dict[str, float] | None:
-    """Mean and Student-t 95% interval of `values` (n; None with fewer than 2 values)."""
-    n = len(values)
-    if n < 2:
-        return None
-    mean, half = float(np.mean(values)), float(stats.t.ppf(0.975, n - 1) * np.std(values, ddof=1) / math.sqrt(n))
-    return {"mean": mean, "low": mean - half, "high": mean + half, "n": n}
+    """Mean and Student-t 95% interval of `values` (n; None with fewer than 2 values): carol.t_interval as JSON."""
+    found = carol_t_interval(values)
+    return None if found is None else {"mean": found.mean, "low": found.low, "high": found.high, "n": found.n}
 
 
 def verdict(interval: dict[str, float] | None, higher_is_better: bool) -> str:

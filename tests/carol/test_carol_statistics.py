@@ -55,3 +55,17 @@ def test_a_verdict_needs_the_minimum_number_of_seeds():
     assert carol.verdict(carol.paired_difference([1.0, -1.0] * 3, [0.0] * 6)) == "undecided"  # straddles 0
     assert carol.verdict(carol.paired_difference([1.0, 2.0], [0.0, 0.0]), min_seeds=2) == "supported"
     assert carol.verdict(None) == "undecided"
+
+
+def test_t_interval_is_the_student_t_formula_and_none_below_two_values():
+    import math
+
+    from scipy import stats
+
+    from carol import t_interval
+
+    found = t_interval([1.0, 2.0, 4.0], level=0.9)
+    half = stats.t.ppf(0.95, 2) * stats.tstd([1.0, 2.0, 4.0]) / math.sqrt(3)
+    assert (found.mean, found.n, found.level) == (7 / 3, 3, 0.9)
+    assert found.low == pytest.approx(7 / 3 - half) and found.high == pytest.approx(7 / 3 + half)
+    assert t_interval([0.5]) is None
