@@ -21,6 +21,8 @@ Pair = tuple[int, int]
 """(pipeline seed, source seed)."""
 METRICS = {"success": True, "roll": False, "pitch": False}
 """Metric -> whether higher is better (success rate; mean |roll| and |pitch|, degrees)."""
+NO_WORSE = 0.02
+"""The margin of "CARoL quality is no worse than CARoL" (success)."""
 HALF_WIDTH = 0.03
 """The half-width a headline success difference should reach (seeds_needed)."""
 
@@ -88,8 +90,9 @@ def oracle_mixture(rows: list[Row], target: str) -> tuple[dict[Pair, float], dic
 
 def comparisons(rows: list[Row], target: str) -> dict[str, dict[str, Any]]:
     """The claims on `target`, each with its interval and verdict: C3 (CARoL vs the best SK on success, |roll|,
-    |pitch|), C4 (CARoL vs PD and vs LfS, LfS x10), the regret to the oracle mixture and the distance to the
-    ceiling (both: other minus CARoL, so the claim is that it is small; their verdicts read CARoL's side)."""
+    |pitch|), C4 (CARoL vs PD and vs LfS, LfS x10), CARoL quality's (quality_claims), the regret to the oracle
+    mixture and the distance to the ceiling (both: other minus CARoL, so the claim is that it is small; their
+    verdicts read CARoL's side)."""
     carol = {m: pair_values(rows, target, "CARoL", m) for m in METRICS}
     sk = [m for m in ("SK concrete", "SK grass") if pair_values(rows, target, m)]
     best_sk = max(sk, key=lambda m: np.mean(list(pair_values(rows, target, m).values()))) if sk else None
@@ -101,6 +104,7 @@ def comparisons(rows: list[Row], target: str) -> dict[str, dict[str, Any]]:
     for other in ("PD", "LfS", "LfS x10"):
         diff = paired(carol["success"], pair_values(rows, target, other))
         table[f"C4 success: CARoL - {other}"] = {"interval": diff, "verdict": verdict(diff, True)}
+    table.update(quality_claims(rows, target, best_sk))
     oracle, chosen = oracle_mixture(rows, target)
     for label, reference in (("regret: oracle mixture - CARoL", oracle),
                              ("ceiling - CARoL", pair_values(rows, target, "ceiling"))):  # fmt: skip
@@ -110,6 +114,21 @@ def comparisons(rows: list[Row], target: str) -> dict[str, dict[str, Any]]:
     for name, entry in table.items():  # HALF_WIDTH is a success rate's: not for the angles
         angle = name.startswith(("C3 roll", "C3 pitch"))
         entry["pairs_for_half_width"] = None if angle else seeds_needed(entry["interval"])
+    return table
+
+
+def quality_claims(rows: list[Row], target: str, best_sk: str | None) -> dict[str, dict[str, Any]]:
+    """CARoL quality's success against CARoL (better; and no worse than CARoL - NO_WORSE) and the best SK."""
+    quality = pair_values(rows, target, "CARoL quality")
+    carol = pair_values(rows, target, "CARoL")
+    diff = paired(quality, carol)
+    no_worse = None if diff is None else {**diff, **{k: diff[k] + NO_WORSE for k in ("mean", "low", "high")}}
+    table = {"Q success: CARoL quality - CARoL": {"interval": diff, "verdict": verdict(diff, True)},
+             f"Q success: CARoL quality - CARoL + {NO_WORSE}": {"interval": no_worse,
+                                                                "verdict": verdict(no_worse, True)}}  # fmt: skip
+    if best_sk is not None:
+        diff = paired(quality, pair_values(rows, target, best_sk))
+        table[f"Q success: CARoL quality - {best_sk}"] = {"interval": diff, "verdict": verdict(diff, True)}
     return table
 
 

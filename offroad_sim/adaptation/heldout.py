@@ -11,6 +11,7 @@ unit of an `adapt` run are one computation.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 from collections.abc import Callable, Sequence
@@ -23,6 +24,9 @@ import numpy as np
 from offroad_sim.adaptation.protocol import (
     CEILING,
     CONTEXT_METHODS,
+    PROTOCOL,
+    QUALITY,
+    QUALITY_ETA,
     SOURCE_SEEDS,
     TARGETS,
     Unit,
@@ -34,6 +38,8 @@ from runkit.runs import write_json
 
 ROLES = ("concrete", "grass")
 """The sources' roles, in the order of every source pair (`weight_concrete` is the first source's weight)."""
+INPUT_PARTS = ("context", "quality")
+"""Parts of a seed folder that feed the methods (context weights, quality trials) and are no method's row."""
 SOURCES_RECORD = "heldout_sources.json"
 """The file in the benchmark folder with the sha256 of every source file the held-out units were made with."""
 ROW_KEYS = ("target", "friction", "method", "weight_concrete", "pipeline_seed", "source_seed", "episodes",
@@ -77,7 +83,6 @@ def check_record(out: Path, digests: dict[str, str]) -> None:
 def check_config(out: Path, target: str) -> None:
     """Write `out`/<target>/config.json (the target's settings: target_config, with provenance) for a new
     target; refuse (UsageError) one whose recorded settings differ from today's, whose units would be stale."""
-    import dataclasses
     import sys
 
     from runkit.provenance import git_commit, versions
@@ -115,8 +120,8 @@ def run_unit(task: tuple[str, Unit]) -> str:
     out, unit = Path(task[0]), task[1]
     import torch
 
-    from offroad_sim.adaptation.methods import methods
-    from offroad_sim.adaptation.pipeline import PartStore, context_part, method_part, policy_part
+    from offroad_sim.adaptation.methods import Method, methods
+    from offroad_sim.adaptation.pipeline import PartStore, carol_weights, context_part, method_part, policy_part
 
     torch.set_num_threads(1)
     target, source_seed, seed, method = unit
@@ -128,6 +133,12 @@ def run_unit(task: tuple[str, Unit]) -> str:
     sources = _sources(source_seed)
     if method.startswith("SK "):
         policy_part(cfg, method, sources[ROLES.index(method[3:])].model, seed, parts, progress=False)
+        return str(unit_path(out, unit))
+    if method == QUALITY:
+        cfg = dataclasses.replace(cfg, quality_eta=QUALITY_ETA)
+        context = context_part(cfg, sources, seed, parts, progress=False)[0]
+        weights = carol_weights(cfg, sources, context, seed, parts)[0]
+        method_part(cfg, sources, Method(QUALITY, weights, 0.0), seed, parts, folder / "models", progress=False)
         return str(unit_path(out, unit))
     weights = context_part(cfg, sources, seed, parts, progress=False)[0].weights if method in CONTEXT_METHODS else None
     placeholder = np.full(len(sources), 1 / len(sources))  # CARoL's weights where the method needs none
@@ -152,8 +163,10 @@ def run_plan(out: Path, units: list[Unit], workers: int = 1, on_done: Callable[[
     return len(todo)
 
 
-def unit_row(unit: Unit, part: dict[str, Any], context: dict[str, Any] | None) -> dict[str, Any]:
-    """One summary row of a unit's part (`context`: the context part of its seed, for CARoL's chosen weight)."""
+def unit_row(unit: Unit, part: dict[str, Any], context: dict[str, Any] | None,
+             quality: dict[str, Any] | None = None) -> dict[str, Any]:  # fmt: skip
+    """One summary row of a unit's part (`context` and `quality`: the context and quality-trial parts of its
+    seed, for the chosen weight of CARoL, CARoL+ and CARoL quality)."""
     target, source_seed, seed, method = unit
     results = part["results"]
     weight = {"SK concrete": 1.0, "SK grass": 0.0, "PD": 0.5}.get(method)
@@ -161,6 +174,8 @@ def unit_row(unit: Unit, part: dict[str, Any], context: dict[str, Any] | None) -
         weight = float(method[8:])
     if method in CONTEXT_METHODS and context is not None:
         weight = float(context["weights"][0])
+    if method == QUALITY:
+        weight = None if context is None or quality is None else quality_weight(context, quality)
     n = len(results)
     return {"target": target, "friction": TARGETS[target].friction, "method": method, "weight_concrete": weight,
             "pipeline_seed": seed, "source_seed": source_seed, "episodes": n,
@@ -176,15 +191,27 @@ def summary_rows(out: Path) -> list[dict[str, Any]]:
     for target in TARGETS:
         for folder in sorted((out / target).glob("sources*/parts/seed*")):
             source_seed, seed = int(folder.parent.parent.name[7:]), int(folder.name[4:])
-            context_file = folder / "context.json"
-            context = json.loads(context_file.read_text()) if context_file.is_file() else None
+            context, quality = (_read_part(folder / f"{name}.json") for name in INPUT_PARTS)
             for path in sorted(folder.glob("*.json")):
-                if path.name == "context.json":
+                if path.stem in INPUT_PARTS:
                     continue
                 part = json.loads(path.read_text())
-                rows.append(unit_row((target, source_seed, seed, method_of(path.stem)), part, context))
+                rows.append(unit_row((target, source_seed, seed, method_of(path.stem)), part, context, quality))
     order = list(TARGETS)
     return sorted(rows, key=lambda r: (order.index(r["target"]), r["method"], r["source_seed"], r["pipeline_seed"]))
+
+
+def quality_weight(context: dict[str, Any], quality: dict[str, Any]) -> float:
+    """The concrete source's quality-aware weight (carol.quality_weights at QUALITY_ETA) of a seed's context and
+    quality-trial parts, as the unit computed it."""
+    from carol.quality import quality_weights, source_advantages
+
+    advantages = source_advantages(quality["successes"])
+    return float(quality_weights(np.asarray(context["errors"]), advantages, PROTOCOL.temperature, QUALITY_ETA)[0])
+
+
+def _read_part(path: Path) -> dict[str, Any] | None:
+    return json.loads(path.read_text()) if path.is_file() else None
 
 
 def method_of(stem: str) -> str:

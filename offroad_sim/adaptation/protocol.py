@@ -62,7 +62,12 @@ SWEEP_WEIGHTS = tuple(round(0.1 * k, 1) for k in range(11))
 """The sweep's fixed weights of the concrete source, 0, 0.1, ..., 1."""
 COARSE_WEIGHTS = SWEEP_WEIGHTS[::2]
 """The sweep's coarse grid 0, 0.2, ..., 1, run before the rest."""
-CONTEXT_METHODS = ("CARoL", "CARoL+")
+QUALITY = "CARoL quality"
+"""CARoL with quality-aware weights (carol.quality_weights at QUALITY_ETA): Algorithm 1 like CARoL."""
+QUALITY_ETA = 16.0
+"""The quality-aware rule's eta, chosen on the training targets only (`python -m offroad_sim.online eta`,
+benchmarks/results/online/eta.json)."""
+CONTEXT_METHODS = ("CARoL", "CARoL+", QUALITY)
 """The methods that need the context weights."""
 
 PROTOCOL = AdaptConfig(eval_episodes=100, lfs_multiplier=10, plus=True, fixed_weights=SWEEP_WEIGHTS)
@@ -92,14 +97,16 @@ def stage(targets, source_seeds, seeds, methods) -> list[Unit]:
 
 def plan() -> list[Unit]:
     """Every unit of the benchmark, the most decisive first: CARoL, SK and PD on the rock field and at 0.60 with
-    the seed-0 sources; then the other targets; the coarse sweep; the second source seed; the ceiling, CARoL+,
-    LfS and the fine sweep; LfS x10 last (it costs as much as all the others together). Without duplicates."""
+    the seed-0 sources; CARoL quality there; then the other targets (with CARoL quality); the coarse sweep; the
+    second source seed; the ceiling, CARoL+, LfS and the fine sweep; LfS x10 last (it costs as much as all the
+    others together). Without duplicates."""
     core = ("CARoL", "SK concrete", "SK grass", "PD")
     first, rest = ["rock-field", "rock-0.60"], [t for t in TARGETS if t not in ("rock-field", "rock-0.60")]
     fine = [fixed_name(w) for w in SWEEP_WEIGHTS if w not in COARSE_WEIGHTS]
     stages = [
         stage(first, [0], PIPELINE_SEEDS, core),
-        stage(rest, [0], PIPELINE_SEEDS, core),
+        stage(first, [0], PIPELINE_SEEDS, (QUALITY,)),
+        stage(rest, [0], PIPELINE_SEEDS, (*core, QUALITY)),
         stage(list(TARGETS), [0], SWEEP_SEEDS, [fixed_name(w) for w in COARSE_WEIGHTS]),
         stage(list(TARGETS), [1], PIPELINE_SEEDS, core),
         stage(list(TARGETS), [0], PIPELINE_SEEDS, ("ceiling", "CARoL+", "LfS")),

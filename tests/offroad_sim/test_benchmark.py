@@ -45,7 +45,7 @@ def tiny_protocol(monkeypatch, carded_sources):
     from offroad_sim.adaptation import heldout
 
     tiny = dataclasses.replace(protocol.PROTOCOL, iterations=1, episodes_per_iteration=1, eval_episodes=2,
-                               lfs_multiplier=10, context_trials=2, context_max_trials=2,
+                               lfs_multiplier=10, context_trials=2, context_max_trials=2, quality_episodes=1,
                                fixed_weights=protocol.SWEEP_WEIGHTS)  # fmt: skip
     monkeypatch.setattr(protocol, "PROTOCOL", tiny)
     pairs = tuple((f / "model.zip", f / "transition.pt") for f in carded_sources)
@@ -59,7 +59,7 @@ def test_run_computes_each_unit_once_and_the_summary_has_one_row_per_unit(carded
     from offroad_sim.adaptation.heldout import ROW_KEYS
 
     tiny_protocol(monkeypatch, carded_sources)
-    methods = ["CARoL", "SK concrete", "SK grass", "PD", "fixed w=0.3", "LfS", "ceiling"]
+    methods = ["CARoL", "SK concrete", "SK grass", "PD", "fixed w=0.3", "LfS", "ceiling", "CARoL quality"]
     argv = ["run", "--out", str(tmp_path), "--workers", "1", "--targets", "rock-0.60", "rock-field",
             "--source-seeds", "0", "--pipeline-seeds", "0", "1", "--methods", *methods]  # fmt: skip
     benchmark.main(argv)
@@ -74,6 +74,13 @@ def test_run_computes_each_unit_once_and_the_summary_has_one_row_per_unit(carded
     assert by_unit[("rock-0.60", "CARoL", 0)]["friction"] == 0.6
     context = json.loads((tmp_path / "rock-0.60" / "sources0" / "parts" / "seed0" / "context.json").read_text())
     assert by_unit[("rock-0.60", "CARoL", 0)]["weight_concrete"] == context["weights"][0]
+    # CARoL quality's weight: eq. 4 tilted by the seed's quality trials at the protocol's eta.
+    from carol.quality import quality_weights, source_advantages
+
+    quality = json.loads((tmp_path / "rock-0.60" / "sources0" / "parts" / "seed0" / "quality.json").read_text())
+    tilted = quality_weights(context["errors"], source_advantages(quality["successes"]), 0.1, protocol.QUALITY_ETA)
+    assert by_unit[("rock-0.60", "CARoL quality", 0)]["weight_concrete"] == pytest.approx(tilted[0], abs=1e-12)
+    assert [len(s) for s in quality["successes"]] == [1, 1]
     for row in rows:
         assert row["episodes"] == 2 and 0 <= row["successes"] <= 2
     # The ceiling is the same policy as SK concrete here: the same episodes, so the same numbers.
@@ -108,9 +115,9 @@ def test_the_plan_runs_the_decisive_units_first_and_holds_every_unit_once():
     first = units[: 2 * len(protocol.PIPELINE_SEEDS) * 4]
     assert {(u[0], u[1], u[3]) for u in first} == {(t, 0, m) for t in ("rock-field", "rock-0.60")
                                                     for m in ("CARoL", "SK concrete", "SK grass", "PD")}  # fmt: skip
-    assert units[-1][3] == "LfS x10"
+    assert units[len(first)][3] == "CARoL quality" and units[-1][3] == "LfS x10"
     names = {u[3] for u in units}
-    assert {"fixed w=0.0", "fixed w=0.3", "fixed w=1.0", "ceiling", "CARoL+", "LfS"} <= names
+    assert {"fixed w=0.0", "fixed w=0.3", "fixed w=1.0", "ceiling", "CARoL+", "LfS", "CARoL quality"} <= names
     assert {u[0] for u in units} == set(protocol.TARGETS) and {u[1] for u in units} == {0, 1}
 
 
@@ -247,3 +254,10 @@ def test_episodes_to_success_is_the_first_iteration_at_the_target_success():
     rows = [row("CARoL", 0, 7), row("CARoL", 1, 10)]
     assert lfs_episodes(rows, "rock-0.60", {(0, 0): curve, (1, 0): curve}) == {"pairs": 2, "never": 1,
                                                                                "median_episodes": 25.0}  # fmt: skip
+
+
+def test_the_protocol_eta_is_the_one_chosen_on_the_training_targets():
+    from offroad_sim.constants import REPO_DIR
+
+    chosen = json.loads((REPO_DIR / "benchmarks/results/online/eta.json").read_text())["eta"]
+    assert protocol.QUALITY_ETA == chosen
