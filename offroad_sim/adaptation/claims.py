@@ -165,6 +165,36 @@ def method_table(rows: list[Row], target: str) -> dict[str, dict[str, Any]]:
     return table
 
 
+def context_weights(rows: list[Row]) -> dict[str, Any]:
+    """C2, the context weights follow friction: per fixed-friction target the mean of CARoL's w(concrete) over
+    pairs, and over the pairs that have every fixed friction how many have weights non-decreasing in friction
+    (Spearman's rho of friction and the mean weights too)."""
+    carol = [r for r in rows if r["method"] == "CARoL" and r["friction"] is not None]
+    by_pair: dict[Pair, dict[float, float]] = {}
+    for r in carol:
+        by_pair.setdefault((r["pipeline_seed"], r["source_seed"]), {})[r["friction"]] = r["weight_concrete"]
+    frictions = sorted({r["friction"] for r in carol})
+    means = {f: float(np.mean([w[f] for w in by_pair.values() if f in w])) for f in frictions}
+    complete = [w for w in by_pair.values() if len(w) == len(frictions)]
+    monotone = sum(all(np.diff([w[f] for f in frictions]) >= 0) for w in complete)
+    rho = float(stats.spearmanr(frictions, [means[f] for f in frictions])[0]) if len(frictions) > 2 else None
+    return {"mean_weight": means, "pairs_complete": len(complete), "pairs_monotone": monotone, "spearman": rho}
+
+
+def context_markdown(rows: list[Row]) -> str:
+    """The C2 table: CARoL's mean w(concrete) per fixed friction, monotone pairs and Spearman's rho."""
+    found = context_weights(rows)
+    frictions = list(found["mean_weight"])
+    rho = "n/a" if found["spearman"] is None else f"{found['spearman']:.3f}"
+    return "\n".join([
+        "## C2: the context weights follow friction", "",
+        "| friction | " + " | ".join(f"{f:.2f}" for f in frictions) + " |", "|---" * (len(frictions) + 1) + "|",
+        "| CARoL's mean w(concrete) | " + " | ".join(f"{w:.3f}" for w in found["mean_weight"].values()) + " |", "",
+        f"Weights non-decreasing in friction on {found['pairs_monotone']} of {found['pairs_complete']} pairs with "
+        f"every friction; Spearman's rho (friction, mean weight) {rho}.",
+    ])  # fmt: skip
+
+
 def markdown(rows: list[Row], target: str, curves: dict[Pair, list[dict[str, float]]] | None = None) -> str:
     """The tables of one target: every method, then the claims with intervals and verdicts, the oracle
     mixture's weights and (with LfS x10's `curves`) the episodes LfS needs to reach CARoL's success."""

@@ -129,7 +129,7 @@ def run_heldout(args: argparse.Namespace, sweep: dict[str, Any]) -> None:
 
 def report_text(out: Path) -> str:
     """The Markdown report of the summary rows of benchmark folder `out`."""
-    from offroad_sim.adaptation.claims import markdown
+    from offroad_sim.adaptation.claims import context_markdown, markdown
     from offroad_sim.adaptation.heldout import lfs_curves, summary_rows
     from offroad_sim.adaptation.protocol import TARGETS
 
@@ -137,7 +137,8 @@ def report_text(out: Path) -> str:
     present = [t for t in TARGETS if any(r["target"] == t for r in rows)]
     if not present:
         raise UsageError(f"--out {out}: no finished units (python -m offroad_sim.benchmark run)")
-    return "\n\n".join(["# Off-road held-out benchmark", *(markdown(rows, t, lfs_curves(out, t)) for t in present)])
+    tables = [markdown(rows, t, lfs_curves(out, t)) for t in present]
+    return "\n\n".join(["# Off-road held-out benchmark", context_markdown(rows), *tables])
 
 
 def run_command(args: argparse.Namespace) -> None:

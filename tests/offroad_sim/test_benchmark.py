@@ -261,3 +261,18 @@ def test_the_protocol_eta_is_the_one_chosen_on_the_training_targets():
 
     chosen = json.loads((REPO_DIR / "benchmarks/results/online/eta.json").read_text())["eta"]
     assert protocol.QUALITY_ETA == chosen
+
+
+def test_the_context_claim_counts_pairs_whose_weights_rise_with_friction():
+    from offroad_sim.adaptation.claims import context_weights
+
+    def carol(seed, friction, weight):
+        return {"method": "CARoL", "friction": friction, "weight_concrete": weight, "pipeline_seed": seed,
+                "source_seed": 0}  # fmt: skip
+
+    rows = [carol(0, 0.45, 0.0), carol(0, 0.60, 0.4), carol(0, 0.85, 1.0),  # rises
+            carol(1, 0.45, 0.2), carol(1, 0.60, 0.1), carol(1, 0.85, 0.9),  # dips at 0.60
+            carol(2, 0.45, 0.0), carol(2, None, 0.9)]  # fmt: skip  # incomplete; the preset draw is no friction
+    found = context_weights(rows)
+    assert found["mean_weight"] == pytest.approx({0.45: 0.2 / 3, 0.60: 0.25, 0.85: 0.95})
+    assert (found["pairs_complete"], found["pairs_monotone"], found["spearman"]) == (2, 1, pytest.approx(1.0))
