@@ -21,6 +21,8 @@ from typing import Any
 
 import numpy as np
 
+from offroad_sim.adaptation.config import AdaptConfig
+from offroad_sim.adaptation.methods import Method
 from offroad_sim.adaptation.protocol import (
     CEILING,
     CONTEXT_METHODS,
@@ -116,12 +118,11 @@ def _ceiling():
 
 
 def run_unit(task: tuple[str, Unit]) -> str:
-    """Compute one unit (skipped when its file exists; CARoL and CARoL+ compute the context unit first)."""
+    """Compute one unit (skipped when its file exists; the context methods compute the context unit first)."""
     out, unit = Path(task[0]), task[1]
     import torch
 
-    from offroad_sim.adaptation.methods import Method, methods
-    from offroad_sim.adaptation.pipeline import PartStore, carol_weights, context_part, method_part, policy_part
+    from offroad_sim.adaptation.pipeline import PartStore, method_part, policy_part
 
     torch.set_num_threads(1)
     target, source_seed, seed, method = unit
@@ -135,16 +136,33 @@ def run_unit(task: tuple[str, Unit]) -> str:
         policy_part(cfg, method, sources[ROLES.index(method[3:])].model, seed, parts, progress=False)
         return str(unit_path(out, unit))
     if method == QUALITY:
-        cfg = dataclasses.replace(cfg, quality_eta=QUALITY_ETA)
-        context = context_part(cfg, sources, seed, parts, progress=False)[0]
-        weights = carol_weights(cfg, sources, context, seed, parts)[0]
-        method_part(cfg, sources, Method(QUALITY, weights, 0.0), seed, parts, folder / "models", progress=False)
-        return str(unit_path(out, unit))
-    weights = context_part(cfg, sources, seed, parts, progress=False)[0].weights if method in CONTEXT_METHODS else None
-    placeholder = np.full(len(sources), 1 / len(sources))  # CARoL's weights where the method needs none
-    table = {m.name: m for m in methods(cfg, len(sources), weights if weights is not None else placeholder)}
-    method_part(cfg, sources, table[method], seed, parts, folder / "models", progress=False)
+        cfg, chosen = quality_method(cfg, sources, seed, parts)
+    else:
+        chosen = listed_method(cfg, sources, seed, parts, method)
+    method_part(cfg, sources, chosen, seed, parts, folder / "models", progress=False)
     return str(unit_path(out, unit))
+
+
+def listed_method(cfg: AdaptConfig, sources: list, seed: int, parts, name: str) -> Method:
+    """Method `name` of the adaptation methods (offroad_sim.adaptation.methods), with the seed's context weights
+    where it needs them (computed into `parts` when missing)."""
+    from offroad_sim.adaptation.methods import methods
+    from offroad_sim.adaptation.pipeline import context_part
+
+    weights = np.full(len(sources), 1 / len(sources))  # CARoL's weights where the method needs none
+    if name in CONTEXT_METHODS:
+        weights = context_part(cfg, sources, seed, parts, progress=False)[0].weights
+    return {m.name: m for m in methods(cfg, len(sources), weights)}[name]
+
+
+def quality_method(cfg: AdaptConfig, sources: list, seed: int, parts) -> tuple[AdaptConfig, Method]:
+    """(cfg at QUALITY_ETA, CARoL quality with its weights), the seed's context and quality-trial parts computed
+    into `parts` when missing."""
+    from offroad_sim.adaptation.pipeline import carol_weights, context_part
+
+    cfg = dataclasses.replace(cfg, quality_eta=QUALITY_ETA)
+    context = context_part(cfg, sources, seed, parts, progress=False)[0]
+    return cfg, Method(QUALITY, carol_weights(cfg, sources, context, seed, parts)[0], 0.0)
 
 
 def run_plan(out: Path, units: list[Unit], workers: int = 1, on_done: Callable[[Unit], None] | None = None,
