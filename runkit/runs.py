@@ -11,6 +11,7 @@ from typing import Any
 
 from runkit.atomic import atomic_write
 from runkit.cli import check_output_dir
+from runkit.errors import UsageError
 
 
 def write_json(path: Path, data: Any) -> None:
@@ -48,3 +49,22 @@ def prepare_output_dir(path: Path, force: bool, flag: str = "--out", hint: str =
         shutil.rmtree(path)
     path.mkdir(parents=True, exist_ok=True)
     return path
+
+
+UNITS_ARCHIVE = "units.tar.gz"
+"""A benchmark folder's committed units, packed (paths inside relative to the folder)."""
+
+
+def check_unpacked(folder: Path) -> None:
+    """UsageError when `folder`/UNITS_ARCHIVE holds unit files that are not on disk: resuming or summarising
+    would silently leave them out (the message gives the tar command that unpacks them)."""
+    import tarfile
+
+    archive = folder / UNITS_ARCHIVE
+    if not archive.is_file():
+        return
+    with tarfile.open(archive) as packed:
+        missing = [m.name for m in packed.getmembers() if m.isfile() and not (folder / m.name).is_file()]
+    if missing:
+        raise UsageError(f"{archive}: {len(missing)} of its unit files are not unpacked; first run: "
+                         f"tar xzf {archive} -C {folder}")  # fmt: skip

@@ -37,6 +37,7 @@ from offroad_sim.cli.common import (
 )
 from runkit.cli import ArgumentParser, check_output_file, nonnegative_int, positive_int
 from runkit.errors import UsageError, fail
+from runkit.runs import check_unpacked
 
 RESULTS = Path("benchmarks/results/offroad")
 """The benchmark folder of `run`, `summary`, `report` and `context-bias`."""
@@ -190,6 +191,8 @@ def main(argv: list[str] | None = None) -> None:
             if args.command == "context":
                 check_context_budget(args)
             check_sources_record(args.out, args.sources, write=True)
+        if args.command in ("run", "summary", "report"):
+            check_unpacked(args.out)
         run_command(args)
     except UsageError as err:
         fail(str(err))

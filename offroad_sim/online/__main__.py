@@ -29,6 +29,7 @@ from runkit.cli import (
     positive_int,
 )
 from runkit.errors import UsageError, fail
+from runkit.runs import check_unpacked
 
 RESULTS = Path("benchmarks/results/online")
 """The default benchmark folder."""
@@ -121,6 +122,7 @@ def run_command(args: argparse.Namespace) -> None:
 def main(argv: list[str] | None = None) -> None:
     args = build_parser().parse_args(argv)
     try:
+        check_unpacked(args.out)
         run_command(args)
     except UsageError as err:
         fail(str(err))

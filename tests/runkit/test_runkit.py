@@ -387,3 +387,24 @@ def test_strict_json_turns_numpy_numbers_into_python_ones(tmp_path):
 
     write_strict_json(tmp_path / "n.json", {"f": np.float32("nan"), "g": np.float64(0.5), "i": np.int64(3)})
     assert json.loads((tmp_path / "n.json").read_text()) == {"f": None, "g": 0.5, "i": 3}
+
+
+def test_a_folder_whose_archive_holds_units_not_on_disk_is_refused_until_unpacked(tmp_path):
+    import tarfile
+
+    from runkit.errors import UsageError
+    from runkit.runs import UNITS_ARCHIVE, check_unpacked
+
+    check_unpacked(tmp_path)  # no archive: nothing to unpack
+    unit = tmp_path / "rock" / "parts" / "seed0" / "CARoL.json"
+    unit.parent.mkdir(parents=True)
+    unit.write_text("{}")
+    with tarfile.open(tmp_path / UNITS_ARCHIVE, "w:gz") as packed:
+        packed.add(tmp_path / "rock", arcname="rock")
+    check_unpacked(tmp_path)  # every unit on disk
+    unit.unlink()
+    with pytest.raises(UsageError, match=f"1 of its unit files are not unpacked.*tar xzf .*{UNITS_ARCHIVE} -C"):
+        check_unpacked(tmp_path)
+    with tarfile.open(tmp_path / UNITS_ARCHIVE) as packed:
+        packed.extractall(tmp_path, filter="data")
+    check_unpacked(tmp_path)
