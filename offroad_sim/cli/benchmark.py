@@ -191,7 +191,7 @@ def main(argv: list[str] | None = None) -> None:
             if args.command == "context":
                 check_context_budget(args)
             check_sources_record(args.out, args.sources, write=True)
-        if args.command in ("run", "summary", "report"):
+        if getattr(args, "out", None) is not None:
             check_unpacked(args.out)
         run_command(args)
     except UsageError as err:
