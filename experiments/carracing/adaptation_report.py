@@ -3,7 +3,7 @@ paired differences with their verdicts, from the finished runs of a study folder
 
 Intervals over seeds: the curves, the summary rows and the paired differences (the same seeds and evaluation
 episodes for both sides) give the mean with its Student-t 95% interval over the seeds, and a difference's
-verdict is read from its interval (t_verdict). A budget is a fraction of the runs' env steps: the
+verdict is read from its interval (carol.verdict). A budget is a fraction of the runs' env steps: the
 first curve point at or after it. "final" is the final evaluation (final_eval_episodes episodes, the SK's).
 """
 
@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from carol.statistics import t_interval as carol_t_interval
+from carol.statistics import verdict as carol_verdict
 from experiments.carracing import adaptation
 from experiments.carracing.adaptation import METHODS, RESULTS_FOLDER, SK_FILE
 from experiments.carracing.tasks import target_friction
@@ -37,14 +38,6 @@ def t_interval(values: np.ndarray | list[float], level: float = 0.95) -> tuple[f
     (carol.t_interval); no bounds (None) with fewer than 2 values."""
     found = carol_t_interval(values, level)
     return (float(np.mean(values)), None, None) if found is None else (found.mean, found.low, found.high)
-
-
-def t_verdict(low: float | None, high: float | None) -> str:
-    """supported / contradicted / undecided for "a beats b" from the Student-t interval of a - b (undecided
-    without an interval, fewer than 2 seeds)."""
-    if low is None or high is None or low <= 0 <= high:
-        return "undecided"
-    return "supported" if low > 0 else "contradicted"
 
 
 def load_runs(out: Path) -> dict[str, dict[str, list[dict[str, Any]]]]:
@@ -134,11 +127,13 @@ def differences(runs: dict[str, dict[str, list[dict[str, Any]]]], sk: dict[str, 
                 seeds = sorted(set(x) & set(y))
                 if not seeds:
                     continue
-                mean, low, high = t_interval([x[s] - y[s] for s in seeds])
+                diff = [x[s] - y[s] for s in seeds]
+                found = carol_t_interval(diff)
                 rows.append({"target": target, "difference": f"{a} - {b}", "budget": budget, "env_steps": steps,
-                             "mean": round(mean, 2), "low": None if low is None else round(low, 2),
-                             "high": None if high is None else round(high, 2), "n_seeds": len(seeds),
-                             "verdict": t_verdict(low, high)})  # fmt: skip
+                             "mean": round(float(np.mean(diff)), 2),
+                             "low": None if found is None else round(found.low, 2),
+                             "high": None if found is None else round(found.high, 2), "n_seeds": len(seeds),
+                             "verdict": carol_verdict(found, min_seeds=2)})  # fmt: skip
     return rows
 
 

@@ -125,11 +125,10 @@ def summary(results: dict[str, list[Episode]]) -> dict[str, Any]:
         out[name] = {"return": t_interval(np.array([e.episode_return for e in episodes])),
                      "latency_steps_median": float(np.median(lat)) if lat else None,
                      "switches": sum(e.switched for e in episodes), "tracked": len(lat)}  # fmt: skip
-    diff = t_interval(np.array([a.episode_return - b.episode_return
-                                for a, b in zip(results["online"], results["fixed"], strict=True)]))  # fmt: skip
-    verdict = "undecided" if diff is None or diff["low"] <= 0 <= diff["high"] else (
-        "supported" if diff["low"] > 0 else "contradicted")  # fmt: skip
-    out["online - fixed return"] = {"interval": diff, "verdict": verdict}
+    diff = np.array([a.episode_return - b.episode_return for a, b in zip(results["online"], results["fixed"],
+                                                                         strict=True)])  # fmt: skip
+    verdict = carol.verdict(carol.t_interval(diff), min_seeds=2)
+    out["online - fixed return"] = {"interval": t_interval(diff), "verdict": verdict}
     return out
 
 

@@ -190,10 +190,10 @@ def unit_row(unit: Unit, part: dict[str, Any], context: dict[str, Any] | None,
     weight = {"SK concrete": 1.0, "SK grass": 0.0, "PD": 0.5}.get(method)
     if method.startswith("fixed w="):
         weight = float(method[8:])
-    if method in CONTEXT_METHODS and context is not None:
-        weight = float(context["weights"][0])
     if method == QUALITY:
         weight = None if context is None or quality is None else quality_weight(context, quality)
+    elif method in CONTEXT_METHODS and context is not None:
+        weight = float(context["weights"][0])
     n = len(results)
     return {"target": target, "friction": TARGETS[target].friction, "method": method, "weight_concrete": weight,
             "pipeline_seed": seed, "source_seed": source_seed, "episodes": n,

@@ -14,7 +14,7 @@ from typing import Any
 from offroad_sim.online.latency import median_latency
 from offroad_sim.online.protocol import METHODS, ONLINE_METHODS, TARGETS, file_stem
 from runkit.errors import UsageError
-from runkit.runs import write_json
+from runkit.runs import UNITS_ARCHIVE, write_json
 
 Row = dict[str, Any]
 ROW_KEYS = ("target", "changing", "method", "pipeline_seed", "episodes", "successes", "roll_mean_deg",
@@ -87,8 +87,8 @@ def write_summary(out: Path, path: Path | None = None) -> Path:
     UsageError when `out` holds no finished unit (a summary of nothing would replace the committed one)."""
     rows = summary_rows(out)
     if not rows:
-        raise UsageError(f"{out}: no finished units (the committed ones are in {out / 'units.tar.gz'}: unpack them "
-                         "with tar xzf ... -C benchmarks/results, or run the benchmark first)")  # fmt: skip
+        raise UsageError(f"{out}: no finished units (run the benchmark first, or unpack the committed ones: tar "
+                         f"xzf {out / UNITS_ARCHIVE} -C {out})")  # fmt: skip
     path = out / "summary.json" if path is None else path
     write_json(path, {"rows": rows, "claims": claim_rows(rows)})
     return path

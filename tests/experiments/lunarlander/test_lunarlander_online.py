@@ -51,3 +51,20 @@ def test_the_online_subcommand_writes_its_report(tmp_path, capsys):
     with pytest.raises(SystemExit) as err:
         main(["online", "--episodes", "2", "--json", str(out)])
     assert err.value.code == 2
+
+
+def test_the_summary_reads_its_verdict_from_the_paired_t_interval():
+    from experiments.lunarlander.online import Episode, summary
+
+    def episodes(returns):
+        return [Episode(k, r, True, None, []) for k, r in enumerate(returns)]
+
+    fixed = episodes([0.0, 0.0, 0.0])
+    for online, expected in (([5.0, 6.0, 7.0], "supported"), ([-5.0, -6.0, -7.0], "contradicted"),
+                             ([-1.0, 0.0, 2.0], "undecided")):  # fmt: skip
+        found = summary({"online": episodes(online), "fixed": fixed})["online - fixed return"]
+        assert found["verdict"] == expected and found["interval"]["mean"] == pytest.approx(np.mean(online))
+    assert summary({"online": episodes([1.0]), "fixed": episodes([0.0])})["online - fixed return"] == {
+        "interval": None,
+        "verdict": "undecided",
+    }  # one episode: no interval
