@@ -26,6 +26,7 @@ from carol.knowledge import (
     SpaceMismatchError,
     check_sources,
     check_transition_model,
+    deterministic_action,
     load_source,
     save_source,
 )
@@ -111,6 +112,7 @@ __all__ = [
     "adapt_value",
     "check_sources",
     "check_transition_model",
+    "deterministic_action",
     "collect_transitions",
     "context_weights",
     "evaluate_source",

@@ -16,7 +16,7 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import ArrayLike
 
-from carol.knowledge import Source
+from carol.knowledge import Source, deterministic_action
 
 __all__ = ["EpisodeBlend", "EpisodeBlendWrapper", "gaussian_blend"]
 
@@ -50,6 +50,7 @@ class EpisodeBlend:
         self.seed = int(seed)
         self.current: int | None = None
         """The index of the source driving this episode (None before the first draw)."""
+        self._acts = [deterministic_action(s.model) for s in self.sources]
 
     def begin_episode(self, episode_seed: int) -> int:
         """Draw the source of the episode with seed `episode_seed`; returns its index."""
@@ -61,7 +62,7 @@ class EpisodeBlend:
         """The drawn source's deterministic action at `obs`."""
         if self.current is None:
             raise RuntimeError("call begin_episode() before predict()")
-        return np.asarray(self.sources[self.current].model.predict(obs, deterministic=True)[0])
+        return np.asarray(self._acts[self.current](obs))
 
     __call__ = predict
 

@@ -5,15 +5,19 @@ from __future__ import annotations
 import json
 import os
 import zipfile
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
 import torch
 from stable_baselines3 import DQN, PPO, SAC, TD3
 from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.distributions import DiagGaussianDistribution
+from stable_baselines3.common.policies import ActorCriticPolicy
+from stable_baselines3.common.torch_layers import FlattenExtractor
 
 from carol.transition import TransitionModel
 from runkit.atomic import atomic_write
@@ -26,6 +30,7 @@ __all__ = [
     "SpaceMismatchError",
     "check_sources",
     "check_transition_model",
+    "deterministic_action",
     "load_source",
     "save_source",
     "validate_weights",
@@ -123,6 +128,42 @@ def load_source(
         model_file=model_path,
         transition_file=transition_path,
     )
+
+
+def deterministic_action(model: Any) -> Callable[[np.ndarray], np.ndarray]:
+    """obs -> ``model.predict(obs, deterministic=True)[0]`` for one unbatched observation, the same numbers.
+
+    For an actor-critic MLP policy with Box spaces and Gaussian actions (PPO's default) it runs the actor's
+    layers alone: no eval-mode switch, checks or distribution per call, about 3x faster than ``predict``.
+    Other models (anything with SB3's ``predict``), and observations of another shape, go through ``predict``."""
+    policy = getattr(model, "policy", None)
+    fast = (
+        isinstance(policy, ActorCriticPolicy)
+        and isinstance(policy.action_dist, DiagGaussianDistribution)
+        and isinstance(policy.pi_features_extractor, FlattenExtractor)
+        and isinstance(policy.observation_space, gym.spaces.Box)
+        and isinstance(policy.action_space, gym.spaces.Box)
+        and not policy.squash_output
+    )
+    if not fast:
+        return lambda obs: model.predict(obs, deterministic=True)[0]
+    assert isinstance(policy, ActorCriticPolicy)
+    obs_space, action_space = policy.observation_space, policy.action_space
+    assert isinstance(obs_space, gym.spaces.Box) and isinstance(action_space, gym.spaces.Box)
+    policy.set_training_mode(False)
+    obs_shape, action_shape = obs_space.shape, action_space.shape
+    low, high = action_space.low, action_space.high
+
+    def act(obs: np.ndarray) -> np.ndarray:
+        obs = np.asarray(obs)
+        if obs.shape != obs_shape:
+            return model.predict(obs, deterministic=True)[0]
+        with torch.no_grad():
+            x = torch.as_tensor(obs.reshape((1, *obs_shape)), device=policy.device).float()
+            mean = policy.action_net(policy.mlp_extractor.forward_actor(policy.pi_features_extractor(x)))
+        return np.clip(mean.cpu().numpy().reshape((-1, *action_shape)), low, high).squeeze(axis=0)
+
+    return act
 
 
 def check_sources(sources: Sequence[Source], observation_space: gym.Space, action_space: gym.Space) -> None:

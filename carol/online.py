@@ -22,7 +22,7 @@ from stable_baselines3 import DQN
 from stable_baselines3.common.policies import ActorCriticPolicy
 
 from carol.data import Transitions
-from carol.knowledge import Source
+from carol.knowledge import Source, deterministic_action
 from carol.transition import TransitionModel
 
 __all__ = [
@@ -362,12 +362,14 @@ class MixturePolicy:
         self.sources = list(sources)
         self.online = online
         self.discrete = isinstance(sources[0].action_space, gym.spaces.Discrete)
+        self._acts = [deterministic_action(s.model) for s in self.sources]
 
     def predict(self, obs: np.ndarray) -> np.ndarray:
         """The mixture's action for one observation under the current weights."""
-        active = [(s, w) for s, w in zip(self.sources, self.online.weights.tolist(), strict=True) if w > 0]
+        weights = self.online.weights.tolist()
         if not self.discrete:
-            return np.asarray(sum(w * s.model.predict(obs, deterministic=True)[0] for s, w in active))
+            return np.asarray(sum(w * act(obs) for act, w in zip(self._acts, weights, strict=True) if w > 0))
+        active = [(s, w) for s, w in zip(self.sources, weights, strict=True) if w > 0]
         scores = sum(w * _action_scores(s, obs) for s, w in active)
         return np.asarray(int(np.argmax(scores)))
 

@@ -13,11 +13,6 @@ Policy = Callable[[np.ndarray], np.ndarray]
 """obs (18,) -> action (2,)."""
 
 
-def deterministic_policy(model: Any) -> Policy:
-    """The deterministic action of an SB3 model (or anything with SB3's `predict`) as a Policy."""
-    return lambda obs: model.predict(obs, deterministic=True)[0]
-
-
 @dataclass(frozen=True)
 class EpisodeResult:
     """One episode's outcome. Angles in degrees (mean of |roll| and |pitch| over the steps), time in s."""

@@ -21,7 +21,8 @@ import zipfile
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NamedTuple
 
-from offroad_sim.episodes import EpisodeResult, Policy, deterministic_policy, run_episode, summarise
+from carol import deterministic_action
+from offroad_sim.episodes import EpisodeResult, Policy, run_episode, summarise
 from offroad_sim.viz import MESH_CELL
 from runkit.cli import check_input_dir, check_input_file
 from runkit.errors import UsageError
@@ -110,7 +111,7 @@ def load_policy(policy: str, env: OffroadNavEnv) -> Policy:
         model = PPO.load(path, device="cpu")
     except Exception as err:  # SB3 raises many types for a bad zip; report it in one line
         raise UsageError(f"cannot load policy {path}: {type(err).__name__}: {err}".splitlines()[0]) from None
-    return deterministic_policy(model)
+    return deterministic_action(model)
 
 
 def online_folders(policy: str) -> list[Path]:

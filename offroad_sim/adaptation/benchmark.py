@@ -84,14 +84,15 @@ def premise_unit(task: tuple[str, str, int, str]) -> str:
     """One source on one preset: `episodes` deterministic episodes, reset seeds seeds.CARD_EVAL + i."""
     folder, terrain, episodes, path = task
     _worker_setup()
+    from carol import deterministic_action
     from offroad_sim import seeds
     from offroad_sim.env import OffroadNavEnv
-    from offroad_sim.episodes import deterministic_policy, run_episode, summarise
+    from offroad_sim.episodes import run_episode, summarise
     from offroad_sim.sources.loading import load_sources
 
     source = load_sources([(Path(folder) / "model.zip", None)])[0]
     env = OffroadNavEnv(terrain=terrain)
-    act = deterministic_policy(source.model)
+    act = deterministic_action(source.model)
     started = time.perf_counter()
     results = [run_episode(env, act, seeds.CARD_EVAL + i) for i in range(episodes)]
     write_json(Path(path), {"source": repo_relative(folder), "terrain": terrain, "summary": summarise(results),

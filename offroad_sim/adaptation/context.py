@@ -14,13 +14,20 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from carol import Source, Transitions, prediction_errors, read_weights_report, similarity_weights, weight_interval
+from carol import (
+    Source,
+    Transitions,
+    deterministic_action,
+    prediction_errors,
+    read_weights_report,
+    similarity_weights,
+    weight_interval,
+)
 from carol.similarity import Reduction, Space
 from offroad_sim import seeds
 from offroad_sim.adaptation.config import AdaptConfig
 from offroad_sim.driver import ScriptedDriver
 from offroad_sim.env import OffroadNavEnv
-from offroad_sim.episodes import deterministic_policy
 from offroad_sim.sources.context_data import collect_episodes, context_explorer, noisy
 
 Policy = Callable[[np.ndarray], np.ndarray]
@@ -76,7 +83,7 @@ def explorer_policy(cfg: AdaptConfig, sources: list[Source], seed: int) -> Polic
     if cfg.explorer == "random":
         rng = np.random.default_rng(seed)
         return lambda obs: rng.uniform(-1.0, 1.0, 2)
-    return noisy(deterministic_policy(sources[0].model), cfg.explorer_noise, seed)
+    return noisy(deterministic_action(sources[0].model), cfg.explorer_noise, seed)
 
 
 def measure_context(

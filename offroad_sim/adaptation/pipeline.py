@@ -28,13 +28,13 @@ import numpy as np
 from stable_baselines3.common.vec_env import DummyVecEnv
 from tqdm import tqdm
 
-from carol import Source, adapt_policy
+from carol import Source, adapt_policy, deterministic_action
 from offroad_sim import seeds
 from offroad_sim.adaptation.config import AdaptConfig
 from offroad_sim.adaptation.context import ContextWeights, explorer_policy, given_context, measure_context
 from offroad_sim.adaptation.methods import Method, methods
 from offroad_sim.env import OffroadNavEnv
-from offroad_sim.episodes import EpisodeResult, deterministic_policy, run_episode, summarise
+from offroad_sim.episodes import EpisodeResult, run_episode, summarise
 from runkit.atomic import atomic_write
 from runkit.runs import write_json
 
@@ -243,7 +243,7 @@ def context_part(cfg: AdaptConfig, sources: list[Source], seed: int, parts: Part
 def source_successes(sources: list[Source], env: OffroadNavEnv, start: int, seed: int, count: int) -> list[list[float]]:
     """Per source, the 0/1 successes of the source itself driven on `env` (deterministic) at the reset seeds
     `seeds.phase_seeds(start, seed, count)`."""
-    return [[float(run_episode(env, deterministic_policy(s.model), r).success)
+    return [[float(run_episode(env, deterministic_action(s.model), r).success)
              for r in seeds.phase_seeds(start, seed, count)] for s in sources]  # fmt: skip
 
 
@@ -279,7 +279,7 @@ def policy_part(cfg: AdaptConfig, name: str, model, seed: int, parts: PartStore,
     `parts` as the unit `name`."""
 
     def make() -> dict[str, Any]:
-        episodes = evaluate(cfg, deterministic_policy(model), seed, name, progress, recorder)
+        episodes = evaluate(cfg, deterministic_action(model), seed, name, progress, recorder)
         return {"results": [r.to_dict() for r in episodes]}
 
     part, _ = parts.get_or_make(seed, name, timed(make))
@@ -301,7 +301,7 @@ def method_part(cfg: AdaptConfig, sources: list[Source], method: Method, seed: i
 
         model, curve = adapt_one(cfg, sources, method, seed, progress, log)
         atomic_write(model_path(models, method.name, seed), model.save)
-        episodes = evaluate(cfg, deterministic_policy(model), seed, method.name, progress, recorder)
+        episodes = evaluate(cfg, deterministic_action(model), seed, method.name, progress, recorder)
         return {"curve": curve, "results": [r.to_dict() for r in episodes]}
 
     return parts.get_or_make(seed, method.name, timed(adapt))[0]

@@ -16,11 +16,10 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from carol import MixturePolicy, OnlineWeights, OnlineWeightsWrapper, Source
+from carol import MixturePolicy, OnlineWeights, OnlineWeightsWrapper, Source, deterministic_action
 from carol.blends import EpisodeBlend, EpisodeBlendWrapper
 from carol.online import INFO_KEY, source_change_variance
 from offroad_sim.env import OffroadNavEnv
-from offroad_sim.episodes import deterministic_policy
 from offroad_sim.online.protocol import ORACLE_THRESHOLD
 
 Policy = Callable[[np.ndarray], np.ndarray]
@@ -71,7 +70,7 @@ def whole_method(sources: list[Source], weights: np.ndarray, target: str, seed: 
 def oracle_method(sources: list[Source], target: str) -> tuple[Trace, Policy]:
     """The oracle switcher on `target` (sources: concrete, grass)."""
     trace = Trace(OffroadNavEnv(terrain=target))
-    concrete, grass = (deterministic_policy(s.model) for s in sources)
+    concrete, grass = (deterministic_action(s.model) for s in sources)
 
     def act(obs: np.ndarray) -> np.ndarray:
         return concrete(obs) if trace.info["friction_under_wheels"] >= ORACLE_THRESHOLD else grass(obs)

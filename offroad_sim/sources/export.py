@@ -12,11 +12,11 @@ from typing import Any
 
 from stable_baselines3 import PPO
 
-from carol import Source, TransitionFitReport, fit_transition_model, save_source
+from carol import Source, TransitionFitReport, deterministic_action, fit_transition_model, save_source
 from offroad_sim import seeds
 from offroad_sim.constants import POLICIES_DIR
 from offroad_sim.env import OffroadNavEnv
-from offroad_sim.episodes import deterministic_policy, run_episode, summarise
+from offroad_sim.episodes import run_episode, summarise
 from offroad_sim.observation import OBS_DIM
 from offroad_sim.sources.context_data import (
     CONTEXT_HIDDEN,
@@ -129,7 +129,7 @@ def export_source(
     model = PPO.load(model_path, device="cpu")
     transition, report, n_samples = fit_context(terrain, friction, seed, episodes=context_episodes, progress=progress)
     save_source(Source(out_dir.name, model, transition), out_dir)
-    evaluation = evaluate_on_presets(deterministic_policy(model), episodes=eval_episodes, progress=progress)
+    evaluation = evaluate_on_presets(deterministic_action(model), episodes=eval_episodes, progress=progress)
     train_info = json.loads(train_config.read_text()) if train_config and train_config.is_file() else {}
     summary_file = model_path.parent / "summary.json"  # the training run's
     summary = json.loads(summary_file.read_text()) if summary_file.is_file() else {}

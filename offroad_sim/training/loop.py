@@ -23,10 +23,11 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.logger import Logger
 from tqdm import tqdm
 
+from carol import deterministic_action
 from offroad_sim import seeds
 from offroad_sim.config import OffroadNavConfig
 from offroad_sim.env import OffroadNavEnv
-from offroad_sim.episodes import deterministic_policy, run_episode, summarise
+from offroad_sim.episodes import run_episode, summarise
 from offroad_sim.training.config import FINAL_MODEL, TrainConfig
 from offroad_sim.training.logs import AppendingCSV, append_eval_row, restore_pending_log
 from offroad_sim.training.resume import ResumablePPO, resume_model, save_checkpoint
@@ -74,7 +75,7 @@ class EvalAndCheckpoint(BaseCallback):
     def evaluate(self, final: bool = False) -> dict[str, float]:
         """One evaluation on the fixed seeds: a row of eval.csv, the logger and the recording; the `final` one
         (of the final model, after its last update) goes to summary.json only."""
-        act, results = deterministic_policy(self.model), []
+        act, results = deterministic_action(self.model), []
         for i in range(self.cfg.eval_episodes):
             seed = seeds.TRAIN_EVAL + i
             if self.recorder is not None and i == 0:  # one recorded episode per evaluation

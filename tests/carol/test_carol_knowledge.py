@@ -18,6 +18,7 @@ from carol import (
     SourceLoadError,
     SpaceMismatchError,
     collect_transitions,
+    deterministic_action,
     fit_transition_model,
     load_source,
     save_source,
@@ -188,3 +189,16 @@ def test_truncated_or_corrupt_files_are_one_line_naming_the_file(tmp_path: Path,
     meta.write_text("{not json")
     with pytest.raises(SourceLoadError, match="source.json"):
         load_source(tmp_path / "s")
+
+
+def test_deterministic_action_gives_predicts_numbers(pendulum_obs, td3_source):
+    model = PPO("MlpPolicy", gym.make("Pendulum-v1"), seed=3)  # random weights: the actor's layers all count
+    for source in (Source("ppo", model), td3_source(0.3)):
+        act = deterministic_action(source.model)
+        for obs in pendulum_obs.numpy() * 10:  # beyond the bounds too: both clip alike
+            expected = source.model.predict(obs, deterministic=True)[0]
+            got = act(obs)
+            assert got.dtype == expected.dtype and got.shape == expected.shape
+            np.testing.assert_array_equal(got, expected)
+    batch = pendulum_obs.numpy()[:5]
+    np.testing.assert_array_equal(deterministic_action(model)(batch), model.predict(batch, deterministic=True)[0])
