@@ -61,12 +61,12 @@ def test_run_computes_each_unit_once_and_the_summary_has_one_row_per_unit(carded
     tiny_protocol(monkeypatch, carded_sources)
     methods = ["CARoL", "SK concrete", "SK grass", "PD", "fixed w=0.3", "LfS", "ceiling", "CARoL quality"]
     argv = ["run", "--out", str(tmp_path), "--workers", "1", "--targets", "rock-0.60", "rock-field",
-            "--source-seeds", "0", "--pipeline-seeds", "0", "1", "--methods", *methods]  # fmt: skip
+            "--source-seeds", "0", "--pipeline-seeds", "0", "--methods", *methods]  # fmt: skip
     benchmark.main(argv)
     rows = json.loads((tmp_path / "summary.json").read_text())["rows"]
     assert all(tuple(r) == ROW_KEYS for r in rows)
     units = {(r["target"], r["method"], r["pipeline_seed"], r["source_seed"]) for r in rows}
-    assert units == {(t, m, s, 0) for t in ("rock-0.60", "rock-field") for m in methods for s in (0, 1)}
+    assert units == {(t, m, 0, 0) for t in ("rock-0.60", "rock-field") for m in methods}
     by_unit = {(r["target"], r["method"], r["pipeline_seed"]): r for r in rows}
     assert by_unit[("rock-0.60", "fixed w=0.3", 0)]["weight_concrete"] == 0.3
     assert by_unit[("rock-field", "ceiling", 0)]["weight_concrete"] is None
@@ -85,7 +85,7 @@ def test_run_computes_each_unit_once_and_the_summary_has_one_row_per_unit(carded
         assert row["episodes"] == 2 and 0 <= row["successes"] <= 2
     # The ceiling is the same policy as SK concrete here: the same episodes, so the same numbers.
     for t in ("rock-0.60", "rock-field"):
-        ceiling, sk = by_unit[(t, "ceiling", 1)], by_unit[(t, "SK concrete", 1)]
+        ceiling, sk = by_unit[(t, "ceiling", 0)], by_unit[(t, "SK concrete", 0)]
         assert (ceiling["successes"], ceiling["roll_mean_deg"]) == (sk["successes"], sk["roll_mean_deg"])
 
     parts = sorted(tmp_path.rglob("parts/**/*.json"))

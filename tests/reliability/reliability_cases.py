@@ -1,10 +1,11 @@
 """The one list of bad-input cases: docs/reliability.md is generated from it and test_reliability.py runs it.
 
-A CLI case runs `python -m ...` as a subprocess with the sandbox as its working directory (paths in the
-command are relative to it) and must exit with code 2, print exactly one stderr line equal to the message
-(or starting with it, for `prefix=True`) and no traceback, and leave every pre-existing file in the sandbox
-bitwise unchanged, with nothing created. A Python case executes its code in-process (same sandbox as the
-working directory) and must raise the named exception with that message.
+A CLI case runs `python -m ...` as a process of its own (forked by launcher.py, which has the heavy
+libraries imported; a test checks it gives what a fresh interpreter gives) with the sandbox as its working
+directory (paths in the command are relative to it) and must exit with code 2, print exactly one stderr
+line equal to the message (or starting with it, for `prefix=True`) and no traceback, and leave every
+pre-existing file in the sandbox bitwise unchanged, with nothing created. A Python case executes its code
+in-process (same sandbox as the working directory) and must raise the named exception with that message.
 
 Adding a case is one line: append `cli(...)` or `py(...)` to CASES. Regenerate the docs with
 `python tests/reliability/make_table.py` (the test fails while docs/reliability.md differs).
@@ -483,7 +484,8 @@ def render() -> str:
         "`carol.check_sources` checks a source's policy and transition model against the env's observation and "
         "action sizes.",
         "",
-        "A command-line case runs as a subprocess whose working directory is a fresh sandbox (paths are relative "
+        "A command-line case runs as a process of its own whose working directory is a fresh sandbox (paths are "
+        "relative "
         "to it) and passes when the command exits with code 2, prints exactly this one line on stderr (`...`: the "
         "line starts with it) and no traceback, and leaves the sandbox as it was: the sha256 of every pre-existing "
         "file is the same after the run and no file or folder was created (**unchanged**). `ro/` is made read-only "
