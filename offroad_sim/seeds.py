@@ -22,6 +22,9 @@ HELD_OUT_EVAL = 500_000
 QUALITY_TRIALS = 600_000
 """The quality trials of quality-aware weights (each source driven on the target, AdaptConfig.quality_eta > 0):
 QUALITY_TRIALS + PIPELINE_STRIDE * seed + i."""
+CONTEXT_EXTENSION = 700_000
+"""Context trials past the PIPELINE_STRIDE-th of one run (the context-bias study's 1,280-trial reference):
+CONTEXT_EXTENSION + PIPELINE_STRIDE * seed + i continues TARGET_CONTEXT's range (`context_seeds`)."""
 PIPELINE_STRIDE = 1000
 """Seeds of one run seed within a range (the most episodes one phase of one run may use)."""
 
@@ -32,3 +35,12 @@ def phase_seeds(start: int, run_seed: int, count: int) -> list[int]:
         raise ValueError(f"a phase of one run has at most {PIPELINE_STRIDE} episodes, got {count}")
     first = start + PIPELINE_STRIDE * run_seed
     return list(range(first, first + count))
+
+
+def context_seeds(run_seed: int, count: int) -> list[int]:
+    """The reset seeds of run `run_seed`'s first `count` context trials (at most 2 x PIPELINE_STRIDE):
+    TARGET_CONTEXT's range, continued in CONTEXT_EXTENSION's."""
+    if not 0 <= count <= 2 * PIPELINE_STRIDE:
+        raise ValueError(f"one run has at most {2 * PIPELINE_STRIDE} context trials, got {count}")
+    head = min(count, PIPELINE_STRIDE)
+    return phase_seeds(TARGET_CONTEXT, run_seed, head) + phase_seeds(CONTEXT_EXTENSION, run_seed, count - head)

@@ -203,8 +203,8 @@ BIAS_RULES: dict[str, ContextBudget] = {"fixed 40": (40, 40, 1.0), "fixed 80": (
                                         "fixed 160": (160, 160, 1.0), "fixed 320": (320, 320, 1.0),
                                         "sequential 40-320": (40, 320, 0.2)}  # fmt: skip
 """The stopping rules compared: fixed budgets and the sequential one (first batch, cap, width)."""
-BIAS_REFERENCE: ContextBudget = (1000, 1000, 1.0)
-"""The reference budget: the most context trials one pipeline seed's phase holds (seeds.PIPELINE_STRIDE)."""
+BIAS_REFERENCE: ContextBudget = (1280, 1280, 1.0)
+"""The reference budget: four times the default (its first 1,000 trials are the pipeline's, seeds.context_seeds)."""
 
 
 def bias_unit(task: tuple[list[list[str]], str, float | None, int, str]) -> str:

@@ -102,7 +102,7 @@ def measure_context(
     desc: str = "context trials",
     progress: bool = True,
 ) -> ContextWeights:
-    """Episodes of `act` on the target (reset seeds seeds.TARGET_CONTEXT of run `seed`), each source's prediction
+    """Episodes of `act` on the target (reset seeds seeds.context_seeds of run `seed`), each source's prediction
     error on them (carol.prediction_errors) and the similarity weights (carol.similarity_weights).
 
     A sequential budget: first `trials` episodes; then, while the bootstrap 90% interval of some weight over the
@@ -130,7 +130,7 @@ class ContextStream:
         self.seed = seed
         self._env = OffroadNavEnv(terrain=terrain, friction=friction)
         self._act = act
-        self._reset_seeds = seeds.phase_seeds(seeds.TARGET_CONTEXT, seed, cap)
+        self._reset_seeds = seeds.context_seeds(seed, cap)
         self._episodes: list[Transitions] = []
 
     def prefix(self, trials: int, bar=None) -> tuple[list[Transitions], list[int]]:

@@ -2,7 +2,7 @@
 
     python -m offroad_sim.benchmark premise [--episodes 200]           # each source on every preset
     python -m offroad_sim.benchmark context [--seeds 0 ... 9]          # weights vs friction on rock
-    python -m offroad_sim.benchmark context-bias [--seeds 0 ... 9]     # each stopping rule vs 1000 trials
+    python -m offroad_sim.benchmark context-bias [--seeds 0 ... 9]     # each stopping rule vs 1280 trials
     python -m offroad_sim.benchmark run [--targets ...] [--methods ...] [--pipeline-seeds ...] [--source-seeds ...]
     python -m offroad_sim.benchmark summary                            # <out>/summary.json: one row per unit
     python -m offroad_sim.benchmark report [--markdown F]              # tables, t intervals, verdicts
@@ -44,7 +44,7 @@ RESULTS = Path("benchmarks/results/offroad")
 COMMANDS = {
     "premise": "each source on every preset: success, |roll| + |pitch| with 95%% CIs",
     "context": "similarity weights on rock at fixed frictions and on the field, over context seeds",
-    "context-bias": "each context stopping rule's weights against a 1000-trial reference on three targets",
+    "context-bias": "each context stopping rule's weights against a 1280-trial reference on three targets",
     "run": "the held-out adaptation units not yet computed, the most decisive first (resumable)",
     "summary": "<out>/summary.json: one row per finished unit",
     "report": "per target: every method, the claims with Student-t intervals and verdicts",

@@ -13,6 +13,8 @@ RANGES = {
     "target_context": (seeds.TARGET_CONTEXT, 100),
     "adaptation": (seeds.ADAPTATION, 100),
     "held_out_eval": (seeds.HELD_OUT_EVAL, 100),
+    "quality_trials": (seeds.QUALITY_TRIALS, 100),
+    "context_extension": (seeds.CONTEXT_EXTENSION, 100),
 }
 
 
@@ -35,3 +37,12 @@ def test_phase_seeds_of_different_run_seeds_do_not_overlap():
 def test_a_phase_longer_than_the_stride_is_refused():
     with pytest.raises(ValueError, match="at most 1000"):
         seeds.phase_seeds(seeds.HELD_OUT_EVAL, 0, seeds.PIPELINE_STRIDE + 1)
+
+
+def test_context_seeds_continue_the_phase_past_the_stride():
+    assert seeds.context_seeds(3, 320) == seeds.phase_seeds(seeds.TARGET_CONTEXT, 3, 320)
+    stream = seeds.context_seeds(3, 1280)
+    assert stream[:1000] == seeds.phase_seeds(seeds.TARGET_CONTEXT, 3, 1000)
+    assert stream[1000:] == seeds.phase_seeds(seeds.CONTEXT_EXTENSION, 3, 280) and len(set(stream)) == 1280
+    with pytest.raises(ValueError, match="at most 2000"):
+        seeds.context_seeds(0, 2001)
