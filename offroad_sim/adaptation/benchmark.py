@@ -176,20 +176,21 @@ def context_file_stem(label: str, seed: int, trials: int, max_trials: int, width
     return f"{label}-seed{seed}-{budget}"
 
 
-def context_study(out: Path, sources: Sequence[Path] = DEFAULT_SOURCES,
+def context_study(out: Path, sources: Sequence[Path | Sequence[Path]] = DEFAULT_SOURCES,
                   frictions: Sequence[float] = CONTEXT_FRICTIONS, seeds: Sequence[int] = tuple(range(10)),
                   budget: ContextBudget = DEFAULT_BUDGET, workers: int = 1, backend: str = "local",
-                  address: str | None = None) -> str:  # fmt: skip
+                  address: str | None = None, name: str = "context") -> str:  # fmt: skip
     """Similarity weights on rock at `frictions` and on every preset, per context seed (the units not yet in
-    out/context run); returns the summary table."""
-    folder = out / "context"
+    out/`name` run; each source a folder or a (model.zip, transition model) pair); returns the summary table."""
+    folder = out / name
+    listed = [str(s) if isinstance(s, Path) else [str(p) for p in s] for s in sources]
     targets = [("rock", f) for f in frictions] + [("rock", None), ("concrete", None), ("grass", None)]
     tasks = []
     for terrain, friction in targets:
         label = f"{terrain}-{'preset' if friction is None else friction}"
         for seed in seeds:
             path = folder / f"{context_file_stem(label, seed, *budget)}.json"
-            tasks.append(([str(s) for s in sources], terrain, friction, seed, budget, str(path)))
+            tasks.append((listed, terrain, friction, seed, budget, str(path)))
     todo = [t for t in tasks if not Path(t[5]).is_file()]
     run_units(context_unit, todo, workers, "context", backend, address)
     from offroad_sim.adaptation.context_study import context_summary

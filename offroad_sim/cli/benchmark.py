@@ -74,6 +74,10 @@ def build_parser() -> argparse.ArgumentParser:
                                 help="context seeds")  # fmt: skip
     subs["context-bias"].add_argument("--source-seed", type=int, choices=sorted(SOURCE_SEEDS), default=0,
                                       help="the source pair's training seed")  # fmt: skip
+    subs["context"].add_argument("--source-seed", type=int, choices=sorted(SOURCE_SEEDS), default=None,
+                                 help="instead of --sources: the held-out benchmark's source pair of this "
+                                      "training seed, its source-only transition models (<out>/context-sources<K>)",
+                                 )  # fmt: skip
     add_context_budget_arguments(subs["context"])
     run = subs["run"]
     run.add_argument("--targets", nargs="+", choices=list(TARGETS), default=None, help="targets (default: all)")
@@ -151,8 +155,14 @@ def run_command(args: argparse.Namespace) -> None:
     if args.command == "premise":
         print(benchmark.premise(args.out, args.sources, args.episodes, **sweep))
     elif args.command == "context":
+        from offroad_sim.adaptation.protocol import SOURCE_SEEDS
+
         budget = (args.trials, args.max_trials, args.width)
-        print(benchmark.context_study(args.out, args.sources, args.frictions, args.seeds, budget, **sweep))
+        if args.source_seed is None:
+            print(benchmark.context_study(args.out, args.sources, args.frictions, args.seeds, budget, **sweep))
+        else:
+            pairs, name = SOURCE_SEEDS[args.source_seed], f"context-sources{args.source_seed}"
+            print(benchmark.context_study(args.out, pairs, args.frictions, args.seeds, budget, **sweep, name=name))
     elif args.command == "context-bias":
         from offroad_sim.adaptation.protocol import SOURCE_SEEDS
 
@@ -186,10 +196,10 @@ def run_command(args: argparse.Namespace) -> None:
 def main(argv: list[str] | None = None) -> None:
     args = build_parser().parse_args(argv)
     try:
-        if args.command in ("premise", "context"):
+        if args.command == "context":
+            check_context_budget(args)
+        if args.command == "premise" or (args.command == "context" and args.source_seed is None):
             check_source_folders(args.sources)
-            if args.command == "context":
-                check_context_budget(args)
             check_sources_record(args.out, args.sources, write=True)
         if getattr(args, "out", None) is not None:
             check_unpacked(args.out)

@@ -182,6 +182,8 @@ def test_the_oracle_mixture_is_chosen_on_the_other_pipeline_seeds():
         (["context", "--frictions", "nan"], "--frictions"),
         (["context", "--trials", "40", "--max-trials", "20"], "--max-trials 20 is below --trials 40"),
         (["context", "--width", "-0.1"], "--width: expected a number in [0, 1]"),
+        (["context", "--trials", "40", "--max-trials", "2001"], "--max-trials 2001: at most 2000"),
+        (["context", "--source-seed", "7"], "--source-seed"),
         (["premise", "--sources", "/nonexistent/source"], "/nonexistent/source"),
     ],
 )
@@ -244,6 +246,25 @@ def test_context_bias_reads_every_rule_from_one_stream_of_the_measured_episodes(
         assert unit[rule]["weights"] == pytest.approx(alone.weights.tolist())
     assert unit["sequential 2-4"]["trials"] == 4  # width 0 is never reached: the cap
     assert "| rock-0.60 | reference |" in table and "+0.000 | 0.000 | 4 |" in table
+
+
+def test_the_context_study_runs_a_source_seeds_pair_into_its_own_folder(carded_sources, tmp_path, monkeypatch):
+    from offroad_sim.adaptation.config import AdaptConfig
+    from offroad_sim.adaptation.context import measure_context
+    from offroad_sim.sources.context_data import context_explorer
+    from offroad_sim.sources.loading import load_sources
+
+    pairs = tuple((f / "model.zip", f / "transition.pt") for f in carded_sources)
+    monkeypatch.setattr(protocol, "SOURCE_SEEDS", {0: pairs})
+    benchmark.main(["context", "--source-seed", "0", "--out", str(tmp_path), "--frictions", "0.6", "--seeds", "2",
+                    "--trials", "2", "--max-trials", "2", "--workers", "1"])  # fmt: skip
+    files = sorted(p.name for p in (tmp_path / "context-sources0").iterdir())
+    assert files == [f"{t}-seed2-trials2.json" for t in ("concrete-preset", "grass-preset", "rock-0.6", "rock-preset")]
+    assert not (tmp_path / "context").exists() and not (tmp_path / "sources.json").exists()
+    unit = json.loads((tmp_path / "context-sources0" / "rock-0.6-seed2-trials2.json").read_text())
+    act = context_explorer(2, AdaptConfig().explorer_noise)
+    alone = measure_context(load_sources(list(pairs)), "rock", 0.6, act, 2, 2, progress=False)
+    assert unit["weights"] == pytest.approx(alone.weights.tolist())
 
 
 def test_episodes_to_success_is_the_first_iteration_at_the_target_success():
