@@ -22,7 +22,7 @@ HELD_OUT_EVAL = 500_000
 QUALITY_TRIALS = 600_000
 """The quality trials of quality-aware weights (each source driven on the target, AdaptConfig.quality_eta > 0):
 QUALITY_TRIALS + PIPELINE_STRIDE * seed + i."""
-CONTEXT_EXTENSION = 700_000
+CONTEXT_EXTENSION = 800_000
 """Context trials past the PIPELINE_STRIDE-th of one run (the context-bias study's 1,280-trial reference):
 CONTEXT_EXTENSION + PIPELINE_STRIDE * seed + i continues TARGET_CONTEXT's range (`context_seeds`)."""
 PIPELINE_STRIDE = 1000
