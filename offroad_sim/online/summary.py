@@ -29,6 +29,9 @@ CLAIMS = (
 )
 """(method, baseline, on changing targets (True), the stationary one (False) or all (None), margin): the claim
 "method's success >= baseline's + margin"."""
+ANGLE_CLAIMS = (("CARoL online", "CARoL"),)
+"""(method, baseline) whose mean |roll| and |pitch| (deg) are compared on every target: "method tilts less"."""
+ANGLES = ("roll_mean_deg", "pitch_mean_deg")
 
 
 def unit_row(target: str, method: str, seed: int, part: dict[str, Any]) -> Row:
@@ -61,7 +64,8 @@ def summary_rows(out: Path) -> list[Row]:
 
 def claim_rows(rows: list[Row]) -> list[Row]:
     """Per claim of CLAIMS and target it covers: the paired success difference less the margin (Student-t 95%
-    over seeds) and its verdict."""
+    over seeds) and its verdict; then per ANGLE_CLAIMS pair, angle and target, the paired difference of the
+    angle (supported when the method's is lower)."""
     from offroad_sim.adaptation.claims import paired, verdict
 
     found = []
@@ -69,17 +73,24 @@ def claim_rows(rows: list[Row]) -> list[Row]:
         for target in TARGETS:
             if changing is not None and TARGETS[target] != changing:
                 continue
-            a, b = (_success_by_seed(rows, target, m) for m in (method, baseline))
+            a, b = (_by_seed(rows, target, m, "success") for m in (method, baseline))
             diff = paired({k: v - margin for k, v in a.items()}, b)
-            found.append({"target": target, "method": method, "baseline": baseline, "margin": margin,
-                          "interval": diff, "verdict": verdict(diff, True)})  # fmt: skip
+            found.append({"target": target, "method": method, "baseline": baseline, "metric": "success",
+                          "margin": margin, "interval": diff, "verdict": verdict(diff, True)})  # fmt: skip
+    for method, baseline in ANGLE_CLAIMS:
+        for metric in ANGLES:
+            for target in TARGETS:
+                diff = paired(*(_by_seed(rows, target, m, metric) for m in (method, baseline)))
+                found.append({"target": target, "method": method, "baseline": baseline, "metric": metric,
+                              "margin": 0.0, "interval": diff, "verdict": verdict(diff, False)})  # fmt: skip
     return found
 
 
-def _success_by_seed(rows: list[Row], target: str, method: str) -> dict[tuple[int, int], float]:
-    """(pipeline seed, 0) -> success rate of `method` on `target` (the pair key of adaptation.claims)."""
-    return {(r["pipeline_seed"], 0): r["successes"] / r["episodes"] for r in rows
-            if r["target"] == target and r["method"] == method}  # fmt: skip
+def _by_seed(rows: list[Row], target: str, method: str, metric: str) -> dict[tuple[int, int], float]:
+    """(pipeline seed, 0) -> `method`'s `metric` on `target`, "success" (the rate) or a row key: the pair key of
+    adaptation.claims."""
+    return {(r["pipeline_seed"], 0): r["successes"] / r["episodes"] if metric == "success" else r[metric]
+            for r in rows if r["target"] == target and r["method"] == method}  # fmt: skip
 
 
 def write_summary(out: Path, path: Path | None = None) -> Path:

@@ -104,3 +104,23 @@ def test_a_summary_of_a_folder_without_units_is_refused_and_keeps_the_old_one(tm
     (tmp_path / "summary.json").write_text('{"rows": [1]}')
     assert "no finished units" in refusal(main, ["summary", "--out", str(tmp_path)])
     assert (tmp_path / "summary.json").read_text() == '{"rows": [1]}'
+
+
+def test_claims_pair_the_seeds_less_the_margin_and_angles_win_when_lower():
+    from offroad_sim.online.summary import claim_rows
+
+    def row(method, seed, successes, roll):
+        return {"target": "rock", "method": method, "pipeline_seed": seed, "episodes": 10, "successes": successes,
+                "roll_mean_deg": roll, "pitch_mean_deg": 5.0}  # fmt: skip
+
+    rows = [row("CARoL", s, 5, 9.0 + s) for s in range(4)] + [row("CARoL online", s, 6 + s % 2, 7.0 + s)
+                                                              for s in range(4)]  # fmt: skip
+    claims = {(c["method"], c["baseline"], c["metric"], c["target"]): c for c in claim_rows(rows)}
+    online = claims[("CARoL online", "CARoL", "success", "rock")]  # +0.1 or +0.2 per seed, margin -0.02
+    assert online["margin"] == -0.02 and online["interval"]["mean"] == pytest.approx(0.17)
+    assert online["verdict"] == "supported" and online["interval"]["n"] == 4
+    roll = claims[("CARoL online", "CARoL", "roll_mean_deg", "rock")]  # 2 degrees lower on every seed
+    assert roll["interval"]["mean"] == pytest.approx(-2.0) and roll["verdict"] == "supported"
+    pitch = claims[("CARoL online", "CARoL", "pitch_mean_deg", "rock")]
+    assert pitch["interval"]["mean"] == 0.0 and pitch["verdict"] == "undecided"
+    assert claims[("CARoL quality", "CARoL", "success", "rock")]["interval"] is None  # no rows: no interval
