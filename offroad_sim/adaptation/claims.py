@@ -90,9 +90,9 @@ def oracle_mixture(rows: list[Row], target: str) -> tuple[dict[Pair, float], dic
 
 def comparisons(rows: list[Row], target: str) -> dict[str, dict[str, Any]]:
     """The claims on `target`, each with its interval and verdict: C3 (CARoL vs the best SK on success, |roll|,
-    |pitch|), C4 (CARoL vs PD and vs LfS, LfS x10), CARoL quality's (quality_claims), the regret to the oracle
-    mixture and the distance to the ceiling (both: other minus CARoL, so the claim is that it is small; their
-    verdicts read CARoL's side)."""
+    |pitch|), C4 (CARoL vs PD and vs LfS, LfS x10), CARoL quality's (quality_claims), CARoL whole's expected
+    success against CARoL (whole_expected), the regret to the oracle mixture and the distance to the ceiling
+    (both: other minus CARoL, so the claim is that it is small; their verdicts read CARoL's side)."""
     carol = {m: pair_values(rows, target, "CARoL", m) for m in METRICS}
     sk = [m for m in ("SK concrete", "SK grass") if pair_values(rows, target, m)]
     best_sk = max(sk, key=lambda m: np.mean(list(pair_values(rows, target, m).values()))) if sk else None
@@ -105,6 +105,8 @@ def comparisons(rows: list[Row], target: str) -> dict[str, dict[str, Any]]:
         diff = paired(carol["success"], pair_values(rows, target, other))
         table[f"C4 success: CARoL - {other}"] = {"interval": diff, "verdict": verdict(diff, True)}
     table.update(quality_claims(rows, target, best_sk))
+    diff = paired(whole_expected(rows, target), carol["success"])
+    table["W success: CARoL whole (expected) - CARoL"] = {"interval": diff, "verdict": verdict(diff, True)}
     oracle, chosen = oracle_mixture(rows, target)
     for label, reference in (("regret: oracle mixture - CARoL", oracle),
                              ("ceiling - CARoL", pair_values(rows, target, "ceiling"))):  # fmt: skip
@@ -130,6 +132,15 @@ def quality_claims(rows: list[Row], target: str, best_sk: str | None) -> dict[st
         diff = paired(quality, pair_values(rows, target, best_sk))
         table[f"Q success: CARoL quality - {best_sk}"] = {"interval": diff, "verdict": verdict(diff, True)}
     return table
+
+
+def whole_expected(rows: list[Row], target: str) -> dict[Pair, float]:
+    """Pair -> CARoL whole's expected success (carol.EpisodeBlend: one source per episode, drawn by CARoL's
+    weight w): w x SK concrete + (1 - w) x SK grass on the pair's evaluation episodes, exact over the draw."""
+    concrete, grass = (pair_values(rows, target, m) for m in ("SK concrete", "SK grass"))
+    weights = {(r["pipeline_seed"], r["source_seed"]): r["weight_concrete"] for r in rows
+               if r["target"] == target and r["method"] == "CARoL"}  # fmt: skip
+    return {p: w * concrete[p] + (1 - w) * grass[p] for p, w in weights.items() if p in concrete and p in grass}
 
 
 def episodes_to_success(curve: list[dict[str, float]], success: float) -> int | None:

@@ -297,3 +297,15 @@ def test_the_context_claim_counts_pairs_whose_weights_rise_with_friction():
     found = context_weights(rows)
     assert found["mean_weight"] == pytest.approx({0.45: 0.2 / 3, 0.60: 0.25, 0.85: 0.95})
     assert (found["pairs_complete"], found["pairs_monotone"], found["spearman"]) == (2, 1, pytest.approx(1.0))
+
+
+def test_carol_whole_expects_the_sources_success_in_the_proportions_of_carols_weight():
+    from offroad_sim.adaptation.claims import comparisons, whole_expected
+
+    rows = []
+    for seed in range(3):
+        rows += [row("CARoL", seed, 5, 0.25), row("SK concrete", seed, 8), row("SK grass", seed, 4 - seed)]
+    expected = whole_expected(rows, "rock-0.60")  # 0.25 x 0.8 + 0.75 x (0.4, 0.3, 0.2)
+    assert expected == pytest.approx({(0, 0): 0.5, (1, 0): 0.425, (2, 0): 0.35})
+    claim = comparisons(rows, "rock-0.60")["W success: CARoL whole (expected) - CARoL"]
+    assert claim["interval"]["mean"] == pytest.approx(-0.075) and claim["interval"]["n"] == 3
