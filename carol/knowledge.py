@@ -17,6 +17,7 @@ from stable_baselines3 import DQN, PPO, SAC, TD3
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.distributions import DiagGaussianDistribution
 from stable_baselines3.common.policies import ActorCriticPolicy
+from stable_baselines3.common.preprocessing import is_image_space
 from stable_baselines3.common.torch_layers import FlattenExtractor
 
 from carol.transition import TransitionModel
@@ -133,21 +134,21 @@ def load_source(
 def deterministic_action(model: Any) -> Callable[[np.ndarray], np.ndarray]:
     """obs -> ``model.predict(obs, deterministic=True)[0]`` for one unbatched observation, the same numbers.
 
-    For an actor-critic MLP policy with Box spaces and Gaussian actions (PPO's default) it runs the actor's
-    layers alone: no eval-mode switch, checks or distribution per call, about 3x faster than ``predict``.
-    Other models (anything with SB3's ``predict``), and observations of another shape, go through ``predict``."""
+    For SB3's own actor-critic MLP policy (PPO's ``MlpPolicy``) with non-image Box spaces and Gaussian actions
+    it runs the actor's layers alone: no eval-mode switch, checks or distribution per call, about 3x faster
+    than ``predict``. Anything else (other models, anything with SB3's ``predict``, a policy replaced since,
+    batched or non-finite observations) goes through ``predict``."""
     policy = getattr(model, "policy", None)
-    fast = (
-        isinstance(policy, ActorCriticPolicy)
+    if not (
+        type(policy) is ActorCriticPolicy
         and isinstance(policy.action_dist, DiagGaussianDistribution)
         and isinstance(policy.pi_features_extractor, FlattenExtractor)
         and isinstance(policy.observation_space, gym.spaces.Box)
+        and not is_image_space(policy.observation_space)
         and isinstance(policy.action_space, gym.spaces.Box)
         and not policy.squash_output
-    )
-    if not fast:
+    ):
         return lambda obs: model.predict(obs, deterministic=True)[0]
-    assert isinstance(policy, ActorCriticPolicy)
     obs_space, action_space = policy.observation_space, policy.action_space
     assert isinstance(obs_space, gym.spaces.Box) and isinstance(action_space, gym.spaces.Box)
     policy.set_training_mode(False)
@@ -155,8 +156,8 @@ def deterministic_action(model: Any) -> Callable[[np.ndarray], np.ndarray]:
     low, high = action_space.low, action_space.high
 
     def act(obs: np.ndarray) -> np.ndarray:
-        obs = np.asarray(obs)
-        if obs.shape != obs_shape:
+        obs = np.array(obs)  # a copy, as predict makes
+        if model.policy is not policy or obs.shape != obs_shape or not np.isfinite(obs).all():
             return model.predict(obs, deterministic=True)[0]
         with torch.no_grad():
             x = torch.as_tensor(obs.reshape((1, *obs_shape)), device=policy.device).float()

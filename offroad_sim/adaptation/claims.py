@@ -139,7 +139,7 @@ def whole_expected(rows: list[Row], target: str) -> dict[Pair, float]:
     weight w): w x SK concrete + (1 - w) x SK grass on the pair's evaluation episodes, exact over the draw."""
     concrete, grass = (pair_values(rows, target, m) for m in ("SK concrete", "SK grass"))
     weights = {(r["pipeline_seed"], r["source_seed"]): r["weight_concrete"] for r in rows
-               if r["target"] == target and r["method"] == "CARoL"}  # fmt: skip
+               if r["target"] == target and r["method"] == "CARoL" and r["weight_concrete"] is not None}  # fmt: skip
     return {p: w * concrete[p] + (1 - w) * grass[p] for p, w in weights.items() if p in concrete and p in grass}
 
 

@@ -32,7 +32,7 @@ class AdaptConfig:
     context_trials: int = 320
     """Episodes of target data for the similarity weights, first batch. The paper drives 20 manual trials; a
     fixed 320 here: stopping early when the weights look extreme biases them towards the extreme (measured by
-    `python -m offroad_sim.benchmark context-bias` against 1,000 trials)."""
+    `python -m offroad_sim.benchmark context-bias` against 1,280 trials)."""
     context_max_trials: int = 320
     """The sequential budget's cap: while some weight's bootstrap 90% interval over the episodes is wider than
     `context_width`, the trials double, up to this many (equal to `context_trials`, the default: a fixed

@@ -37,6 +37,7 @@ from offroad_sim.cli.common import (
 )
 from runkit.cli import ArgumentParser, check_output_file, nonnegative_int, positive_int
 from runkit.errors import UsageError, fail
+from runkit.provenance import repo_relative
 from runkit.runs import check_unpacked
 
 RESULTS = Path("benchmarks/results/offroad")
@@ -58,9 +59,11 @@ def build_parser() -> argparse.ArgumentParser:
     parser = ArgumentParser(prog="python -m offroad_sim.benchmark", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
     subs = {name: sub.add_parser(name, help=text, description=text) for name, text in COMMANDS.items()}
+    shipped = " ".join(map(repo_relative, DEFAULT_SOURCES))
     for name in ("premise", "context"):
         subs[name].add_argument("--out", type=Path, default=Path("runs/benchmark"), help="benchmark folder")
-        subs[name].add_argument("--sources", nargs="+", type=Path, default=list(DEFAULT_SOURCES), help="source folders")
+        subs[name].add_argument("--sources", nargs="+", type=Path, default=None,
+                                help=f"source folders (default: {shipped})")  # fmt: skip
     for name in ("context-bias", "run", "summary", "report"):
         subs[name].add_argument("--out", type=Path, default=RESULTS, help="benchmark folder")
     for name in ("premise", "context", "context-bias", "run"):
@@ -198,6 +201,10 @@ def main(argv: list[str] | None = None) -> None:
     try:
         if args.command == "context":
             check_context_budget(args)
+            if args.source_seed is not None and args.sources is not None:
+                raise UsageError("--source-seed names the sources: leave out --sources")
+        if args.command in ("premise", "context") and args.sources is None:
+            args.sources = list(DEFAULT_SOURCES)
         if args.command == "premise" or (args.command == "context" and args.source_seed is None):
             check_source_folders(args.sources)
             check_sources_record(args.out, args.sources, write=True)

@@ -20,6 +20,7 @@ import time
 from pathlib import Path
 
 from offroad_sim.online.protocol import METHODS, PIPELINE_SEEDS, TARGETS, OnlineConfig
+from offroad_sim.seeds import PIPELINE_STRIDE
 from runkit.cli import (
     ArgumentParser,
     check_output_file,
@@ -119,9 +120,18 @@ def run_command(args: argparse.Namespace) -> None:
         print(choose(args.out, config(args), args.seeds, args.sk_episodes))
 
 
+def check_budget(args: argparse.Namespace) -> None:
+    """UsageError when a phase asks for more episodes than one pipeline seed's reset seeds hold."""
+    limits = {"episodes": PIPELINE_STRIDE, "quality_episodes": PIPELINE_STRIDE, "context_trials": 2 * PIPELINE_STRIDE}
+    for name, limit in limits.items():
+        if getattr(args, name, 0) > limit:
+            raise UsageError(f"--{name.replace('_', '-')} {getattr(args, name)}: at most {limit} (offroad_sim.seeds)")
+
+
 def main(argv: list[str] | None = None) -> None:
     args = build_parser().parse_args(argv)
     try:
+        check_budget(args)
         check_unpacked(args.out)
         run_command(args)
     except UsageError as err:

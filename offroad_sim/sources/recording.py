@@ -1,5 +1,5 @@
 """Context trials on OffroadNav recorded as a Minari dataset: the same episodes the adaptation's context step
-drives (`offroad_sim.adaptation.context.measure_context`: reset seeds seeds.TARGET_CONTEXT of run `seed`, the
+drives (`offroad_sim.adaptation.context.measure_context`: reset seeds seeds.context_seeds of run `seed`, the
 context explorer seeded by `seed`), so `python -m carol weights` on the dataset gives the weights that
 `python -m offroad_sim.context weights` computes on the same trials.
 
@@ -113,7 +113,7 @@ def record_context_dataset(
     (arrow storage, under $MINARI_DATASETS_PATH); returns the ``minari.MinariDataset``.
 
     The episodes are those of `measure_context` with the same `seed`: reset seeds
-    seeds.phase_seeds(TARGET_CONTEXT, seed, trials), driven by `act` (default: context_explorer(seed), as
+    seeds.context_seeds(seed, trials), driven by `act` (default: context_explorer(seed), as
     `python -m offroad_sim.context weights` uses). ValueError when `dataset_id` is malformed (Minari's
     ``(namespace/)name-v<version>``, no dots) or exists already, or when no episode has a step."""
     import minari
@@ -124,7 +124,7 @@ def record_context_dataset(
         raise ValueError(f"a Minari dataset {dataset_id!r} exists already")
     env = EpisodeRecorder(OffroadNavEnv(terrain=terrain, friction=friction))
     policy = context_explorer(seed) if act is None else act
-    reset_seeds = seeds.phase_seeds(seeds.TARGET_CONTEXT, seed, trials)
+    reset_seeds = seeds.context_seeds(seed, trials)
     collect_episodes(env, policy, reset_seeds, "record", progress)
     buffers = env.buffers()
     if not buffers:

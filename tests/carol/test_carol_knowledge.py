@@ -200,5 +200,13 @@ def test_deterministic_action_gives_predicts_numbers(pendulum_obs, td3_source):
             got = act(obs)
             assert got.dtype == expected.dtype and got.shape == expected.shape
             np.testing.assert_array_equal(got, expected)
+    act, obs = deterministic_action(model), pendulum_obs.numpy()[0]
     batch = pendulum_obs.numpy()[:5]
-    np.testing.assert_array_equal(deterministic_action(model)(batch), model.predict(batch, deterministic=True)[0])
+    np.testing.assert_array_equal(act(batch), model.predict(batch, deterministic=True)[0])
+    frozen = obs.copy()
+    frozen.flags.writeable = False
+    np.testing.assert_array_equal(act(frozen), model.predict(obs, deterministic=True)[0])
+    with pytest.raises(ValueError):  # predict's own refusal of a NaN observation
+        act(np.full_like(obs, np.nan))
+    model.policy = type(model.policy)(model.observation_space, model.action_space, lambda _: 1e-3)  # replaced
+    np.testing.assert_array_equal(act(obs), model.predict(obs, deterministic=True)[0])

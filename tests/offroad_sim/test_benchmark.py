@@ -184,6 +184,7 @@ def test_the_oracle_mixture_is_chosen_on_the_other_pipeline_seeds():
         (["context", "--width", "-0.1"], "--width: expected a number in [0, 1]"),
         (["context", "--trials", "40", "--max-trials", "2001"], "--max-trials 2001: at most 2000"),
         (["context", "--source-seed", "7"], "--source-seed"),
+        (["context", "--source-seed", "0", "--sources", "policies/grass"], "--source-seed names the sources"),
         (["premise", "--sources", "/nonexistent/source"], "/nonexistent/source"),
     ],
 )

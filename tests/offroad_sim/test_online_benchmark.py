@@ -124,3 +124,13 @@ def test_claims_pair_the_seeds_less_the_margin_and_angles_win_when_lower():
     pitch = claims[("CARoL online", "CARoL", "pitch_mean_deg", "rock")]
     assert pitch["interval"]["mean"] == 0.0 and pitch["verdict"] == "undecided"
     assert claims[("CARoL quality", "CARoL", "success", "rock")]["interval"] is None  # no rows: no interval
+
+
+@pytest.mark.parametrize(
+    "flag, value", [("--context-trials", 2001), ("--episodes", 1001), ("--quality-episodes", 1001)]
+)
+def test_a_phase_longer_than_its_reset_seeds_is_refused_before_any_work(flag, value, tmp_path, capsys):
+    with pytest.raises(SystemExit) as err:
+        main(["run", "--out", str(tmp_path / "b"), flag, str(value)])
+    assert err.value.code == 2 and f"{flag} {value}: at most" in capsys.readouterr().err
+    assert not (tmp_path / "b").exists()

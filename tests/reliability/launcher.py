@@ -4,7 +4,8 @@ A fresh interpreter spends seconds importing torch, SB3 and MuJoCo before a comm
 launcher imports them once, then forks a child per command. The child is a process of its own, as `python -m`
 would start it: its working directory, environment, sys.argv and sys.path[0] are set as `python -m` sets them,
 its stdout and stderr are the files it is given, an uncaught exception prints its traceback and exits with 1,
-and its exit code is the child's.
+exit handlers run at its end, and its exit code is the child's. Unlike a fresh interpreter, every child shares
+the launcher's hash seed.
 
 Protocol (one JSON object per line): stdin {"argv": [MODULE, ARG...], "cwd", "env", "stdout", "stderr"}, stdout
 {"returncode": N}. Started by test_reliability.py as `python launcher.py`.
@@ -12,11 +13,13 @@ Protocol (one JSON object per line): stdin {"argv": [MODULE, ARG...], "cwd", "en
 
 from __future__ import annotations
 
+import atexit
 import gc
 import json
 import os
 import runpy
 import shutil
+import signal
 import sys
 import tempfile
 import traceback
@@ -37,6 +40,8 @@ PRELOAD = (
 )
 """Third-party only: a project module imported here would make runpy warn when the command runs it.
 torch._dynamo is what torch imports lazily on the first optimiser (3 s)."""
+TIMEOUT_S = 180
+"""A command still running after this long is ended by SIGALRM."""
 
 
 def _exit_code(err: SystemExit) -> int:
@@ -50,23 +55,24 @@ def _exit_code(err: SystemExit) -> int:
 
 
 def _child(request: dict[str, Any]) -> int:
-    """Run the request's command in this (forked) process; its exit code."""
-    os.chdir(request["cwd"])
-    os.environ.clear()
-    os.environ.update(request["env"])
-    stdin = os.open(os.devnull, os.O_RDONLY)  # not the launcher's request pipe
-    os.dup2(stdin, 0)
-    os.close(stdin)
-    for fd, path in ((1, request["stdout"]), (2, request["stderr"])):
+    """Run the request's command in this (forked) process; its exit code. SIGALRM ends it after TIMEOUT_S."""
+    signal.alarm(TIMEOUT_S)
+    for fd, path in ((1, request["stdout"]), (2, request["stderr"])):  # first: any later failure is reported
         target = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
         os.dup2(target, fd)
         os.close(target)
-    sys.stdout = open(1, "w", closefd=False)  # noqa: SIM115 - the process's own stream until it exits
-    sys.stderr = open(2, "w", closefd=False)  # noqa: SIM115
-    module, *args = request["argv"]
-    sys.argv = [module, *args]
-    sys.path[0] = os.getcwd()
+    stdin = os.open(os.devnull, os.O_RDONLY)  # not the launcher's request pipe
+    os.dup2(stdin, 0)
+    os.close(stdin)
+    sys.stdout = open(1, "w", closefd=False)  # noqa: SIM115 - the process's own streams until it exits
+    sys.stderr = open(2, "w", buffering=1, errors="backslashreplace", closefd=False)  # noqa: SIM115
     try:
+        os.chdir(request["cwd"])
+        os.environ.clear()
+        os.environ.update(request["env"])
+        module, *args = request["argv"]
+        sys.argv = [module, *args]
+        sys.path[0] = os.getcwd()
         runpy.run_module(module, run_name="__main__", alter_sys=True)
         return 0
     except SystemExit as err:
@@ -75,12 +81,14 @@ def _child(request: dict[str, Any]) -> int:
         traceback.print_exc()
         return 1
     finally:
+        atexit._run_exitfuncs()  # what the interpreter does at exit: exit handlers, then unreferenced files
+        gc.collect()
         sys.stdout.flush()
         sys.stderr.flush()
 
 
 def run(request: dict[str, Any]) -> int:
-    """Fork, run the request in the child, wait; the child's exit code."""
+    """Fork, run the request in the child, wait; the child's exit code (-14 when SIGALRM ended it)."""
     pid = os.fork()
     if pid == 0:
         code = 1

@@ -66,7 +66,10 @@ class Launcher:
 
     def _reply(self) -> str:
         assert self.process.stdout is not None
-        return self.process.stdout.readline()
+        line = self.process.stdout.readline()
+        if not line:
+            raise RuntimeError(f"launcher.py stopped (exit code {self.process.poll()})")
+        return line
 
     def run(self, argv: list[str], cwd: Path, env: dict[str, str]) -> subprocess.CompletedProcess:
         """`python -m` argv[2:] in `cwd`: the finished process (text stdout and stderr), as subprocess.run gives."""
@@ -81,8 +84,11 @@ class Launcher:
 
     def close(self) -> None:
         assert self.process.stdin is not None
-        self.process.stdin.close()
-        self.process.wait(timeout=60)
+        try:
+            self.process.stdin.close()
+            self.process.wait(timeout=60)
+        finally:
+            self.process.kill()
 
 
 def _command_env() -> dict[str, str]:
