@@ -226,7 +226,8 @@ def bias_unit(task: tuple[list[list[str]], str, float | None, int, str]) -> str:
     rules = {**BIAS_RULES, "reference": BIAS_REFERENCE}
     found = {name: sequential_weights(stream, *budget, cfg.reduction, cfg.space, cfg.temperature).to_dict()
              for name, budget in rules.items()}  # fmt: skip
-    write_json(Path(path), {"terrain": terrain, "friction": friction, "seed": seed, "sources": pairs,
+    write_json(Path(path), {"terrain": terrain, "friction": friction, "seed": seed,
+                            "sources": [[repo_relative(p) for p in pair] for pair in pairs],
                             "budgets": rules, "weights": found, "time_s": time.perf_counter() - started})  # fmt: skip
     return path
 
