@@ -27,6 +27,8 @@ CONTEXT_EXTENSION = 800_000
 CONTEXT_EXTENSION + PIPELINE_STRIDE * seed + i continues TARGET_CONTEXT's range (`context_seeds`)."""
 PIPELINE_STRIDE = 1000
 """Seeds of one run seed within a range (the most episodes one phase of one run may use)."""
+MAX_CONTEXT_TRIALS = 2 * PIPELINE_STRIDE
+"""The most context trials one run may use: TARGET_CONTEXT's range, then CONTEXT_EXTENSION's."""
 
 
 def phase_seeds(start: int, run_seed: int, count: int) -> list[int]:
@@ -38,9 +40,9 @@ def phase_seeds(start: int, run_seed: int, count: int) -> list[int]:
 
 
 def context_seeds(run_seed: int, count: int) -> list[int]:
-    """The reset seeds of run `run_seed`'s first `count` context trials (at most 2 x PIPELINE_STRIDE):
+    """The reset seeds of run `run_seed`'s first `count` context trials (at most MAX_CONTEXT_TRIALS):
     TARGET_CONTEXT's range, continued in CONTEXT_EXTENSION's."""
-    if not 0 <= count <= 2 * PIPELINE_STRIDE:
-        raise ValueError(f"one run has at most {2 * PIPELINE_STRIDE} context trials, got {count}")
+    if not 0 <= count <= MAX_CONTEXT_TRIALS:
+        raise ValueError(f"one run has at most {MAX_CONTEXT_TRIALS} context trials, got {count}")
     head = min(count, PIPELINE_STRIDE)
     return phase_seeds(TARGET_CONTEXT, run_seed, head) + phase_seeds(CONTEXT_EXTENSION, run_seed, count - head)

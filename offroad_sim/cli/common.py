@@ -12,7 +12,7 @@ from pathlib import Path
 
 from offroad_sim.adaptation.config import AdaptConfig
 from offroad_sim.constants import RERUN_SPAWN
-from offroad_sim.seeds import PIPELINE_STRIDE
+from offroad_sim.seeds import MAX_CONTEXT_TRIALS
 from offroad_sim.training.config import default_n_envs
 from runkit.cli import ArgumentParser, check_input_dir, check_input_file, check_output_file, float_range, positive_int
 from runkit.errors import UsageError
@@ -101,8 +101,8 @@ def check_context_budget(args: argparse.Namespace, prefix: str = "") -> None:
     trials, cap = getattr(args, f"{dest}trials"), getattr(args, f"{dest}max_trials")
     if cap < trials:
         raise UsageError(f"--{prefix}max-trials {cap} is below --{prefix}trials {trials}")
-    if cap > 2 * PIPELINE_STRIDE:
-        raise UsageError(f"--{prefix}max-trials {cap}: at most {2 * PIPELINE_STRIDE} (seeds.context_seeds)")
+    if cap > MAX_CONTEXT_TRIALS:
+        raise UsageError(f"--{prefix}max-trials {cap}: at most {MAX_CONTEXT_TRIALS} (seeds.context_seeds)")
 
 
 def add_sweep_arguments(parser: ArgumentParser, what: str, default: int | None = default_n_envs()) -> None:

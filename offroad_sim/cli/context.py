@@ -29,7 +29,7 @@ from offroad_sim.cli.common import (
     check_source_folders,
 )
 from offroad_sim.constants import POLICIES_DIR
-from offroad_sim.seeds import PIPELINE_STRIDE
+from offroad_sim.seeds import MAX_CONTEXT_TRIALS
 from runkit.cli import (
     ArgumentParser,
     check_input_dir,
@@ -122,8 +122,8 @@ def run_record(args: argparse.Namespace) -> None:
     """`record`: the terrain is checked here; the dataset id (well formed, not taken) by record_context_dataset
     before any trial."""
     check_preset(args.terrain)
-    if args.trials > 2 * PIPELINE_STRIDE:
-        raise UsageError(f"--trials {args.trials}: at most {2 * PIPELINE_STRIDE} (seeds.context_seeds)")
+    if args.trials > MAX_CONTEXT_TRIALS:
+        raise UsageError(f"--trials {args.trials}: at most {MAX_CONTEXT_TRIALS} (seeds.context_seeds)")
     from offroad_sim.sources.recording import record_context_dataset
 
     try:

@@ -20,7 +20,7 @@ import time
 from pathlib import Path
 
 from offroad_sim.online.protocol import METHODS, PIPELINE_SEEDS, TARGETS, OnlineConfig
-from offroad_sim.seeds import PIPELINE_STRIDE
+from offroad_sim.seeds import MAX_CONTEXT_TRIALS, PIPELINE_STRIDE
 from runkit.cli import (
     ArgumentParser,
     check_output_file,
@@ -122,7 +122,7 @@ def run_command(args: argparse.Namespace) -> None:
 
 def check_budget(args: argparse.Namespace) -> None:
     """UsageError when a phase asks for more episodes than one pipeline seed's reset seeds hold."""
-    limits = {"episodes": PIPELINE_STRIDE, "quality_episodes": PIPELINE_STRIDE, "context_trials": 2 * PIPELINE_STRIDE}
+    limits = {"episodes": PIPELINE_STRIDE, "quality_episodes": PIPELINE_STRIDE, "context_trials": MAX_CONTEXT_TRIALS}
     for name, limit in limits.items():
         if getattr(args, name, 0) > limit:
             raise UsageError(f"--{name.replace('_', '-')} {getattr(args, name)}: at most {limit} (offroad_sim.seeds)")
