@@ -19,10 +19,14 @@ from carol.statistics import t_interval as carol_t_interval
 Row = dict[str, Any]
 Pair = tuple[int, int]
 """(pipeline seed, source seed)."""
+Sweep = dict[float, dict[Pair, float]]
+"""Sweep weight -> pair -> success of that fixed weight."""
 METRICS = {"success": True, "roll": False, "pitch": False}
 """Metric -> whether higher is better (success rate; mean |roll| and |pitch|, degrees)."""
 NO_WORSE = 0.02
 """The margin of "CARoL quality is no worse than CARoL" (success)."""
+BLEND_MARGIN = 0.05
+"""The success by which a blend must beat both endpoints of the sweep for blending to be required."""
 HALF_WIDTH = 0.03
 """The half-width a headline success difference should reach (seeds_needed)."""
 
@@ -73,14 +77,18 @@ def fixed_methods(rows: list[Row], target: str) -> dict[float, str]:
             if r["target"] == target and r["method"].startswith("fixed w=")}  # fmt: skip
 
 
-def oracle_mixture(rows: list[Row], target: str) -> tuple[dict[Pair, float], dict[int, float]]:
-    """(pair -> success of the best fixed weight, parity -> that weight): two-fold by pipeline-seed parity, the
+def sweep_values(rows: list[Row], target: str) -> Sweep:
+    """The sweep on `target`."""
+    return {w: pair_values(rows, target, m) for w, m in fixed_methods(rows, target).items()}
+
+
+def cross_fitted(sweep: Sweep, weights: set[float]) -> tuple[dict[Pair, float], dict[int, float]]:
+    """(pair -> success of the best of `weights`, parity -> that weight): two-fold by pipeline-seed parity, the
     weight reported on even seeds is the best on the odd ones and vice versa, so no pair's evaluation episodes
-    choose its own weight (ties: the weight nearest 0.5). Empty without sweep rows."""
-    sweep = {w: pair_values(rows, target, m) for w, m in fixed_methods(rows, target).items()}
+    choose its own weight (ties: the weight nearest 0.5)."""
     chosen: dict[int, float] = {}
     for parity in (0, 1):
-        folds = {w: [v for (s, _), v in values.items() if s % 2 != parity] for w, values in sweep.items()}
+        folds = {w: [v for (s, _), v in sweep[w].items() if s % 2 != parity] for w in weights & set(sweep)}
         scores = {w: float(np.mean(v)) for w, v in folds.items() if v}
         if scores:
             chosen[parity] = max(scores, key=lambda w: (scores[w], -abs(w - 0.5)))
@@ -88,11 +96,36 @@ def oracle_mixture(rows: list[Row], target: str) -> tuple[dict[Pair, float], dic
     return values, chosen
 
 
+def oracle_mixture(rows: list[Row], target: str) -> tuple[dict[Pair, float], dict[int, float]]:
+    """cross_fitted over every sweep weight: the oracle mixture's success per pair and its weight per parity.
+    Empty without sweep rows."""
+    sweep = sweep_values(rows, target)
+    return cross_fitted(sweep, set(sweep))
+
+
+def blend_claims(rows: list[Row], target: str) -> dict[str, dict[str, Any]]:
+    """Whether blending is required on `target`: the best weight strictly inside (0, 1) (cross_fitted) minus
+    each endpoint, fixed w=0.0 and fixed w=1.0, less BLEND_MARGIN; blending is required where both are
+    supported. Empty without the three."""
+    sweep = sweep_values(rows, target)
+    inside, chosen = cross_fitted(sweep, {w for w in sweep if 0 < w < 1})
+    table: dict[str, dict[str, Any]] = {}
+    for end in (0.0, 1.0):
+        if end not in sweep or not chosen:
+            continue
+        diff = paired(inside, sweep[end])
+        shifted = None if diff is None else {**diff, **{k: diff[k] - BLEND_MARGIN for k in ("mean", "low", "high")}}
+        table[f"B success: best inside weight - fixed w={end} - {BLEND_MARGIN}"] = {
+            "interval": shifted, "verdict": verdict(shifted, True), "inside_weights": chosen}  # fmt: skip
+    return table
+
+
 def comparisons(rows: list[Row], target: str) -> dict[str, dict[str, Any]]:
     """The claims on `target`, each with its interval and verdict: C3 (CARoL vs the best SK on success, |roll|,
     |pitch|), C4 (CARoL vs PD and vs LfS, LfS x10), CARoL quality's (quality_claims), CARoL whole's expected
     success against CARoL (whole_expected), the regret to the oracle mixture and the distance to the ceiling
-    (both: other minus CARoL, so the claim is that it is small; their verdicts read CARoL's side)."""
+    (both: other minus CARoL, so the claim is that it is small; their verdicts read CARoL's side) and whether
+    blending is required (blend_claims)."""
     carol = {m: pair_values(rows, target, "CARoL", m) for m in METRICS}
     sk = [m for m in ("SK concrete", "SK grass") if pair_values(rows, target, m)]
     best_sk = max(sk, key=lambda m: np.mean(list(pair_values(rows, target, m).values()))) if sk else None
@@ -113,6 +146,7 @@ def comparisons(rows: list[Row], target: str) -> dict[str, dict[str, Any]]:
         diff = paired(reference, carol["success"])
         table[label] = {"interval": diff, "verdict": verdict(diff, False)}
     table["regret: oracle mixture - CARoL"]["oracle_weights"] = chosen
+    table.update(blend_claims(rows, target))
     for name, entry in table.items():  # HALF_WIDTH is a success rate's: not for the angles
         angle = name.startswith(("C3 roll", "C3 pitch"))
         entry["pairs_for_half_width"] = None if angle else seeds_needed(entry["interval"])
@@ -222,13 +256,20 @@ def markdown(rows: list[Row], target: str, curves: dict[Pair, list[dict[str, flo
         lines.append(f"| {name} | {_cell(entry['interval'])} | {n} | {entry['verdict']} | "
                      f"{entry['pairs_for_half_width'] or ''} |")  # fmt: skip
     chosen = table["regret: oracle mixture - CARoL"]["oracle_weights"]
-    lines += ["", "Oracle mixture's weight (reported on even / odd pipeline seeds, chosen on the others): "
-              + " / ".join(f"{chosen[p]:.1f}" if p in chosen else "n/a" for p in (0, 1)) + "."]  # fmt: skip
+    lines += ["", f"Oracle mixture's weight (reported on even / odd pipeline seeds, chosen on the others): "
+                  f"{_by_parity(chosen)}."]  # fmt: skip
+    inside = next((e["inside_weights"] for e in table.values() if "inside_weights" in e), None)
+    if inside is not None:
+        lines.append(f"Best weight inside (0, 1), chosen the same way: {_by_parity(inside)}.")
     if curves:
         lfs = lfs_episodes(rows, target, curves)
         lines.append(f"LfS x10 reaches CARoL's success (on-policy) after a median {lfs['median_episodes']} "
                      f"episodes; {lfs['never']} of {lfs['pairs']} pairs never within its budget.")  # fmt: skip
     return "\n".join(lines)
+
+
+def _by_parity(chosen: dict[int, float]) -> str:
+    return " / ".join(f"{chosen[p]:.1f}" if p in chosen else "n/a" for p in (0, 1))
 
 
 def _cell(value: dict[str, float] | None) -> str:

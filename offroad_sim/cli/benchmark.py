@@ -5,7 +5,7 @@
     python -m offroad_sim.benchmark context-bias [--seeds 0 ... 9]     # each stopping rule vs 1280 trials
     python -m offroad_sim.benchmark run [--targets ...] [--methods ...] [--pipeline-seeds ...] [--source-seeds ...]
     python -m offroad_sim.benchmark summary                            # <out>/summary.json: one row per unit
-    python -m offroad_sim.benchmark report [--markdown F]              # tables, t intervals, verdicts
+    python -m offroad_sim.benchmark report [--markdown F] [--plot P]   # tables, t intervals, verdicts; sweep
     python -m offroad_sim.benchmark compare-runs --a RUN... --b RUN... [--method CARoL]  # B - A by seed
 
 `run` computes the plan's units (offroad_sim.adaptation.protocol.plan: one (target, source seed, pipeline
@@ -94,6 +94,9 @@ def build_parser() -> argparse.ArgumentParser:
         subs[name].add_argument("--force", action="store_true", help="overwrite an existing output file")
     subs["summary"].add_argument("--json", type=Path, default=None, help="output (default: <out>/summary.json)")
     subs["report"].add_argument("--markdown", type=Path, default=None, help="also write the report here")
+    subs["report"].add_argument("--plot", type=Path, default=None,
+                                help="also draw the weight sweep here (PNG): success against the fixed weight, "
+                                     "one line per target, CARoL's weight starred, the ceiling dashed")  # fmt: skip
     cmp_ = subs["compare-runs"]
     for flag in ("--a", "--b"):
         cmp_.add_argument(flag, nargs="+", type=Path, required=True, help="finished adapt run folders (results.json)")
@@ -135,8 +138,8 @@ def run_heldout(args: argparse.Namespace, sweep: dict[str, Any]) -> None:
     print(f"{count} units computed; summary: {write_summary(args.out)}")
 
 
-def report_text(out: Path) -> str:
-    """The Markdown report of the summary rows of benchmark folder `out`."""
+def report(out: Path, plot: Path | None) -> str:
+    """The Markdown report of the summary rows of benchmark folder `out`; with `plot`, the sweep figure too."""
     from offroad_sim.adaptation.claims import context_markdown, markdown
     from offroad_sim.adaptation.heldout import lfs_curves, summary_rows
     from offroad_sim.adaptation.protocol import TARGETS
@@ -145,6 +148,10 @@ def report_text(out: Path) -> str:
     present = [t for t in TARGETS if any(r["target"] == t for r in rows)]
     if not present:
         raise UsageError(f"--out {out}: no finished units (python -m offroad_sim.benchmark run)")
+    if plot is not None:
+        from offroad_sim.adaptation.sweep_plot import plot_sweep
+
+        plot_sweep(rows, present, plot)
     tables = [markdown(rows, t, lfs_curves(out, t)) for t in present]
     return "\n\n".join(["# Off-road held-out benchmark", context_markdown(rows), *tables])
 
@@ -190,7 +197,9 @@ def run_command(args: argparse.Namespace) -> None:
     else:
         if args.markdown is not None:
             check_output_file(args.markdown, "--markdown", args.force)
-        text = report_text(args.out)
+        if args.plot is not None:
+            check_output_file(args.plot, "--plot", args.force, (".png",))
+        text = report(args.out, args.plot)
         print(text)
         if args.markdown is not None:
             args.markdown.write_text(text + "\n")

@@ -92,7 +92,8 @@ def test_run_computes_each_unit_once_and_the_summary_has_one_row_per_unit(carded
     stamps = {p: p.stat().st_mtime_ns for p in parts}
     benchmark.main(argv)  # finished: nothing recomputed
     assert {p: p.stat().st_mtime_ns for p in parts} == stamps
-    benchmark.main(["report", "--out", str(tmp_path)])
+    benchmark.main(["report", "--out", str(tmp_path), "--plot", str(tmp_path / "sweep.png")])
+    assert (tmp_path / "sweep.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
     # The run's config: LfS has the shipped sources' PPO recipe, the target's architecture.
     from offroad_sim.constants import POLICIES_DIR
@@ -173,6 +174,27 @@ def test_the_oracle_mixture_is_chosen_on_the_other_pipeline_seeds():
     assert values == {(0, 0): 0.2, (2, 0): 0.2, (1, 0): 0.1, (3, 0): 0.1}
 
 
+def test_the_sweep_curve_is_the_mean_and_standard_error_over_pairs_by_weight():
+    from offroad_sim.adaptation.sweep_plot import sweep_curve
+
+    rows = [row(f"fixed w={w}", seed, k, w) for w, ks in ((1.0, (4, 6)), (0.2, (3, 3))) for seed, k in enumerate(ks)]
+    flat = [v for point in sweep_curve(rows, "rock-0.60") for v in point]  # (weight, mean, standard error)
+    assert flat == pytest.approx([0.2, 0.3, 0.0, 1.0, 0.5, 0.1])
+
+
+def test_blending_is_judged_by_the_best_inside_weight_chosen_on_the_other_pipeline_seeds():
+    from offroad_sim.adaptation.claims import blend_claims
+
+    per_seed = {0.0: (3, 3), 0.4: (7, 6), 0.6: (5, 7), 1.0: (5, 5)}  # weight -> successes on (even, odd) seeds
+    rows = [row(f"fixed w={w}", seed, found[seed % 2], w) for w, found in per_seed.items() for seed in range(4)]
+    table = blend_claims(rows, "rock-0.60")
+    low, high = (table[f"B success: best inside weight - fixed w={end} - 0.05"] for end in (0.0, 1.0))
+    assert low["inside_weights"] == {0: 0.6, 1: 0.4}  # even seeds get 0.6 (best on odd), odd seeds 0.4
+    assert low["interval"]["mean"] == pytest.approx(0.20) and low["verdict"] == "supported"  # 0.5 / 0.6 vs 0.3
+    assert high["interval"]["mean"] == pytest.approx(0.0) and high["verdict"] == "undecided"  # vs 0.5: +0 / +0.1
+    assert blend_claims([r for r in rows if r["weight_concrete"] in (0.0, 1.0)], "rock-0.60") == {}
+
+
 @pytest.mark.parametrize(
     "argv, message",
     [
@@ -186,6 +208,7 @@ def test_the_oracle_mixture_is_chosen_on_the_other_pipeline_seeds():
         (["context", "--source-seed", "7"], "--source-seed"),
         (["context", "--source-seed", "0", "--sources", "policies/grass"], "--source-seed names the sources"),
         (["premise", "--sources", "/nonexistent/source"], "/nonexistent/source"),
+        (["report", "--plot", "sweep.txt"], "--plot sweep.txt: expected a file name ending in .png"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_code_2(argv, message, capsys, tmp_path):
