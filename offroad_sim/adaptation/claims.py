@@ -240,6 +240,38 @@ def context_markdown(rows: list[Row]) -> str:
     ])  # fmt: skip
 
 
+def both(verdicts: list[str]) -> str:
+    """The verdict of "every one of these claims holds": supported when all are, contradicted when one is,
+    undecided otherwise (and without claims)."""
+    if verdicts and all(v == "supported" for v in verdicts):
+        return "supported"
+    return "contradicted" if "contradicted" in verdicts else "undecided"
+
+
+def sweep_markdown(rows: list[Row], targets: list[str]) -> str:
+    """The sweep table: per target with sweep rows, the mean success of each fixed weight, the oracle mixture's
+    (its weights by parity), CARoL's with its mean weight on the sweep's pairs, the regret with its verdict and
+    whether blending is required (`both` of the blend claims' verdicts)."""
+    swept = [t for t in targets if sweep_values(rows, t)]
+    if not swept:
+        return "## The weight sweep\n\nNo sweep units yet."
+    weights = sorted({w for t in swept for w in sweep_values(rows, t)})
+    lines = ["## The weight sweep (success; Algorithm 1 with fixed w(concrete))", "",
+             "| target | " + " | ".join(f"w={w:.1f}" for w in weights) + " | oracle mixture (w) | CARoL (w) | "
+             "regret: oracle - CARoL | blending required |", "|---" * (len(weights) + 5) + "|"]  # fmt: skip
+    for target in swept:
+        sweep, table = sweep_values(rows, target), comparisons(rows, target)
+        cells = [f"{np.mean(list(sweep[w].values())):.3f}" if w in sweep else "" for w in weights]
+        oracle, chosen = oracle_mixture(rows, target)
+        carol_cell = _on_pairs(rows, target, "CARoL", {p for values in sweep.values() for p in values})
+        regret = table["regret: oracle mixture - CARoL"]
+        blends = [e["verdict"] for name, e in table.items() if name.startswith("B success")]
+        oracle_cell = f"{np.mean(list(oracle.values())):.3f} ({_by_parity(chosen)})" if oracle else "n/a"
+        lines.append(f"| {target} | " + " | ".join(cells) + f" | {oracle_cell} | {carol_cell} | "
+                     f"{_cell(regret['interval'])} {regret['verdict']} | {both(blends)} |")  # fmt: skip
+    return "\n".join(lines)
+
+
 def markdown(rows: list[Row], target: str, curves: dict[Pair, list[dict[str, float]]] | None = None) -> str:
     """The tables of one target: every method, then the claims with intervals and verdicts, the oracle
     mixture's weights and (with LfS x10's `curves`) the episodes LfS needs to reach CARoL's success."""
@@ -266,6 +298,16 @@ def markdown(rows: list[Row], target: str, curves: dict[Pair, list[dict[str, flo
         lines.append(f"LfS x10 reaches CARoL's success (on-policy) after a median {lfs['median_episodes']} "
                      f"episodes; {lfs['never']} of {lfs['pairs']} pairs never within its budget.")  # fmt: skip
     return "\n".join(lines)
+
+
+def _on_pairs(rows: list[Row], target: str, method: str, pairs: set[Pair]) -> str:
+    """`method`'s mean success and mean weight on `target` over `pairs` (those it has), as a table cell."""
+    mine = [r for r in rows if r["target"] == target and r["method"] == method
+            and (r["pipeline_seed"], r["source_seed"]) in pairs]  # fmt: skip
+    if not mine:
+        return "n/a"
+    weight = np.mean([r["weight_concrete"] for r in mine])
+    return f"{np.mean([metric(r, 'success') for r in mine]):.3f} ({weight:.2f})"
 
 
 def _by_parity(chosen: dict[int, float]) -> str:

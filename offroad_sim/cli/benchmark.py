@@ -140,7 +140,7 @@ def run_heldout(args: argparse.Namespace, sweep: dict[str, Any]) -> None:
 
 def report(out: Path, plot: Path | None) -> str:
     """The Markdown report of the summary rows of benchmark folder `out`; with `plot`, the sweep figure too."""
-    from offroad_sim.adaptation.claims import context_markdown, markdown
+    from offroad_sim.adaptation.claims import context_markdown, markdown, sweep_markdown
     from offroad_sim.adaptation.heldout import lfs_curves, summary_rows
     from offroad_sim.adaptation.protocol import TARGETS
 
@@ -153,7 +153,8 @@ def report(out: Path, plot: Path | None) -> str:
 
         plot_sweep(rows, present, plot)
     tables = [markdown(rows, t, lfs_curves(out, t)) for t in present]
-    return "\n\n".join(["# Off-road held-out benchmark", context_markdown(rows), *tables])
+    return "\n\n".join(["# Off-road held-out benchmark", context_markdown(rows), sweep_markdown(rows, present),
+                        *tables])  # fmt: skip
 
 
 def run_command(args: argparse.Namespace) -> None:

@@ -195,6 +195,21 @@ def test_blending_is_judged_by_the_best_inside_weight_chosen_on_the_other_pipeli
     assert blend_claims([r for r in rows if r["weight_concrete"] in (0.0, 1.0)], "rock-0.60") == {}
 
 
+def test_the_sweep_table_reports_the_oracle_carol_on_the_same_pairs_and_whether_blending_is_required():
+    from offroad_sim.adaptation.claims import both, sweep_markdown
+
+    assert (both(["supported", "supported"]), both(["supported", "undecided"]), both([])) == (
+        "supported", "undecided", "undecided")  # fmt: skip
+    assert both(["undecided", "contradicted"]) == "contradicted"
+    per_seed = {0.0: (3, 3), 0.4: (7, 6), 0.6: (5, 7), 1.0: (5, 5)}
+    rows = [row(f"fixed w={w}", seed, found[seed % 2], w) for w, found in per_seed.items() for seed in range(4)]
+    rows += [row("CARoL", seed, 4, 0.5) for seed in range(4)] + [row("CARoL", 9, 10, 1.0)]  # seed 9: not swept
+    line = sweep_markdown(rows, ["rock-0.60", "rock-field"]).splitlines()[-1]
+    # oracle: w=0.6 (best on odd seeds) gives 0.5 on even seeds, 0.4 gives 0.6 on odd; CARoL 0.4 on the four pairs
+    assert line.startswith("| rock-0.60 | 0.300 | 0.650 | 0.600 | 0.500 | 0.550 (0.6 / 0.4) | 0.400 (0.50) | 0.150")
+    assert line.endswith("| undecided |")  # blending: +0.20 over w=0 but only +0 over w=1 (less 0.05)
+
+
 @pytest.mark.parametrize(
     "argv, message",
     [
