@@ -110,9 +110,8 @@ def run_scenario(sources: list[carol.Source], scenario: str, episodes: int, swit
             for name, w in weights.items()}  # fmt: skip
 
 
-def t_interval(values: np.ndarray) -> dict[str, float] | None:
-    """Mean and Student-t 95% interval of `values` (None with fewer than 2): carol.t_interval as JSON."""
-    found = carol.t_interval(values)
+def as_json(found: carol.Interval | None) -> dict[str, float] | None:
+    """A carol.t_interval result as JSON: mean, low, high and n (None stays None)."""
     return None if found is None else {"mean": found.mean, "low": found.low, "high": found.high, "n": found.n}
 
 
@@ -122,13 +121,13 @@ def summary(results: dict[str, list[Episode]]) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for name, episodes in results.items():
         lat = [e.latency for e in episodes if e.latency is not None]
-        out[name] = {"return": t_interval(np.array([e.episode_return for e in episodes])),
+        out[name] = {"return": as_json(carol.t_interval(np.array([e.episode_return for e in episodes]))),
                      "latency_steps_median": float(np.median(lat)) if lat else None,
                      "switches": sum(e.switched for e in episodes), "tracked": len(lat)}  # fmt: skip
     diff = np.array([a.episode_return - b.episode_return for a, b in zip(results["online"], results["fixed"],
                                                                          strict=True)])  # fmt: skip
-    verdict = carol.verdict(carol.t_interval(diff), min_seeds=2)
-    out["online - fixed return"] = {"interval": t_interval(diff), "verdict": verdict}
+    found = carol.t_interval(diff)
+    out["online - fixed return"] = {"interval": as_json(found), "verdict": carol.verdict(found, min_seeds=2)}
     return out
 
 
