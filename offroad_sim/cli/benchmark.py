@@ -94,6 +94,8 @@ def build_parser() -> argparse.ArgumentParser:
         subs[name].add_argument("--force", action="store_true", help="overwrite an existing output file")
     subs["summary"].add_argument("--json", type=Path, default=None, help="output (default: <out>/summary.json)")
     subs["report"].add_argument("--markdown", type=Path, default=None, help="also write the report here")
+    subs["report"].add_argument("--source-seeds", nargs="+", type=int, choices=sorted(SOURCE_SEEDS), default=None,
+                                help="only the pairs of these source seeds (default: all)")  # fmt: skip
     subs["report"].add_argument("--plot", type=Path, default=None,
                                 help="also draw the weight sweep here (PNG): success against the fixed weight, "
                                      "one line per target, CARoL's weight starred, the ceiling dashed")  # fmt: skip
@@ -138,13 +140,14 @@ def run_heldout(args: argparse.Namespace, sweep: dict[str, Any]) -> None:
     print(f"{count} units computed; summary: {write_summary(args.out)}")
 
 
-def report(out: Path, plot: Path | None) -> str:
-    """The Markdown report of the summary rows of benchmark folder `out`; with `plot`, the sweep figure too."""
+def report(out: Path, plot: Path | None, source_seeds: list[int] | None = None) -> str:
+    """The Markdown report of the summary rows of benchmark folder `out` (of `source_seeds` only, when given);
+    with `plot`, the sweep figure too."""
     from offroad_sim.adaptation.claims import context_markdown, markdown, sweep_markdown
     from offroad_sim.adaptation.heldout import lfs_curves, summary_rows
     from offroad_sim.adaptation.protocol import TARGETS
 
-    rows = summary_rows(out)
+    rows = [r for r in summary_rows(out) if source_seeds is None or r["source_seed"] in source_seeds]
     present = [t for t in TARGETS if any(r["target"] == t for r in rows)]
     if not present:
         raise UsageError(f"--out {out}: no finished units (python -m offroad_sim.benchmark run)")
@@ -200,7 +203,7 @@ def run_command(args: argparse.Namespace) -> None:
             check_output_file(args.markdown, "--markdown", args.force)
         if args.plot is not None:
             check_output_file(args.plot, "--plot", args.force, (".png",))
-        text = report(args.out, args.plot)
+        text = report(args.out, args.plot, args.source_seeds)
         print(text)
         if args.markdown is not None:
             args.markdown.write_text(text + "\n")

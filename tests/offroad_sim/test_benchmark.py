@@ -94,6 +94,9 @@ def test_run_computes_each_unit_once_and_the_summary_has_one_row_per_unit(carded
     assert {p: p.stat().st_mtime_ns for p in parts} == stamps
     benchmark.main(["report", "--out", str(tmp_path), "--plot", str(tmp_path / "sweep.png")])
     assert (tmp_path / "sweep.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    with pytest.raises(SystemExit) as stop:  # no pair of source seed 1 here
+        benchmark.main(["report", "--out", str(tmp_path), "--source-seeds", "1"])
+    assert stop.value.code == 2
 
     # The run's config: LfS has the shipped sources' PPO recipe, the target's architecture.
     from offroad_sim.constants import POLICIES_DIR
@@ -224,6 +227,7 @@ def test_the_sweep_table_reports_the_oracle_carol_on_the_same_pairs_and_whether_
         (["context", "--source-seed", "0", "--sources", "policies/grass"], "--source-seed names the sources"),
         (["premise", "--sources", "/nonexistent/source"], "/nonexistent/source"),
         (["report", "--plot", "sweep.txt"], "--plot sweep.txt: expected a file name ending in .png"),
+        (["report", "--source-seeds", "7"], "--source-seeds"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_code_2(argv, message, capsys, tmp_path):
