@@ -5,7 +5,7 @@
     python -m offroad_sim.benchmark context-bias [--seeds 0 ... 9]     # each stopping rule vs 1280 trials
     python -m offroad_sim.benchmark run [--targets ...] [--methods ...] [--pipeline-seeds ...] [--source-seeds ...]
     python -m offroad_sim.benchmark summary                            # <out>/summary.json: one row per unit
-    python -m offroad_sim.benchmark report [--markdown F] [--plot P]   # tables, t intervals, verdicts; sweep
+    python -m offroad_sim.benchmark report [--markdown F] [--plot P] [--source-seeds K]  # tables, verdicts; sweep
     python -m offroad_sim.benchmark compare-runs --a RUN... --b RUN... [--method CARoL]  # B - A by seed
 
 `run` computes the plan's units (offroad_sim.adaptation.protocol.plan: one (target, source seed, pipeline
