@@ -78,20 +78,24 @@ def fixed_methods(rows: list[Row], target: str) -> dict[float, str]:
 
 
 def sweep_values(rows: list[Row], target: str) -> Sweep:
-    """The sweep on `target`."""
-    return {w: pair_values(rows, target, m) for w, m in fixed_methods(rows, target).items()}
+    """The sweep on `target`, on the pairs that every one of its weights has (a partly run sweep compares
+    its weights on the same pairs)."""
+    sweep = {w: pair_values(rows, target, m) for w, m in fixed_methods(rows, target).items()}
+    common = set.intersection(*(set(values) for values in sweep.values())) if sweep else set()
+    return {w: {p: v for p, v in values.items() if p in common} for w, values in sweep.items()} if common else {}
 
 
 def cross_fitted(sweep: Sweep, weights: set[float]) -> tuple[dict[Pair, float], dict[int, float]]:
     """(pair -> success of the best of `weights`, parity -> that weight): two-fold by pipeline-seed parity, the
     weight reported on even seeds is the best on the odd ones and vice versa, so no pair's evaluation episodes
-    choose its own weight (ties: the weight nearest 0.5)."""
+    choose its own weight (ties: the weight nearest 0.5, then the smaller). Pairs of every source seed share
+    one choice per parity."""
     chosen: dict[int, float] = {}
     for parity in (0, 1):
         folds = {w: [v for (s, _), v in sweep[w].items() if s % 2 != parity] for w in weights & set(sweep)}
         scores = {w: float(np.mean(v)) for w, v in folds.items() if v}
         if scores:
-            chosen[parity] = max(scores, key=lambda w: (scores[w], -abs(w - 0.5)))
+            chosen[parity] = max(scores, key=lambda w: (scores[w], -abs(w - 0.5), -w))
     values = {p: v for w in chosen.values() for p, v in sweep[w].items() if chosen.get(p[0] % 2) == w}
     return values, chosen
 
@@ -106,13 +110,13 @@ def oracle_mixture(rows: list[Row], target: str) -> tuple[dict[Pair, float], dic
 def blend_claims(rows: list[Row], target: str) -> dict[str, dict[str, Any]]:
     """Whether blending is required on `target`: the best weight strictly inside (0, 1) (cross_fitted) minus
     each endpoint, fixed w=0.0 and fixed w=1.0, less BLEND_MARGIN; blending is required where both are
-    supported. Empty without the three."""
+    supported. Empty without both endpoints, a weight inside and a choice for both parities."""
     sweep = sweep_values(rows, target)
     inside, chosen = cross_fitted(sweep, {w for w in sweep if 0 < w < 1})
+    if not {0.0, 1.0} <= set(sweep) or set(chosen) != {0, 1}:
+        return {}
     table: dict[str, dict[str, Any]] = {}
     for end in (0.0, 1.0):
-        if end not in sweep or not chosen:
-            continue
         diff = paired(inside, sweep[end])
         shifted = None if diff is None else {**diff, **{k: diff[k] - BLEND_MARGIN for k in ("mean", "low", "high")}}
         table[f"B success: best inside weight - fixed w={end} - {BLEND_MARGIN}"] = {
@@ -145,7 +149,7 @@ def comparisons(rows: list[Row], target: str) -> dict[str, dict[str, Any]]:
                              ("ceiling - CARoL", pair_values(rows, target, "ceiling"))):  # fmt: skip
         diff = paired(reference, carol["success"])
         table[label] = {"interval": diff, "verdict": verdict(diff, False)}
-    table["regret: oracle mixture - CARoL"]["oracle_weights"] = chosen
+    table["regret: oracle mixture - CARoL"].update(oracle_weights=chosen, oracle=oracle)
     table.update(blend_claims(rows, target))
     for name, entry in table.items():  # HALF_WIDTH is a success rate's: not for the angles
         angle = name.startswith(("C3 roll", "C3 pitch"))
@@ -250,24 +254,27 @@ def both(verdicts: list[str]) -> str:
 
 def sweep_markdown(rows: list[Row], targets: list[str]) -> str:
     """The sweep table: per target with sweep rows, the mean success of each fixed weight, the oracle mixture's
-    (its weights by parity), CARoL's with its mean weight on the sweep's pairs, the regret with its verdict and
+    (its weights by parity), CARoL's with its mean weight on the same pairs, the regret with its verdict and
     whether blending is required (`both` of the blend claims' verdicts)."""
     swept = [t for t in targets if sweep_values(rows, t)]
     if not swept:
         return "## The weight sweep\n\nNo sweep units yet."
     weights = sorted({w for t in swept for w in sweep_values(rows, t)})
     lines = ["## The weight sweep (success; Algorithm 1 with fixed w(concrete))", "",
-             "| target | " + " | ".join(f"w={w:.1f}" for w in weights) + " | oracle mixture (w) | CARoL (w) | "
-             "regret: oracle - CARoL | blending required |", "|---" * (len(weights) + 5) + "|"]  # fmt: skip
+             "| target | pairs | " + " | ".join(f"w={w:.1f}" for w in weights) + " | oracle mixture (w) | CARoL (w) | "
+             "regret: oracle - CARoL | blending required |", "|---" * (len(weights) + 6) + "|"]  # fmt: skip
     for target in swept:
         sweep, table = sweep_values(rows, target), comparisons(rows, target)
         cells = [f"{np.mean(list(sweep[w].values())):.3f}" if w in sweep else "" for w in weights]
-        oracle, chosen = oracle_mixture(rows, target)
-        carol_cell = _on_pairs(rows, target, "CARoL", {p for values in sweep.values() for p in values})
         regret = table["regret: oracle mixture - CARoL"]
+        oracle = regret["oracle"]
+        carol = on_pairs(rows, target, "CARoL", set(next(iter(sweep.values()))))
+        carol_cell = "n/a" if carol is None else f"{carol[0]:.3f} ({_number(carol[1], '.2f')})"
         blends = [e["verdict"] for name, e in table.items() if name.startswith("B success")]
-        oracle_cell = f"{np.mean(list(oracle.values())):.3f} ({_by_parity(chosen)})" if oracle else "n/a"
-        lines.append(f"| {target} | " + " | ".join(cells) + f" | {oracle_cell} | {carol_cell} | "
+        chosen = _by_parity(regret["oracle_weights"])
+        oracle_cell = f"{np.mean(list(oracle.values())):.3f} ({chosen})" if oracle else "n/a"
+        pairs = len(next(iter(sweep.values())))
+        lines.append(f"| {target} | {pairs} | " + " | ".join(cells) + f" | {oracle_cell} | {carol_cell} | "
                      f"{_cell(regret['interval'])} {regret['verdict']} | {both(blends)} |")  # fmt: skip
     return "\n".join(lines)
 
@@ -300,17 +307,23 @@ def markdown(rows: list[Row], target: str, curves: dict[Pair, list[dict[str, flo
     return "\n".join(lines)
 
 
-def _on_pairs(rows: list[Row], target: str, method: str, pairs: set[Pair]) -> str:
-    """`method`'s mean success and mean weight on `target` over `pairs` (those it has), as a table cell."""
+def on_pairs(rows: list[Row], target: str, method: str, pairs: set[Pair]) -> tuple[float, float | None] | None:
+    """(mean success, mean weight_concrete or None) of `method` on `target` over those of `pairs` it has;
+    None when it has none."""
     mine = [r for r in rows if r["target"] == target and r["method"] == method
             and (r["pipeline_seed"], r["source_seed"]) in pairs]  # fmt: skip
     if not mine:
-        return "n/a"
-    weight = np.mean([r["weight_concrete"] for r in mine])
-    return f"{np.mean([metric(r, 'success') for r in mine]):.3f} ({weight:.2f})"
+        return None
+    weights = [r["weight_concrete"] for r in mine if r["weight_concrete"] is not None]
+    return float(np.mean([metric(r, "success") for r in mine])), float(np.mean(weights)) if weights else None
+
+
+def _number(value: float | None, spec: str) -> str:
+    return "n/a" if value is None else format(value, spec)
 
 
 def _by_parity(chosen: dict[int, float]) -> str:
+    """The weight chosen for even / odd pipeline seeds."""
     return " / ".join(f"{chosen[p]:.1f}" if p in chosen else "n/a" for p in (0, 1))
 
 

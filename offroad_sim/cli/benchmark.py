@@ -140,23 +140,27 @@ def run_heldout(args: argparse.Namespace, sweep: dict[str, Any]) -> None:
     print(f"{count} units computed; summary: {write_summary(args.out)}")
 
 
-def report(out: Path, plot: Path | None, source_seeds: list[int] | None = None) -> str:
-    """The Markdown report of the summary rows of benchmark folder `out` (of `source_seeds` only, when given);
-    with `plot`, the sweep figure too."""
-    from offroad_sim.adaptation.claims import context_markdown, markdown, sweep_markdown
-    from offroad_sim.adaptation.heldout import lfs_curves, summary_rows
+def report_rows(out: Path, source_seeds: list[int] | None) -> tuple[list, list[str]]:
+    """(summary rows of benchmark folder `out`, of `source_seeds` only when given; the targets they cover, in
+    the protocol's order); UsageError when there are none."""
+    from offroad_sim.adaptation.heldout import summary_rows
     from offroad_sim.adaptation.protocol import TARGETS
 
     rows = [r for r in summary_rows(out) if source_seeds is None or r["source_seed"] in source_seeds]
     present = [t for t in TARGETS if any(r["target"] == t for r in rows)]
     if not present:
-        raise UsageError(f"--out {out}: no finished units (python -m offroad_sim.benchmark run)")
-    if plot is not None:
-        from offroad_sim.adaptation.sweep_plot import plot_sweep
+        which = "" if source_seeds is None else f" of --source-seeds {' '.join(map(str, source_seeds))}"
+        raise UsageError(f"--out {out}: no finished units{which} (python -m offroad_sim.benchmark run)")
+    return rows, present
 
-        plot_sweep(rows, present, plot)
-    tables = [markdown(rows, t, lfs_curves(out, t)) for t in present]
-    return "\n\n".join(["# Off-road held-out benchmark", context_markdown(rows), sweep_markdown(rows, present),
+
+def report_text(out: Path, rows: list, targets: list[str]) -> str:
+    """The Markdown report of `rows` on `targets` (the LfS x10 curves read from benchmark folder `out`)."""
+    from offroad_sim.adaptation.claims import context_markdown, markdown, sweep_markdown
+    from offroad_sim.adaptation.heldout import lfs_curves
+
+    tables = [markdown(rows, t, lfs_curves(out, t)) for t in targets]
+    return "\n\n".join(["# Off-road held-out benchmark", context_markdown(rows), sweep_markdown(rows, targets),
                         *tables])  # fmt: skip
 
 
@@ -203,7 +207,15 @@ def run_command(args: argparse.Namespace) -> None:
             check_output_file(args.markdown, "--markdown", args.force)
         if args.plot is not None:
             check_output_file(args.plot, "--plot", args.force, (".png",))
-        text = report(args.out, args.plot, args.source_seeds)
+        rows, targets = report_rows(args.out, args.source_seeds)
+        if args.plot is not None:
+            from offroad_sim.adaptation.sweep_plot import plot_sweep
+
+            try:
+                print(f"sweep figure: {plot_sweep(rows, targets, args.plot)}")
+            except ValueError as error:
+                raise UsageError(f"--plot {args.plot}: {error}") from None
+        text = report_text(args.out, rows, targets)
         print(text)
         if args.markdown is not None:
             args.markdown.write_text(text + "\n")

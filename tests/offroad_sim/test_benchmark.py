@@ -196,6 +196,20 @@ def test_blending_is_judged_by_the_best_inside_weight_chosen_on_the_other_pipeli
     assert low["interval"]["mean"] == pytest.approx(0.20) and low["verdict"] == "supported"  # 0.5 / 0.6 vs 0.3
     assert high["interval"]["mean"] == pytest.approx(0.0) and high["verdict"] == "undecided"  # vs 0.5: +0 / +0.1
     assert blend_claims([r for r in rows if r["weight_concrete"] in (0.0, 1.0)], "rock-0.60") == {}
+    assert blend_claims([r for r in rows if r["weight_concrete"] != 1.0], "rock-0.60") == {}  # one endpoint
+    assert blend_claims([r for r in rows if r["pipeline_seed"] % 2 == 0], "rock-0.60") == {}  # one parity
+
+
+def test_a_partly_run_sweep_compares_its_weights_on_the_pairs_every_weight_has():
+    from offroad_sim.adaptation.claims import on_pairs, sweep_values
+
+    rows = [row("fixed w=0.0", seed, 3, 0.0) for seed in range(4)] + [row("fixed w=0.5", 1, 9, 0.5)]
+    assert sweep_values(rows, "rock-0.60") == {0.0: {(1, 0): 0.3}, 0.5: {(1, 0): 0.9}}
+    assert sweep_values(rows, "rock-field") == {}
+    rows += [row("CARoL", 1, 5, None), row("CARoL", 2, 7, 0.25)]
+    assert on_pairs(rows, "rock-0.60", "CARoL", {(1, 0)}) == (0.5, None)  # a row without a weight
+    assert on_pairs(rows, "rock-0.60", "CARoL", {(1, 0), (2, 0)}) == (pytest.approx(0.6), 0.25)
+    assert on_pairs(rows, "rock-0.60", "CARoL", {(3, 0)}) is None
 
 
 def test_the_sweep_table_reports_the_oracle_carol_on_the_same_pairs_and_whether_blending_is_required():
@@ -207,9 +221,9 @@ def test_the_sweep_table_reports_the_oracle_carol_on_the_same_pairs_and_whether_
     per_seed = {0.0: (3, 3), 0.4: (7, 6), 0.6: (5, 7), 1.0: (5, 5)}
     rows = [row(f"fixed w={w}", seed, found[seed % 2], w) for w, found in per_seed.items() for seed in range(4)]
     rows += [row("CARoL", seed, 4, 0.5) for seed in range(4)] + [row("CARoL", 9, 10, 1.0)]  # seed 9: not swept
-    line = sweep_markdown(rows, ["rock-0.60", "rock-field"]).splitlines()[-1]
+    line = sweep_markdown(rows, ["rock-0.60", "rock-field"]).splitlines()[-1]  # no sweep on the field
     # oracle: w=0.6 (best on odd seeds) gives 0.5 on even seeds, 0.4 gives 0.6 on odd; CARoL 0.4 on the four pairs
-    assert line.startswith("| rock-0.60 | 0.300 | 0.650 | 0.600 | 0.500 | 0.550 (0.6 / 0.4) | 0.400 (0.50) | 0.150")
+    assert line.startswith("| rock-0.60 | 4 | 0.300 | 0.650 | 0.600 | 0.500 | 0.550 (0.6 / 0.4) | 0.400 (0.50) | 0.150")
     assert line.endswith("| undecided |")  # blending: +0.20 over w=0 but only +0 over w=1 (less 0.05)
 
 
@@ -228,6 +242,7 @@ def test_the_sweep_table_reports_the_oracle_carol_on_the_same_pairs_and_whether_
         (["premise", "--sources", "/nonexistent/source"], "/nonexistent/source"),
         (["report", "--plot", "sweep.txt"], "--plot sweep.txt: expected a file name ending in .png"),
         (["report", "--source-seeds", "7"], "--source-seeds"),
+        (["report", "--source-seeds", "1"], "no finished units of --source-seeds 1"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_code_2(argv, message, capsys, tmp_path):
