@@ -256,25 +256,26 @@ def sweep_markdown(rows: list[Row], targets: list[str]) -> str:
     """The sweep table: per target with sweep rows, the mean success of each fixed weight, the oracle mixture's
     (its weights by parity), CARoL's with its mean weight on the same pairs, the regret with its verdict and
     whether blending is required (`both` of the blend claims' verdicts)."""
-    swept = [t for t in targets if sweep_values(rows, t)]
-    if not swept:
+    sweeps = {t: sweep for t in targets if (sweep := sweep_values(rows, t))}
+    if not sweeps:
         return "## The weight sweep\n\nNo sweep units yet."
-    weights = sorted({w for t in swept for w in sweep_values(rows, t)})
+    weights = sorted({w for sweep in sweeps.values() for w in sweep})
     lines = ["## The weight sweep (success; Algorithm 1 with fixed w(concrete))", "",
              "| target | pairs | " + " | ".join(f"w={w:.1f}" for w in weights) + " | oracle mixture (w) | CARoL (w) | "
              "regret: oracle - CARoL | blending required |", "|---" * (len(weights) + 6) + "|"]  # fmt: skip
-    for target in swept:
-        sweep, table = sweep_values(rows, target), comparisons(rows, target)
+    for target, sweep in sweeps.items():
+        table = comparisons(rows, target)
         cells = [f"{np.mean(list(sweep[w].values())):.3f}" if w in sweep else "" for w in weights]
+        pairs = set(next(iter(sweep.values())))  # every weight has the same pairs (sweep_values)
         regret = table["regret: oracle mixture - CARoL"]
         oracle = regret["oracle"]
-        carol = on_pairs(rows, target, "CARoL", set(next(iter(sweep.values()))))
-        carol_cell = "n/a" if carol is None else f"{carol[0]:.3f} ({_number(carol[1], '.2f')})"
+        carol = on_pairs(rows, target, "CARoL", pairs)
+        carol_weight = "n/a" if carol is None or carol[1] is None else f"{carol[1]:.2f}"
+        carol_cell = "n/a" if carol is None else f"{carol[0]:.3f} ({carol_weight})"
         blends = [e["verdict"] for name, e in table.items() if name.startswith("B success")]
         chosen = _by_parity(regret["oracle_weights"])
         oracle_cell = f"{np.mean(list(oracle.values())):.3f} ({chosen})" if oracle else "n/a"
-        pairs = len(next(iter(sweep.values())))
-        lines.append(f"| {target} | {pairs} | " + " | ".join(cells) + f" | {oracle_cell} | {carol_cell} | "
+        lines.append(f"| {target} | {len(pairs)} | " + " | ".join(cells) + f" | {oracle_cell} | {carol_cell} | "
                      f"{_cell(regret['interval'])} {regret['verdict']} | {both(blends)} |")  # fmt: skip
     return "\n".join(lines)
 
@@ -316,10 +317,6 @@ def on_pairs(rows: list[Row], target: str, method: str, pairs: set[Pair]) -> tup
         return None
     weights = [r["weight_concrete"] for r in mine if r["weight_concrete"] is not None]
     return float(np.mean([metric(r, "success") for r in mine])), float(np.mean(weights)) if weights else None
-
-
-def _number(value: float | None, spec: str) -> str:
-    return "n/a" if value is None else format(value, spec)
 
 
 def _by_parity(chosen: dict[int, float]) -> str:
