@@ -52,19 +52,21 @@ def prepare_output_dir(path: Path, force: bool, flag: str = "--out", hint: str =
 
 
 UNITS_ARCHIVE = "units.tar.gz"
-"""A benchmark folder's committed units, packed (paths inside relative to the folder)."""
+"""A benchmark folder's committed units, packed: in the folder itself or in each of its subfolders (one per
+target, which keeps every archive small), paths inside relative to the archive's own folder."""
 
 
 def check_unpacked(folder: Path) -> None:
-    """UsageError when `folder`/UNITS_ARCHIVE holds unit files that are not on disk: resuming or summarising
-    would silently leave them out (the message gives the tar command that unpacks them)."""
+    """UsageError when an archive `folder`/UNITS_ARCHIVE or `folder`/*/UNITS_ARCHIVE holds unit files that are
+    not on disk: resuming or summarising would silently leave them out (the message gives the tar command that
+    unpacks the first such archive)."""
     import tarfile
 
-    archive = folder / UNITS_ARCHIVE
-    if not archive.is_file():
-        return
-    with tarfile.open(archive) as packed:
-        missing = [m.name for m in packed.getmembers() if m.isfile() and not (folder / m.name).is_file()]
-    if missing:
-        raise UsageError(f"{archive}: {len(missing)} of its unit files are not unpacked; first run: "
-                         f"tar xzf {archive} -C {folder}")  # fmt: skip
+    for archive in [folder / UNITS_ARCHIVE, *sorted(folder.glob(f"*/{UNITS_ARCHIVE}"))]:
+        if not archive.is_file():
+            continue
+        with tarfile.open(archive) as packed:
+            missing = [m.name for m in packed.getmembers() if m.isfile() and not (archive.parent / m.name).is_file()]
+        if missing:
+            raise UsageError(f"{archive}: {len(missing)} of its unit files are not unpacked; first run: "
+                             f"tar xzf {archive} -C {archive.parent}")  # fmt: skip

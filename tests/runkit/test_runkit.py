@@ -408,3 +408,20 @@ def test_a_folder_whose_archive_holds_units_not_on_disk_is_refused_until_unpacke
     with tarfile.open(tmp_path / UNITS_ARCHIVE) as packed:
         packed.extractall(tmp_path, filter="data")
     check_unpacked(tmp_path)
+
+
+def test_an_archive_in_a_subfolder_is_read_relative_to_that_subfolder(tmp_path):
+    import tarfile
+
+    from runkit.errors import UsageError
+    from runkit.runs import UNITS_ARCHIVE, check_unpacked
+
+    unit = tmp_path / "rock" / "sources0" / "parts" / "seed0" / "CARoL.json"
+    unit.parent.mkdir(parents=True)
+    unit.write_text("{}")
+    with tarfile.open(tmp_path / "rock" / UNITS_ARCHIVE, "w:gz") as packed:
+        packed.add(tmp_path / "rock" / "sources0", arcname="sources0")
+    check_unpacked(tmp_path)  # every unit on disk
+    unit.unlink()
+    with pytest.raises(UsageError, match=f"1 of its unit files.*tar xzf .*rock/{UNITS_ARCHIVE} -C .*rock$"):
+        check_unpacked(tmp_path)
