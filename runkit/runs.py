@@ -59,14 +59,18 @@ target, which keeps every archive small), paths inside relative to the archive's
 def check_unpacked(folder: Path) -> None:
     """UsageError when an archive `folder`/UNITS_ARCHIVE or `folder`/*/UNITS_ARCHIVE holds unit files that are
     not on disk: resuming or summarising would silently leave them out (the message gives the tar command that
-    unpacks the first such archive)."""
+    unpacks the first such archive, and the one that unpacks them all)."""
     import tarfile
 
-    for archive in [folder / UNITS_ARCHIVE, *sorted(folder.glob(f"*/{UNITS_ARCHIVE}"))]:
-        if not archive.is_file():
-            continue
+    archives = [a for a in [folder / UNITS_ARCHIVE, *sorted(folder.glob(f"*/{UNITS_ARCHIVE}"))] if a.is_file()]
+    every = (
+        ""
+        if len(archives) < 2
+        else f" (all {len(archives)}: find {folder} -name {UNITS_ARCHIVE} -execdir tar xzf {UNITS_ARCHIVE} \\;)"
+    )
+    for archive in archives:
         with tarfile.open(archive) as packed:
             missing = [m.name for m in packed.getmembers() if m.isfile() and not (archive.parent / m.name).is_file()]
         if missing:
             raise UsageError(f"{archive}: {len(missing)} of its unit files are not unpacked; first run: "
-                             f"tar xzf {archive} -C {archive.parent}")  # fmt: skip
+                             f"tar xzf {archive} -C {archive.parent}{every}")  # fmt: skip
